@@ -1,0 +1,44 @@
+add_library(shbake SHARED
+  src/error.cpp
+  src/sh.cpp
+  src/rotation.cpp
+  src/colour.cpp
+  src/probe.cpp
+  src/projection.cpp
+  src/coefficients.cpp
+  src/matrix.cpp
+  src/gltf.cpp
+  src/tinygltf_impl.cpp
+  src/output.cpp
+)
+add_library(shbake::shbake ALIAS shbake)
+target_include_directories(shbake PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_definitions(shbake PRIVATE
+  SHBAKE_VERSION="${PROJECT_VERSION}"
+  SHBAKE_OCIO_BUILD_CONFIG="${PROJECT_SOURCE_DIR}/share/ocio/config.ocio"
+  SHBAKE_OCIO_INSTALL_CONFIG="${CMAKE_INSTALL_FULL_DATADIR}/shbake/ocio/config.ocio")
+# tinygltf is compiled here (not Debian's libtinygltf) so that Draco is enabled.
+set_source_files_properties(src/tinygltf_impl.cpp PROPERTIES COMPILE_OPTIONS "-w")
+target_include_directories(shbake PRIVATE /usr/include/stb)
+target_link_libraries(shbake
+  PUBLIC nlohmann_json::nlohmann_json
+  PRIVATE PkgConfig::OpenImageIO PkgConfig::OpenColorIO TBB::tbb draco::draco)
+set_target_properties(shbake PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+  OUTPUT_NAME shbake)
+
+install(TARGETS shbake EXPORT shbakeTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/shbake DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+
+include(CMakePackageConfigHelpers)
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/shbakeConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/shbakeConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/shbake)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/shbakeConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(EXPORT shbakeTargets NAMESPACE shbake:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/shbake)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/shbakeConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/shbakeConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/shbake)

@@ -1,0 +1,32 @@
+// Writing results: "-" is stdout; a file is written to a temporary in the
+// same folder and renamed over the target, so a failed or killed run never
+// leaves a partial output. Writing over an input is refused.
+#pragma once
+#include <string>
+#include <vector>
+
+namespace shbake {
+
+// Throws Error(output, ...) if `output` is the same file as one of `inputs`.
+void refuseOverwritingInputs(const std::string& output, const std::vector<std::string>& inputs);
+
+// Writes `data` to `path` atomically (or to stdout for "-").
+void writeOutput(const std::string& path, const std::string& data);
+
+// A temporary path beside `path` for writers that need a file name
+// (OpenImageIO, tinygltf); commit() renames it, the destructor removes it.
+class AtomicOutput {
+public:
+    explicit AtomicOutput(const std::string& path);
+    ~AtomicOutput();
+    AtomicOutput(const AtomicOutput&) = delete;
+    AtomicOutput& operator=(const AtomicOutput&) = delete;
+    const std::string& tempPath() const { return temp_; }
+    void commit();
+
+private:
+    std::string path_, temp_;
+    bool committed_ = false;
+};
+
+}  // namespace shbake

@@ -1,0 +1,86 @@
+// Light probes: reading environment images as scene-linear Rec.709 radiance,
+// a block of rows at a time (memory does not grow with the image height).
+//
+// Lat-long (equirectangular) convention (SPEC §2): pixel (col c, row r) of
+// W×H has u = (c+½)/W, v = (r+½)/H, θ = πv, φ = 2πu and looks toward
+//   d = (−sinθ cosφ, cosθ, −sinθ sinφ)
+// in the glTF world frame: the top row is +Y, the centre column +X,
+// u = ¾ is +Z and u = ¼ is −Z (Blender, three.js, Khronos IBL sampler).
+// A pixel's weight is its exact solid angle Δφ (cos θ₀ − cos θ₁); the weights
+// of a whole image sum to 4π.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace shbake {
+
+enum class Layout { LatLong };
+const char* layoutName(Layout);
+
+enum class NonFinite { Error, Zero };
+
+// Images larger than this many pixels are refused before any allocation.
+constexpr std::int64_t kDefaultMaxPixels = std::int64_t(1) << 30;
+
+struct ProbeOptions {
+    std::string colorspace;          // "" = by file format (colour.h)
+    NonFinite nonfinite = NonFinite::Error;
+    std::int64_t maxPixels = kDefaultMaxPixels;
+};
+
+// What the file says about itself, before any pixel is read.
+struct ProbeHeader {
+    std::string path;
+    std::string format;       // OpenImageIO format name: "openexr", "hdr", "png", ...
+    int width = 0, height = 0;
+    int channels = 0;         // channels in the file
+    std::vector<std::string> channelNames;
+    std::string pixelType;    // "half", "float", "uint8", ...
+    std::string compression;  // "dwab", "zip", ... ("" when the format has none)
+    std::string colorspace;   // the colour space the pixels are converted from
+    Layout layout = Layout::LatLong;
+};
+
+// What reading the pixels found.
+struct ProbeStats {
+    std::int64_t negativeSamples = 0;    // channel values < 0 (kept)
+    std::int64_t negativePixels = 0;     // pixels with any channel < 0
+    std::int64_t nonfiniteReplaced = 0;  // NaN/Inf values set to 0 (NonFinite::Zero)
+};
+
+class ProbeReader {
+public:
+    // Opens and checks the header; throws Error("path", cause) on an
+    // unreadable, truncated, wrong-type, absurdly large or wrong-layout file.
+    ProbeReader(const std::string& path, const ProbeOptions& options);
+    ~ProbeReader();
+    const ProbeHeader& header() const;
+    const ProbeStats& stats() const;
+    // Rows [y0, y0 + count) as interleaved linear RGB floats (W·count·3),
+    // in order: call with increasing y0. Throws Error on a read failure or
+    // a non-finite value under NonFinite::Error, naming the pixel.
+    void readRows(int y0, int count, std::vector<float>& rgb);
+    // A good number of rows to read at once (the file's chunk size, ≥ 1).
+    int rowsPerBlock() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+// Per-channel statistics of a whole probe, read once (for `shbake info`).
+struct ProbeSummary {
+    std::array<double, 3> min{}, max{}, mean{};
+    std::array<double, 3> power{};  // ∫ L dω per channel (exact pixel solid angles)
+    ProbeStats stats;
+};
+ProbeSummary summarizeProbe(ProbeReader& probe);
+
+// Lat-long geometry (SPEC §2).
+std::array<double, 3> latlongDirection(double u, double v);
+double latlongSolidAngle(int row, int width, int height);
+
+}  // namespace shbake

@@ -1,0 +1,41 @@
+// Real spherical harmonics in shbake's one basis (SPEC §2):
+//  - orthonormal over the sphere: ∫ Y_i Y_j dω = δ_ij;
+//  - no Condon–Shortley phase (Y11 = +0.488603 x), as in Ramamoorthi &
+//    Hanrahan 2001 and three.js;
+//  - written as polynomials in the world-frame direction (x, y, z), +Z being
+//    the polar axis of the Legendre factor (Y10 = 0.488603 z);
+//  - index i = l(l+1) + m, so band l occupies [l², (l+1)²).
+// Evaluation uses recurrences in double (no factorials), stable to lmax 30+.
+#pragma once
+#include <span>
+#include <vector>
+
+namespace shbake {
+
+constexpr int kMaxLmax = 64;  // hard limit of the recurrences' tables
+
+constexpr int shIndex(int l, int m) { return l * (l + 1) + m; }
+constexpr int shCount(int lmax) { return (lmax + 1) * (lmax + 1); }
+
+// Y_i(d) for i < shCount(lmax), written into `out` (size ≥ shCount(lmax)).
+// d need not be unit length: it is normalised first. The zero vector (and a
+// non-finite one) gives the directional average of each basis function:
+// Y00 for i = 0 and 0 for every other index.
+void evalSH(int lmax, double x, double y, double z, std::span<double> out);
+std::vector<double> evalSH(int lmax, double x, double y, double z);
+
+// The Legendre factors of the basis with the azimuthal part divided out:
+// Q_l^m(z) for 0 ≤ m ≤ l ≤ lmax, stored at legendreIndex(l, m), such that
+//   Y_l0 = Q_l^0(z),  Y_l±m = √2 Q_l^m(z) · {Re, Im}((x + i y)^m)  (m > 0).
+// Q_l^m is a polynomial in z (the sin^m θ factor lives in (x + iy)^m).
+constexpr int legendreIndex(int l, int m) { return l * (l + 1) / 2 + m; }
+constexpr int legendreCount(int lmax) { return (lmax + 1) * (lmax + 2) / 2; }
+void evalLegendreQ(int lmax, double z, std::span<double> out);
+
+// Â_l, the clamped-cosine kernel max(cos θ, 0) in SH (Ramamoorthi & Hanrahan
+// 2001, eq. 8): E_lm = Â_l L_lm. Â_0 = π, Â_1 = 2π/3, Â_l = 0 for odd l > 1,
+// and for even l ≥ 2 Â_l = 2π (−1)^(l/2−1) / ((l+2)(l−1)) · l!/(2^l ((l/2)!)²),
+// evaluated with the ratio l!/(2^l ((l/2)!)²) by recurrence (no overflow).
+double cosineLobe(int l);
+
+}  // namespace shbake

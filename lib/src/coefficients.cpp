@@ -1,0 +1,228 @@
+#include "shbake/coefficients.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <tbb/parallel_for.h>
+
+#include "shbake/error.h"
+#include "shbake/sh.h"
+
+namespace shbake {
+
+using ojson = nlohmann::ordered_json;
+
+// The convention strings of the schema; a file that says anything else was
+// made in another convention and is refused rather than misread.
+constexpr const char* kSchema = "shbake-sh/1";
+constexpr const char* kBasis = "real orthonormal SH, polynomials in (x, y, z), polar axis +Z";
+constexpr const char* kPhase = "no Condon-Shortley phase";
+constexpr const char* kIndexing = "i = l*(l+1)+m";
+constexpr const char* kFrame = "glTF world: right-handed, +Y up";
+
+const char* quantityName(Quantity q) { return q == Quantity::Radiance ? "radiance" : "irradiance"; }
+
+RGB irradianceAt(const SHCoefficients& sh, double x, double y, double z) {
+    std::vector<double> basis(shCount(sh.lmax));
+    evalSH(sh.lmax, x, y, z, basis);
+    RGB e{0, 0, 0};
+    for (int l = 0; l <= sh.lmax; ++l) {
+        const double a = sh.quantity == Quantity::Radiance ? cosineLobe(l) : 1.0;
+        if (a == 0) continue;
+        for (int m = -l; m <= l; ++m) {
+            const int i = shIndex(l, m);
+            for (int c = 0; c < 3; ++c) e[c] += a * sh.rgb[i][c] * basis[i];
+        }
+    }
+    return e;
+}
+
+MinIrradiance minIrradiance(const SHCoefficients& sh, int samples) {
+    // Fibonacci sphere: near-uniform, deterministic, covers both poles.
+    std::vector<RGB> e(samples);
+    std::vector<std::array<double, 3>> n(samples);
+    const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
+    tbb::parallel_for(0, samples, [&](int i) {
+        const double z = 1 - (2.0 * i + 1) / samples, r = std::sqrt(1 - z * z), phi = golden * i;
+        n[i] = {r * std::cos(phi), r * std::sin(phi), z};
+        e[i] = irradianceAt(sh, n[i][0], n[i][1], n[i][2]);
+    });
+    MinIrradiance best;
+    best.value = INFINITY;
+    for (int i = 0; i < samples; ++i)
+        for (int c = 0; c < 3; ++c)
+            if (e[i][c] < best.value) best = {e[i][c], c, n[i]};
+    return best;
+}
+
+CoeffFormat coeffFormatFromName(const std::string& name) {
+    if (name == "json") return CoeffFormat::Json;
+    if (name == "c") return CoeffFormat::C;
+    if (name == "glsl") return CoeffFormat::Glsl;
+    if (name == "text") return CoeffFormat::Text;
+    throw Error("", "unknown format '" + name + "' (json, c, glsl, text)");
+}
+
+CoeffFormat coeffFormatFromPath(const std::string& path) {
+    const std::string ext = std::filesystem::path(path).extension().string();
+    if (ext == ".h" || ext == ".c" || ext == ".hpp") return CoeffFormat::C;
+    if (ext == ".glsl" || ext == ".frag" || ext == ".vert") return CoeffFormat::Glsl;
+    if (ext == ".txt") return CoeffFormat::Text;
+    return CoeffFormat::Json;
+}
+
+namespace {
+
+const char* channelName(int c) { return c == 0 ? "R" : c == 1 ? "G" : "B"; }
+
+std::string describe(const SHCoefficients& sh) {
+    std::string s = sh.quantity == Quantity::Radiance ? "SH radiance coefficients L_lm of the incident radiance"
+                                                      : "SH irradiance coefficients E_lm = A_l L_lm";
+    s += ", lmax " + std::to_string(sh.lmax) + " (" + std::to_string(shCount(sh.lmax)) + " RGB triples), " + kBasis +
+         ", " + kPhase + ", " + kIndexing + ", " + kFrame + ", window " + sh.window;
+    return s;
+}
+
+std::string num(double v, int digits = 9) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    return buf;
+}
+
+}  // namespace
+
+std::string toJson(const SHCoefficients& sh, const MinIrradiance& minE) {
+    ojson j;
+    j["schema"] = kSchema;
+    j["generator"] = std::string("shbake ") + version();
+    j["quantity"] = quantityName(sh.quantity);
+    j["lmax"] = sh.lmax;
+    j["count"] = shCount(sh.lmax);
+    j["basis"] = kBasis;
+    j["phase"] = kPhase;
+    j["indexing"] = kIndexing;
+    j["frame"] = kFrame;
+    j["channels"] = {"R", "G", "B"};
+    j["colorspace"] = "lin_rec709";
+    j["window"] = sh.window;
+    j["rotation"] = {{"y_degrees", sh.rotateYDegrees}};
+    if (sh.source) {
+        const SourceProbe& p = *sh.source;
+        j["source"] = {{"path", p.path},
+                       {"width", p.width},
+                       {"height", p.height},
+                       {"layout", p.layout},
+                       {"colorspace", p.colorspace},
+                       {"negative_pixels", p.stats.negativePixels},
+                       {"nonfinite_replaced", p.stats.nonfiniteReplaced}};
+    }
+    j["min_irradiance"] = {{"value", minE.value},
+                           {"channel", channelName(minE.channel)},
+                           {"normal", {minE.normal[0], minE.normal[1], minE.normal[2]}}};
+    ojson coeffs = ojson::array();
+    for (const RGB& c : sh.rgb) coeffs.push_back({c[0], c[1], c[2]});
+    j["coefficients"] = std::move(coeffs);
+    return j.dump(2) + "\n";
+}
+
+std::string toC(const SHCoefficients& sh) {
+    std::ostringstream o;
+    o << "/* Generated by shbake " << version() << ".\n * " << describe(sh) << ".\n */\n"
+      << "#pragma once\n#define SHBAKE_SH_LMAX " << sh.lmax << "\n#define SHBAKE_SH_COUNT " << shCount(sh.lmax)
+      << "\nstatic const float shbake_sh[SHBAKE_SH_COUNT][3] = {\n";
+    for (std::size_t i = 0; i < sh.rgb.size(); ++i)
+        o << "    {" << num(sh.rgb[i][0]) << "f, " << num(sh.rgb[i][1]) << "f, " << num(sh.rgb[i][2]) << "f},\n";
+    o << "};\n";
+    return o.str();
+}
+
+std::string toGlsl(const SHCoefficients& sh) {
+    std::ostringstream o;
+    const int n = shCount(sh.lmax);
+    o << "// Generated by shbake " << version() << ".\n// " << describe(sh) << ".\n"
+      << "const int SH_LMAX = " << sh.lmax << ";\nconst vec3 SH_COEFFS[" << n << "] = vec3[" << n << "](\n";
+    for (int i = 0; i < n; ++i)
+        o << "    vec3(" << num(sh.rgb[i][0]) << ", " << num(sh.rgb[i][1]) << ", " << num(sh.rgb[i][2]) << ")"
+          << (i + 1 < n ? ",\n" : ");\n");
+    return o.str();
+}
+
+std::string toText(const SHCoefficients& sh, const MinIrradiance& minE) {
+    std::ostringstream o;
+    o << "# " << describe(sh) << "\n# min irradiance " << num(minE.value) << " (" << channelName(minE.channel)
+      << ")\n# l m R G B\n";
+    for (int l = 0; l <= sh.lmax; ++l)
+        for (int m = -l; m <= l; ++m) {
+            const RGB& c = sh.rgb[shIndex(l, m)];
+            o << l << " " << m << " " << num(c[0], 17) << " " << num(c[1], 17) << " " << num(c[2], 17) << "\n";
+        }
+    return o.str();
+}
+
+SHCoefficients parseCoefficientsJson(const std::string& text, const std::string& path) {
+    const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+    if (j.is_discarded()) throw Error(path, "not valid JSON");
+    if (!j.is_object()) throw Error(path, "not an SH coefficient file (expected a JSON object)");
+    auto text_field = [&](const char* key) -> std::string {
+        auto it = j.find(key);
+        if (it == j.end() || !it->is_string()) throw Error(path, std::string("missing \"") + key + "\"");
+        return it->get<std::string>();
+    };
+    if (text_field("schema") != kSchema) throw Error(path, "schema is not " + std::string(kSchema));
+    const std::pair<const char*, const char*> conventions[] = {
+        {"basis", kBasis}, {"phase", kPhase}, {"indexing", kIndexing}, {"frame", kFrame}};
+    for (auto [key, expected] : conventions)
+        if (text_field(key) != expected)
+            throw Error(path, std::string("\"") + key + "\" is \"" + text_field(key) + "\", shbake reads only \"" + expected + "\"");
+
+    SHCoefficients sh;
+    const std::string q = text_field("quantity");
+    if (q == "radiance") sh.quantity = Quantity::Radiance;
+    else if (q == "irradiance") sh.quantity = Quantity::Irradiance;
+    else throw Error(path, "quantity \"" + q + "\" is neither radiance nor irradiance");
+    auto lm = j.find("lmax");
+    if (lm == j.end() || !lm->is_number_integer() || lm->get<long long>() < 0 || lm->get<long long>() > kMaxLmax)
+        throw Error(path, "\"lmax\" must be an integer from 0 to " + std::to_string(kMaxLmax));
+    sh.lmax = lm->get<int>();
+    if (auto w = j.find("window"); w != j.end() && w->is_string()) sh.window = w->get<std::string>();
+    if (auto r = j.find("rotation"); r != j.end() && r->is_object() && r->contains("y_degrees") && (*r)["y_degrees"].is_number())
+        sh.rotateYDegrees = (*r)["y_degrees"].get<double>();
+    auto cs = j.find("coefficients");
+    if (cs == j.end() || !cs->is_array()) throw Error(path, "missing \"coefficients\" array");
+    if (cs->size() != std::size_t(shCount(sh.lmax)))
+        throw Error(path, "lmax " + std::to_string(sh.lmax) + " needs " + std::to_string(shCount(sh.lmax)) +
+                              " coefficients, the file has " + std::to_string(cs->size()));
+    for (std::size_t i = 0; i < cs->size(); ++i) {
+        const auto& c = (*cs)[i];
+        if (!c.is_array() || c.size() != 3)
+            throw Error(path, "coefficient " + std::to_string(i) + " is not an [R, G, B] triple");
+        RGB v;
+        for (int k = 0; k < 3; ++k) {
+            if (!c[k].is_number() || !std::isfinite(c[k].get<double>()))
+                throw Error(path, "coefficient " + std::to_string(i) + " has a non-finite or non-numeric value");
+            v[k] = c[k].get<double>();
+        }
+        sh.rgb.push_back(v);
+    }
+    return sh;
+}
+
+SHCoefficients readCoefficientsJson(const std::string& path) {
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(path, ec);
+    if (ec) throw Error(path, ec.message());
+    constexpr std::uintmax_t kMaxBytes = 64u << 20;  // lmax 64 at full precision is < 1 MiB
+    if (size > kMaxBytes) throw Error(path, "too large for an SH coefficient file");
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw Error(path, "cannot open for reading");
+    std::ostringstream s;
+    s << in.rdbuf();
+    return parseCoefficientsJson(s.str(), path);
+}
+
+}  // namespace shbake

@@ -1,0 +1,73 @@
+#include "shbake/colour.h"
+
+#include <cstdlib>
+#include <filesystem>
+
+#include <OpenColorIO/OpenColorIO.h>
+
+#include "shbake/error.h"
+
+namespace OCIO = OCIO_NAMESPACE;
+
+namespace shbake {
+
+std::string ocioConfigPath() {
+    if (const char* env = std::getenv("OCIO"); env && *env) return env;
+    // Installed tree first, then the source tree (running from a build folder).
+    for (const char* p : {SHBAKE_OCIO_INSTALL_CONFIG, SHBAKE_OCIO_BUILD_CONFIG})
+        if (std::filesystem::exists(p)) return p;
+    return SHBAKE_OCIO_INSTALL_CONFIG;
+}
+
+namespace {
+OCIO::ConstConfigRcPtr loadConfig() {
+    static const OCIO::ConstConfigRcPtr config = [] {
+        const std::string path = ocioConfigPath();
+        try {
+            return OCIO::Config::CreateFromFile(path.c_str());
+        } catch (const OCIO::Exception& e) {
+            throw Error(path, std::string("cannot load OpenColorIO config: ") + e.what());
+        }
+    }();
+    return config;
+}
+}  // namespace
+
+struct ColourConverter::Impl {
+    OCIO::ConstCPUProcessorRcPtr cpu;
+    bool noOp = true;
+};
+
+ColourConverter::ColourConverter(const std::string& from, const std::string& to) : impl_(std::make_unique<Impl>()) {
+    const auto config = loadConfig();
+    for (const std::string& name : {from, to})
+        if (!config->getColorSpace(name.c_str()))
+            throw Error(ocioConfigPath(), "unknown colour space '" + name + "'");
+    try {
+        const auto processor = config->getProcessor(from.c_str(), to.c_str());
+        impl_->noOp = processor->isNoOp();
+        impl_->cpu = processor->getOptimizedCPUProcessor(OCIO::BIT_DEPTH_F32, OCIO::BIT_DEPTH_F32,
+                                                         OCIO::OPTIMIZATION_DEFAULT);
+    } catch (const OCIO::Exception& e) {
+        throw Error(ocioConfigPath(), std::string("cannot convert '") + from + "' to '" + to + "': " + e.what());
+    }
+}
+
+ColourConverter::~ColourConverter() = default;
+ColourConverter::ColourConverter(ColourConverter&&) noexcept = default;
+ColourConverter& ColourConverter::operator=(ColourConverter&&) noexcept = default;
+
+bool ColourConverter::isNoOp() const { return impl_->noOp; }
+
+void ColourConverter::apply(float* rgb, long long count) const {
+    if (impl_->noOp || count == 0) return;
+    OCIO::PackedImageDesc desc(rgb, long(count), 1, 3);
+    impl_->cpu->apply(desc);
+}
+
+std::string defaultColourSpace(const std::string& formatName) {
+    if (formatName == "openexr" || formatName == "hdr") return kWorkingSpace;
+    return "srgb_texture";
+}
+
+}  // namespace shbake

@@ -1,0 +1,647 @@
+// glTF input (SPEC §3-4): a loader that keeps tinygltf safe on hostile files,
+// and the summary behind `shbake info`.
+//
+// tinygltf 2.7 trusts its input in places: while it loads, it indexes
+// bufferViews, buffers and accessors named by the Draco extension without
+// range checks, copies image bytes out of bufferViews without checking them
+// against their buffer, dereferences a Draco attribute id that the stream
+// lacks, overflows a 4-value array on Draco attributes with more components,
+// and ignores a failed Draco decode. So loading runs in three steps:
+//  1. shbake reads the file, splits a .glb, parses the JSON, resolves every
+//     buffer itself (URI policy, missing files, sizes), checks the
+//     bufferViews, and decodes each Draco stream once to check it against the
+//     accessors it fills.
+//  2. tinygltf builds the Model, reading external buffers only from step 1's
+//     cache (tinygltf_impl.cpp compiles it without filesystem access).
+//  3. The Model is checked: accessors inside their bufferViews, index values
+//     below the vertex count, and Draco data that tinygltf left undecoded.
+#include "shbake/gltf.h"
+
+#include <algorithm>
+#include <bit>
+#include <cctype>
+#include <cerrno>
+#include <climits>
+#include <cstdio>
+#include <cstring>
+#include <deque>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <new>
+#include <optional>
+#include <span>
+#include <sstream>
+#include <string_view>
+
+#include <draco/compression/decode.h>
+// These three change the TinyGLTF class's default members, so every
+// translation unit including tiny_gltf.h must define them as
+// tinygltf_impl.cpp does (One Definition Rule).
+#define TINYGLTF_NO_STB_IMAGE
+#define TINYGLTF_NO_STB_IMAGE_WRITE
+#define TINYGLTF_NO_FS
+#include <tiny_gltf.h>
+
+#include "shbake/error.h"
+
+namespace shbake {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using Bytes = std::vector<unsigned char>;
+using ByteSpan = std::span<const unsigned char>;
+
+static_assert(std::endian::native == std::endian::little, "GLB headers and indices are read in place");
+
+constexpr const char* kDraco = "KHR_draco_mesh_compression";
+constexpr uint32_t kGlbJson = 0x4E4F534A;  // "JSON"
+constexpr uint32_t kGlbBin = 0x004E4942;   // "BIN\0"
+
+// The component types glTF 2.0 allows in accessors (tinygltf also accepts
+// INT and DOUBLE).
+struct ComponentType {
+    int code;
+    size_t size;
+    const char* name;
+};
+constexpr ComponentType kComponentTypes[] = {
+    {TINYGLTF_COMPONENT_TYPE_BYTE, 1, "BYTE"},          {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, 1, "UNSIGNED_BYTE"},
+    {TINYGLTF_COMPONENT_TYPE_SHORT, 2, "SHORT"},        {TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, 2, "UNSIGNED_SHORT"},
+    {TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, 4, "UNSIGNED_INT"}, {TINYGLTF_COMPONENT_TYPE_FLOAT, 4, "FLOAT"},
+};
+
+const ComponentType* componentType(int code) {
+    for (const ComponentType& t : kComponentTypes)
+        if (t.code == code) return &t;
+    return nullptr;
+}
+
+// Bytes per index of an index componentType; 0 for types indices cannot have.
+size_t indexSize(int code) {
+    switch (code) {
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return 1;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return 2;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: return 4;
+        default: return 0;
+    }
+}
+
+// The accessor componentType that holds a decoded Draco attribute unchanged
+// (tinygltf converts Draco values to the accessor's type, and sizes the
+// bufferView's stride by the Draco type, so the two must agree).
+int componentTypeOf(draco::DataType type) {
+    switch (type) {
+        case draco::DT_INT8: return TINYGLTF_COMPONENT_TYPE_BYTE;
+        case draco::DT_UINT8: return TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
+        case draco::DT_INT16: return TINYGLTF_COMPONENT_TYPE_SHORT;
+        case draco::DT_UINT16: return TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT;
+        case draco::DT_UINT32: return TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+        case draco::DT_FLOAT32: return TINYGLTF_COMPONENT_TYPE_FLOAT;
+        default: return 0;
+    }
+}
+
+const char* typeName(int type) {
+    switch (type) {
+        case TINYGLTF_TYPE_SCALAR: return "SCALAR";
+        case TINYGLTF_TYPE_VEC2: return "VEC2";
+        case TINYGLTF_TYPE_VEC3: return "VEC3";
+        case TINYGLTF_TYPE_VEC4: return "VEC4";
+        case TINYGLTF_TYPE_MAT2: return "MAT2";
+        case TINYGLTF_TYPE_MAT3: return "MAT3";
+        default: return "MAT4";  // tinygltf refuses any other type
+    }
+}
+
+const char* modeName(int mode) {
+    static const char* const names[] = {"points",    "lines",          "line_loop",   "line_strip",
+                                        "triangles", "triangle_strip", "triangle_fan"};
+    return names[mode];
+}
+
+uint64_t triangleCount(int mode, uint64_t elements) {
+    switch (mode) {
+        case TINYGLTF_MODE_TRIANGLES: return elements / 3;
+        case TINYGLTF_MODE_TRIANGLE_STRIP:
+        case TINYGLTF_MODE_TRIANGLE_FAN: return elements >= 3 ? elements - 2 : 0;
+        default: return 0;
+    }
+}
+
+std::string str(uint64_t v) { return std::to_string(v); }
+
+// Several lines of tinygltf error text as one line.
+std::string oneLine(const std::string& text) {
+    std::istringstream lines(text);
+    std::string line, out;
+    while (std::getline(lines, line))
+        if (line.find_first_not_of(" \t\r") != std::string::npos) out += (out.empty() ? "" : "; ") + line;
+    return out;
+}
+
+// Percent-decodes a URI exactly as tinygltf does, except that tinygltf also
+// turns '+' into ' ': the buffer cache is keyed with plusIsSpace so that it
+// matches tinygltf's lookups, while files are opened without it.
+std::string percentDecode(const std::string& s, bool plusIsSpace) {
+    auto hex = [](char c) -> int {
+        if (c >= '0' && c <= '9') return c - '0';
+        if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+        if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+        return 0;
+    };
+    std::string out;
+    for (size_t i = 0; i < s.size(); ++i) {
+        if (plusIsSpace && s[i] == '+') {
+            out += ' ';
+        } else if (s[i] == '%' && i + 2 < s.size()) {
+            out += static_cast<char>(hex(s[i + 1]) << 4 | hex(s[i + 2]));
+            i += 2;
+        } else {
+            out += s[i];
+        }
+    }
+    return out;
+}
+
+// Reads a whole file; returns the system's reason on failure.
+std::optional<std::string> readFile(const fs::path& path, Bytes& out) {
+    std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
+    if (!f) return std::strerror(errno);
+    std::error_code ec;
+    if (auto size = fs::file_size(path, ec); !ec) out.reserve(size);
+    unsigned char chunk[1 << 16];
+    while (size_t n = std::fread(chunk, 1, sizeof chunk, f.get())) out.insert(out.end(), chunk, chunk + n);
+    if (std::ferror(f.get())) return std::strerror(errno);
+    return std::nullopt;
+}
+
+// o[key] when o has it; null otherwise (also when o is not an object).
+const json& member(const json& o, const char* key) {
+    static const json null;
+    auto it = o.find(key);
+    return it == o.end() ? null : *it;
+}
+
+// The array o[key]; empty when absent or not an array (tinygltf skips those).
+const json& arrayOf(const json& o, const char* key) {
+    static const json empty = json::array();
+    const json& a = member(o, key);
+    return a.is_array() ? a : empty;
+}
+
+// FsCallbacks serving tinygltf the external buffers resolved in step 1.
+using Cache = std::map<std::string, Bytes>;
+bool cachedFileExists(const std::string& key, void* cache) { return static_cast<Cache*>(cache)->count(key) > 0; }
+std::string samePath(const std::string& key, void*) { return key; }
+bool readCachedFile(Bytes* out, std::string* err, const std::string& key, void* cache) {
+    auto* files = static_cast<Cache*>(cache);
+    auto it = files->find(key);
+    if (it == files->end()) {
+        *err = "not resolved by shbake";
+        return false;
+    }
+    *out = it->second;
+    return true;
+}
+
+// tinygltf hands over embedded images (data URIs, GLB bufferViews) here;
+// their encoded bytes are kept for OpenImageIO, as tinygltf's as_is flag says.
+bool keepImageBytes(tinygltf::Image* image, const int, std::string*, std::string*, int, int, const unsigned char* bytes,
+                    int size, void*) {
+    image->image.assign(bytes, bytes + size);
+    image->as_is = true;
+    return true;
+}
+
+class Loader {
+public:
+    Loader(const std::string& path, const GltfOptions& options)
+        : path_(path), options_(options), dir_(fs::path(path).parent_path()) {
+        if (auto why = readFile(path, file_)) fail("cannot read: " + *why);
+        if (file_.empty()) fail("empty file");
+        if (file_.size() > UINT32_MAX) fail("larger than 4 GiB");
+        glb = file_.size() >= 4 && std::memcmp(file_.data(), "glTF", 4) == 0;
+        std::string extension = fs::path(path).extension().string();
+        std::transform(extension.begin(), extension.end(), extension.begin(),
+                       [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+        if (glb)
+            splitGlb();
+        else if (extension == ".glb")
+            fail("not a binary glTF: the file does not start with \"glTF\"");
+        else
+            text_ = {reinterpret_cast<const char*>(file_.data()), file_.size()};
+        parseJson();
+        resolveBuffers();
+        checkImageUris();
+        checkBufferViews();
+        checkDracoStreams();
+        load();
+        checkModel();
+    }
+
+    tinygltf::Model model;
+    bool glb = false;
+
+private:
+    [[noreturn]] void fail(const std::string& cause) const { throw Error(path_, cause); }
+
+    uint32_t u32(size_t at) const {
+        uint32_t v;
+        std::memcpy(&v, file_.data() + at, 4);
+        return v;
+    }
+
+    // Checks the GLB container strictly (tinygltf's own check lets a BIN
+    // chunk end up to 8 bytes past the file) and finds the JSON and BIN chunks.
+    void splitGlb() {
+        const size_t size = file_.size();
+        if (size < 12) fail("truncated GLB: " + str(size) + " bytes, shorter than the 12-byte header");
+        if (u32(4) != 2) fail("unsupported GLB version " + str(u32(4)));
+        if (u32(8) > size) fail("truncated GLB: the header says " + str(u32(8)) + " bytes, the file has " + str(size));
+        if (u32(8) < size) fail("GLB header says " + str(u32(8)) + " bytes but the file has " + str(size));
+        size_t at = 12;
+        auto chunk = [&](const char* name, uint32_t type) {
+            if (size - at < 8) fail(std::string("truncated GLB: no room for the ") + name + " chunk header");
+            const size_t length = u32(at);
+            if (u32(at + 4) != type) fail(std::string("GLB chunk at byte ") + str(at) + " is not the " + name + " chunk");
+            if (length > size - at - 8)
+                fail(std::string("truncated GLB: the ") + name + " chunk's " + str(length) + " bytes run past the end");
+            ByteSpan data(file_.data() + at + 8, length);
+            at += 8 + length;
+            return data;
+        };
+        ByteSpan text = chunk("JSON", kGlbJson);
+        text_ = {reinterpret_cast<const char*>(text.data()), text.size()};
+        if (at < size) bin_ = chunk("BIN", kGlbBin);
+    }
+
+    void parseJson() {
+        try {
+            doc_ = json::parse(text_);
+        } catch (const json::parse_error& e) {
+            // Drop nlohmann's "[json.exception.parse_error.101] " prefix.
+            std::string what = e.what();
+            fail("invalid JSON: " + what.substr(what.find("] ") == std::string::npos ? 0 : what.find("] ") + 2));
+        }
+        if (!doc_.is_object()) fail("invalid glTF: the JSON is not an object");
+    }
+
+    // o[key] as a non-negative integer; `fallback` when absent, required when
+    // there is none.
+    uint64_t number(const json& o, const char* key, const std::string& where,
+                    std::optional<uint64_t> fallback = std::nullopt) const {
+        const json& v = member(o, key);
+        if (v.is_null() && fallback) return *fallback;
+        if (v.is_null()) fail(where + "." + key + " is missing");
+        if (!v.is_number_unsigned()) fail(where + "." + key + " is not a non-negative integer");
+        return v.get<uint64_t>();
+    }
+
+    // o[key] as an index into an array of `size`; -1 when absent.
+    int64_t index(const json& o, const char* key, size_t size, const std::string& where) const {
+        const json& v = member(o, key);
+        if (v.is_null()) return -1;
+        if (!v.is_number_unsigned() || v.get<uint64_t>() >= size)
+            fail(where + "." + key + " is not a valid index (" + str(size) + " entries)");
+        return static_cast<int64_t>(v.get<uint64_t>());
+    }
+
+    // The file an external URI names. URIs that leave the input's folder
+    // (absolute paths, "../" escapes, file://) are refused unless allowed;
+    // other schemes are never fetched.
+    fs::path resolve(const std::string& uri, const std::string& where) const {
+        if (uri.empty()) fail(where + ".uri is empty");
+        const size_t colon = uri.find(':');
+        const bool scheme = colon != std::string::npos && colon > 0 && std::isalpha(static_cast<unsigned char>(uri[0])) &&
+                            std::all_of(uri.begin(), uri.begin() + colon, [](char c) {
+                                return std::isalnum(static_cast<unsigned char>(c)) || c == '+' || c == '-' || c == '.';
+                            });
+        if (scheme && !uri.starts_with("file:///")) fail(where + ": unsupported URI \"" + uri + "\"");
+        const fs::path p = fs::path(percentDecode(scheme ? uri.substr(7) : uri, false)).lexically_normal();
+        const bool outside = scheme || p.is_absolute() || (!p.empty() && *p.begin() == "..");
+        if (outside && !options_.allowExternalUris)
+            fail(where + ": URI \"" + uri + "\" leaves the input's folder (external URIs are not allowed)");
+        return p.is_absolute() ? p : dir_ / p;
+    }
+
+    void resolveBuffers() {
+        const json& buffers = arrayOf(doc_, "buffers");
+        for (size_t i = 0; i < buffers.size(); ++i) {
+            const json& b = buffers[i];
+            const std::string where = "buffers[" + str(i) + "]";
+            if (!b.is_object()) fail(where + " is not an object");
+            const uint64_t length = number(b, "byteLength", where);
+            if (length == 0) fail(where + ".byteLength is 0");
+            const json& uri = member(b, "uri");
+            if (uri.is_null()) {
+                if (!glb || i != 0) fail(where + " has no uri");
+                if (bin_.size() < length)
+                    fail(where + ".byteLength (" + str(length) + ") is larger than the GLB's BIN chunk (" +
+                         str(bin_.size()) + " bytes)");
+                buffers_.push_back(bin_.first(length));
+                continue;
+            }
+            if (!uri.is_string()) fail(where + ".uri is not a string");
+            const std::string& s = uri.get_ref<const std::string&>();
+            if (s.starts_with("data:")) {
+                Bytes& data = dataUris_.emplace_back();
+                std::string mime;
+                if (!tinygltf::IsDataURI(s) || !tinygltf::DecodeDataURI(&data, mime, s, length, true))
+                    fail(where + ": the data URI is not base64 data of byteLength (" + str(length) + ") bytes");
+                buffers_.emplace_back(data);
+                continue;
+            }
+            const fs::path file = resolve(s, where);
+            auto [cached, added] = external_.try_emplace(percentDecode(s, true));
+            if (added) {
+                if (!fs::exists(file)) fail("missing buffer file " + file.string() + " (" + where + ")");
+                if (auto why = readFile(file, cached->second))
+                    fail("cannot read buffer file " + file.string() + ": " + *why);
+            }
+            if (cached->second.size() != length)
+                fail(where + ": " + file.string() + " has " + str(cached->second.size()) + " bytes, byteLength says " +
+                     str(length));
+            buffers_.emplace_back(cached->second);
+        }
+    }
+
+    // Images are not read here (OpenImageIO decodes them later), but their
+    // URIs obey the same policy.
+    void checkImageUris() const {
+        const json& images = arrayOf(doc_, "images");
+        for (size_t i = 0; i < images.size(); ++i) {
+            const json& uri = member(images[i], "uri");
+            if (uri.is_string() && !uri.get_ref<const std::string&>().starts_with("data:"))
+                resolve(uri.get<std::string>(), "images[" + str(i) + "]");
+        }
+    }
+
+    void checkBufferViews() {
+        const json& views = arrayOf(doc_, "bufferViews");
+        for (size_t i = 0; i < views.size(); ++i) {
+            const json& v = views[i];
+            const std::string where = "bufferViews[" + str(i) + "]";
+            if (!v.is_object()) fail(where + " is not an object");
+            const int64_t buffer = index(v, "buffer", buffers_.size(), where);
+            if (buffer < 0) fail(where + ".buffer is missing");
+            const uint64_t offset = number(v, "byteOffset", where, 0);
+            const uint64_t length = number(v, "byteLength", where);
+            if (length == 0) fail(where + ".byteLength is 0");
+            const ByteSpan data = buffers_[buffer];
+            if (offset > data.size() || length > data.size() - offset)
+                fail(where + " (byteOffset " + str(offset) + ", byteLength " + str(length) + ") runs past buffer " +
+                     str(buffer) + " (" + str(data.size()) + " bytes)");
+            views_.push_back(data.subspan(offset, length));
+        }
+    }
+
+    // Decodes each Draco stream and checks it against what tinygltf's decoder
+    // assumes, so that the decode it runs next cannot go out of bounds.
+    void checkDracoStreams() const {
+        const json& accessors = arrayOf(doc_, "accessors");
+        const json& meshes = arrayOf(doc_, "meshes");
+        for (size_t m = 0; m < meshes.size(); ++m) {
+            const json& primitives = arrayOf(meshes[m], "primitives");
+            for (size_t p = 0; p < primitives.size(); ++p) {
+                const json& prim = primitives[p];
+                const json& ext = member(member(prim, "extensions"), kDraco);
+                if (!ext.is_object()) continue;  // tinygltf ignores non-object extensions too
+                const std::string where = "meshes[" + str(m) + "].primitives[" + str(p) + "]";
+                const std::string extWhere = where + ".extensions." + kDraco;
+                const int64_t view = index(ext, "bufferView", views_.size(), extWhere);
+                if (view < 0) fail(extWhere + ".bufferView is missing");
+                const json& dracoAttributes = member(ext, "attributes");
+                if (!dracoAttributes.is_object()) fail(extWhere + ".attributes is missing");
+
+                draco::DecoderBuffer stream;
+                stream.Init(reinterpret_cast<const char*>(views_[view].data()), views_[view].size());
+                draco::Decoder decoder;
+                auto decoded = decoder.DecodeMeshFromBuffer(&stream);
+                if (!decoded.ok()) fail(where + ": corrupt Draco data (" + decoded.status().error_msg_string() + ")");
+                const draco::Mesh& mesh = *decoded.value();
+
+                const int64_t indices = index(prim, "indices", accessors.size(), where);
+                if (indices >= 0) {
+                    const std::string aw = "accessors[" + str(indices) + "]";
+                    const size_t size = indexSize(static_cast<int>(number(accessors[indices], "componentType", aw)));
+                    if (size == 0) fail(aw + " (indices of " + where + ") does not have an unsigned integer componentType");
+                    if (size < 4 && mesh.num_points() > (1u << (8 * size)))
+                        fail(where + ": the Draco mesh's " + str(mesh.num_points()) + " vertices do not fit " + aw +
+                             "'s index type");
+                    if (mesh.num_faces() == 0) fail(where + ": the Draco mesh has no triangles");
+                }
+                const json& attributes = member(prim, "attributes");
+                for (const auto& [name, id] : dracoAttributes.items()) {
+                    if (!id.is_number_unsigned() || id.get<uint64_t>() > INT_MAX)
+                        fail(extWhere + ".attributes." + name + " is not a Draco attribute id");
+                    const int64_t k = index(attributes, name.c_str(), accessors.size(), where + ".attributes");
+                    if (k < 0) fail(where + ": Draco attribute " + name + " is not among the primitive's attributes");
+                    const draco::PointAttribute* a = mesh.GetAttributeByUniqueId(id.get<uint32_t>());
+                    if (!a) fail(where + ": the Draco data has no attribute with id " + id.dump() + " (" + name + ")");
+                    const std::string aw = "accessors[" + str(k) + "]";
+                    const json& type = member(accessors[k], "type");
+                    const int components = !type.is_string()        ? 0
+                                           : type == "SCALAR"       ? 1
+                                           : type == "VEC2"         ? 2
+                                           : type == "VEC3"         ? 3
+                                           : type == "VEC4"         ? 4
+                                                                    : 0;
+                    if (components == 0) fail(aw + ".type must be SCALAR, VEC2, VEC3 or VEC4 for a Draco attribute");
+                    if (a->num_components() != components ||
+                        static_cast<uint64_t>(componentTypeOf(a->data_type())) != number(accessors[k], "componentType", aw))
+                        fail(where + ": Draco attribute " + name + " does not match " + aw + "'s type and componentType");
+                }
+            }
+        }
+    }
+
+    void load() {
+        tinygltf::TinyGLTF gltf;
+        gltf.SetFsCallbacks({&cachedFileExists, &samePath, &readCachedFile, nullptr, &external_});
+        gltf.SetImageLoader(&keepImageBytes, nullptr);
+        std::string err, warn;
+        const bool ok =
+            glb ? gltf.LoadBinaryFromMemory(&model, &err, &warn, file_.data(), static_cast<unsigned>(file_.size()), "")
+                : gltf.LoadASCIIFromString(&model, &err, &warn, text_.data(), static_cast<unsigned>(text_.size()), "");
+        if (!ok) fail(err.empty() ? "tinygltf could not load the file" : oneLine(err));
+    }
+
+    // Checks that `count` elements of `element` bytes from `offset` lie inside
+    // bufferView `view` (which step 1 checked against its buffer).
+    void checkStorage(const std::string& where, int view, uint64_t offset, uint64_t count, uint64_t element,
+                      bool strided) const {
+        if (view < 0 || static_cast<size_t>(view) >= model.bufferViews.size())
+            fail(where + " refers to a missing bufferView");
+        const tinygltf::BufferView& v = model.bufferViews[view];
+        const uint64_t stride = strided && v.byteStride ? v.byteStride : element;
+        if (stride < element)
+            fail(where + ": bufferView " + str(view) + "'s byteStride (" + str(stride) + ") is smaller than an element (" +
+                 str(element) + " bytes)");
+        // count <= byteLength keeps the products below from overflowing.
+        if (count > 0 &&
+            (count > v.byteLength || offset > v.byteLength || (count - 1) * stride + element > v.byteLength - offset))
+            fail(where + " (" + str(count) + " elements from byte " + str(offset) + ") runs past bufferView " + str(view) +
+                 " (" + str(v.byteLength) + " bytes)");
+    }
+
+    void checkAccessors() const {
+        for (size_t k = 0; k < model.accessors.size(); ++k) {
+            const tinygltf::Accessor& a = model.accessors[k];
+            const std::string where = "accessors[" + str(k) + "]";
+            const ComponentType* type = componentType(a.componentType);
+            if (!type) fail(where + ".componentType " + str(a.componentType) + " is not a glTF 2.0 component type");
+            const uint64_t element = type->size * tinygltf::GetNumComponentsInType(a.type);
+            if (a.bufferView != -1) checkStorage(where, a.bufferView, a.byteOffset, a.count, element, true);
+            if (!a.sparse.isSparse) continue;
+            const auto& s = a.sparse;
+            if (s.count < 0 || s.indices.byteOffset < 0 || s.values.byteOffset < 0)
+                fail(where + ".sparse has a negative count or byteOffset");
+            const size_t size = indexSize(s.indices.componentType);
+            if (size == 0) fail(where + ".sparse.indices does not have an unsigned integer componentType");
+            checkStorage(where + ".sparse.indices", s.indices.bufferView, s.indices.byteOffset, s.count, size, false);
+            checkStorage(where + ".sparse.values", s.values.bufferView, s.values.byteOffset, s.count, element, false);
+        }
+    }
+
+    // tinygltf ignores a failed Draco decode (and decodes a bufferView shared
+    // by two primitives only once), leaving the accessors without data.
+    // Decoded accessors point at bufferViews appended after the file's own.
+    void checkDracoDecoded(const tinygltf::Primitive& prim, const std::string& where) const {
+        std::vector<int> filled;
+        if (prim.indices >= 0) filled.push_back(prim.indices);
+        for (const std::string& name : prim.extensions.at(kDraco).Get("attributes").Keys())
+            if (auto it = prim.attributes.find(name); it != prim.attributes.end()) filled.push_back(it->second);
+        for (int k : filled)
+            if (model.accessors[k].bufferView < static_cast<int>(views_.size()))
+                fail(where + ": Draco data was not decoded into accessors[" + str(k) + "]");
+    }
+
+    void checkIndices(int k, uint64_t vertices, const std::string& where) const {
+        const tinygltf::Accessor& a = model.accessors[k];
+        const std::string aw = "accessors[" + str(k) + "] (indices of " + where + ")";
+        const size_t size = indexSize(a.componentType);
+        if (a.type != TINYGLTF_TYPE_SCALAR || size == 0) fail(aw + " is not SCALAR with an unsigned integer componentType");
+        if (a.bufferView < 0) fail(aw + " has no bufferView");
+        const tinygltf::BufferView& v = model.bufferViews[a.bufferView];
+        const unsigned char* data = model.buffers[v.buffer].data.data() + v.byteOffset + a.byteOffset;
+        const size_t stride = v.byteStride ? v.byteStride : size;
+        for (size_t i = 0; i < a.count; ++i) {
+            uint32_t value = 0;
+            std::memcpy(&value, data + i * stride, size);
+            if (value >= vertices)
+                fail(where + ": index " + str(value) + " (element " + str(i) + " of accessors[" + str(k) +
+                     "]) is out of range for " + str(vertices) + " vertices");
+        }
+    }
+
+    void checkModel() const {
+        checkAccessors();
+        for (size_t m = 0; m < model.meshes.size(); ++m) {
+            for (size_t p = 0; p < model.meshes[m].primitives.size(); ++p) {
+                const tinygltf::Primitive& prim = model.meshes[m].primitives[p];
+                const std::string where = "meshes[" + str(m) + "].primitives[" + str(p) + "]";
+                if (prim.mode < TINYGLTF_MODE_POINTS || prim.mode > TINYGLTF_MODE_TRIANGLE_FAN)
+                    fail(where + ".mode " + str(prim.mode) + " is not a glTF primitive mode");
+                if (prim.material < -1 || prim.material >= static_cast<int>(model.materials.size()))
+                    fail(where + ".material is not a valid index");
+                if (prim.indices < -1 || prim.indices >= static_cast<int>(model.accessors.size()))
+                    fail(where + ".indices is not a valid index");
+                std::optional<uint64_t> vertices;
+                for (const auto& [name, k] : prim.attributes) {
+                    if (k < 0 || static_cast<size_t>(k) >= model.accessors.size())
+                        fail(where + ".attributes." + name + " is not a valid accessor index");
+                    const uint64_t n = model.accessors[k].count;
+                    if (vertices && n != *vertices)
+                        fail(where + ": attribute " + name + " has " + str(n) + " elements, the others " + str(*vertices));
+                    vertices = n;
+                }
+                if (prim.extensions.count(kDraco)) checkDracoDecoded(prim, where);
+                if (prim.indices >= 0) checkIndices(prim.indices, vertices.value_or(0), where);
+            }
+        }
+    }
+
+    std::string path_;
+    GltfOptions options_;
+    fs::path dir_;
+    Bytes file_;
+    std::string_view text_;
+    ByteSpan bin_;
+    json doc_;
+    std::vector<ByteSpan> buffers_;  // each buffer's bytes, in file order
+    std::vector<ByteSpan> views_;    // each of the file's bufferViews
+    std::deque<Bytes> dataUris_;     // decoded data-URI buffers (stable addresses)
+    Cache external_;                 // external buffers, keyed as tinygltf looks them up
+};
+
+struct Loaded {
+    tinygltf::Model model;
+    bool glb;
+};
+
+// Loads and checks a glTF file; every failure is an Error naming `path`.
+Loaded load(const std::string& path, const GltfOptions& options) {
+    try {
+        Loader loader(path, options);
+        return {std::move(loader.model), loader.glb};
+    } catch (const Error&) {
+        throw;
+    } catch (const std::bad_alloc&) {
+        throw Error(path, "out of memory");
+    } catch (const std::exception& e) {
+        throw Error(path, oneLine(e.what()));
+    }
+}
+
+std::string attributeType(const tinygltf::Accessor& a) {
+    return std::string(typeName(a.type)) + " " + componentType(a.componentType)->name + (a.normalized ? " normalized" : "");
+}
+
+}  // namespace
+
+json gltfSummary(const std::string& path, const GltfOptions& options) {
+    const Loaded loaded = load(path, options);
+    const tinygltf::Model& model = loaded.model;
+    json meshes = json::array();
+    uint64_t totalVertices = 0, totalTriangles = 0, totalPrimitives = 0;
+    for (const tinygltf::Mesh& mesh : model.meshes) {
+        json primitives = json::array();
+        for (const tinygltf::Primitive& prim : mesh.primitives) {
+            json attributes = json::object();
+            for (const auto& [name, k] : prim.attributes) attributes[name] = attributeType(model.accessors[k]);
+            const uint64_t vertices = prim.attributes.empty() ? 0 : model.accessors[prim.attributes.begin()->second].count;
+            const bool indexed = prim.indices >= 0;
+            const uint64_t triangles = triangleCount(prim.mode, indexed ? model.accessors[prim.indices].count : vertices);
+            primitives.push_back({{"mode", modeName(prim.mode)},
+                                  {"vertices", vertices},
+                                  {"triangles", triangles},
+                                  {"indexed", indexed},
+                                  {"attributes", attributes},
+                                  {"material", prim.material >= 0 ? json(prim.material) : json()},
+                                  {"draco", prim.extensions.count(kDraco) > 0}});
+            totalVertices += vertices;
+            totalTriangles += triangles;
+            ++totalPrimitives;
+        }
+        meshes.push_back({{"name", mesh.name}, {"primitives", primitives}});
+    }
+    return {{"path", path},
+            {"format", loaded.glb ? "glb" : "gltf"},
+            {"generator", model.asset.generator},
+            {"version", model.asset.version},
+            {"extensionsUsed", model.extensionsUsed},
+            {"extensionsRequired", model.extensionsRequired},
+            {"scenes", model.scenes.size()},
+            {"defaultScene", model.defaultScene >= 0 ? json(model.defaultScene) : json()},
+            {"nodes", model.nodes.size()},
+            {"meshes", meshes},
+            {"materials", model.materials.size()},
+            {"textures", model.textures.size()},
+            {"images", model.images.size()},
+            {"animations", model.animations.size()},
+            {"totals", {{"vertices", totalVertices}, {"triangles", totalTriangles}, {"primitives", totalPrimitives}}}};
+}
+
+}  // namespace shbake

@@ -1,0 +1,71 @@
+#include "shbake/output.h"
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <random>
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include "shbake/error.h"
+
+namespace fs = std::filesystem;
+
+namespace shbake {
+
+void refuseOverwritingInputs(const std::string& output, const std::vector<std::string>& inputs) {
+    if (output == "-") return;
+    for (const std::string& in : inputs) {
+        std::error_code ec;
+        if (fs::equivalent(output, in, ec) && !ec) throw Error(output, "refusing to write an output over its input " + in);
+    }
+}
+
+namespace {
+std::string tempPathBeside(const std::string& path) {
+    const fs::path p(path);
+    std::random_device rd;
+    const std::string name = "." + p.filename().string() + ".shbake-" + std::to_string(::getpid()) + "-" +
+                             std::to_string(rd() & 0xffffff) + ".tmp";
+    return (p.parent_path() / name).string();
+}
+}  // namespace
+
+AtomicOutput::AtomicOutput(const std::string& path) : path_(path), temp_(tempPathBeside(path)) {
+    const fs::path parent = fs::path(path).parent_path();
+    std::error_code ec;
+    if (!parent.empty() && !fs::is_directory(parent, ec)) throw Error(path, "folder " + parent.string() + " does not exist");
+    if (fs::is_directory(path, ec)) throw Error(path, "is a folder");
+}
+
+AtomicOutput::~AtomicOutput() {
+    if (!committed_) std::remove(temp_.c_str());
+}
+
+void AtomicOutput::commit() {
+    // Make the bytes durable before the name points at them.
+    if (int fd = ::open(temp_.c_str(), O_RDONLY); fd >= 0) {
+        ::fsync(fd);
+        ::close(fd);
+    }
+    if (std::rename(temp_.c_str(), path_.c_str()) != 0) throw Error(path_, std::string("cannot write: ") + std::strerror(errno));
+    committed_ = true;
+}
+
+void writeOutput(const std::string& path, const std::string& data) {
+    if (path == "-") {
+        if (std::fwrite(data.data(), 1, data.size(), stdout) != data.size() || std::fflush(stdout) != 0)
+            throw Error("<stdout>", std::string("cannot write: ") + std::strerror(errno));
+        return;
+    }
+    AtomicOutput out(path);
+    std::FILE* f = std::fopen(out.tempPath().c_str(), "wb");
+    if (!f) throw Error(path, std::string("cannot write: ") + std::strerror(errno));
+    const bool ok = std::fwrite(data.data(), 1, data.size(), f) == data.size();
+    if (std::fclose(f) != 0 || !ok) throw Error(path, std::string("cannot write: ") + std::strerror(errno));
+    out.commit();
+}
+
+}  // namespace shbake

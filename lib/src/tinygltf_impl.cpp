@@ -1,0 +1,21 @@
+// The one translation unit that compiles tinygltf's implementation.
+//
+// - KHR_draco_mesh_compression is decoded at load time against Debian's
+//   libdraco (tiny_gltf.h includes "draco/compression/decode.h", found under
+//   /usr/include).
+// - JSON goes through nlohmann::json, tinygltf's default.
+// - No stb: images are kept as URIs or undecoded bytes and decoded later with
+//   OpenImageIO, so tinygltf never decodes or writes pixels itself.
+// - No default filesystem callbacks: tinygltf reads files only through the
+//   callbacks gltf.cpp installs, which enforce the URI policy (SPEC §4).
+#define TINYGLTF_IMPLEMENTATION
+#define TINYGLTF_ENABLE_DRACO
+#define TINYGLTF_NO_STB_IMAGE
+#define TINYGLTF_NO_STB_IMAGE_WRITE
+#define TINYGLTF_NO_EXTERNAL_IMAGE
+#define TINYGLTF_NO_FS
+// tinygltf 2.7's writers use std::ofstream but include <fstream> only without
+// TINYGLTF_NO_FS.
+#include <fstream>
+
+#include <tiny_gltf.h>

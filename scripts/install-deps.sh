@@ -1,0 +1,20 @@
+#!/bin/sh
+# Installs the Debian 12 packages shbake builds, tests and runs with.
+# Run as root; installs only what is missing.
+set -eu
+packages="cmake ninja-build g++ pkg-config make
+  libopenimageio-dev openimageio-tools libopenexr-dev libopencolorio-dev
+  libtinygltf-dev libdraco-dev libstb-dev libembree-dev libtbb-dev
+  libcli11-dev nlohmann-json3-dev libgtest-dev
+  libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri
+  mandoc clang libclang-rt-14-dev"
+missing=""
+for p in $packages; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
+done
+if [ -n "$missing" ]; then
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -q
+  # shellcheck disable=SC2086
+  apt-get install -y -q --no-install-recommends $missing
+fi

@@ -1,0 +1,137 @@
+#include "shbake/sh.h"
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include <gtest/gtest.h>
+
+using namespace shbake;
+
+namespace {
+
+// Gauss–Legendre nodes/weights on [a, b] by Newton iteration (test-local,
+// independent of the library's rotation code).
+void gaussLegendre(int n, double a, double b, std::vector<double>& x, std::vector<double>& w) {
+    x.resize(n), w.resize(n);
+    for (int i = 0; i < n; ++i) {
+        double t = std::cos(std::numbers::pi * (i + 0.75) / (n + 0.5)), dp = 0;
+        for (int it = 0; it < 200; ++it) {
+            double p0 = 1, p1 = t;
+            for (int k = 2; k <= n; ++k) std::tie(p0, p1) = std::pair(p1, ((2 * k - 1) * t * p1 - (k - 1) * p0) / k);
+            dp = n * (t * p1 - p0) / (t * t - 1);
+            const double step = p1 / dp;
+            t -= step;
+            if (std::abs(step) < 1e-16) break;
+        }
+        x[i] = 0.5 * (b - a) * t + 0.5 * (b + a);
+        w[i] = (b - a) / ((1 - t * t) * dp * dp);
+    }
+}
+
+// max |∫ Y_i Y_j − δ_ij| with a rule exact for degree 2·lmax.
+double orthonormalityError(int lmax) {
+    std::vector<double> zs, wz;
+    gaussLegendre(lmax + 1, -1, 1, zs, wz);
+    const int nphi = 2 * lmax + 2, n = shCount(lmax);
+    std::vector<double> gram(std::size_t(n) * n, 0.0), y(n);
+    for (std::size_t i = 0; i < zs.size(); ++i)
+        for (int j = 0; j < nphi; ++j) {
+            const double phi = 2 * std::numbers::pi * j / nphi, s = std::sqrt(1 - zs[i] * zs[i]);
+            evalSH(lmax, s * std::cos(phi), s * std::sin(phi), zs[i], y);
+            const double w = wz[i] * 2 * std::numbers::pi / nphi;
+            for (int a = 0; a < n; ++a)
+                for (int b = 0; b < n; ++b) gram[a * n + b] += w * y[a] * y[b];
+        }
+    double worst = 0;
+    for (int a = 0; a < n; ++a)
+        for (int b = 0; b < n; ++b) worst = std::max(worst, std::abs(gram[a * n + b] - (a == b ? 1.0 : 0.0)));
+    return worst;
+}
+
+}  // namespace
+
+TEST(SH, OrthonormalLmax10) {
+    // Exact quadrature: only round-off remains (~1e-15 per term, 10² terms).
+    EXPECT_LT(orthonormalityError(10), 1e-12);
+}
+
+TEST(SH, OrthonormalLmax30) {
+    // Round-off grows with the number of terms and with |Y| ~ √((2l+1)/4π).
+    EXPECT_LT(orthonormalityError(30), 1e-10);
+}
+
+TEST(SH, ExplicitLowBands) {
+    // SPEC §2 / REFERENCE-VALUES constants, exact to double rounding.
+    const double k0 = 0.282094791773878, k1 = 0.488602511902920, k2 = 1.092548430592079;
+    std::mt19937_64 rng(1);
+    std::normal_distribution<double> g;
+    for (int t = 0; t < 200; ++t) {
+        double x = g(rng), y = g(rng), z = g(rng);
+        const double len = std::sqrt(x * x + y * y + z * z);
+        x /= len, y /= len, z /= len;
+        const auto v = evalSH(2, x, y, z);
+        const double expected[9] = {k0,          k1 * y,     k1 * z,
+                                    k1 * x,      k2 * x * y, k2 * y * z,
+                                    0.946174695757560 * z * z - 0.315391565252520,
+                                    k2 * x * z,  0.5 * k2 * (x * x - y * y)};
+        // 1e-15 absolute (values ≤ 1.1): the constants above carry 15 digits.
+        for (int i = 0; i < 9; ++i) EXPECT_NEAR(v[i], expected[i], 1e-15) << "i " << i << " d " << x << "," << y << "," << z;
+    }
+}
+
+TEST(SH, PolesAndNonUnitInput) {
+    for (double sz : {1.0, -1.0}) {
+        const auto v = evalSH(30, 0, 0, sz);
+        for (int l = 0; l <= 30; ++l)
+            for (int m = -l; m <= l; ++m) {
+                const double y = v[shIndex(l, m)];
+                ASSERT_TRUE(std::isfinite(y));
+                if (m != 0) EXPECT_EQ(y, 0.0) << l << " " << m;  // sin θ = 0 exactly at the poles
+                else  // Y_l0(±z) = ±^l √((2l+1)/4π)
+                    EXPECT_NEAR(y, std::pow(sz, l) * std::sqrt((2 * l + 1) / (4 * std::numbers::pi)), 1e-13);
+            }
+    }
+    // Scaling the direction changes nothing beyond rounding of the normalisation.
+    const auto unit = evalSH(8, 0.6, 0.0, 0.8), scaled = evalSH(8, 6e3, 0.0, 8e3), tiny = evalSH(8, 6e-200, 0, 8e-200);
+    for (std::size_t i = 0; i < unit.size(); ++i) {
+        EXPECT_NEAR(scaled[i], unit[i], 1e-14);
+        EXPECT_NEAR(tiny[i], unit[i], 1e-14);
+    }
+    // Zero and non-finite vectors: the directional average (Y00, then zeros).
+    for (const auto& v : {evalSH(4, 0, 0, 0), evalSH(4, NAN, 0, 1)}) {
+        EXPECT_DOUBLE_EQ(v[0], 0.5 / std::sqrt(std::numbers::pi));
+        for (std::size_t i = 1; i < v.size(); ++i) EXPECT_EQ(v[i], 0.0);
+    }
+}
+
+TEST(SH, CosineLobeClosedForms) {
+    const double pi = std::numbers::pi;
+    const double expected[7] = {pi, 2 * pi / 3, pi / 4, 0, -pi / 24, 0, pi / 64};
+    for (int l = 0; l < 7; ++l) EXPECT_NEAR(cosineLobe(l), expected[l], 1e-15) << l;
+    for (int l = 3; l <= 63; l += 2) EXPECT_EQ(cosineLobe(l), 0.0);
+}
+
+TEST(SH, CosineLobeMatchesQuadratureUpToLmax60) {
+    // Â_l = √(4π/(2l+1)) · ∫ max(z, 0) Y_l0 dω = √(4π/(2l+1)) 2π ∫_0^1 z Y_l0(z) dz,
+    // integrated exactly by Gauss–Legendre on [0, 1] (degree l+1 polynomial).
+    std::vector<double> zs, wz;
+    gaussLegendre(40, 0, 1, zs, wz);
+    for (int l = 0; l <= 60; ++l) {
+        double integral = 0;
+        for (std::size_t i = 0; i < zs.size(); ++i) integral += wz[i] * zs[i] * evalSH(l, 0, std::sqrt(1 - zs[i] * zs[i]), zs[i])[shIndex(l, 0)];
+        const double fromQuadrature = std::sqrt(4 * std::numbers::pi / (2 * l + 1)) * 2 * std::numbers::pi * integral;
+        // Â_l decays like l^{-5/2}; round-off of the 40-node sum is ~1e-15 absolute.
+        EXPECT_NEAR(cosineLobe(l), fromQuadrature, 1e-13) << "l " << l;
+    }
+}
+
+TEST(SH, ClampedCosineProjectionReferenceValues) {
+    // REFERENCE-VALUES.md: max(z, 0) projected: √π/2, √(π/3), √(5π)/8; l=4 −0.110778, l=6 0.049927.
+    auto zonal = [](int l) { return cosineLobe(l) * std::sqrt((2 * l + 1) / (4 * std::numbers::pi)); };
+    EXPECT_NEAR(zonal(0), 0.886227, 5e-7);  // reference printed to 6 decimals
+    EXPECT_NEAR(zonal(1), 1.023327, 5e-7);
+    EXPECT_NEAR(zonal(2), 0.495416, 5e-7);
+    EXPECT_NEAR(zonal(4), -0.110778, 5e-7);
+    EXPECT_NEAR(zonal(6), 0.049927, 5e-7);
+}

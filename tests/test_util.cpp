@@ -1,0 +1,37 @@
+#include "test_util.h"
+
+#include <filesystem>
+#include <stdexcept>
+#include <vector>
+
+#include <OpenImageIO/imageio.h>
+
+#include "shbake/probe.h"
+
+namespace shbake::test {
+
+std::string tempDir(const std::string& name) {
+    const std::filesystem::path dir = std::filesystem::path(SHBAKE_TEST_TMP) / name;
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+    return dir.string();
+}
+
+std::string writeLatLongExr(const std::string& path, int width, int height, const RadianceFn& radiance) {
+    std::vector<float> px(std::size_t(width) * height * 3);
+    for (int r = 0; r < height; ++r)
+        for (int c = 0; c < width; ++c) {
+            const auto d = latlongDirection((c + 0.5) / width, (r + 0.5) / height);
+            radiance(d[0], d[1], d[2], &px[(std::size_t(r) * width + c) * 3]);
+        }
+    auto out = OIIO::ImageOutput::create(path);
+    OIIO::ImageSpec spec(width, height, 3, OIIO::TypeFloat);
+    spec.attribute("compression", "zip");
+    if (!out || !out->open(path, spec) || !out->write_image(OIIO::TypeFloat, px.data()) || !out->close())
+        throw std::runtime_error("cannot write test probe " + path);
+    return path;
+}
+
+std::string samplePath(const std::string& name) { return std::string(SHBAKE_SAMPLES) + "/" + name; }
+
+}  // namespace shbake::test

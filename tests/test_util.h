@@ -1,0 +1,18 @@
+// Helpers shared by the tests: temporary folders and synthetic probes.
+#pragma once
+#include <functional>
+#include <string>
+
+namespace shbake::test {
+
+// A fresh, empty folder under the build tree for one test.
+std::string tempDir(const std::string& name);
+
+// Writes a W×H lat-long float EXR whose pixel (c, r) is radiance(d) at the
+// pixel-centre direction d (SPEC §2 convention). Returns `path`.
+using RadianceFn = std::function<void(double x, double y, double z, float rgb[3])>;
+std::string writeLatLongExr(const std::string& path, int width, int height, const RadianceFn& radiance);
+
+std::string samplePath(const std::string& name);
+
+}  // namespace shbake::test

@@ -1,0 +1,63 @@
+// What every command of the CLI shares: the exit codes, the global settings,
+// the probe options, and the registration of each command (one file each).
+#pragma once
+#include <functional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "shbake/coefficients.h"
+#include "shbake/probe.h"
+#include "shbake/projection.h"
+
+namespace shbake::cli {
+
+// Exit status of shbake (the same table is in shbake(1)).
+enum ExitCode {
+    kExitOk = 0,       ///< success
+    kExitFailure = 1,  ///< bad input, I/O error: nothing was written
+    kExitUsage = 2,    ///< unknown command or option, bad option value
+};
+
+// Global options (shbake(1)).
+struct GlobalSettings {
+    bool quiet = false;    // -q: errors only
+    bool verbose = false;  // -v: details on stderr
+    int threads = 0;       // --threads: 0 = all cores
+};
+
+// Diagnostics go to stderr, prefixed with the command; stdout is for results.
+struct Context {
+    GlobalSettings global;
+    std::string command;
+    void warn(const std::string& message) const;    // unless -q
+    void note(const std::string& message) const;    // unless -q: the closing summary
+    void detail(const std::string& message) const;  // only with -v
+};
+
+// A command registers its options into a settings struct it owns and stores
+// the function that runs it once parsing succeeded.
+using Runner = std::function<int(const Context&)>;
+void registerProject(CLI::App& app, Runner& run);
+void registerMatrix(CLI::App& app, Runner& run);
+void registerInfo(CLI::App& app, Runner& run);
+
+// --colorspace, --nonfinite, --max-pixels: every command that reads a probe.
+void addProbeOptions(CLI::App& cmd, ProbeOptions& options);
+
+// Lighting from a probe (projected at `projection`) or from an SH JSON file
+// (read as it is; `projection` is then ignored). Warns as projectWithWarnings.
+SHCoefficients loadLighting(const Context& ctx, const std::string& path, const ProbeOptions& probe,
+                            const ProjectionOptions& projection);
+
+// Projects a probe and warns, one line each, about negative pixels, replaced
+// non-finite values and a negative minimum reconstructed irradiance.
+SHCoefficients projectWithWarnings(const Context& ctx, const std::string& path, const ProbeOptions& probe,
+                                   const ProjectionOptions& projection, MinIrradiance* minE = nullptr);
+
+// True for an SH coefficient file (by its .json extension), else a probe.
+bool isCoefficientFile(const std::string& path);
+
+std::string formatSeconds(double s);
+
+}  // namespace shbake::cli

@@ -1,0 +1,92 @@
+// shbake: SH lighting and radiance transfer baking. One file per command;
+// this one parses the global options, dispatches and maps errors to exit codes.
+#include <clocale>
+#include <cstdio>
+#include <memory>
+
+#include <tbb/global_control.h>
+
+#include "cli.h"
+#include "shbake/error.h"
+
+using namespace shbake;
+using namespace shbake::cli;
+
+int main(int argc, char** argv) {
+    std::setlocale(LC_ALL, "C");  // numbers are parsed and printed with '.', whatever the user's locale
+    CLI::App app{"shbake: spherical-harmonic lighting and radiance transfer baking.\n"
+                 "Probes -> SH coefficients and irradiance matrices; meshes -> transfer in glTF.",
+                 "shbake"};
+    app.require_subcommand(0, 1);
+    app.fallthrough();
+    app.set_version_flag("--version", std::string("shbake ") + version());
+    app.set_help_flag("-h,--help", "Print this help and exit");
+
+    Context ctx;
+    app.add_flag("-q,--quiet", ctx.global.quiet, "Print errors only");
+    app.add_flag("-v,--verbose", ctx.global.verbose, "Print details of the work on stderr");
+    app.add_option("--threads", ctx.global.threads, "Worker threads (results do not depend on it). Default: all cores")
+        ->check(CLI::NonNegativeNumber);
+
+    Runner run;
+    registerProject(app, run);
+    registerMatrix(app, run);
+    registerInfo(app, run);
+
+    std::string helpTopic;
+    CLI::App* help = app.add_subcommand("help", "Print the help of a command: shbake help CMD");
+    help->add_option("command", helpTopic, "Command name");
+    help->callback([&] {
+        run = [&](const Context&) {
+            if (helpTopic.empty()) {
+                std::fputs(app.help().c_str(), stdout);
+                return int(kExitOk);
+            }
+            for (CLI::App* sub : app.get_subcommands({}))
+                if (sub->get_name() == helpTopic) {
+                    std::fputs(sub->help().c_str(), stdout);
+                    return int(kExitOk);
+                }
+            std::fprintf(stderr, "shbake help: unknown command '%s' (see shbake --help)\n", helpTopic.c_str());
+            return int(kExitUsage);
+        };
+    });
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::CallForHelp&) {
+        const CLI::App* sub = app.get_subcommands().empty() ? &app : app.get_subcommands().front();
+        std::fputs(sub->help().c_str(), stdout);
+        return kExitOk;
+    } catch (const CLI::CallForVersion& e) {
+        std::printf("%s\n", e.what());
+        return kExitOk;
+    } catch (const CLI::ParseError& e) {
+        const std::string cmd = app.get_subcommands().empty() ? "" : " " + app.get_subcommands().front()->get_name();
+        std::string msg = e.what();
+        if (auto nl = msg.find('\n'); nl != std::string::npos) msg.resize(nl);
+        std::fprintf(stderr, "shbake%s: %s (see shbake help%s)\n", cmd.c_str(), msg.c_str(), cmd.c_str());
+        return kExitUsage;
+    }
+    if (!run) {
+        std::fputs(app.help().c_str(), stderr);
+        return kExitUsage;
+    }
+    ctx.command = app.get_subcommands().front()->get_name();
+
+    std::unique_ptr<tbb::global_control> threads;
+    if (ctx.global.threads > 0)
+        threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, ctx.global.threads);
+    try {
+        return run(ctx);
+    } catch (const Error& e) {
+        std::fprintf(stderr, "shbake %s: error: %s\n", ctx.command.c_str(), e.what());
+        return kExitFailure;
+    } catch (const std::bad_alloc&) {
+        std::fprintf(stderr, "shbake %s: error: out of memory\n", ctx.command.c_str());
+        return kExitFailure;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "shbake %s: error: %s\n", ctx.command.c_str(), e.what());
+        return kExitFailure;
+    }
+}

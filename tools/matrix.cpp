@@ -1,0 +1,57 @@
+// shbake matrix PROBE|SH.json: the 4x4 irradiance matrices of Ramamoorthi &
+// Hanrahan 2001, one per colour channel.
+#include "cli.h"
+#include "shbake/error.h"
+#include "shbake/matrix.h"
+#include "shbake/output.h"
+
+namespace shbake::cli {
+
+namespace {
+
+struct MatrixSettings {
+    std::string input;
+    std::string output = "-";
+    std::string format;
+    double rotateY = 0;
+    ProbeOptions probeOptions;
+};
+
+int runMatrix(const MatrixSettings& s, const Context& ctx) {
+    const MatrixFormat format = s.format.empty() ? matrixFormatFromPath(s.output) : matrixFormatFromName(s.format);
+    refuseOverwritingInputs(s.output, {s.input});
+    ProjectionOptions projection;
+    projection.lmax = 2;  // the matrices hold bands 0..2 only
+    projection.rotateYDegrees = s.rotateY;
+    if (isCoefficientFile(s.input) && s.rotateY != 0)
+        throw Error(s.input, "--rotate-y applies to probes; rotate an SH file with shbake project --rotate-y");
+    const SHCoefficients sh = loadLighting(ctx, s.input, s.probeOptions, projection);
+    if (sh.quantity != Quantity::Radiance) throw Error(s.input, "holds irradiance coefficients; matrices need radiance L_lm");
+    const IrradianceMatrices m = irradianceMatrices(sh);
+    std::string text;
+    switch (format) {
+    case MatrixFormat::Json: text = matrixToJson(m, sh); break;
+    case MatrixFormat::Glsl: text = matrixToGlsl(m); break;
+    case MatrixFormat::Hlsl: text = matrixToHlsl(m); break;
+    case MatrixFormat::Text: text = matrixToText(m); break;
+    }
+    writeOutput(s.output, text);
+    ctx.note(s.input + " -> " + (s.output == "-" ? std::string("stdout") : s.output) + ": 3 irradiance matrices");
+    return kExitOk;
+}
+
+}  // namespace
+
+void registerMatrix(CLI::App& app, Runner& run) {
+    auto s = std::make_shared<MatrixSettings>();
+    CLI::App* cmd = app.add_subcommand("matrix", "The three 4x4 irradiance matrices E(n) = n^T M n (JSON, GLSL, HLSL or text)");
+    cmd->add_option("input", s->input, "Light probe, or an SH coefficient file (.json) written by shbake project")->required();
+    cmd->add_option("-o,--output", s->output, "Output file, or - for stdout. Default: -");
+    cmd->add_option("--format", s->format, "json, glsl, hlsl or text. Default: from the output's extension, else json")
+        ->check(CLI::IsMember({"json", "glsl", "hlsl", "text"}));
+    cmd->add_option("--rotate-y", s->rotateY, "Turn the probe about +Y by DEG degrees (right-handed). Default: 0");
+    addProbeOptions(*cmd, s->probeOptions);
+    cmd->callback([s, &run] { run = [s](const Context& ctx) { return runMatrix(*s, ctx); }; });
+}
+
+}  // namespace shbake::cli
