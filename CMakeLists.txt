@@ -50,3 +50,8 @@ if(SHBAKE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+option(SHBAKE_BUILD_BENCH "Build the benchmarks" ON)
+if(SHBAKE_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

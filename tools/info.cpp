@@ -93,7 +93,7 @@ int runInfo(const InfoSettings& s, const Context&) {
         j["kind"] = "gltf";
         for (auto& [k, v] : gltfSummary(s.file, {s.allowExternalUris}).items()) j[k] = v;
     } else j = probeInfo(s.file, s.probeOptions);
-    if (s.json) writeOutput("-", j.dump(2) + "\n");
+    if (s.json) writeOutput("-", dumpJson(j));
     else printText(j);
     return kExitOk;
 }

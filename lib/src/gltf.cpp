@@ -280,7 +280,7 @@ private:
     void parseJson() {
         try {
             doc_ = json::parse(text_);
-        } catch (const json::parse_error& e) {
+        } catch (const json::exception& e) {
             // Drop nlohmann's "[json.exception.parse_error.101] " prefix.
             std::string what = e.what();
             fail("invalid JSON: " + what.substr(what.find("] ") == std::string::npos ? 0 : what.find("] ") + 2));

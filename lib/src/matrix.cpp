@@ -112,7 +112,7 @@ std::string matrixToJson(const IrradianceMatrices& m, const SHCoefficients& from
         for (const auto& row : m.rgb[ch]) rows.push_back({row[0], row[1], row[2], row[3]});
         j["matrices"][names[ch]] = std::move(rows);
     }
-    return j.dump(2) + "\n";
+    return dumpJson(j);
 }
 
 std::string matrixToGlsl(const IrradianceMatrices& m) { return shaderMatrices(m, "const mat4", "mat4"); }

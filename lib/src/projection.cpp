@@ -3,7 +3,10 @@
 #include <cmath>
 #include <numbers>
 
+#include <memory>
+
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_pipeline.h>
 
 #include "shbake/rotation.h"
 #include "shbake/sh.h"
@@ -36,53 +39,80 @@ SHCoefficients projectProbe(ProbeReader& probe, const ProjectionOptions& options
 
     std::vector<double> local(std::size_t(shCount(lmax)) * 3, 0.0);
     std::vector<double> q(legendreCount(lmax));
-    std::vector<float> rgb;
-    const int block = probe.rowsPerBlock();
     // Fourier sums of one row: [m][channel] for cos, then for sin.
     const std::size_t rowSums = std::size_t(nm) * 3 * 2;
-    std::vector<double> fourier;
 
-    for (int y0 = 0; y0 < height; y0 += block) {
-        const int rows = std::min(block, height - y0);
-        probe.readRows(y0, rows, rgb);
-        fourier.assign(rowSums * rows, 0.0);
-        tbb::parallel_for(0, rows, [&](int r) {
-            double* fc = &fourier[rowSums * r];
-            double* fs = fc + std::size_t(nm) * 3;
-            const float* px = &rgb[std::size_t(r) * w * 3];
-            for (int c = 0; c < w; ++c) {
-                const double v[3] = {px[3 * c], px[3 * c + 1], px[3 * c + 2]};
-                const double* ct = &cosTable[std::size_t(c) * nm];
-                const double* st = &sinTable[std::size_t(c) * nm];
-                for (int m = 0; m < nm; ++m)
-                    for (int ch = 0; ch < 3; ++ch) {
-                        fc[m * 3 + ch] += v[ch] * ct[m];
-                        fs[m * 3 + ch] += v[ch] * st[m];
+    // A three-stage pipeline so that decoding the next block overlaps the
+    // arithmetic on this one: read (serial, in order) → per-row Fourier sums
+    // (parallel) → combine rows into the coefficients (serial, in order, so
+    // the result does not depend on the thread count).
+    struct Block {
+        int y0 = 0, rows = 0;
+        std::vector<float> rgb;
+        std::vector<double> fourier;
+    };
+    const int chunk = probe.rowsPerBlock();
+    // About 2^19 pixels a block (~6 MiB of RGB floats), whole file chunks.
+    const int block = std::max(chunk, (1 << 19) / std::max(1, w) / chunk * chunk);
+    int nextRow = 0;
+    tbb::parallel_pipeline(
+        3,
+        tbb::make_filter<void, std::shared_ptr<Block>>(tbb::filter_mode::serial_in_order,
+            [&](tbb::flow_control& fc) -> std::shared_ptr<Block> {
+                if (nextRow >= height) {
+                    fc.stop();
+                    return nullptr;
+                }
+                auto b = std::make_shared<Block>();
+                b->y0 = nextRow;
+                b->rows = std::min(block, height - nextRow);
+                probe.readRows(b->y0, b->rows, b->rgb);
+                nextRow += b->rows;
+                return b;
+            }) &
+        tbb::make_filter<std::shared_ptr<Block>, std::shared_ptr<Block>>(tbb::filter_mode::parallel,
+            [&](std::shared_ptr<Block> b) {
+                b->fourier.assign(rowSums * b->rows, 0.0);
+                tbb::parallel_for(0, b->rows, [&](int r) {
+                    double* fc = &b->fourier[rowSums * r];
+                    double* fs = fc + std::size_t(nm) * 3;
+                    const float* px = &b->rgb[std::size_t(r) * w * 3];
+                    for (int c = 0; c < w; ++c) {
+                        const double v[3] = {px[3 * c], px[3 * c + 1], px[3 * c + 2]};
+                        const double* ct = &cosTable[std::size_t(c) * nm];
+                        const double* st = &sinTable[std::size_t(c) * nm];
+                        for (int m = 0; m < nm; ++m)
+                            for (int ch = 0; ch < 3; ++ch) {
+                                fc[m * 3 + ch] += v[ch] * ct[m];
+                                fs[m * 3 + ch] += v[ch] * st[m];
+                            }
                     }
-            }
-        });
-        // Combine rows serially, in order, so the sum is thread-count independent.
-        for (int r = 0; r < rows; ++r) {
-            const int row = y0 + r;
-            const double theta = std::numbers::pi * (row + 0.5) / height;
-            const double z = std::cos(theta), s = std::sin(theta);
-            const double weight = latlongSolidAngle(row, w, height);
-            evalLegendreQ(lmax, z, q);
-            const double* fc = &fourier[rowSums * r];
-            const double* fs = fc + std::size_t(nm) * 3;
-            double sm = 1;  // sin^m θ
-            for (int m = 0; m <= lmax; ++m) {
-                if (m > 0) sm *= s;
-                for (int l = m; l <= lmax; ++l) {
-                    const double k = weight * q[legendreIndex(l, m)] * (m == 0 ? 1.0 : std::numbers::sqrt2 * sm);
-                    for (int ch = 0; ch < 3; ++ch) {
-                        local[shIndex(l, m) * 3 + ch] += k * fc[m * 3 + ch];
-                        if (m > 0) local[shIndex(l, -m) * 3 + ch] += k * fs[m * 3 + ch];
+                });
+                b->rgb = {};
+                return b;
+            }) &
+        tbb::make_filter<std::shared_ptr<Block>, void>(tbb::filter_mode::serial_in_order, [&](std::shared_ptr<Block> b) {
+            for (int r = 0; r < b->rows; ++r) {
+                const int row = b->y0 + r;
+                const double theta = std::numbers::pi * (row + 0.5) / height;
+                const double z = std::cos(theta), s = std::sin(theta);
+                const double weight = latlongSolidAngle(row, w, height);
+                evalLegendreQ(lmax, z, q);
+                const double* fc = &b->fourier[rowSums * r];
+                const double* fs = fc + std::size_t(nm) * 3;
+                double sm = 1;  // sin^m θ
+                for (int m = 0; m <= lmax; ++m) {
+                    if (m > 0) sm *= s;
+                    for (int l = m; l <= lmax; ++l) {
+                        const double k = weight * q[legendreIndex(l, m)] * (m == 0 ? 1.0 : std::numbers::sqrt2 * sm);
+                        for (int ch = 0; ch < 3; ++ch) {
+                            local[shIndex(l, m) * 3 + ch] += k * fc[m * 3 + ch];
+                            if (m > 0) local[shIndex(l, -m) * 3 + ch] += k * fs[m * 3 + ch];
+                        }
                     }
                 }
             }
-        }
-    }
+        }));
 
     SHRotation(multiply(rotationY(options.rotateYDegrees), kProbeToWorld), lmax).apply(local, 3);
 

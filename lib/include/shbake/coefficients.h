@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "shbake/probe.h"
 
 namespace shbake {
@@ -62,6 +64,10 @@ std::string toJson(const SHCoefficients& sh, const MinIrradiance& minE);
 std::string toC(const SHCoefficients& sh);
 std::string toGlsl(const SHCoefficients& sh);
 std::string toText(const SHCoefficients& sh, const MinIrradiance& minE);
+
+// JSON text with objects indented and arrays of numbers or strings on one
+// line ([r, g, b] per coefficient), numbers with 17 significant digits.
+std::string dumpJson(const nlohmann::ordered_json& j);
 
 // Reads a "shbake-sh/1" JSON file; throws Error(path, cause) when the schema,
 // conventions or coefficient count are wrong. Returns radiance or irradiance
