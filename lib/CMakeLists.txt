@@ -3,6 +3,7 @@ add_library(shbake SHARED
   src/sh.cpp
   src/rotation.cpp
   src/colour.cpp
+  src/layout.cpp
   src/probe.cpp
   src/projection.cpp
   src/coefficients.cpp
@@ -10,6 +11,7 @@ add_library(shbake SHARED
   src/gltf.cpp
   src/tinygltf_impl.cpp
   src/output.cpp
+  src/presets.cpp
 )
 add_library(shbake::shbake ALIAS shbake)
 target_include_directories(shbake PUBLIC

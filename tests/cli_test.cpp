@@ -4,6 +4,7 @@
 // against --help (one option table, STYLE.md), SPEC §2 conventions as seen
 // from outside, the output formats, and SPEC §4 bad-input behaviour.
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -38,13 +39,13 @@ namespace {
 // ---------------------------------------------------------------------------
 // Running the binary
 
-struct Run {
+struct Result {
     int status = -1;  // exit status, or 128 + signal number when killed
     bool signaled = false;
     std::string out, err;
 };
 
-std::ostream& operator<<(std::ostream& o, const Run& r) {
+std::ostream& operator<<(std::ostream& o, const Result& r) {
     return o << "exit " << r.status << (r.signaled ? " (signal)" : "") << "\n--- stdout ---\n"
              << r.out.substr(0, 2000) << "\n--- stderr ---\n" << r.err.substr(0, 2000);
 }
@@ -68,7 +69,7 @@ struct RunOptions {
 };
 
 // Runs `shbake args...`; stdin is /dev/null.
-Run shbake(const std::vector<std::string>& args, const RunOptions& options = {}) {
+Result runCli(const std::vector<std::string>& args, const RunOptions& options = {}) {
     static int counter = 0;
     const fs::path dir = fs::path(SHBAKE_TEST_TMP) / ("cli_capture-" + std::to_string(::getpid()));
     fs::create_directories(dir);
@@ -99,9 +100,9 @@ Run shbake(const std::vector<std::string>& args, const RunOptions& options = {})
         ::_exit(127);
     }
     int ws = 0;
-    while (::waitpid(pid, &ws, 0) < 0) {
-    }
-    Run r;
+    while (::waitpid(pid, &ws, 0) < 0)
+        if (errno != EINTR) throw std::runtime_error("waitpid failed");
+    Result r;
     if (WIFEXITED(ws)) r.status = WEXITSTATUS(ws);
     else if (WIFSIGNALED(ws)) r.status = 128 + WTERMSIG(ws), r.signaled = true;
     r.out = readFile(outPath);
@@ -128,6 +129,22 @@ std::set<std::string> listDir(const std::string& dir) {
 }
 
 std::string studio() { return samplePath("studio.exr"); }
+
+// Removes this process's capture folder (and the other per-process folders)
+// after the last test.
+class PerProcessCleanup : public ::testing::Environment {
+public:
+    void TearDown() override {
+        const std::string suffix = "-" + std::to_string(::getpid());
+        std::error_code ec;
+        for (const auto& e : fs::directory_iterator(SHBAKE_TEST_TMP, ec)) {
+            const std::string n = e.path().filename().string();
+            if (n.size() > suffix.size() && n.compare(n.size() - suffix.size(), suffix.size(), suffix) == 0)
+                fs::remove_all(e.path(), ec);
+        }
+    }
+};
+[[maybe_unused]] ::testing::Environment* const kCleanup = ::testing::AddGlobalTestEnvironment(new PerProcessCleanup);
 
 // ---------------------------------------------------------------------------
 // Writing probes, independently of the library's own geometry code: the
@@ -247,7 +264,7 @@ TEST_P(ManPage, OptionsSectionListsExactlyTheOptionsOfHelp) {
     std::vector<std::string> args;
     if (!cmd.empty()) args.push_back(cmd);
     args.push_back("--help");
-    const Run help = shbake(args);
+    const Result help = runCli(args);
     ASSERT_EQ(help.status, 0) << help;
     const std::set<std::string> fromHelp = helpOptions(help.out);
     // The parser must have found something, or the comparison below proves nothing.
@@ -263,10 +280,10 @@ TEST_P(ManPage, OptionsSectionListsExactlyTheOptionsOfHelp) {
 // the global options (shbake(1) may mention any command's options).
 TEST_P(ManPage, EveryFlagMentionedExists) {
     const std::string cmd = GetParam();
-    std::set<std::string> known = helpOptions(shbake({"--help"}).out);
+    std::set<std::string> known = helpOptions(runCli({"--help"}).out);
     for (const std::string& c : kCommands)
         if (cmd.empty() || c == cmd)
-            for (const std::string& o : helpOptions(shbake({c, "--help"}).out)) known.insert(o);
+            for (const std::string& o : helpOptions(runCli({c, "--help"}).out)) known.insert(o);
     ASSERT_GE(known.size(), 5u) << joined(known);
     const std::set<std::string> mentioned = manFlags(readFile(manPath(cmd)));
     ASSERT_FALSE(mentioned.empty()) << manPath(cmd);
@@ -285,8 +302,8 @@ TEST_P(ManPage, HasExitStatusAndExamples) {
 
 TEST_P(ManPage, HelpCommandPrintsTheSameTextAsDashDashHelp) {
     const std::string cmd = GetParam();
-    const Run viaFlag = cmd.empty() ? shbake({"--help"}) : shbake({cmd, "--help"});
-    const Run viaHelp = cmd.empty() ? shbake({"help"}) : shbake({"help", cmd});
+    const Result viaFlag = cmd.empty() ? runCli({"--help"}) : runCli({cmd, "--help"});
+    const Result viaHelp = cmd.empty() ? runCli({"help"}) : runCli({"help", cmd});
     ASSERT_EQ(viaFlag.status, 0) << viaFlag;
     ASSERT_EQ(viaHelp.status, 0) << viaHelp;
     EXPECT_FALSE(viaFlag.out.empty());
@@ -300,7 +317,7 @@ INSTANTIATE_TEST_SUITE_P(Commands, ManPage, ::testing::Values("", "project", "ma
 
 // The commands in shbake(1)'s DESCRIPTION are those of `shbake --help`.
 TEST(ManPages, ShbakeListsEveryCommand) {
-    const Run help = shbake({"--help"});
+    const Result help = runCli({"--help"});
     ASSERT_EQ(help.status, 0) << help;
     std::set<std::string> fromHelp;
     bool in = false;
@@ -317,13 +334,19 @@ TEST(ManPages, ShbakeListsEveryCommand) {
     for (const std::string& line : lines(desc))
         if (std::regex_match(line, m, std::regex(R"(\.It Cm ([a-z-]+).*)"))) fromMan.insert(m[1]);
     EXPECT_EQ(fromMan, fromHelp) << "man: " << joined(fromMan) << "\nhelp: " << joined(fromHelp);
+    // Every command has its page, and the tests above cover it.
+    for (const std::string& c : fromHelp) {
+        if (c == "help") continue;
+        EXPECT_TRUE(fs::exists(manPath(c))) << manPath(c);
+        EXPECT_NE(std::find(kCommands.begin(), kCommands.end(), c), kCommands.end()) << c << ": add it to kCommands";
+    }
 }
 
 // ===========================================================================
 // Version and usage errors
 
 TEST(Cli, VersionPrintsNameAndSemver) {
-    const Run r = shbake({"--version"});
+    const Result r = runCli({"--version"});
     EXPECT_EQ(r.status, 0) << r;
     EXPECT_TRUE(std::regex_match(r.out, std::regex("shbake [0-9]+\\.[0-9]+\\.[0-9]+\n"))) << r;
     EXPECT_EQ(r.out, std::string("shbake ") + shbake::version() + "\n");
@@ -333,7 +356,7 @@ TEST(Cli, VersionPrintsNameAndSemver) {
 class UsageError : public ::testing::TestWithParam<std::vector<std::string>> {};
 
 TEST_P(UsageError, ExitsTwoWithOneLineOnStderr) {
-    const Run r = shbake(GetParam());
+    const Result r = runCli(GetParam());
     EXPECT_EQ(r.status, 2) << r;
     EXPECT_TRUE(isOneLine(r.err)) << r;
     EXPECT_EQ(r.out, "") << r;
@@ -356,7 +379,7 @@ INSTANTIATE_TEST_SUITE_P(
                       std::vector<std::string>{"help", "frobnicate"}));
 
 TEST(Cli, NoCommandPrintsHelpOnStderrAndExitsTwo) {
-    const Run r = shbake({});
+    const Result r = runCli({});
     EXPECT_EQ(r.status, 2) << r;
     EXPECT_EQ(r.out, "");
     EXPECT_NE(r.err.find("Usage:"), std::string::npos) << r;
@@ -368,7 +391,7 @@ TEST(Cli, NoCommandPrintsHelpOnStderrAndExitsTwo) {
 namespace {
 const json& studioJson() {
     static const json j = [] {
-        const Run r = shbake({"project", studio()});
+        const Result r = runCli({"project", studio()});
         if (r.status != 0) throw std::runtime_error("shbake project studio.exr failed");
         return parseJson(r.out);
     }();
@@ -377,7 +400,7 @@ const json& studioJson() {
 }  // namespace
 
 TEST(Project, StdoutIsOnlyTheJsonDocument) {
-    const Run r = shbake({"project", studio()});
+    const Result r = runCli({"project", studio()});
     ASSERT_EQ(r.status, 0) << r;
     json j;
     ASSERT_NO_THROW(j = parseJson(r.out)) << r;  // throws on anything but one JSON value
@@ -410,7 +433,7 @@ TEST(Project, StdoutIsOnlyTheJsonDocument) {
 }
 
 TEST(Project, Lmax4Gives25CoefficientsWhoseFirstNineAreTheLmax2Ones) {
-    const Run r = shbake({"project", "--lmax", "4", studio()});
+    const Result r = runCli({"project", "--lmax", "4", studio()});
     ASSERT_EQ(r.status, 0) << r;
     const json j = parseJson(r.out);
     EXPECT_EQ(j["lmax"], 4);
@@ -429,9 +452,9 @@ TEST(Project, Lmax4Gives25CoefficientsWhoseFirstNineAreTheLmax2Ones) {
 
 TEST(Project, OutputFileEqualsStdoutAndStdoutStaysEmpty) {
     const std::string dir = tempDir("cli_project_o");
-    const Run toStdout = shbake({"project", studio()});
-    const Run toDash = shbake({"project", "-o", "-", studio()});
-    const Run toFile = shbake({"project", "-o", dir + "/out.json", studio()});
+    const Result toStdout = runCli({"project", studio()});
+    const Result toDash = runCli({"project", "-o", "-", studio()});
+    const Result toFile = runCli({"project", "-o", dir + "/out.json", studio()});
     ASSERT_EQ(toStdout.status, 0) << toStdout;
     ASSERT_EQ(toDash.status, 0) << toDash;
     ASSERT_EQ(toFile.status, 0) << toFile;
@@ -440,6 +463,12 @@ TEST(Project, OutputFileEqualsStdoutAndStdoutStaysEmpty) {
     EXPECT_EQ(readFile(dir + "/out.json"), toStdout.out);
     EXPECT_EQ(listDir(dir), std::set<std::string>{"out.json"});  // no temporary left behind
     EXPECT_NE(toFile.err.find("-> " + dir + "/out.json"), std::string::npos) << toFile;
+    // A relative -o is relative to the working folder.
+    const Result relative = runCli({"project", "-o", "rel.json", studio()}, {.cwd = dir, .env = {}});
+    ASSERT_EQ(relative.status, 0) << relative;
+    EXPECT_EQ(relative.out, "");
+    EXPECT_EQ(readFile(dir + "/rel.json"), toStdout.out);
+    EXPECT_EQ(listDir(dir), (std::set<std::string>{"out.json", "rel.json"}));
 }
 
 TEST(Project, FormatFollowsTheExtensionOrTheFlag) {
@@ -464,10 +493,12 @@ TEST(Project, FormatFollowsTheExtensionOrTheFlag) {
         std::vector<std::string> args{"project"};
         args.insert(args.end(), c.args.begin(), c.args.end());
         args.push_back(studio());
-        const Run r = shbake(args);
+        const Result r = runCli(args);
         ASSERT_EQ(r.status, 0) << r;
         const std::string text = c.file.empty() ? r.out : readFile(dir + "/" + c.file);
-        if (!c.file.empty()) EXPECT_EQ(r.out, "") << c.file;
+        if (!c.file.empty()) {
+            EXPECT_EQ(r.out, "") << c.file;
+        }
         const auto ls = lines(text);
         EXPECT_NE(std::find(ls.begin(), ls.end(), c.marker), ls.end()) << c.marker << " not in:\n" << text;
     }
@@ -502,8 +533,8 @@ TEST(Project, FormatFollowsTheExtensionOrTheFlag) {
 }
 
 TEST(Project, ResultDoesNotDependOnThreads) {
-    const Run one = shbake({"--threads", "1", "project", "--lmax", "6", studio()});
-    const Run many = shbake({"--threads", "7", "project", "--lmax", "6", studio()});
+    const Result one = runCli({"--threads", "1", "project", "--lmax", "6", studio()});
+    const Result many = runCli({"--threads", "7", "project", "--lmax", "6", studio()});
     ASSERT_EQ(one.status, 0) << one;
     ASSERT_EQ(many.status, 0) << many;
     EXPECT_EQ(one.out, many.out);  // bit-identical (SPEC §4)
@@ -514,15 +545,15 @@ TEST(Project, GlobalOptionsWorkBeforeAndAfterTheCommand) {
     for (const auto& args : {std::vector<std::string>{"-q", "project", studio()},
                              std::vector<std::string>{"project", "-q", studio()},
                              std::vector<std::string>{"project", studio(), "--quiet"}}) {
-        const Run r = shbake(args);
+        const Result r = runCli(args);
         EXPECT_EQ(r.status, 0) << r;
         EXPECT_EQ(r.err, "") << r;
         EXPECT_FALSE(r.out.empty());
     }
-    const Run verbose = shbake({"project", "-v", studio()});
+    const Result verbose = runCli({"project", "-v", studio()});
     EXPECT_EQ(verbose.status, 0) << verbose;
     EXPECT_NE(verbose.err.find("512x256 latlong"), std::string::npos) << verbose;
-    const Run normal = shbake({"project", studio()});
+    const Result normal = runCli({"project", studio()});
     EXPECT_EQ(normal.err.find("512x256 latlong"), std::string::npos) << normal;
 }
 
@@ -549,13 +580,13 @@ TEST(Project, ConventionsOfTheManPage) {
                 EXPECT_NEAR(c[i][ch].get<double>(), want, tol) << what << ": i " << i << " channel " << ch;
             }
     };
-    const Run r = shbake({"project", probe});
+    const Result r = runCli({"project", probe});
     ASSERT_EQ(r.status, 0) << r;
     check(parseJson(r.out)["coefficients"], {{{3, 0}, l1}, {{1, 1}, l1}, {{2, 2}, l1}}, "unrotated");
 
     // --rotate-y 90 turns +X toward −Z (shbake-project(1)): R = 1 + x becomes
     // 1 − z, B = 1 + z becomes 1 + x, G is unchanged.
-    const Run rot = shbake({"project", "--rotate-y", "90", probe});
+    const Result rot = runCli({"project", "--rotate-y", "90", probe});
     ASSERT_EQ(rot.status, 0) << rot;
     const json j = parseJson(rot.out);
     EXPECT_EQ(j["rotation"]["y_degrees"], 90.0);
@@ -567,9 +598,9 @@ TEST(Project, ConventionsOfTheManPage) {
 
 TEST(Matrix, FromProbeAndFromProjectJsonAgree) {
     const std::string dir = tempDir("cli_matrix");
-    ASSERT_EQ(shbake({"project", "-o", dir + "/sh.json", studio()}).status, 0);
-    const Run fromProbe = shbake({"matrix", studio()});
-    const Run fromSh = shbake({"matrix", dir + "/sh.json"});
+    ASSERT_EQ(runCli({"project", "-o", dir + "/sh.json", studio()}).status, 0);
+    const Result fromProbe = runCli({"matrix", studio()});
+    const Result fromSh = runCli({"matrix", dir + "/sh.json"});
     ASSERT_EQ(fromProbe.status, 0) << fromProbe;
     ASSERT_EQ(fromSh.status, 0) << fromSh;
     json a = parseJson(fromProbe.out), b = parseJson(fromSh.out);
@@ -585,32 +616,41 @@ TEST(Matrix, FromProbeAndFromProjectJsonAgree) {
     EXPECT_EQ(a, b);
 }
 
-// The matrices follow shbake-matrix(1)'s formula with c1..c5 as printed there.
+// The matrices follow shbake-matrix(1)'s formula, with c1..c5 computed from
+// the man page's expressions, and agree with the paper's printed constants.
 TEST(Matrix, FollowsTheFormulaOfTheManPage) {
-    const Run r = shbake({"matrix", studio()});
+    const Result r = runCli({"matrix", studio()});
     ASSERT_EQ(r.status, 0) << r;
     const json j = parseJson(r.out);
     const json& L = studioJson()["coefficients"];
-    const double c1 = 0.429043, c2 = 0.511664, c3 = 0.743125, c4 = 0.886227, c5 = 0.247708;
+    const double pi = std::numbers::pi;
+    const double a0 = pi, a1 = 2 * pi / 3, a2 = pi / 4;
+    const double k0 = 1 / (2 * std::sqrt(pi)), k1 = std::sqrt(3 / (4 * pi));
+    const double k20 = std::sqrt(5 / (16 * pi)), k22 = std::sqrt(15 / (16 * pi));
+    const double c[6] = {0, a2 * k22, a1 * k1 / 2, 3 * a2 * k20, a0 * k0, a2 * k20};
+    // Ramamoorthi & Hanrahan print them to 6 decimals, computed from 6-digit
+    // basis constants: they differ from the exact values by up to 1.2e-6 (c3).
+    const double paper[6] = {0, 0.429043, 0.511664, 0.743125, 0.886227, 0.247708};
+    for (int i = 1; i <= 5; ++i) EXPECT_NEAR(c[i], paper[i], 1.5e-6) << "c" << i;
     const char* names[3] = {"R", "G", "B"};
     for (int ch = 0; ch < 3; ++ch) {
         auto l = [&](int band, int m) { return L[band * (band + 1) + m][ch].get<double>(); };
         // Each entry: {constant, coefficient} terms.
         using Terms = std::vector<std::pair<double, double>>;
         const Terms want[4][4] = {
-            {{{c1, l(2, 2)}}, {{c1, l(2, -2)}}, {{c1, l(2, 1)}}, {{c2, l(1, 1)}}},
-            {{{c1, l(2, -2)}}, {{-c1, l(2, 2)}}, {{c1, l(2, -1)}}, {{c2, l(1, -1)}}},
-            {{{c1, l(2, 1)}}, {{c1, l(2, -1)}}, {{c3, l(2, 0)}}, {{c2, l(1, 0)}}},
-            {{{c2, l(1, 1)}}, {{c2, l(1, -1)}}, {{c2, l(1, 0)}}, {{c4, l(0, 0)}, {-c5, l(2, 0)}}}};
+            {{{c[1], l(2, 2)}}, {{c[1], l(2, -2)}}, {{c[1], l(2, 1)}}, {{c[2], l(1, 1)}}},
+            {{{c[1], l(2, -2)}}, {{-c[1], l(2, 2)}}, {{c[1], l(2, -1)}}, {{c[2], l(1, -1)}}},
+            {{{c[1], l(2, 1)}}, {{c[1], l(2, -1)}}, {{c[3], l(2, 0)}}, {{c[2], l(1, 0)}}},
+            {{{c[2], l(1, 1)}}, {{c[2], l(1, -1)}}, {{c[2], l(1, 0)}}, {{c[4], l(0, 0)}, {-c[5], l(2, 0)}}}};
         const json& m = j["matrices"][names[ch]];
         ASSERT_EQ(m.size(), 4u);
         for (int row = 0; row < 4; ++row) {
             ASSERT_EQ(m[row].size(), 4u);
             for (int col = 0; col < 4; ++col) {
-                double e = 0, tol = 0;
-                for (auto [c, v] : want[row][col]) e += c * v, tol += 5e-7 * std::abs(v);
-                // The printed constants are rounded to 6 decimals (≤ 5e-7 each).
-                EXPECT_NEAR(m[row][col].get<double>(), e, tol + 1e-12) << names[ch] << " M[" << row << "][" << col << "]";
+                double e = 0, scale = 0;
+                for (auto [k, v] : want[row][col]) e += k * v, scale += std::abs(k * v);
+                // The same expressions evaluated in another order: round-off only.
+                EXPECT_NEAR(m[row][col].get<double>(), e, 1e-13 * scale) << names[ch] << " M[" << row << "][" << col << "]";
             }
         }
     }
@@ -634,10 +674,12 @@ TEST(Matrix, ShaderFormats) {
         std::vector<std::string> args{"matrix"};
         args.insert(args.end(), c.args.begin(), c.args.end());
         args.push_back(studio());
-        const Run r = shbake(args);
+        const Result r = runCli(args);
         ASSERT_EQ(r.status, 0) << r;
         const std::string text = c.file.empty() ? r.out : readFile(dir + "/" + c.file);
-        if (!c.file.empty()) EXPECT_EQ(r.out, "");
+        if (!c.file.empty()) {
+            EXPECT_EQ(r.out, "") << c.file;
+        }
         const auto ls = lines(text);
         EXPECT_NE(std::find(ls.begin(), ls.end(), c.marker), ls.end()) << c.marker << " not in:\n" << text;
     }
@@ -646,8 +688,8 @@ TEST(Matrix, ShaderFormats) {
 
 TEST(Matrix, RotateYIsRefusedForAnShFile) {
     const std::string dir = tempDir("cli_matrix_rotate");
-    ASSERT_EQ(shbake({"project", "-o", dir + "/sh.json", studio()}).status, 0);
-    const Run r = shbake({"matrix", "--rotate-y", "10", dir + "/sh.json"});
+    ASSERT_EQ(runCli({"project", "-o", dir + "/sh.json", studio()}).status, 0);
+    const Result r = runCli({"matrix", "--rotate-y", "10", dir + "/sh.json"});
     EXPECT_EQ(r.status, 1) << r;
     EXPECT_TRUE(isOneLine(r.err)) << r;
     EXPECT_NE(r.err.find(dir + "/sh.json"), std::string::npos) << r;
@@ -659,7 +701,7 @@ TEST(Matrix, IrradianceCoefficientsAreRefused) {
     json j = studioJson();
     j["quantity"] = "irradiance";
     writeFile(dir + "/e.json", j.dump(2));
-    const Run r = shbake({"matrix", dir + "/e.json"});
+    const Result r = runCli({"matrix", dir + "/e.json"});
     EXPECT_EQ(r.status, 1) << r;
     EXPECT_TRUE(isOneLine(r.err)) << r;
     EXPECT_NE(r.err.find(dir + "/e.json"), std::string::npos) << r;
@@ -670,8 +712,8 @@ TEST(Matrix, IrradianceCoefficientsAreRefused) {
 // info
 
 TEST(Info, ProbeAsTextAndJson) {
-    const Run text = shbake({"info", studio()});
-    const Run js = shbake({"info", "--json", studio()});
+    const Result text = runCli({"info", studio()});
+    const Result js = runCli({"info", "--json", studio()});
     ASSERT_EQ(text.status, 0) << text;
     ASSERT_EQ(js.status, 0) << js;
     const json j = parseJson(js.out);
@@ -707,9 +749,9 @@ TEST(Info, ProbeAsTextAndJson) {
 
 TEST(Info, ShCoefficientFile) {
     const std::string dir = tempDir("cli_info_sh");
-    ASSERT_EQ(shbake({"project", "-o", dir + "/sh.json", studio()}).status, 0);
-    const Run text = shbake({"info", dir + "/sh.json"});
-    const Run js = shbake({"info", "--json", dir + "/sh.json"});
+    ASSERT_EQ(runCli({"project", "-o", dir + "/sh.json", studio()}).status, 0);
+    const Result text = runCli({"info", dir + "/sh.json"});
+    const Result js = runCli({"info", "--json", dir + "/sh.json"});
     ASSERT_EQ(text.status, 0) << text;
     ASSERT_EQ(js.status, 0) << js;
     const json j = parseJson(js.out);
@@ -726,7 +768,7 @@ TEST(Info, ShCoefficientFile) {
 }
 
 TEST(Info, Gltf) {
-    const Run r = shbake({"info", "--json", samplePath("suzanne-draco.glb")});
+    const Result r = runCli({"info", "--json", samplePath("suzanne-draco.glb")});
     ASSERT_EQ(r.status, 0) << r;
     const json j = parseJson(r.out);
     EXPECT_EQ(j["kind"], "gltf");
@@ -740,13 +782,13 @@ TEST(Info, Gltf) {
 // Colour configuration
 
 TEST(Colour, BundledConfigLoadsWithoutOcio) {
-    const Run r = shbake({"project", studio()}, {.env = {{"OCIO", std::nullopt}}});
+    const Result r = runCli({"project", studio()}, {.cwd = "", .env = {{"OCIO", std::nullopt}}});
     EXPECT_EQ(r.status, 0) << r;
 }
 
 TEST(Colour, OcioEnvironmentIsHonoured) {
     const std::string missing = "/nonexistent-shbake-test/config.ocio";
-    const Run r = shbake({"project", studio()}, {.env = {{"OCIO", missing}}});
+    const Result r = runCli({"project", studio()}, {.cwd = "", .env = {{"OCIO", missing}}});
     EXPECT_EQ(r.status, 1) << r;
     EXPECT_TRUE(isOneLine(r.err)) << r;
     EXPECT_NE(r.err.find(missing), std::string::npos) << r;
@@ -754,7 +796,7 @@ TEST(Colour, OcioEnvironmentIsHonoured) {
 }
 
 TEST(Colour, UnknownColourSpaceIsAnError) {
-    const Run r = shbake({"project", "--colorspace", "no_such_space", studio()});
+    const Result r = runCli({"project", "--colorspace", "no_such_space", studio()});
     EXPECT_EQ(r.status, 1) << r;
     EXPECT_TRUE(isOneLine(r.err)) << r;
     EXPECT_NE(r.err.find("no_such_space"), std::string::npos) << r;
@@ -762,8 +804,8 @@ TEST(Colour, UnknownColourSpaceIsAnError) {
 }
 
 TEST(Colour, ColorspaceChangesTheCoefficients) {
-    const Run lin = shbake({"project", "--colorspace", "lin_rec709", studio()});
-    const Run ap1 = shbake({"project", "--colorspace", "acescg", studio()});
+    const Result lin = runCli({"project", "--colorspace", "lin_rec709", studio()});
+    const Result ap1 = runCli({"project", "--colorspace", "acescg", studio()});
     ASSERT_EQ(lin.status, 0) << lin;
     ASSERT_EQ(ap1.status, 0) << ap1;
     EXPECT_EQ(parseJson(lin.out)["coefficients"], studioJson()["coefficients"]);  // the EXR default
@@ -782,13 +824,17 @@ struct BadInput {
     std::vector<std::string> commands;
 };
 
-std::string badDir() { return std::string(SHBAKE_TEST_TMP) + "/cli_bad_inputs"; }
+// ctest runs each test in its own process, several at once: folders shared
+// by the tests of one suite are per process.
+std::string perProcess(const std::string& name) { return name + "-" + std::to_string(::getpid()); }
+
+std::string badDir() { return std::string(SHBAKE_TEST_TMP) + "/" + perProcess("cli_bad_inputs"); }
 
 // The corpus, written once.
 void writeBadInputs() {
     static bool done = false;
     if (done) return;
-    const std::string dir = tempDir("cli_bad_inputs");
+    const std::string dir = tempDir(perProcess("cli_bad_inputs"));
     const std::string bytes = readFile(studio());
     if (bytes.size() < 5000) throw std::runtime_error("studio.exr is too small");
     writeFile(dir + "/truncated-100.exr", bytes.substr(0, 100));
@@ -803,7 +849,7 @@ void writeBadInputs() {
     px[(7 * 64 + 9) * 3 + 2] = std::numeric_limits<float>::infinity();  // pixel (9, 7), B
     writeExr(dir + "/inf.exr", 64, 32, px);
 
-    const Run sh = shbake({"project", studio()});
+    const Result sh = runCli({"project", studio()});
     if (sh.status != 0) throw std::runtime_error("cannot project studio.exr");
     json j = parseJson(sh.out);
     json fewer = j;
@@ -860,11 +906,11 @@ TEST_P(BadInputTest, OneLineExitOneNoOutput) {
     const std::string input = badDir() + "/" + name;
     const std::set<std::string> corpusBefore = listDir(badDir());
     const std::string before = fs::exists(input) ? readFile(input) : "";
-    const std::string outDir = tempDir("cli_bad_out");
+    const std::string outDir = tempDir(perProcess("cli_bad_out"));
     std::vector<std::string> args{command, input};
     if (withOutput) args.insert(args.end(), {"-o", outDir + "/out.json"});
 
-    const Run r = shbake(args);
+    const Result r = runCli(args);
     EXPECT_EQ(r.status, 1) << r;
     EXPECT_TRUE(isOneLine(r.err)) << r;
     EXPECT_NE(r.err.find(input), std::string::npos) << "stderr does not name " << input << "\n" << r;
@@ -872,7 +918,9 @@ TEST_P(BadInputTest, OneLineExitOneNoOutput) {
     EXPECT_EQ(r.out, "") << r;
     EXPECT_TRUE(listDir(outDir).empty()) << "left in the output folder: " << joined(listDir(outDir));
     EXPECT_EQ(listDir(badDir()), corpusBefore) << "files appeared beside the input";
-    if (fs::exists(input)) EXPECT_EQ(readFile(input), before) << "input modified";
+    if (fs::exists(input)) {
+        EXPECT_EQ(readFile(input), before) << "input modified";
+    }
 }
 
 INSTANTIATE_TEST_SUITE_P(Cli, BadInputTest, ::testing::ValuesIn(badCases()), badCaseName);
@@ -881,7 +929,7 @@ TEST(BadInput, FailedRunLeavesAnExistingOutputAsItWas) {
     writeBadInputs();
     const std::string dir = tempDir("cli_bad_keep");
     writeFile(dir + "/out.json", "previous\n");
-    const Run r = shbake({"project", badDir() + "/truncated-5000.exr", "-o", dir + "/out.json"});
+    const Result r = runCli({"project", badDir() + "/truncated-5000.exr", "-o", dir + "/out.json"});
     EXPECT_EQ(r.status, 1) << r;
     EXPECT_EQ(readFile(dir + "/out.json"), "previous\n");
     EXPECT_EQ(listDir(dir), std::set<std::string>{"out.json"});
@@ -889,10 +937,10 @@ TEST(BadInput, FailedRunLeavesAnExistingOutputAsItWas) {
 
 TEST(BadInput, NonFiniteErrorNamesThePixel) {
     writeBadInputs();
-    const Run nan = shbake({"project", badDir() + "/nan.exr"});
+    const Result nan = runCli({"project", badDir() + "/nan.exr"});
     EXPECT_EQ(nan.status, 1) << nan;
     EXPECT_NE(nan.err.find("pixel (5, 3) G is NaN"), std::string::npos) << nan;
-    const Run inf = shbake({"project", badDir() + "/inf.exr"});
+    const Result inf = runCli({"project", badDir() + "/inf.exr"});
     EXPECT_EQ(inf.status, 1) << inf;
     EXPECT_NE(inf.err.find("pixel (9, 7) B is Inf"), std::string::npos) << inf;
 }
@@ -900,7 +948,7 @@ TEST(BadInput, NonFiniteErrorNamesThePixel) {
 TEST(BadInput, NonFiniteZeroSucceedsAndWarnsWithTheCount) {
     writeBadInputs();
     const std::string nanPath = badDir() + "/nan.exr";
-    const Run r = shbake({"project", "--nonfinite", "zero", nanPath});
+    const Result r = runCli({"project", "--nonfinite", "zero", nanPath});
     ASSERT_EQ(r.status, 0) << r;
     const json j = parseJson(r.out);
     EXPECT_EQ(j["source"]["nonfinite_replaced"], 1);
@@ -910,26 +958,27 @@ TEST(BadInput, NonFiniteZeroSucceedsAndWarnsWithTheCount) {
                    line.find("replaced 1 non-finite") != std::string::npos;
     EXPECT_TRUE(warned) << r;
     // Replacing by 0 is the same as a 0 in the file.
-    const Run zero = shbake({"project", badDir() + "/nan-as-zero.exr"});
+    const Result zero = runCli({"project", badDir() + "/nan-as-zero.exr"});
     ASSERT_EQ(zero.status, 0) << zero;
     EXPECT_EQ(j["coefficients"], parseJson(zero.out)["coefficients"]);
 
-    const Run two = shbake({"project", "--nonfinite", "zero", badDir() + "/inf.exr"});
-    ASSERT_EQ(two.status, 0) << two;
-    EXPECT_EQ(parseJson(two.out)["source"]["nonfinite_replaced"], 2);  // the NaN and the Inf
+    const Result inf = runCli({"project", "--nonfinite", "zero", badDir() + "/inf.exr"});
+    ASSERT_EQ(inf.status, 0) << inf;
+    EXPECT_EQ(parseJson(inf.out)["source"]["nonfinite_replaced"], 1);
+    EXPECT_NE(inf.err.find("replaced 1 non-finite"), std::string::npos) << inf;
 
-    const Run m = shbake({"matrix", "--nonfinite", "zero", nanPath});
+    const Result m = runCli({"matrix", "--nonfinite", "zero", nanPath});
     EXPECT_EQ(m.status, 0) << m;
     EXPECT_NE(m.err.find("replaced 1 non-finite"), std::string::npos) << m;
 
     // info always counts them (shbake-info(1)).
-    const Run info = shbake({"info", "--json", nanPath});
+    const Result info = runCli({"info", "--json", nanPath});
     ASSERT_EQ(info.status, 0) << info;
     EXPECT_EQ(parseJson(info.out)["nonfinite_values"], 1);
 }
 
 TEST(BadInput, MaxPixelsIsCheckedBeforeReading) {
-    const Run r = shbake({"project", "--max-pixels", "1000", studio()});
+    const Result r = runCli({"project", "--max-pixels", "1000", studio()});
     EXPECT_EQ(r.status, 1) << r;
     EXPECT_TRUE(isOneLine(r.err)) << r;
     EXPECT_NE(r.err.find(studio()), std::string::npos) << r;
@@ -941,11 +990,15 @@ TEST(BadInput, UnwritableOutputIsAnError) {
     const std::string dir = tempDir("cli_bad_output");
     fs::create_directories(dir + "/folder");
     for (const std::string& out : {dir + "/no-such-folder/x.json", dir + "/folder"}) {
-        const Run r = shbake({"project", studio(), "-o", out});
+        const Result r = runCli({"project", studio(), "-o", out});
         EXPECT_EQ(r.status, 1) << r;
-        EXPECT_TRUE(isOneLine(r.err)) << r;
-        EXPECT_NE(r.err.find(out), std::string::npos) << r;
+        ASSERT_FALSE(lines(r.err).empty()) << r;
+        const std::string last = lines(r.err).back();
+        EXPECT_NE(last.find("error: " + out + ": "), std::string::npos) << r;
         EXPECT_EQ(r.out, "");
+        // An unusable output is found before the probe is read: studio.exr's
+        // warnings (negative pixels) would mean the work was done for nothing.
+        EXPECT_TRUE(isOneLine(r.err)) << "the output was checked only after projecting\n" << r;
     }
     EXPECT_EQ(listDir(dir), std::set<std::string>{"folder"});
     EXPECT_TRUE(listDir(dir + "/folder").empty());
@@ -954,7 +1007,7 @@ TEST(BadInput, UnwritableOutputIsAnError) {
 TEST(BadInput, WritingOverTheInputIsRefused) {
     const std::string dir = tempDir("cli_overwrite");
     fs::copy_file(studio(), dir + "/probe.exr");
-    ASSERT_EQ(shbake({"project", "-o", dir + "/sh.json", studio()}).status, 0);
+    ASSERT_EQ(runCli({"project", "-o", dir + "/sh.json", studio()}).status, 0);
     fs::create_symlink("sh.json", dir + "/link.json");
     const std::string probeBytes = readFile(dir + "/probe.exr"), shBytes = readFile(dir + "/sh.json");
     const std::vector<std::vector<std::string>> cases = {
@@ -965,7 +1018,7 @@ TEST(BadInput, WritingOverTheInputIsRefused) {
         {"matrix", dir + "/sh.json", "-o", dir + "/link.json"},  // the same file by another name
     };
     for (const auto& args : cases) {
-        const Run r = shbake(args);
+        const Result r = runCli(args);
         EXPECT_EQ(r.status, 1) << args[3] << "\n" << r;
         EXPECT_TRUE(isOneLine(r.err)) << r;
         EXPECT_NE(r.err.find(args[3]), std::string::npos) << r;

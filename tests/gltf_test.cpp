@@ -149,7 +149,7 @@ void expectError(const std::string& path, const std::string& cause, const GltfOp
 
 }  // namespace
 
-// Counts from /work/shared/data/README.md (7503 vertices, 14842 triangles).
+// Counts from samples/README.md (7503 vertices, 14842 triangles).
 TEST(Gltf, SuzanneDracoSummary) {
     const json s = gltfSummary(kSuzanne, {});
     EXPECT_EQ(s["path"], kSuzanne);

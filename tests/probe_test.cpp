@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -30,24 +31,43 @@
 // ---------------------------------------------------------------------------
 // The largest single operator-new request made while `gTrackAllocations` is
 // set: shows that a reader refuses an absurd size before allocating for it.
-// (Replacing the global operator new is allowed by the standard; the shared
-// library's calls resolve to it too. Only operator new(size_t) is replaced:
-// the array and nothrow forms of libstdc++ call it, and the default
-// operator delete frees with std::free, which matches std::malloc.)
+// Replacing the global allocation functions is allowed by the standard, and
+// the shared library's calls resolve to these too. Every unaligned new and
+// delete form is replaced, all on malloc/free, so that ASan (which intercepts
+// the forms left out) always sees matching pairs; the aligned forms are left
+// to the runtime, which pairs them itself.
 namespace {
 std::atomic<bool> gTrackAllocations{false};
 std::atomic<std::size_t> gLargestAllocation{0};
-}  // namespace
 
-void* operator new(std::size_t n) {
+void* trackedAlloc(std::size_t n) noexcept {
     if (gTrackAllocations.load(std::memory_order_relaxed)) {
         std::size_t cur = gLargestAllocation.load(std::memory_order_relaxed);
         while (n > cur && !gLargestAllocation.compare_exchange_weak(cur, n, std::memory_order_relaxed)) {
         }
     }
-    if (void* p = std::malloc(n ? n : 1)) return p;
+    return std::malloc(n ? n : 1);
+}
+void* trackedNew(std::size_t n) {
+    if (void* p = trackedAlloc(n)) return p;
     throw std::bad_alloc();
 }
+}  // namespace
+
+// GCC cannot see that these new and delete forms belong together.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void* operator new(std::size_t n) { return trackedNew(n); }
+void* operator new[](std::size_t n) { return trackedNew(n); }
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept { return trackedAlloc(n); }
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept { return trackedAlloc(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
+void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
+#pragma GCC diagnostic pop
 
 namespace {
 
@@ -82,6 +102,7 @@ struct WriteOptions {
     std::vector<std::string> channelNames;
     int quality = 0;          // JPEG quality, 0 = default
     int orientation = 0;      // EXIF-style "Orientation", 0 = not written
+    int originX = 0, originY = 0;  // data (and display) window origin
 };
 
 WriteOptions ofType(OIIO::TypeDesc type, const std::string& compression = "") {
@@ -108,6 +129,8 @@ void writeImage(const std::string& path, int w, int h, int nch, OIIO::TypeDesc d
     if (o.quality > 0) spec.attribute("CompressionQuality", o.quality);
     if (o.orientation > 0) spec.attribute("Orientation", o.orientation);
     if (o.tile > 0) spec.tile_width = spec.tile_height = o.tile;
+    spec.x = spec.full_x = o.originX;
+    spec.y = spec.full_y = o.originY;
     ASSERT_TRUE(out->open(path, spec)) << path << ": " << out->geterror();
     ASSERT_TRUE(out->write_image(dataType, data)) << path << ": " << out->geterror();
     ASSERT_TRUE(out->close()) << path << ": " << out->geterror();
@@ -129,7 +152,7 @@ std::string readBytes(const std::string& path) {
     return std::string(std::istreambuf_iterator<char>(f), {});
 }
 
-// A smooth RGB pattern (full float precision) in roughly [0.25, 6].
+// A smooth RGB pattern (full float precision), positive: [0.5, 4.52].
 std::vector<float> smoothRgb(int w, int h) {
     std::vector<float> px(std::size_t(w) * h * 3);
     for (int y = 0; y < h; ++y)
@@ -177,33 +200,40 @@ std::vector<float> readProbe(const std::string& path, const ProbeOptions& o = {}
 }
 
 // All channels of the file as float, straight from OpenImageIO.
-std::vector<float> oiioPixels(const std::string& path, int* nchannels = nullptr) {
+std::vector<float> oiioPixels(const std::string& path) {
     auto in = OIIO::ImageInput::open(path);
     EXPECT_TRUE(in) << path << ": " << OIIO::geterror();
     if (!in) return {};
     const auto& spec = in->spec();
     std::vector<float> px(std::size_t(spec.width) * spec.height * spec.nchannels);
     EXPECT_TRUE(in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeFloat, px.data())) << in->geterror();
-    if (nchannels) *nchannels = spec.nchannels;
     return px;
 }
 
-// Runs `f`, which must throw shbake::Error; returns what().
-std::string errorOf(const std::function<void()>& f) {
+bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+// What a shbake::Error said. Checks on the cause keep words of the path
+// (a test folder's name) from satisfying them.
+struct Caught {
+    std::string what, file, cause;
+};
+
+// Runs `f`, which must throw shbake::Error.
+Caught errorOf(const std::function<void()>& f) {
     try {
         f();
     } catch (const Error& e) {
-        return e.what();
+        return {e.what(), e.file(), e.cause()};
     } catch (const std::exception& e) {
         ADD_FAILURE() << "threw a non-shbake exception: " << e.what();
-        return "";
+        return {};
     }
     ADD_FAILURE() << "did not throw";
-    return "";
+    return {};
 }
 
 // Opens and reads every row; must throw shbake::Error (at either step).
-std::string openAndReadError(const std::string& path, const ProbeOptions& o = {}) {
+Caught openAndReadError(const std::string& path, const ProbeOptions& o = {}) {
     return errorOf([&] {
         ProbeReader r(path, o);
         readAll(r);
@@ -261,11 +291,12 @@ TEST(LatLongDirection, UnitLengthAndSpecFormula) {
             // |d|² = sin²θ (cos²φ + sin²φ) + cos²θ: each rounded term is off by ~ε.
             EXPECT_NEAR(d[0] * d[0] + d[1] * d[1] + d[2] * d[2], 1.0, 4 * kEps) << u << ", " << v;
             // SPEC §2: θ = πv, φ = 2πu, d = (−sinθ cosφ, cosθ, −sinθ sinφ).
-            // Same operations in the same order, so the same doubles.
+            // Components ≤ 1: any evaluation as accurate as this one is within
+            // a couple of ulps of it.
             const double theta = kPi * v, phi = 2 * kPi * u;
-            EXPECT_EQ(d[0], -std::sin(theta) * std::cos(phi));
-            EXPECT_EQ(d[1], std::cos(theta));
-            EXPECT_EQ(d[2], -std::sin(theta) * std::sin(phi));
+            EXPECT_NEAR(d[0], -std::sin(theta) * std::cos(phi), 2 * kEps) << u << ", " << v;
+            EXPECT_NEAR(d[1], std::cos(theta), 2 * kEps) << u << ", " << v;
+            EXPECT_NEAR(d[2], -std::sin(theta) * std::sin(phi), 2 * kEps) << u << ", " << v;
         }
 }
 
@@ -298,10 +329,12 @@ TEST(LatLongSolidAngle, EachRowIsTheExactIntegral) {
             const long double pi = std::numbers::pi_v<long double>;
             const long double dphi = 2 * pi / w, dtheta = pi / h, mid = (r + 0.5L) * dtheta;
             const long double exact = dphi * 2 * std::sin(dtheta / 2) * std::sin(mid);
-            // cos θ₀ and cos θ₁ are each rounded to ε/2 of a number ≤ 1, and π·r/h
-            // has a relative rounding of ε: the difference is good to ~3ε absolutely
-            // (relatively much worse at the poles, where the row is tiny).
-            EXPECT_NEAR(shbake::latlongSolidAngle(r, w, h), double(exact), double(dphi) * 3 * kEps) << w << "x" << h << " row " << r;
+            // θ = π·r/h carries ~1 ulp of relative rounding, which moves cos θ by
+            // ≤ θ sinθ·ε ≤ 1.9ε; cos itself rounds by ε/2; two ends, then the
+            // subtraction and the product by Δφ: within 6ε·Δφ absolutely
+            // (relatively worse at the poles, where the row is tiny).
+            EXPECT_NEAR(shbake::latlongSolidAngle(r, w, h), double(exact), double(dphi) * 6 * kEps)
+                << w << "x" << h << " row " << r;
         }
     }
 }
@@ -313,6 +346,7 @@ struct CompressionCase {
     const char* name;
     // Largest error, relative to the written value, for float / half pixels.
     double floatTol, halfTol;
+    int rowsPerBlock;  // scanlines per OpenEXR chunk, at least 16
     const char* why;
 };
 
@@ -330,16 +364,16 @@ struct CompressionCase {
 //   rounded to half), so the error is relative; on this smooth image it
 //   measures 0.8%: bound 2%.
 const CompressionCase kCompressions[] = {
-    {"none", 0, 0, "lossless"},
-    {"rle", 0, 0, "lossless"},
-    {"zip", 0, 0, "lossless"},
-    {"zips", 0, 0, "lossless"},
-    {"piz", 0, 0, "lossless"},
-    {"pxr24", 0x1p-16, 0, "float mantissa rounded to 15 bits; half lossless"},
-    {"b44", 0, 0x1p-10, "half 4x4 blocks of 6-bit differences; float stored raw"},
-    {"b44a", 0, 0x1p-10, "as b44 (flat blocks packed smaller)"},
-    {"dwaa", 0.02, 0.02, "DCT quantisation, level 45, smooth image"},
-    {"dwab", 0.02, 0.02, "DCT quantisation, level 45, smooth image"},
+    {"none", 0, 0, 16, "lossless"},
+    {"rle", 0, 0, 16, "lossless"},
+    {"zip", 0, 0, 16, "lossless"},
+    {"zips", 0, 0, 16, "lossless"},
+    {"piz", 0, 0, 32, "lossless"},
+    {"pxr24", 0x1p-16, 0, 16, "float mantissa rounded to 15 bits; half lossless"},
+    {"b44", 0, 0x1p-10, 32, "half 4x4 blocks of 6-bit differences; float stored raw"},
+    {"b44a", 0, 0x1p-10, 32, "as b44 (flat blocks packed smaller)"},
+    {"dwaa", 0.02, 0.02, 32, "DCT quantisation, level 45, smooth image"},
+    {"dwab", 0.02, 0.02, 256, "DCT quantisation, level 45, smooth image"},
 };
 
 TEST(ReadExr, EveryCompressionFloatAndHalf) {
@@ -381,6 +415,7 @@ TEST(ReadExr, EveryCompressionFloatAndHalf) {
             EXPECT_EQ(r.header().width, w);
             EXPECT_EQ(r.header().height, h);
             EXPECT_EQ(r.header().colorspace, "lin_rec709");  // EXR defaults to the (linear) working space
+            EXPECT_EQ(r.rowsPerBlock(), cc.rowsPerBlock);
             const std::vector<float> got = readAll(r);
             ASSERT_EQ(got.size(), written.size());
 
@@ -395,10 +430,11 @@ TEST(ReadExr, EveryCompressionFloatAndHalf) {
                 worst = std::max(worst, rel);
                 mismatches += got[i] != written[i];
             }
-            if (tol == 0)
+            if (tol == 0) {
                 EXPECT_EQ(mismatches, 0u) << "lossless, so exact; worst relative error " << worst;
-            else
+            } else {
                 EXPECT_LE(worst, tol);
+            }
             EXPECT_EQ(r.stats().negativeSamples, 0);
         }
     }
@@ -483,6 +519,24 @@ TEST(ReadExr, TiledReadsLikeScanline) {
         EXPECT_EQ(readProbe(dir + "/tiled.exr", {}, sizes), px) << "first block " << sizes[0];
 }
 
+TEST(ReadExr, WindowOriginIsNotZero) {
+    // OpenEXR windows may start anywhere: row 0 of the probe is the window's
+    // first row, whatever its coordinate.
+    const std::string dir = tempDir("probe_origin");
+    const int w = 64, h = 32;
+    const std::vector<float> px = smoothRgb(w, h);
+    for (int tile : {0, 16}) {
+        WriteOptions o = ofType(OIIO::TypeFloat, "zip");
+        o.tile = tile;
+        o.originX = -7;
+        o.originY = 5;
+        const std::string path = dir + "/origin_" + std::to_string(tile) + ".exr";
+        writeFloatImage(path, w, h, 3, px, o);
+        EXPECT_EQ(readProbe(path), px) << "tile " << tile;
+        EXPECT_EQ(readProbe(path, {}, {3, 11}), px) << "tile " << tile;
+    }
+}
+
 TEST(ReadExr, RowBlocksOfAnySizeGiveTheSameData) {
     const std::string dir = tempDir("probe_blocks");
     const int w = 192, h = 96;
@@ -500,6 +554,9 @@ TEST(ReadExr, RowBlocksOfAnySizeGiveTheSameData) {
         // 256 (dwab); never fewer than 16 rows at a time.
         EXPECT_EQ(r.rowsPerBlock(), block);
         const std::vector<float> ref = readAll(r);
+        if (std::string(comp).rfind("dwa", 0) != 0) {
+            EXPECT_EQ(ref, px);  // lossless for half-exact data
+        }
         for (std::vector<int> sizes : {std::vector<int>{1}, {7}, {3, 17, 5}, {95, 1}, {96}})
             EXPECT_EQ(readProbe(path, {}, sizes), ref);
     }
@@ -514,8 +571,8 @@ TEST(ReadExr, RowRangeOutsideTheImageThrows) {
     const std::string path = samplePath("studio.exr");
     ProbeReader r(path, {});
     std::vector<float> rows;
-    EXPECT_NE(errorOf([&] { r.readRows(250, 7, rows); }).find(path), std::string::npos);
-    EXPECT_NE(errorOf([&] { r.readRows(-1, 1, rows); }).find(path), std::string::npos);
+    EXPECT_TRUE(contains(errorOf([&] { r.readRows(250, 7, rows); }).what, path));
+    EXPECT_TRUE(contains(errorOf([&] { r.readRows(-1, 1, rows); }).what, path));
 }
 
 // ===========================================================================
@@ -545,6 +602,49 @@ TEST(ReadHdr, RgbeWithinItsPrecision) {
     for (std::size_t p = 0; p < px.size() / 3; ++p) {
         const float m = std::max({px[3 * p], px[3 * p + 1], px[3 * p + 2]});
         for (int c = 0; c < 3; ++c) EXPECT_NEAR(got[3 * p + c], px[3 * p + c], m / 128) << "pixel " << p;
+    }
+}
+
+TEST(ReadHdr, BottomUpFileIsReadTopDownOrRefused) {
+    // Radiance files normally say "-Y H +X W" (first stored row at the top);
+    // "+Y H +X W" stores the bottom row first. OIIO hands the rows over in file
+    // order with "Orientation" 4: a reader that ignores it turns the sky into
+    // the ground.
+    const std::string dir = tempDir("probe_hdr_orientation");
+    const int w = 64, h = 32;
+    std::string bytes = "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n+Y 32 +X 64\n";
+    for (int r = 0; r < h; ++r)  // flat (not run-length) RGBE: R = (100 + stored row)/128
+        for (int c = 0; c < w; ++c) bytes += {char(100 + r), char(64), char(32), char(129)};
+    const std::string path = dir + "/bottom_up.hdr";
+    writeText(path, bytes);
+    try {
+        ProbeReader r(path, {});
+        const std::vector<float> got = readAll(r);
+        for (int y = 0; y < h; ++y)  // top row = last stored row; RGBE decodes these exactly
+            EXPECT_EQ(got[std::size_t(y) * w * 3], float(100 + (h - 1 - y)) / 128) << "row " << y;
+    } catch (const Error& e) {
+        EXPECT_TRUE(contains(e.what(), path)) << e.what();  // or a clear refusal
+        EXPECT_TRUE(contains(e.cause(), "rientation")) << e.what();
+    }
+}
+
+TEST(ReadHdr, TruncatedHdrThrowsNeverCrashes) {
+    const std::string dir = tempDir("probe_hdr_truncated");
+    const int w = 64, h = 32;
+    writeFloatImage(dir + "/full.hdr", w, h, 3, smoothRgb(w, h));
+    const std::string bytes = readBytes(dir + "/full.hdr");
+    ASSERT_GT(bytes.size(), 1000u);
+    for (std::size_t cut : {std::size_t(5), std::size_t(30), std::size_t(60), bytes.size() / 2, bytes.size() - 1}) {
+        const std::string path = dir + "/cut_" + std::to_string(cut) + ".hdr";
+        writeText(path, bytes.substr(0, cut));
+        SCOPED_TRACE(path);
+        try {
+            ProbeReader r(path, {});
+            readAll(r);
+            ADD_FAILURE() << "read a truncated file";
+        } catch (const Error& e) {
+            EXPECT_TRUE(contains(e.what(), path)) << e.what();
+        }
     }
 }
 
@@ -683,12 +783,44 @@ TEST(ReadLdr, JpegIsDecodedFromSrgb) {
     for (std::size_t i = 0; i < px.size(); ++i) {
         const int x = int(i / 3) % w, y = int(i / 3) / w;
         const bool interior = x % 16 >= 2 && x % 16 < 14 && y % 16 >= 2 && y % 16 < 14;
-        if (interior) EXPECT_NEAR(decoded[i] * 255.0, px[i], 1.0 + 1e-4) << "sample " << i;  // ±1 code (above)
+        if (interior) {
+            EXPECT_NEAR(decoded[i] * 255.0, px[i], 1.0 + 1e-4) << "sample " << i;  // ±1 code (above)
+        }
         const double v = decoded[i], want = srgbToLinear(v);
         EXPECT_NEAR(got[i], want, want * srgbTol(v)) << "sample " << i;
     }
     // The grey square stays grey: 128 ± 1 → 0.2158605 within the slope at 128 (0.0042 per code).
     EXPECT_NEAR(got[0], 0.2158605, 0.0043);
+}
+
+TEST(ReadLdr, JpegOrientationIsHonouredOrRefused) {
+    // EXIF Orientation 3 (rotated 180°): OIIO returns the stored pixels and
+    // reports the orientation; the probe's top row is the stored bottom row.
+    const std::string dir = tempDir("probe_jpeg_orientation");
+    const int w = 64, h = 32;
+    std::vector<std::uint8_t> px(std::size_t(w) * h * 3, 0);
+    for (int y = 0; y < 16; ++y)  // stored top half white, bottom half black
+        for (int x = 0; x < w * 3; ++x) px[std::size_t(y) * w * 3 + x] = 255;
+    const std::string path = dir + "/rotated.jpg";
+    WriteOptions o = ofType(OIIO::TypeUInt8);
+    o.quality = 100;
+    o.orientation = 3;
+    writeImage(path, w, h, 3, OIIO::TypeUInt8, px.data(), o);
+    {
+        auto in = OIIO::ImageInput::open(path);
+        ASSERT_TRUE(in);
+        ASSERT_EQ(in->spec().get_int_attribute("Orientation", 1), 3) << "the test file carries the orientation";
+    }
+    try {
+        ProbeReader r(path, {});
+        const std::vector<float> got = readAll(r);
+        // JPEG keeps flat 8x8 blocks to ±1 code: linear ≤ 0.001 for black, ≥ 0.99 for white.
+        EXPECT_LT(got[0], 0.01) << "top-left of the probe is the stored bottom-right (black)";
+        EXPECT_GT(got[(std::size_t(h - 1) * w + w - 1) * 3], 0.99) << "bottom-right is the stored top-left (white)";
+    } catch (const Error& e) {
+        EXPECT_TRUE(contains(e.what(), path)) << e.what();
+        EXPECT_TRUE(contains(e.cause(), "rientation")) << e.what();
+    }
 }
 
 TEST(ReadLdr, RawColourSpaceLeavesCodesUntouched) {
@@ -740,9 +872,9 @@ TEST(ReadColour, AcescgAppliesTheConfigMatrix) {
 TEST(ReadColour, UnknownColourSpaceThrows) {
     ProbeOptions o;
     o.colorspace = "no_such_space";
-    const std::string msg = errorOf([&] { ProbeReader r(samplePath("studio.exr"), o); });
-    EXPECT_NE(msg.find("no_such_space"), std::string::npos) << msg;
-    EXPECT_NE(msg.find(shbake::ocioConfigPath()), std::string::npos) << msg;
+    const Caught e = errorOf([&] { ProbeReader r(samplePath("studio.exr"), o); });
+    EXPECT_TRUE(contains(e.cause, "no_such_space")) << e.what;
+    EXPECT_EQ(e.file, shbake::ocioConfigPath()) << e.what;  // the config that lacks the name
 }
 
 // ===========================================================================
@@ -785,8 +917,8 @@ void checkSample(const std::string& path) {
         // Min and max are sample values: identical.
         EXPECT_EQ(sum.min[c], ref.min[c]);
         EXPECT_EQ(sum.max[c], ref.max[c]);
-        // Same doubles summed in a different order: relative 1e-12 (the sums
-        // of 131072 terms, some negative, agree to ~1e-14 in practice).
+        // Same doubles summed in a different order: relative 1e-12 (sums of
+        // 131072 terms; measured ≤ 5e-14 on both samples).
         EXPECT_NEAR(sum.mean[c], ref.mean[c], 1e-12 * std::abs(ref.mean[c]));
         EXPECT_NEAR(sum.power[c], ref.power[c], 1e-12 * std::abs(ref.power[c]));
     }
@@ -813,7 +945,7 @@ TEST(SampleProbes, StudioHeader) {
 TEST(SampleProbes, StudioNegativesAndSummary) {
     const std::string path = samplePath("studio.exr");
     const Independent ref = independentSummary(path);
-    EXPECT_EQ(ref.negativePixels, 798);  // as samples/ documents
+    EXPECT_EQ(ref.negativePixels, 798);  // counted from OIIO's own decode
     EXPECT_EQ(ref.min[2], -149.25);      // the most negative sample (half value)
     ProbeReader r(path, {});
     readAll(r);
@@ -846,14 +978,12 @@ TEST(ProbeErrors, NanNamesTheFirstPixelAndChannel) {
     const float nan = std::numeric_limits<float>::quiet_NaN();
     // Two NaNs: (5, 3) G comes first in raster order, (2, 6) R later.
     const std::string path = nonFiniteProbe(dir, "nan.exr", {{2, 6, 0, nan}, {5, 3, 1, nan}});
-    const std::string msg = openAndReadError(path);
-    EXPECT_NE(msg.find(path), std::string::npos) << msg;
-    EXPECT_NE(msg.find("(5, 3)"), std::string::npos) << msg;
-    EXPECT_NE(msg.find(" G "), std::string::npos) << msg;
-    EXPECT_NE(msg.find("NaN"), std::string::npos) << msg;
+    const Caught e = openAndReadError(path);
+    EXPECT_TRUE(contains(e.what, path)) << e.what;
+    EXPECT_TRUE(contains(e.cause, "pixel (5, 3) G is NaN")) << e.what;
     // Read one row at a time, the same pixel is named.
-    const std::string msg1 = errorOf([&] { readProbe(path, {}, {1}); });
-    EXPECT_NE(msg1.find("(5, 3)"), std::string::npos) << msg1;
+    const Caught e1 = errorOf([&] { readProbe(path, {}, {1}); });
+    EXPECT_TRUE(contains(e1.cause, "pixel (5, 3) G is NaN")) << e1.what;
 }
 
 TEST(ProbeErrors, InfNamesThePixelAndChannel) {
@@ -861,11 +991,9 @@ TEST(ProbeErrors, InfNamesThePixelAndChannel) {
     const float inf = std::numeric_limits<float>::infinity();
     for (float v : {inf, -inf}) {
         const std::string path = nonFiniteProbe(dir, v > 0 ? "pinf.exr" : "ninf.exr", {{11, 7, 2, v}});
-        const std::string msg = openAndReadError(path);
-        EXPECT_NE(msg.find(path), std::string::npos) << msg;
-        EXPECT_NE(msg.find("(11, 7)"), std::string::npos) << msg;
-        EXPECT_NE(msg.find(" B "), std::string::npos) << msg;
-        EXPECT_NE(msg.find("Inf"), std::string::npos) << msg;
+        const Caught e = openAndReadError(path);
+        EXPECT_TRUE(contains(e.what, path)) << e.what;
+        EXPECT_TRUE(contains(e.cause, "pixel (11, 7) B is Inf")) << e.what;
     }
     // A half EXR holds Inf too (values above 65504 overflow to it).
     const int w = 16, h = 8;
@@ -873,8 +1001,9 @@ TEST(ProbeErrors, InfNamesThePixelAndChannel) {
     px[(3 * w + 4) * 3 + 0] = 1e6f;
     const std::string path = dir + "/half_overflow.exr";
     writeFloatImage(path, w, h, 3, px, ofType(OIIO::TypeHalf));
-    const std::string msg = openAndReadError(path);
-    EXPECT_NE(msg.find("(4, 3) R is Inf"), std::string::npos) << msg;
+    const Caught e = openAndReadError(path);
+    EXPECT_TRUE(contains(e.what, path)) << e.what;
+    EXPECT_TRUE(contains(e.cause, "pixel (4, 3) R is Inf")) << e.what;
 }
 
 TEST(ProbeErrors, NonFiniteZeroReplacesAndCountsExactly) {
@@ -885,6 +1014,7 @@ TEST(ProbeErrors, NonFiniteZeroReplacesAndCountsExactly) {
         {0, 0, 0, nan}, {0, 0, 1, nan}, {0, 0, 2, nan},  // one pixel, three values
         {15, 7, 1, inf}, {3, 4, 2, -inf}, {8, 2, 0, nan},
         {9, 2, 0, -2.0f},  // negative (finite): kept and counted, not replaced
+        {10, 2, 1, -0.0f},  // −0 is not negative
     };
     const std::string path = nonFiniteProbe(dir, "mixed.exr", bad, w, h);
     ProbeOptions o;
@@ -906,9 +1036,11 @@ TEST(ProbeErrors, WrongAspectRatioIsRefused) {
     for (auto [w, h] : {std::pair{48, 16}, {32, 32}, {16, 16 * 2 + 1}}) {
         const std::string path = dir + "/" + std::to_string(w) + "x" + std::to_string(h) + ".exr";
         writeFloatImage(path, w, h, 3, std::vector<float>(std::size_t(w) * h * 3, 1.0f));
-        const std::string msg = errorOf([&] { ProbeReader r(path, {}); });
-        EXPECT_NE(msg.find(path), std::string::npos) << msg;
-        EXPECT_NE(msg.find("aspect"), std::string::npos) << msg;
+        const Caught e = errorOf([&] { ProbeReader r(path, {}); });
+        EXPECT_TRUE(contains(e.what, path)) << e.what;
+        // A square image could be an angular map or a mirror ball (SPEC §2:
+        // it needs --layout); the others fit no layout at all.
+        EXPECT_TRUE(contains(e.cause, w == h ? "--layout" : "fits no layout")) << e.what;
     }
 }
 
@@ -918,11 +1050,12 @@ TEST(ProbeErrors, MaxPixelsRefusesBeforeAllocating) {
     o.maxPixels = 512 * 256 - 1;
     {
         AllocationTracker track;
-        const std::string msg = errorOf([&] { ProbeReader r(path, o); });
-        EXPECT_NE(msg.find(path), std::string::npos) << msg;
-        EXPECT_NE(msg.find("512x256"), std::string::npos) << msg;
+        const Caught e = errorOf([&] { ProbeReader r(path, o); });
+        EXPECT_TRUE(contains(e.what, path)) << e.what;
+        EXPECT_TRUE(contains(e.cause, "512x256")) << e.what;
         // Opening reads the header and the chunk offset table only: far less
         // than the 512·256·3 floats (1.5 MB) of the image.
+        RecordProperty("largest_allocation_at_refusal", std::to_string(track.largest()));
         EXPECT_LT(track.largest(), std::size_t(512) * 256 * 3 * 4 / 4);
     }
     o.maxPixels = 512 * 256;  // the limit itself is allowed
@@ -945,15 +1078,37 @@ TEST(ProbeErrors, AbsurdHdrHeaderIsRefusedBeforeAllocating) {
     // wrong) and no pixel data: 2e10 pixels, 240 GB as float RGB.
     writeText(path, "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 100000 +X 200000\n");
     AllocationTracker track;
-    std::string msg;
-    try {
-        ProbeReader r(path, {});
-        ADD_FAILURE() << "opened a 200000x100000 image";
-    } catch (const Error& e) {
-        msg = e.what();  // refused at open, before any pixel is read
+    // Refused at open, before any pixel is read.
+    const Caught e = errorOf([&] { ProbeReader r(path, {}); });
+    EXPECT_TRUE(contains(e.what, path)) << e.what;
+    EXPECT_TRUE(contains(e.cause, "200000x100000")) << e.what;
+    // 64 MB: far above what reading a header needs, far below the image.
+    RecordProperty("largest_allocation", std::to_string(track.largest()));
+    EXPECT_LT(track.largest(), std::size_t(64) << 20) << "largest single allocation";
+}
+
+TEST(ProbeErrors, AbsurdExrHeaderIsRefusedBeforeAllocating) {
+    // A real 64x32 EXR whose data and display windows are rewritten to claim
+    // 200000x100000 (the pixel data stays 64x32): OpenEXR finds the offset
+    // table short or shbake refuses the size; either way nothing image-sized
+    // is allocated.
+    const std::string dir = tempDir("probe_absurd_exr");
+    const int w = 64, h = 32;
+    writeFloatImage(dir + "/small.exr", w, h, 3, smoothRgb(w, h), ofType(OIIO::TypeHalf, "zip"));
+    std::string bytes = readBytes(dir + "/small.exr");
+    for (const std::string name : {"dataWindow", "displayWindow"}) {
+        // name\0 "box2i"\0 int32 size, then xmin ymin xmax ymax (little-endian)
+        const std::size_t at = bytes.find(name + '\0' + "box2i" + '\0');
+        ASSERT_NE(at, std::string::npos) << name;
+        const std::int32_t box[4] = {0, 0, 200000 - 1, 100000 - 1};
+        std::memcpy(&bytes[at + name.size() + 1 + 6 + 4], box, sizeof box);
     }
-    EXPECT_NE(msg.find(path), std::string::npos) << msg;
-    EXPECT_NE(msg.find("200000x100000"), std::string::npos) << msg;
+    const std::string path = dir + "/huge.exr";
+    writeText(path, bytes);
+    AllocationTracker track;
+    const Caught e = openAndReadError(path);
+    EXPECT_TRUE(contains(e.what, path)) << e.what;
+    RecordProperty("largest_allocation", std::to_string(track.largest()));
     EXPECT_LT(track.largest(), std::size_t(64) << 20) << "largest single allocation";
 }
 
@@ -973,8 +1128,8 @@ TEST(ProbeErrors, TruncatedExrThrowsNeverCrashes) {
             const std::string path = dir + "/cut_" + fs::path(source).stem().string() + "_" + std::to_string(cut) + ".exr";
             writeText(path, bytes.substr(0, cut));
             SCOPED_TRACE(path);
-            const std::string msg = openAndReadError(path);
-            EXPECT_NE(msg.find(path), std::string::npos) << msg;
+            const Caught e = openAndReadError(path);
+            EXPECT_TRUE(contains(e.what, path)) << e.what;
         }
     }
 }
@@ -988,9 +1143,9 @@ TEST(ProbeErrors, NotAnImage) {
     fs::create_directories(sub);
     for (const std::string& path : {text, empty, sub, missing, dir}) {
         SCOPED_TRACE(path);
-        const std::string msg = openAndReadError(path);
-        EXPECT_NE(msg.find(path), std::string::npos) << msg;
-        EXPECT_EQ(msg.find('\n'), std::string::npos) << "one line: " << msg;
+        const Caught e = openAndReadError(path);
+        EXPECT_TRUE(contains(e.what, path)) << e.what;
+        EXPECT_FALSE(contains(e.what, "\n")) << "one line: " << e.what;
     }
 }
 

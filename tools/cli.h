@@ -2,6 +2,7 @@
 // the probe options, and the registration of each command (one file each).
 #pragma once
 #include <functional>
+#include <stdexcept>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -17,6 +18,11 @@ enum ExitCode {
     kExitOk = 0,       ///< success
     kExitFailure = 1,  ///< bad input, I/O error: nothing was written
     kExitUsage = 2,    ///< unknown command or option, bad option value
+};
+
+// A usage error found after parsing (exit 2), e.g. a missing probe.
+struct UsageError : std::runtime_error {
+    using std::runtime_error::runtime_error;
 };
 
 // Global options (shbake(1)).
@@ -42,8 +48,14 @@ void registerProject(CLI::App& app, Runner& run);
 void registerMatrix(CLI::App& app, Runner& run);
 void registerInfo(CLI::App& app, Runner& run);
 
-// --colorspace, --nonfinite, --max-pixels: every command that reads a probe.
+// --colorspace, --nonfinite, --layout, --faces, --max-pixels: every command
+// that reads a probe.
 void addProbeOptions(CLI::App& cmd, ProbeOptions& options);
+// The probe's name for messages: PROBE, or the first face of --faces.
+// Throws UsageError when neither or both are given.
+std::string probeName(const std::string& path, const ProbeOptions& options);
+// Every file a probe argument reads (PROBE, or the six faces).
+std::vector<std::string> probeFiles(const std::string& path, const ProbeOptions& options);
 
 // Lighting from a probe (projected at `projection`) or from an SH JSON file
 // (read as it is; `projection` is then ignored). Warns as projectWithWarnings.

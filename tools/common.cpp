@@ -2,6 +2,7 @@
 #include <filesystem>
 
 #include "cli.h"
+#include "shbake/error.h"
 
 namespace shbake::cli {
 
@@ -23,13 +24,41 @@ void addProbeOptions(CLI::App& cmd, ProbeOptions& options) {
                    "What to do with NaN/Inf pixels: error (name the first one, exit 1) or zero (replace and count). "
                    "Default: error")
         ->transform(CLI::CheckedTransformer(std::map<std::string, NonFinite>{{"error", NonFinite::Error}, {"zero", NonFinite::Zero}}));
+    std::vector<std::string> names;
+    for (int l = 0; l <= int(Layout::MirrorBall); ++l) names.push_back(layoutName(Layout(l)));
+    cmd.add_option_function<std::string>(
+           "--layout", [&options](const std::string& name) { options.layout = layoutFromName(name); },
+           std::string("Probe layout: ") + kLayoutList + ". Default: from the aspect ratio (square images need it)")
+        ->check(CLI::IsMember(names));
+    cmd.add_option_function<std::string>(
+        "--faces",
+        [&options](const std::string& spec) {
+            try {
+                options.faces = facePaths(spec);
+            } catch (const Error& e) {
+                throw CLI::ValidationError("--faces", e.cause());
+            }
+        },
+        "Six cube-face files: a pattern with {face} (px nx py ny pz nz) or six comma-separated paths +X,-X,+Y,-Y,+Z,-Z; "
+        "PROBE is then omitted");
     cmd.add_option("--max-pixels", options.maxPixels,
                    "Refuse probes with more pixels than this, before reading them. Default: " + std::to_string(kDefaultMaxPixels))
         ->check(CLI::PositiveNumber);
 }
 
-SHCoefficients projectWithWarnings(const Context& ctx, const std::string& path, const ProbeOptions& probeOptions,
+std::string probeName(const std::string& path, const ProbeOptions& options) {
+    if (!path.empty() && !options.faces.empty()) throw UsageError("give either PROBE or --faces, not both");
+    if (path.empty() && options.faces.empty()) throw UsageError("a probe is needed: PROBE or --faces");
+    return path.empty() ? options.faces.front() : path;
+}
+
+std::vector<std::string> probeFiles(const std::string& path, const ProbeOptions& options) {
+    return options.faces.empty() ? std::vector<std::string>{path} : options.faces;
+}
+
+SHCoefficients projectWithWarnings(const Context& ctx, const std::string& input, const ProbeOptions& probeOptions,
                                    const ProjectionOptions& projection, MinIrradiance* minOut) {
+    const std::string path = probeName(input, probeOptions);
     ProbeReader probe(path, probeOptions);
     const ProbeHeader& h = probe.header();
     ctx.detail(path + ": " + std::to_string(h.width) + "x" + std::to_string(h.height) + " " + layoutName(h.layout) + ", " +

@@ -92,7 +92,7 @@ int runInfo(const InfoSettings& s, const Context&) {
     else if (ext == ".gltf" || ext == ".glb") {
         j["kind"] = "gltf";
         for (auto& [k, v] : gltfSummary(s.file, {s.allowExternalUris}).items()) j[k] = v;
-    } else j = probeInfo(s.file, s.probeOptions);
+    } else j = probeInfo(probeName(s.file, s.probeOptions), s.probeOptions);
     if (s.json) writeOutput("-", dumpJson(j));
     else printText(j);
     return kExitOk;
@@ -103,7 +103,7 @@ int runInfo(const InfoSettings& s, const Context&) {
 void registerInfo(CLI::App& app, Runner& run) {
     auto s = std::make_shared<InfoSettings>();
     CLI::App* cmd = app.add_subcommand("info", "What shbake sees in a probe, an SH coefficient file (.json) or a glTF (.gltf/.glb)");
-    cmd->add_option("file", s->file, "Probe, SH coefficient file or glTF")->required();
+    cmd->add_option("file", s->file, "Probe (or --faces), SH coefficient file or glTF");
     cmd->add_flag("--json", s->json, "Print JSON instead of text");
     cmd->add_flag("--allow-external-uris", s->allowExternalUris, "Let a glTF reference files outside its folder");
     addProbeOptions(*cmd, s->probeOptions);

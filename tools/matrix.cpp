@@ -19,7 +19,7 @@ struct MatrixSettings {
 
 int runMatrix(const MatrixSettings& s, const Context& ctx) {
     const MatrixFormat format = s.format.empty() ? matrixFormatFromPath(s.output) : matrixFormatFromName(s.format);
-    refuseOverwritingInputs(s.output, {s.input});
+    refuseOverwritingInputs(s.output, probeFiles(s.input, s.probeOptions));
     ProjectionOptions projection;
     projection.lmax = 2;  // the matrices hold bands 0..2 only
     projection.rotateYDegrees = s.rotateY;
@@ -36,7 +36,7 @@ int runMatrix(const MatrixSettings& s, const Context& ctx) {
     case MatrixFormat::Text: text = matrixToText(m); break;
     }
     writeOutput(s.output, text);
-    ctx.note(s.input + " -> " + (s.output == "-" ? std::string("stdout") : s.output) + ": 3 irradiance matrices");
+    ctx.note(probeName(s.input, s.probeOptions) + " -> " + (s.output == "-" ? std::string("stdout") : s.output) + ": 3 irradiance matrices");
     return kExitOk;
 }
 
@@ -45,7 +45,7 @@ int runMatrix(const MatrixSettings& s, const Context& ctx) {
 void registerMatrix(CLI::App& app, Runner& run) {
     auto s = std::make_shared<MatrixSettings>();
     CLI::App* cmd = app.add_subcommand("matrix", "The three 4x4 irradiance matrices E(n) = n^T M n (JSON, GLSL, HLSL or text)");
-    cmd->add_option("input", s->input, "Light probe, or an SH coefficient file (.json) written by shbake project")->required();
+    cmd->add_option("input", s->input, "Light probe, or an SH coefficient file (.json) written by shbake project");
     cmd->add_option("-o,--output", s->output, "Output file, or - for stdout. Default: -");
     cmd->add_option("--format", s->format, "json, glsl, hlsl or text. Default: from the output's extension, else json")
         ->check(CLI::IsMember({"json", "glsl", "hlsl", "text"}));

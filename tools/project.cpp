@@ -21,7 +21,7 @@ struct ProjectSettings {
 
 int runProject(const ProjectSettings& s, const Context& ctx) {
     const CoeffFormat format = s.format.empty() ? coeffFormatFromPath(s.output) : coeffFormatFromName(s.format);
-    refuseOverwritingInputs(s.output, {s.probe});
+    refuseOverwritingInputs(s.output, probeFiles(s.probe, s.probeOptions));
     const auto t0 = std::chrono::steady_clock::now();
     MinIrradiance minE;
     const SHCoefficients sh = projectWithWarnings(ctx, s.probe, s.probeOptions, s.projection, &minE);
@@ -34,7 +34,7 @@ int runProject(const ProjectSettings& s, const Context& ctx) {
     }
     writeOutput(s.output, text);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    ctx.note(s.probe + " -> " + (s.output == "-" ? std::string("stdout") : s.output) + ": lmax " +
+    ctx.note(probeName(s.probe, s.probeOptions) + " -> " + (s.output == "-" ? std::string("stdout") : s.output) + ": lmax " +
              std::to_string(sh.lmax) + ", " + std::to_string(shCount(sh.lmax)) + " RGB coefficients, " + formatSeconds(secs));
     return kExitOk;
 }
@@ -44,7 +44,7 @@ int runProject(const ProjectSettings& s, const Context& ctx) {
 void registerProject(CLI::App& app, Runner& run) {
     auto s = std::make_shared<ProjectSettings>();
     CLI::App* cmd = app.add_subcommand("project", "SH radiance coefficients L_lm of a light probe (JSON, C, GLSL or text)");
-    cmd->add_option("probe", s->probe, "Light probe: lat-long (2:1) EXR, HDR, PNG or JPEG")->required();
+    cmd->add_option("probe", s->probe, "Light probe: EXR, HDR, PNG or JPEG in any layout (see --layout)");
     cmd->add_option("-o,--output", s->output, "Output file, or - for stdout. Default: -");
     cmd->add_option("--format", s->format, "json, c, glsl or text. Default: from the output's extension, else json")
         ->check(CLI::IsMember({"json", "c", "glsl", "text"}));

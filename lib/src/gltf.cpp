@@ -130,7 +130,10 @@ uint64_t triangleCount(int mode, uint64_t elements) {
     }
 }
 
-std::string str(uint64_t v) { return std::to_string(v); }
+template <class T>
+std::string str(T v) {
+    return std::to_string(v);
+}
 
 // Several lines of tinygltf error text as one line.
 std::string oneLine(const std::string& text) {
@@ -219,9 +222,11 @@ class Loader {
 public:
     Loader(const std::string& path, const GltfOptions& options)
         : path_(path), options_(options), dir_(fs::path(path).parent_path()) {
+        std::error_code ec;
+        if (const auto size = fs::file_size(path, ec); !ec && size > UINT32_MAX)
+            fail("larger than 4 GiB, which tinygltf cannot load");
         if (auto why = readFile(path, file_)) fail("cannot read: " + *why);
         if (file_.empty()) fail("empty file");
-        if (file_.size() > UINT32_MAX) fail("larger than 4 GiB");
         glb = file_.size() >= 4 && std::memcmp(file_.data(), "glTF", 4) == 0;
         std::string extension = fs::path(path).extension().string();
         std::transform(extension.begin(), extension.end(), extension.begin(),

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 
 #include <OpenImageIO/imageio.h>
 
@@ -10,24 +9,6 @@
 #include "shbake/error.h"
 
 namespace shbake {
-
-const char* layoutName(Layout l) {
-    switch (l) {
-    case Layout::LatLong: return "latlong";
-    }
-    return "?";
-}
-
-std::array<double, 3> latlongDirection(double u, double v) {
-    const double theta = std::numbers::pi * v, phi = 2 * std::numbers::pi * u;
-    const double st = std::sin(theta);
-    return {-st * std::cos(phi), std::cos(theta), -st * std::sin(phi)};
-}
-
-double latlongSolidAngle(int row, int width, int height) {
-    const double t0 = std::numbers::pi * row / height, t1 = std::numbers::pi * (row + 1) / height;
-    return 2 * std::numbers::pi / width * (std::cos(t0) - std::cos(t1));
-}
 
 namespace {
 
@@ -54,62 +35,119 @@ int findChannel(const OIIO::ImageSpec& spec, std::initializer_list<const char*> 
 
 const char* channelLabel(int c) { return c == 0 ? "R" : c == 1 ? "G" : "B"; }
 
+// One image file: its decoder, and which of its channels feed R, G, B.
+struct Source {
+    std::string path;
+    std::unique_ptr<OIIO::ImageInput> in;
+    OIIO::ImageSpec spec;
+    std::array<int, 3> rgb{};
+    std::vector<float> raw;  // a block of rows in the file's channels
+
+    Source(const std::string& p, std::int64_t maxPixels) : path(p) {
+        in = OIIO::ImageInput::open(path);
+        if (!in) throw Error(path, firstLine(OIIO::geterror()));
+        spec = in->spec();
+        if (spec.deep) throw Error(path, "deep images are not light probes");
+        if (spec.depth > 1) throw Error(path, "volume images are not light probes");
+        if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) throw Error(path, "image has no pixels");
+        const std::int64_t pixels = std::int64_t(spec.width) * spec.height;
+        if (pixels > maxPixels)
+            throw Error(path, std::to_string(spec.width) + "x" + std::to_string(spec.height) + " exceeds the limit of " +
+                                  std::to_string(maxPixels) + " pixels (--max-pixels)");
+        // R, G, B by name; else luminance (Y) or a single channel replicated;
+        // else the first three channels.
+        int r = findChannel(spec, {"R", "red"}), g = findChannel(spec, {"G", "green"}), b = findChannel(spec, {"B", "blue"});
+        if (r < 0 || g < 0 || b < 0) {
+            const int y = findChannel(spec, {"Y", "L"});
+            if (y >= 0 || spec.nchannels < 3) r = g = b = std::max(y, 0);
+            else r = 0, g = 1, b = 2;
+        }
+        rgb = {r, g, b};
+    }
+
+    // Rows [y0, y1) of every channel into `raw`, as float.
+    void read(int y0, int y1) {
+        const std::size_t rowValues = std::size_t(spec.width) * spec.nchannels;
+        bool ok;
+        if (spec.tile_width > 0) {
+            // Tiles are read whole: read the tile rows covering [y0, y1).
+            const int th = spec.tile_height;
+            const int t0 = y0 / th * th, t1 = std::min(spec.height, (y1 + th - 1) / th * th);
+            std::vector<float> tiles(rowValues * (t1 - t0));
+            ok = in->read_tiles(0, 0, spec.x, spec.x + spec.width, spec.y + t0, spec.y + t1, spec.z, spec.z + 1, 0,
+                                spec.nchannels, OIIO::TypeFloat, tiles.data());
+            raw.assign(tiles.begin() + std::ptrdiff_t(rowValues) * (y0 - t0), tiles.begin() + std::ptrdiff_t(rowValues) * (y1 - t0));
+        } else {
+            raw.resize(rowValues * (y1 - y0));
+            ok = in->read_scanlines(0, 0, spec.y + y0, spec.y + y1, spec.z, 0, spec.nchannels, OIIO::TypeFloat, raw.data());
+        }
+        if (!ok) {
+            std::string msg = in->geterror();
+            if (msg.empty()) msg = OIIO::geterror();
+            throw Error(path, "rows " + std::to_string(y0) + "-" + std::to_string(y1 - 1) + ": " + firstLine(msg));
+        }
+    }
+};
+
 }  // namespace
+
+std::vector<std::string> facePaths(const std::string& spec) {
+    static const char* names[6] = {"px", "nx", "py", "ny", "pz", "nz"};
+    std::vector<std::string> paths;
+    if (auto at = spec.find("{face}"); at != std::string::npos) {
+        for (const char* n : names) paths.push_back(spec.substr(0, at) + n + spec.substr(at + 6));
+        return paths;
+    }
+    std::size_t start = 0;
+    for (std::size_t comma; (comma = spec.find(',', start)) != std::string::npos; start = comma + 1)
+        paths.push_back(spec.substr(start, comma - start));
+    paths.push_back(spec.substr(start));
+    if (paths.size() != 6)
+        throw Error(spec, "--faces needs a pattern with {face} (px nx py ny pz nz) or six comma-separated paths +X,-X,+Y,-Y,+Z,-Z");
+    return paths;
+}
 
 struct ProbeReader::Impl {
     ProbeHeader header;
     ProbeStats stats;
     ProbeOptions options;
-    std::unique_ptr<OIIO::ImageInput> in;
-    OIIO::ImageSpec spec;
-    std::array<int, 3> source{};  // file channel feeding R, G, B
+    std::vector<Source> sources;  // one, or six faces stacked as a vertical strip
+    int sourceRows = 0;           // rows per source
     ColourConverter colour{kWorkingSpace, kWorkingSpace};
-    std::vector<float> raw;       // one block of rows in the file's channels
-
-    void readFileRows(int y0, int y1);
 };
 
 ProbeReader::ProbeReader(const std::string& path, const ProbeOptions& options) : impl_(std::make_unique<Impl>()) {
     Impl& d = *impl_;
     d.options = options;
     d.header.path = path;
-    d.in = OIIO::ImageInput::open(path);
-    if (!d.in) throw Error(path, firstLine(OIIO::geterror()));
-    d.spec = d.in->spec();
-    const auto& spec = d.spec;
-    d.header.format = d.in->format_name();
+    if (!options.faces.empty()) {
+        if (options.faces.size() != 6) throw Error(path, "a cube needs six face files");
+        for (const std::string& f : options.faces) {
+            d.sources.emplace_back(f, options.maxPixels / 6);
+            const auto& spec = d.sources.back().spec;
+            const auto& first = d.sources.front().spec;
+            if (spec.width != spec.height) throw Error(f, "a cube face must be square");
+            if (spec.width != first.width || spec.nchannels != first.nchannels)
+                throw Error(f, "faces differ in size or channels from " + options.faces.front());
+        }
+        d.header.layout = Layout::Faces;
+    } else {
+        d.sources.emplace_back(path, options.maxPixels);
+    }
+    const OIIO::ImageSpec& spec = d.sources.front().spec;
+    d.sourceRows = spec.height;
+    d.header.format = d.sources.front().in->format_name();
     d.header.width = spec.width;
-    d.header.height = spec.height;
+    d.header.height = spec.height * int(d.sources.size());
     d.header.channels = spec.nchannels;
     d.header.channelNames = spec.channelnames;
     d.header.pixelType = spec.format.c_str();
     d.header.compression = spec.get_string_attribute("compression");
-
-    if (spec.deep) throw Error(path, "deep images are not light probes");
-    if (spec.depth > 1) throw Error(path, "volume images are not light probes");
-    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) throw Error(path, "image has no pixels");
-    const std::int64_t pixels = std::int64_t(spec.width) * spec.height;
-    if (pixels > options.maxPixels)
-        throw Error(path, std::to_string(spec.width) + "x" + std::to_string(spec.height) + " exceeds the limit of " +
-                              std::to_string(options.maxPixels) + " pixels (--max-pixels)");
-    if (spec.width != 2 * spec.height)
-        throw Error(path, "aspect ratio " + std::to_string(spec.width) + ":" + std::to_string(spec.height) +
-                              " fits no supported layout (latlong needs 2:1)");
-    d.header.layout = Layout::LatLong;
-
-    // R, G, B by name; else luminance (Y) or a single channel replicated;
-    // else the first three channels.
-    int r = findChannel(spec, {"R", "red"}), g = findChannel(spec, {"G", "green"}), b = findChannel(spec, {"B", "blue"});
-    if (r < 0 || g < 0 || b < 0) {
-        const int y = findChannel(spec, {"Y", "L"});
-        if (y >= 0 || spec.nchannels < 3) {
-            r = g = b = std::max(y, 0);
-        } else {
-            r = 0, g = 1, b = 2;
-        }
+    if (d.sources.size() == 1) {
+        d.header.layout = options.layout ? *options.layout : detectLayout(d.header.width, d.header.height, path);
+        if (d.header.layout == Layout::Faces) throw Error(path, "--layout faces needs --faces with six files");
     }
-    d.source = {r, g, b};
-
+    checkLayout(d.header.layout, d.header.width, d.header.height, path);
     d.header.colorspace = options.colorspace.empty() ? defaultColourSpace(d.header.format) : options.colorspace;
     d.colour = ColourConverter(d.header.colorspace, kWorkingSpace);
 }
@@ -119,62 +157,45 @@ const ProbeHeader& ProbeReader::header() const { return impl_->header; }
 const ProbeStats& ProbeReader::stats() const { return impl_->stats; }
 
 int ProbeReader::rowsPerBlock() const {
-    const auto& spec = impl_->spec;
+    const auto& spec = impl_->sources.front().spec;
     if (spec.tile_width > 0) return std::max(1, spec.tile_height);
     if (impl_->header.format == "openexr") return std::max(16, exrLinesPerChunk(impl_->header.compression));
     return 16;
 }
 
-// Rows [y0, y1) of every file channel into `raw`, as float.
-void ProbeReader::Impl::readFileRows(int y0, int y1) {
-    const std::size_t rowValues = std::size_t(spec.width) * spec.nchannels;
-    bool ok;
-    if (spec.tile_width > 0) {
-        // Tiles must be read whole: read the tile rows covering [y0, y1).
-        const int th = spec.tile_height;
-        const int t0 = y0 / th * th, t1 = std::min(spec.height, (y1 + th - 1) / th * th);
-        std::vector<float> tiles(rowValues * (t1 - t0));
-        ok = in->read_tiles(0, 0, spec.x, spec.x + spec.width, spec.y + t0, spec.y + t1, spec.z, spec.z + 1, 0,
-                            spec.nchannels, OIIO::TypeFloat, tiles.data());
-        raw.assign(tiles.begin() + std::ptrdiff_t(rowValues) * (y0 - t0), tiles.begin() + std::ptrdiff_t(rowValues) * (y1 - t0));
-    } else {
-        raw.resize(rowValues * (y1 - y0));
-        ok = in->read_scanlines(0, 0, spec.y + y0, spec.y + y1, spec.z, 0, spec.nchannels, OIIO::TypeFloat, raw.data());
-    }
-    if (!ok) {
-        std::string msg = in->geterror();
-        if (msg.empty()) msg = OIIO::geterror();
-        throw Error(header.path, "rows " + std::to_string(y0) + "-" + std::to_string(y1 - 1) + ": " + firstLine(msg));
-    }
-}
-
 void ProbeReader::readRows(int y0, int count, std::vector<float>& rgb) {
     Impl& d = *impl_;
-    if (y0 < 0 || count < 0 || y0 + count > d.spec.height)
-        throw Error(d.header.path, "row range outside the image");
-    d.readFileRows(y0, y0 + count);
-    const int w = d.spec.width, nch = d.spec.nchannels;
+    if (y0 < 0 || count < 0 || y0 + count > d.header.height) throw Error(d.header.path, "row range outside the image");
+    const int w = d.header.width;
     rgb.resize(std::size_t(w) * count * 3);
-    for (int r = 0; r < count; ++r) {
-        for (int x = 0; x < w; ++x) {
-            const float* px = &d.raw[(std::size_t(r) * w + x) * nch];
-            float* out = &rgb[(std::size_t(r) * w + x) * 3];
-            bool negative = false;
-            for (int c = 0; c < 3; ++c) {
-                float v = px[d.source[c]];
-                if (!std::isfinite(v)) {
-                    if (d.options.nonfinite == NonFinite::Error)
-                        throw Error(d.header.path, "pixel (" + std::to_string(x) + ", " + std::to_string(y0 + r) + ") " +
-                                                       channelLabel(c) + " is " + (std::isnan(v) ? "NaN" : "Inf") +
-                                                       " (--nonfinite zero replaces non-finite values by 0)");
-                    ++d.stats.nonfiniteReplaced;
-                    v = 0;
+    for (int done = 0; done < count;) {
+        // The rows of this block that lie in one source (one face file).
+        const int y = y0 + done, s = y / d.sourceRows, local = y % d.sourceRows;
+        const int rows = std::min(count - done, d.sourceRows - local);
+        Source& src = d.sources[s];
+        src.read(local, local + rows);
+        const int nch = src.spec.nchannels;
+        for (int r = 0; r < rows; ++r)
+            for (int x = 0; x < w; ++x) {
+                const float* px = &src.raw[(std::size_t(r) * w + x) * nch];
+                float* out = &rgb[(std::size_t(done + r) * w + x) * 3];
+                bool negative = false;
+                for (int c = 0; c < 3; ++c) {
+                    float v = px[src.rgb[c]];
+                    if (!std::isfinite(v)) {
+                        if (d.options.nonfinite == NonFinite::Error)
+                            throw Error(src.path, "pixel (" + std::to_string(x) + ", " + std::to_string(local + r) + ") " +
+                                                      channelLabel(c) + " is " + (std::isnan(v) ? "NaN" : "Inf") +
+                                                      " (--nonfinite zero replaces non-finite values by 0)");
+                        ++d.stats.nonfiniteReplaced;
+                        v = 0;
+                    }
+                    if (v < 0) ++d.stats.negativeSamples, negative = true;
+                    out[c] = v;
                 }
-                if (v < 0) ++d.stats.negativeSamples, negative = true;
-                out[c] = v;
+                if (negative) ++d.stats.negativePixels;
             }
-            if (negative) ++d.stats.negativePixels;
-        }
+        done += rows;
     }
     d.colour.apply(rgb.data(), (long long)w * count);
 }
@@ -185,23 +206,28 @@ ProbeSummary summarizeProbe(ProbeReader& probe) {
     s.min.fill(INFINITY);
     s.max.fill(-INFINITY);
     std::vector<float> rgb;
+    std::int64_t texels = 0;
     for (int y0 = 0; y0 < h.height; y0 += probe.rowsPerBlock()) {
         const int rows = std::min(probe.rowsPerBlock(), h.height - y0);
         probe.readRows(y0, rows, rgb);
         for (int r = 0; r < rows; ++r) {
-            const double weight = latlongSolidAngle(y0 + r, h.width, h.height);
-            std::array<double, 3> rowSum{};
-            for (int x = 0; x < h.width; ++x)
+            std::array<double, 3> rowSum{}, rowPower{};
+            for (int x = 0; x < h.width; ++x) {
+                const double weight = texelGeometry(h.layout, x, y0 + r, h.width, h.height).solidAngle;
+                if (weight == 0) continue;  // cross padding, outside the disc
+                ++texels;
                 for (int c = 0; c < 3; ++c) {
                     const double v = rgb[(std::size_t(r) * h.width + x) * 3 + c];
                     s.min[c] = std::min(s.min[c], v);
                     s.max[c] = std::max(s.max[c], v);
                     rowSum[c] += v;
+                    rowPower[c] += v * weight;
                 }
-            for (int c = 0; c < 3; ++c) s.mean[c] += rowSum[c], s.power[c] += rowSum[c] * weight;
+            }
+            for (int c = 0; c < 3; ++c) s.mean[c] += rowSum[c], s.power[c] += rowPower[c];
         }
     }
-    for (double& m : s.mean) m /= double(h.width) * h.height;
+    for (double& m : s.mean) m /= double(std::max<std::int64_t>(texels, 1));
     s.stats = probe.stats();
     return s;
 }

@@ -8,6 +8,8 @@
 //   OpenImageIO, so tinygltf never decodes or writes pixels itself.
 // - No default filesystem callbacks: tinygltf reads files only through the
 //   callbacks gltf.cpp installs, which enforce the URI policy (SPEC §4).
+// NO_STB_IMAGE, NO_STB_IMAGE_WRITE and NO_FS change the TinyGLTF class, so
+// every other file including tiny_gltf.h must define them too (gltf.cpp does).
 #define TINYGLTF_IMPLEMENTATION
 #define TINYGLTF_ENABLE_DRACO
 #define TINYGLTF_NO_STB_IMAGE

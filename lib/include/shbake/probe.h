@@ -1,24 +1,17 @@
 // Light probes: reading environment images as scene-linear Rec.709 radiance,
 // a block of rows at a time (memory does not grow with the image height).
-//
-// Lat-long (equirectangular) convention (SPEC §2): pixel (col c, row r) of
-// W×H has u = (c+½)/W, v = (r+½)/H, θ = πv, φ = 2πu and looks toward
-//   d = (−sinθ cosφ, cosθ, −sinθ sinφ)
-// in the glTF world frame: the top row is +Y, the centre column +X,
-// u = ¾ is +Z and u = ¼ is −Z (Blender, three.js, Khronos IBL sampler).
-// A pixel's weight is its exact solid angle Δφ (cos θ₀ − cos θ₁); the weights
-// of a whole image sum to 4π.
+// Where each texel looks and its solid angle: layout.h.
 #pragma once
 #include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <optional>
 #include <vector>
 
-namespace shbake {
+#include "shbake/layout.h"
 
-enum class Layout { LatLong };
-const char* layoutName(Layout);
+namespace shbake {
 
 enum class NonFinite { Error, Zero };
 
@@ -29,7 +22,15 @@ struct ProbeOptions {
     std::string colorspace;          // "" = by file format (colour.h)
     NonFinite nonfinite = NonFinite::Error;
     std::int64_t maxPixels = kDefaultMaxPixels;
+    std::optional<Layout> layout;    // unset = detected from the aspect ratio
+    // Six square face files +X −X +Y −Y +Z −Z (Layout::Faces); the reader
+    // then presents them as one vertical strip, n wide and 6n high.
+    std::vector<std::string> faces;
 };
+
+// The six face paths of a pattern with "{face}" (replaced by px nx py ny pz
+// nz), or of six comma-separated paths. Throws Error(pattern, ...) otherwise.
+std::vector<std::string> facePaths(const std::string& patternOrList);
 
 // What the file says about itself, before any pixel is read.
 struct ProbeHeader {
@@ -55,6 +56,7 @@ class ProbeReader {
 public:
     // Opens and checks the header; throws Error("path", cause) on an
     // unreadable, truncated, wrong-type, absurdly large or wrong-layout file.
+    // With options.faces set, `path` only names the probe in messages.
     ProbeReader(const std::string& path, const ProbeOptions& options);
     ~ProbeReader();
     const ProbeHeader& header() const;
@@ -74,13 +76,9 @@ private:
 // Per-channel statistics of a whole probe, read once (for `shbake info`).
 struct ProbeSummary {
     std::array<double, 3> min{}, max{}, mean{};
-    std::array<double, 3> power{};  // ∫ L dω per channel (exact pixel solid angles)
+    std::array<double, 3> power{};  // ∫ L dω per channel (texel solid angles, layout.h)
     ProbeStats stats;
 };
 ProbeSummary summarizeProbe(ProbeReader& probe);
-
-// Lat-long geometry (SPEC §2).
-std::array<double, 3> latlongDirection(double u, double v);
-double latlongSolidAngle(int row, int width, int height);
 
 }  // namespace shbake
