@@ -95,7 +95,7 @@ int main(int argc, char** argv) {
         for (int i = 0; i < reps; ++i)
             t.push_back(timeIt([&] {
                 ProbeReader probe(medium, {});
-                projectProbe(probe, {lmax, 0});
+                projectProbe(probe, {lmax, {}});
             }));
         const double mpix = 4096.0 * 2048 / median(t) / 1e6;
         if (lmax == 2) base = median(t);

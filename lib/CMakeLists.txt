@@ -11,6 +11,9 @@ add_library(shbake SHARED
   src/gltf.cpp
   src/tinygltf_impl.cpp
   src/output.cpp
+  src/window.cpp
+  src/image.cpp
+  src/irradiance.cpp
   src/presets.cpp
 )
 add_library(shbake::shbake ALIAS shbake)
@@ -21,6 +24,8 @@ target_compile_definitions(shbake PRIVATE
   SHBAKE_VERSION="${PROJECT_VERSION}"
   SHBAKE_OCIO_BUILD_CONFIG="${PROJECT_SOURCE_DIR}/share/ocio/config.ocio"
   SHBAKE_OCIO_INSTALL_CONFIG="${CMAKE_INSTALL_FULL_DATADIR}/shbake/ocio/config.ocio")
+# `#pragma omp simd` marks the reductions that may be vectorised (no -ffast-math).
+target_compile_options(shbake PRIVATE -fopenmp-simd)
 # tinygltf is compiled here (not Debian's libtinygltf) so that Draco is enabled.
 set_source_files_properties(src/tinygltf_impl.cpp PROPERTIES COMPILE_OPTIONS "-w")
 target_include_directories(shbake PRIVATE /usr/include/stb)

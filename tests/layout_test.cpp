@@ -53,7 +53,7 @@ SHCoefficients project(const std::string& path, Layout layout, int lmax = 4) {
     ProbeOptions options;
     options.layout = layout;
     ProbeReader probe(path, options);
-    return projectProbe(probe, {lmax, 0});
+    return projectProbe(probe, {lmax, {}});
 }
 
 double maxDifference(const SHCoefficients& a, const SHCoefficients& b) {
@@ -182,7 +182,7 @@ TEST(Layout, SixFaceFilesEqualTheVerticalStrip) {
     options.faces = facePaths(dir + "/sky_{face}.exr");
     ProbeReader faces(dir + "/sky_{face}.exr", options);
     EXPECT_EQ(faces.header().layout, Layout::Faces);
-    const SHCoefficients a = projectProbe(faces, {4, 0}), b = project(strip, Layout::StripVertical);
+    const SHCoefficients a = projectProbe(faces, {4, {}}), b = project(strip, Layout::StripVertical);
     EXPECT_EQ(a.rgb, b.rgb);  // the same texels in the same order
     EXPECT_THROW(facePaths("a.exr,b.exr"), Error);
 }

@@ -483,7 +483,7 @@ TEST(PresetTexts, ThreeJsIsAJsonArrayAfterTheCommentLine) {
     ASSERT_TRUE(j.is_array());
     ASSERT_EQ(j.size(), 27u);
     const auto flat = presetArray(Preset::ThreeJs, sh);
-    for (int k = 0; k < 27; ++k) EXPECT_EQ(j[k].get<double>(), flat[k]) << k;  // %.17g round-trips
+    for (int k = 0; k < 27; ++k) EXPECT_EQ(j[k].get<double>(), flat[k]) << k;  // shortest round-trip text: exact
 }
 
 TEST(PresetTexts, FilamentArrayParses) {

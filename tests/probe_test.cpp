@@ -653,7 +653,7 @@ TEST(ReadHdr, TruncatedHdrThrowsNeverCrashes) {
 
 // OCIO's ExponentWithLinearTransform (gamma 2.4, offset 0.055) is the sRGB
 // power segment exactly; its float evaluation differs from the double formula
-// by a few float ulps.
+// by a few float ulps (measured ≤ 4.7e-7 relative, 4 ulps; bound 8 ulps).
 constexpr double kPowTol = 1e-6;
 // Its linear segment is derived from continuity: slope 1/12.9232 rather than
 // IEC's 1/12.92, 2.5e-4 relative (the breakpoint moves from 0.04045 to
@@ -874,7 +874,8 @@ TEST(ReadColour, UnknownColourSpaceThrows) {
     o.colorspace = "no_such_space";
     const Caught e = errorOf([&] { ProbeReader r(samplePath("studio.exr"), o); });
     EXPECT_TRUE(contains(e.cause, "no_such_space")) << e.what;
-    EXPECT_EQ(e.file, shbake::ocioConfigPath()) << e.what;  // the config that lacks the name
+    EXPECT_EQ(e.file, samplePath("studio.exr")) << e.what;               // the probe leads the message
+    EXPECT_TRUE(contains(e.cause, shbake::ocioConfigPath())) << e.what;  // and the config that lacks the name
 }
 
 // ===========================================================================

@@ -18,7 +18,7 @@ namespace {
 
 SHCoefficients projectFile(const std::string& path, int lmax, double rotateY = 0) {
     ProbeReader probe(path, {});
-    return projectProbe(probe, {lmax, rotateY});
+    return projectProbe(probe, {lmax, {rotateY, 0, 0}});
 }
 
 // Independent reference: per-pixel sum of Y_lm(d) L(d) Δω, with the basis

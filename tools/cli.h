@@ -47,6 +47,7 @@ using Runner = std::function<int(const Context&)>;
 void registerProject(CLI::App& app, Runner& run);
 void registerMatrix(CLI::App& app, Runner& run);
 void registerInfo(CLI::App& app, Runner& run);
+void registerIrradiance(CLI::App& app, Runner& run);
 
 // --colorspace, --nonfinite, --layout, --faces, --max-pixels: every command
 // that reads a probe.
@@ -57,15 +58,29 @@ std::string probeName(const std::string& path, const ProbeOptions& options);
 // Every file a probe argument reads (PROBE, or the six faces).
 std::vector<std::string> probeFiles(const std::string& path, const ProbeOptions& options);
 
-// Lighting from a probe (projected at `projection`) or from an SH JSON file
-// (read as it is; `projection` is then ignored). Warns as projectWithWarnings.
+// --lmax, --rotate, --rotate-y, --window: how a command turns a probe or
+// an SH file into the lighting it uses.
+struct LightingSettings {
+    int lmax = 2;
+    std::string window = "none";
+    std::vector<double> rotate;  // yaw, pitch, roll in degrees
+    double rotateY = 0;
+};
+void addLightingOptions(CLI::App& cmd, LightingSettings& settings, bool withLmax);
+
+struct Lighting {
+    SHCoefficients sh;  // radiance L_lm, rotated and windowed
+    MinIrradiance minE;
+};
+// The lighting from a probe (projected at settings.lmax) or an SH JSON file
+// (its own lmax), rotated and windowed. Warns, one line each, about negative
+// pixels, replaced non-finite values and a negative minimum irradiance.
+Lighting prepareLighting(const Context& ctx, const std::string& input, const ProbeOptions& probe,
+                         const LightingSettings& settings);
+
+// prepareLighting at `projection`'s lmax and rotation, no window.
 SHCoefficients loadLighting(const Context& ctx, const std::string& path, const ProbeOptions& probe,
                             const ProjectionOptions& projection);
-
-// Projects a probe and warns, one line each, about negative pixels, replaced
-// non-finite values and a negative minimum reconstructed irradiance.
-SHCoefficients projectWithWarnings(const Context& ctx, const std::string& path, const ProbeOptions& probe,
-                                   const ProjectionOptions& projection, MinIrradiance* minE = nullptr);
 
 // True for an SH coefficient file (by its .json extension), else a probe.
 bool isCoefficientFile(const std::string& path);

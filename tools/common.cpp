@@ -3,6 +3,8 @@
 
 #include "cli.h"
 #include "shbake/error.h"
+#include "shbake/sh.h"
+#include "shbake/window.h"
 
 namespace shbake::cli {
 
@@ -56,36 +58,82 @@ std::vector<std::string> probeFiles(const std::string& path, const ProbeOptions&
     return options.faces.empty() ? std::vector<std::string>{path} : options.faces;
 }
 
-SHCoefficients projectWithWarnings(const Context& ctx, const std::string& input, const ProbeOptions& probeOptions,
-                                   const ProjectionOptions& projection, MinIrradiance* minOut) {
-    const std::string path = probeName(input, probeOptions);
-    ProbeReader probe(path, probeOptions);
-    const ProbeHeader& h = probe.header();
-    ctx.detail(path + ": " + std::to_string(h.width) + "x" + std::to_string(h.height) + " " + layoutName(h.layout) + ", " +
-               h.pixelType + ", colour space " + h.colorspace);
-    SHCoefficients sh = projectProbe(probe, projection);
-    const ProbeStats& st = probe.stats();
-    if (st.nonfiniteReplaced > 0) ctx.warn(path + ": replaced " + std::to_string(st.nonfiniteReplaced) + " non-finite values by 0");
-    if (st.negativePixels > 0)
-        ctx.warn(path + ": " + std::to_string(st.negativePixels) + " pixels have negative values (kept as they are)");
-    const MinIrradiance minE = minIrradiance(sh);
-    if (minE.value < 0) {
-        char buf[160];
-        std::snprintf(buf, sizeof buf, "reconstructed irradiance is negative: min %.6g (%s) at normal (%.3f, %.3f, %.3f)",
-                      minE.value, minE.channel == 0 ? "R" : minE.channel == 1 ? "G" : "B", minE.normal[0], minE.normal[1],
-                      minE.normal[2]);
-        ctx.warn(path + ": " + buf);
+void addLightingOptions(CLI::App& cmd, LightingSettings& s, bool withLmax) {
+    if (withLmax)
+        cmd.add_option("--lmax", s.lmax, "Highest SH band; (L+1)^2 coefficients. Default: " + std::to_string(s.lmax))
+            ->check(CLI::Range(0, kMaxLmax));
+    cmd.add_option("--rotate", s.rotate,
+                   "Turn the lighting by YAW,PITCH,ROLL degrees: R = Rz(roll) Rx(pitch) Ry(yaw), right-handed. Default: 0,0,0")
+        ->expected(3)
+        ->delimiter(',');
+    cmd.add_option("--rotate-y", s.rotateY, "Turn the lighting about +Y by DEG degrees (= --rotate DEG,0,0; +X goes to -Z). Default: 0");
+    cmd.add_option("--window", s.window,
+                   "Window against ringing: none, hann, lanczos, sloan[=LAMBDA] or auto (the mildest keeping irradiance >= 0). "
+                   "Default: none")
+        ->check([](const std::string& w) {
+            try {
+                parseWindow(w);
+                return std::string();
+            } catch (const Error& e) {
+                return e.cause();
+            }
+        });
+}
+
+namespace {
+
+Rotation rotationOf(const LightingSettings& s) {
+    if (!s.rotate.empty() && s.rotateY != 0) throw UsageError("give --rotate or --rotate-y, not both");
+    if (!s.rotate.empty()) return {s.rotate[0], s.rotate[1], s.rotate[2]};
+    return {s.rotateY, 0, 0};
+}
+
+std::string channelName(int c) { return c == 0 ? "R" : c == 1 ? "G" : "B"; }
+
+}  // namespace
+
+Lighting prepareLighting(const Context& ctx, const std::string& input, const ProbeOptions& probeOptions,
+                         const LightingSettings& settings) {
+    const Rotation rotation = rotationOf(settings);
+    SHCoefficients raw;
+    if (isCoefficientFile(input)) {
+        raw = readCoefficientsJson(input);
+        if (raw.quantity != Quantity::Radiance) throw Error(input, "holds irradiance coefficients; this needs radiance L_lm");
+        rotateCoefficients(raw, rotation.matrix());
+    } else {
+        const std::string path = probeName(input, probeOptions);
+        ProbeReader probe(path, probeOptions);
+        const ProbeHeader& h = probe.header();
+        ctx.detail(path + ": " + std::to_string(h.width) + "x" + std::to_string(h.height) + " " + layoutName(h.layout) +
+                   ", " + h.pixelType + ", colour space " + h.colorspace);
+        raw = projectProbe(probe, {settings.lmax, rotation});
+        const ProbeStats& st = probe.stats();
+        if (st.nonfiniteReplaced > 0)
+            ctx.warn(path + ": replaced " + std::to_string(st.nonfiniteReplaced) + " non-finite values by 0");
+        if (st.negativePixels > 0)
+            ctx.warn(path + ": " + std::to_string(st.negativePixels) + " pixels have negative values (kept as they are)");
     }
-    if (minOut) *minOut = minE;
-    return sh;
+    const Windowed w = applyWindow(raw, parseWindow(settings.window));
+    const std::string name = input.empty() ? probeName(input, probeOptions) : input;
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "min reconstructed irradiance %.6g (%s) at normal (%.3f, %.3f, %.3f), window %s",
+                  w.minE.value, channelName(w.minE.channel).c_str(), w.minE.normal[0], w.minE.normal[1], w.minE.normal[2],
+                  w.sh.window.c_str());
+    if (w.minE.value < 0)
+        ctx.warn(name + ": " + buf + (w.nonNegative ? "; --window auto removes the ringing" : "; no window can fix it (mean radiance <= 0)"));
+    else
+        ctx.detail(name + ": " + buf);
+    return {w.sh, w.minE};
 }
 
 bool isCoefficientFile(const std::string& path) { return std::filesystem::path(path).extension() == ".json"; }
 
 SHCoefficients loadLighting(const Context& ctx, const std::string& path, const ProbeOptions& probe,
                             const ProjectionOptions& projection) {
-    if (isCoefficientFile(path)) return readCoefficientsJson(path);
-    return projectWithWarnings(ctx, path, probe, projection);
+    LightingSettings s;
+    s.lmax = projection.lmax;
+    s.rotate = {projection.rotation.yaw, projection.rotation.pitch, projection.rotation.roll};
+    return prepareLighting(ctx, path, probe, s).sh;
 }
 
 std::string formatSeconds(double s) {

@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
     Runner run;
     registerProject(app, run);
     registerMatrix(app, run);
+    registerIrradiance(app, run);
     registerInfo(app, run);
 
     std::string helpTopic;

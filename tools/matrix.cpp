@@ -13,30 +13,25 @@ struct MatrixSettings {
     std::string input;
     std::string output = "-";
     std::string format;
-    double rotateY = 0;
+    LightingSettings lighting;  // lmax stays 2: the matrices hold bands 0..2
     ProbeOptions probeOptions;
 };
 
 int runMatrix(const MatrixSettings& s, const Context& ctx) {
     const MatrixFormat format = s.format.empty() ? matrixFormatFromPath(s.output) : matrixFormatFromName(s.format);
     refuseOverwritingInputs(s.output, probeFiles(s.input, s.probeOptions));
-    ProjectionOptions projection;
-    projection.lmax = 2;  // the matrices hold bands 0..2 only
-    projection.rotateYDegrees = s.rotateY;
-    if (isCoefficientFile(s.input) && s.rotateY != 0)
-        throw Error(s.input, "--rotate-y applies to probes; rotate an SH file with shbake project --rotate-y");
-    const SHCoefficients sh = loadLighting(ctx, s.input, s.probeOptions, projection);
-    if (sh.quantity != Quantity::Radiance) throw Error(s.input, "holds irradiance coefficients; matrices need radiance L_lm");
-    const IrradianceMatrices m = irradianceMatrices(sh);
+    const Lighting light = prepareLighting(ctx, s.input, s.probeOptions, s.lighting);
+    const IrradianceMatrices m = irradianceMatrices(light.sh);
     std::string text;
     switch (format) {
-    case MatrixFormat::Json: text = matrixToJson(m, sh); break;
+    case MatrixFormat::Json: text = matrixToJson(m, light.sh); break;
     case MatrixFormat::Glsl: text = matrixToGlsl(m); break;
     case MatrixFormat::Hlsl: text = matrixToHlsl(m); break;
     case MatrixFormat::Text: text = matrixToText(m); break;
     }
     writeOutput(s.output, text);
-    ctx.note(probeName(s.input, s.probeOptions) + " -> " + (s.output == "-" ? std::string("stdout") : s.output) + ": 3 irradiance matrices");
+    ctx.note(probeName(s.input, s.probeOptions) + " -> " + (s.output == "-" ? std::string("stdout") : s.output) +
+             ": 3 irradiance matrices, window " + light.sh.window);
     return kExitOk;
 }
 
@@ -49,7 +44,7 @@ void registerMatrix(CLI::App& app, Runner& run) {
     cmd->add_option("-o,--output", s->output, "Output file, or - for stdout. Default: -");
     cmd->add_option("--format", s->format, "json, glsl, hlsl or text. Default: from the output's extension, else json")
         ->check(CLI::IsMember({"json", "glsl", "hlsl", "text"}));
-    cmd->add_option("--rotate-y", s->rotateY, "Turn the probe about +Y by DEG degrees (right-handed). Default: 0");
+    addLightingOptions(*cmd, s->lighting, false);
     addProbeOptions(*cmd, s->probeOptions);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runMatrix(*s, ctx); }; });
 }

@@ -28,6 +28,23 @@ constexpr const char* kFrame = "glTF world: right-handed, +Y up";
 
 const char* quantityName(Quantity q) { return q == Quantity::Radiance ? "radiance" : "irradiance"; }
 
+nlohmann::ordered_json rotationJson(const Mat3& r) {
+    ojson rows = ojson::array();
+    for (const auto& row : r) rows.push_back({row[0], row[1], row[2]});
+    return {{"matrix", rows}, {"meaning", "the probe was turned by this world-frame rotation (rows act on column vectors)"}};
+}
+
+void rotateCoefficients(SHCoefficients& sh, const Mat3& r) {
+    if (r == identityMat3()) return;
+    std::vector<double> c(sh.rgb.size() * 3);
+    for (std::size_t i = 0; i < sh.rgb.size(); ++i)
+        for (int k = 0; k < 3; ++k) c[i * 3 + k] = sh.rgb[i][k];
+    SHRotation(r, sh.lmax).apply(c, 3);
+    for (std::size_t i = 0; i < sh.rgb.size(); ++i)
+        for (int k = 0; k < 3; ++k) sh.rgb[i][k] = c[i * 3 + k];
+    sh.rotation = multiply(r, sh.rotation);
+}
+
 RGB irradianceAt(const SHCoefficients& sh, double x, double y, double z) {
     std::vector<double> basis(shCount(sh.lmax));
     evalSH(sh.lmax, x, y, z, basis);
@@ -153,7 +170,7 @@ std::string toJson(const SHCoefficients& sh, const MinIrradiance& minE) {
     j["channels"] = {"R", "G", "B"};
     j["colorspace"] = "lin_rec709";
     j["window"] = sh.window;
-    j["rotation"] = {{"y_degrees", sh.rotateYDegrees}};
+    j["rotation"] = rotationJson(sh.rotation);
     if (sh.source) {
         const SourceProbe& p = *sh.source;
         j["source"] = {{"path", p.path},
@@ -233,8 +250,15 @@ SHCoefficients parseCoefficientsJson(const std::string& text, const std::string&
         throw Error(path, "\"lmax\" must be an integer from 0 to " + std::to_string(kMaxLmax));
     sh.lmax = lm->get<int>();
     if (auto w = j.find("window"); w != j.end() && w->is_string()) sh.window = w->get<std::string>();
-    if (auto r = j.find("rotation"); r != j.end() && r->is_object() && r->contains("y_degrees") && (*r)["y_degrees"].is_number())
-        sh.rotateYDegrees = (*r)["y_degrees"].get<double>();
+    if (auto r = j.find("rotation"); r != j.end() && r->is_object() && r->contains("matrix")) {
+        const auto& m = (*r)["matrix"];
+        for (int i = 0; i < 3; ++i)
+            for (int k = 0; k < 3; ++k) {
+                if (!m.is_array() || m.size() != 3 || !m[i].is_array() || m[i].size() != 3 || !m[i][k].is_number())
+                    throw Error(path, "\"rotation\".\"matrix\" must be 3 rows of 3 numbers");
+                sh.rotation[i][k] = m[i][k].get<double>();
+            }
+    }
     auto cs = j.find("coefficients");
     if (cs == j.end() || !cs->is_array()) throw Error(path, "missing \"coefficients\" array");
     if (cs->size() != std::size_t(shCount(sh.lmax)))

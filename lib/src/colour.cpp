@@ -53,6 +53,25 @@ ColourConverter::ColourConverter(const std::string& from, const std::string& to)
     }
 }
 
+ColourConverter::ColourConverter() : impl_(std::make_unique<Impl>()) {}
+
+ColourConverter ColourConverter::toDisplay(const std::string& display, const std::string& view) {
+    const auto config = loadConfig();
+    ColourConverter c;
+    try {
+        auto t = OCIO::DisplayViewTransform::Create();
+        t->setSrc(kWorkingSpace);
+        t->setDisplay(display.c_str());
+        t->setView(view.c_str());
+        const auto processor = config->getProcessor(t);
+        c.impl_->noOp = processor->isNoOp();
+        c.impl_->cpu = processor->getOptimizedCPUProcessor(OCIO::BIT_DEPTH_F32, OCIO::BIT_DEPTH_F32, OCIO::OPTIMIZATION_DEFAULT);
+    } catch (const OCIO::Exception& e) {
+        throw Error(ocioConfigPath(), "no display '" + display + "' view '" + view + "': " + e.what());
+    }
+    return c;
+}
+
 ColourConverter::~ColourConverter() = default;
 ColourConverter::ColourConverter(ColourConverter&&) noexcept = default;
 ColourConverter& ColourConverter::operator=(ColourConverter&&) noexcept = default;

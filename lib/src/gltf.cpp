@@ -35,15 +35,9 @@
 #include <string_view>
 
 #include <draco/compression/decode.h>
-// These three change the TinyGLTF class's default members, so every
-// translation unit including tiny_gltf.h must define them as
-// tinygltf_impl.cpp does (One Definition Rule).
-#define TINYGLTF_NO_STB_IMAGE
-#define TINYGLTF_NO_STB_IMAGE_WRITE
-#define TINYGLTF_NO_FS
-#include <tiny_gltf.h>
 
 #include "shbake/error.h"
+#include "tinygltf.h"
 
 namespace shbake {
 namespace {
@@ -249,6 +243,16 @@ public:
     tinygltf::Model model;
     bool glb = false;
 
+    // What the writer needs besides the Model (tinygltf.h's GltfModel).
+    void release(GltfModel& out) {
+        out.path = path_;
+        out.glb = glb;
+        out.model = std::move(model);
+        out.doc = std::move(doc_);
+        for (ByteSpan b : buffers_) out.buffers.emplace_back(b.begin(), b.end());
+        out.dracoViews = dracoViews_;
+    }
+
 private:
     [[noreturn]] void fail(const std::string& cause) const { throw Error(path_, cause); }
 
@@ -404,7 +408,7 @@ private:
 
     // Decodes each Draco stream and checks it against what tinygltf's decoder
     // assumes, so that the decode it runs next cannot go out of bounds.
-    void checkDracoStreams() const {
+    void checkDracoStreams() {
         const json& accessors = arrayOf(doc_, "accessors");
         const json& meshes = arrayOf(doc_, "meshes");
         for (size_t m = 0; m < meshes.size(); ++m) {
@@ -417,6 +421,7 @@ private:
                 const std::string extWhere = where + ".extensions." + kDraco;
                 const int64_t view = index(ext, "bufferView", views_.size(), extWhere);
                 if (view < 0) fail(extWhere + ".bufferView is missing");
+                dracoViews_.insert(static_cast<int>(view));
                 const json& dracoAttributes = member(ext, "attributes");
                 if (!dracoAttributes.is_object()) fail(extWhere + ".attributes is missing");
 
@@ -579,18 +584,21 @@ private:
     std::vector<ByteSpan> views_;    // each of the file's bufferViews
     std::deque<Bytes> dataUris_;     // decoded data-URI buffers (stable addresses)
     Cache external_;                 // external buffers, keyed as tinygltf looks them up
+    std::set<int> dracoViews_;       // bufferViews holding Draco streams
 };
 
-struct Loaded {
-    tinygltf::Model model;
-    bool glb;
-};
+std::string attributeType(const tinygltf::Accessor& a) {
+    return std::string(typeName(a.type)) + " " + componentType(a.componentType)->name + (a.normalized ? " normalized" : "");
+}
 
-// Loads and checks a glTF file; every failure is an Error naming `path`.
-Loaded load(const std::string& path, const GltfOptions& options) {
+}  // namespace
+
+GltfModel loadGltfModel(const std::string& path, const GltfOptions& options) {
     try {
         Loader loader(path, options);
-        return {std::move(loader.model), loader.glb};
+        GltfModel out;
+        loader.release(out);
+        return out;
     } catch (const Error&) {
         throw;
     } catch (const std::bad_alloc&) {
@@ -600,39 +608,49 @@ Loaded load(const std::string& path, const GltfOptions& options) {
     }
 }
 
-std::string attributeType(const tinygltf::Accessor& a) {
-    return std::string(typeName(a.type)) + " " + componentType(a.componentType)->name + (a.normalized ? " normalized" : "");
-}
-
-}  // namespace
-
 json gltfSummary(const std::string& path, const GltfOptions& options) {
-    const Loaded loaded = load(path, options);
+    const GltfModel loaded = loadGltfModel(path, options);
     const tinygltf::Model& model = loaded.model;
     json meshes = json::array();
     uint64_t totalVertices = 0, totalTriangles = 0, totalPrimitives = 0;
-    for (const tinygltf::Mesh& mesh : model.meshes) {
+    for (size_t meshIndex = 0; meshIndex < model.meshes.size(); ++meshIndex) {
+        const tinygltf::Mesh& mesh = model.meshes[meshIndex];
         json primitives = json::array();
-        for (const tinygltf::Primitive& prim : mesh.primitives) {
+        for (size_t primIndex = 0; primIndex < mesh.primitives.size(); ++primIndex) {
+            const tinygltf::Primitive& prim = mesh.primitives[primIndex];
             json attributes = json::object();
             for (const auto& [name, k] : prim.attributes) attributes[name] = attributeType(model.accessors[k]);
             const uint64_t vertices = prim.attributes.empty() ? 0 : model.accessors[prim.attributes.begin()->second].count;
             const bool indexed = prim.indices >= 0;
             const uint64_t triangles = triangleCount(prim.mode, indexed ? model.accessors[prim.indices].count : vertices);
-            primitives.push_back({{"mode", modeName(prim.mode)},
-                                  {"vertices", vertices},
-                                  {"triangles", triangles},
-                                  {"indexed", indexed},
-                                  {"attributes", attributes},
-                                  {"material", prim.material >= 0 ? json(prim.material) : json()},
-                                  {"draco", prim.extensions.count(kDraco) > 0}});
+            json summary = {{"mode", modeName(prim.mode)},
+                            {"vertices", vertices},
+                            {"triangles", triangles},
+                            {"indexed", indexed},
+                            {"attributes", attributes},
+                            {"material", prim.material >= 0 ? json(prim.material) : json()},
+                            {"draco", prim.extensions.count(kDraco) > 0}};
+            // Baked by shbake prt: its transfer attributes and settings.
+            const json& extras = member(member(arrayOf(arrayOf(loaded.doc, "meshes")[meshIndex], "primitives")[primIndex], "extras"), "shbake");
+            if (!extras.is_null()) {
+                json transfer = json::array();
+                for (const auto& [name, k] : prim.attributes)
+                    if (name.starts_with("_PRT_")) transfer.push_back(name);
+                std::sort(transfer.begin(), transfer.end(), [](const json& a, const json& b) {
+                    return std::stoi(a.get<std::string>().substr(5)) < std::stoi(b.get<std::string>().substr(5));
+                });
+                summary["transfer"] = {{"attributes", transfer}, {"settings", extras}};
+            }
+            primitives.push_back(std::move(summary));
             totalVertices += vertices;
             totalTriangles += triangles;
             ++totalPrimitives;
         }
         meshes.push_back({{"name", mesh.name}, {"primitives", primitives}});
     }
-    return {{"path", path},
+    json bake;  // shbake prt's settings, when the file was baked
+    bake = member(member(member(loaded.doc, "asset"), "extras"), "shbake");
+    json out = {{"path", path},
             {"format", loaded.glb ? "glb" : "gltf"},
             {"generator", model.asset.generator},
             {"version", model.asset.version},
@@ -647,6 +665,16 @@ json gltfSummary(const std::string& path, const GltfOptions& options) {
             {"images", model.images.size()},
             {"animations", model.animations.size()},
             {"totals", {{"vertices", totalVertices}, {"triangles", totalTriangles}, {"primitives", totalPrimitives}}}};
+    if (!bake.is_null()) out["shbake"] = bake;
+    return out;
 }
+
+GltfDocument::GltfDocument(const std::string& path, const GltfOptions& options)
+    : model_(std::make_unique<GltfModel>(loadGltfModel(path, options))) {}
+GltfDocument::~GltfDocument() = default;
+GltfDocument::GltfDocument(GltfDocument&&) noexcept = default;
+GltfDocument& GltfDocument::operator=(GltfDocument&&) noexcept = default;
+const std::string& GltfDocument::path() const { return model_->path; }
+bool GltfDocument::isGlb() const { return model_->glb; }
 
 }  // namespace shbake

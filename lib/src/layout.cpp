@@ -75,6 +75,7 @@ Texel discTexel(int c, int r, int w, int h, Map&& map) {
             for (int a = 0; a < 3; ++a) sum[a] += d[a] * dw;
         }
     if (t.solidAngle > 0) t.direction = normalised(sum);
+    t.vector = sum;
     return t;
 }
 
@@ -128,8 +129,10 @@ Vec3 latlongDirection(double u, double v) {
 }
 
 double latlongSolidAngle(int row, int width, int height) {
-    const double t0 = std::numbers::pi * row / height, t1 = std::numbers::pi * (row + 1) / height;
-    return 2 * std::numbers::pi / width * (std::cos(t0) - std::cos(t1));
+    // Δφ (cos θ₀ − cos θ₁) written as Δφ · 2 sin(Δθ/2) sin θ_centre: no
+    // cancellation near the poles, and rows r and H−1−r get equal weights.
+    const double pi = std::numbers::pi;
+    return 2 * pi / width * 2 * std::sin(pi / (2.0 * height)) * std::sin(pi * (row + 0.5) / height);
 }
 
 Vec3 cubeFaceDirection(int face, double s, double t) {
@@ -167,9 +170,41 @@ Vec3 mirrorBallDirection(double u, double v) {
     return {2 * nz * u, 2 * nz * v, 2 * nz * nz - 1};
 }
 
+namespace {
+
+// ∫ ω dω over θ ∈ [θ0, θ1], φ ∈ [φ0, φ1] with ω = (−sinθ cosφ, cosθ, −sinθ sinφ):
+// ∫sin²θ dθ = (θ − sinθ cosθ)/2, ∫sinθ cosθ dθ = sin²θ/2.
+Vec3 latlongVector(int c, int r, int w, int h) {
+    const double pi = std::numbers::pi;
+    const double t0 = pi * r / h, t1 = pi * (r + 1) / h, p0 = 2 * pi * c / w, p1 = 2 * pi * (c + 1) / w;
+    const double a = 0.5 * ((t1 - std::sin(t1) * std::cos(t1)) - (t0 - std::sin(t0) * std::cos(t0)));
+    const double b = 0.5 * (std::sin(t1) * std::sin(t1) - std::sin(t0) * std::sin(t0));
+    return {-a * (std::sin(p1) - std::sin(p0)), b * (p1 - p0), -a * (std::cos(p0) - std::cos(p1))};
+}
+
+// ∫ ω dω over a spherical polygon (Lambert): ½ Σ_i Θ_i û_i, û_i the unit
+// normal of the great circle through edge i and Θ_i its arc, oriented
+// toward the polygon.
+Vec3 polygonVector(const std::array<Vec3, 4>& corners, const Vec3& centre) {
+    Vec3 sum{0, 0, 0};
+    for (int i = 0; i < 4; ++i) {
+        const Vec3 a = normalised(corners[i]), b = normalised(corners[(i + 1) % 4]);
+        const Vec3 n{a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+        const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+        const double arc = std::atan2(len, a[0] * b[0] + a[1] * b[1] + a[2] * b[2]);
+        for (int k = 0; k < 3; ++k) sum[k] += 0.5 * arc * n[k] / len;
+    }
+    if (sum[0] * centre[0] + sum[1] * centre[1] + sum[2] * centre[2] < 0)
+        for (double& v : sum) v = -v;
+    return sum;
+}
+
+}  // namespace
+
 Texel texelGeometry(Layout layout, int c, int r, int w, int h) {
     switch (layout) {
-    case Layout::LatLong: return {latlongDirection((c + 0.5) / w, (r + 0.5) / h), latlongSolidAngle(r, w, h)};
+    case Layout::LatLong:
+        return {latlongDirection((c + 0.5) / w, (r + 0.5) / h), latlongSolidAngle(r, w, h), latlongVector(c, r, w, h)};
     case Layout::Angular:
         // θ = πρ: dω = sin θ dθ dφ = π sin(πρ)/ρ du dv.
         return discTexel(c, r, w, h, [](double u, double v, double& jacobian) {
@@ -187,7 +222,11 @@ Texel texelGeometry(Layout layout, int c, int r, int w, int h) {
         const FaceTexel f = cubeTexel(layout, c, r, w, h);
         if (f.face < 0) return {};
         const double s = 2 * (f.c + 0.5) / f.n - 1, t = 2 * (f.r + 0.5) / f.n - 1;
-        return {normalised(cubeFaceDirection(f.face, s, t)), cubeTexelSolidAngle(f.c, f.r, f.n)};
+        const double s0 = 2.0 * f.c / f.n - 1, s1 = 2.0 * (f.c + 1) / f.n - 1, t0 = 2.0 * f.r / f.n - 1, t1 = 2.0 * (f.r + 1) / f.n - 1;
+        const Vec3 centre = normalised(cubeFaceDirection(f.face, s, t));
+        const std::array<Vec3, 4> corners{cubeFaceDirection(f.face, s0, t0), cubeFaceDirection(f.face, s1, t0),
+                                          cubeFaceDirection(f.face, s1, t1), cubeFaceDirection(f.face, s0, t1)};
+        return {centre, cubeTexelSolidAngle(f.c, f.r, f.n), polygonVector(corners, centre)};
     }
     }
 }

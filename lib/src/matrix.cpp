@@ -103,7 +103,7 @@ std::string matrixToJson(const IrradianceMatrices& m, const SHCoefficients& from
     j["frame"] = "glTF world: right-handed, +Y up";
     j["colorspace"] = "lin_rec709";
     j["window"] = from.window;
-    j["rotation"] = {{"y_degrees", from.rotateYDegrees}};
+    j["rotation"] = rotationJson(from.rotation);
     j["from_lmax"] = from.lmax;
     if (from.source) j["source"] = {{"path", from.source->path}, {"layout", from.source->layout}};
     const char* names[3] = {"R", "G", "B"};

@@ -1,6 +1,7 @@
 #include "shbake/presets.h"
 
 #include <array>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -82,8 +83,8 @@ std::string floatLiteral(double v) {
 std::string provenance(const char* commentMark, Preset p, const char* what, const SHCoefficients& sh) {
     std::string s = std::string(commentMark) + " shbake " + version() + " --preset " + presetName(p) + ": " + what +
                     "; from " + quantityName(sh.quantity) + " coefficients with lmax " + std::to_string(sh.lmax) +
-                    (sh.lmax > 2 ? " (bands above 2 dropped)" : "") + ", window " + sh.window + ", rotate-y " +
-                    printf1("%g", sh.rotateYDegrees) + " deg, linear Rec.709 RGB";
+                    (sh.lmax > 2 ? " (bands above 2 dropped)" : "") + ", window " + sh.window +
+                    (sh.rotation == identityMat3() ? "" : ", rotated") + ", linear Rec.709 RGB";
     if (sh.source) s += ", probe " + sh.source->path;
     return s + "\n";
 }
@@ -106,18 +107,25 @@ constexpr const char* kWhatPrefilter =
     "Ramamoorthi & Hanrahan prefilter.c output: radiance L_lm and the eq. 12 matrices, in prefilter.c's "
     "angular-map frame (x, y, z) = glTF world (x, y, -z)";
 
+// The shortest text that reads back as exactly `v` (valid JSON and JS for
+// finite values; locale-independent).
+std::string shortest(double v) {
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    return std::string(buf, r.ptr);
+}
+
 std::string threeJsText(const std::array<RGB, kCount>& t, const SHCoefficients& sh) {
     std::string s = provenance("//", Preset::ThreeJs, kWhatThreeJs, sh) + "[\n";
     for (int i = 0; i < kCount; ++i)
-        s += "  " + printf1("%.17g", t[i][0]) + ", " + printf1("%.17g", t[i][1]) + ", " + printf1("%.17g", t[i][2]) +
-             (i + 1 < kCount ? ",\n" : "\n");
+        s += "  " + shortest(t[i][0]) + ", " + shortest(t[i][1]) + ", " + shortest(t[i][2]) + (i + 1 < kCount ? ",\n" : "\n");
     return s + "]\n";
 }
 
 std::string filamentText(const std::array<RGB, kCount>& f, const SHCoefficients& sh) {
     std::string s = provenance("//", Preset::Filament, kWhatFilament, sh);
-    s += "// Use: filament::IndirectLight::Builder().irradiance(3, kShbakeIrradianceSH); intensity(1) keeps shbake's "
-         "radiance units (Filament's default is 30000).\n"
+    s += "// Use: filament::IndirectLight::Builder().irradiance(3, kShbakeIrradianceSH); intensity(1) at exposure 1 keeps "
+         "shbake's radiance units (Filament's default intensity is 30000).\n"
          "static const filament::math::float3 kShbakeIrradianceSH[9] = {\n";
     for (int i = 0; i < kCount; ++i)
         s += "    { " + floatLiteral(f[i][0]) + ", " + floatLiteral(f[i][1]) + ", " + floatLiteral(f[i][2]) + " }" +
@@ -200,7 +208,8 @@ std::vector<RGB> presetCoefficients(Preset p, const SHCoefficients& sh) {
     for (int i = 0; i < kCount; ++i) {
         const bool prescaled = p == Preset::Filament || p == Preset::Cmgen || p == Preset::Unity;
         const double scale = frameSign(p, i) * (prescaled ? prescale(i) : 1.0);
-        for (int c = 0; c < 3; ++c) out[i][c] = scale * L[i][c];
+        // + 0.0 turns the −0 of a negated zero into +0 (no "-0.000" in the texts).
+        for (int c = 0; c < 3; ++c) out[i][c] = scale * L[i][c] + 0.0;
     }
     return out;
 }

@@ -42,14 +42,25 @@ struct Source {
     OIIO::ImageSpec spec;
     std::array<int, 3> rgb{};
     std::vector<float> raw;  // a block of rows in the file's channels
+    bool flipX = false, flipY = false;  // from the file's EXIF-style Orientation
 
     Source(const std::string& p, std::int64_t maxPixels) : path(p) {
-        in = OIIO::ImageInput::open(path);
+        OIIO::ImageSpec config;
+        config.attribute("oiio:UnassociatedAlpha", 1);  // alpha is ignored: never premultiply colour by it
+        in = OIIO::ImageInput::open(path, &config);
         if (!in) throw Error(path, firstLine(OIIO::geterror()));
         spec = in->spec();
         if (spec.deep) throw Error(path, "deep images are not light probes");
         if (spec.depth > 1) throw Error(path, "volume images are not light probes");
         if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) throw Error(path, "image has no pixels");
+        // OIIO returns pixels as stored and reports how to display them.
+        const int orientation = spec.get_int_attribute("Orientation", 1);
+        if (orientation < 1 || orientation > 4)
+            throw Error(path, "Orientation " + std::to_string(orientation) +
+                                  " (stored transposed or turned 90 degrees) is not supported; "
+                                  "save it upright (oiiotool IN --reorient -o OUT)");
+        flipX = orientation == 2 || orientation == 3;
+        flipY = orientation == 3 || orientation == 4;
         const std::int64_t pixels = std::int64_t(spec.width) * spec.height;
         if (pixels > maxPixels)
             throw Error(path, std::to_string(spec.width) + "x" + std::to_string(spec.height) + " exceeds the limit of " +
@@ -65,8 +76,29 @@ struct Source {
         rgb = {r, g, b};
     }
 
-    // Rows [y0, y1) of every channel into `raw`, as float.
+    // Rows [y0, y1) (top down, as displayed) of every channel into `raw`, as float.
     void read(int y0, int y1) {
+        if (flipY) {
+            const int h = spec.height;
+            readStored(h - y1, h - y0);
+        } else {
+            readStored(y0, y1);
+        }
+        const std::size_t rowValues = std::size_t(spec.width) * spec.nchannels, rows = std::size_t(y1 - y0);
+        const std::size_t nch = std::size_t(spec.nchannels);
+        if (flipY)
+            for (std::size_t r = 0; r < rows / 2; ++r)
+                std::swap_ranges(raw.begin() + r * rowValues, raw.begin() + (r + 1) * rowValues,
+                                 raw.begin() + (rows - 1 - r) * rowValues);
+        if (flipX)
+            for (std::size_t r = 0; r < rows; ++r)
+                for (std::size_t a = 0, b = spec.width - 1; a < b; ++a, --b)
+                    std::swap_ranges(raw.begin() + r * rowValues + a * nch, raw.begin() + r * rowValues + (a + 1) * nch,
+                                     raw.begin() + r * rowValues + b * nch);
+    }
+
+    // Stored rows [y0, y1).
+    void readStored(int y0, int y1) {
         const std::size_t rowValues = std::size_t(spec.width) * spec.nchannels;
         bool ok;
         if (spec.tile_width > 0) {
@@ -149,7 +181,11 @@ ProbeReader::ProbeReader(const std::string& path, const ProbeOptions& options) :
     }
     checkLayout(d.header.layout, d.header.width, d.header.height, path);
     d.header.colorspace = options.colorspace.empty() ? defaultColourSpace(d.header.format) : options.colorspace;
-    d.colour = ColourConverter(d.header.colorspace, kWorkingSpace);
+    try {
+        d.colour = ColourConverter(d.header.colorspace, kWorkingSpace);
+    } catch (const Error& e) {
+        throw Error(path, e.cause() + " in " + e.file());
+    }
 }
 
 ProbeReader::~ProbeReader() = default;

@@ -147,13 +147,13 @@ SHCoefficients projectProbe(ProbeReader& probe, const ProjectionOptions& options
     const int lmax = options.lmax;
     const bool latlong = h.layout == Layout::LatLong;
     std::vector<double> c = latlong ? projectLatLong(probe, lmax) : projectTexels(probe, lmax);
-    const Mat3 turn = rotationY(options.rotateYDegrees);
+    const Mat3 turn = options.rotation.matrix();
     SHRotation(latlong ? multiply(turn, kLatLongToWorld) : turn, lmax).apply(c, 3);
 
     SHCoefficients sh;
     sh.lmax = lmax;
     sh.quantity = Quantity::Radiance;
-    sh.rotateYDegrees = options.rotateYDegrees;
+    sh.rotation = turn;
     sh.rgb.resize(shCount(lmax));
     for (int i = 0; i < shCount(lmax); ++i) sh.rgb[i] = {c[i * 3], c[i * 3 + 1], c[i * 3 + 2]};
     sh.source = SourceProbe{h.path, h.width, h.height, layoutName(h.layout), h.colorspace, probe.stats()};

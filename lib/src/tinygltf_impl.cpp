@@ -8,16 +8,16 @@
 //   OpenImageIO, so tinygltf never decodes or writes pixels itself.
 // - No default filesystem callbacks: tinygltf reads files only through the
 //   callbacks gltf.cpp installs, which enforce the URI policy (SPEC §4).
-// NO_STB_IMAGE, NO_STB_IMAGE_WRITE and NO_FS change the TinyGLTF class, so
-// every other file including tiny_gltf.h must define them too (gltf.cpp does).
+// NO_STB_IMAGE, NO_STB_IMAGE_WRITE and NO_FS change the TinyGLTF class; they
+// are defined once, in tinygltf.h, which every file includes instead of
+// tiny_gltf.h. The three below only affect the implementation.
+// shbake writes glTF itself (gltf_write.cpp) from the file's own JSON, so
+// tinygltf's writer is compiled but unused.
 #define TINYGLTF_IMPLEMENTATION
 #define TINYGLTF_ENABLE_DRACO
-#define TINYGLTF_NO_STB_IMAGE
-#define TINYGLTF_NO_STB_IMAGE_WRITE
 #define TINYGLTF_NO_EXTERNAL_IMAGE
-#define TINYGLTF_NO_FS
 // tinygltf 2.7's writers use std::ofstream but include <fstream> only without
 // TINYGLTF_NO_FS.
 #include <fstream>
 
-#include <tiny_gltf.h>
+#include "tinygltf.h"

@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "shbake/probe.h"
+#include "shbake/rotation.h"
 
 namespace shbake {
 
@@ -43,9 +44,12 @@ struct SHCoefficients {
     Quantity quantity = Quantity::Radiance;
     std::vector<RGB> rgb;             // shCount(lmax) entries
     std::string window = "none";      // the window applied (none so far)
-    double rotateYDegrees = 0;        // rotation applied about +Y
+    Mat3 rotation = identityMat3();   // rotation applied to the probe (rotation.h)
     std::optional<SourceProbe> source;
 };
+
+// Turns the lighting by `r`, after any rotation already applied.
+void rotateCoefficients(SHCoefficients& sh, const Mat3& r);
 
 // E(n) per channel from radiance coefficients (E = Σ Â_l L_lm Y_lm(n)), or
 // from irradiance coefficients (E = Σ E_lm Y_lm(n)).
@@ -68,6 +72,8 @@ std::string toText(const SHCoefficients& sh, const MinIrradiance& minE);
 // JSON text with objects indented and arrays of numbers or strings on one
 // line ([r, g, b] per coefficient), numbers with 17 significant digits.
 std::string dumpJson(const nlohmann::ordered_json& j);
+// The "rotation" object of the schemas.
+nlohmann::ordered_json rotationJson(const Mat3& r);
 
 // Reads a "shbake-sh/1" JSON file; throws Error(path, cause) when the schema,
 // conventions or coefficient count are wrong. Returns radiance or irradiance

@@ -18,6 +18,9 @@ std::string ocioConfigPath();
 class ColourConverter {
 public:
     ColourConverter(const std::string& from, const std::string& to);
+    // From the working space to a display through one of the config's views
+    // (the bundled config: display "sRGB", view "Standard").
+    static ColourConverter toDisplay(const std::string& display = "sRGB", const std::string& view = "Standard");
     ~ColourConverter();
     ColourConverter(ColourConverter&&) noexcept;
     ColourConverter& operator=(ColourConverter&&) noexcept;
@@ -26,6 +29,7 @@ public:
     void apply(float* rgb, long long count) const;
 
 private:
+    ColourConverter();
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };

@@ -1,6 +1,13 @@
-// glTF 2.0 input through tinygltf (compiled with KHR_draco_mesh_compression).
+// glTF 2.0 input and output through tinygltf (compiled with
+// KHR_draco_mesh_compression).
+//
+// Reading (gltf.cpp) checks every buffer, bufferView, accessor, index and
+// Draco stream before anything uses them; writing (gltf_write.cpp) produces a
+// copy of the input with vertex attributes added per scene instance.
 #pragma once
+#include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -16,7 +23,65 @@ struct GltfOptions {
 
 // Summary of a glTF file for `shbake info`: scenes, nodes, meshes and their
 // primitives (mode, vertex and triangle counts, attributes), extensions used
-// and required. Throws Error(path, cause) on any unreadable or invalid file.
+// and required, and the bake settings shbake wrote into asset.extras.shbake
+// ("shbake" member, null when absent). Throws Error(path, cause) on any
+// unreadable or invalid file.
 nlohmann::json gltfSummary(const std::string& path, const GltfOptions& options);
+
+struct GltfModel;  // the loaded file (private to the library, tinygltf.h)
+
+// A loaded and checked glTF file, read once and shared by the scene builder
+// (scene.h) and the writer below.
+class GltfDocument {
+public:
+    // Throws Error(path, cause).
+    GltfDocument(const std::string& path, const GltfOptions& options);
+    ~GltfDocument();
+    GltfDocument(GltfDocument&&) noexcept;
+    GltfDocument& operator=(GltfDocument&&) noexcept;
+    const std::string& path() const;
+    bool isGlb() const;
+    const GltfModel& model() const { return *model_; }
+
+private:
+    std::unique_ptr<GltfModel> model_;
+};
+
+// A VEC4 FLOAT vertex attribute: one value per vertex of the primitive.
+// Application-specific names start with '_' (glTF 2.0 §3.7.2.1).
+struct AddedAttribute {
+    std::string name;
+    std::vector<std::array<float, 4>> values;
+};
+
+// Attributes and extras for one instance of a primitive: mesh `mesh`,
+// primitive `primitive`, as drawn by node `node` of the default scene.
+// `extras` is merged into the primitive's extras object (its members replace
+// members of the same name).
+struct InstanceAttributes {
+    int node = -1, mesh = -1, primitive = -1;
+    std::vector<AddedAttribute> attributes;
+    nlohmann::json extras = nlohmann::json::object();
+};
+
+// Writes a copy of `doc` to `path`, a .glb or a .gltf by its extension
+// (anything else is an Error), atomically (output.h):
+//  - everything in the file is kept (scenes, materials, textures, samplers,
+//    animations, skins, cameras, extras and extensions), except that
+//    KHR_draco_mesh_compression primitives are written uncompressed, with the
+//    extension removed from them and from extensionsUsed/Required, and their
+//    compressed bufferViews dropped;
+//  - all buffers become one: the GLB's BIN chunk, or a base64 data URI in a
+//    .gltf; external images are embedded (a bufferView in a .glb, a data URI
+//    in a .gltf), so the output stands alone wherever it is written;
+//  - a mesh drawn by several nodes gets one copy per node after the first
+//    (node.mesh is repointed), so per-instance attributes can differ; the
+//    copies share every accessor but the added ones;
+//  - each added attribute is an accessor of its own bufferView, 16-byte
+//    elements, 4-byte aligned;
+//  - `assetExtras` is merged into asset.extras.
+// Throws Error(path, cause); nothing is left at `path` on failure.
+void writeGltfWithAttributes(const GltfDocument& doc, const std::vector<InstanceAttributes>& added,
+                             const nlohmann::json& assetExtras, const std::string& path);
 
 }  // namespace shbake

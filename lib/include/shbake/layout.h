@@ -63,12 +63,15 @@ double cubeTexelSolidAngle(int c, int r, int n);
 Vec3 angularDirection(double u, double v);
 Vec3 mirrorBallDirection(double u, double v);
 
-// Texel (c, r) of a W×H image in `layout`: unit direction and solid angle;
-// solidAngle is 0 for texels that are not part of the sphere (cross
-// padding, corners outside the disc).
+// Texel (c, r) of a W×H image in `layout`: the unit direction of its centre,
+// its solid angle ∫dω, and its vector solid angle ∫ω dω (exact for lat-long
+// and cube texels, on the 4×4 sub-grid for discs), with which
+// ∫_texel n·ω dω = n·vector exactly. solidAngle is 0 for texels that are not
+// part of the sphere (cross padding, corners outside the disc).
 struct Texel {
     Vec3 direction{0, 0, 0};
     double solidAngle = 0;
+    Vec3 vector{0, 0, 0};
 };
 Texel texelGeometry(Layout layout, int c, int r, int width, int height);
 

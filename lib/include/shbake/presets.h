@@ -53,9 +53,10 @@
 //             coordinates (gltfio does not convert) and evaluates the SH on
 //             the world normal, so no axis change. (IndirectLight::Builder::
 //             radiance() would instead want Filament's CS radiance, i.e. L_i
-//             with i = 1, 3, 5, 7 negated: not this preset.) The shader also
-//             multiplies by IndirectLight::intensity (default 30000 lux):
-//             intensity 1 keeps shbake's radiance units.
+//             with i = 1, 3, 5, 7 negated: not this preset.) Filament scales
+//             the result by IndirectLight::intensity (default 30000) times
+//             the camera's exposure (light_indirect.fs, iblLuminance):
+//             intensity 1 at exposure 1 keeps shbake's radiance units.
 //
 //  cmgen      The same numbers as `filament`, as `cmgen --sh-shader` writes
 //             them to sh.txt: per coefficient

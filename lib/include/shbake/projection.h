@@ -9,12 +9,13 @@
 #pragma once
 #include "shbake/coefficients.h"
 #include "shbake/probe.h"
+#include "shbake/rotation.h"
 
 namespace shbake {
 
 struct ProjectionOptions {
     int lmax = 2;
-    double rotateYDegrees = 0;   // turns the probe about +Y (right-handed)
+    Rotation rotation;  // turns the probe (rotation.h); yaw alone = --rotate-y
 };
 
 // Radiance coefficients; reads every row of `probe` once, in order.

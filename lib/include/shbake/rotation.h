@@ -22,6 +22,13 @@ Mat3 rotationY(double degrees);
 // lighting in that order: R = Rz(roll) · Rx(pitch) · Ry(yaw). Degrees.
 Mat3 rotationYawPitchRoll(double yawDeg, double pitchDeg, double rollDeg);
 
+// A rotation of the lighting as the CLI states it (--rotate YAW,PITCH,ROLL).
+struct Rotation {
+    double yaw = 0, pitch = 0, roll = 0;  // degrees
+    bool isIdentity() const { return yaw == 0 && pitch == 0 && roll == 0; }
+    Mat3 matrix() const { return rotationYawPitchRoll(yaw, pitch, roll); }
+};
+
 // Block-diagonal SH rotation for bands 0..lmax.
 class SHRotation {
 public:

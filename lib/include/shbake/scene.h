@@ -2,6 +2,11 @@
 // need them: every node of the default scene (or scene 0) with its world
 // transform, one ScenePrimitive per (node, primitive) instance, so a mesh
 // used by several nodes appears once per node (its transfer differs).
+//
+// Vertex i of a ScenePrimitive is vertex i of the glTF primitive (the same
+// count and order as its accessors), so per-vertex results can be written
+// back into the primitive. Strips and fans become triangle lists; triangles
+// follow glTF's winding (counter-clockwise front faces in the node's frame).
 #pragma once
 #include <array>
 #include <cstdint>
@@ -27,18 +32,45 @@ struct ScenePrimitive {
     int material = -1;
     std::array<float, 4> baseColorFactor{1, 1, 1, 1};  // linear
     int baseColorTexture = -1;                 // glTF texture index, -1 none
+    int baseColorTexCoord = 0;                 // TEXCOORD_n the base colour texture uses
+    std::vector<Float2> baseColorUv;           // that TEXCOORD_n when n != 0 (else use uv0)
+    std::array<double, 16> world{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};  // column-major, as glTF
+};
+
+// A decoded base colour texture: linear RGB (the sRGB transfer function of
+// glTF's baseColorTexture undone), rows from the top of the image (glTF's
+// UV origin), with its sampler's wrap modes (GL enums).
+struct SceneTexture {
+    int width = 0, height = 0;
+    std::vector<float> rgb;  // width * height * 3
+    int wrapS = 10497, wrapT = 10497;  // REPEAT
+};
+
+struct SceneOptions {
+    // Decode the base colour textures the primitives use (OpenImageIO); a
+    // texture that cannot be decoded is a warning and counts as white.
+    bool loadTextures = false;
 };
 
 struct Scene {
     std::string path;
     std::vector<ScenePrimitive> primitives;
     std::int64_t degenerateTriangles = 0;  // skipped (zero area or repeated index)
+    std::int64_t zeroNormals = 0;          // zero or non-finite NORMAL values replaced by computed ones
     int skippedPrimitives = 0;             // points and lines
     Float3 boundsMin{0, 0, 0}, boundsMax{0, 0, 0};
+    std::vector<SceneTexture> textures;    // by glTF texture index, with SceneOptions::loadTextures
+    std::vector<std::string> warnings;     // for the CLI to print, one line each
 };
 
 // Loads the default scene of a .gltf/.glb (Draco and KHR_mesh_quantization
 // decoded, strips and fans turned into triangles). Throws Error(path, cause).
 Scene loadScene(const std::string& path, const GltfOptions& options);
+Scene loadScene(const GltfDocument& doc, const SceneOptions& options = {});
+
+// The diffuse albedo ρ at barycentric (b1, b2) of triangle `triangle` of
+// `prim` (the point (1-b1-b2) v0 + b1 v1 + b2 v2): baseColorFactor times the
+// base colour texture, bilinearly filtered, in linear RGB. Alpha is ignored.
+std::array<float, 3> albedoAt(const Scene& scene, const ScenePrimitive& prim, std::uint32_t triangle, float b1, float b2);
 
 }  // namespace shbake

@@ -1,0 +1,20 @@
+// Writing images: the format follows the extension. EXR stays scene-linear
+// (32-bit float, zip) and carries `metadata` as string attributes; HDR is
+// Radiance RGBE; PNG/JPEG go through the OCIO display transform (colour.h,
+// sRGB by default) and are quantised to 8 bits. Written atomically (output.h).
+#pragma once
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace shbake {
+
+using ImageMetadata = std::vector<std::pair<std::string, std::string>>;
+
+// `pixels` holds width·height·channels linear Rec.709 values (channels 3 or 4,
+// the 4th is alpha). Throws Error(path, ...) for an unknown extension or a
+// failed write.
+void writeImage(const std::string& path, int width, int height, int channels, const std::vector<float>& pixels,
+                const ImageMetadata& metadata);
+
+}  // namespace shbake

@@ -1,0 +1,66 @@
+// Visibility and closest hits against a set of triangle meshes, through
+// Embree 3 (robust, watertight triangle tests; BVH built once, queried from
+// any number of threads).
+//
+// Geometry g of the tracer is meshes[g]; its triangle t has the global id
+// triangleOffset(g) + t. A query may exclude a list of global triangle ids:
+// hits on them are ignored (the triangles around a ray's origin, so rays
+// from a vertex never hit the faces that meet there, at any scene scale).
+#pragma once
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "shbake/scene.h"
+
+namespace shbake {
+
+struct TriangleMeshView {
+    std::span<const Float3> positions;
+    std::span<const std::uint32_t> triangles;  // 3 indices each, into positions
+};
+
+struct RayHit {
+    bool hit = false;
+    std::uint32_t geometry = 0, triangle = 0;  // the mesh and its triangle
+    float u = 0, v = 0;                        // barycentrics: point = (1-u-v) v0 + u v1 + v v2
+    float t = 0;                               // distance along the (unit) direction
+};
+
+// Up to 16 rays from one origin, with unit directions.
+struct RayPacket {
+    static constexpr int kSize = 16;
+    float origin[3] = {0, 0, 0};
+    float dir[kSize][3] = {};
+    int count = 0;
+};
+
+class RayTracer {
+public:
+    // Builds the BVH (Embree's high-quality builder). Throws Error("", ...)
+    // when Embree cannot start.
+    explicit RayTracer(std::span<const TriangleMeshView> meshes);
+    ~RayTracer();
+    RayTracer(const RayTracer&) = delete;
+    RayTracer& operator=(const RayTracer&) = delete;
+
+    std::uint32_t triangleOffset(std::uint32_t geometry) const { return offsets_[geometry]; }
+    std::uint32_t triangleCount() const { return offsets_.back(); }
+
+    // Whether each ray of the packet hits a triangle not in `excluded`
+    // (sorted ascending) at distance in (0, ∞).
+    void occluded(const RayPacket& rays, std::span<const std::uint32_t> excluded, bool out[RayPacket::kSize]) const;
+    // The closest such hit of each ray.
+    void intersect(const RayPacket& rays, std::span<const std::uint32_t> excluded, RayHit out[RayPacket::kSize]) const;
+
+    // The RTCScene, for benchmarks that call Embree directly.
+    void* nativeScene() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+    std::vector<std::uint32_t> offsets_;  // geometry → first global triangle id; back() = total
+};
+
+}  // namespace shbake

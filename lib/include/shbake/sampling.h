@@ -1,0 +1,43 @@
+// Sample sequences and warps for Monte Carlo integration over the hemisphere.
+//
+// Every sequence is a pure function of (seed, index): sample point j of
+// sample s is the same whatever the thread, the shard or the order in which
+// samples are processed, so bakes are bit-identical for any --threads and
+// can be split and merged.
+#pragma once
+#include <array>
+#include <cstdint>
+
+namespace shbake {
+
+// A 64-bit mix of a seed and an index (SplitMix64's finaliser applied to
+// their combination): per-sample seeds from (bake seed, sample index).
+std::uint64_t hashSeed(std::uint64_t seed, std::uint64_t index);
+
+enum class Sequence {
+    Sobol,   // Owen-scrambled, shuffled Sobol (0,2)-sequence (Burley 2020): QMC
+    Random,  // independent uniform points (PCG32): plain Monte Carlo
+};
+
+// Point j in [0,1)² of the 2-D sequence seeded by `seed`. For Sobol, the
+// first 2^k points of every seed form a (0,2)-net (stratified in every
+// elementary interval of area 2^-k), with an independent Owen scramble and
+// index shuffle per seed (Burley, "Practical Hash-based Owen Scrambling",
+// JCGT 2020). For Random, points are independent across j.
+std::array<double, 2> samplePoint2D(Sequence sequence, std::uint64_t seed, std::uint32_t j);
+
+// Concentric map of the unit square onto the unit disk (Shirley & Chiu
+// 1997): area-preserving and low-distortion, so stratification survives.
+std::array<double, 2> squareToConcentricDisk(double u, double v);
+
+// Cosine-weighted direction on the +z hemisphere (Malley's method on the
+// concentric disk): pdf(ω) = cos θ / π.
+std::array<double, 3> squareToCosineHemisphere(double u, double v);
+inline double cosineHemispherePdf(double cosTheta) { return cosTheta > 0 ? cosTheta * 0.31830988618379067 : 0.0; }
+
+// An orthonormal basis (t, b, n) around a unit n, continuous except on a
+// measure-zero set (Duff et al., "Building an Orthonormal Basis, Revisited",
+// JCGT 2017).
+void orthonormalBasis(const std::array<double, 3>& n, std::array<double, 3>& t, std::array<double, 3>& b);
+
+}  // namespace shbake

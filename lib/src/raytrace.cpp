@@ -1,0 +1,144 @@
+#include "shbake/raytrace.h"
+
+#include <algorithm>
+#include <cstring>
+#include <limits>
+
+#include <embree3/rtcore.h>
+
+#include "shbake/error.h"
+
+namespace shbake {
+
+namespace {
+
+// Embree's intersection context extended with the query's exclusion list;
+// the context filter (RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION) rejects hits
+// on excluded triangles.
+struct FilterContext {
+    RTCIntersectContext rtc;
+    const std::uint32_t* excluded;
+    std::size_t count;
+    const std::uint32_t* offsets;
+};
+
+void excludeFilter(const RTCFilterFunctionNArguments* args) {
+    const auto* ctx = reinterpret_cast<const FilterContext*>(args->context);
+    for (unsigned i = 0; i < args->N; ++i) {
+        if (args->valid[i] != -1) continue;
+        const std::uint32_t id = ctx->offsets[RTCHitN_geomID(args->hit, args->N, i)] + RTCHitN_primID(args->hit, args->N, i);
+        if (std::binary_search(ctx->excluded, ctx->excluded + ctx->count, id)) args->valid[i] = 0;
+    }
+}
+
+void initContext(FilterContext& ctx, std::span<const std::uint32_t> excluded, const std::uint32_t* offsets) {
+    rtcInitIntersectContext(&ctx.rtc);
+    ctx.rtc.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;  // a packet shares its origin
+    ctx.rtc.filter = excluded.empty() ? nullptr : &excludeFilter;
+    ctx.excluded = excluded.data();
+    ctx.count = excluded.size();
+    ctx.offsets = offsets;
+}
+
+template <class Ray16>
+void fillRays(const RayPacket& p, Ray16& r, int valid[16]) {
+    for (int i = 0; i < RayPacket::kSize; ++i) {
+        valid[i] = i < p.count ? -1 : 0;
+        const int k = i < p.count ? i : 0;
+        r.org_x[i] = p.origin[0], r.org_y[i] = p.origin[1], r.org_z[i] = p.origin[2];
+        r.dir_x[i] = p.dir[k][0], r.dir_y[i] = p.dir[k][1], r.dir_z[i] = p.dir[k][2];
+        r.tnear[i] = 0.0f;
+        r.tfar[i] = std::numeric_limits<float>::infinity();
+        r.time[i] = 0.0f;
+        r.mask[i] = 0xFFFFFFFFu;
+        r.id[i] = unsigned(i);
+        r.flags[i] = 0;
+    }
+}
+
+}  // namespace
+
+struct RayTracer::Impl {
+    RTCDevice device = nullptr;
+    RTCScene scene = nullptr;
+    ~Impl() {
+        if (scene) rtcReleaseScene(scene);
+        if (device) rtcReleaseDevice(device);
+    }
+};
+
+RayTracer::RayTracer(std::span<const TriangleMeshView> meshes) : impl_(std::make_unique<Impl>()) {
+    offsets_.push_back(0);
+    for (const TriangleMeshView& m : meshes) {
+        const std::uint64_t total = std::uint64_t(offsets_.back()) + m.triangles.size() / 3;
+        if (total > std::numeric_limits<std::uint32_t>::max() / 2) throw Error("", "more than 2^31 triangles");
+        offsets_.push_back(std::uint32_t(total));
+    }
+    impl_->device = rtcNewDevice(nullptr);
+    if (!impl_->device) throw Error("", "cannot start Embree (error " + std::to_string(int(rtcGetDeviceError(nullptr))) + ")");
+    impl_->scene = rtcNewScene(impl_->device);
+    rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
+    rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
+    for (std::size_t g = 0; g < meshes.size(); ++g) {
+        const TriangleMeshView& m = meshes[g];
+        if (m.triangles.empty()) continue;
+        RTCGeometry geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+        // Embree's own buffers: aligned, and padded so the last vertex can be
+        // read as 16 bytes.
+        auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                              3 * sizeof(float), m.positions.size()));
+        auto* t = static_cast<std::uint32_t*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                                      3 * sizeof(std::uint32_t), m.triangles.size() / 3));
+        if (!v || !t) {
+            rtcReleaseGeometry(geom);
+            throw Error("", "Embree cannot allocate the geometry (error " +
+                                std::to_string(int(rtcGetDeviceError(impl_->device))) + ")");
+        }
+        std::memcpy(v, m.positions.data(), m.positions.size() * sizeof(Float3));
+        std::memcpy(t, m.triangles.data(), m.triangles.size() * sizeof(std::uint32_t));
+        rtcCommitGeometry(geom);
+        rtcAttachGeometryByID(impl_->scene, geom, unsigned(g));
+        rtcReleaseGeometry(geom);
+    }
+    rtcCommitScene(impl_->scene);
+    if (const RTCError e = rtcGetDeviceError(impl_->device); e != RTC_ERROR_NONE)
+        throw Error("", "Embree cannot build the scene (error " + std::to_string(int(e)) + ")");
+}
+
+RayTracer::~RayTracer() = default;
+
+void* RayTracer::nativeScene() const { return impl_->scene; }
+
+void RayTracer::occluded(const RayPacket& rays, std::span<const std::uint32_t> excluded, bool out[RayPacket::kSize]) const {
+    FilterContext ctx;
+    initContext(ctx, excluded, offsets_.data());
+    alignas(64) RTCRay16 r;
+    alignas(64) int valid[16];
+    fillRays(rays, r, valid);
+    rtcOccluded16(valid, impl_->scene, &ctx.rtc, &r);
+    // An occluded ray has tfar set to -inf.
+    for (int i = 0; i < rays.count; ++i) out[i] = r.tfar[i] < 0;
+}
+
+void RayTracer::intersect(const RayPacket& rays, std::span<const std::uint32_t> excluded, RayHit out[RayPacket::kSize]) const {
+    FilterContext ctx;
+    initContext(ctx, excluded, offsets_.data());
+    alignas(64) RTCRayHit16 rh;
+    alignas(64) int valid[16];
+    fillRays(rays, rh.ray, valid);
+    for (int i = 0; i < 16; ++i) {
+        rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+        rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+    }
+    rtcIntersect16(valid, impl_->scene, &ctx.rtc, &rh);
+    for (int i = 0; i < rays.count; ++i) {
+        RayHit& h = out[i];
+        h.hit = rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+        h.geometry = h.hit ? rh.hit.geomID[i] : 0;
+        h.triangle = h.hit ? rh.hit.primID[i] : 0;
+        h.u = rh.hit.u[i], h.v = rh.hit.v[i];
+        h.t = rh.ray.tfar[i];
+    }
+}
+
+}  // namespace shbake
