@@ -3,7 +3,7 @@ include(GoogleTest)
 
 # Unit tests mirror lib modules (tests/<module>_test.cpp); CLI tests drive the
 # installed-layout binary through tests/cli_test.cpp.
-set(SHBAKE_UNIT_TESTS sh rotation layout probe projection coefficients matrix gltf output presets)
+set(SHBAKE_UNIT_TESTS sh rotation layout probe projection window irradiance coefficients matrix gltf output presets)
 foreach(t ${SHBAKE_UNIT_TESTS})
   add_executable(${t}_test ${t}_test.cpp test_util.cpp)
   target_link_libraries(${t}_test PRIVATE shbake PkgConfig::OpenImageIO TBB::tbb GTest::gtest_main)

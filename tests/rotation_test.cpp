@@ -5,7 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include "shbake/projection.h"
 #include "shbake/sh.h"
+#include "test_util.h"
 
 using namespace shbake;
 
@@ -89,4 +91,28 @@ TEST(Rotation, QuarterTurnsAreExactMatrices) {
     const Mat3 r = rotationY(90);
     EXPECT_EQ(rotate(r, {1, 0, 0}), (std::array<double, 3>{0, 0, -1}));  // right-handed about +Y: +X → −Z
     EXPECT_EQ(rotate(rotationY(-270), {1, 0, 0}), (std::array<double, 3>{0, 0, -1}));
+}
+
+TEST(Rotation, EqualsReprojectionOfTheRotatedProbe) {
+    // f(d) smooth with all bands ≤ 8 populated; g(d) = f(R⁻¹ d) rendered and
+    // projected must equal D(R)·proj(f). Both projections are midpoint rules
+    // at 1024×512 (error O(Δθ²) ≈ 5e-5 on coefficients of ~1).
+    auto f = [](const std::array<double, 3>& d) {
+        return 1 + 0.6 * d[0] - 0.3 * d[1] * d[2] + 2 * std::exp(5 * (0.6 * d[0] + 0.8 * d[1] - 1));
+    };
+    const Mat3 r = rotationYawPitchRoll(35, -50, 20);
+    const std::string dir = test::tempDir("rotation-reproject");
+    auto write = [&](const std::string& name, bool rotated) {
+        return test::writeLatLongExr(dir + "/" + name, 1024, 512, [&](double x, double y, double z, float* rgb) {
+            std::array<double, 3> d{x, y, z}, src = d;
+            if (rotated)
+                for (int i = 0; i < 3; ++i) src[i] = r[0][i] * d[0] + r[1][i] * d[1] + r[2][i] * d[2];  // R⁻¹ = Rᵀ
+            rgb[0] = rgb[1] = rgb[2] = float(f(src));
+        });
+    };
+    const std::string plain = write("f.exr", false), turned = write("g.exr", true);
+    ProbeReader a(plain, {}), b(turned, {});
+    const SHCoefficients viaRotation = projectProbe(a, {8, {35, -50, 20}});
+    const SHCoefficients viaImage = projectProbe(b, {8, {}});
+    for (int i = 0; i < shCount(8); ++i) EXPECT_NEAR(viaRotation.rgb[i][0], viaImage.rgb[i][0], 2e-4) << "i " << i;
 }

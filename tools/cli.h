@@ -82,6 +82,11 @@ Lighting prepareLighting(const Context& ctx, const std::string& input, const Pro
 SHCoefficients loadLighting(const Context& ctx, const std::string& path, const ProbeOptions& probe,
                             const ProjectionOptions& projection);
 
+// --preset NAME: write an engine's own form instead (presets.h).
+void addPresetOption(CLI::App& cmd, std::string& preset);
+// The preset's text for `sh`, refusing --format beside it.
+std::string presetOutput(const std::string& preset, const std::string& format, const SHCoefficients& sh);
+
 // True for an SH coefficient file (by its .json extension), else a probe.
 bool isCoefficientFile(const std::string& path);
 

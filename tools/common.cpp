@@ -3,6 +3,7 @@
 
 #include "cli.h"
 #include "shbake/error.h"
+#include "shbake/presets.h"
 #include "shbake/sh.h"
 #include "shbake/window.h"
 
@@ -78,6 +79,25 @@ void addLightingOptions(CLI::App& cmd, LightingSettings& s, bool withLmax) {
                 return e.cause();
             }
         });
+}
+
+void addPresetOption(CLI::App& cmd, std::string& preset) {
+    cmd.add_option("--preset", preset,
+                   std::string("Write the lighting as an engine expects it: ") + kPresetList +
+                       " (mappings in shbake-project(1)). Default: none")
+        ->check([](const std::string& name) {
+            try {
+                presetFromName(name);
+                return std::string();
+            } catch (const Error& e) {
+                return e.cause();
+            }
+        });
+}
+
+std::string presetOutput(const std::string& preset, const std::string& format, const SHCoefficients& sh) {
+    if (!format.empty()) throw UsageError("--preset writes the engine's own format; drop --format");
+    return presetText(presetFromName(preset), sh);
 }
 
 namespace {

@@ -13,6 +13,7 @@ struct MatrixSettings {
     std::string input;
     std::string output = "-";
     std::string format;
+    std::string preset;
     LightingSettings lighting;  // lmax stays 2: the matrices hold bands 0..2
     ProbeOptions probeOptions;
 };
@@ -23,7 +24,8 @@ int runMatrix(const MatrixSettings& s, const Context& ctx) {
     const Lighting light = prepareLighting(ctx, s.input, s.probeOptions, s.lighting);
     const IrradianceMatrices m = irradianceMatrices(light.sh);
     std::string text;
-    switch (format) {
+    if (!s.preset.empty()) text = presetOutput(s.preset, s.format, light.sh);
+    else switch (format) {
     case MatrixFormat::Json: text = matrixToJson(m, light.sh); break;
     case MatrixFormat::Glsl: text = matrixToGlsl(m); break;
     case MatrixFormat::Hlsl: text = matrixToHlsl(m); break;
@@ -44,6 +46,7 @@ void registerMatrix(CLI::App& app, Runner& run) {
     cmd->add_option("-o,--output", s->output, "Output file, or - for stdout. Default: -");
     cmd->add_option("--format", s->format, "json, glsl, hlsl or text. Default: from the output's extension, else json")
         ->check(CLI::IsMember({"json", "glsl", "hlsl", "text"}));
+    addPresetOption(*cmd, s->preset);
     addLightingOptions(*cmd, s->lighting, false);
     addProbeOptions(*cmd, s->probeOptions);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runMatrix(*s, ctx); }; });

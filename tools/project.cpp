@@ -14,6 +14,7 @@ struct ProjectSettings {
     std::string probe;
     std::string output = "-";
     std::string format;  // "" = from the output's extension
+    std::string preset;  // "" = shbake's own formats
     LightingSettings lighting;
     ProbeOptions probeOptions;
 };
@@ -25,7 +26,8 @@ int runProject(const ProjectSettings& s, const Context& ctx) {
     const auto t0 = std::chrono::steady_clock::now();
     const Lighting light = prepareLighting(ctx, s.probe, s.probeOptions, s.lighting);
     std::string text;
-    switch (format) {
+    if (!s.preset.empty()) text = presetOutput(s.preset, s.format, light.sh);
+    else switch (format) {
     case CoeffFormat::Json: text = toJson(light.sh, light.minE); break;
     case CoeffFormat::C: text = toC(light.sh); break;
     case CoeffFormat::Glsl: text = toGlsl(light.sh); break;
@@ -48,6 +50,7 @@ void registerProject(CLI::App& app, Runner& run) {
     cmd->add_option("-o,--output", s->output, "Output file, or - for stdout. Default: -");
     cmd->add_option("--format", s->format, "json, c, glsl or text. Default: from the output's extension, else json")
         ->check(CLI::IsMember({"json", "c", "glsl", "text"}));
+    addPresetOption(*cmd, s->preset);
     addLightingOptions(*cmd, s->lighting, true);
     addProbeOptions(*cmd, s->probeOptions);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runProject(*s, ctx); }; });

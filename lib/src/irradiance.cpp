@@ -89,15 +89,13 @@ std::vector<Vec3> layoutDirections(Layout layout, int w, int h) {
 IrradianceError relativeError(const std::vector<RGB>& approx, const std::vector<RGB>& exact) {
     auto luminance = [](const RGB& c) { return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]; };
     IrradianceError e;
-    std::size_t n = 0;
+    double sum = 0, sumSq = 0, diff = 0, diffSq = 0;
     for (std::size_t i = 0; i < exact.size(); ++i) {
-        const double ref = luminance(exact[i]);
-        if (!(ref > 0)) continue;
-        const double rel = std::abs(luminance(approx[i]) - ref) / ref;
-        e.mean += rel, e.rms += rel * rel, e.max = std::max(e.max, rel);
-        ++n;
+        const double ref = luminance(exact[i]), d = std::abs(luminance(approx[i]) - ref);
+        sum += std::abs(ref), sumSq += ref * ref, diff += d, diffSq += d * d;
+        if (ref > 0) e.max = std::max(e.max, d / ref);
     }
-    if (n) e.mean /= n, e.rms = std::sqrt(e.rms / n);
+    if (sum > 0) e.mean = diff / sum, e.rms = std::sqrt(diffSq / sumSq);
     return e;
 }
 

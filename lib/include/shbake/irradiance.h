@@ -38,9 +38,10 @@ std::vector<RGB> shIrradiance(const SHCoefficients& sh, const std::vector<Vec3>&
 // texels outside the sphere (cross padding, disc corners) get {0, 0, 0}.
 std::vector<Vec3> layoutDirections(Layout layout, int width, int height);
 
-// Relative error of `approx` against `exact` over all normals, luminance
-// weighted (Rec.709), as the 2001 paper measures it: mean and max of
-// |ΔY| / Y, skipping normals whose exact Y is ≤ 0.
+// Error of `approx` against `exact` in luminance Y (Rec.709) over all
+// normals: mean = Σ|ΔY| / ΣY and rms = √(ΣΔY² / ΣY²) (relative, weighted by
+// the exact luminance, so dark directions do not dominate), and max = the
+// largest |ΔY| / Y over normals with Y > 0.
 struct IrradianceError {
     double mean = 0, rms = 0, max = 0;
 };

@@ -52,16 +52,10 @@ struct PrimitiveTransfer {
     bool present() const { return lmax >= 0; }
 };
 
-// A decoded base colour texture: linear RGB (sRGB decoded), straight alpha.
-struct RenderTexture {
-    int width = 0, height = 0;
-    std::vector<float> rgba;  // width·height·4, top row first
-};
-
 // A camera in the glTF convention: it looks down its local −Z, +Y up.
 struct Camera {
     std::string name;
-    Mat4 view{};                // world → camera (the inverse of the camera node's world matrix)
+    Mat4 view{};                // world → camera, m[row][col] on column vectors (the inverse of the camera node's world matrix)
     bool orthographic = false;
     double yfov = 0.6911;       // radians (perspective), vertical
     double aspect = 0;          // width / height of the field of view; 0 = the image's
@@ -70,26 +64,20 @@ struct Camera {
     double zfar = 0;            // 0 = infinite (perspective only)
 };
 
-// Everything `evaluate` draws: the scene's world-space triangles, one
-// PrimitiveTransfer per primitive (same order; an empty vector = no transfer
-// anywhere), the textures (indexed like glTF textures, matching
-// ScenePrimitive::baseColorTexture; a missing one is white) and the cameras of
-// the glTF in node order.
+// Everything `evaluate` draws: the scene's world-space triangles and base
+// colour textures (scene.h; load it with SceneOptions::loadTextures), one
+// PrimitiveTransfer per primitive in the same order (an empty vector: no
+// transfer anywhere), and the cameras of the glTF.
 struct RenderScene {
     Scene scene;
     std::vector<PrimitiveTransfer> transfer;
-    std::vector<RenderTexture> textures;
     std::vector<Camera> cameras;
 };
 
-// Base colour textures and cameras of a glTF file (the triangles come from
-// loadScene). Images are decoded with OpenImageIO; 8- and 16-bit ones are
-// taken as sRGB and decoded to linear, as glTF says. Throws Error(path, ...).
-struct GltfRenderAssets {
-    std::vector<RenderTexture> textures;
-    std::vector<Camera> cameras;
-};
-GltfRenderAssets loadRenderAssets(const std::string& path, const GltfOptions& options);
+// The cameras of the default scene's nodes (glTF 2.0 §3.10), in node order:
+// view = inverse of the node's world matrix; `name` is the camera's name, else
+// the node's. Throws Error(path, ...) on an invalid camera.
+std::vector<Camera> gltfCameras(const GltfDocument& doc);
 
 // The camera looking at the centre of the bounds from direction
 // (cos p sin y, sin p, cos p cos y) (yaw y about +Y, pitch p up; 0,0 looks
@@ -101,8 +89,10 @@ Camera frameBounds(const Float3& boundsMin, const Float3& boundsMax, double yawD
 // (a turntable of the camera).
 Camera orbitCamera(const Camera& camera, const Float3& centre, double degrees);
 
-// Column-major 4×4 matrices for the shaders: projection of `camera` for an
-// image of `aspect` = width/height (the camera's own aspect when it has one).
+// The OpenGL projection of `camera` (m[row][col], acting on column vectors;
+// clip z in [−w, w]) for an image of `aspect` = width / height. The image's
+// aspect wins over the camera's own: yfov (or ymag) is kept, the horizontal
+// extent follows the image.
 Mat4 projectionMatrix(const Camera& camera, double aspect);
 
 enum class Shading { Auto, Prt, Matrix };  // Auto: PRT where a primitive has transfer
