@@ -41,26 +41,55 @@ ProbeTexels gatherTexels(ProbeReader& probe, int n) {
     return t;
 }
 
+namespace {
+
+// Σ_k max(0, n·D_k) L_k over one block of texels. Built twice (AVX2 and
+// baseline x86-64, chosen at run time by the CPU): the vectorised reduction
+// runs in an order fixed by the build and the CPU, so a machine gives the
+// same bits on every run and for every thread count.
+__attribute__((target_clones("avx2", "default"))) RGB blockIrradiance(const double* x, const double* y,
+                                                                       const double* z, const double* lr,
+                                                                       const double* lg, const double* lb,
+                                                                       std::size_t count, double nx, double ny,
+                                                                       double nz) {
+    double r = 0, g = 0, b = 0;
+    // The reduction may be vectorised (explicitly allowed here, not by -ffast-math).
+#pragma omp simd reduction(+ : r, g, b)
+    for (std::size_t k = 0; k < count; ++k) {
+        const double c = std::max(0.0, nx * x[k] + ny * y[k] + nz * z[k]);
+        r += c * lr[k];
+        g += c * lg[k];
+        b += c * lb[k];
+    }
+    return {r, g, b};
+}
+
+}  // namespace
+
 std::vector<RGB> exactIrradiance(const ProbeTexels& t, const std::vector<Vec3>& normals) {
     std::vector<RGB> out(normals.size(), RGB{0, 0, 0});
     const double *x = t.x.data(), *y = t.y.data(), *z = t.z.data(), *lr = t.r.data(), *lg = t.g.data(), *lb = t.b.data();
     const std::size_t count = t.size();
-    tbb::parallel_for(std::size_t(0), normals.size(), [&](std::size_t i) {
-        const double len = std::sqrt(normals[i][0] * normals[i][0] + normals[i][1] * normals[i][1] + normals[i][2] * normals[i][2]);
-        if (!(len > 0)) return;
-        const double nx = normals[i][0] / len, ny = normals[i][1] / len, nz = normals[i][2] / len;
-        double r = 0, g = 0, b = 0;
-        // The reduction may be vectorised (explicitly allowed here, not by
-        // -ffast-math): the order is fixed at compile time, so results are
-        // the same for every run and thread count.
-#pragma omp simd reduction(+ : r, g, b)
-        for (std::size_t k = 0; k < count; ++k) {
-            const double c = std::max(0.0, nx * x[k] + ny * y[k] + nz * z[k]);
-            r += c * lr[k];
-            g += c * lg[k];
-            b += c * lb[k];
+    // Cache tiling: a chunk of normals walks the texels a block at a time, so
+    // each block (6 arrays × 2048 doubles = 96 KiB) is read from cache by
+    // every normal of the chunk instead of from memory.
+    constexpr std::size_t kNormals = 32, kTexels = 2048;
+    tbb::parallel_for(std::size_t(0), (normals.size() + kNormals - 1) / kNormals, [&](std::size_t chunk) {
+        const std::size_t n0 = chunk * kNormals, n1 = std::min(normals.size(), n0 + kNormals);
+        std::array<Vec3, kNormals> unit{};
+        for (std::size_t i = n0; i < n1; ++i) {
+            const Vec3& n = normals[i];
+            const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+            if (len > 0) unit[i - n0] = {n[0] / len, n[1] / len, n[2] / len};
         }
-        out[i] = {r, g, b};
+        for (std::size_t k0 = 0; k0 < count; k0 += kTexels) {
+            const std::size_t k1 = std::min(count, k0 + kTexels);
+            for (std::size_t i = n0; i < n1; ++i) {
+                const double nx = unit[i - n0][0], ny = unit[i - n0][1], nz = unit[i - n0][2];
+                const RGB e = blockIrradiance(x + k0, y + k0, z + k0, lr + k0, lg + k0, lb + k0, k1 - k0, nx, ny, nz);
+                for (int c = 0; c < 3; ++c) out[i][c] += e[c];
+            }
+        }
     });
     return out;
 }
