@@ -23,10 +23,10 @@ void addProbeOptions(CLI::App& cmd, ProbeOptions& options) {
     cmd.add_option("--colorspace", options.colorspace,
                    "Colour space of the probe's pixels, a name in the OCIO config ($OCIO or the bundled one). "
                    "Default: lin_rec709 for EXR/HDR, srgb_texture for 8/16-bit images");
-    cmd.add_option("--nonfinite", options.nonfinite,
-                   "What to do with NaN/Inf pixels: error (name the first one, exit 1) or zero (replace and count). "
-                   "Default: error")
-        ->transform(CLI::CheckedTransformer(std::map<std::string, NonFinite>{{"error", NonFinite::Error}, {"zero", NonFinite::Zero}}));
+    cmd.add_option_function<std::string>(
+           "--nonfinite", [&options](const std::string& v) { options.nonfinite = v == "zero" ? NonFinite::Zero : NonFinite::Error; },
+           "What to do with NaN/Inf pixels: error (name the first one, exit 1) or zero (replace and count). Default: error")
+        ->check(CLI::IsMember({"error", "zero"}));
     std::vector<std::string> names;
     for (int l = 0; l <= int(Layout::MirrorBall); ++l) names.push_back(layoutName(Layout(l)));
     cmd.add_option_function<std::string>(
