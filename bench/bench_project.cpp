@@ -58,30 +58,43 @@ double timeIt(F&& f) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// Runs the shbake binary; returns wall seconds and the child's peak RSS in KiB.
-std::pair<double, long> runShbake(const std::vector<std::string>& args) {
+// Runs a program; returns wall seconds and the child's peak RSS in KiB.
+std::pair<double, long> runProgram(const char* program, const std::vector<std::string>& args) {
     std::fflush(stdout);
     const auto t0 = Clock::now();
     const pid_t pid = fork();
     if (pid == 0) {
-        std::vector<char*> argv{const_cast<char*>(SHBAKE_BIN)};
+        std::vector<char*> argv{const_cast<char*>(program)};
         for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
         argv.push_back(nullptr);
         freopen("/dev/null", "w", stdout);
-        execv(SHBAKE_BIN, argv.data());
+        execv(program, argv.data());
         _exit(127);
     }
     int status = 0;
     rusage usage{};
     wait4(pid, &status, 0, &usage);
     const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
-    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) std::fprintf(stderr, "shbake failed\n");
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) std::fprintf(stderr, "%s failed\n", program);
     return {secs, usage.ru_maxrss};
+}
+
+std::pair<double, long> runShbake(const std::vector<std::string>& args) { return runProgram(SHBAKE_BIN, args); }
+
+// OpenImageIO's own full decode of a file into memory, as float.
+void decode(const std::string& path) {
+    auto in = OIIO::ImageInput::open(path);
+    std::vector<float> px(std::size_t(in->spec().image_pixels()) * in->spec().nchannels);
+    in->read_image(0, 0, 0, in->spec().nchannels, OIIO::TypeFloat, px.data());
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
+    if (argc == 3 && std::string(argv[1]) == "--decode") {  // the child process of the end-to-end comparison
+        decode(argv[2]);
+        return 0;
+    }
     const std::string dir = argc > 1 ? argv[1] : "bench-data";
     std::filesystem::create_directories(dir);
     const std::string medium = dir + "/probe-4096x2048.exr", huge = dir + "/probe-16384x8192.exr";
@@ -103,22 +116,19 @@ int main(int argc, char** argv) {
                     median(t) / base, (2 * lmax + 1) / 5.0);
     }
 
-    std::vector<double> decode, endToEnd;
+    // Both sides as processes, interleaved: each pays for loading OpenImageIO
+    // and its ~260 shared libraries, which alone takes ~0.14 s here.
+    std::vector<double> decodeTimes, endToEnd;
     for (int i = 0; i < reps; ++i) {
-        decode.push_back(timeIt([&] {
-            auto in = OIIO::ImageInput::open(medium);
-            std::vector<float> px(std::size_t(in->spec().image_pixels()) * in->spec().nchannels);
-            in->read_image(0, 0, 0, in->spec().nchannels, OIIO::TypeFloat, px.data());
-        }));
+        decodeTimes.push_back(runProgram(argv[0], {"--decode", medium}).first);
         endToEnd.push_back(runShbake({"-q", "project", medium}).first);
     }
-    std::printf("end to end, 4096x2048 float EXR (median of %d, interleaved)\n", reps);
-    std::printf("  OIIO read_image %.3f s, shbake project %.3f s, ratio %.2f\n", median(decode), median(endToEnd),
-                median(endToEnd) / median(decode));
+    std::printf("end to end, 4096x2048 float EXR (median of %d, interleaved processes)\n", reps);
+    std::printf("  OIIO read_image %.3f s, shbake project %.3f s, ratio %.2f\n", median(decodeTimes), median(endToEnd),
+                median(endToEnd) / median(decodeTimes));
     std::vector<double> startup;
     for (int i = 0; i < reps; ++i) startup.push_back(runShbake({"--version"}).first);
-    std::printf("  of which process start (shbake --version: loading OIIO's ~260 shared libraries) %.3f s; "
-                "ratio without it %.2f\n", median(startup), (median(endToEnd) - median(startup)) / median(decode));
+    std::printf("  process start alone (shbake --version) %.3f s\n", median(startup));
 
     writeProbe(huge, 16384, 8192);
     const auto [secs, rss] = runShbake({"-q", "project", huge});
