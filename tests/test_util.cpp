@@ -5,13 +5,21 @@
 #include <vector>
 
 #include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
 
 #include "shbake/probe.h"
 
 namespace shbake::test {
 
 std::string tempDir(const std::string& name) {
-    const std::filesystem::path dir = std::filesystem::path(SHBAKE_TEST_TMP) / name;
+    // ctest runs tests in parallel processes: one folder per test and name.
+    std::string owner = "no-test";
+    if (const auto* info = ::testing::UnitTest::GetInstance()->current_test_info()) {
+        owner = std::string(info->test_suite_name()) + "." + info->name();
+        for (char& c : owner)
+            if (c == '/') c = '_';
+    }
+    const std::filesystem::path dir = std::filesystem::path(SHBAKE_TEST_TMP) / owner / name;
     std::filesystem::remove_all(dir);
     std::filesystem::create_directories(dir);
     return dir.string();

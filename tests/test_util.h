@@ -5,7 +5,7 @@
 
 namespace shbake::test {
 
-// A fresh, empty folder under the build tree for one test.
+// A fresh, empty folder under the build tree, private to the running test.
 std::string tempDir(const std::string& name);
 
 // Writes a W×H lat-long float EXR whose pixel (c, r) is radiance(d) at the
