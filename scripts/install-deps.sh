@@ -8,6 +8,9 @@ packages="cmake ninja-build g++ pkg-config make
   libcli11-dev nlohmann-json3-dev libgtest-dev
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri
   mandoc clang libclang-rt-14-dev"
+# The Khronos glTF validator (tests validate every glTF shbake writes) runs
+# on Node.js; use the machine's node if it has one.
+command -v node >/dev/null 2>&1 || packages="$packages nodejs npm"
 missing=""
 for p in $packages; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
@@ -17,4 +20,7 @@ if [ -n "$missing" ]; then
   apt-get update -q
   # shellcheck disable=SC2086
   apt-get install -y -q --no-install-recommends $missing
+fi
+if ! npm ls -g gltf-validator >/dev/null 2>&1; then
+  npm install -g --no-fund --no-audit gltf-validator
 fi
