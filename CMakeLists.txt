@@ -39,9 +39,18 @@ find_package(TBB CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 find_package(draco CONFIG REQUIRED)
+find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
+find_package(embree 3 CONFIG REQUIRED)
 
 add_subdirectory(lib)
 add_subdirectory(tools)
+
+# libFuzzer harnesses for the probe, glTF and SH JSON readers (clang only;
+# scripts/fuzz.sh builds and runs them).
+option(SHBAKE_FUZZ "Build the libFuzzer harnesses in fuzz/ (needs clang)" OFF)
+if(SHBAKE_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 install(DIRECTORY man/ DESTINATION ${CMAKE_INSTALL_MANDIR}/man1 FILES_MATCHING PATTERN "*.1")
 install(FILES share/ocio/config.ocio DESTINATION ${CMAKE_INSTALL_DATADIR}/shbake/ocio)

@@ -5,3 +5,15 @@ target_link_libraries(bench_project PRIVATE shbake PkgConfig::OpenImageIO TBB::t
 target_compile_definitions(bench_project PRIVATE SHBAKE_BIN="$<TARGET_FILE:shbake-cli>")
 add_dependencies(bench_project shbake-cli)
 add_custom_target(bench COMMAND bench_project ${CMAKE_BINARY_DIR}/bench-data DEPENDS bench_project USES_TERMINAL)
+
+# shbake prt's ray tracing against plain Embree calls on the same rays.
+add_executable(bench_prt bench_prt.cpp)
+target_link_libraries(bench_prt PRIVATE shbake embree TBB::tbb)
+
+# shbake evaluate's frame rates (issue 5): `cmake --build build --target bench-evaluate`.
+add_executable(bench_evaluate bench_evaluate.cpp)
+target_link_libraries(bench_evaluate PRIVATE nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_evaluate PRIVATE SHBAKE_BIN="$<TARGET_FILE:shbake-cli>"
+  SHBAKE_SAMPLES="${PROJECT_SOURCE_DIR}/samples")
+add_dependencies(bench_evaluate shbake-cli)
+add_custom_target(bench-evaluate COMMAND bench_evaluate ${CMAKE_BINARY_DIR}/bench-data DEPENDS bench_evaluate USES_TERMINAL)

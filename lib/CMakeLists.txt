@@ -15,6 +15,15 @@ add_library(shbake SHARED
   src/image.cpp
   src/irradiance.cpp
   src/presets.cpp
+  src/report.cpp
+  src/scene.cpp
+  src/sampling.cpp
+  src/raytrace.cpp
+  src/transfer.cpp
+  src/gltf_write.cpp
+  src/render.cpp
+  src/render_gl.cpp
+  src/render_gltf.cpp
 )
 add_library(shbake::shbake ALIAS shbake)
 target_include_directories(shbake PUBLIC
@@ -26,12 +35,17 @@ target_compile_definitions(shbake PRIVATE
   SHBAKE_OCIO_INSTALL_CONFIG="${CMAKE_INSTALL_FULL_DATADIR}/shbake/ocio/config.ocio")
 # `#pragma omp simd` marks the reductions that may be vectorised (no -ffast-math).
 target_compile_options(shbake PRIVATE -fopenmp-simd)
+# The renderer's per-pixel loops call sqrt and select between computed
+# values; without errno to set and with floating-point exception flags never
+# read, GCC can vectorise them. No result changes (IEEE arithmetic either way).
+set_source_files_properties(src/render.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 # tinygltf is compiled here (not Debian's libtinygltf) so that Draco is enabled.
 set_source_files_properties(src/tinygltf_impl.cpp PROPERTIES COMPILE_OPTIONS "-w")
 target_include_directories(shbake PRIVATE /usr/include/stb)
 target_link_libraries(shbake
   PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::OpenImageIO PkgConfig::OpenColorIO TBB::tbb draco::draco)
+  PRIVATE PkgConfig::OpenImageIO PkgConfig::OpenColorIO TBB::tbb draco::draco embree
+  OpenGL::OpenGL OpenGL::EGL)
 set_target_properties(shbake PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   OUTPUT_NAME shbake)
 

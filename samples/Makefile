@@ -44,5 +44,69 @@ $(OUT)/%.diffuse-cube.exr: %.exr | $(OUT)
 $(OUT)/%.irradiance.png: $(OUT)/%.sh.json
 	$(SHBAKE) -q irradiance $< --size 256x128 --quantity radiance -o $@
 
+# PRT (Sloan, Kautz & Snyder 2002): transfer baked into the sample Suzanne
+# (Draco in, plain glTF out), and the lmax 4 lighting to render it with:
+# B = albedo * sum_i L_i T_i (see shbake-prt(1)).
+.PHONY: bake
+bake: $(OUT)/suzanne-prt.glb $(OUT)/suzanne-prt-interreflected.glb $(OUT)/studio.sh4.json
+
+$(OUT)/suzanne-prt.glb: suzanne-draco.glb | $(OUT)
+	$(SHBAKE) -q prt $< --transfer shadowed --lmax 4 --rays 256 -o $@
+
+$(OUT)/suzanne-prt-interreflected.glb: suzanne-draco.glb | $(OUT)
+	$(SHBAKE) -q prt $< --transfer interreflected --lmax 4 --rays 256 -o $@
+
+$(OUT)/studio.sh4.json: studio.exr | $(OUT)
+	$(SHBAKE) -q project $< --lmax 4 -o $@
+
+# Rendering through software OpenGL (shbake-evaluate(1)): the baked meshes
+# under both probes, PRT beside the 2001 paper's matrix shader, and a light
+# turntable from the coefficient file, with its frame rate in turntable.json.
+.PHONY: render
+render: $(foreach p,$(PROBES),$(OUT)/suzanne-prt.$(p).png $(OUT)/suzanne-interreflected.$(p).png \
+          $(OUT)/suzanne-matrix.$(p).png) $(OUT)/turntable.json
+
+$(OUT)/suzanne-prt.%.png: $(OUT)/suzanne-prt.glb %.exr
+	$(SHBAKE) -q evaluate $< --light $*.exr --shading prt -o $@
+
+$(OUT)/suzanne-interreflected.%.png: $(OUT)/suzanne-prt-interreflected.glb %.exr
+	$(SHBAKE) -q evaluate $< --light $*.exr --shading prt -o $@
+
+$(OUT)/suzanne-matrix.%.png: suzanne-draco.glb %.exr | $(OUT)
+	$(SHBAKE) -q evaluate $< --light $*.exr --shading matrix -o $@
+
+$(OUT)/sky.sh4.json: sky.exr | $(OUT)
+	$(SHBAKE) -q project $< --lmax 4 -o $@
+
+$(OUT)/turntable.json: $(OUT)/suzanne-prt.glb $(OUT)/sky.sh4.json
+	mkdir -p $(OUT)/turntable
+	$(SHBAKE) evaluate $< --light $(OUT)/sky.sh4.json --background sh --frames 48 --size 256x256 \
+	  --stats $@ -o $(OUT)/turntable/frame_%04d.png
+
+# Speed against error (shbake-report(1)): the tables and plots the README
+# embeds, written by shbake, never typed by hand: make -C samples report.
+# Errors are deterministic; times are this machine's. The Suzanne report
+# bakes transfer 30 times (minutes on two cores).
+DOCS ?= ../docs/report
+REPORT_TOLERANCE ?= 5%
+.PHONY: report
+report: $(foreach p,$(PROBES),$(DOCS)/$(p).txt) $(DOCS)/suzanne.txt
+
+$(DOCS):
+	mkdir -p $@
+
+# Exit 3 (nothing meets the tolerance) is a finding, not a failure: the
+# report is complete. The table goes through a temporary file, so a failed
+# run leaves no partial table.
+$(DOCS)/%.txt $(DOCS)/%.svg $(DOCS)/%.csv: %.exr | $(DOCS)
+	$(SHBAKE) -q report $< --tolerance $(REPORT_TOLERANCE) --svg $(DOCS)/$*.svg --csv $(DOCS)/$*.csv \
+	  > $(DOCS)/$*.txt.tmp || [ $$? -eq 3 ]
+	mv $(DOCS)/$*.txt.tmp $(DOCS)/$*.txt
+
+$(DOCS)/suzanne.txt $(DOCS)/suzanne.svg $(DOCS)/suzanne.csv &: studio.exr suzanne-draco.glb | $(DOCS)
+	$(SHBAKE) -q report studio.exr suzanne-draco.glb --lmax-max 4 --windows none,auto --tolerance $(REPORT_TOLERANCE) \
+	  --svg $(DOCS)/suzanne.svg --csv $(DOCS)/suzanne.csv > $(DOCS)/suzanne.txt.tmp || [ $$? -eq 3 ]
+	mv $(DOCS)/suzanne.txt.tmp $(DOCS)/suzanne.txt
+
 clean:
 	rm -rf $(OUT)

@@ -5,6 +5,7 @@
 // from outside, the output formats, and SPEC §4 bad-input behaviour.
 #include <algorithm>
 #include <cerrno>
+#include <cstring>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -178,7 +179,30 @@ json parseJson(const std::string& text) { return json::parse(text); }
 // ---------------------------------------------------------------------------
 // Options in --help and in the man pages
 
-const std::vector<std::string> kCommands = {"project", "matrix", "info"};
+// The commands, as `shbake --help` lists them under "Subcommands:" (all but
+// help); read when the tests are registered, so that a new command gets the
+// man page tests below without editing this file.
+std::vector<std::string> subcommandsOf(const std::string& help) {
+    std::vector<std::string> names;
+    bool in = false;
+    for (const std::string& line : lines(help)) {
+        if (line == "Subcommands:") in = true;
+        else if (in && line.rfind("  ", 0) == 0 && line.size() > 2 && line[2] != ' ')
+            names.push_back(line.substr(2, line.find(' ', 2) - 2));
+        else if (in && (line.empty() || line[0] != ' ')) in = false;
+    }
+    return names;
+}
+
+std::vector<std::string> commands() {
+    static const std::vector<std::string> c = [] {
+        std::vector<std::string> v;
+        for (const std::string& n : subcommandsOf(runCli({"--help"}).out))
+            if (n != "help") v.push_back(n);
+        return v;
+    }();
+    return c;
+}
 
 // Options of CLI11's help text: the first word of each line of the
 // "Options:" block that starts with '-', split at commas.
@@ -235,7 +259,7 @@ std::set<std::string> manFlags(const std::string& text) {
             if (t[i] != "Fl") continue;
             for (std::size_t j = i + 1; j < t.size() && !isMdocMacro(t[j]); ++j) {
                 std::string a = t[j];
-                if (a == "|" || a == "," || a == ";" || a == "." || a == ")" || a == "(") continue;
+                if (a.find_first_not_of(".,;:?!()[]|") == std::string::npos) continue;  // mdoc delimiters
                 if (a.rfind("\\-", 0) == 0) flags.insert("--" + a.substr(2));
                 else if (a.rfind("-", 0) == 0) flags.insert("--" + a.substr(1));
                 else
@@ -272,7 +296,11 @@ TEST_P(ManPage, OptionsSectionListsExactlyTheOptionsOfHelp) {
 
     const std::string page = readFile(manPath(cmd));
     ASSERT_FALSE(page.empty()) << manPath(cmd);
-    const std::set<std::string> fromMan = manFlags(manSection(page, "OPTIONS"));
+    // The options a page documents are the heads of its OPTIONS list.
+    std::string heads;
+    for (const std::string& line : lines(manSection(page, "OPTIONS")))
+        if (line.rfind(".It ", 0) == 0) heads += line + "\n";
+    const std::set<std::string> fromMan = manFlags(heads);
     EXPECT_EQ(fromMan, fromHelp) << manPath(cmd) << " OPTIONS: " << joined(fromMan) << "\nhelp: " << joined(fromHelp);
 }
 
@@ -281,7 +309,7 @@ TEST_P(ManPage, OptionsSectionListsExactlyTheOptionsOfHelp) {
 TEST_P(ManPage, EveryFlagMentionedExists) {
     const std::string cmd = GetParam();
     std::set<std::string> known = helpOptions(runCli({"--help"}).out);
-    for (const std::string& c : kCommands)
+    for (const std::string& c : commands())
         if (cmd.empty() || c == cmd)
             for (const std::string& o : helpOptions(runCli({c, "--help"}).out)) known.insert(o);
     ASSERT_GE(known.size(), 5u) << joined(known);
@@ -312,34 +340,33 @@ TEST_P(ManPage, HelpCommandPrintsTheSameTextAsDashDashHelp) {
     EXPECT_EQ(viaHelp.err, "");
 }
 
-INSTANTIATE_TEST_SUITE_P(Commands, ManPage, ::testing::Values("", "project", "matrix", "info"),
+std::vector<std::string> manPageParams() {
+    std::vector<std::string> p{""};  // shbake(1) itself
+    for (const std::string& c : commands()) p.push_back(c);
+    return p;
+}
+
+INSTANTIATE_TEST_SUITE_P(Commands, ManPage, ::testing::ValuesIn(manPageParams()),
                          [](const auto& info) { return info.param.empty() ? std::string("shbake") : info.param; });
 
-// The commands in shbake(1)'s DESCRIPTION are those of `shbake --help`.
+// The commands in shbake(1)'s DESCRIPTION are those of `shbake --help`, and
+// each has its page.
 TEST(ManPages, ShbakeListsEveryCommand) {
     const Result help = runCli({"--help"});
     ASSERT_EQ(help.status, 0) << help;
-    std::set<std::string> fromHelp;
-    bool in = false;
-    for (const std::string& line : lines(help.out)) {
-        if (line == "Subcommands:") in = true;
-        else if (in && line.rfind("  ", 0) == 0 && line.size() > 2 && line[2] != ' ')
-            fromHelp.insert(line.substr(2, line.find(' ', 2) - 2));
-        else if (in && (line.empty() || line[0] != ' ')) in = false;
-    }
-    ASSERT_TRUE(fromHelp.count("project")) << help.out;
+    const std::vector<std::string> listed = subcommandsOf(help.out);
+    const std::set<std::string> fromHelp(listed.begin(), listed.end());
+    ASSERT_TRUE(fromHelp.count("project") && fromHelp.count("help")) << help.out;
     std::set<std::string> fromMan;
     std::smatch m;
     const std::string desc = manSection(readFile(manPath("")), "DESCRIPTION");
     for (const std::string& line : lines(desc))
         if (std::regex_match(line, m, std::regex(R"(\.It Cm ([a-z-]+).*)"))) fromMan.insert(m[1]);
     EXPECT_EQ(fromMan, fromHelp) << "man: " << joined(fromMan) << "\nhelp: " << joined(fromHelp);
-    // Every command has its page, and the tests above cover it.
-    for (const std::string& c : fromHelp) {
-        if (c == "help") continue;
-        EXPECT_TRUE(fs::exists(manPath(c))) << manPath(c);
-        EXPECT_NE(std::find(kCommands.begin(), kCommands.end(), c), kCommands.end()) << c << ": add it to kCommands";
-    }
+    for (const std::string& c : fromHelp)
+        if (c != "help") {
+            EXPECT_TRUE(fs::exists(manPath(c))) << manPath(c);
+        }
 }
 
 // ===========================================================================
@@ -376,7 +403,22 @@ INSTANTIATE_TEST_SUITE_P(
                       std::vector<std::string>{"project", "--max-pixels", "0", studio()},
                       std::vector<std::string>{"--threads", "-1", "project", studio()},
                       std::vector<std::string>{"project"}, std::vector<std::string>{"info"},
-                      std::vector<std::string>{"help", "frobnicate"}));
+                      std::vector<std::string>{"help", "frobnicate"},
+                      std::vector<std::string>{"project", "--rotate", "1,2,3", "--rotate-y", "4", studio()},
+                      std::vector<std::string>{"project", "--rotate", "1,2", studio()},
+                      std::vector<std::string>{"project", "--window", "gauss", studio()},
+                      std::vector<std::string>{"project", "--preset", "godot", studio()},
+                      std::vector<std::string>{"project", "--preset", "threejs", "--format", "json", studio()},
+                      std::vector<std::string>{"project", "/nonexistent-shbake-test/sh.json"},  // not a probe
+                      std::vector<std::string>{"project", "--faces", "a.exr,b.exr", studio()},
+                      std::vector<std::string>{"project", "--faces", "/nonexistent-shbake-test/{face}.exr", studio()},
+                      std::vector<std::string>{"project", "--layout", "sphere", studio()},
+                      std::vector<std::string>{"irradiance", studio()},  // -o is required
+                      std::vector<std::string>{"irradiance", "--size", "big", "-o", "/nonexistent-shbake-test/e.exr", studio()},
+                      std::vector<std::string>{"irradiance", "--method", "exact", "--window", "hann", "-o",
+                                               "/nonexistent-shbake-test/e.exr", studio()},
+                      std::vector<std::string>{"prt", samplePath("suzanne-draco.glb")},  // -o is required
+                      std::vector<std::string>{"prt", "-o", "/nonexistent-shbake-test/x.obj", samplePath("suzanne-draco.glb")}));
 
 TEST(Cli, NoCommandPrintsHelpOnStderrAndExitsTwo) {
     const Result r = runCli({});
@@ -589,8 +631,100 @@ TEST(Project, ConventionsOfTheManPage) {
     const Result rot = runCli({"project", "--rotate-y", "90", probe});
     ASSERT_EQ(rot.status, 0) << rot;
     const json j = parseJson(rot.out);
-    EXPECT_EQ(j["rotation"]["y_degrees"], 90.0);
+    // The recorded rotation is Ry(90°) (rows act on column vectors): +X -> -Z.
+    EXPECT_EQ(j["rotation"]["matrix"], json::parse("[[0, 0, 1], [0, 1, 0], [-1, 0, 0]]")) << j["rotation"];
     check(j["coefficients"], {{{2, 0}, -l1}, {{1, 1}, l1}, {{3, 2}, l1}}, "--rotate-y 90");
+
+    // --rotate-y DEG is --rotate DEG,0,0, to the bit.
+    const Result yaw = runCli({"project", probe, "--rotate", "90,0,0"});
+    ASSERT_EQ(yaw.status, 0) << yaw;
+    EXPECT_EQ(yaw.out, rot.out);
+    // Pitch 90 (about +X) turns +Y toward +Z: G = 1 + y becomes 1 + z,
+    // B = 1 + z becomes 1 − y.
+    const Result pitch = runCli({"project", probe, "--rotate", "0,90,0"});
+    ASSERT_EQ(pitch.status, 0) << pitch;
+    check(parseJson(pitch.out)["coefficients"], {{{3, 0}, l1}, {{2, 1}, l1}, {{1, 2}, -l1}}, "--rotate 0,90,0");
+    // Roll 90 (about +Z) turns +X toward +Y: R = 1 + x becomes 1 + y,
+    // G = 1 + y becomes 1 − x.
+    const Result roll = runCli({"project", probe, "--rotate", "0,0,90"});
+    ASSERT_EQ(roll.status, 0) << roll;
+    check(parseJson(roll.out)["coefficients"], {{{1, 0}, l1}, {{3, 1}, -l1}, {{2, 2}, l1}}, "--rotate 0,0,90");
+    // Yaw first, then pitch: +X -> -Z -> +Y, so R = 1 + x becomes 1 + y.
+    // (Pitch first would give 1 − z.) G: +Y stays under yaw, then -> +Z.
+    // B: +Z -> +X under yaw, stays under pitch.
+    const Result both = runCli({"project", probe, "--rotate", "90,90,0"});
+    ASSERT_EQ(both.status, 0) << both;
+    check(parseJson(both.out)["coefficients"], {{{1, 0}, l1}, {{2, 1}, l1}, {{3, 2}, l1}}, "--rotate 90,90,0");
+}
+
+// The spellings of shbake-project(1)'s SYNOPSIS: --rotate YAW,PITCH,ROLL is
+// one argument, wherever it stands (the other tests put it last).
+TEST(Project, RotateTakesOneCommaSeparatedArgument) {
+    const Result last = runCli({"project", "-q", studio(), "--rotate", "10,20,30"});
+    ASSERT_EQ(last.status, 0) << last;
+    for (const auto& args : {std::vector<std::string>{"project", "-q", "--rotate", "10,20,30", studio()},
+                             std::vector<std::string>{"project", "-q", "--rotate=10,20,30", studio()}}) {
+        const Result r = runCli(args);
+        EXPECT_EQ(r.status, 0) << args[2] << " " << args[3] << "\n" << r;
+        if (r.status == 0) {
+            EXPECT_EQ(r.out, last.out);
+        }
+    }
+}
+
+// The windows of shbake-project(1): L'_lm = w_l L_lm.
+TEST(Project, WindowsFollowTheManPage) {
+    const json& raw = studioJson();
+    auto checkWeights = [&](const json& j, const std::function<double(int)>& w, double tol, const std::string& what) {
+        for (int l = 0; l <= 2; ++l)
+            for (int m = -l; m <= l; ++m)
+                for (int ch = 0; ch < 3; ++ch) {
+                    const double want = w(l) * raw["coefficients"][l * (l + 1) + m][ch].get<double>();
+                    EXPECT_NEAR(j["coefficients"][l * (l + 1) + m][ch].get<double>(), want, tol * std::abs(want))
+                        << what << " l " << l << " m " << m << " ch " << ch;
+                }
+    };
+    const Result hann = runCli({"project", "--window", "hann", studio()});
+    ASSERT_EQ(hann.status, 0) << hann;
+    const json h = parseJson(hann.out);
+    EXPECT_EQ(h["window"], "hann");
+    // The same closed form evaluated twice: round-off only.
+    checkWeights(h, [](int l) { return (1 + std::cos(std::numbers::pi * l / 3)) / 2; }, 1e-13, "hann");
+
+    const Result lanczos = runCli({"project", "--window", "lanczos", studio()});
+    ASSERT_EQ(lanczos.status, 0) << lanczos;
+    checkWeights(parseJson(lanczos.out), [](int l) {
+        const double x = std::numbers::pi * l / 3;
+        return l == 0 ? 1.0 : std::sin(x) / x;
+    }, 1e-13, "lanczos");
+
+    // studio.exr's nine coefficients ring (their minimum irradiance is
+    // negative): auto picks the Sloan window with the smallest λ that makes
+    // E ≥ 0, and names it.
+    ASSERT_LT(raw["min_irradiance"]["value"].get<double>(), 0);
+    const Result autoW = runCli({"project", "--window", "auto", studio()});
+    ASSERT_EQ(autoW.status, 0) << autoW;
+    const json a = parseJson(autoW.out);
+    const std::string name = a["window"];
+    ASSERT_EQ(name.rfind("sloan=", 0), 0u) << name;
+    const double lambda = std::stod(name.substr(6));
+    EXPECT_GT(lambda, 0);
+    EXPECT_GE(a["min_irradiance"]["value"].get<double>(), 0);
+    EXPECT_EQ(autoW.err.find("min reconstructed irradiance"), std::string::npos) << "no ringing left to warn about\n" << autoW;
+    // λ is printed with 6 significant digits: w_l from it is within ~1e-6.
+    checkWeights(a, [&](int l) { return 1 / (1 + lambda * l * l * (l + 1) * (l + 1)); }, 1e-5, "auto");
+    // And λ is the smallest such: a tenth of it leaves the ringing.
+    const Result weaker = runCli({"project", "--window", "sloan=" + std::to_string(lambda / 10), studio()});
+    ASSERT_EQ(weaker.status, 0) << weaker;
+    EXPECT_LT(parseJson(weaker.out)["min_irradiance"]["value"].get<double>(), 0);
+
+    // Without a window, the warning points at the remedy that works.
+    const Result none = runCli({"project", studio()});
+    bool hint = false;
+    for (const std::string& line : lines(none.err))
+        hint |= line.find("min reconstructed irradiance") != std::string::npos &&
+                line.find("--window auto removes the ringing") != std::string::npos;
+    EXPECT_TRUE(hint) << "studio.exr's ringing is removable (--window auto just did), but stderr says:\n" << none.err;
 }
 
 // ===========================================================================
@@ -686,14 +820,38 @@ TEST(Matrix, ShaderFormats) {
     EXPECT_EQ(listDir(dir), (std::set<std::string>{"m.glsl", "m.hlsl", "m.json"}));
 }
 
-TEST(Matrix, RotateYIsRefusedForAnShFile) {
+// Turning an SH file is turning the probe it came from.
+TEST(Matrix, RotatingAnShFileEqualsRotatingTheProbe) {
     const std::string dir = tempDir("cli_matrix_rotate");
     ASSERT_EQ(runCli({"project", "-o", dir + "/sh.json", studio()}).status, 0);
-    const Result r = runCli({"matrix", "--rotate-y", "10", dir + "/sh.json"});
-    EXPECT_EQ(r.status, 1) << r;
+    const Result fromSh = runCli({"matrix", dir + "/sh.json", "--rotate", "30,40,50"});
+    const Result fromProbe = runCli({"matrix", studio(), "--rotate", "30,40,50"});
+    ASSERT_EQ(fromSh.status, 0) << fromSh;
+    ASSERT_EQ(fromProbe.status, 0) << fromProbe;
+    const json a = parseJson(fromSh.out), b = parseJson(fromProbe.out);
+    // One SH rotation or two composed (the probe's frame, then R):
+    // round-off of ~1e-15 per entry (rotation.h), on entries of order 5.
+    for (const char* ch : {"R", "G", "B"})
+        for (int r = 0; r < 4; ++r)
+            for (int c = 0; c < 4; ++c)
+                EXPECT_NEAR(a["matrices"][ch][r][c].get<double>(), b["matrices"][ch][r][c].get<double>(), 1e-12)
+                    << ch << " M[" << r << "][" << c << "]";
+    for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c)
+            EXPECT_NEAR(a["rotation"]["matrix"][r][c].get<double>(), b["rotation"]["matrix"][r][c].get<double>(), 1e-15);
+    // And the rotation is not a no-op.
+    EXPECT_NE(a["matrices"], parseJson(runCli({"matrix", studio()}).out)["matrices"]);
+}
+
+// PROBE (here an SH file) and --faces together is a usage error, found
+// before anything is written.
+TEST(Matrix, ShFileWithFacesIsAUsageErrorAndWritesNothing) {
+    const std::string dir = tempDir("cli_matrix_faces");
+    ASSERT_EQ(runCli({"project", "-o", dir + "/sh.json", studio()}).status, 0);
+    const Result r = runCli({"matrix", dir + "/sh.json", "--faces", dir + "/cube_{face}.exr", "-o", dir + "/m.json"});
+    EXPECT_EQ(r.status, 2) << r;
     EXPECT_TRUE(isOneLine(r.err)) << r;
-    EXPECT_NE(r.err.find(dir + "/sh.json"), std::string::npos) << r;
-    EXPECT_EQ(r.out, "");
+    EXPECT_EQ(listDir(dir), std::set<std::string>{"sh.json"}) << "the output was written before the usage error";
 }
 
 TEST(Matrix, IrradianceCoefficientsAreRefused) {
@@ -706,6 +864,298 @@ TEST(Matrix, IrradianceCoefficientsAreRefused) {
     EXPECT_TRUE(isOneLine(r.err)) << r;
     EXPECT_NE(r.err.find(dir + "/e.json"), std::string::npos) << r;
     EXPECT_EQ(r.out, "");
+}
+
+// ===========================================================================
+// presets (shbake-project(1) PRESETS)
+
+namespace {
+// Numbers of a text, in order (C-style literals with an f suffix included).
+std::vector<double> numbersIn(const std::string& text) {
+    std::vector<double> v;
+    const std::regex number(R"([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?)");
+    for (auto it = std::sregex_iterator(text.begin(), text.end(), number); it != std::sregex_iterator(); ++it)
+        v.push_back(std::stod(it->str()));
+    return v;
+}
+
+std::string withoutCommentLines(const std::string& text, const std::string& prefix) {
+    std::string r;
+    for (const std::string& line : lines(text))
+        if (line.rfind(prefix, 0) != 0) r += line + "\n";
+    return r;
+}
+
+// Â_l k_i / π for i = 0..8 (the Filament pre-scaling).
+double filamentScale(int i) {
+    const double pi = std::numbers::pi;
+    const double k[9] = {0.5 / std::sqrt(pi),         std::sqrt(3 / (4 * pi)),     std::sqrt(3 / (4 * pi)),
+                         std::sqrt(3 / (4 * pi)),     std::sqrt(15 / (4 * pi)),    std::sqrt(15 / (4 * pi)),
+                         std::sqrt(5 / (16 * pi)),    std::sqrt(15 / (4 * pi)),    std::sqrt(15 / (16 * pi))};
+    const double a = i == 0 ? pi : i < 4 ? 2 * pi / 3 : pi / 4;
+    return a * k[i] / pi;
+}
+}  // namespace
+
+TEST(Presets, ThreejsIsTheCoefficientsAsTheyAre) {
+    const Result r = runCli({"project", "--preset", "threejs", studio()});
+    ASSERT_EQ(r.status, 0) << r;
+    ASSERT_EQ(r.out.rfind("//", 0), 0u) << r.out;
+    const json a = parseJson(withoutCommentLines(r.out, "//"));
+    ASSERT_EQ(a.size(), 27u);
+    for (int i = 0; i < 9; ++i)
+        for (int ch = 0; ch < 3; ++ch)
+            EXPECT_DOUBLE_EQ(a[i * 3 + ch].get<double>(), studioJson()["coefficients"][i][ch].get<double>()) << i << " " << ch;
+}
+
+TEST(Presets, FilamentCmgenUnityPrefilterFollowTheMapping) {
+    const json& L = studioJson()["coefficients"];
+    auto run = [](const std::string& preset) {
+        const Result r = runCli({"project", "-q", "--preset", preset, studio()});
+        EXPECT_EQ(r.status, 0) << r;
+        return r.out;
+    };
+    // filament: F_i = (Â_l/π) k_i L_i, no flips; 9 significant digits,
+    // one "{ r, g, b }," line per coefficient.
+    std::vector<double> fil;
+    {
+        std::smatch m;
+        const std::regex triple(R"(\{ *([-0-9.e+]+)f, *([-0-9.e+]+)f, *([-0-9.e+]+)f *\})");
+        for (const std::string& line : lines(run("filament")))
+            if (std::regex_search(line, m, triple))
+                for (int k = 1; k <= 3; ++k) fil.push_back(std::stod(m[k]));
+    }
+    ASSERT_EQ(fil.size(), 27u);
+    for (int i = 0; i < 9; ++i)
+        for (int ch = 0; ch < 3; ++ch) {
+            const double want = filamentScale(i) * L[i][ch].get<double>();
+            EXPECT_NEAR(fil[i * 3 + ch], want, 1e-8 * std::abs(want)) << "filament " << i << " " << ch;  // %.9g
+        }
+    // The man page's rounded factors.
+    const double printed[9] = {0.282095, 0.325735, 0.325735, 0.325735, 0.273137, 0.273137, 0.078848, 0.273137, 0.136569};
+    for (int i = 0; i < 9; ++i) EXPECT_NEAR(filamentScale(i), printed[i], 5e-7) << i;
+
+    // cmgen: the same numbers, nine "(r, g, b); // ..." lines first, 15 decimals.
+    const auto cm = lines(run("cmgen"));
+    ASSERT_GE(cm.size(), 10u);
+    for (int i = 0; i < 9; ++i) {
+        ASSERT_EQ(cm[i].rfind("(", 0), 0u) << cm[i];
+        const std::vector<double> v = numbersIn(cm[i].substr(0, cm[i].find(')')));
+        ASSERT_EQ(v.size(), 3u) << cm[i];
+        for (int ch = 0; ch < 3; ++ch) {
+            const double want = filamentScale(i) * L[i][ch].get<double>();
+            EXPECT_NEAR(v[ch], want, 1e-14 + 1e-13 * std::abs(want)) << cm[i];  // %18.15f
+        }
+    }
+    EXPECT_EQ(cm[9].rfind("//", 0), 0u) << "the provenance comment follows the nine lines";
+
+    // unity: U[c][i] = σ_i F_i[c], σ = −1 for i = 3, 4, 7.
+    std::map<std::pair<int, int>, double> U;
+    {
+        std::smatch m;
+        const std::regex entry(R"(sh\[([0-2]), ([0-8])\] = ([-0-9.e+]+)f)");
+        for (const std::string& line : lines(run("unity")))
+            for (auto it = std::sregex_iterator(line.begin(), line.end(), entry); it != std::sregex_iterator(); ++it)
+                U[{std::stoi((*it)[1]), std::stoi((*it)[2])}] = std::stod((*it)[3]);
+    }
+    ASSERT_EQ(U.size(), 27u);
+    for (int i = 0; i < 9; ++i)
+        for (int ch = 0; ch < 3; ++ch) {
+            const double sigma = (i == 3 || i == 4 || i == 7) ? -1 : 1;
+            const std::pair<int, int> key{ch, i};
+            EXPECT_EQ(U[key], sigma * fil[i * 3 + ch]) << "unity sh[" << ch << ", " << i << "]";  // same digits
+        }
+
+    // prefilter: P_i = σ_i L_i, σ = −1 for i = 2, 5, 7; "%9.6f".
+    std::vector<double> P;
+    for (const std::string& line : lines(run("prefilter")))
+        if (line.rfind("L_{", 0) == 0) {
+            const std::vector<double> v = numbersIn(line.substr(line.find('}') + 1));
+            ASSERT_EQ(v.size(), 3u) << line;
+            P.insert(P.end(), v.begin(), v.end());
+        }
+    ASSERT_EQ(P.size(), 27u);
+    for (int i = 0; i < 9; ++i)
+        for (int ch = 0; ch < 3; ++ch) {
+            const double sigma = (i == 2 || i == 5 || i == 7) ? -1 : 1;
+            EXPECT_NEAR(P[i * 3 + ch], sigma * L[i][ch].get<double>(), 5e-7) << "prefilter " << i << " " << ch;  // 6 decimals
+        }
+}
+
+TEST(Presets, MatrixPresetIsProjectPresetAndLmaxBelowTwoIsRefused) {
+    const Result a = runCli({"project", "-q", "--preset", "unity", studio()});
+    const Result b = runCli({"matrix", "-q", "--preset", "unity", studio()});
+    ASSERT_EQ(a.status, 0) << a;
+    EXPECT_EQ(b.out, a.out);
+    const Result low = runCli({"project", "-q", "--lmax", "1", "--preset", "threejs", studio()});
+    EXPECT_EQ(low.status, 1) << low;
+    EXPECT_TRUE(isOneLine(low.err)) << low;
+    EXPECT_EQ(low.out, "");
+}
+
+// ===========================================================================
+// irradiance
+
+namespace {
+struct Image {
+    int width = 0, height = 0, channels = 0;
+    std::vector<float> pixels;
+    std::map<std::string, std::string> attributes;
+};
+
+Image readImage(const std::string& path) {
+    auto in = OIIO::ImageInput::open(path);
+    if (!in) throw std::runtime_error("cannot read " + path);
+    const OIIO::ImageSpec& spec = in->spec();
+    Image im{spec.width, spec.height, spec.nchannels, std::vector<float>(std::size_t(spec.width) * spec.height * spec.nchannels), {}};
+    for (const auto& a : spec.extra_attribs) im.attributes[a.name().string()] = a.get_string();
+    if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeFloat, im.pixels.data())) throw std::runtime_error("cannot read " + path);
+    return im;
+}
+
+std::string constantProbe(const std::string& dir, float value) {
+    const std::string path = dir + "/constant.exr";
+    writeExr(path, 256, 128, std::vector<float>(256 * 128 * 3, value));
+    return path;
+}
+}  // namespace
+
+// A constant environment L = 1 has E(n) = π for every normal (SPEC §4's
+// first closed form).
+TEST(Irradiance, ConstantEnvironmentGivesPi) {
+    const std::string dir = tempDir("cli_irradiance_constant");
+    const std::string probe = constantProbe(dir, 1.0f);
+    const Result sh = runCli({"irradiance", "-o", dir + "/sh.exr", probe});
+    ASSERT_EQ(sh.status, 0) << sh;
+    EXPECT_EQ(sh.out, "");
+    Image a = readImage(dir + "/sh.exr");
+    EXPECT_EQ(a.width, 128);
+    EXPECT_EQ(a.height, 64);
+    // L00 is exact for a constant (solid angles sum to 4π), but Y_20 is
+    // sampled at row centres (midpoint rule in θ), so the constant's L_20
+    // is ~0.05 Δθ² ≈ 3e-5 of L00 at H = 128 instead of 0: 1e-4 relative.
+    for (float v : a.pixels) ASSERT_NEAR(v, std::numbers::pi, 1e-4 * std::numbers::pi);
+    EXPECT_EQ(a.attributes["shbake:method"], "sh");
+    EXPECT_EQ(a.attributes["shbake:layout"], "latlong");
+    EXPECT_EQ(a.attributes["shbake:lmax"], "2");
+    EXPECT_EQ(a.attributes["shbake:source"], probe);
+    EXPECT_EQ(a.attributes["shbake:quantity"].rfind("irradiance", 0), 0u) << a.attributes["shbake:quantity"];
+
+    const Result exact = runCli({"irradiance", "--method", "exact", "--size", "32", "-o", dir + "/exact.exr", probe});
+    ASSERT_EQ(exact.status, 0) << exact;
+    Image b = readImage(dir + "/exact.exr");
+    EXPECT_EQ(b.width, 32);
+    EXPECT_EQ(b.height, 16);
+    EXPECT_EQ(b.attributes["shbake:method"], "exact");
+    // Texels straddling the horizon are clamped whole (irradiance.h): on a
+    // 64x32 probe they add up to a few 1e-3 of E; 1% bounds it.
+    for (float v : b.pixels) ASSERT_NEAR(v, std::numbers::pi, 0.01 * std::numbers::pi);
+
+    // E/π of a white Lambertian surface is 1, and 1.0 is 255 in sRGB.
+    const Result png = runCli({"irradiance", "--quantity", "radiance", "-o", dir + "/look.png", probe});
+    ASSERT_EQ(png.status, 0) << png;
+    const Image c = readImage(dir + "/look.png");
+    ASSERT_EQ(c.channels, 3);
+    for (float v : c.pixels) ASSERT_EQ(v, 1.0f);
+
+    // A cube cross: face texels hold π, the padding 0.
+    const Result cross = runCli({"irradiance", "--output-layout", "hcross", "--size", "8", "-o", dir + "/cross.exr", probe});
+    ASSERT_EQ(cross.status, 0) << cross;
+    const Image d = readImage(dir + "/cross.exr");
+    ASSERT_EQ(d.width, 32);
+    ASSERT_EQ(d.height, 24);
+    auto at = [&](int x, int y) { return d.pixels[(std::size_t(y) * d.width + x) * 3]; };
+    EXPECT_EQ(at(0, 0), 0.0f);                                       // above -X: padding
+    EXPECT_NEAR(at(12, 12), std::numbers::pi, 1e-4 * std::numbers::pi);  // +Z, the centre face
+    EXPECT_NEAR(at(12, 2), std::numbers::pi, 1e-4 * std::numbers::pi);   // +Y, above it
+    EXPECT_EQ(listDir(dir), (std::set<std::string>{"constant.exr", "sh.exr", "exact.exr", "look.png", "cross.exr"}));
+}
+
+// ===========================================================================
+// prt
+
+namespace {
+std::string unbase64(const std::string& text) {
+    std::string out;
+    unsigned v = 0;
+    int bits = 0;
+    for (char c : text) {
+        const char* abc = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        const char* at = std::strchr(abc, c);
+        if (c == '=' || !at || !c) break;
+        v = v << 6 | unsigned(at - abc);
+        bits += 6;
+        if (bits >= 8) bits -= 8, out += char(v >> bits & 0xff);
+    }
+    return out;
+}
+
+// Float components of accessor `index` of a .gltf whose buffers are data URIs.
+std::vector<std::vector<float>> floatAccessor(const json& g, int index) {
+    const json& a = g["accessors"][index];
+    if (a["componentType"] != 5126) throw std::runtime_error("not a FLOAT accessor");
+    const int n = a["type"] == "VEC4" ? 4 : a["type"] == "VEC3" ? 3 : a["type"] == "VEC2" ? 2 : 1;
+    const json& view = g["bufferViews"][a["bufferView"].get<int>()];
+    const std::string uri = g["buffers"][view["buffer"].get<int>()]["uri"];
+    const std::string bytes = unbase64(uri.substr(uri.find(',') + 1));
+    const std::size_t start = view.value("byteOffset", 0) + a.value("byteOffset", 0);
+    const std::size_t stride = view.value("byteStride", 4 * n);
+    std::vector<std::vector<float>> v(a["count"].get<std::size_t>(), std::vector<float>(n));
+    for (std::size_t i = 0; i < v.size(); ++i) {
+        if (start + i * stride + 4 * n > bytes.size()) throw std::runtime_error("accessor past its buffer");
+        std::memcpy(v[i].data(), bytes.data() + start + i * stride, 4 * n);
+    }
+    return v;
+}
+}  // namespace
+
+// Unshadowed transfer is the closed form (1/π) Â_l Y_i(n) (shbake-prt(1)):
+// T_0 = Y_00 = 0.282095 and (T_1, T_2, T_3) = (2/3) 0.488603 (y, z, x).
+TEST(Prt, UnshadowedTransferIsTheClosedForm) {
+    const std::string dir = tempDir("cli_prt");
+    const Result r = runCli({"prt", "--transfer", "unshadowed", samplePath("suzanne-draco.glb"), "-o", dir + "/out.gltf"});
+    ASSERT_EQ(r.status, 0) << r;
+    EXPECT_EQ(r.out, "");
+    EXPECT_EQ(listDir(dir), std::set<std::string>{"out.gltf"});  // buffers embedded, no temporary left
+    const json g = json::parse(readFile(dir + "/out.gltf"));
+    const json& x = g["asset"]["extras"]["shbake"];
+    EXPECT_EQ(x["schema"], "shbake-prt/1");
+    EXPECT_EQ(x["mode"], "unshadowed");
+    EXPECT_EQ(x["lmax"], 4);
+    EXPECT_EQ(x["includesOneOverPi"], true);
+    EXPECT_EQ(x["includesAlbedo"], false);
+    EXPECT_EQ(x["phase"], "no Condon-Shortley phase");
+    // Draco is decoded and the extension dropped.
+    EXPECT_FALSE(g.contains("extensionsRequired") && g["extensionsRequired"].dump().find("draco") != std::string::npos) << g["extensionsRequired"];
+    const json& attrs = g["meshes"][0]["primitives"][0]["attributes"];
+    // ⌈25/4⌉ = 7 VEC4 attributes for one (mono) channel.
+    for (int k = 0; k < 7; ++k) EXPECT_TRUE(attrs.contains("_PRT_" + std::to_string(k))) << attrs;
+    EXPECT_FALSE(attrs.contains("_PRT_7")) << attrs;
+    const auto t0 = floatAccessor(g, attrs["_PRT_0"]);
+    const auto normals = floatAccessor(g, attrs["NORMAL"]);
+    ASSERT_EQ(t0.size(), 7503u);  // samples/README.md
+    ASSERT_EQ(normals.size(), t0.size());
+    const double y00 = 0.5 / std::sqrt(std::numbers::pi), k1 = (2.0 / 3) * std::sqrt(3 / (4 * std::numbers::pi));
+    for (std::size_t v = 0; v < t0.size(); ++v) {
+        const double n[3] = {normals[v][0], normals[v][1], normals[v][2]};
+        const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+        // float32 attributes: 1e-6; the node has no transform, so the
+        // world normal is the stored one, normalised.
+        ASSERT_NEAR(t0[v][0], y00, 1e-6) << "vertex " << v;
+        ASSERT_NEAR(t0[v][1], k1 * n[1] / len, 1e-5) << "vertex " << v;
+        ASSERT_NEAR(t0[v][2], k1 * n[2] / len, 1e-5) << "vertex " << v;
+        ASSERT_NEAR(t0[v][3], k1 * n[0] / len, 1e-5) << "vertex " << v;
+    }
+}
+
+TEST(Prt, ShadowedTransferDoesNotDependOnThreads) {
+    const std::string dir = tempDir("cli_prt_threads");
+    const std::string mesh = samplePath("suzanne-draco.glb");
+    const Result one = runCli({"--threads", "1", "prt", "--rays", "32", mesh, "-o", dir + "/one.glb"});
+    const Result many = runCli({"--threads", "6", "prt", "--rays", "32", mesh, "-o", dir + "/many.glb"});
+    ASSERT_EQ(one.status, 0) << one;
+    ASSERT_EQ(many.status, 0) << many;
+    EXPECT_EQ(readFile(dir + "/one.glb"), readFile(dir + "/many.glb"));  // bit-identical (SPEC §4)
 }
 
 // ===========================================================================
@@ -819,22 +1269,49 @@ TEST(Colour, ColorspaceChangesTheCoefficients) {
 
 namespace {
 
-struct BadInput {
-    std::string name;       // test name and file name
-    std::vector<std::string> commands;
-};
-
 // ctest runs each test in its own process, several at once: folders shared
 // by the tests of one suite are per process.
 std::string perProcess(const std::string& name) { return name + "-" + std::to_string(::getpid()); }
 
 std::string badDir() { return std::string(SHBAKE_TEST_TMP) + "/" + perProcess("cli_bad_inputs"); }
 
-// The corpus, written once.
+std::string base64(const std::string& bytes) {
+    static const char* abc = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string out;
+    for (std::size_t i = 0; i < bytes.size(); i += 3) {
+        const unsigned b0 = (unsigned char)bytes[i], b1 = i + 1 < bytes.size() ? (unsigned char)bytes[i + 1] : 0,
+                       b2 = i + 2 < bytes.size() ? (unsigned char)bytes[i + 2] : 0;
+        const unsigned v = b0 << 16 | b1 << 8 | b2;
+        out += abc[v >> 18 & 63];
+        out += abc[v >> 12 & 63];
+        out += i + 1 < bytes.size() ? abc[v >> 6 & 63] : '=';
+        out += i + 2 < bytes.size() ? abc[v & 63] : '=';
+    }
+    return out;
+}
+
+// A one-triangle glTF with its buffer in a data URI; `edit` spoils it.
+std::string triangleGltf(const std::function<void(json&)>& edit) {
+    const float xyz[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    const std::string data(reinterpret_cast<const char*>(xyz), sizeof xyz);
+    json j = json::parse(R"({"asset": {"version": "2.0"},
+        "buffers": [{"byteLength": 36}], "bufferViews": [{"buffer": 0, "byteLength": 36}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "nodes": [{"mesh": 0, "name": "triangle"}], "scenes": [{"nodes": [0]}], "scene": 0})");
+    j["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64(data);
+    edit(j);
+    return j.dump();
+}
+
+// The corpus, written once per process.
 void writeBadInputs() {
     static bool done = false;
     if (done) return;
-    const std::string dir = tempDir(perProcess("cli_bad_inputs"));
+    // Not tempDir(): the corpus is shared by the tests of this process.
+    const std::string dir = badDir();
+    fs::remove_all(dir);
+    fs::create_directories(dir);
     const std::string bytes = readFile(studio());
     if (bytes.size() < 5000) throw std::runtime_error("studio.exr is too small");
     writeFile(dir + "/truncated-100.exr", bytes.substr(0, 100));
@@ -859,36 +1336,70 @@ void writeBadInputs() {
     phase["phase"] = "Condon-Shortley phase";
     writeFile(dir + "/condon-shortley.json", phase.dump(2));
     writeFile(dir + "/not-json.json", "{\"schema\": \"shbake-sh/1\", \"coefficients\": [[1, 2, 3]");
+
+    const std::string glb = readFile(samplePath("suzanne-draco.glb"));
+    if (glb.size() < 5000) throw std::runtime_error("suzanne-draco.glb is too small");
+    writeFile(dir + "/truncated-100.glb", glb.substr(0, 100));
+    writeFile(dir + "/truncated-5000.glb", glb.substr(0, 5000));
+    writeFile(dir + "/text.glb", "This is a text file, not a binary glTF.\n");
+    writeFile(dir + "/good.gltf", triangleGltf([](json&) {}));
+    writeFile(dir + "/escaping-uri.gltf", triangleGltf([](json& g) { g["buffers"][0]["uri"] = "../outside.bin"; }));
+    writeFile(dir + "/bad-accessor-index.gltf",
+              triangleGltf([](json& g) { g["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = 5; }));
+    writeFile(dir + "/accessor-past-buffer.gltf", triangleGltf([](json& g) { g["accessors"][0]["count"] = 30; }));
+    writeFile(dir + "/missing-buffer.gltf", triangleGltf([](json& g) { g["buffers"][0]["uri"] = "missing.bin"; }));
+    writeFile(dir + "/not-json.gltf", "{\"asset\": {\"version\": \"2.0\"");
     done = true;
 }
 
-using BadCase = std::tuple<std::string, std::string, bool>;  // file, command, with -o
+// How each command reads a bad file (the file is the input under test; the
+// other inputs are good). `out` is a fresh, empty folder.
+std::vector<std::string> badArgs(const std::string& variant, const std::string& input, const std::string& out) {
+    const std::string good = badDir() + "/good.gltf";
+    if (variant == "project") return {"project", input};
+    if (variant == "project_o") return {"project", input, "-o", out + "/out.json"};
+    if (variant == "matrix") return {"matrix", input};
+    if (variant == "matrix_o") return {"matrix", input, "-o", out + "/out.glsl"};
+    if (variant == "irradiance_o") return {"irradiance", input, "-o", out + "/out.exr"};
+    if (variant == "info") return {"info", input};
+    if (variant == "report") return {"report", "--lmax-max", "2", "--windows", "none", input};
+    if (variant == "report_json") return {"report", "--lmax-max", "2", "--windows", "none", "--json", out + "/out.json", input};
+    if (variant == "evaluate_light") return {"evaluate", good, "--light", input, "--size", "16x16", "-o", out + "/out.png"};
+    if (variant == "evaluate_mesh") return {"evaluate", input, "--light", studio(), "--size", "16x16", "-o", out + "/out.png"};
+    if (variant == "prt_o") return {"prt", input, "-o", out + "/out.glb"};
+    throw std::logic_error("unknown variant " + variant);
+}
+
+using BadCase = std::tuple<std::string, std::string>;  // file, variant of badArgs
 
 std::vector<BadCase> badCases() {
-    const std::vector<BadInput> inputs = {
-        {"truncated-100.exr", {"project", "matrix", "info"}},
-        {"truncated-5000.exr", {"project", "matrix", "info"}},
-        {"text.exr", {"project", "matrix", "info"}},
-        {"wide-3to1.exr", {"project", "matrix", "info"}},
-        {"nan.exr", {"project", "matrix"}},  // info counts non-finite values instead
-        {"inf.exr", {"project", "matrix"}},
-        {"missing.exr", {"project", "matrix", "info"}},
-        {"eight-coefficients.json", {"matrix", "info"}},
-        {"condon-shortley.json", {"matrix", "info"}},
-        {"not-json.json", {"matrix", "info"}},
-        {"missing.json", {"matrix", "info"}},
+    // Every command that reads that kind of file, with and without an output file.
+    const std::vector<std::string> probe = {"project", "project_o", "matrix", "matrix_o", "irradiance_o",
+                                            "info",    "report",    "report_json", "evaluate_light"};
+    const std::vector<std::string> sh = {"matrix", "matrix_o", "irradiance_o", "info", "evaluate_light"};
+    const std::vector<std::string> mesh = {"info", "prt_o", "evaluate_mesh"};
+    std::vector<std::pair<std::string, std::vector<std::string>>> inputs = {
+        {"truncated-100.exr", probe}, {"truncated-5000.exr", probe}, {"text.exr", probe},
+        {"wide-3to1.exr", probe},     {"missing.exr", probe},
+        {"eight-coefficients.json", sh}, {"condon-shortley.json", sh}, {"not-json.json", sh}, {"missing.json", sh},
+        {"truncated-100.glb", mesh},  {"truncated-5000.glb", mesh}, {"text.glb", mesh}, {"missing.glb", mesh},
+        {"escaping-uri.gltf", mesh},  {"bad-accessor-index.gltf", mesh}, {"accessor-past-buffer.gltf", mesh},
+        {"missing-buffer.gltf", mesh}, {"not-json.gltf", mesh},
     };
+    // info counts non-finite values instead of failing (shbake-info(1)).
+    std::vector<std::string> nonfinite;
+    for (const std::string& v : probe)
+        if (v != "info") nonfinite.push_back(v);
+    inputs.push_back({"nan.exr", nonfinite});
+    inputs.push_back({"inf.exr", nonfinite});
     std::vector<BadCase> cases;
-    for (const auto& in : inputs)
-        for (const auto& cmd : in.commands) {
-            cases.emplace_back(in.name, cmd, false);
-            if (cmd != "info") cases.emplace_back(in.name, cmd, true);  // info has no -o
-        }
+    for (const auto& [file, variants] : inputs)
+        for (const std::string& v : variants) cases.emplace_back(file, v);
     return cases;
 }
 
 std::string badCaseName(const ::testing::TestParamInfo<BadCase>& info) {
-    std::string n = std::get<1>(info.param) + "_" + std::get<0>(info.param) + (std::get<2>(info.param) ? "_o" : "");
+    std::string n = std::get<1>(info.param) + "_" + std::get<0>(info.param);
     for (char& c : n)
         if (!std::isalnum((unsigned char)c)) c = '_';
     return n;
@@ -902,15 +1413,13 @@ protected:
 };
 
 TEST_P(BadInputTest, OneLineExitOneNoOutput) {
-    const auto& [name, command, withOutput] = GetParam();
+    const auto& [name, variant] = GetParam();
     const std::string input = badDir() + "/" + name;
     const std::set<std::string> corpusBefore = listDir(badDir());
     const std::string before = fs::exists(input) ? readFile(input) : "";
     const std::string outDir = tempDir(perProcess("cli_bad_out"));
-    std::vector<std::string> args{command, input};
-    if (withOutput) args.insert(args.end(), {"-o", outDir + "/out.json"});
 
-    const Result r = runCli(args);
+    const Result r = runCli(badArgs(variant, input, outDir));
     EXPECT_EQ(r.status, 1) << r;
     EXPECT_TRUE(isOneLine(r.err)) << r;
     EXPECT_NE(r.err.find(input), std::string::npos) << "stderr does not name " << input << "\n" << r;
@@ -924,6 +1433,18 @@ TEST_P(BadInputTest, OneLineExitOneNoOutput) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Cli, BadInputTest, ::testing::ValuesIn(badCases()), badCaseName);
+
+// The corpus's good glTF is good: the failures above are the bad files'.
+TEST(BadInput, TheGoodGltfOfTheCorpusWorks) {
+    writeBadInputs();
+    const std::string dir = tempDir("cli_bad_good");
+    const Result info = runCli({"info", "--json", badDir() + "/good.gltf"});
+    ASSERT_EQ(info.status, 0) << info;
+    EXPECT_EQ(parseJson(info.out)["totals"]["triangles"], 1);
+    const Result prt = runCli({"prt", "--transfer", "unshadowed", badDir() + "/good.gltf", "-o", dir + "/out.glb"});
+    EXPECT_EQ(prt.status, 0) << prt;
+    EXPECT_EQ(listDir(dir), std::set<std::string>{"out.glb"});
+}
 
 TEST(BadInput, FailedRunLeavesAnExistingOutputAsItWas) {
     writeBadInputs();
@@ -1028,4 +1549,43 @@ TEST(BadInput, WritingOverTheInputIsRefused) {
     EXPECT_EQ(readFile(dir + "/sh.json"), shBytes);
     EXPECT_TRUE(fs::is_symlink(dir + "/link.json"));
     EXPECT_EQ(listDir(dir), (std::set<std::string>{"probe.exr", "sh.json", "link.json"}));
+}
+
+// ===========================================================================
+// evaluate
+
+// A white Lambertian surface (glTF's default material) under constant
+// radiance L = 1 leaves radiance ρ E/π = 1 whatever its normal: every
+// covered pixel is 1, the transparent background 0.
+TEST(Evaluate, ConstantLightOnAWhiteTriangleGivesOne) {
+    writeBadInputs();  // for good.gltf, a one-triangle mesh without material
+    const std::string dir = tempDir("cli_evaluate");
+    json j = studioJson();
+    for (auto& c : j["coefficients"]) c = {0.0, 0.0, 0.0};
+    const double l00 = 2 * std::sqrt(std::numbers::pi);  // ∫ 1 · Y00 dω
+    j["coefficients"][0] = {l00, l00, l00};
+    j.erase("source");
+    writeFile(dir + "/one.json", j.dump(2));
+    const Result r = runCli({"evaluate", badDir() + "/good.gltf", "--light", dir + "/one.json", "--size", "64x64", "-o", dir + "/one.exr"});
+    ASSERT_EQ(r.status, 0) << r;
+    EXPECT_EQ(r.out, "");
+    const Image im = readImage(dir + "/one.exr");
+    ASSERT_EQ(im.channels, 4);
+    ASSERT_EQ(im.width, 64);
+    int covered = 0, empty = 0;
+    for (std::size_t p = 0; p < std::size_t(im.width) * im.height; ++p) {
+        const float* px = &im.pixels[p * 4];
+        if (px[3] == 1.0f) {
+            ++covered;
+            // The shader's n^T M n in float32: 1e-5.
+            for (int c = 0; c < 3; ++c) ASSERT_NEAR(px[c], 1.0f, 1e-5) << "pixel " << p % im.width << ", " << p / im.width;
+        } else if (px[3] == 0.0f) {
+            ++empty;
+            for (int c = 0; c < 3; ++c) ASSERT_EQ(px[c], 0.0f) << "pixel " << p % im.width << ", " << p / im.width;
+        }
+    }
+    // The framed triangle covers a good part of the image, not all of it.
+    EXPECT_GT(covered, 64 * 64 / 10);
+    EXPECT_GT(empty, 64 * 64 / 10);
+    EXPECT_EQ(listDir(dir), (std::set<std::string>{"one.json", "one.exr"}));
 }

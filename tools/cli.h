@@ -18,6 +18,7 @@ enum ExitCode {
     kExitOk = 0,       ///< success
     kExitFailure = 1,  ///< bad input, I/O error: nothing was written
     kExitUsage = 2,    ///< unknown command or option, bad option value
+    kExitQualityGate = 3,  ///< a quality gate failed: --max-error exceeded, or no setting of report meets --tolerance
 };
 
 // A usage error found after parsing (exit 2), e.g. a missing probe.
@@ -47,7 +48,10 @@ using Runner = std::function<int(const Context&)>;
 void registerProject(CLI::App& app, Runner& run);
 void registerMatrix(CLI::App& app, Runner& run);
 void registerInfo(CLI::App& app, Runner& run);
+void registerPrt(CLI::App& app, Runner& run);
 void registerIrradiance(CLI::App& app, Runner& run);
+void registerReport(CLI::App& app, Runner& run);
+void registerEvaluate(CLI::App& app, Runner& run);
 
 // --colorspace, --nonfinite, --layout, --faces, --max-pixels: every command
 // that reads a probe.
@@ -84,8 +88,8 @@ SHCoefficients loadLighting(const Context& ctx, const std::string& path, const P
 
 // --preset NAME: write an engine's own form instead (presets.h).
 void addPresetOption(CLI::App& cmd, std::string& preset);
-// The preset's text for `sh`, refusing --format beside it.
-std::string presetOutput(const std::string& preset, const std::string& format, const SHCoefficients& sh);
+// Usage error for --preset beside --format (call before the work).
+void refusePresetWithFormat(const std::string& preset, const std::string& format);
 
 // True for an SH coefficient file (by its .json extension), else a probe.
 bool isCoefficientFile(const std::string& path);

@@ -1,4 +1,7 @@
+#include <charconv>
+#include <cmath>
 #include <cstdio>
+#include <sstream>
 #include <filesystem>
 
 #include "cli.h"
@@ -63,10 +66,28 @@ void addLightingOptions(CLI::App& cmd, LightingSettings& s, bool withLmax) {
     if (withLmax)
         cmd.add_option("--lmax", s.lmax, "Highest SH band; (L+1)^2 coefficients. Default: " + std::to_string(s.lmax))
             ->check(CLI::Range(0, kMaxLmax));
-    cmd.add_option("--rotate", s.rotate,
-                   "Turn the lighting by YAW,PITCH,ROLL degrees: R = Rz(roll) Rx(pitch) Ry(yaw), right-handed. Default: 0,0,0")
-        ->expected(3)
-        ->delimiter(',');
+    // One argument "YAW,PITCH,ROLL": CLI11's expected(3) counts arguments
+    // before splitting at the delimiter, so it swallowed the next one.
+    cmd.add_option_function<std::string>(
+           "--rotate",
+           [&s](const std::string& v) {
+               s.rotate.clear();
+               std::stringstream in(v);
+               for (std::string item; std::getline(in, item, ',');) s.rotate.push_back(std::stod(item));
+           },
+           "Turn the lighting by YAW,PITCH,ROLL degrees: R = Rz(roll) Rx(pitch) Ry(yaw), right-handed. Default: 0,0,0")
+        ->type_name("YAW,PITCH,ROLL")
+        ->check([](const std::string& v) {
+            std::stringstream in(v);
+            int n = 0;
+            for (std::string item; std::getline(in, item, ','); ++n) {
+                double d;
+                const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), d);
+                if (ec != std::errc() || end != item.data() + item.size() || !std::isfinite(d))
+                    return std::string("not a number: '" + item + "'");
+            }
+            return n == 3 ? std::string() : std::string("takes YAW,PITCH,ROLL, three numbers");
+        });
     cmd.add_option("--rotate-y", s.rotateY, "Turn the lighting about +Y by DEG degrees (= --rotate DEG,0,0; +X goes to -Z). Default: 0");
     cmd.add_option("--window", s.window,
                    "Window against ringing: none, hann, lanczos, sloan[=LAMBDA] or auto (the mildest keeping irradiance >= 0). "
@@ -95,9 +116,8 @@ void addPresetOption(CLI::App& cmd, std::string& preset) {
         });
 }
 
-std::string presetOutput(const std::string& preset, const std::string& format, const SHCoefficients& sh) {
-    if (!format.empty()) throw UsageError("--preset writes the engine's own format; drop --format");
-    return presetText(presetFromName(preset), sh);
+void refusePresetWithFormat(const std::string& preset, const std::string& format) {
+    if (!preset.empty() && !format.empty()) throw UsageError("--preset writes the engine's own format; drop --format");
 }
 
 namespace {
@@ -114,6 +134,7 @@ std::string channelName(int c) { return c == 0 ? "R" : c == 1 ? "G" : "B"; }
 
 Lighting prepareLighting(const Context& ctx, const std::string& input, const ProbeOptions& probeOptions,
                          const LightingSettings& settings) {
+    if (!input.empty() && !probeOptions.faces.empty()) throw UsageError("give either PROBE or --faces, not both");
     const Rotation rotation = rotationOf(settings);
     SHCoefficients raw;
     if (isCoefficientFile(input)) {
@@ -140,7 +161,12 @@ Lighting prepareLighting(const Context& ctx, const std::string& input, const Pro
                   w.minE.value, channelName(w.minE.channel).c_str(), w.minE.normal[0], w.minE.normal[1], w.minE.normal[2],
                   w.sh.window.c_str());
     if (w.minE.value < 0)
-        ctx.warn(name + ": " + buf + (w.nonNegative ? "; --window auto removes the ringing" : "; no window can fix it (mean radiance <= 0)"));
+    {
+        // The Sloan family ends at the DC term alone, E = L00 / (2 sqrt(pi)) * pi: a window can
+        // remove the ringing exactly when L00 > 0 in every channel.
+        const bool fixable = raw.rgb[0][0] > 0 && raw.rgb[0][1] > 0 && raw.rgb[0][2] > 0;
+        ctx.warn(name + ": " + buf + (fixable ? "; --window auto removes the ringing" : "; no window can fix it (mean radiance <= 0)"));
+    }
     else
         ctx.detail(name + ": " + buf);
     return {w.sh, w.minE};

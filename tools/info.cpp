@@ -91,7 +91,8 @@ int runInfo(const InfoSettings& s, const Context&) {
     if (isCoefficientFile(s.file)) j = coefficientInfo(s.file);
     else if (ext == ".gltf" || ext == ".glb") {
         j["kind"] = "gltf";
-        for (auto& [k, v] : gltfSummary(s.file, {s.allowExternalUris}).items()) j[k] = v;
+        const nlohmann::json summary = gltfSummary(s.file, {s.allowExternalUris});  // outlives the loop
+        for (auto& [k, v] : summary.items()) j[k] = v;
     } else j = probeInfo(probeName(s.file, s.probeOptions), s.probeOptions);
     if (s.json) writeOutput("-", dumpJson(j));
     else printText(j);

@@ -62,8 +62,18 @@ std::string fmt(const char* f, double v) {
 int runIrradiance(const IrradianceSettings& s, const Context& ctx) {
     const Layout layout = layoutFromName(s.outputLayout);
     const auto [w, h] = outputSize(s, layout);
-    checkLayout(layout, w, h, s.output);
+    try {
+        checkLayout(layout, w, h, s.output);
+    } catch (const Error& e) {
+        throw UsageError("--size " + s.size + ": " + e.cause());
+    }
+    if (s.method == "exact") {
+        if (isCoefficientFile(s.probe)) throw UsageError("--method exact integrates a probe, not an SH file");
+        if (s.lighting.window != "none" || s.lighting.lmax != 2) throw UsageError("--lmax and --window apply to --method sh");
+        if (!s.lighting.rotate.empty() && s.lighting.rotateY != 0) throw UsageError("give --rotate or --rotate-y, not both");
+    }
     refuseOverwritingInputs(s.output, probeFiles(s.probe, s.probeOptions));
+    checkOutputPath(s.output);
     const std::string name = probeName(s.probe, s.probeOptions);
     const auto t0 = std::chrono::steady_clock::now();
 
@@ -78,13 +88,10 @@ int runIrradiance(const IrradianceSettings& s, const Context& ctx) {
                 {"shbake:window", light.sh.window},
                 {"shbake:min_irradiance", fmt("%.9g", light.minE.value)}};
     } else {
-        if (isCoefficientFile(s.probe)) throw UsageError("--method exact integrates a probe, not an SH file");
-        if (s.lighting.window != "none" || s.lighting.lmax != 2) throw UsageError("--lmax and --window apply to --method sh");
         // The lighting turned by R has E'(n) = E(R⁻¹ n).
         const Mat3 r = (s.lighting.rotate.empty() ? Rotation{s.lighting.rotateY, 0, 0}
                                                   : Rotation{s.lighting.rotate[0], s.lighting.rotate[1], s.lighting.rotate[2]})
                            .matrix();
-        if (!s.lighting.rotate.empty() && s.lighting.rotateY != 0) throw UsageError("give --rotate or --rotate-y, not both");
         std::vector<Vec3> turned(normals.size());
         for (std::size_t i = 0; i < normals.size(); ++i)
             for (int k = 0; k < 3; ++k) turned[i][k] = r[0][k] * normals[i][0] + r[1][k] * normals[i][1] + r[2][k] * normals[i][2];

@@ -33,6 +33,9 @@ int main(int argc, char** argv) {
     registerMatrix(app, run);
     registerIrradiance(app, run);
     registerInfo(app, run);
+    registerReport(app, run);
+    registerPrt(app, run);
+    registerEvaluate(app, run);
 
     std::string helpTopic;
     CLI::App* help = app.add_subcommand("help", "Print the help of a command: shbake help CMD");
@@ -40,7 +43,8 @@ int main(int argc, char** argv) {
     help->callback([&] {
         run = [&](const Context&) {
             if (helpTopic.empty()) {
-                std::fputs(app.help().c_str(), stdout);
+                // app.help() would describe the selected subcommand: `help` itself.
+                std::fputs(app.get_formatter()->make_help(&app, app.get_name(), CLI::AppFormatMode::Normal).c_str(), stdout);
                 return int(kExitOk);
             }
             for (CLI::App* sub : app.get_subcommands({}))

@@ -4,6 +4,7 @@
 #include "shbake/error.h"
 #include "shbake/matrix.h"
 #include "shbake/output.h"
+#include "shbake/presets.h"
 
 namespace shbake::cli {
 
@@ -21,10 +22,12 @@ struct MatrixSettings {
 int runMatrix(const MatrixSettings& s, const Context& ctx) {
     const MatrixFormat format = s.format.empty() ? matrixFormatFromPath(s.output) : matrixFormatFromName(s.format);
     refuseOverwritingInputs(s.output, probeFiles(s.input, s.probeOptions));
+    refusePresetWithFormat(s.preset, s.format);
+    checkOutputPath(s.output);
     const Lighting light = prepareLighting(ctx, s.input, s.probeOptions, s.lighting);
     const IrradianceMatrices m = irradianceMatrices(light.sh);
     std::string text;
-    if (!s.preset.empty()) text = presetOutput(s.preset, s.format, light.sh);
+    if (!s.preset.empty()) text = presetText(presetFromName(s.preset), light.sh);
     else switch (format) {
     case MatrixFormat::Json: text = matrixToJson(m, light.sh); break;
     case MatrixFormat::Glsl: text = matrixToGlsl(m); break;

@@ -4,6 +4,7 @@
 #include "cli.h"
 #include "shbake/coefficients.h"
 #include "shbake/output.h"
+#include "shbake/presets.h"
 #include "shbake/sh.h"
 
 namespace shbake::cli {
@@ -22,11 +23,13 @@ struct ProjectSettings {
 int runProject(const ProjectSettings& s, const Context& ctx) {
     const CoeffFormat format = s.format.empty() ? coeffFormatFromPath(s.output) : coeffFormatFromName(s.format);
     refuseOverwritingInputs(s.output, probeFiles(s.probe, s.probeOptions));
+    refusePresetWithFormat(s.preset, s.format);
+    checkOutputPath(s.output);
     if (isCoefficientFile(s.probe)) throw UsageError("project reads probes; " + s.probe + " is an SH coefficient file");
     const auto t0 = std::chrono::steady_clock::now();
     const Lighting light = prepareLighting(ctx, s.probe, s.probeOptions, s.lighting);
     std::string text;
-    if (!s.preset.empty()) text = presetOutput(s.preset, s.format, light.sh);
+    if (!s.preset.empty()) text = presetText(presetFromName(s.preset), light.sh);
     else switch (format) {
     case CoeffFormat::Json: text = toJson(light.sh, light.minE); break;
     case CoeffFormat::C: text = toC(light.sh); break;

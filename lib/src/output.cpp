@@ -33,12 +33,15 @@ std::string tempPathBeside(const std::string& path) {
 }
 }  // namespace
 
-AtomicOutput::AtomicOutput(const std::string& path) : path_(path), temp_(tempPathBeside(path)) {
+void checkOutputPath(const std::string& path) {
+    if (path == "-") return;
     const fs::path parent = fs::path(path).parent_path();
     std::error_code ec;
     if (!parent.empty() && !fs::is_directory(parent, ec)) throw Error(path, "folder " + parent.string() + " does not exist");
     if (fs::is_directory(path, ec)) throw Error(path, "is a folder");
 }
+
+AtomicOutput::AtomicOutput(const std::string& path) : path_(path), temp_(tempPathBeside(path)) { checkOutputPath(path); }
 
 AtomicOutput::~AtomicOutput() {
     if (!committed_) std::remove(temp_.c_str());

@@ -2,7 +2,7 @@
 
 #include <cstdlib>
 #include <cstring>
-#include <sstream>
+#include <mutex>
 
 #include <EGL/egl.h>
 #include <EGL/eglext.h>
@@ -59,9 +59,22 @@ bool hasExtension(const char* list, const char* name) {
     return false;
 }
 
+// Every context of the process shares the one surfaceless EGLDisplay (EGL
+// returns the same handle for the same platform), and eglTerminate would
+// invalidate the other contexts' resources: so the display is initialised by
+// the first live context and terminated by the last.
+std::mutex displayMutex;
+int displayUsers = 0;
+
+void releaseDisplay(EGLDisplay display) {
+    std::lock_guard lock(displayMutex);
+    if (--displayUsers == 0) eglTerminate(display);
+}
+
 }  // namespace
 
 Context::Context(int threads) {
+    std::unique_lock lock(displayMutex);
     // Before the display exists: Mesa reads these when it loads its driver.
     setenv("LIBGL_ALWAYS_SOFTWARE", "1", 0);
     setenv("EGL_LOG_LEVEL", "fatal", 0);
@@ -81,6 +94,8 @@ Context::Context(int threads) {
         throw Error(kWhere, "cannot initialise the EGL display (no usable Mesa driver: libgl1-mesa-dri?): " +
                                 eglErrorName(eglGetError()));
     display_ = display;
+    ++displayUsers;
+    lock.unlock();
     try {
         if (!hasExtension(eglQueryString(display, EGL_EXTENSIONS), "EGL_KHR_surfaceless_context"))
             throw Error(kWhere, "the EGL display cannot make a context current without a surface");
@@ -115,8 +130,9 @@ Context::Context(int threads) {
         }
         check("creating the context");
     } catch (...) {
+        eglMakeCurrent(display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
         if (context_) eglDestroyContext(display, context_);
-        eglTerminate(display);
+        releaseDisplay(display);
         throw;
     }
 }
@@ -124,7 +140,7 @@ Context::Context(int threads) {
 Context::~Context() {
     eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
     eglDestroyContext(display_, context_);
-    eglTerminate(display_);
+    releaseDisplay(display_);
 }
 
 std::string Context::renderer() const {
@@ -141,7 +157,7 @@ void check(const char* what) {
     throw Error(kWhere, std::string(what) + ": " + glErrorName(first));
 }
 
-GLuint program(const char* name, const std::vector<std::pair<GLenum, std::string>>& stages) {
+Program program(const char* name, const std::vector<std::pair<GLenum, std::string>>& stages) {
     auto firstLine = [](std::string log) {
         if (auto nl = log.find('\n'); nl != std::string::npos) log.resize(nl);
         return log;
@@ -180,8 +196,25 @@ GLuint program(const char* name, const std::vector<std::pair<GLenum, std::string
         glDeleteProgram(prog);
         throw Error(kWhere, std::string("shader ") + name + " does not link: " + firstLine(log.c_str()));
     }
+    Program out;
+    out.id = prog;
+    GLint count = 0;
+    glGetProgramiv(prog, GL_ACTIVE_UNIFORMS, &count);
+    for (GLint u = 0; u < count; ++u) {
+        char buf[256];
+        GLint size = 0;
+        GLenum type = 0;
+        glGetActiveUniform(prog, GLuint(u), sizeof buf, nullptr, &size, &type, buf);
+        std::string base = buf;
+        if (auto bracket = base.find('['); bracket != std::string::npos) base.resize(bracket);
+        for (GLint k = 0; k < size; ++k) {
+            const std::string element = size > 1 ? base + "[" + std::to_string(k) + "]" : base;
+            const GLint location = glGetUniformLocation(prog, element.c_str());
+            if (location >= 0 && location < 32) out.active |= 1u << location;
+        }
+    }
     check(name);
-    return prog;
+    return out;
 }
 
 }  // namespace shbake::gl

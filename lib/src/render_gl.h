@@ -35,8 +35,16 @@ private:
 // (and drains the error queue).
 void check(const char* what);
 
+// A linked program and which uniform locations (explicit, < 32) are active
+// in it: setting an inactive one is GL_INVALID_OPERATION.
+struct Program {
+    GLuint id = 0;
+    unsigned active = 0;  // bit k: location k is an active uniform
+    bool has(int location) const { return location >= 0 && location < 32 && (active >> location & 1u); }
+};
+
 // Compiles and links; a compile or link error throws with the first line of
 // the driver's log.
-GLuint program(const char* name, const std::vector<std::pair<GLenum, std::string>>& stages);
+Program program(const char* name, const std::vector<std::pair<GLenum, std::string>>& stages);
 
 }  // namespace shbake::gl

@@ -24,10 +24,12 @@ enum : int {
     kBgKind = 17,        // int, 0 transparent, 1 colour, 2 lat-long image
     kBgColour = 18,      // vec4
     kBgLod = 19,         // float, mip level of the lat-long lookup
+    kFirstRow = 20,      // int, first row of a band (extraction)
+    kRows = 21,          // int, rows in the band
 };
 
 // Storage buffer bindings.
-enum : int { kTransferBinding = 0, kLightBinding = 1, kPositionBinding = 2, kIndexBinding = 3, kRadianceBinding = 4 };
+enum : int { kTransferBinding = 0, kLightBinding = 1, kPositionBinding = 2, kIndexBinding = 3, kRadianceBinding = 4, kExtractBinding = 5 };
 // Texture units.
 enum : int { kBaseColorUnit = 0, kProbeUnit = 1, kIdUnit = 2, kAttrUnit = 3, kAlbedoUnit = 4 };
 
@@ -68,8 +70,10 @@ layout(std430, binding = 1) readonly buffer LightBuffer { float L[]; };
 out vec3 vNormal;
 out vec2 vUv;
 out vec3 vTransferred;
+out vec3 vWorld;
 void main() {
     gl_Position = uViewProj * vec4(aPos, 1.0);
+    vWorld = aPos;
     vNormal = aNormal;
     vUv = aUv;
     vec3 t = vec3(0.0);
@@ -98,6 +102,7 @@ constexpr const char* kAlbedo = R"(
 in vec3 vNormal;
 in vec2 vUv;
 in vec3 vTransferred;
+in vec3 vWorld;
 vec3 albedo() {
     vec3 a = uBaseColor.rgb;
     if (uHasTexture != 0) a *= texture(uTexture, vUv).rgb;
@@ -116,34 +121,38 @@ void main() {
 }
 )";
 
-// The visibility buffer: per sample the triangle (+1; 0 = background), its
-// perspective-correct barycentrics at the pixel centre (PRT) or the unit
-// normal there (matrix), and the albedo.
+// The visibility buffer: per sample the shading (0 background, 1 PRT, 2
+// matrix) and the triangle's three vertices (global numbers), its
+// barycentrics (PRT) or the unit normal (matrix) at the point the forward
+// pass would shade, and the albedo.
 //
-// Barycentrics by 2D homogeneous rasterisation (Olano & Greer 1997): with
-// h_k = (x, y, w) of vertex k in clip space and p = (ndc x, ndc y, 1), the
-// edge functions e_k = (h_i × h_j) · p are proportional to the perspective-
-// correct barycentrics, also for vertices behind the eye (w < 0).
+// The barycentrics are recovered from the interpolated world position p:
+// p − a = b1 (b − a) + b2 (c − a) solved in the triangle's plane (normal
+// equations). The rasteriser interpolates p exactly as it interpolates the
+// forward pass's outputs (pixel centre, or wherever the driver evaluates
+// partially covered multisampled pixels), so both pipelines shade the same
+// point; float round-off is ~1e-7 / (edge length / coordinate size).
 constexpr const char* kVisibilityFragment = R"(
 layout(location = 13) uniform int uTriangleBase;
 layout(std430, binding = 2) readonly buffer PositionBuffer { float P[]; };
 layout(std430, binding = 3) readonly buffer IndexBuffer { uint I[]; };
-layout(location = 0) out uint oId;
+layout(location = 0) out uvec4 oId;
 layout(location = 1) out vec4 oAttr;
 layout(location = 2) out vec4 oAlbedo;
-vec3 clipXYW(uint v) {
-    vec4 c = uViewProj * vec4(P[3u * v], P[3u * v + 1u], P[3u * v + 2u], 1.0);
-    return c.xyw;
-}
+vec3 position(uint v) { return vec3(P[3u * v], P[3u * v + 1u], P[3u * v + 2u]); }
 void main() {
     uint tri = uint(gl_PrimitiveID + uTriangleBase);
-    oId = tri + 1u;
+    uvec3 v = uvec3(I[3u * tri], I[3u * tri + 1u], I[3u * tri + 2u]);
+    oId = uvec4(uint(uMode), v);
     oAlbedo = vec4(albedo(), 1.0);
     if (uMode == 1) {
-        vec3 h0 = clipXYW(I[3u * tri]), h1 = clipXYW(I[3u * tri + 1u]), h2 = clipXYW(I[3u * tri + 2u]);
-        vec3 p = vec3(gl_FragCoord.xy / uViewport * 2.0 - 1.0, 1.0);
-        vec3 e = vec3(dot(cross(h1, h2), p), dot(cross(h2, h0), p), dot(cross(h0, h1), p));
-        oAttr = vec4(e / (e.x + e.y + e.z), 1.0);
+        vec3 a = position(v.x);
+        vec3 e1 = position(v.y) - a, e2 = position(v.z) - a, q = vWorld - a;
+        float d11 = dot(e1, e1), d12 = dot(e1, e2), d22 = dot(e2, e2);
+        float q1 = dot(q, e1), q2 = dot(q, e2);
+        float det = d11 * d22 - d12 * d12;
+        vec2 b = det > 0.0 ? vec2(d22 * q1 - d12 * q2, d11 * q2 - d12 * q1) / det : vec2(1.0 / 3.0);
+        oAttr = vec4(1.0 - b.x - b.y, b.x, b.y, 1.0);
     } else {
         oAttr = vec4(safeNormalize(vNormal), 2.0);
     }
@@ -190,10 +199,12 @@ void main() { oColour = background(gl_FragCoord.xy); }
 
 // The resolve of the visibility pipeline: every sample shaded from the
 // visibility buffer and the per-vertex radiance t_v of this frame, averaged
-// (what the forward pass's multisample resolve does).
+// (what the forward pass's multisample resolve does). The samples one
+// fragment covered hold the same values (the forward pass shades once per
+// pixel and triangle too), so a sample equal to the previous one reuses its
+// colour, and the background is looked up once per pixel, when needed.
 constexpr const char* kResolveFragment = R"(
-layout(std430, binding = 3) readonly buffer IndexBuffer { uint I[]; };
-layout(std430, binding = 4) readonly buffer RadianceBuffer { float R[]; };
+layout(std430, binding = 4) readonly buffer RadianceBuffer { vec4 R[]; };
 #if SAMPLES > 1
 layout(binding = 2) uniform usampler2DMS uId;
 layout(binding = 3) uniform sampler2DMS uAttr;
@@ -206,29 +217,67 @@ layout(binding = 4) uniform sampler2D uAlbedo;
 #define FETCH(t, p, s) texelFetch(t, p, 0)
 #endif
 layout(location = 0) out vec4 oColour;
-vec3 radiance(uint v) { return vec3(R[3u * v], R[3u * v + 1u], R[3u * v + 2u]); }
 void main() {
     ivec2 p = ivec2(gl_FragCoord.xy);
-    vec4 bg = background(gl_FragCoord.xy);
-    vec4 sum = vec4(0.0);
+    vec4 sum = vec4(0.0), bg = vec4(0.0), last = vec4(0.0);
+    bool haveBg = false;
+    uvec4 lastId = uvec4(0u);
     for (int s = 0; s < SAMPLES; ++s) {
-        uint id = FETCH(uId, p, s).r;
-        if (id == 0u) {
+        uvec4 id = FETCH(uId, p, s);
+        if (id.x == 0u) {
+            if (!haveBg) bg = background(gl_FragCoord.xy);
+            haveBg = true;
             sum += bg;
-            continue;
-        }
-        vec4 attr = FETCH(uAttr, p, s);
-        vec3 a = FETCH(uAlbedo, p, s).rgb;
-        vec3 c;
-        if (attr.w < 1.5) {
-            uint t = 3u * (id - 1u);
-            c = a * (attr.x * radiance(I[t]) + attr.y * radiance(I[t + 1u]) + attr.z * radiance(I[t + 2u]));
+        } else if (id == lastId) {
+            sum += last;
         } else {
-            c = a * irradiance(attr.xyz) / PI;
+            vec4 attr = FETCH(uAttr, p, s);
+            vec3 a = FETCH(uAlbedo, p, s).rgb;
+            vec3 c;
+            if (id.x == 1u)
+                c = a * (attr.x * R[id.y].rgb + attr.y * R[id.z].rgb + attr.z * R[id.w].rgb);
+            else
+                c = a * irradiance(attr.xyz) / PI;
+            last = vec4(c, 1.0);
+            lastId = id;
+            sum += last;
         }
-        sum += vec4(c, 1.0);
     }
     oColour = sum / float(SAMPLES);
+}
+)";
+
+// Copies the visibility buffer, a band of rows at a time, into a storage
+// buffer the CPU reads: per sample three uvec4 (the ids, the attribute bits,
+// the albedo bits), pixel-major, samples in order. (A multisampled texture
+// cannot be read back directly.)
+constexpr const char* kExtractCompute = R"(
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(location = 14) uniform vec2 uViewport;
+layout(location = 20) uniform int uFirstRow;
+layout(location = 21) uniform int uRows;
+layout(std430, binding = 5) writeonly buffer Extracted { uvec4 O[]; };
+#if SAMPLES > 1
+layout(binding = 2) uniform usampler2DMS uId;
+layout(binding = 3) uniform sampler2DMS uAttr;
+layout(binding = 4) uniform sampler2DMS uAlbedo;
+#define FETCH(t, p, s) texelFetch(t, p, s)
+#else
+layout(binding = 2) uniform usampler2D uId;
+layout(binding = 3) uniform sampler2D uAttr;
+layout(binding = 4) uniform sampler2D uAlbedo;
+#define FETCH(t, p, s) texelFetch(t, p, 0)
+#endif
+void main() {
+    int w = int(uViewport.x);
+    ivec2 p = ivec2(gl_GlobalInvocationID.x, int(gl_GlobalInvocationID.y) + uFirstRow);
+    if (p.x >= w || int(gl_GlobalInvocationID.y) >= uRows) return;
+    for (int s = 0; s < SAMPLES; ++s) {
+        uint k = 3u * uint((int(gl_GlobalInvocationID.y) * w + p.x) * SAMPLES + s);
+        O[k] = FETCH(uId, p, s);
+        O[k + 1u] = floatBitsToUint(FETCH(uAttr, p, s));
+        O[k + 2u] = floatBitsToUint(FETCH(uAlbedo, p, s));
+    }
 }
 )";
 

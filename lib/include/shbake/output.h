@@ -10,6 +10,11 @@ namespace shbake {
 // Throws Error(output, ...) if `output` is the same file as one of `inputs`.
 void refuseOverwritingInputs(const std::string& output, const std::vector<std::string>& inputs);
 
+// Throws Error(path, ...) unless `path` can be written: "-", or a file in an
+// existing folder that is not itself a folder. Commands call it before the
+// work, so a bad -o fails at once; AtomicOutput checks it too.
+void checkOutputPath(const std::string& path);
+
 // Writes `data` to `path` atomically (or to stdout for "-").
 void writeOutput(const std::string& path, const std::string& data);
 

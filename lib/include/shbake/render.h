@@ -15,15 +15,23 @@
 // Transfer includes 1/π and excludes the receiver's albedo (SPEC §2), so the
 // two shaders agree on an unshadowed mesh up to the bands PRT keeps.
 //
-// Two pipelines for a frame:
+// Three pipelines for a frame:
 //  - forward: rasterise and shade every triangle (what a real-time renderer
 //    does; any camera or lighting change costs a full redraw);
-//  - visibility: rasterise once per view into a visibility buffer (per sample:
-//    the triangle, its perspective-correct barycentrics at the pixel centre,
-//    ρ and the normal), then per lighting change compute per-vertex radiance
-//    on the CPU (threads) and resolve every pixel in one full-screen pass.
-//    Same samples, same attribute positions as forward, so the two agree to
-//    float round-off.
+//  - visibility: rasterise once per view into a visibility buffer (per
+//    sample: the triangle's vertices, the barycentrics of the point the
+//    forward pass would shade or the normal there, and ρ), read it back once
+//    and compact it into one fragment per pixel and triangle; then per
+//    lighting change compute per-vertex radiance and every pixel's colour on
+//    the CPU with threads, the probe background included (its own atan2 and
+//    bilinear filter over the mip chain OpenGL samples). No OpenGL call runs
+//    in such a frame. llvmpipe runs shaders as masked SIMD, paying for every
+//    branch of a resolve shader on every pixel, and fetches multisampled
+//    texels slowly; plain C++ over the compacted fragments avoids both;
+//  - visibility-gl: the same visibility buffer resolved by a full-screen
+//    OpenGL pass instead (for comparison).
+// All three shade the same samples at the same points, so they agree to
+// float round-off (the probe background to llvmpipe's 8-bit filter weights).
 //
 // Images are RGBA, premultiplied alpha, top row first, linear Rec.709.
 #pragma once
@@ -36,6 +44,7 @@
 
 #include "shbake/coefficients.h"
 #include "shbake/matrix.h"
+#include "shbake/probe.h"
 #include "shbake/rotation.h"
 #include "shbake/scene.h"
 
@@ -49,16 +58,27 @@ struct PrimitiveTransfer {
     int lmax = -1;
     int channels = 0;  // 1: monochrome (unshadowed, shadowed), 3: RGB (interreflected)
     std::vector<float> coeffs;
+    std::string mode;  // as the file says: "shadowed", ... ("" when unknown)
     bool present() const { return lmax >= 0; }
 };
+
+// The transfer `shbake prt` wrote into a glTF (transfer.h): for each scene
+// primitive its _PRT_0 … _PRT_{channels·k−1} VEC4 FLOAT attributes, attribute
+// c·k + j holding coefficients 4j … 4j+3 of channel c, k = ⌈(lmax+1)²/4⌉,
+// with lmax and channels from the "shbake-prt/1" conventions in the
+// primitive's extras (member "shbake", or the object itself), else in
+// asset.extras.shbake. A primitive without _PRT_ attributes gets none.
+// Throws Error(path, ...) on missing conventions or malformed attributes.
+std::vector<PrimitiveTransfer> gltfTransfer(const GltfDocument& doc, const Scene& scene);
 
 // A camera in the glTF convention: it looks down its local −Z, +Y up.
 struct Camera {
     std::string name;
-    Mat4 view{};                // world → camera, m[row][col] on column vectors (the inverse of the camera node's world matrix)
+    int gltfIndex = -1;         // index in the glTF's cameras, -1 for others
+    Mat4 view{};                // world → camera, m[row][col] on column vectors: the inverse of the node's world matrix
     bool orthographic = false;
     double yfov = 0.6911;       // radians (perspective), vertical
-    double aspect = 0;          // width / height of the field of view; 0 = the image's
+    double aspect = 0;          // the glTF's aspectRatio, 0 if none (only a default image shape: see projectionMatrix)
     double xmag = 1, ymag = 1;  // half extents (orthographic)
     double znear = 0.01;
     double zfar = 0;            // 0 = infinite (perspective only)
@@ -96,12 +116,16 @@ Camera orbitCamera(const Camera& camera, const Float3& centre, double degrees);
 Mat4 projectionMatrix(const Camera& camera, double aspect);
 
 enum class Shading { Auto, Prt, Matrix };  // Auto: PRT where a primitive has transfer
-enum class Pipeline { Forward, Visibility };
+// Forward: draw and shade every triangle. Visibility: rasterise once per
+// view into the visibility buffer, then per frame shade it on the CPU.
+// VisibilityGl: the same buffer shaded by a full-screen OpenGL pass.
+enum class Pipeline { Forward, Visibility, VisibilityGl };
 
 // The background: a flat colour (alpha 1), transparent (alpha 0), or a
-// lat-long radiance image looked up in the fragment shader by the direction
-// of each pixel (the probe itself, or the SH lighting drawn as one); the
-// lighting rotation turns it with the lighting.
+// lat-long radiance image looked up by the direction of each pixel's ray (in
+// the fragment shader, or on the CPU in the visibility pipeline): the probe
+// itself, or the SH lighting drawn as one. The lighting rotation turns it
+// with the lighting.
 struct Background {
     enum class Kind { Transparent, Colour, LatLong } kind = Kind::Transparent;
     RGB colour{0, 0, 0};
@@ -110,6 +134,13 @@ struct Background {
 };
 // A lat-long image of the radiance Σ L_i Y_i(d) (world frame, unrotated).
 Background shBackground(const SHCoefficients& radiance, int width = 256, int height = 128);
+// The probe itself as the background, read once (all rows, in order). A
+// lat-long probe is used as it is, box-filtered by 2 until it is at most
+// `maxWidth` wide; another layout is resampled into a lat-long image with
+// about as many texels: each texel lands in the lat-long texel of its
+// direction (solid-angle-weighted mean), and lat-long texels that no probe
+// texel reaches (near the poles) are filled from coarser levels (pull-push).
+Background probeBackground(ProbeReader& probe, int maxWidth = 8192);
 
 struct RenderSettings {
     int width = 512, height = 512;
@@ -126,9 +157,9 @@ struct Image {
 // Time spent in one frame, in seconds (the stages that ran).
 struct FrameTiming {
     double lighting = 0;  // SH rotation, matrices, per-vertex radiance (CPU), uploads
-    double raster = 0;    // forward draw, or the visibility pass (view changes only)
-    double resolve = 0;   // visibility pipeline: the full-screen pass
-    double readback = 0;  // glFinish + glReadPixels into the Image
+    double raster = 0;    // the forward draw, or the visibility pass and its read-back (view changes only)
+    double resolve = 0;   // visibility pipelines: every pixel's colour (CPU, with the background) or the OpenGL pass
+    double readback = 0;  // OpenGL pipelines: glReadPixels into the Image, or glFinish (draw)
     double total = 0;
 };
 
@@ -160,18 +191,14 @@ public:
     // only costs the resolve.
     Image render(const Camera& camera, const Mat3& lightRotation, Pipeline pipeline = Pipeline::Forward,
                  FrameTiming* timing = nullptr);
-    // The same without reading pixels back (glFinish only), for timing.
+    // The same without reading pixels back (glFinish), for timing; the
+    // visibility pipeline makes its image on the CPU either way.
     void draw(const Camera& camera, const Mat3& lightRotation, Pipeline pipeline, FrameTiming* timing = nullptr);
 
 private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };
-
-// Per-vertex radiance t_c = Σ_i L_ci T_ci of a primitive (no albedo), what the
-// PRT vertex shader computes, in double: rgb[3v + c]. L: radiance
-// coefficients already rotated; indices beyond either lmax count as zero.
-void transferRadiance(const PrimitiveTransfer& transfer, const SHCoefficients& radiance, std::vector<double>& rgb);
 
 // Straight (unassociated) alpha from premultiplied, for PNG; alpha-0 pixels
 // become black.

@@ -138,6 +138,8 @@ struct TransferResult {
     // the mode was chosen.
     double visibilityChange = 0;
     std::string reason;
+    // Wall-clock seconds of the ray pass and of all bounces (for benchmarks).
+    double traceSeconds = 0, bounceSeconds = 0;
     std::size_t sampleCount() const { return values.size() / (std::size_t(channels) * std::size_t((lmax + 1) * (lmax + 1))); }
 };
 

@@ -1,0 +1,1297 @@
+// The renderer of render.h: scene upload, the forward and visibility
+// pipelines, cameras and the CPU side of the PRT sum.
+#include "shbake/render.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <numbers>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "render_gl.h"
+#include "render_shaders.h"
+#include "shbake/error.h"
+#include "shbake/sh.h"
+
+namespace shbake {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr const char* kGl = "OpenGL";
+constexpr double kMaxFramebufferBytes = 4.0 * (1 << 30);  // refuse larger framebuffers before allocating
+
+using Clock = std::chrono::steady_clock;
+double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+Mat4 identity4() { return {{{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}}}; }
+
+Mat4 mul(const Mat4& a, const Mat4& b) {
+    Mat4 r{};
+    for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j)
+            for (int k = 0; k < 4; ++k) r[i][j] += a[i][k] * b[k][j];
+    return r;
+}
+
+// General 4×4 inverse by cofactors (double); a singular matrix throws.
+Mat4 inverse(const Mat4& m) {
+    double a[16], inv[16];
+    for (int i = 0; i < 16; ++i) a[i] = m[i / 4][i % 4];
+    inv[0] = a[5] * a[10] * a[15] - a[5] * a[11] * a[14] - a[9] * a[6] * a[15] + a[9] * a[7] * a[14] + a[13] * a[6] * a[11] - a[13] * a[7] * a[10];
+    inv[4] = -a[4] * a[10] * a[15] + a[4] * a[11] * a[14] + a[8] * a[6] * a[15] - a[8] * a[7] * a[14] - a[12] * a[6] * a[11] + a[12] * a[7] * a[10];
+    inv[8] = a[4] * a[9] * a[15] - a[4] * a[11] * a[13] - a[8] * a[5] * a[15] + a[8] * a[7] * a[13] + a[12] * a[5] * a[11] - a[12] * a[7] * a[9];
+    inv[12] = -a[4] * a[9] * a[14] + a[4] * a[10] * a[13] + a[8] * a[5] * a[14] - a[8] * a[6] * a[13] - a[12] * a[5] * a[10] + a[12] * a[6] * a[9];
+    inv[1] = -a[1] * a[10] * a[15] + a[1] * a[11] * a[14] + a[9] * a[2] * a[15] - a[9] * a[3] * a[14] - a[13] * a[2] * a[11] + a[13] * a[3] * a[10];
+    inv[5] = a[0] * a[10] * a[15] - a[0] * a[11] * a[14] - a[8] * a[2] * a[15] + a[8] * a[3] * a[14] + a[12] * a[2] * a[11] - a[12] * a[3] * a[10];
+    inv[9] = -a[0] * a[9] * a[15] + a[0] * a[11] * a[13] + a[8] * a[1] * a[15] - a[8] * a[3] * a[13] - a[12] * a[1] * a[11] + a[12] * a[3] * a[9];
+    inv[13] = a[0] * a[9] * a[14] - a[0] * a[10] * a[13] - a[8] * a[1] * a[14] + a[8] * a[2] * a[13] + a[12] * a[1] * a[10] - a[12] * a[2] * a[9];
+    inv[2] = a[1] * a[6] * a[15] - a[1] * a[7] * a[14] - a[5] * a[2] * a[15] + a[5] * a[3] * a[14] + a[13] * a[2] * a[7] - a[13] * a[3] * a[6];
+    inv[6] = -a[0] * a[6] * a[15] + a[0] * a[7] * a[14] + a[4] * a[2] * a[15] - a[4] * a[3] * a[14] - a[12] * a[2] * a[7] + a[12] * a[3] * a[6];
+    inv[10] = a[0] * a[5] * a[15] - a[0] * a[7] * a[13] - a[4] * a[1] * a[15] + a[4] * a[3] * a[13] + a[12] * a[1] * a[7] - a[12] * a[3] * a[5];
+    inv[14] = -a[0] * a[5] * a[14] + a[0] * a[6] * a[13] + a[4] * a[1] * a[14] - a[4] * a[2] * a[13] - a[12] * a[1] * a[6] + a[12] * a[2] * a[5];
+    inv[3] = -a[1] * a[6] * a[11] + a[1] * a[7] * a[10] + a[5] * a[2] * a[11] - a[5] * a[3] * a[10] - a[9] * a[2] * a[7] + a[9] * a[3] * a[6];
+    inv[7] = a[0] * a[6] * a[11] - a[0] * a[7] * a[10] - a[4] * a[2] * a[11] + a[4] * a[3] * a[10] + a[8] * a[2] * a[7] - a[8] * a[3] * a[6];
+    inv[11] = -a[0] * a[5] * a[11] + a[0] * a[7] * a[9] + a[4] * a[1] * a[11] - a[4] * a[3] * a[9] - a[8] * a[1] * a[7] + a[8] * a[3] * a[5];
+    inv[15] = a[0] * a[5] * a[10] - a[0] * a[6] * a[9] - a[4] * a[1] * a[10] + a[4] * a[2] * a[9] + a[8] * a[1] * a[6] - a[8] * a[2] * a[5];
+    const double det = a[0] * inv[0] + a[1] * inv[4] + a[2] * inv[8] + a[3] * inv[12];
+    if (!(std::abs(det) > 0) || !std::isfinite(det)) throw Error("", "singular camera matrix");
+    Mat4 r;
+    for (int i = 0; i < 16; ++i) r[i / 4][i % 4] = inv[i] / det;
+    return r;
+}
+
+// Row-major floats for glProgramUniformMatrix*fv(..., GL_TRUE, ...).
+std::array<float, 16> rowMajor(const Mat4& m) {
+    std::array<float, 16> f;
+    for (int i = 0; i < 16; ++i) f[i] = float(m[i / 4][i % 4]);
+    return f;
+}
+std::array<float, 9> rowMajor(const Mat3& m) {
+    std::array<float, 9> f;
+    for (int i = 0; i < 9; ++i) f[i] = float(m[i / 3][i % 3]);
+    return f;
+}
+
+Mat3 transpose(const Mat3& m) {
+    Mat3 t;
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) t[i][j] = m[j][i];
+    return t;
+}
+
+// The lighting turned by `r` (SHRotation), radiance coefficients.
+SHCoefficients rotated(const SHCoefficients& sh, const Mat3& r) {
+    if (r == identityMat3()) return sh;
+    SHCoefficients out = sh;
+    std::vector<double> flat(sh.rgb.size() * 3);
+    for (std::size_t i = 0; i < sh.rgb.size(); ++i)
+        for (int c = 0; c < 3; ++c) flat[i * 3 + c] = sh.rgb[i][c];
+    SHRotation(r, sh.lmax).apply(flat, 3);
+    for (std::size_t i = 0; i < sh.rgb.size(); ++i)
+        for (int c = 0; c < 3; ++c) out.rgb[i][c] = flat[i * 3 + c];
+    return out;
+}
+
+bool sameCamera(const Camera& a, const Camera& b) {
+    return a.view == b.view && a.orthographic == b.orthographic && a.yfov == b.yfov && a.aspect == b.aspect &&
+           a.xmag == b.xmag && a.ymag == b.ymag && a.znear == b.znear && a.zfar == b.zfar;
+}
+
+std::string primitiveName(const ScenePrimitive& p, std::size_t k) {
+    std::string s = "primitive " + std::to_string(k) + " (node " + std::to_string(p.node);
+    if (!p.nodeName.empty()) s += " '" + p.nodeName + "'";
+    return s + ", mesh " + std::to_string(p.mesh) + ", primitive " + std::to_string(p.primitive) + ")";
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+// Cameras
+
+Camera frameBounds(const Float3& lo, const Float3& hi, double yawDeg, double pitchDeg, double fovDeg, double distance,
+                   double aspect) {
+    const double c[3] = {0.5 * (double(lo[0]) + hi[0]), 0.5 * (double(lo[1]) + hi[1]), 0.5 * (double(lo[2]) + hi[2])};
+    double r = 0.5 * std::sqrt(std::pow(double(hi[0]) - lo[0], 2) + std::pow(double(hi[1]) - lo[1], 2) +
+                               std::pow(double(hi[2]) - lo[2], 2));
+    if (!(r > 0) || !std::isfinite(r)) r = 1;
+    Camera cam;
+    cam.name = "framed";
+    cam.yfov = fovDeg * kPi / 180;
+    if (aspect <= 0) aspect = 1;
+    const double hfov = 2 * std::atan(aspect * std::tan(cam.yfov / 2));
+    const double fov = std::min(cam.yfov, hfov);
+    const double d = distance > 0 ? distance : r / std::sin(fov / 2);
+    // Camera-to-world rotation Ry(yaw) · Rx(−pitch): its third column is the
+    // direction from the centre to the eye.
+    const Mat3 rot = multiply(rotationY(yawDeg), rotationYawPitchRoll(0, -pitchDeg, 0));
+    Mat4 world = identity4();
+    for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) world[i][j] = rot[i][j];
+        world[i][3] = c[i] + d * rot[i][2];
+    }
+    cam.view = inverse(world);
+    cam.znear = std::max({d - 1.01 * r, 1e-3 * d, 1e-4 * r});
+    cam.zfar = d + 1.01 * r;
+    return cam;
+}
+
+Camera orbitCamera(const Camera& camera, const Float3& centre, double degrees) {
+    // world' = T(c) Ry(θ) T(−c) world, so view' = view · T(c) Ry(−θ) T(−c).
+    const Mat3 r = rotationY(-degrees);
+    Mat4 m = identity4();
+    for (int i = 0; i < 3; ++i) {
+        double t = centre[i];
+        for (int j = 0; j < 3; ++j) {
+            m[i][j] = r[i][j];
+            t -= r[i][j] * centre[j];
+        }
+        m[i][3] = t;
+    }
+    Camera out = camera;
+    out.view = mul(camera.view, m);
+    return out;
+}
+
+Mat4 projectionMatrix(const Camera& cam, double aspect) {
+    if (!(aspect > 0)) aspect = 1;
+    const double n = cam.znear;
+    Mat4 p{};
+    if (cam.orthographic) {
+        const double f = cam.zfar > n ? cam.zfar : n + 1;
+        p[0][0] = 1 / (cam.ymag * aspect);
+        p[1][1] = 1 / cam.ymag;
+        p[2][2] = 2 / (n - f);
+        p[2][3] = (f + n) / (n - f);
+        p[3][3] = 1;
+        return p;
+    }
+    const double t = 1 / std::tan(cam.yfov / 2);
+    p[0][0] = t / aspect;
+    p[1][1] = t;
+    p[3][2] = -1;
+    if (cam.zfar > n) {
+        p[2][2] = (cam.zfar + n) / (n - cam.zfar);
+        p[2][3] = 2 * cam.zfar * n / (n - cam.zfar);
+    } else {  // infinite far plane (glTF 2.0 §3.10.3)
+        p[2][2] = -1;
+        p[2][3] = -2 * n;
+    }
+    return p;
+}
+
+// ---------------------------------------------------------------------------
+// CPU helpers
+
+Background shBackground(const SHCoefficients& sh, int width, int height) {
+    Background bg;
+    bg.kind = Background::Kind::LatLong;
+    bg.width = width, bg.height = height;
+    bg.rgb.resize(std::size_t(width) * height * 3);
+    tbb::parallel_for(0, height, [&](int r) {
+        std::vector<double> y(shCount(sh.lmax));
+        for (int c = 0; c < width; ++c) {
+            const double theta = kPi * (r + 0.5) / height, phi = 2 * kPi * (c + 0.5) / width;
+            evalSH(sh.lmax, -std::sin(theta) * std::cos(phi), std::cos(theta), -std::sin(theta) * std::sin(phi), y);
+            for (int ch = 0; ch < 3; ++ch) {
+                double v = 0;
+                for (std::size_t i = 0; i < y.size(); ++i) v += sh.rgb[i][ch] * y[i];
+                bg.rgb[(std::size_t(r) * width + c) * 3 + ch] = float(v);
+            }
+        }
+    });
+    return bg;
+}
+
+Background probeBackground(ProbeReader& probe, int maxWidth) {
+    const ProbeHeader& h = probe.header();
+    const int W = h.width, H = h.height;
+    Background bg;
+    bg.kind = Background::Kind::LatLong;
+    std::vector<float> rows;
+    if (h.layout == Layout::LatLong) {
+        bg.width = W, bg.height = H;
+        bg.rgb.resize(std::size_t(W) * H * 3);
+        const int block = std::max(1, probe.rowsPerBlock());
+        for (int y = 0; y < H; y += block) {
+            const int n = std::min(block, H - y);
+            probe.readRows(y, n, rows);
+            std::copy(rows.begin(), rows.begin() + std::ptrdiff_t(n) * W * 3, bg.rgb.begin() + std::ptrdiff_t(y) * W * 3);
+        }
+        while (bg.width > maxWidth && bg.width % 2 == 0 && bg.height % 2 == 0) {
+            const int w2 = bg.width / 2, h2 = bg.height / 2;
+            std::vector<float> half(std::size_t(w2) * h2 * 3);
+            for (int y = 0; y < h2; ++y)
+                for (int x = 0; x < w2; ++x)
+                    for (int c = 0; c < 3; ++c) {
+                        auto at = [&](int xx, int yy) { return bg.rgb[(std::size_t(yy) * bg.width + xx) * 3 + c]; };
+                        half[(std::size_t(y) * w2 + x) * 3 + c] =
+                            0.25f * (at(2 * x, 2 * y) + at(2 * x + 1, 2 * y) + at(2 * x, 2 * y + 1) + at(2 * x + 1, 2 * y + 1));
+                    }
+            bg.rgb.swap(half);
+            bg.width = w2, bg.height = h2;
+        }
+        return bg;
+    }
+    // Resampling: about as many lat-long texels as the probe has on the sphere.
+    const double texels = double(W) * H;
+    int lh = std::clamp(int(std::sqrt(texels / 2)), 8, maxWidth / 2);
+    const int lw = 2 * lh;
+    std::vector<double> sum(std::size_t(lw) * lh * 3, 0.0), weight(std::size_t(lw) * lh, 0.0);
+    const int block = std::max(1, probe.rowsPerBlock());
+    for (int y = 0; y < H; y += block) {
+        const int n = std::min(block, H - y);
+        probe.readRows(y, n, rows);
+        for (int r = 0; r < n; ++r)
+            for (int c = 0; c < W; ++c) {
+                const Texel t = texelGeometry(h.layout, c, y + r, W, H);
+                if (!(t.solidAngle > 0)) continue;
+                const Vec3& d = t.direction;
+                // Inverse of SPEC §2: θ = acos y, φ = atan2(−z, −x) in [0, 2π).
+                const double theta = std::acos(std::clamp(d[1], -1.0, 1.0));
+                double phi = std::atan2(-d[2], -d[0]);
+                if (phi < 0) phi += 2 * kPi;
+                const int lx = std::min(lw - 1, int(phi / (2 * kPi) * lw)), ly = std::min(lh - 1, int(theta / kPi * lh));
+                const std::size_t k = std::size_t(ly) * lw + lx;
+                for (int ch = 0; ch < 3; ++ch) sum[k * 3 + ch] += t.solidAngle * rows[(std::size_t(r) * W + c) * 3 + ch];
+                weight[k] += t.solidAngle;
+            }
+    }
+    // Pull-push: a pyramid of weighted means, then every empty texel takes
+    // its parent's value.
+    struct Level {
+        int w, h;
+        std::vector<double> sum, weight;
+    };
+    std::vector<Level> levels{{lw, lh, sum, weight}};
+    while (levels.back().w > 2 && levels.back().h > 1 && levels.back().w % 2 == 0 && levels.back().h % 2 == 0) {
+        const Level& f = levels.back();
+        Level c{f.w / 2, f.h / 2, std::vector<double>(std::size_t(f.w / 2) * (f.h / 2) * 3, 0.0),
+                std::vector<double>(std::size_t(f.w / 2) * (f.h / 2), 0.0)};
+        for (int y = 0; y < f.h; ++y)
+            for (int x = 0; x < f.w; ++x) {
+                const std::size_t fk = std::size_t(y) * f.w + x, ck = std::size_t(y / 2) * c.w + x / 2;
+                c.weight[ck] += f.weight[fk];
+                for (int ch = 0; ch < 3; ++ch) c.sum[ck * 3 + ch] += f.sum[fk * 3 + ch];
+            }
+        levels.push_back(std::move(c));
+    }
+    for (std::size_t l = levels.size() - 1; l-- > 0;) {
+        Level& f = levels[l];
+        const Level& c = levels[l + 1];
+        for (int y = 0; y < f.h; ++y)
+            for (int x = 0; x < f.w; ++x) {
+                const std::size_t fk = std::size_t(y) * f.w + x, ck = std::size_t(y / 2) * c.w + x / 2;
+                if (f.weight[fk] > 0 || !(c.weight[ck] > 0)) continue;
+                f.weight[fk] = c.weight[ck];
+                for (int ch = 0; ch < 3; ++ch) f.sum[fk * 3 + ch] = c.sum[ck * 3 + ch];
+            }
+    }
+    bg.width = lw, bg.height = lh;
+    bg.rgb.resize(std::size_t(lw) * lh * 3);
+    for (std::size_t k = 0; k < std::size_t(lw) * lh; ++k)
+        for (int ch = 0; ch < 3; ++ch)
+            bg.rgb[k * 3 + ch] = levels[0].weight[k] > 0 ? float(levels[0].sum[k * 3 + ch] / levels[0].weight[k]) : 0.0f;
+    return bg;
+}
+
+void unpremultiply(Image& image) {
+    for (std::size_t i = 0; i + 3 < image.rgba.size(); i += 4) {
+        const float a = image.rgba[i + 3];
+        for (int c = 0; c < 3; ++c) image.rgba[i + c] = a > 0 ? image.rgba[i + c] / a : 0.0f;
+    }
+}
+
+// ---------------------------------------------------------------------------
+// The renderer
+
+namespace {
+// Uniform setters that skip locations the program does not use.
+void setInt(const gl::Program& p, int loc, int v) {
+    if (p.has(loc)) glProgramUniform1i(p.id, loc, v);
+}
+void setFloat(const gl::Program& p, int loc, float v) {
+    if (p.has(loc)) glProgramUniform1f(p.id, loc, v);
+}
+void setVec2(const gl::Program& p, int loc, float x, float y) {
+    if (p.has(loc)) glProgramUniform2f(p.id, loc, x, y);
+}
+void setVec4(const gl::Program& p, int loc, float x, float y, float z, float w) {
+    if (p.has(loc)) glProgramUniform4f(p.id, loc, x, y, z, w);
+}
+void setMat3(const gl::Program& p, int loc, const Mat3& m) {
+    const auto f = rowMajor(m);
+    if (p.has(loc)) glProgramUniformMatrix3fv(p.id, loc, 1, GL_TRUE, f.data());
+}
+void setMat4(const gl::Program& p, int loc, const Mat4& m) {
+    const auto f = rowMajor(m);
+    if (p.has(loc)) glProgramUniformMatrix4fv(p.id, loc, 1, GL_TRUE, f.data());
+}
+}  // namespace
+
+struct Renderer::Impl {
+    struct Prim {
+        GLint vertexBase = 0, vertexCount = 0;
+        GLint triangleBase = 0, triangleCount = 0;
+        GLint transferBase = 0, coeffs = 0, channels = 0;
+        Shading shading = Shading::Matrix;
+        std::array<float, 4> baseColor{1, 1, 1, 1};
+        GLuint texture = 0;  // 0: none
+    };
+
+    gl::Context context;
+    RenderSettings settings;
+    std::string scenePath;
+    std::vector<Prim> prims;
+    std::vector<int> samplesOffered;
+    std::vector<const PrimitiveTransfer*> transfers;  // per primitive, null without PRT
+    std::int64_t totalVertices = 0;
+    int prtLmax = -1;  // highest transfer lmax among PRT primitives
+
+    SHCoefficients lighting;  // radiance, unrotated
+    Background background;
+
+    GLuint vao = 0, positions = 0, normals = 0, uvs = 0, indices = 0;
+    GLuint transferBuffer = 0, lightBuffer = 0, radianceBuffer = 0;
+    std::vector<GLuint> textures;
+    GLuint probeTexture = 0;
+    GLint lightStride = 1;
+    double probeLodBase = 0;  // log2(texels per radian) of the lat-long image
+    struct LatLongLevel {
+        int w, h;
+        std::vector<float> rgba;
+    };
+    std::vector<LatLongLevel> probeLevels;  // the background's mip chain, level 0 first
+
+    gl::Program forwardProgram, visibilityProgram, backgroundProgram, resolveProgram, extractProgram;
+    GLuint emptyVao = 0;
+    // Framebuffers: `out` is single-sampled (read back), `ms` multisampled
+    // (forward pass with samples > 1), `vis` the visibility buffer.
+    GLuint outFbo = 0, outColour = 0, outDepth = 0;
+    GLuint msFbo = 0, msColour = 0, msDepth = 0;
+    GLuint visFbo = 0, visId = 0, visAttr = 0, visAlbedo = 0, visDepth = 0;
+    bool visValid = false;
+    Camera visCamera;
+
+    // The visibility buffer on the CPU: per pixel (top row first) its
+    // fragments [pixelStart[p], pixelStart[p+1]), one per triangle covering
+    // any of its samples, weighted by the fraction of samples it covers.
+    struct Fragment {
+        std::uint32_t mode, v0, v1, v2;  // 1 PRT, 2 matrix; the triangle's vertices
+        float a0, a1, a2;                // barycentrics (PRT) or the unit normal (matrix)
+        float r, g, b;                   // weight × albedo
+    };
+    std::vector<std::uint32_t> pixelStart;
+    std::vector<Fragment> fragments;
+    std::vector<float> coverage;  // Σ weights: the fraction of samples the mesh covers
+    bool cpuValid = false;
+    Camera cpuCamera;
+    GLuint extractBuffer = 0;
+    std::vector<float> backgroundPixels;  // the probe background of the CPU pipeline, image order
+    Image cpuScratch;                     // draw()'s image in the CPU pipeline
+
+    std::vector<float> radianceScratch;
+
+    Impl(const RenderScene& scene, const RenderSettings& s) : context(s.threads), settings(s), scenePath(scene.scene.path) {
+        lighting.rgb = {RGB{0, 0, 0}};  // black until setLighting
+        if (s.width < 1 || s.height < 1 || s.width > 16384 || s.height > 16384)
+            throw Error(kGl, "image size " + std::to_string(s.width) + "x" + std::to_string(s.height) +
+                                 " is out of range (1 to 16384)");
+        // Framebuffer memory, checked before anything is allocated: the
+        // output (RGBA32F + depth, 20 bytes a pixel) and, multisampled, as
+        // much again per sample.
+        const double bytes = double(s.width) * s.height * 20 * (s.samples > 1 ? 1 + s.samples : 1);
+        if (bytes > kMaxFramebufferBytes)
+            throw Error(kGl, "a " + std::to_string(s.width) + "x" + std::to_string(s.height) + " image with " +
+                                 std::to_string(s.samples) + " samples needs " + std::to_string(int(bytes / (1 << 20))) +
+                                 " MiB of framebuffers, more than " + std::to_string(int(kMaxFramebufferBytes / (1 << 20))) + " MiB");
+        querySamples();
+        if (std::find(samplesOffered.begin(), samplesOffered.end(), s.samples) == samplesOffered.end()) {
+            std::string list;
+            for (int n : samplesOffered) list += (list.empty() ? "" : ", ") + std::to_string(n);
+            throw Error(kGl, std::to_string(s.samples) + " samples per pixel are not offered by " + context.renderer() +
+                                 " (offered: " + list + ")");
+        }
+        upload(scene);
+        buildPrograms();
+        buildFramebuffers();
+        glCreateVertexArrays(1, &emptyVao);
+        gl::check("setting up the renderer");
+    }
+
+    ~Impl() {
+        for (const gl::Program* p : {&forwardProgram, &visibilityProgram, &backgroundProgram, &resolveProgram, &extractProgram})
+            glDeleteProgram(p->id);
+        glDeleteBuffers(1, &extractBuffer);
+        const GLuint buffers[] = {positions, normals, uvs, indices, transferBuffer, lightBuffer, radianceBuffer};
+        glDeleteBuffers(GLsizei(std::size(buffers)), buffers);
+        glDeleteVertexArrays(1, &vao);
+        glDeleteVertexArrays(1, &emptyVao);
+        if (!textures.empty()) glDeleteTextures(GLsizei(textures.size()), textures.data());
+        const GLuint more[] = {probeTexture, outColour, outDepth, msColour, msDepth, visId, visAttr, visAlbedo, visDepth};
+        glDeleteTextures(GLsizei(std::size(more)), more);
+        const GLuint fbos[] = {outFbo, msFbo, visFbo};
+        glDeleteFramebuffers(3, fbos);
+    }
+
+    void querySamples() {
+        samplesOffered = {1};
+        // Every attachment format used must offer the count.
+        std::vector<int> common;
+        bool first = true;
+        for (GLenum format : {GL_RGBA32F, GL_RGBA32UI, GL_DEPTH_COMPONENT32F}) {
+            GLint n = 0;
+            glGetInternalformativ(GL_TEXTURE_2D_MULTISAMPLE, format, GL_NUM_SAMPLE_COUNTS, 1, &n);
+            std::vector<GLint> counts(std::size_t(std::max(n, 0)));
+            if (n > 0) glGetInternalformativ(GL_TEXTURE_2D_MULTISAMPLE, format, GL_SAMPLES, n, counts.data());
+            std::vector<int> these(counts.begin(), counts.end());
+            std::sort(these.begin(), these.end());
+            if (first) common = these;
+            else {
+                std::vector<int> both;
+                std::set_intersection(common.begin(), common.end(), these.begin(), these.end(), std::back_inserter(both));
+                common = both;
+            }
+            first = false;
+        }
+        for (int n : common)
+            if (n > 1) samplesOffered.push_back(n);
+        gl::check("querying sample counts");
+    }
+
+    template <class T>
+    static GLuint makeBuffer(const std::vector<T>& data, GLbitfield flags = 0) {
+        GLuint b = 0;
+        glCreateBuffers(1, &b);
+        const std::size_t bytes = std::max<std::size_t>(data.size() * sizeof(T), 16);
+        std::vector<unsigned char> zero;
+        const void* src = data.data();
+        if (data.empty()) {
+            zero.assign(bytes, 0);
+            src = zero.data();
+        }
+        glNamedBufferStorage(b, GLsizeiptr(bytes), src, flags);
+        return b;
+    }
+
+    void upload(const RenderScene& rs) {
+        const Scene& scene = rs.scene;
+        GLint maxBlock = 0;
+        glGetIntegerv(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &maxBlock);
+        if (!rs.transfer.empty() && rs.transfer.size() != scene.primitives.size())
+            throw Error(scene.path, "transfer given for " + std::to_string(rs.transfer.size()) + " of " +
+                                        std::to_string(scene.primitives.size()) + " primitives");
+        std::vector<Float3> pos, nrm;
+        std::vector<Float2> uv;
+        std::vector<std::uint32_t> idx;
+        std::vector<float> transfer;
+        for (std::size_t k = 0; k < scene.primitives.size(); ++k) {
+            const ScenePrimitive& p = scene.primitives[k];
+            const PrimitiveTransfer* t = rs.transfer.empty() ? nullptr : &rs.transfer[k];
+            const std::size_t nv = p.positions.size();
+            if (p.normals.size() != nv)
+                throw Error(scene.path, primitiveName(p, k) + " has " + std::to_string(p.normals.size()) + " normals for " +
+                                            std::to_string(nv) + " vertices");
+            if (p.triangles.size() % 3 != 0) throw Error(scene.path, primitiveName(p, k) + ": index count is not a multiple of 3");
+            for (std::uint32_t i : p.triangles)
+                if (i >= nv) throw Error(scene.path, primitiveName(p, k) + ": vertex index " + std::to_string(i) + " out of range");
+            if (double(totalVertices) + nv > 2e9 || double(idx.size()) + p.triangles.size() > 2e9)
+                throw Error(scene.path, "more than 2e9 vertices or indices");
+            Prim q;
+            q.vertexBase = GLint(totalVertices);
+            q.vertexCount = GLint(nv);
+            q.triangleBase = GLint(idx.size() / 3);
+            q.triangleCount = GLint(p.triangles.size() / 3);
+            q.baseColor = p.baseColorFactor;
+            const bool hasTransfer = t && t->present();
+            if (hasTransfer) {
+                if (t->lmax > kMaxLmax || (t->channels != 1 && t->channels != 3))
+                    throw Error(scene.path, primitiveName(p, k) + ": transfer must have 1 or 3 channels and lmax <= " +
+                                                std::to_string(kMaxLmax));
+                if (t->coeffs.size() != nv * std::size_t(t->channels) * shCount(t->lmax))
+                    throw Error(scene.path, primitiveName(p, k) + ": transfer holds " + std::to_string(t->coeffs.size()) +
+                                                " values, " + std::to_string(nv) + " vertices need " +
+                                                std::to_string(nv * t->channels * shCount(t->lmax)));
+            }
+            if (settings.shading == Shading::Prt && !hasTransfer)
+                throw Error(scene.path, primitiveName(p, k) +
+                                            " has no transfer: bake it with shbake prt, or shade with the irradiance matrices");
+            q.shading = settings.shading == Shading::Matrix || !hasTransfer ? Shading::Matrix : Shading::Prt;
+            if (q.shading == Shading::Prt) {
+                q.transferBase = GLint(transfer.size());
+                q.coeffs = shCount(t->lmax);
+                q.channels = t->channels;
+                prtLmax = std::max(prtLmax, t->lmax);
+                if (double(transfer.size()) + t->coeffs.size() > double(maxBlock) / 4)
+                    throw Error(scene.path, "the transfer (" + std::to_string((transfer.size() + t->coeffs.size()) * 4 >> 20) +
+                                                " MiB) exceeds the driver's storage buffer limit of " +
+                                                std::to_string(maxBlock >> 20) + " MiB");
+                transfer.insert(transfer.end(), t->coeffs.begin(), t->coeffs.end());
+            }
+            transfers.push_back(q.shading == Shading::Prt ? t : nullptr);
+            const std::vector<Float2>& texUv = p.baseColorTexCoord == 0 ? p.uv0 : p.baseColorUv;
+            if (p.baseColorTexture >= 0 && p.baseColorTexture < int(scene.textures.size()) &&
+                !scene.textures[p.baseColorTexture].rgb.empty() && texUv.size() == nv)
+                q.texture = GLuint(p.baseColorTexture) + 1;  // resolved to a GL name below
+            pos.insert(pos.end(), p.positions.begin(), p.positions.end());
+            nrm.insert(nrm.end(), p.normals.begin(), p.normals.end());
+            if (q.texture) uv.insert(uv.end(), texUv.begin(), texUv.end());
+            else uv.resize(uv.size() + nv, Float2{0, 0});
+            for (std::uint32_t i : p.triangles) idx.push_back(i + std::uint32_t(totalVertices));
+            totalVertices += std::int64_t(nv);
+            prims.push_back(q);
+        }
+        if (double(pos.size()) * 12 > maxBlock) throw Error(scene.path, "too many vertices for the driver's storage buffer limit");
+
+        positions = makeBuffer(pos);
+        normals = makeBuffer(nrm);
+        uvs = makeBuffer(uv);
+        indices = makeBuffer(idx);
+        transferBuffer = makeBuffer(transfer);
+        radianceBuffer = makeBuffer(std::vector<float>(std::size_t(totalVertices) * 4), GL_DYNAMIC_STORAGE_BIT);
+        lightStride = shCount(std::max(prtLmax, 0));
+        lightBuffer = makeBuffer(std::vector<float>(3 * std::size_t(lightStride)), GL_DYNAMIC_STORAGE_BIT);
+
+        glCreateVertexArrays(1, &vao);
+        glVertexArrayVertexBuffer(vao, 0, positions, 0, sizeof(Float3));
+        glVertexArrayVertexBuffer(vao, 1, normals, 0, sizeof(Float3));
+        glVertexArrayVertexBuffer(vao, 2, uvs, 0, sizeof(Float2));
+        for (GLuint a = 0; a < 3; ++a) {
+            glEnableVertexArrayAttrib(vao, a);
+            glVertexArrayAttribFormat(vao, a, a == 2 ? 2 : 3, GL_FLOAT, GL_FALSE, 0);
+            glVertexArrayAttribBinding(vao, a, a);
+        }
+        glVertexArrayElementBuffer(vao, indices);
+        gl::check("uploading the scene");
+
+        // Base colour textures: linear RGB, the glTF sampler's wrap modes,
+        // trilinear filtering.
+        textures.assign(scene.textures.size(), 0);
+        for (std::size_t t = 0; t < scene.textures.size(); ++t) {
+            const SceneTexture& tex = scene.textures[t];
+            if (tex.rgb.empty()) continue;
+            bool used = false;
+            for (const Prim& q : prims) used |= q.texture == t + 1;
+            if (!used) continue;
+            GLint maxSize = 0;
+            glGetIntegerv(GL_MAX_TEXTURE_SIZE, &maxSize);
+            if (tex.width > maxSize || tex.height > maxSize)
+                throw Error(scene.path, "textures[" + std::to_string(t) + "] is larger than the driver's " +
+                                            std::to_string(maxSize) + " texels");
+            GLuint name = 0;
+            glCreateTextures(GL_TEXTURE_2D, 1, &name);
+            const int levels = 1 + int(std::floor(std::log2(std::max(tex.width, tex.height))));
+            // Float texels carry the decoded linear values exactly; above 4M
+            // texels half floats (relative error ≤ 2^-11) keep memory down.
+            const bool big = std::int64_t(tex.width) * tex.height > (std::int64_t(1) << 22);
+            glTextureStorage2D(name, levels, big ? GL_RGB16F : GL_RGB32F, tex.width, tex.height);
+            glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+            glTextureSubImage2D(name, 0, 0, 0, tex.width, tex.height, GL_RGB, GL_FLOAT, tex.rgb.data());
+            glGenerateTextureMipmap(name);
+            glTextureParameteri(name, GL_TEXTURE_WRAP_S, tex.wrapS);
+            glTextureParameteri(name, GL_TEXTURE_WRAP_T, tex.wrapT);
+            glTextureParameteri(name, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+            glTextureParameteri(name, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+            textures[t] = name;
+            gl::check("uploading a texture");
+        }
+        for (Prim& q : prims)
+            if (q.texture) q.texture = textures[q.texture - 1];
+    }
+
+    void buildPrograms() {
+        using namespace shaders;
+        const std::string head = "#version 430 core\n";
+        forwardProgram = gl::program("forward", {{GL_VERTEX_SHADER, head + "#define FORWARD\n" + kCommon + kVertex},
+                                                 {GL_FRAGMENT_SHADER, head + kCommon + kAlbedo + kForwardFragment}});
+        backgroundProgram = gl::program("background", {{GL_VERTEX_SHADER, head + kFullScreenVertex},
+                                                       {GL_FRAGMENT_SHADER, head + kCommon + kBackground + kBackgroundFragment}});
+        for (const gl::Program* p : {&forwardProgram, &backgroundProgram})
+            setVec2(*p, kViewport, float(settings.width), float(settings.height));
+        gl::check("setting uniforms");
+    }
+
+    // The visibility pipelines' programs, compiled on first use (llvmpipe
+    // compiles a shader in tens of milliseconds; a single image needs none).
+    void buildVisibilityPrograms() {
+        if (visibilityProgram.id) return;
+        using namespace shaders;
+        const std::string head = "#version 430 core\n";
+        const std::string samples = "#define SAMPLES " + std::to_string(settings.samples) + "\n";
+        visibilityProgram = gl::program("visibility", {{GL_VERTEX_SHADER, head + kCommon + kVertex},
+                                                       {GL_FRAGMENT_SHADER, head + kCommon + kAlbedo + kVisibilityFragment}});
+        resolveProgram = gl::program("resolve", {{GL_VERTEX_SHADER, head + kFullScreenVertex},
+                                                 {GL_FRAGMENT_SHADER, head + samples + kCommon + kBackground + kResolveFragment}});
+        extractProgram = gl::program("extract", {{GL_COMPUTE_SHADER, head + samples + kExtractCompute}});
+        for (const gl::Program* p : {&visibilityProgram, &resolveProgram, &extractProgram})
+            setVec2(*p, kViewport, float(settings.width), float(settings.height));
+        gl::check("setting uniforms");
+    }
+
+    GLuint attachment(GLenum format, int samples) {
+        GLuint t = 0;
+        if (samples > 1) {
+            glCreateTextures(GL_TEXTURE_2D_MULTISAMPLE, 1, &t);
+            glTextureStorage2DMultisample(t, samples, format, settings.width, settings.height, GL_TRUE);
+        } else {
+            glCreateTextures(GL_TEXTURE_2D, 1, &t);
+            glTextureStorage2D(t, 1, format, settings.width, settings.height);
+            glTextureParameteri(t, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+            glTextureParameteri(t, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+        }
+        return t;
+    }
+
+    void complete(GLuint fbo, const char* what) {
+        const GLenum status = glCheckNamedFramebufferStatus(fbo, GL_DRAW_FRAMEBUFFER);
+        if (status != GL_FRAMEBUFFER_COMPLETE) {
+            char buf[96];
+            std::snprintf(buf, sizeof buf, "the %s framebuffer is incomplete (status 0x%x)", what, unsigned(status));
+            throw Error(kGl, buf);
+        }
+    }
+
+    void buildFramebuffers() {
+        const int n = settings.samples;
+        glCreateFramebuffers(1, &outFbo);
+        outColour = attachment(GL_RGBA32F, 1);
+        outDepth = attachment(GL_DEPTH_COMPONENT32F, 1);
+        glNamedFramebufferTexture(outFbo, GL_COLOR_ATTACHMENT0, outColour, 0);
+        glNamedFramebufferTexture(outFbo, GL_DEPTH_ATTACHMENT, outDepth, 0);
+        complete(outFbo, "output");
+        if (n > 1) {
+            glCreateFramebuffers(1, &msFbo);
+            msColour = attachment(GL_RGBA32F, n);
+            msDepth = attachment(GL_DEPTH_COMPONENT32F, n);
+            glNamedFramebufferTexture(msFbo, GL_COLOR_ATTACHMENT0, msColour, 0);
+            glNamedFramebufferTexture(msFbo, GL_DEPTH_ATTACHMENT, msDepth, 0);
+            complete(msFbo, "multisampled");
+        }
+        gl::check("creating framebuffers");
+    }
+
+    // The visibility buffer is allocated on first use (the forward pipeline
+    // never needs its memory).
+    void buildVisibility() {
+        buildVisibilityPrograms();
+        if (visFbo) return;
+        // 52 bytes a sample on OpenGL's side, as much again compacted on the CPU's.
+        const double bytes = double(settings.width) * settings.height * settings.samples * 104;
+        if (bytes > kMaxFramebufferBytes)
+            throw Error(kGl, "the visibility buffer of a " + std::to_string(settings.width) + "x" +
+                                 std::to_string(settings.height) + " image with " + std::to_string(settings.samples) +
+                                 " samples needs " + std::to_string(int(bytes / (1 << 20))) + " MiB; use the forward pipeline");
+        const int n = settings.samples;
+        glCreateFramebuffers(1, &visFbo);
+        visId = attachment(GL_RGBA32UI, n);
+        visAttr = attachment(GL_RGBA32F, n);
+        visAlbedo = attachment(GL_RGBA32F, n);
+        visDepth = attachment(GL_DEPTH_COMPONENT32F, n);
+        glNamedFramebufferTexture(visFbo, GL_COLOR_ATTACHMENT0, visId, 0);
+        glNamedFramebufferTexture(visFbo, GL_COLOR_ATTACHMENT1, visAttr, 0);
+        glNamedFramebufferTexture(visFbo, GL_COLOR_ATTACHMENT2, visAlbedo, 0);
+        glNamedFramebufferTexture(visFbo, GL_DEPTH_ATTACHMENT, visDepth, 0);
+        const GLenum draw[] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
+        glNamedFramebufferDrawBuffers(visFbo, 3, draw);
+        complete(visFbo, "visibility");
+        gl::check("creating the visibility buffer");
+    }
+
+    void setBackground(const Background& bg) {
+        background = bg;
+        if (probeTexture) glDeleteTextures(1, &probeTexture);
+        probeTexture = 0;
+        if (bg.kind != Background::Kind::LatLong) return;
+        GLint maxSize = 0;
+        glGetIntegerv(GL_MAX_TEXTURE_SIZE, &maxSize);
+        if (bg.width < 1 || bg.height < 1 || bg.rgb.size() != std::size_t(bg.width) * bg.height * 3)
+            throw Error(kGl, "background image has no pixels");
+        if (bg.width > maxSize || bg.height > maxSize)
+            throw Error(kGl, "background image " + std::to_string(bg.width) + "x" + std::to_string(bg.height) +
+                                 " is larger than the driver's " + std::to_string(maxSize) + " texels");
+        // The mip chain is made here (2×2 box filter; an odd last row or
+        // column folds into its neighbour's texel) and given to OpenGL level
+        // by level, so that the shaders and the CPU pipeline sample the same
+        // texels. RGBA: llvmpipe samples four-channel float textures faster.
+        probeLevels.clear();
+        probeLevels.push_back({bg.width, bg.height, std::vector<float>(std::size_t(bg.width) * bg.height * 4, 1.0f)});
+        for (std::size_t i = 0; i < std::size_t(bg.width) * bg.height; ++i)
+            for (int c = 0; c < 3; ++c) probeLevels[0].rgba[4 * i + c] = bg.rgb[3 * i + c];
+        while (probeLevels.back().w > 1 || probeLevels.back().h > 1) {
+            const LatLongLevel& f = probeLevels.back();
+            LatLongLevel c{std::max(1, f.w / 2), std::max(1, f.h / 2), {}};
+            c.rgba.assign(std::size_t(c.w) * c.h * 4, 0.0f);
+            std::vector<float> count(std::size_t(c.w) * c.h, 0.0f);
+            for (int y = 0; y < f.h; ++y)
+                for (int x = 0; x < f.w; ++x) {
+                    const std::size_t k = std::size_t(std::min(y / 2, c.h - 1)) * c.w + std::min(x / 2, c.w - 1);
+                    for (int ch = 0; ch < 4; ++ch) c.rgba[4 * k + ch] += f.rgba[(std::size_t(y) * f.w + x) * 4 + ch];
+                    count[k] += 1;
+                }
+            for (std::size_t k = 0; k < count.size(); ++k)
+                for (int ch = 0; ch < 4; ++ch) c.rgba[4 * k + ch] /= count[k];
+            probeLevels.push_back(std::move(c));
+        }
+        glCreateTextures(GL_TEXTURE_2D, 1, &probeTexture);
+        glTextureStorage2D(probeTexture, GLsizei(probeLevels.size()), GL_RGBA32F, bg.width, bg.height);
+        glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+        for (std::size_t l = 0; l < probeLevels.size(); ++l)
+            glTextureSubImage2D(probeTexture, GLint(l), 0, 0, probeLevels[l].w, probeLevels[l].h, GL_RGBA, GL_FLOAT,
+                                probeLevels[l].rgba.data());
+        glTextureParameteri(probeTexture, GL_TEXTURE_WRAP_S, GL_REPEAT);
+        glTextureParameteri(probeTexture, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+        glTextureParameteri(probeTexture, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+        glTextureParameteri(probeTexture, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+        probeLodBase = std::log2(bg.width / (2 * kPi));
+        gl::check("uploading the background");
+    }
+
+    // Mip level of the background: log2 of texels per pixel at the image
+    // centre (one pixel spans 2 tan(yfov/2) / height radians there); constant
+    // over the image, so the seam of atan and the poles get no derivative
+    // spikes.
+    double backgroundLod(const Camera& cam) const {
+        const double pixelAngle = cam.orthographic ? 0 : 2 * std::tan(cam.yfov / 2) / settings.height;
+        return pixelAngle > 0 ? std::max(0.0, probeLodBase + std::log2(pixelAngle)) : 0.0;
+    }
+
+    // Uniforms of the background lookup for this camera and rotation, in the
+    // background and resolve programs.
+    void backgroundUniforms(const gl::Program& p, const Mat4& viewProj, const Camera& cam, const Mat3& rotation) {
+        setMat4(p, shaders::kInvViewProj, inverse(viewProj));
+        setMat3(p, shaders::kInvLightRot, transpose(rotation));
+        const int kind = background.kind == Background::Kind::Transparent ? 0 : background.kind == Background::Kind::Colour ? 1 : 2;
+        setInt(p, shaders::kBgKind, kind);
+        setVec4(p, shaders::kBgColour, float(background.colour[0]), float(background.colour[1]), float(background.colour[2]), 1.0f);
+        const double lod = backgroundLod(cam);
+        setFloat(p, shaders::kBgLod, float(lod));
+        // At level 0 textureLod filters with the magnification filter: a
+        // minification filter without mipmaps gives the same texels and spares
+        // llvmpipe its (three times slower) trilinear path.
+        if (probeTexture)
+            glTextureParameteri(probeTexture, GL_TEXTURE_MIN_FILTER, lod > 0 ? GL_LINEAR_MIPMAP_LINEAR : GL_LINEAR);
+        glBindTextureUnit(shaders::kProbeUnit, probeTexture);
+    }
+
+    // The lighting of this frame: rotated coefficients for the PRT sum and
+    // the three irradiance matrices.
+    SHCoefficients frameLighting(const Mat3& rotation, const gl::Program& program) {
+        const SHCoefficients sh = rotated(lighting, rotation);
+        const IrradianceMatrices m = irradianceMatrices(sh);
+        for (int c = 0; c < 3; ++c) setMat4(program, shaders::kM + c, m.rgb[c]);
+        return sh;
+    }
+
+    void bindBuffers() {
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, shaders::kTransferBinding, transferBuffer);
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, shaders::kLightBinding, lightBuffer);
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, shaders::kPositionBinding, positions);
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, shaders::kIndexBinding, indices);
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, shaders::kRadianceBinding, radianceBuffer);
+    }
+
+    void drawPrimitives(const gl::Program& program, const Mat4& viewProj) {
+        setMat4(program, shaders::kViewProj, viewProj);
+        setInt(program, shaders::kLightStride, lightStride);
+        glUseProgram(program.id);
+        glBindVertexArray(vao);
+        glEnable(GL_DEPTH_TEST);
+        glDepthFunc(GL_LESS);
+        glDepthMask(GL_TRUE);
+        for (const Prim& q : prims) {
+            if (q.triangleCount == 0) continue;
+            setInt(program, shaders::kMode, q.shading == Shading::Prt ? 1 : 2);
+            setInt(program, shaders::kTransferBase, q.transferBase);
+            setInt(program, shaders::kVertexBase, q.vertexBase);
+            setInt(program, shaders::kCoeffs, q.coeffs);
+            setInt(program, shaders::kChannels, q.channels);
+            setInt(program, shaders::kTriangleBase, q.triangleBase);
+            setVec4(program, shaders::kBaseColor, q.baseColor[0], q.baseColor[1], q.baseColor[2], q.baseColor[3]);
+            setInt(program, shaders::kHasTexture, q.texture ? 1 : 0);
+            glBindTextureUnit(shaders::kBaseColorUnit, q.texture);
+            glDrawElements(GL_TRIANGLES, q.triangleCount * 3, GL_UNSIGNED_INT,
+                           reinterpret_cast<const void*>(std::uintptr_t(q.triangleBase) * 3 * sizeof(std::uint32_t)));
+        }
+    }
+
+    void fullScreen(const gl::Program& program) {
+        glUseProgram(program.id);
+        glBindVertexArray(emptyVao);
+        glDisable(GL_DEPTH_TEST);
+        glDepthMask(GL_FALSE);
+        glDrawArrays(GL_TRIANGLES, 0, 3);
+        glDepthMask(GL_TRUE);
+    }
+
+    void forward(const Camera& cam, const Mat3& rotation, FrameTiming* timing) {
+        auto t0 = Clock::now();
+        const double aspect = double(settings.width) / settings.height;
+        const Mat4 viewProj = mul(projectionMatrix(cam, aspect), cam.view);
+        const SHCoefficients sh = frameLighting(rotation, forwardProgram);
+        std::vector<float> L(3 * std::size_t(lightStride), 0.0f);
+        for (int c = 0; c < 3; ++c)
+            for (int i = 0; i < std::min(lightStride, shCount(sh.lmax)); ++i) L[c * lightStride + i] = float(sh.rgb[i][c]);
+        glNamedBufferSubData(lightBuffer, 0, GLsizeiptr(L.size() * sizeof(float)), L.data());
+        if (timing) timing->lighting += secondsSince(t0);
+
+        t0 = Clock::now();
+        const GLuint fbo = settings.samples > 1 ? msFbo : outFbo;
+        glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+        glViewport(0, 0, settings.width, settings.height);
+        const float clear[4] = {0, 0, 0, 0}, one = 1;
+        glClearNamedFramebufferfv(fbo, GL_COLOR, 0, clear);
+        glClearNamedFramebufferfv(fbo, GL_DEPTH, 0, &one);
+        bindBuffers();
+        if (background.kind != Background::Kind::Transparent) {
+            backgroundUniforms(backgroundProgram, viewProj, cam, rotation);
+            fullScreen(backgroundProgram);
+        }
+        drawPrimitives(forwardProgram, viewProj);
+        if (settings.samples > 1)
+            glBlitNamedFramebuffer(msFbo, outFbo, 0, 0, settings.width, settings.height, 0, 0, settings.width,
+                                   settings.height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+        if (timing) {
+            glFinish();
+            timing->raster += secondsSince(t0);
+        }
+        gl::check("forward pass");
+    }
+
+    // The visibility pass, when the view changed. Returns true if it ran.
+    bool rasteriseVisibility(const Camera& cam, const Mat4& viewProj) {
+        if (visValid && sameCamera(cam, visCamera)) return false;
+        buildVisibility();
+        bindBuffers();
+        glBindFramebuffer(GL_FRAMEBUFFER, visFbo);
+        glViewport(0, 0, settings.width, settings.height);
+        const GLuint zeroId[4] = {0, 0, 0, 0};
+        const float zero[4] = {0, 0, 0, 0}, one = 1;
+        glClearNamedFramebufferuiv(visFbo, GL_COLOR, 0, zeroId);
+        glClearNamedFramebufferfv(visFbo, GL_COLOR, 1, zero);
+        glClearNamedFramebufferfv(visFbo, GL_COLOR, 2, zero);
+        glClearNamedFramebufferfv(visFbo, GL_DEPTH, 0, &one);
+        drawPrimitives(visibilityProgram, viewProj);
+        gl::check("visibility pass");
+        visValid = true;
+        visCamera = cam;
+        cpuValid = false;
+        return true;
+    }
+
+    // Per-vertex radiance t_v = Σ_i L_i T_vi on the CPU, four floats per
+    // vertex. The transfer is transposed once (coefficient-major, T[c][i][v])
+    // so that the sum runs over blocks of vertices with the coefficient
+    // outermost: plain multiply-adds along contiguous floats, which the
+    // compiler vectorises without reassociating anything. Each vertex's sum
+    // has a fixed order (i = 0, 1, ...), whatever the threads.
+    static constexpr std::size_t kVertexBlock = 512;
+    std::vector<std::vector<float>> transposed;  // per primitive, PRT only
+
+    void vertexRadiance(const SHCoefficients& sh) {
+        radianceScratch.resize(std::size_t(totalVertices) * 4);
+        if (transposed.empty()) {
+            transposed.resize(prims.size());
+            for (std::size_t k = 0; k < prims.size(); ++k) {
+                if (!transfers[k]) continue;
+                const PrimitiveTransfer& t = *transfers[k];
+                const std::size_t nv = std::size_t(prims[k].vertexCount), n = std::size_t(prims[k].coeffs);
+                std::vector<float>& tt = transposed[k];
+                tt.resize(t.coeffs.size());
+                for (std::size_t v = 0; v < nv; ++v)
+                    for (int c = 0; c < t.channels; ++c)
+                        for (std::size_t i = 0; i < n; ++i) tt[(c * n + i) * nv + v] = t.coeffs[(v * t.channels + c) * n + i];
+            }
+        }
+        for (std::size_t k = 0; k < prims.size(); ++k) {
+            if (!transfers[k]) continue;
+            const Prim& q = prims[k];
+            const std::size_t nv = std::size_t(q.vertexCount), n = std::size_t(q.coeffs);
+            const std::size_t used = std::min<std::size_t>(n, shCount(sh.lmax));
+            std::vector<float> L(3 * used);
+            for (std::size_t i = 0; i < used; ++i)
+                for (int c = 0; c < 3; ++c) L[c * used + i] = float(sh.rgb[i][c]);
+            const float* tt = transposed[k].data();
+            float* dst = &radianceScratch[std::size_t(q.vertexBase) * 4];
+            const int channels = q.channels;
+            tbb::parallel_for(std::size_t(0), (nv + kVertexBlock - 1) / kVertexBlock, [&](std::size_t block) {
+                const std::size_t v0 = block * kVertexBlock, count = std::min(kVertexBlock, nv - v0);
+                float acc[3][kVertexBlock];
+                for (int c = 0; c < 3; ++c) {
+                    for (std::size_t v = 0; v < count; ++v) acc[c][v] = 0.0f;
+                    const int ch = channels == 1 ? 0 : c;
+                    for (std::size_t i = 0; i < used; ++i) {
+                        const float l = L[c * used + i];
+                        const float* row = tt + (ch * n + i) * nv + v0;
+                        for (std::size_t v = 0; v < count; ++v) acc[c][v] += l * row[v];
+                    }
+                }
+                for (std::size_t v = 0; v < count; ++v)
+                    for (int c = 0; c < 3; ++c) dst[4 * (v0 + v) + c] = acc[c][v];
+            });
+        }
+    }
+
+    void visibilityGl(const Camera& cam, const Mat3& rotation, FrameTiming* timing) {
+        const double aspect = double(settings.width) / settings.height;
+        const Mat4 viewProj = mul(projectionMatrix(cam, aspect), cam.view);
+        auto t0 = Clock::now();
+        if (rasteriseVisibility(cam, viewProj) && timing) {
+            glFinish();
+            timing->raster += secondsSince(t0);
+        }
+        t0 = Clock::now();
+        const SHCoefficients sh = frameLighting(rotation, resolveProgram);
+        vertexRadiance(sh);
+        if (!radianceScratch.empty())
+            glNamedBufferSubData(radianceBuffer, 0, GLsizeiptr(radianceScratch.size() * sizeof(float)), radianceScratch.data());
+        if (timing) timing->lighting += secondsSince(t0);
+
+        t0 = Clock::now();
+        bindBuffers();
+        glBindFramebuffer(GL_FRAMEBUFFER, outFbo);
+        glViewport(0, 0, settings.width, settings.height);
+        backgroundUniforms(resolveProgram, viewProj, cam, rotation);
+        glBindTextureUnit(shaders::kIdUnit, visId);
+        glBindTextureUnit(shaders::kAttrUnit, visAttr);
+        glBindTextureUnit(shaders::kAlbedoUnit, visAlbedo);
+        fullScreen(resolveProgram);
+        if (timing) {
+            glFinish();
+            timing->resolve += secondsSince(t0);
+        }
+        gl::check("resolve pass");
+    }
+
+    // Reads the visibility buffer back (a band of rows at a time through the
+    // extraction shader) and compacts each pixel's samples into fragments:
+    // samples with the same triangle came from one fragment shader
+    // invocation (the forward pass shades once per pixel and triangle too).
+    void extractVisibility() {
+        const int w = settings.width, h = settings.height, n = settings.samples;
+        const std::size_t perRow = std::size_t(w) * n * 3;  // uvec4 per row
+        const int band = std::max(1, int((std::size_t(1) << 18) / (std::size_t(w) * n)));
+        if (!extractBuffer) {
+            glCreateBuffers(1, &extractBuffer);
+            glNamedBufferStorage(extractBuffer, GLsizeiptr(perRow * band * 16), nullptr, GL_DYNAMIC_STORAGE_BIT);
+        }
+        std::vector<std::uint32_t> raw(perRow * band * 4);
+        coverage.assign(std::size_t(w) * h, 0.0f);
+        std::vector<std::vector<Fragment>> rows(h);
+        std::vector<std::vector<std::uint32_t>> rowEnds(h);  // per pixel: end of its fragments in its row
+        glUseProgram(extractProgram.id);
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, shaders::kExtractBinding, extractBuffer);
+        glBindTextureUnit(shaders::kIdUnit, visId);
+        glBindTextureUnit(shaders::kAttrUnit, visAttr);
+        glBindTextureUnit(shaders::kAlbedoUnit, visAlbedo);
+        for (int y0 = 0; y0 < h; y0 += band) {
+            const int count = std::min(band, h - y0);
+            setInt(extractProgram, shaders::kFirstRow, y0);
+            setInt(extractProgram, shaders::kRows, count);
+            glDispatchCompute(GLuint((w + 7) / 8), GLuint((count + 7) / 8), 1);
+            glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+            glGetNamedBufferSubData(extractBuffer, 0, GLsizeiptr(perRow * count * 16), raw.data());
+            gl::check("reading the visibility buffer");
+            tbb::parallel_for(0, count, [&](int r) {
+                const int imageRow = h - 1 - (y0 + r);  // OpenGL's first row is the bottom one
+                std::vector<Fragment>& out = rows[imageRow];
+                std::vector<std::uint32_t>& ends = rowEnds[imageRow];
+                out.clear();
+                out.reserve(std::size_t(w) * std::min(n, 2));
+                ends.assign(w, 0);
+                int counts[64];
+                for (int x = 0; x < w; ++x) {
+                    const std::size_t first = out.size();
+                    for (int smp = 0; smp < n; ++smp) {
+                        const std::uint32_t* q = &raw[((std::size_t(r) * w + x) * n + smp) * 12];
+                        if (q[0] == 0) continue;
+                        std::size_t f = first;
+                        while (f < out.size() && !(out[f].mode == q[0] && out[f].v0 == q[1] && out[f].v1 == q[2] && out[f].v2 == q[3])) ++f;
+                        if (f < out.size()) {
+                            ++counts[f - first];
+                            continue;
+                        }
+                        Fragment frag;
+                        frag.mode = q[0], frag.v0 = q[1], frag.v1 = q[2], frag.v2 = q[3];
+                        std::memcpy(&frag.a0, q + 4, 12);
+                        std::memcpy(&frag.r, q + 8, 12);
+                        out.push_back(frag);
+                        counts[out.size() - 1 - first] = 1;
+                    }
+                    float covered = 0;
+                    for (std::size_t f = first; f < out.size(); ++f) {
+                        const float weight = float(counts[f - first]) / float(n);
+                        out[f].r *= weight, out[f].g *= weight, out[f].b *= weight;
+                        covered += weight;
+                    }
+                    coverage[std::size_t(imageRow) * w + x] = covered;
+                    ends[x] = std::uint32_t(out.size());
+                }
+            });
+        }
+        std::size_t total = 0;
+        for (const auto& r : rows) total += r.size();
+        fragments.clear();
+        fragments.reserve(total);
+        pixelStart.assign(std::size_t(w) * h + 1, 0);
+        for (int y = 0; y < h; ++y) {
+            const std::uint32_t base = std::uint32_t(fragments.size());
+            for (int x = 0; x < w; ++x) pixelStart[std::size_t(y) * w + x + 1] = base + rowEnds[y][x];
+            fragments.insert(fragments.end(), rows[y].begin(), rows[y].end());
+        }
+    }
+
+    // The world direction of every pixel's ray (through its centre) that the
+    // mesh does not wholly cover, as the background shader computes it; kept
+    // as three arrays (x, y, z) so that the per-frame loop vectorises.
+    std::vector<std::uint32_t> backgroundPixelList;  // image order
+    std::vector<float> rayX, rayY, rayZ;
+    bool backgroundRaysReady = false;
+    void backgroundDirections(const Mat4& viewProj) {
+        const int w = settings.width, h = settings.height;
+        const Mat4 inv = inverse(viewProj);
+        backgroundPixelList.clear();
+        rayX.clear(), rayY.clear(), rayZ.clear();
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::size_t p = std::size_t(y) * w + x;
+                if (coverage[p] >= 1.0f) continue;
+                const double ndc[2] = {(x + 0.5) / w * 2 - 1, (h - 1 - y + 0.5) / h * 2 - 1};
+                double a[4], b[4];
+                for (int i = 0; i < 4; ++i) {
+                    a[i] = inv[i][0] * ndc[0] + inv[i][1] * ndc[1] - inv[i][2] + inv[i][3];
+                    b[i] = inv[i][0] * ndc[0] + inv[i][1] * ndc[1] + inv[i][3];
+                }
+                double d[3], len = 0;
+                for (int i = 0; i < 3; ++i) d[i] = b[i] / b[3] - a[i] / a[3], len += d[i] * d[i];
+                len = std::sqrt(len);
+                backgroundPixelList.push_back(std::uint32_t(p));
+                rayX.push_back(float(d[0] / len)), rayY.push_back(float(d[1] / len)), rayZ.push_back(float(d[2] / len));
+            }
+        backgroundRaysReady = true;
+    }
+
+    // atan2 by Hastings' minimax odd polynomial for atan on [0, 1] and the
+    // octant reflections (error ~1e-5 rad, 1e-3 of a texel of a 512-wide
+    // probe), without branches so that the loops below vectorise.
+    static float fastAtan2(float y, float x) {
+        const float ax = std::fabs(x), ay = std::fabs(y);
+        const float hi = ax > ay ? ax : ay, lo = ax > ay ? ay : ax;
+        const float a = lo / (hi > 0 ? hi : 1.0f), s = a * a;
+        float r = ((((0.0208351f * s - 0.0851330f) * s + 0.1801410f) * s - 0.3302995f) * s + 0.9998660f) * a;
+        r = ay > ax ? 1.57079637f - r : r;
+        r = x < 0 ? 3.14159274f - r : r;
+        return y < 0 ? -r : r;
+    }
+    // GL's bilinear filter on one mip level, in two steps so that the first
+    // vectorises: texel coordinates and weights (texel centres at
+    // (i + ½)/size, repeat in u, clamp in v), then the four fetches.
+    struct Taps {
+        int x0[1024], x1[1024], y0[1024], y1[1024];
+        float wx[1024], wy[1024];
+    };
+    static void bilinearTaps(const LatLongLevel& L, const float* u, const float* v, std::size_t count, Taps& t) {
+        const float w = float(L.w), h = float(L.h);
+        const int wi = L.w, hmax = L.h - 1;
+#pragma omp simd
+        for (std::size_t k = 0; k < count; ++k) {
+            const float fx = u[k] * w - 0.5f, fy = v[k] * h - 0.5f;
+            // floor of values > −1 without a libm call (truncation, then one down for negatives)
+            const float tx = float(int(fx)), ty = float(int(fy));
+            const float flx = tx > fx ? tx - 1.0f : tx, fly = ty > fy ? ty - 1.0f : ty;
+            t.wx[k] = fx - flx, t.wy[k] = fy - fly;
+            const int x0 = int(flx), y0 = int(fly);
+            const int xw = x0 < 0 ? x0 + wi : x0 >= wi ? x0 - wi : x0;
+            t.x0[k] = xw;
+            t.x1[k] = xw + 1 == wi ? 0 : xw + 1;
+            t.y0[k] = y0 < 0 ? 0 : y0 > hmax ? hmax : y0;
+            t.y1[k] = y0 + 1 < 0 ? 0 : y0 + 1 > hmax ? hmax : y0 + 1;
+        }
+    }
+    static void bilinearFetch(const LatLongLevel& L, const Taps& t, std::size_t k, float weight, float out[4]) {
+        const std::size_t w = std::size_t(L.w);
+        const float* p00 = &L.rgba[(t.y0[k] * w + t.x0[k]) * 4];
+        const float* p10 = &L.rgba[(t.y0[k] * w + t.x1[k]) * 4];
+        const float* p01 = &L.rgba[(t.y1[k] * w + t.x0[k]) * 4];
+        const float* p11 = &L.rgba[(t.y1[k] * w + t.x1[k]) * 4];
+        const float wx = t.wx[k], wy = t.wy[k];
+        for (int c = 0; c < 3; ++c)
+            out[c] += weight * ((1 - wy) * ((1 - wx) * p00[c] + wx * p10[c]) + wy * ((1 - wx) * p01[c] + wx * p11[c]));
+    }
+    // The probe along each listed ray turned back by R⁻¹, as the shader's
+    // textureLod does (between two mip levels when lod > 0).
+    void sampleBackground(const Mat3& rotation, double lod) {
+        constexpr std::size_t kBlock = 1024;
+        const std::size_t n = backgroundPixelList.size();
+        backgroundPixels.resize(std::size_t(settings.width) * settings.height * 4);
+        const int last = int(probeLevels.size()) - 1;
+        const int l0 = std::min(int(std::floor(lod)), last), l1 = std::min(l0 + 1, last);
+        const float f = lod > 0 ? float(lod - std::floor(lod)) : 0.0f;
+        float R[3][3];  // R⁻¹ = Rᵀ
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) R[i][j] = float(rotation[j][i]);
+        tbb::parallel_for(std::size_t(0), (n + kBlock - 1) / kBlock, [&](std::size_t block) {
+            const std::size_t k0 = block * kBlock, count = std::min(kBlock, n - k0);
+            float u[kBlock], v[kBlock];
+            const float *X = &rayX[k0], *Y = &rayY[k0], *Z = &rayZ[k0];
+#pragma omp simd
+            for (std::size_t k = 0; k < count; ++k) {
+                // (Selects on values, no std::clamp or std::max: GCC turns
+                // them into blends and vectorises the loop.)
+                const float x = R[0][0] * X[k] + R[0][1] * Y[k] + R[0][2] * Z[k];
+                const float y = R[1][0] * X[k] + R[1][1] * Y[k] + R[1][2] * Z[k];
+                const float z = R[2][0] * X[k] + R[2][1] * Y[k] + R[2][2] * Z[k];
+                const float cy0 = y / std::sqrt(x * x + y * y + z * z);
+                const float cy = cy0 > 1.0f ? 1.0f : cy0 < -1.0f ? -1.0f : cy0;
+                const float s2 = 1.0f - cy * cy;
+                const float theta = fastAtan2(std::sqrt(s2 > 0.0f ? s2 : 0.0f), cy);
+                const float phi = fastAtan2(-z, -x) * 0.159154943f;
+                u[k] = phi < 0 ? phi + 1.0f : phi;
+                v[k] = theta * 0.318309886f;
+            }
+            Taps t0, t1;
+            bilinearTaps(probeLevels[l0], u, v, count, t0);
+            if (f > 0) bilinearTaps(probeLevels[l1], u, v, count, t1);
+            for (std::size_t k = 0; k < count; ++k) {
+                float* out = &backgroundPixels[std::size_t(backgroundPixelList[k0 + k]) * 4];
+                out[0] = out[1] = out[2] = 0, out[3] = 1;
+                bilinearFetch(probeLevels[l0], t0, k, 1 - f, out);
+                if (f > 0) bilinearFetch(probeLevels[l1], t1, k, f, out);
+            }
+        });
+    }
+
+    // The visibility pipeline with the resolve on the CPU: writes `img`.
+    void visibilityCpu(const Camera& cam, const Mat3& rotation, FrameTiming* timing, Image& img) {
+        const int w = settings.width, h = settings.height;
+        const double aspect = double(w) / h;
+        const Mat4 viewProj = mul(projectionMatrix(cam, aspect), cam.view);
+        auto t0 = Clock::now();
+        const bool rasterised = rasteriseVisibility(cam, viewProj);
+        if (rasterised || !cpuValid) {
+            extractVisibility();
+            cpuValid = true;
+            backgroundRaysReady = false;  // for the new view
+            if (timing) timing->raster += secondsSince(t0);
+        }
+
+        t0 = Clock::now();
+        const SHCoefficients sh = rotated(lighting, rotation);
+        vertexRadiance(sh);
+        const IrradianceMatrices m = irradianceMatrices(sh);
+        float M[3][4][4];
+        for (int c = 0; c < 3; ++c)
+            for (int i = 0; i < 4; ++i)
+                for (int j = 0; j < 4; ++j) M[c][i][j] = float(m.rgb[c][i][j]);
+        if (timing) timing->lighting += secondsSince(t0);
+
+        t0 = Clock::now();
+        const bool latlong = background.kind == Background::Kind::LatLong;
+        if (latlong && !backgroundRaysReady) backgroundDirections(viewProj);
+        if (latlong) sampleBackground(rotation, backgroundLod(cam));
+        const float flat[4] = {float(background.colour[0]), float(background.colour[1]), float(background.colour[2]),
+                               background.kind == Background::Kind::Transparent ? 0.0f : 1.0f};
+        const float invPi = float(1 / kPi);
+        img.width = w, img.height = h;
+        img.rgba.resize(std::size_t(w) * h * 4);
+        const float* t = radianceScratch.data();
+        tbb::parallel_for(tbb::blocked_range<int>(0, h, 8), [&](const tbb::blocked_range<int>& range) {
+            for (int y = range.begin(); y < range.end(); ++y)
+                for (int x = 0; x < w; ++x) {
+                    const std::size_t p = std::size_t(y) * w + x;
+                    const float rest = 1.0f - coverage[p];
+                    const float* bg = latlong && rest > 0 ? &backgroundPixels[p * 4] : flat;
+                    float out[4] = {rest * bg[0], rest * bg[1], rest * bg[2], rest * bg[3]};
+                    for (std::uint32_t k = pixelStart[p]; k < pixelStart[p + 1]; ++k) {
+                        const Fragment& f = fragments[k];
+                        float c[3];
+                        if (f.mode == 1) {
+                            const float *t0v = t + 4 * std::size_t(f.v0), *t1v = t + 4 * std::size_t(f.v1), *t2v = t + 4 * std::size_t(f.v2);
+                            for (int ch = 0; ch < 3; ++ch) c[ch] = f.a0 * t0v[ch] + f.a1 * t1v[ch] + f.a2 * t2v[ch];
+                        } else {  // E = nᵀ M n, n = (x, y, z, 1)
+                            const float nv[4] = {f.a0, f.a1, f.a2, 1.0f};
+                            for (int ch = 0; ch < 3; ++ch) {
+                                float e = 0;
+                                for (int i = 0; i < 4; ++i)
+                                    e += nv[i] * (M[ch][i][0] * nv[0] + M[ch][i][1] * nv[1] + M[ch][i][2] * nv[2] + M[ch][i][3] * nv[3]);
+                                c[ch] = e * invPi;
+                            }
+                        }
+                        out[0] += f.r * c[0], out[1] += f.g * c[1], out[2] += f.b * c[2];
+                    }
+                    out[3] += coverage[p];
+                    std::memcpy(&img.rgba[p * 4], out, sizeof out);
+                }
+        });
+        if (timing) timing->resolve += secondsSince(t0);
+    }
+
+    // One frame into `img` (read back from OpenGL unless the CPU made it).
+    void frame(const Camera& cam, const Mat3& rotation, Pipeline pipeline, FrameTiming* timing, Image* img) {
+        if (pipeline == Pipeline::Visibility) {
+            visibilityCpu(cam, rotation, timing, img ? *img : cpuScratch);
+            return;
+        }
+        if (pipeline == Pipeline::Forward) forward(cam, rotation, timing);
+        else visibilityGl(cam, rotation, timing);
+        if (img) {
+            *img = readBack(timing);
+        } else {
+            const auto t0 = Clock::now();
+            glFinish();
+            gl::check("finishing the frame");
+            if (timing) timing->readback += secondsSince(t0);
+        }
+    }
+
+    Image readBack(FrameTiming* timing) {
+        const auto t0 = Clock::now();
+        Image img;
+        img.width = settings.width, img.height = settings.height;
+        const std::size_t row = std::size_t(img.width) * 4;
+        std::vector<float> raw(row * img.height);
+        glPixelStorei(GL_PACK_ALIGNMENT, 4);
+        glNamedFramebufferReadBuffer(outFbo, GL_COLOR_ATTACHMENT0);
+        glBindFramebuffer(GL_READ_FRAMEBUFFER, outFbo);
+        glReadPixels(0, 0, img.width, img.height, GL_RGBA, GL_FLOAT, raw.data());
+        gl::check("reading the image back");
+        img.rgba.resize(raw.size());
+        for (int y = 0; y < img.height; ++y)  // OpenGL's first row is the bottom one
+            std::memcpy(&img.rgba[std::size_t(y) * row], &raw[std::size_t(img.height - 1 - y) * row], row * sizeof(float));
+        if (timing) timing->readback += secondsSince(t0);
+        return img;
+    }
+};
+
+Renderer::Renderer(const RenderScene& scene, const RenderSettings& settings)
+    : impl_(std::make_unique<Impl>(scene, settings)) {}
+Renderer::~Renderer() = default;
+
+std::string Renderer::rendererName() const { return impl_->context.renderer(); }
+const std::vector<int>& Renderer::supportedSamples() const { return impl_->samplesOffered; }
+Shading Renderer::primitiveShading(std::size_t k) const { return impl_->prims.at(k).shading; }
+
+void Renderer::setLighting(const SHCoefficients& radiance) {
+    if (radiance.quantity != Quantity::Radiance) throw Error("", "rendering needs radiance coefficients L_lm");
+    if (radiance.rgb.size() != std::size_t(shCount(radiance.lmax))) throw Error("", "lighting has the wrong coefficient count");
+    impl_->lighting = radiance;
+}
+
+void Renderer::setBackground(const Background& background) { impl_->setBackground(background); }
+
+Image Renderer::render(const Camera& camera, const Mat3& lightRotation, Pipeline pipeline, FrameTiming* timing) {
+    const auto t0 = Clock::now();
+    Image img;
+    impl_->frame(camera, lightRotation, pipeline, timing, &img);
+    if (timing) timing->total += secondsSince(t0);
+    return img;
+}
+
+void Renderer::draw(const Camera& camera, const Mat3& lightRotation, Pipeline pipeline, FrameTiming* timing) {
+    const auto t0 = Clock::now();
+    impl_->frame(camera, lightRotation, pipeline, timing, nullptr);
+    if (timing) timing->total += secondsSince(t0);
+}
+
+}  // namespace shbake

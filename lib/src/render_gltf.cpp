@@ -1,0 +1,206 @@
+// The cameras of a glTF file (glTF 2.0 §3.10) for `evaluate --camera`.
+#include <cmath>
+#include <cstring>
+#include <functional>
+
+#include "shbake/error.h"
+#include "shbake/render.h"
+#include "shbake/sh.h"
+#include "tinygltf.h"
+
+namespace shbake {
+namespace {
+
+Mat4 identity() { return {{{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}}}; }
+
+Mat4 mul(const Mat4& a, const Mat4& b) {
+    Mat4 r{};
+    for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j)
+            for (int k = 0; k < 4; ++k) r[i][j] += a[i][k] * b[k][j];
+    return r;
+}
+
+// The node's local matrix: `matrix` (column-major) or T · R · S.
+Mat4 local(const tinygltf::Node& n) {
+    Mat4 m = identity();
+    if (n.matrix.size() == 16) {
+        for (int c = 0; c < 4; ++c)
+            for (int r = 0; r < 4; ++r) m[r][c] = n.matrix[c * 4 + r];
+        return m;
+    }
+    double x = 0, y = 0, z = 0, w = 1;
+    if (n.rotation.size() == 4) x = n.rotation[0], y = n.rotation[1], z = n.rotation[2], w = n.rotation[3];
+    const double len = std::sqrt(x * x + y * y + z * z + w * w);
+    if (len > 0) x /= len, y /= len, z /= len, w /= len;
+    const double rot[3][3] = {{1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)},
+                              {2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)},
+                              {2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)}};
+    const double s[3] = {n.scale.size() == 3 ? n.scale[0] : 1, n.scale.size() == 3 ? n.scale[1] : 1,
+                         n.scale.size() == 3 ? n.scale[2] : 1};
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) m[r][c] = rot[r][c] * s[c];
+        m[r][3] = n.translation.size() == 3 ? n.translation[r] : 0;
+    }
+    return m;
+}
+
+// Inverse of a camera node's world matrix: glTF cameras are rigid, but a
+// scaled parent is allowed, so the general inverse of the affine part.
+Mat4 inverseAffine(const Mat4& m, const std::string& path, const std::string& where) {
+    const double a = m[0][0], b = m[0][1], c = m[0][2], d = m[1][0], e = m[1][1], f = m[1][2], g = m[2][0], h = m[2][1],
+                 k = m[2][2];
+    const double det = a * (e * k - f * h) - b * (d * k - f * g) + c * (d * h - e * g);
+    if (!(std::abs(det) > 1e-300) || !std::isfinite(det)) throw Error(path, where + " has a singular world transform");
+    Mat4 r = identity();
+    r[0][0] = (e * k - f * h) / det, r[0][1] = (c * h - b * k) / det, r[0][2] = (b * f - c * e) / det;
+    r[1][0] = (f * g - d * k) / det, r[1][1] = (a * k - c * g) / det, r[1][2] = (c * d - a * f) / det;
+    r[2][0] = (d * h - e * g) / det, r[2][1] = (b * g - a * h) / det, r[2][2] = (a * e - b * d) / det;
+    for (int i = 0; i < 3; ++i) r[i][3] = -(r[i][0] * m[0][3] + r[i][1] * m[1][3] + r[i][2] * m[2][3]);
+    return r;
+}
+
+}  // namespace
+
+std::vector<Camera> gltfCameras(const GltfDocument& doc) {
+    const tinygltf::Model& model = doc.model().model;
+    const std::string& path = doc.path();
+    std::vector<Camera> cameras;
+    if (model.scenes.empty()) return cameras;
+    const int s = model.defaultScene >= 0 && model.defaultScene < int(model.scenes.size()) ? model.defaultScene : 0;
+    std::vector<char> onPath(model.nodes.size(), 0);
+    std::function<void(int, const Mat4&)> visit = [&](int index, const Mat4& parent) {
+        if (index < 0 || index >= int(model.nodes.size())) throw Error(path, "node index " + std::to_string(index) + " is out of range");
+        if (onPath[index]) throw Error(path, "nodes[" + std::to_string(index) + "] is its own ancestor");
+        onPath[index] = 1;
+        const tinygltf::Node& n = model.nodes[index];
+        const Mat4 world = mul(parent, local(n));
+        if (n.camera >= 0) {
+            const std::string where = "nodes[" + std::to_string(index) + "]";
+            if (n.camera >= int(model.cameras.size())) throw Error(path, where + ".camera is not a valid index");
+            const tinygltf::Camera& c = model.cameras[n.camera];
+            Camera cam;
+            cam.name = !c.name.empty() ? c.name : n.name;
+            cam.gltfIndex = n.camera;
+            cam.view = inverseAffine(world, path, where);
+            const std::string what = "cameras[" + std::to_string(n.camera) + "]";
+            if (c.type == "orthographic") {
+                cam.orthographic = true;
+                cam.xmag = c.orthographic.xmag, cam.ymag = c.orthographic.ymag;
+                cam.znear = c.orthographic.znear, cam.zfar = c.orthographic.zfar;
+                if (!(cam.ymag != 0) || !(cam.zfar > cam.znear) || cam.znear < 0)
+                    throw Error(path, what + ": orthographic camera needs ymag != 0 and zfar > znear >= 0");
+            } else {
+                cam.yfov = c.perspective.yfov;
+                cam.aspect = c.perspective.aspectRatio;
+                cam.znear = c.perspective.znear;
+                cam.zfar = c.perspective.zfar;
+                if (!(cam.yfov > 0 && cam.yfov < 3.14159) || !(cam.znear > 0) || (cam.zfar != 0 && !(cam.zfar > cam.znear)))
+                    throw Error(path, what + ": perspective camera needs 0 < yfov < pi, znear > 0 and zfar > znear");
+            }
+            cameras.push_back(cam);
+        }
+        for (int child : n.children) visit(child, world);
+        onPath[index] = 0;
+    };
+    for (int root : model.scenes[s].nodes) visit(root, identity());
+    return cameras;
+}
+
+}  // namespace shbake
+
+namespace shbake {
+namespace {
+
+using nlohmann::json;
+
+// The "shbake-prt/1" object at `extras`: extras.shbake or extras itself.
+const json* conventionsIn(const json& extras) {
+    if (!extras.is_object()) return nullptr;
+    if (auto it = extras.find("shbake"); it != extras.end() && it->is_object() && it->value("schema", "") == "shbake-prt/1")
+        return &*it;
+    if (extras.value("schema", "") == "shbake-prt/1") return &extras;
+    return nullptr;
+}
+
+const json& at(const json& j, const char* key) {
+    static const json null;
+    if (!j.is_object()) return null;
+    auto it = j.find(key);
+    return it == j.end() ? null : *it;
+}
+
+}  // namespace
+
+std::vector<PrimitiveTransfer> gltfTransfer(const GltfDocument& doc, const Scene& scene) {
+    const GltfModel& gm = doc.model();
+    const tinygltf::Model& model = gm.model;
+    const std::string& path = doc.path();
+    const json* assetConventions = conventionsIn(at(at(gm.doc, "asset"), "extras"));
+    std::vector<PrimitiveTransfer> out(scene.primitives.size());
+    for (std::size_t k = 0; k < scene.primitives.size(); ++k) {
+        const ScenePrimitive& sp = scene.primitives[k];
+        if (sp.mesh < 0 || sp.mesh >= int(model.meshes.size()) || sp.primitive < 0 ||
+            sp.primitive >= int(model.meshes[sp.mesh].primitives.size()))
+            continue;
+        const tinygltf::Primitive& prim = model.meshes[sp.mesh].primitives[sp.primitive];
+        const std::string where = "meshes[" + std::to_string(sp.mesh) + "].primitives[" + std::to_string(sp.primitive) + "]";
+        int attributes = 0;
+        while (prim.attributes.count("_PRT_" + std::to_string(attributes))) ++attributes;
+        if (attributes == 0) continue;
+        const json* conventions = nullptr;
+        const json& meshes = at(gm.doc, "meshes");
+        if (meshes.is_array() && sp.mesh < int(meshes.size())) {
+            const json& prims = at(meshes[sp.mesh], "primitives");
+            if (prims.is_array() && sp.primitive < int(prims.size())) conventions = conventionsIn(at(prims[sp.primitive], "extras"));
+        }
+        if (!conventions) conventions = assetConventions;
+        if (!conventions)
+            throw Error(path, where + " has _PRT_ attributes but no \"shbake-prt/1\" conventions in its extras or the asset's");
+        const json& lmaxJ = at(*conventions, "lmax");
+        const json& channelsJ = at(*conventions, "channels");
+        if (!lmaxJ.is_number_integer() || lmaxJ.get<int>() < 0 || lmaxJ.get<int>() > kMaxLmax)
+            throw Error(path, where + ": the transfer conventions have no valid lmax");
+        const int lmax = lmaxJ.get<int>();
+        const int channels = channelsJ.is_array() ? int(channelsJ.size()) : channelsJ.is_number_integer() ? channelsJ.get<int>() : 0;
+        if (channels != 1 && channels != 3) throw Error(path, where + ": the transfer conventions name 1 or 3 channels");
+        const int n = shCount(lmax), perChannel = (n + 3) / 4;
+        if (attributes != perChannel * channels)
+            throw Error(path, where + " has " + std::to_string(attributes) + " _PRT_ attributes; lmax " + std::to_string(lmax) +
+                                  " with " + std::to_string(channels) + " channel(s) needs " + std::to_string(perChannel * channels));
+        const std::size_t nv = sp.positions.size();
+        PrimitiveTransfer t;
+        t.lmax = lmax, t.channels = channels;
+        t.mode = at(*conventions, "mode").is_string() ? at(*conventions, "mode").get<std::string>() : "";
+        t.coeffs.assign(nv * channels * n, 0.0f);
+        for (int a = 0; a < attributes; ++a) {
+            const std::string name = "_PRT_" + std::to_string(a);
+            const int index = prim.attributes.at(name);
+            if (index < 0 || index >= int(model.accessors.size())) throw Error(path, where + "." + name + " is not a valid accessor");
+            const tinygltf::Accessor& acc = model.accessors[index];
+            const std::string aw = where + "." + name + " (accessors[" + std::to_string(index) + "])";
+            if (acc.type != TINYGLTF_TYPE_VEC4 || acc.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT || acc.normalized)
+                throw Error(path, aw + " must be VEC4 FLOAT");
+            if (acc.sparse.isSparse) throw Error(path, aw + " is sparse, which shbake does not read for transfer");
+            if (acc.count != nv) throw Error(path, aw + " has " + std::to_string(acc.count) + " values for " + std::to_string(nv) + " vertices");
+            if (acc.bufferView < 0 || acc.bufferView >= int(model.bufferViews.size())) throw Error(path, aw + " has no bufferView");
+            const tinygltf::BufferView& view = model.bufferViews[acc.bufferView];
+            if (view.buffer < 0 || view.buffer >= int(model.buffers.size())) throw Error(path, aw + ": missing buffer");
+            const std::vector<unsigned char>& data = model.buffers[view.buffer].data;
+            const std::size_t stride = view.byteStride ? view.byteStride : 16;
+            const std::size_t start = view.byteOffset + acc.byteOffset;
+            if (stride < 16 || (nv > 0 && start + (nv - 1) * stride + 16 > std::min<std::size_t>(data.size(), view.byteOffset + view.byteLength)))
+                throw Error(path, aw + " lies outside its bufferView");
+            const int channel = a / perChannel, j = a % perChannel;
+            for (std::size_t v = 0; v < nv; ++v) {
+                float f[4];
+                std::memcpy(f, &data[start + v * stride], sizeof f);
+                for (int q = 0; q < 4 && 4 * j + q < n; ++q) t.coeffs[(v * channels + channel) * n + 4 * j + q] = f[q];
+            }
+        }
+        out[k] = std::move(t);
+    }
+    return out;
+}
+
+}  // namespace shbake

@@ -1,0 +1,441 @@
+// `shbake prt` end to end: the sample Draco Suzanne bakes, round-trips and
+// validates; outputs are bit-identical for any --threads; instancing, node
+// selection, preserved content, the URI policy and bad usage. Every glTF
+// this file writes is checked with the Khronos glTF validator
+// (tests/validate.mjs, npm gltf-validator): 0 errors.
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <OpenImageIO/imageio.h>
+
+#include "shbake/gltf.h"
+#include "shbake/scene.h"
+#include "test_util.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using namespace shbake;
+
+namespace {
+
+struct Result {
+    int status = -1;
+    std::string out, err;
+};
+
+std::string readFile(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+std::string quote(const std::string& s) {
+    std::string q = "'";
+    for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    return q + "'";
+}
+
+// Runs a command line through the shell, stdout and stderr captured.
+Result run(const std::string& command) {
+    static int counter = 0;
+    const std::string base = std::string(SHBAKE_TEST_TMP) + "/prt-cli-capture-" + std::to_string(counter++);
+    fs::create_directories(SHBAKE_TEST_TMP);
+    const int ws = std::system((command + " < /dev/null > " + base + ".out 2> " + base + ".err").c_str());
+    Result r;
+    r.status = WIFEXITED(ws) ? WEXITSTATUS(ws) : 128;
+    r.out = readFile(base + ".out");
+    r.err = readFile(base + ".err");
+    return r;
+}
+
+Result cli(const std::vector<std::string>& args) {
+    std::string cmd = quote(SHBAKE_BIN);
+    for (const std::string& a : args) cmd += " " + quote(a);
+    return run(cmd);
+}
+
+std::ostream& operator<<(std::ostream& o, const Result& r) {
+    return o << "exit " << r.status << "\n--- stdout ---\n" << r.out.substr(0, 2000) << "\n--- stderr ---\n" << r.err.substr(0, 2000);
+}
+
+// The Khronos validator over `files`: every one must have 0 errors.
+void expectValid(const std::vector<std::string>& files) {
+    std::string cmd = "node " + quote(SHBAKE_VALIDATE);
+    for (const std::string& f : files) cmd += " " + quote(f);
+    const Result r = run(cmd);
+    EXPECT_EQ(r.status, 0) << "glTF validator:\n" << r;
+}
+
+const std::string kSuzanne = SHBAKE_SAMPLES "/suzanne-draco.glb";
+
+std::string base64(const std::vector<unsigned char>& data) {
+    static const char* digits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string out;
+    for (size_t i = 0; i < data.size(); i += 3) {
+        uint32_t v = data[i] << 16 | (i + 1 < data.size() ? data[i + 1] << 8 : 0) | (i + 2 < data.size() ? data[i + 2] : 0);
+        for (size_t k = 0; k < 4; ++k) out += i + k <= data.size() ? digits[(v >> (18 - 6 * k)) & 63] : '=';
+    }
+    return out;
+}
+
+// A scene for instancing and selection: a ground quad (node "ground"), and
+// one box mesh drawn by two nodes ("box.a" over the ground, "box.b" beside
+// it), a textured material (external PNG), an animation of box.b, an
+// external .bin buffer. Returns the .gltf path.
+std::string writeBoxScene(const std::string& dir) {
+    std::vector<float> f;
+    std::vector<uint16_t> idx;
+    // Ground: y = 0, [-4, 4]², 3×3 vertices, normal +y.
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) f.insert(f.end(), {-4.0f + 4 * j, 0, -4.0f + 4 * i});
+    for (int i = 0; i < 2; ++i)
+        for (int j = 0; j < 2; ++j) {
+            const uint16_t a = uint16_t(i * 3 + j), b = uint16_t(a + 1), c = uint16_t(a + 3), d = uint16_t(a + 4);
+            idx.insert(idx.end(), {a, c, b, b, c, d});  // counter-clockwise seen from +y
+        }
+    const size_t groundVerts = 9, groundIdx = idx.size();
+    // Box: unit cube [-0.5, 0.5]³, 8 shared corners (normals computed).
+    for (int k = 0; k < 8; ++k) f.insert(f.end(), {k & 1 ? 0.5f : -0.5f, k & 2 ? 0.5f : -0.5f, k & 4 ? 0.5f : -0.5f});
+    const uint16_t faces[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+                                   {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+    for (auto& t : faces) idx.insert(idx.end(), {t[0], t[1], t[2]});
+    std::vector<float> uv;
+    for (size_t v = 0; v < groundVerts + 8; ++v) uv.insert(uv.end(), {0.25f * (v % 4), 0.25f * (v / 4 % 4)});
+    const std::vector<float> times = {0, 1}, moves = {3, 0.5f, 0, 3, 1.5f, 0};
+
+    std::vector<unsigned char> bin;
+    auto add = [&](const void* p, size_t n) {
+        while (bin.size() % 4) bin.push_back(0);
+        const size_t at = bin.size();
+        bin.insert(bin.end(), static_cast<const unsigned char*>(p), static_cast<const unsigned char*>(p) + n);
+        return at;
+    };
+    const size_t oPos = add(f.data(), f.size() * 4), oIdx = add(idx.data(), idx.size() * 2), oUv = add(uv.data(), uv.size() * 4),
+                 oT = add(times.data(), 8), oM = add(moves.data(), 24);
+    while (bin.size() % 4) bin.push_back(0);
+    std::ofstream(dir + "/box.bin", std::ios::binary).write(reinterpret_cast<const char*>(bin.data()), std::streamsize(bin.size()));
+
+    const unsigned char px[2 * 2 * 3] = {200, 40, 40, 40, 200, 40, 40, 40, 200, 200, 200, 200};
+    auto out = OIIO::ImageOutput::create(dir + "/albedo.png");
+    if (!out || !out->open(dir + "/albedo.png", OIIO::ImageSpec(2, 2, 3, OIIO::TypeUInt8)) ||
+        !out->write_image(OIIO::TypeUInt8, px) || !out->close())
+        throw std::runtime_error("cannot write albedo.png");
+
+    auto primitive = [](int position, int indices, int uvs) {
+        json p;
+        p["attributes"] = {{"POSITION", position}, {"TEXCOORD_0", uvs}};
+        p["indices"] = indices;
+        p["material"] = 0;
+        return p;
+    };
+    json meshes = json::array();
+    meshes.push_back({{"name", "ground"}, {"primitives", json::array({primitive(0, 2, 4)})}});
+    meshes.push_back({{"name", "box"}, {"primitives", json::array({primitive(1, 3, 5)})}});
+    json g = {
+        {"asset", {{"version", "2.0"}, {"generator", "shbake prt_cli_test"}, {"extras", {{"keep", "me"}}}}},
+        {"buffers", {{{"byteLength", bin.size()}, {"uri", "box.bin"}}}},
+        {"bufferViews",
+         {{{"buffer", 0}, {"byteOffset", oPos}, {"byteLength", f.size() * 4}, {"byteStride", 12}, {"target", 34962}},
+          {{"buffer", 0}, {"byteOffset", oIdx}, {"byteLength", idx.size() * 2}, {"target", 34963}},
+          {{"buffer", 0}, {"byteOffset", oUv}, {"byteLength", uv.size() * 4}, {"byteStride", 8}, {"target", 34962}},
+          {{"buffer", 0}, {"byteOffset", oT}, {"byteLength", 8}},
+          {{"buffer", 0}, {"byteOffset", oM}, {"byteLength", 24}}}},
+        {"accessors",
+         {{{"bufferView", 0}, {"componentType", 5126}, {"count", groundVerts}, {"type", "VEC3"}, {"min", {-4, 0, -4}}, {"max", {4, 0, 4}}},
+          {{"bufferView", 0}, {"byteOffset", groundVerts * 12}, {"componentType", 5126}, {"count", 8}, {"type", "VEC3"},
+           {"min", {-0.5, -0.5, -0.5}}, {"max", {0.5, 0.5, 0.5}}},
+          {{"bufferView", 1}, {"componentType", 5123}, {"count", groundIdx}, {"type", "SCALAR"}},
+          {{"bufferView", 1}, {"byteOffset", groundIdx * 2}, {"componentType", 5123}, {"count", 36}, {"type", "SCALAR"}},
+          {{"bufferView", 2}, {"componentType", 5126}, {"count", groundVerts}, {"type", "VEC2"}},
+          {{"bufferView", 2}, {"byteOffset", groundVerts * 8}, {"componentType", 5126}, {"count", 8}, {"type", "VEC2"}},
+          {{"bufferView", 3}, {"componentType", 5126}, {"count", 2}, {"type", "SCALAR"}, {"min", {0}}, {"max", {1}}},
+          {{"bufferView", 4}, {"componentType", 5126}, {"count", 2}, {"type", "VEC3"}}}},
+        {"images", {{{"uri", "albedo.png"}}}},
+        {"textures", {{{"source", 0}}}},
+        {"materials", {{{"name", "painted"}, {"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}}},
+        {"meshes", meshes},
+        {"nodes",
+         {{{"name", "ground"}, {"mesh", 0}},
+          {{"name", "box.a"}, {"mesh", 1}, {"translation", {0, 0.5, 0}}},
+          {{"name", "box.b"}, {"mesh", 1}, {"translation", {3, 0.5, 0}}}}},
+        {"animations", {{{"channels", {{{"sampler", 0}, {"target", {{"node", 2}, {"path", "translation"}}}}}},
+                         {"samplers", {{{"input", 6}, {"output", 7}}}}}}},
+        {"scenes", {{{"nodes", {0, 1, 2}}}}},
+        {"scene", 0}};
+    std::ofstream(dir + "/box.gltf") << g.dump(1);
+    return dir + "/box.gltf";
+}
+
+// _PRT_* attribute names of each mesh primitive of a summary.
+std::vector<std::set<std::string>> prtAttributes(const json& summary) {
+    std::vector<std::set<std::string>> out;
+    for (const json& m : summary["meshes"])
+        for (const json& p : m["primitives"]) {
+            std::set<std::string> names;
+            for (const auto& [k, v] : p["attributes"].items())
+                if (k.starts_with("_PRT_")) {
+                    names.insert(k);
+                    EXPECT_EQ(v, "VEC4 FLOAT") << k;
+                }
+            out.push_back(names);
+        }
+    return out;
+}
+
+}  // namespace
+
+// The acceptance test: the Draco Suzanne from samples/ bakes (lmax 4:
+// 7 VEC4 attributes), loses its Draco extension, keeps its geometry exactly
+// (the decoded positions are written as they are), and validates.
+TEST(PrtCli, DracoSuzanneBakesRoundTripsAndValidates) {
+    const std::string dir = test::tempDir("prt-suzanne");
+    const Result r = cli({"prt", kSuzanne, "-o", dir + "/suzanne.glb", "--rays", "64"});
+    ASSERT_EQ(r.status, 0) << r;
+    EXPECT_TRUE(r.out.empty()) << r;
+    EXPECT_NE(r.err.find("shadowed transfer, lmax 4"), std::string::npos) << r;
+    const json s = gltfSummary(dir + "/suzanne.glb", {});
+    EXPECT_EQ(s["extensionsUsed"], json::array());
+    EXPECT_EQ(s["extensionsRequired"], json::array());
+    const json& p = s["meshes"][0]["primitives"][0];
+    EXPECT_EQ(p["draco"], false);
+    EXPECT_EQ(p["vertices"], 7503);
+    EXPECT_EQ(p["triangles"], 14842);
+    EXPECT_EQ(prtAttributes(s)[0].size(), 7u);
+    EXPECT_EQ(s["shbake"]["mode"], "shadowed");
+    EXPECT_EQ(s["shbake"]["includesOneOverPi"], true);
+    EXPECT_EQ(s["shbake"]["includesAlbedo"], false);
+    EXPECT_EQ(s["shbake"]["rays"], 64);
+    EXPECT_EQ(p["transfer"]["settings"]["lmax"], 4);
+    const Scene in = loadScene(kSuzanne, {}), out = loadScene(dir + "/suzanne.glb", {});
+    ASSERT_EQ(out.primitives.size(), 1u);
+    EXPECT_EQ(out.primitives[0].positions, in.primitives[0].positions);
+    EXPECT_EQ(out.primitives[0].normals, in.primitives[0].normals);
+    EXPECT_EQ(out.primitives[0].triangles, in.primitives[0].triangles);
+
+    // info shows the transfer attributes and settings.
+    const Result info = cli({"info", dir + "/suzanne.glb"});
+    ASSERT_EQ(info.status, 0) << info;
+    EXPECT_NE(info.out.find("_PRT_6: VEC4 FLOAT"), std::string::npos) << info;
+    EXPECT_NE(info.out.find("includesOneOverPi: true"), std::string::npos) << info;
+
+    // .gltf output, interreflected (RGB: 21 attributes), unshadowed at lmax 8
+    // (81 coefficients: 21 attributes).
+    ASSERT_EQ(cli({"-q", "prt", kSuzanne, "-o", dir + "/rgb.gltf", "--transfer", "interreflected", "--rays", "32"}).status, 0);
+    EXPECT_EQ(prtAttributes(gltfSummary(dir + "/rgb.gltf", {}))[0].size(), 21u);
+    ASSERT_EQ(cli({"-q", "prt", kSuzanne, "-o", dir + "/l8.glb", "--transfer", "unshadowed", "--lmax", "8"}).status, 0);
+    EXPECT_EQ(prtAttributes(gltfSummary(dir + "/l8.glb", {}))[0].size(), 21u);
+    // Baking a baked file replaces its transfer.
+    ASSERT_EQ(cli({"-q", "prt", dir + "/rgb.gltf", "-o", dir + "/rebaked.glb", "--lmax", "2", "--rays", "16"}).status, 0);
+    EXPECT_EQ(prtAttributes(gltfSummary(dir + "/rebaked.glb", {}))[0].size(), 3u);
+    expectValid({dir + "/suzanne.glb", dir + "/rgb.gltf", dir + "/l8.glb", dir + "/rebaked.glb"});
+}
+
+// SPEC §4: the same inputs and options give the same bytes for any --threads.
+TEST(PrtCli, BitIdenticalOutputForAnyThreadCount) {
+    const std::string dir = test::tempDir("prt-threads");
+    for (const std::string mode : {"shadowed", "interreflected"}) {
+        std::vector<std::string> files;
+        for (const std::string threads : {"1", "2", "8"}) {
+            files.push_back(dir + "/" + mode + "-" + threads + ".glb");
+            const Result r = cli({"--threads", threads, "-q", "prt", kSuzanne, "-o", files.back(), "--transfer", mode,
+                                     "--rays", "48", "--lmax", "2"});
+            ASSERT_EQ(r.status, 0) << r;
+        }
+        const std::string first = readFile(files[0]);
+        ASSERT_GT(first.size(), 100000u);
+        EXPECT_TRUE(readFile(files[1]) == first) << mode << ": --threads 2 differs from --threads 1";
+        EXPECT_TRUE(readFile(files[2]) == first) << mode << ": --threads 8 differs from --threads 1";
+    }
+}
+
+// One box mesh drawn by two nodes gets one copy per node, with different
+// transfer (box.a stands on the ground, box.b beside it); everything else
+// survives: materials, textures (the external PNG embedded), UVs, the
+// animation, asset extras; the external buffer becomes the GLB's BIN chunk.
+TEST(PrtCli, InstancesGetTheirOwnMeshAndEverythingElseIsKept) {
+    const std::string dir = test::tempDir("prt-instances");
+    const std::string in = writeBoxScene(dir);
+    expectValid({in});
+    for (const std::string& out : std::vector<std::string>{dir + "/out.glb", dir + "/out.gltf"}) {
+        const Result r = cli({"prt", in, "-o", out, "--transfer", "interreflected", "--rays", "64", "--lmax", "2"});
+        ASSERT_EQ(r.status, 0) << r;
+        EXPECT_NE(r.err.find("bounce 1: added energy"), std::string::npos) << r;
+        const json s = gltfSummary(out, {});
+        ASSERT_EQ(s["meshes"].size(), 3u);
+        EXPECT_EQ(s["animations"], 1);
+        EXPECT_EQ(s["materials"], 1);
+        EXPECT_EQ(s["images"], 1);
+        for (const auto& names : prtAttributes(s)) EXPECT_EQ(names.size(), 9u);  // RGB, 3 VEC4 per channel
+        const json doc = json::parse(out.ends_with(".gltf") ? readFile(out) : [&] {
+            const std::string b = readFile(out);
+            uint32_t n;
+            std::memcpy(&n, b.data() + 12, 4);
+            return b.substr(20, n);
+        }());
+        EXPECT_EQ(doc["nodes"][1]["mesh"], 1);
+        EXPECT_EQ(doc["nodes"][2]["mesh"], 2);
+        EXPECT_EQ(doc["meshes"][2]["name"], "box");
+        EXPECT_EQ(doc["asset"]["extras"]["keep"], "me");
+        EXPECT_EQ(doc["buffers"].size(), 1u);
+        EXPECT_FALSE(doc["images"][0].contains("uri") && !doc["images"][0]["uri"].get<std::string>().starts_with("data:"));
+        // The two boxes' transfer differs: box.a's bottom touches the ground.
+        const json& a = doc["meshes"][1]["primitives"][0]["attributes"];
+        const json& b = doc["meshes"][2]["primitives"][0]["attributes"];
+        EXPECT_NE(a["_PRT_0"], b["_PRT_0"]);
+        EXPECT_EQ(a["POSITION"], b["POSITION"]);  // shared accessors
+    }
+    // The output stands alone: moved elsewhere it still loads and validates.
+    fs::create_directories(dir + "/elsewhere");
+    fs::copy_file(dir + "/out.gltf", dir + "/elsewhere/out.gltf");
+    EXPECT_NO_THROW(loadScene(dir + "/elsewhere/out.gltf", {}));
+    expectValid({dir + "/out.glb", dir + "/out.gltf", dir + "/elsewhere/out.gltf"});
+}
+
+// --receivers chooses who gets transfer, --blockers who casts shadows: with
+// the ground the only blocker, nothing occludes the ground's own upward
+// hemisphere, so its T00 is Y00 exactly (every cosine-weighted ray escapes,
+// and the estimator is then the mean of Y00 over the rays).
+TEST(PrtCli, ReceiversAndBlockersSelectNodes) {
+    const std::string dir = test::tempDir("prt-select");
+    const std::string in = writeBoxScene(dir);
+    ASSERT_EQ(cli({"-q", "prt", in, "-o", dir + "/ground.glb", "--receivers", "ground", "--lmax", "2"}).status, 0);
+    json s = gltfSummary(dir + "/ground.glb", {});
+    std::vector<std::set<std::string>> attrs = prtAttributes(s);
+    ASSERT_EQ(attrs.size(), 2u);  // one box mesh, not baked: no copy
+    EXPECT_EQ(attrs[0].size(), 3u);
+    EXPECT_EQ(attrs[1].size(), 0u);
+    ASSERT_EQ(cli({"-q", "prt", in, "-o", dir + "/boxes.glb", "--receivers", "box.*", "--lmax", "2"}).status, 0);
+    attrs = prtAttributes(gltfSummary(dir + "/boxes.glb", {}));
+    ASSERT_EQ(attrs.size(), 3u);
+    EXPECT_EQ(attrs[0].size(), 0u);
+    EXPECT_EQ(attrs[1].size(), 3u);
+    EXPECT_EQ(attrs[2].size(), 3u);
+
+    ASSERT_EQ(cli({"-q", "prt", in, "-o", dir + "/open.glb", "--receivers", "ground", "--blockers", "ground", "--lmax", "0"}).status, 0);
+    const Scene open = loadScene(dir + "/open.glb", {});
+    ASSERT_EQ(cli({"-q", "prt", in, "-o", dir + "/shadow.glb", "--receivers", "ground", "--lmax", "0"}).status, 0);
+    // Read back the ground's _PRT_0 x component through the summary's accessor.
+    auto t00 = [&](const std::string& file) {
+        const GltfDocument d(file, {});
+        std::vector<float> out;
+        const std::string b = readFile(file);
+        uint32_t n;
+        std::memcpy(&n, b.data() + 12, 4);
+        const json doc = json::parse(b.substr(20, n));
+        const json& acc = doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["_PRT_0"].get<int>()];
+        const json& view = doc["bufferViews"][acc["bufferView"].get<int>()];
+        const size_t bin = 20 + n + 8 + view.value("byteOffset", size_t(0));
+        for (int v = 0; v < acc["count"].get<int>(); ++v) {
+            float x;
+            std::memcpy(&x, b.data() + bin + v * 16, 4);
+            out.push_back(x);
+        }
+        return out;
+    };
+    const std::vector<float> unblocked = t00(dir + "/open.glb"), blocked = t00(dir + "/shadow.glb");
+    ASSERT_EQ(unblocked.size(), 9u);
+    for (float x : unblocked) EXPECT_NEAR(x, 0.282094791773878, 1e-6);
+    // The centre vertex is under box.a: most of its sky is gone.
+    EXPECT_LT(blocked[4], 0.2 * 0.282094791773878);
+    expectValid({dir + "/ground.glb", dir + "/boxes.glb", dir + "/open.glb", dir + "/shadow.glb"});
+}
+
+// SPEC §4: one-line errors naming the file, exit 1, and no output; usage
+// errors exit 2.
+TEST(PrtCli, BadInputAndUsage) {
+    const std::string dir = test::tempDir("prt-errors");
+    Result r = cli({"prt", kSuzanne});
+    EXPECT_EQ(r.status, 2) << r;
+    r = cli({"prt", kSuzanne, "-o", dir + "/out.obj"});
+    EXPECT_EQ(r.status, 2) << r;
+    r = cli({"prt", kSuzanne, "-o", dir + "/x.glb", "--lmax", "9"});
+    EXPECT_EQ(r.status, 2) << r;
+    r = cli({"prt", kSuzanne, "-o", dir + "/x.glb", "--transfer", "glossy"});
+    EXPECT_EQ(r.status, 2) << r;
+
+    fs::copy_file(kSuzanne, dir + "/in.glb");
+    const std::string before = readFile(dir + "/in.glb");
+    r = cli({"prt", dir + "/in.glb", "-o", dir + "/in.glb"});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_EQ(readFile(dir + "/in.glb"), before);
+
+    std::string cut = before.substr(0, before.size() / 2);
+    std::ofstream(dir + "/cut.glb", std::ios::binary) << cut;
+    r = cli({"prt", dir + "/cut.glb", "-o", dir + "/out.glb"});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r;
+    EXPECT_NE(r.err.find(dir + "/cut.glb: truncated GLB"), std::string::npos) << r;
+    EXPECT_FALSE(fs::exists(dir + "/out.glb"));
+
+    r = cli({"prt", kSuzanne, "-o", dir + "/nodes.glb", "--receivers", "nothing-is-called-this"});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_FALSE(fs::exists(dir + "/nodes.glb"));
+
+    // URIs leaving the input's folder.
+    const std::string box = writeBoxScene(dir);
+    fs::create_directories(dir + "/sub");
+    std::string text = readFile(box);
+    text.replace(text.find("\"box.bin\""), 9, "\"../box.bin\"");
+    std::ofstream(dir + "/sub/escape.gltf") << text;
+    std::filesystem::copy_file(dir + "/albedo.png", dir + "/sub/albedo.png");
+    r = cli({"prt", dir + "/sub/escape.gltf", "-o", dir + "/escape.glb"});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_NE(r.err.find("leaves the input's folder"), std::string::npos) << r;
+    r = cli({"-q", "prt", dir + "/sub/escape.gltf", "-o", dir + "/escape.glb", "--allow-external-uris"});
+    EXPECT_EQ(r.status, 0) << r;
+    expectValid({dir + "/escape.glb"});
+}
+
+// Points and lines are skipped with a warning; degenerate triangles counted.
+TEST(PrtCli, WarnsAboutSkippedPrimitivesAndDegenerateTriangles) {
+    const std::string dir = test::tempDir("prt-warnings");
+    std::vector<float> p = {0, 0, 0, 1, 0, 0, 0, 0, -1, 1, 0, 0};
+    std::vector<uint16_t> idx = {0, 1, 2, 0, 1, 3};  // the second is degenerate (collinear)
+    std::vector<unsigned char> bin(reinterpret_cast<unsigned char*>(p.data()), reinterpret_cast<unsigned char*>(p.data() + p.size()));
+    bin.insert(bin.end(), reinterpret_cast<unsigned char*>(idx.data()), reinterpret_cast<unsigned char*>(idx.data() + idx.size()));
+    json g = {{"asset", {{"version", "2.0"}}},
+              {"buffers", {{{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64(bin)}}}},
+              {"bufferViews", {{{"buffer", 0}, {"byteLength", 48}, {"target", 34962}}, {{"buffer", 0}, {"byteOffset", 48}, {"byteLength", 12}, {"target", 34963}}}},
+              {"accessors", {{{"bufferView", 0}, {"componentType", 5126}, {"count", 4}, {"type", "VEC3"}, {"min", {0, 0, -1}}, {"max", {1, 0, 0}}},
+                             {{"bufferView", 1}, {"componentType", 5123}, {"count", 6}, {"type", "SCALAR"}}}},
+              {"meshes", {{{"primitives", {{{"attributes", {{"POSITION", 0}}}, {"indices", 1}}, {{"attributes", {{"POSITION", 0}}}, {"mode", 0}}}}}}},
+              {"nodes", {{{"mesh", 0}}}},
+              {"scenes", {{{"nodes", {0}}}}}};
+    std::ofstream(dir + "/w.gltf") << g.dump();
+    const Result r = cli({"prt", dir + "/w.gltf", "-o", dir + "/w.glb", "--rays", "16"});
+    ASSERT_EQ(r.status, 0) << r;
+    EXPECT_NE(r.err.find("points, not triangles: skipped"), std::string::npos) << r;
+    EXPECT_NE(r.err.find("skipped 1 degenerate triangles"), std::string::npos) << r;
+    expectValid({dir + "/w.glb"});
+}
+
+// Every long option of `shbake prt --help` is documented with .Fl in
+// shbake-prt(1)'s OPTIONS, and the page has EXIT STATUS, CONVENTIONS and
+// EXAMPLES sections.
+TEST(PrtCli, ManPageListsEveryOption) {
+    const Result help = cli({"prt", "--help"});
+    ASSERT_EQ(help.status, 0) << help;
+    const std::string page = readFile(SHBAKE_MAN "/shbake-prt.1");
+    ASSERT_FALSE(page.empty());
+    for (const char* section : {".Sh OPTIONS", ".Sh CONVENTIONS", ".Sh EXIT STATUS", ".Sh EXAMPLES"})
+        EXPECT_NE(page.find(section), std::string::npos) << section;
+    std::istringstream lines(help.out);
+    int options = 0;
+    for (std::string line; std::getline(lines, line);) {
+        const size_t at = line.find("--");
+        if (at == std::string::npos || line.find_first_not_of(' ') != line.find('-')) continue;
+        size_t end = at + 2;
+        while (end < line.size() && (std::isalnum(static_cast<unsigned char>(line[end])) || line[end] == '-')) ++end;
+        const std::string name = line.substr(at + 2, end - at - 2);
+        ++options;
+        EXPECT_NE(page.find("Fl \\-" + name), std::string::npos) << "--" << name << " is not in shbake-prt.1";
+    }
+    EXPECT_GE(options, 10) << help.out;
+}

@@ -1,0 +1,94 @@
+// The Embree wrapper: hits and misses, barycentrics, global triangle ids,
+// exclusion lists, and packets of fewer than 16 rays.
+#include "shbake/raytrace.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+using namespace shbake;
+
+namespace {
+// Two unit right triangles in the plane z = 1 (geometry 0) and one in z = 2
+// (geometry 1), all over the origin.
+struct TwoLayers {
+    std::vector<Float3> p0{{-1, -1, 1}, {1, -1, 1}, {-1, 1, 1}, {1, 1, 1}};
+    std::vector<std::uint32_t> t0{0, 1, 2, 1, 3, 2};
+    std::vector<Float3> p1{{-1, -1, 2}, {3, -1, 2}, {-1, 3, 2}};
+    std::vector<std::uint32_t> t1{0, 1, 2};
+    std::vector<TriangleMeshView> views{{p0, t0}, {p1, t1}};
+};
+}  // namespace
+
+TEST(RayTrace, HitsMissesAndBarycentrics) {
+    TwoLayers s;
+    RayTracer tracer(s.views);
+    EXPECT_EQ(tracer.triangleCount(), 3u);
+    EXPECT_EQ(tracer.triangleOffset(1), 2u);
+    RayPacket packet;
+    packet.count = 3;
+    const float up[3] = {0, 0, 1}, down[3] = {0, 0, -1}, slant[3] = {0.6f, 0, 0.8f};
+    for (int c = 0; c < 3; ++c) packet.dir[0][c] = up[c], packet.dir[1][c] = down[c], packet.dir[2][c] = slant[c];
+    packet.origin[0] = -0.5f, packet.origin[1] = -0.5f, packet.origin[2] = 0;
+    RayHit hit[RayPacket::kSize];
+    tracer.intersect(packet, {}, hit);
+    ASSERT_TRUE(hit[0].hit);
+    EXPECT_EQ(hit[0].geometry, 0u);
+    EXPECT_EQ(hit[0].triangle, 0u);
+    EXPECT_NEAR(hit[0].t, 1.0, 1e-6);
+    // (-0.5, -0.5) = (1-u-v)(-1,-1) + u(1,-1) + v(-1,1): u = v = 0.25.
+    EXPECT_NEAR(hit[0].u, 0.25, 1e-6);
+    EXPECT_NEAR(hit[0].v, 0.25, 1e-6);
+    EXPECT_FALSE(hit[1].hit);
+    ASSERT_TRUE(hit[2].hit);
+    EXPECT_NEAR(hit[2].t, 1.25, 1e-6);
+    bool blocked[RayPacket::kSize];
+    tracer.occluded(packet, {}, blocked);
+    EXPECT_TRUE(blocked[0]);
+    EXPECT_FALSE(blocked[1]);
+    EXPECT_TRUE(blocked[2]);
+}
+
+// Excluded triangles (global ids, sorted) are invisible to that query only:
+// excluding the lower layer's triangle 0 reveals the upper layer.
+TEST(RayTrace, ExcludedTrianglesAreIgnored) {
+    TwoLayers s;
+    RayTracer tracer(s.views);
+    RayPacket packet;
+    packet.count = 1;
+    packet.dir[0][2] = 1;
+    packet.origin[0] = -0.5f, packet.origin[1] = -0.5f;
+    RayHit hit[RayPacket::kSize];
+    const std::vector<std::uint32_t> lower{0};
+    tracer.intersect(packet, lower, hit);
+    ASSERT_TRUE(hit[0].hit);
+    EXPECT_EQ(hit[0].geometry, 1u);
+    EXPECT_NEAR(hit[0].t, 2.0, 1e-6);
+    const std::vector<std::uint32_t> both{0, 2};
+    tracer.intersect(packet, both, hit);
+    EXPECT_FALSE(hit[0].hit);
+    bool blocked[RayPacket::kSize];
+    tracer.occluded(packet, both, blocked);
+    EXPECT_FALSE(blocked[0]);
+    tracer.occluded(packet, {}, blocked);
+    EXPECT_TRUE(blocked[0]);
+}
+
+// Empty meshes keep their geometry id (nothing to hit); an empty scene
+// hits nothing.
+TEST(RayTrace, EmptyMeshes) {
+    TwoLayers s;
+    std::vector<TriangleMeshView> views{{}, s.views[1]};
+    RayTracer tracer(views);
+    EXPECT_EQ(tracer.triangleOffset(1), 0u);
+    RayPacket packet;
+    packet.count = 1;
+    packet.dir[0][2] = 1;
+    RayHit hit[RayPacket::kSize];
+    tracer.intersect(packet, {}, hit);
+    ASSERT_TRUE(hit[0].hit);
+    EXPECT_EQ(hit[0].geometry, 1u);
+    RayTracer none(std::span<const TriangleMeshView>{});
+    none.intersect(packet, {}, hit);
+    EXPECT_FALSE(hit[0].hit);
+}
