@@ -75,6 +75,7 @@ Windowed smallestSloan(const SHCoefficients& sh) {
         r.minE = minIrradiance(r.sh, samples);
         return r;
     };
+    if (Windowed none = attempt(0, 16384); none.minE.value >= 0) return none;  // no ringing: λ = 0
     constexpr double kLargest = 1e8;  // w_1 = 2.5e-9: the DC term alone, in effect
     if (attempt(kLargest, 4096).minE.value < 0) {
         Windowed r = attempt(kLargest, 16384);
