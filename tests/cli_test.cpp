@@ -1589,3 +1589,40 @@ TEST(Evaluate, ConstantLightOnAWhiteTriangleGivesOne) {
     EXPECT_GT(empty, 64 * 64 / 10);
     EXPECT_EQ(listDir(dir), (std::set<std::string>{"one.json", "one.exr"}));
 }
+
+// Quality gate and --lmax auto (report.h): studio.exr's lmax 2 irradiance is
+// 8.07% off the exact irradiance (mean luminance, 2048 normals; README table).
+TEST(QualityGate, MaxErrorExitsThreeAndWritesNothingWhenExceeded) {
+    const std::string dir = tempDir("cli_gate");
+    const Result pass = runCli({"project", "--max-error", "9%", "-o", dir + "/pass.json", studio()});
+    EXPECT_EQ(pass.status, 0) << pass;
+    EXPECT_NE(pass.err.find(": PASS"), std::string::npos) << pass;
+    EXPECT_TRUE(std::filesystem::exists(dir + "/pass.json"));
+    for (const char* cmd : {"project", "matrix"}) {
+        const Result fail = runCli({cmd, "--max-error", "0.07", "-o", dir + "/fail.json", studio()});
+        EXPECT_EQ(fail.status, 3) << fail;
+        EXPECT_NE(fail.err.find("mean 8.07% > 7%"), std::string::npos) << fail;
+        EXPECT_NE(fail.err.find("FAILURE"), std::string::npos) << fail;
+        EXPECT_FALSE(std::filesystem::exists(dir + "/fail.json")) << cmd;
+    }
+    const Result irr = runCli({"irradiance", "--max-error", "7%", "-o", dir + "/fail.exr", studio()});
+    EXPECT_EQ(irr.status, 3) << irr;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/fail.exr"));
+}
+
+TEST(QualityGate, LmaxAutoPicksTheSmallestMeetingTheToleranceAndRecordsIt) {
+    // Mean error on studio: lmax 2 and 3 8.07%, lmax 4 4.23% (odd bands add nothing).
+    const Result r = runCli({"project", "--lmax", "auto", "--tolerance", "5%", studio()});
+    ASSERT_EQ(r.status, 0) << r;
+    const json j = parseJson(r.out);
+    EXPECT_EQ(j["lmax"], 4);
+    EXPECT_NE(j["lmax_auto"].get<std::string>().find("<= 5%"), std::string::npos) << j["lmax_auto"];
+    // The matrices hold bands 0-2 only: 1% cannot be met, exit 3.
+    const Result m = runCli({"matrix", "--lmax", "auto", "--tolerance", "1%", studio()});
+    EXPECT_EQ(m.status, 3) << m;
+    EXPECT_EQ(m.out, "");
+    // An SH file has no exact irradiance to measure against.
+    const std::string dir = tempDir("cli_auto_sh");
+    ASSERT_EQ(runCli({"project", "-o", dir + "/sh.json", studio()}).status, 0);
+    EXPECT_EQ(runCli({"matrix", "--max-error", "5%", dir + "/sh.json"}).status, 2);
+}

@@ -18,11 +18,17 @@ enum ExitCode {
     kExitOk = 0,       ///< success
     kExitFailure = 1,  ///< bad input, I/O error: nothing was written
     kExitUsage = 2,    ///< unknown command or option, bad option value
-    kExitQualityGate = 3,  ///< a quality gate failed: --max-error exceeded, or no setting of report meets --tolerance
+    kExitQualityGate = 3,  ///< a quality gate failed: --max-error exceeded, --lmax auto or report found nothing within --tolerance
 };
 
 // A usage error found after parsing (exit 2), e.g. a missing probe.
 struct UsageError : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+// A quality gate that failed (exit 3): --max-error exceeded, or --lmax auto
+// found no lmax within --tolerance. Nothing is written.
+struct QualityGateFailure : std::runtime_error {
     using std::runtime_error::runtime_error;
 };
 
@@ -66,6 +72,11 @@ std::vector<std::string> probeFiles(const std::string& path, const ProbeOptions&
 // an SH file into the lighting it uses.
 struct LightingSettings {
     int lmax = 2;
+    bool lmaxAuto = false;        // --lmax auto: the smallest lmax meeting --tolerance
+    int lmaxLimit = 64;           // the largest lmax the command takes (matrix: 2)
+    std::string tolerance;        // --tolerance for --lmax auto ("" = 1%)
+    std::string maxError;         // --max-error: the quality gate ("" = none)
+    std::string metric = "mean";  // --metric: mean, rms or max
     std::string window = "none";
     std::vector<double> rotate;  // yaw, pitch, roll in degrees
     double rotateY = 0;

@@ -1,12 +1,14 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <sstream>
 #include <filesystem>
 
 #include "cli.h"
 #include "shbake/error.h"
 #include "shbake/presets.h"
+#include "shbake/report.h"
 #include "shbake/sh.h"
 #include "shbake/window.h"
 
@@ -63,9 +65,32 @@ std::vector<std::string> probeFiles(const std::string& path, const ProbeOptions&
 }
 
 void addLightingOptions(CLI::App& cmd, LightingSettings& s, bool withLmax) {
-    if (withLmax)
-        cmd.add_option("--lmax", s.lmax, "Highest SH band; (L+1)^2 coefficients. Default: " + std::to_string(s.lmax))
-            ->check(CLI::Range(0, kMaxLmax));
+    if (withLmax) {
+        cmd.add_option_function<std::string>(
+               "--lmax",
+               [&s](const std::string& v) {
+                   s.lmaxAuto = v == "auto";
+                   if (!s.lmaxAuto) s.lmax = std::stoi(v);
+               },
+               "Highest SH band, (L+1)^2 coefficients, or auto: the smallest lmax whose irradiance error against the "
+               "exact irradiance meets --tolerance. Default: " + std::to_string(s.lmax))
+            ->type_name("L|auto")
+            ->check([&s](const std::string& v) {
+                if (v == "auto") return std::string();
+                int l = -1;
+                const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), l);
+                if (ec != std::errc() || end != v.data() + v.size() || l < 0 || l > s.lmaxLimit)
+                    return "takes auto or an integer from 0 to " + std::to_string(s.lmaxLimit);
+                return std::string();
+            });
+        cmd.add_option("--tolerance", s.tolerance,
+                       "For --lmax auto: the largest irradiance error accepted, as 0.01 or 1%. Default: 1%");
+    }
+    cmd.add_option("--max-error", s.maxError,
+                   "Quality gate: measure the irradiance error of the result against the exact irradiance and exit 3, "
+                   "writing nothing, when it exceeds this (0.02 or 2%). Default: no gate");
+    cmd.add_option("--metric", s.metric, "Error measured by --tolerance and --max-error: mean, rms or max (luminance). Default: mean")
+        ->check(CLI::IsMember({"mean", "rms", "max"}));
     // One argument "YAW,PITCH,ROLL": CLI11's expected(3) counts arguments
     // before splitting at the delimiter, so it swallowed the next one.
     cmd.add_option_function<std::string>(
@@ -136,6 +161,8 @@ Lighting prepareLighting(const Context& ctx, const std::string& input, const Pro
                          const LightingSettings& settings) {
     if (!input.empty() && !probeOptions.faces.empty()) throw UsageError("give either PROBE or --faces, not both");
     const Rotation rotation = rotationOf(settings);
+    if ((settings.lmaxAuto || !settings.maxError.empty()) && isCoefficientFile(input))
+        throw UsageError("--lmax auto and --max-error measure against the probe; give the probe, not an SH file");
     SHCoefficients raw;
     if (isCoefficientFile(input)) {
         raw = readCoefficientsJson(input);
@@ -147,14 +174,40 @@ Lighting prepareLighting(const Context& ctx, const std::string& input, const Pro
         const ProbeHeader& h = probe.header();
         ctx.detail(path + ": " + std::to_string(h.width) + "x" + std::to_string(h.height) + " " + layoutName(h.layout) +
                    ", " + h.pixelType + ", colour space " + h.colorspace);
-        raw = projectProbe(probe, {settings.lmax, rotation});
+        const int lmax = settings.lmaxAuto ? std::min(kDefaultLmaxAutoMax, settings.lmaxLimit) : settings.lmax;
+        raw = projectProbe(probe, {lmax, rotation});
         const ProbeStats& st = probe.stats();
         if (st.nonfiniteReplaced > 0)
             ctx.warn(path + ": replaced " + std::to_string(st.nonfiniteReplaced) + " non-finite values by 0");
         if (st.negativePixels > 0)
             ctx.warn(path + ": " + std::to_string(st.negativePixels) + " pixels have negative values (kept as they are)");
     }
-    const Windowed w = applyWindow(raw, parseWindow(settings.window));
+    Windowed w;
+    const ErrorMetric metric = errorMetricFromName(settings.metric);
+    std::optional<IrradianceReference> reference;
+    if (settings.lmaxAuto || !settings.maxError.empty()) {
+        ReferenceOptions ro;
+        ro.rotation = rotation.matrix();
+        reference = exactReference(probeOpener(probeName(input, probeOptions), probeOptions), ro);
+    }
+    if (settings.lmaxAuto) {
+        const double tolerance = settings.tolerance.empty() ? kDefaultLmaxAutoTolerance : parseFraction(settings.tolerance);
+        const LmaxChoice c = chooseLmax(raw, parseWindow(settings.window), *reference, tolerance, metric);
+        char line[160];
+        std::snprintf(line, sizeof line, "lmax auto: lmax %d, %s error %.3g%% %s %.3g%%", c.lmax, errorMetricName(metric),
+                      100 * metricValue(c.error.luminance, metric), c.met ? "<=" : ">", 100 * tolerance);
+        if (!c.met) throw QualityGateFailure(std::string(line) + " (no lmax up to " + std::to_string(raw.lmax) + " meets it)");
+        ctx.note(line);
+        w = c.windowed;
+        w.sh.lmaxAuto = line;
+    } else {
+        w = applyWindow(raw, parseWindow(settings.window));
+    }
+    if (!settings.maxError.empty()) {
+        const GateResult g = checkMaxError(w.sh, *reference, parseFraction(settings.maxError), metric);
+        if (!g.passed) throw QualityGateFailure(gateLine(g, *reference));
+        ctx.note(gateLine(g, *reference));
+    }
     const std::string name = input.empty() ? probeName(input, probeOptions) : input;
     char buf[200];
     std::snprintf(buf, sizeof buf, "min reconstructed irradiance %.6g (%s) at normal (%.3f, %.3f, %.3f), window %s",

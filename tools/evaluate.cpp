@@ -158,6 +158,8 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
     for (const std::string& w : rs.scene.warnings) ctx.warn(w);
     if (rs.scene.degenerateTriangles > 0)
         ctx.warn(s.mesh + ": skipped " + std::to_string(rs.scene.degenerateTriangles) + " degenerate triangles");
+    if (rs.scene.zeroNormals > 0)
+        ctx.warn(s.mesh + ": replaced " + std::to_string(rs.scene.zeroNormals) + " zero or non-finite normals by computed ones");
     if (rs.scene.skippedPrimitives > 0) ctx.warn(s.mesh + ": skipped " + std::to_string(rs.scene.skippedPrimitives) + " point and line primitives");
     std::size_t triangles = 0;
     for (const ScenePrimitive& p : rs.scene.primitives) triangles += p.triangles.size() / 3;

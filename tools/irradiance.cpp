@@ -69,7 +69,8 @@ int runIrradiance(const IrradianceSettings& s, const Context& ctx) {
     }
     if (s.method == "exact") {
         if (isCoefficientFile(s.probe)) throw UsageError("--method exact integrates a probe, not an SH file");
-        if (s.lighting.window != "none" || s.lighting.lmax != 2) throw UsageError("--lmax and --window apply to --method sh");
+        if (s.lighting.window != "none" || s.lighting.lmax != 2 || s.lighting.lmaxAuto || !s.lighting.maxError.empty())
+            throw UsageError("--lmax, --window and --max-error apply to --method sh");
         if (!s.lighting.rotate.empty() && s.lighting.rotateY != 0) throw UsageError("give --rotate or --rotate-y, not both");
     }
     refuseOverwritingInputs(s.output, probeFiles(s.probe, s.probeOptions));
@@ -87,6 +88,7 @@ int runIrradiance(const IrradianceSettings& s, const Context& ctx) {
                 {"shbake:lmax", std::to_string(light.sh.lmax)},
                 {"shbake:window", light.sh.window},
                 {"shbake:min_irradiance", fmt("%.9g", light.minE.value)}};
+        if (!light.sh.lmaxAuto.empty()) meta.push_back({"shbake:lmax_auto", light.sh.lmaxAuto});
     } else {
         // The lighting turned by R has E'(n) = E(R⁻¹ n).
         const Mat3 r = (s.lighting.rotate.empty() ? Rotation{s.lighting.rotateY, 0, 0}

@@ -84,6 +84,9 @@ int main(int argc, char** argv) {
         threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, ctx.global.threads);
     try {
         return run(ctx);
+    } catch (const QualityGateFailure& e) {
+        std::fprintf(stderr, "shbake %s: %s\n", ctx.command.c_str(), e.what());
+        return kExitQualityGate;
     } catch (const UsageError& e) {
         std::fprintf(stderr, "shbake %s: %s (see shbake help %s)\n", ctx.command.c_str(), e.what(), ctx.command.c_str());
         return kExitUsage;

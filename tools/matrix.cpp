@@ -50,7 +50,8 @@ void registerMatrix(CLI::App& app, Runner& run) {
     cmd->add_option("--format", s->format, "json, glsl, hlsl or text. Default: from the output's extension, else json")
         ->check(CLI::IsMember({"json", "glsl", "hlsl", "text"}));
     addPresetOption(*cmd, s->preset);
-    addLightingOptions(*cmd, s->lighting, false);
+    s->lighting.lmaxLimit = 2;  // the 4x4 form holds bands 0..2
+    addLightingOptions(*cmd, s->lighting, true);
     addProbeOptions(*cmd, s->probeOptions);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runMatrix(*s, ctx); }; });
 }

@@ -171,6 +171,7 @@ std::string toJson(const SHCoefficients& sh, const MinIrradiance& minE) {
     j["colorspace"] = "lin_rec709";
     j["window"] = sh.window;
     j["rotation"] = rotationJson(sh.rotation);
+    if (!sh.lmaxAuto.empty()) j["lmax_auto"] = sh.lmaxAuto;
     if (sh.source) {
         const SourceProbe& p = *sh.source;
         j["source"] = {{"path", p.path},

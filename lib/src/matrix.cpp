@@ -105,6 +105,7 @@ std::string matrixToJson(const IrradianceMatrices& m, const SHCoefficients& from
     j["window"] = from.window;
     j["rotation"] = rotationJson(from.rotation);
     j["from_lmax"] = from.lmax;
+    if (!from.lmaxAuto.empty()) j["lmax_auto"] = from.lmaxAuto;
     if (from.source) j["source"] = {{"path", from.source->path}, {"layout", from.source->layout}};
     const char* names[3] = {"R", "G", "B"};
     for (int ch = 0; ch < 3; ++ch) {

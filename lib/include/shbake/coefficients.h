@@ -45,6 +45,7 @@ struct SHCoefficients {
     std::vector<RGB> rgb;             // shCount(lmax) entries
     std::string window = "none";      // the window applied (none so far)
     Mat3 rotation = identityMat3();   // rotation applied to the probe (rotation.h)
+    std::string lmaxAuto;             // how --lmax auto chose lmax ("" when it did not)
     std::optional<SourceProbe> source;
 };
 

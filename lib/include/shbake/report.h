@@ -193,6 +193,11 @@ struct LmaxChoice {
     std::vector<double> tried;   // the metric at lmaxMin..lmax, in order
 };
 
+// Defaults for the CLI: --tolerance of --lmax auto (the 2001 paper's 1%),
+// and the largest lmax it tries (matrix: 2, its 4×4 form holds bands 0–2).
+constexpr double kDefaultLmaxAutoTolerance = 0.01;
+constexpr int kDefaultLmaxAutoMax = 8;
+
 // --lmax auto: `radiance` holds radiance coefficients projected (and turned)
 // at the largest lmax allowed, unwindowed; each smaller lmax is a prefix.
 // Tries lmax = lmaxMin, lmaxMin+1, … ≤ radiance.lmax: truncate, window with
