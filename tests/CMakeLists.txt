@@ -10,7 +10,10 @@ foreach(t ${SHBAKE_UNIT_TESTS})
   target_compile_definitions(${t}_test PRIVATE
     SHBAKE_SAMPLES="${PROJECT_SOURCE_DIR}/samples"
     SHBAKE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
-  gtest_discover_tests(${t}_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  # One ctest test per module (not per case): each case as its own process
+  # would pay OpenImageIO's ~0.15 s library load hundreds of times.
+  add_test(NAME ${t} COMMAND ${t}_test)
+  set_tests_properties(${t} PROPERTIES TIMEOUT 600)
 endforeach()
 
 add_executable(cli_test cli_test.cpp test_util.cpp)

@@ -693,9 +693,11 @@ const std::vector<Entry>& entries() {
         // info sorts a baked primitive's _PRT_<n> attributes by n with
         // std::stoi, which throws std::invalid_argument on _PRT_X: the
         // message is then "stoi", naming neither the file nor the cause.
-        mesh({"gltf-prt-attribute-name.gltf", Kind::Gltf, E::Error, {"_PRT_X"},
+        // Ignoring the odd attribute or refusing the file are both fine; an
+        // error must still name the file.
+        mesh({"gltf-prt-attribute-name.gltf", Kind::Gltf, E::Survives, {},
               "a primitive marked as baked by shbake (extras.shbake) with attributes _PRT_0 and _PRT_X (not _PRT_<n>)",
-              {{"prt", E::Reads}, {"evaluate", E::Survives}, {"report", E::Survives}}},
+              {{"prt", E::Reads}}},
              [](Gltf& t) {
                  t.doc["meshes"][0]["primitives"][0]["extras"] = {{"shbake", {{"transfer", "shadowed"}}}};
                  t.doc["meshes"][0]["primitives"][0]["attributes"]["_PRT_0"] = 1;
@@ -806,7 +808,7 @@ const std::vector<Entry>& entries() {
                  s.doc["bufferViews"][0]["byteLength"] = 100;
                  return glb(s.doc, s.bin);
              });
-        gltf({"draco-huge-faces.glb", Kind::Gltf, E::Error, {"--max-vertices"},
+        gltf({"draco-huge-faces.glb", Kind::Gltf, E::Error, {"--max-vertices", "Draco stream claims"},
               "suzanne's Draco header claims 10^9 triangles (its accessors say 14842); decoding allocates ~21 GB "
               "before finding the data short"},
              [](const Gen& g) { return suzanneWithDracoCounts(g.samples, 1000000000, 1000000000); });
