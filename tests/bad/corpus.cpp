@@ -347,11 +347,11 @@ const std::vector<Entry>& entries() {
 
         // ---- OpenEXR -------------------------------------------------------
         // good.exr: 64x32 float zip, two 16-line chunks.
-        add({"exr-cut-8.exr", Kind::Probe, E::Error, {"Unexpected end of file"}, "OpenEXR magic and version only"},
+        add({"exr-cut-8.exr", Kind::Probe, E::Error, {"Unexpected end of file", "header cut short"}, "OpenEXR magic and version only"},
             bytes([](const Gen& g) { return g.exr.substr(0, 8); }));
-        add({"exr-cut-in-header.exr", Kind::Probe, E::Error, {"Unexpected end of file"}, "cut halfway through the header attributes"},
+        add({"exr-cut-in-header.exr", Kind::Probe, E::Error, {"Unexpected end of file", "header cut short"}, "cut halfway through the header attributes"},
             bytes([](const Gen& g) { return g.exr.substr(0, parseExr(g.exr, 2).headerEnd / 2); }));
-        add({"exr-cut-in-offsets.exr", Kind::Probe, E::Error, {"Unexpected end of file"}, "cut inside the chunk offset table"},
+        add({"exr-cut-in-offsets.exr", Kind::Probe, E::Error, {"Unexpected end of file", "header cut short"}, "cut inside the chunk offset table"},
             bytes([](const Gen& g) { return g.exr.substr(0, parseExr(g.exr, 2).headerEnd + 12); }));
         add({"exr-cut-mid-chunk.exr", Kind::Probe, E::Error, {"Unexpected end of file"}, "cut inside the second chunk"},
             bytes([](const Gen& g) {
@@ -399,14 +399,14 @@ const std::vector<Entry>& entries() {
             bytes([](const Gen& g) { return withWindow(g.exr, 0, 0, 200000 - 1, 100000 - 1); }));
         // OpenEXR allocates an attribute at its claimed size before reading
         // it: the run's peak memory shows whether anything checked first.
-        add({"exr-huge-attribute.exr", Kind::Probe, E::Error, {"Unexpected end of file", "attribute"},
+        add({"exr-huge-attribute.exr", Kind::Probe, E::Error, {"Unexpected end of file", "header cut short"},
              "a string attribute claiming 2 GB in a file of 500 bytes"},
             bytes([](const Gen& g) {
                 Bytes attribute = Bytes("comments") + '\0' + "string" + '\0' + "xxxx" + Bytes(16, 'x');
                 put<std::int32_t>(attribute, 16, 0x7ffffff0);
                 return g.exr.substr(0, 8) + attribute + g.exr.substr(8);
             }));
-        add({"exr-window-overflow.exr", Kind::Probe, E::Error, {"Invalid display window", "Invalid data window"},
+        add({"exr-window-overflow.exr", Kind::Probe, E::Error, {"Invalid display window", "Invalid data window", "--max-pixels"},
              "dataWindow from INT_MIN to INT_MAX (width overflows 32 bits)"},
             bytes([](const Gen& g) {
                 return withWindow(g.exr, std::numeric_limits<std::int32_t>::min(), 0, std::numeric_limits<std::int32_t>::max(), 31);
