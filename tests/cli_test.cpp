@@ -393,7 +393,7 @@ INSTANTIATE_TEST_SUITE_P(
     Cli, UsageError,
     ::testing::Values(std::vector<std::string>{"frobnicate"}, std::vector<std::string>{"--frobnicate"},
                       std::vector<std::string>{"project", "--frobnicate", studio()},
-                      std::vector<std::string>{"matrix", "--lmax", "2", studio()},  // matrix has no --lmax
+                      std::vector<std::string>{"matrix", "--lmax", "3", studio()},  // the 4x4 form holds bands 0..2 only
                       std::vector<std::string>{"project", "--lmax", "65", studio()},
                       std::vector<std::string>{"project", "--lmax", "-1", studio()},
                       std::vector<std::string>{"project", "--lmax", "two", studio()},
