@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <ctime>
 #include <filesystem>
 
 #include <OpenImageIO/imageio.h>
@@ -11,6 +13,26 @@
 #include "shbake/output.h"
 
 namespace shbake {
+
+namespace {
+
+// "YYYY:MM:DD HH:MM:SS" (UTC, the TIFF/EXR DateTime form) of
+// $SOURCE_DATE_EPOCH, or "" when it is unset or not a number.
+std::string sourceDateTime() {
+    const char* epoch = std::getenv("SOURCE_DATE_EPOCH");
+    if (!epoch || !*epoch) return "";
+    char* end = nullptr;
+    const long long seconds = std::strtoll(epoch, &end, 10);
+    if (*end != '\0' || seconds < 0) return "";
+    const std::time_t t = std::time_t(seconds);
+    std::tm utc{};
+    gmtime_r(&t, &utc);
+    char text[32];
+    std::strftime(text, sizeof text, "%Y:%m:%d %H:%M:%S", &utc);
+    return text;
+}
+
+}  // namespace
 
 void writeImage(const std::string& path, int w, int h, int channels, const std::vector<float>& pixels,
                 const ImageMetadata& metadata) {
@@ -26,6 +48,10 @@ void writeImage(const std::string& path, int w, int h, int channels, const std::
     OIIO::ImageSpec spec(w, h, channels, display ? OIIO::TypeUInt8 : OIIO::TypeFloat);
     if (channels == 4) spec.alpha_channel = 3;
     if (exr) spec.attribute("compression", "zip");
+    // OpenImageIO stamps EXRs with the wall clock unless DateTime is set;
+    // the same bake must give the same bytes, so the stamp is
+    // $SOURCE_DATE_EPOCH (reproducible-builds.org) or none.
+    spec.attribute("DateTime", sourceDateTime());
     for (const auto& [key, value] : metadata) spec.attribute(key, value);
 
     std::vector<float> data = pixels;
