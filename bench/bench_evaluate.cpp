@@ -10,6 +10,7 @@
 // The mesh is generated here (a sphere with ridges, which shadow each other),
 // baked once with `shbake prt` and kept in DATA_DIR.
 // Usage: bench_evaluate DATA_DIR [FRAMES]
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -113,8 +114,10 @@ int main(int argc, char** argv) {
     }
     std::printf("shbake evaluate, %s, 512x512, --threads %s, %d frames; Sloan et al. 2002: 125 fps for 50K vertices\n\n",
                 baked.c_str(), threads.c_str(), frames);
-    std::printf("%-7s %-7s %-13s %-7s %-11s %8s %9s %9s   %s\n", "shading", "turn", "pipeline", "samples", "background",
-                "fps", "frame ms", "first ms", "median stage ms: lighting / raster / resolve / finish");
+    // fps from the median frame; "fps p10" from the 10th-percentile frame,
+    // which a loaded machine disturbs less.
+    std::printf("%-7s %-7s %-13s %-7s %-11s %8s %8s %9s %9s   %s\n", "shading", "turn", "pipeline", "samples", "background",
+                "fps", "fps p10", "frame ms", "first ms", "median stage ms: lighting / raster / resolve / finish");
     struct Run {
         const char *shading, *turn, *pipeline;
         int samples;
@@ -127,6 +130,7 @@ int main(int argc, char** argv) {
         {"prt", "camera", "forward", 1, "transparent"},      {"prt", "camera", "forward", 4, "probe"},
         {"matrix", "light", "visibility", 1, "transparent"}, {"matrix", "light", "visibility", 4, "probe"},
         {"matrix", "light", "forward", 1, "transparent"},    {"matrix", "camera", "forward", 1, "transparent"},
+        {"prt", "camera", "visibility", 1, "transparent"},   {"prt", "camera", "visibility", 4, "probe"},
     };
     for (const Run& r : runs) {
         const std::string stats = dir + "/stats.json";
@@ -142,8 +146,12 @@ int main(int argc, char** argv) {
         std::ifstream in(stats);
         const json j = json::parse(in);
         const json& st = j["stage_ms_median"];
-        std::printf("%-7s %-7s %-13s %-7d %-11s %8.1f %9.2f %9.1f   %.2f / %.2f / %.2f / %.2f\n", r.shading, r.turn, r.pipeline,
-                    r.samples, r.background, j["fps_median"].get<double>(), j["frame_ms_median"].get<double>(),
+        std::vector<double> ms = j["frame_ms"].get<std::vector<double>>();
+        ms.erase(ms.begin());  // the first frame pays for the view (or the visibility pass)
+        std::sort(ms.begin(), ms.end());
+        const double p10 = ms.empty() ? 0 : 1e3 / ms[ms.size() / 10];
+        std::printf("%-7s %-7s %-13s %-7d %-11s %8.1f %8.1f %9.2f %9.1f   %.2f / %.2f / %.2f / %.2f\n", r.shading, r.turn, r.pipeline,
+                    r.samples, r.background, j["fps_median"].get<double>(), p10, j["frame_ms_median"].get<double>(),
                     j["first_frame_ms"].get<double>(), st["lighting"].get<double>(), st["raster"].get<double>(),
                     st["resolve"].get<double>(), st["readback_or_finish"].get<double>());
     }

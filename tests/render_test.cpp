@@ -13,8 +13,12 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <OpenImageIO/imageio.h>
+
 #include "shbake/error.h"
 #include "shbake/gltf.h"
+#include "shbake/layout.h"
+#include "shbake/probe.h"
 #include "shbake/matrix.h"
 #include "shbake/render.h"
 #include "shbake/rotation.h"
@@ -452,6 +456,43 @@ TEST(Renderer, CpuBackgroundLookupMatchesTheShader) {
         const Image f = r.render(cam, rot, Pipeline::Forward), v = r.render(cam, rot, Pipeline::Visibility);
         EXPECT_LE(maxAbsDiff(f, v), 3e-3) << size << "x" << size;
     }
+}
+
+// A probe in another layout becomes a lat-long background: a horizontal
+// cross whose texels hold a smooth function of their direction (layout.h's
+// geometry) gives back that function at every lat-long texel's direction.
+// Tolerance 0.03: a lat-long texel (2.2° here) holds the mean of the cube
+// texels (at most 1.8°) that land in it, or near the poles the nearest one of
+// its row, within ~3° of its own direction, for a function that changes by
+// 0.4 per radian: 0.02 (measured 0.0095).
+TEST(Background, ResampledFromACubeCrossFollowsTheDirections) {
+    const int face = 64, w = 4 * face, h = 3 * face;
+    auto f = [](const Vec3& d) { return std::array<float, 3>{float(0.5 + 0.4 * d[0]), float(0.5 + 0.4 * d[1]), float(0.5 + 0.4 * d[2])}; };
+    std::vector<float> px(std::size_t(w) * h * 3, 0.0f);
+    for (int r = 0; r < h; ++r)
+        for (int c = 0; c < w; ++c) {
+            const Texel t = texelGeometry(Layout::CrossHorizontal, c, r, w, h);
+            if (t.solidAngle > 0) {
+                const auto v = f(t.direction);
+                for (int k = 0; k < 3; ++k) px[(std::size_t(r) * w + c) * 3 + k] = v[k];
+            }
+        }
+    const std::string path = test::tempDir("render_cross") + "/cross.exr";
+    {
+        auto out = OIIO::ImageOutput::create(path);
+        OIIO::ImageSpec spec(w, h, 3, OIIO::TypeFloat);
+        ASSERT_TRUE(out && out->open(path, spec) && out->write_image(OIIO::TypeFloat, px.data()) && out->close());
+    }
+    ProbeReader probe(path, ProbeOptions{});
+    const Background bg = probeBackground(probe);
+    ASSERT_EQ(bg.kind, Background::Kind::LatLong);
+    ASSERT_EQ(bg.width, 2 * bg.height);
+    for (int r = 0; r < bg.height; ++r)
+        for (int c = 0; c < bg.width; ++c) {
+            const auto v = f(latlongDirection((c + 0.5) / bg.width, (r + 0.5) / bg.height));
+            for (int k = 0; k < 3; ++k)
+                ASSERT_NEAR(bg.rgb[(std::size_t(r) * bg.width + c) * 3 + k], v[k], 0.03) << c << "," << r << " channel " << k;
+        }
 }
 
 TEST(Renderer, TransparentBackgroundHasZeroAlphaAndMultisampledEdgesAreFractional) {

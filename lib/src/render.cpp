@@ -235,9 +235,14 @@ Background probeBackground(ProbeReader& probe, int maxWidth) {
         }
         return bg;
     }
-    // Resampling: about as many lat-long texels as the probe has on the sphere.
-    const double texels = double(W) * H;
-    int lh = std::clamp(int(std::sqrt(texels / 2)), 8, maxWidth / 2);
+    // Resampling. The lat-long texels are made about 1.5 times the largest
+    // probe texel's solid angle at the equator (π²/lh² for lw = 2 lh), so
+    // that each gets at least one probe texel except near the poles, where
+    // rows shrink.
+    double largest = 0;
+    for (int r = 0; r < H; ++r)
+        for (int c = 0; c < W; ++c) largest = std::max(largest, texelGeometry(h.layout, c, r, W, H).solidAngle);
+    const int lh = std::clamp(int(kPi / std::sqrt(1.5 * std::max(largest, 1e-12))), 8, maxWidth / 2);
     const int lw = 2 * lh;
     std::vector<double> sum(std::size_t(lw) * lh * 3, 0.0), weight(std::size_t(lw) * lh, 0.0);
     const int block = std::max(1, probe.rowsPerBlock());
@@ -259,41 +264,52 @@ Background probeBackground(ProbeReader& probe, int maxWidth) {
                 weight[k] += t.solidAngle;
             }
     }
-    // Pull-push: a pyramid of weighted means, then every empty texel takes
-    // its parent's value.
-    struct Level {
-        int w, h;
-        std::vector<double> sum, weight;
-    };
-    std::vector<Level> levels{{lw, lh, sum, weight}};
-    while (levels.back().w > 2 && levels.back().h > 1 && levels.back().w % 2 == 0 && levels.back().h % 2 == 0) {
-        const Level& f = levels.back();
-        Level c{f.w / 2, f.h / 2, std::vector<double>(std::size_t(f.w / 2) * (f.h / 2) * 3, 0.0),
-                std::vector<double>(std::size_t(f.w / 2) * (f.h / 2), 0.0)};
-        for (int y = 0; y < f.h; ++y)
-            for (int x = 0; x < f.w; ++x) {
-                const std::size_t fk = std::size_t(y) * f.w + x, ck = std::size_t(y / 2) * c.w + x / 2;
-                c.weight[ck] += f.weight[fk];
-                for (int ch = 0; ch < 3; ++ch) c.sum[ck * 3 + ch] += f.sum[fk * 3 + ch];
+    // Holes: lat-long texels that no probe texel reaches (near the poles a
+    // row spans less solid angle than a probe texel). Each takes the nearest
+    // filled texel of its row (φ wraps around); a row with none takes the
+    // nearest filled row's texel in the same column. Near a pole that is a
+    // probe texel within a texel or two of it: the right direction.
+    std::vector<double> mean(std::size_t(lw) * lh * 3, 0.0);
+    std::vector<char> rowFilled(lh, 0);
+    for (int y = 0; y < lh; ++y) {
+        const std::size_t row = std::size_t(y) * lw;
+        int first = -1;
+        for (int x = 0; x < lw; ++x)
+            if (weight[row + x] > 0) {
+                first = x;
+                break;
             }
-        levels.push_back(std::move(c));
+        if (first < 0) continue;
+        rowFilled[y] = 1;
+        // Distance (in texels, around the row) to the nearest filled texel,
+        // by one sweep each way starting from a filled texel.
+        std::vector<int> nearest(lw, -1), dist(lw, lw);
+        for (int dir : {1, -1}) {
+            int last = first, d = 0;
+            for (int i = 0; i < lw; ++i) {
+                const int x = ((first + dir * i) % lw + lw) % lw;
+                if (weight[row + x] > 0) last = x, d = 0;
+                if (d < dist[x]) dist[x] = d, nearest[x] = last;
+                ++d;
+            }
+        }
+        for (int x = 0; x < lw; ++x) {
+            const std::size_t k = row + nearest[x];
+            for (int c = 0; c < 3; ++c) mean[(row + x) * 3 + c] = sum[k * 3 + c] / weight[k];
+        }
     }
-    for (std::size_t l = levels.size() - 1; l-- > 0;) {
-        Level& f = levels[l];
-        const Level& c = levels[l + 1];
-        for (int y = 0; y < f.h; ++y)
-            for (int x = 0; x < f.w; ++x) {
-                const std::size_t fk = std::size_t(y) * f.w + x, ck = std::size_t(y / 2) * c.w + x / 2;
-                if (f.weight[fk] > 0 || !(c.weight[ck] > 0)) continue;
-                f.weight[fk] = c.weight[ck];
-                for (int ch = 0; ch < 3; ++ch) f.sum[fk * 3 + ch] = c.sum[ck * 3 + ch];
-            }
+    for (int y = 0; y < lh; ++y) {
+        if (rowFilled[y]) continue;
+        int from = -1;
+        for (int d = 1; d < lh && from < 0; ++d) {
+            if (y - d >= 0 && rowFilled[y - d]) from = y - d;
+            else if (y + d < lh && rowFilled[y + d]) from = y + d;
+        }
+        if (from < 0) continue;  // an empty probe: black
+        std::copy_n(&mean[std::size_t(from) * lw * 3], std::size_t(lw) * 3, &mean[std::size_t(y) * lw * 3]);
     }
     bg.width = lw, bg.height = lh;
-    bg.rgb.resize(std::size_t(lw) * lh * 3);
-    for (std::size_t k = 0; k < std::size_t(lw) * lh; ++k)
-        for (int ch = 0; ch < 3; ++ch)
-            bg.rgb[k * 3 + ch] = levels[0].weight[k] > 0 ? float(levels[0].sum[k * 3 + ch] / levels[0].weight[k]) : 0.0f;
+    bg.rgb.assign(mean.begin(), mean.end());
     return bg;
 }
 
@@ -465,12 +481,14 @@ struct Renderer::Impl {
     static GLuint makeBuffer(const std::vector<T>& data, GLbitfield flags = 0) {
         GLuint b = 0;
         glCreateBuffers(1, &b);
+        // At least 16 bytes (OpenGL refuses empty storage), zero-padded.
         const std::size_t bytes = std::max<std::size_t>(data.size() * sizeof(T), 16);
-        std::vector<unsigned char> zero;
+        std::vector<unsigned char> padded;
         const void* src = data.data();
-        if (data.empty()) {
-            zero.assign(bytes, 0);
-            src = zero.data();
+        if (data.size() * sizeof(T) < bytes) {
+            padded.assign(bytes, 0);
+            if (!data.empty()) std::memcpy(padded.data(), data.data(), data.size() * sizeof(T));
+            src = padded.data();
         }
         glNamedBufferStorage(b, GLsizeiptr(bytes), src, flags);
         return b;

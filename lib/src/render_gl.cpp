@@ -60,17 +60,12 @@ bool hasExtension(const char* list, const char* name) {
 }
 
 // Every context of the process shares the one surfaceless EGLDisplay (EGL
-// returns the same handle for the same platform), and eglTerminate would
-// invalidate the other contexts' resources: so the display is initialised by
-// the first live context and terminated by the last.
+// returns the same handle for the same platform). It is initialised once and
+// never terminated: eglTerminate would invalidate the other live contexts'
+// resources, and unload llvmpipe only for the next Renderer to load it again
+// (and the driver's own allocations could then not be attributed by leak
+// checkers). The process's exit releases it.
 std::mutex displayMutex;
-int displayUsers = 0;
-
-void releaseDisplay(EGLDisplay display) {
-    std::lock_guard lock(displayMutex);
-    if (--displayUsers == 0) eglTerminate(display);
-}
-
 }  // namespace
 
 Context::Context(int threads) {
@@ -94,7 +89,6 @@ Context::Context(int threads) {
         throw Error(kWhere, "cannot initialise the EGL display (no usable Mesa driver: libgl1-mesa-dri?): " +
                                 eglErrorName(eglGetError()));
     display_ = display;
-    ++displayUsers;
     lock.unlock();
     try {
         if (!hasExtension(eglQueryString(display, EGL_EXTENSIONS), "EGL_KHR_surfaceless_context"))
@@ -132,7 +126,6 @@ Context::Context(int threads) {
     } catch (...) {
         eglMakeCurrent(display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
         if (context_) eglDestroyContext(display, context_);
-        releaseDisplay(display);
         throw;
     }
 }
@@ -140,7 +133,6 @@ Context::Context(int threads) {
 Context::~Context() {
     eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
     eglDestroyContext(display_, context_);
-    releaseDisplay(display_);
 }
 
 std::string Context::renderer() const {

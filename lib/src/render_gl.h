@@ -17,7 +17,9 @@ namespace shbake::gl {
 // constructor sets, unless the user set them already: LIBGL_ALWAYS_SOFTWARE=1
 // (llvmpipe even where a GPU exists: golden images need one rasteriser),
 // EGL_LOG_LEVEL=fatal (Mesa's own warnings would break the one-line errors),
-// and LP_NUM_THREADS=threads when threads > 0 (llvmpipe's rasteriser threads).
+// and LP_NUM_THREADS=threads when threads > 0 (llvmpipe's rasteriser threads;
+// the first context of the process decides: the display, and so the driver,
+// then stays initialised until the process exits).
 class Context {
 public:
     explicit Context(int threads);

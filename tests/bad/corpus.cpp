@@ -346,7 +346,7 @@ const std::vector<Entry>& entries() {
         const std::map<std::string, E> infoReads = {{"info", E::Reads}};
 
         // ---- OpenEXR -------------------------------------------------------
-        // good.exr: 64x32 float zip, two 16-line chunks.
+        // good/base.exr: 64x32 float zip, two 16-line chunks.
         add({"exr-cut-8.exr", Kind::Probe, E::Error, {"Unexpected end of file", "header cut short"}, "OpenEXR magic and version only"},
             bytes([](const Gen& g) { return g.exr.substr(0, 8); }));
         add({"exr-cut-in-header.exr", Kind::Probe, E::Error, {"Unexpected end of file", "header cut short"}, "cut halfway through the header attributes"},

@@ -136,10 +136,11 @@ struct Background {
 Background shBackground(const SHCoefficients& radiance, int width = 256, int height = 128);
 // The probe itself as the background, read once (all rows, in order). A
 // lat-long probe is used as it is, box-filtered by 2 until it is at most
-// `maxWidth` wide; another layout is resampled into a lat-long image with
-// about as many texels: each texel lands in the lat-long texel of its
-// direction (solid-angle-weighted mean), and lat-long texels that no probe
-// texel reaches (near the poles) are filled from coarser levels (pull-push).
+// `maxWidth` wide; another layout is resampled into a lat-long image whose
+// texels are a little larger than the probe's largest: each probe texel lands
+// in the lat-long texel of its direction (solid-angle-weighted mean), and
+// lat-long texels that none reaches (near the poles, where rows shrink) take
+// the nearest filled texel of their row.
 Background probeBackground(ProbeReader& probe, int maxWidth = 8192);
 
 struct RenderSettings {
