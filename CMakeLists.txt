@@ -41,6 +41,7 @@ find_package(nlohmann_json CONFIG REQUIRED)
 find_package(draco CONFIG REQUIRED)
 find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
 find_package(embree 3 CONFIG REQUIRED)
+find_package(PNG REQUIRED)
 
 add_subdirectory(lib)
 add_subdirectory(tools)

@@ -44,7 +44,7 @@ set_source_files_properties(src/tinygltf_impl.cpp PROPERTIES COMPILE_OPTIONS "-w
 target_include_directories(shbake PRIVATE /usr/include/stb)
 target_link_libraries(shbake
   PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::OpenImageIO PkgConfig::OpenColorIO TBB::tbb draco::draco embree
+  PRIVATE PkgConfig::OpenImageIO PkgConfig::OpenColorIO PNG::PNG TBB::tbb draco::draco embree
   OpenGL::OpenGL OpenGL::EGL)
 set_target_properties(shbake PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   OUTPUT_NAME shbake)

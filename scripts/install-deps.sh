@@ -3,7 +3,7 @@
 # Run as root; installs only what is missing.
 set -eu
 packages="cmake ninja-build g++ pkg-config make
-  libopenimageio-dev openimageio-tools libopenexr-dev libopencolorio-dev
+  libopenimageio-dev openimageio-tools libopenexr-dev libopencolorio-dev libpng-dev
   libtinygltf-dev libdraco-dev libstb-dev libembree-dev libtbb-dev
   libcli11-dev nlohmann-json3-dev libgtest-dev
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri

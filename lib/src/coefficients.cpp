@@ -259,6 +259,21 @@ SHCoefficients parseCoefficientsJson(const std::string& text, const std::string&
                     throw Error(path, "\"rotation\".\"matrix\" must be 3 rows of 3 numbers");
                 sh.rotation[i][k] = m[i][k].get<double>();
             }
+        // 1e-5: a rotation typed to 6 digits passes (its error is ~1e-6);
+        // anything else turns the lighting into something no rotation gives.
+        double worst = 0;
+        for (int i = 0; i < 3; ++i)
+            for (int k = 0; k < 3; ++k) {
+                double dot = 0;
+                for (int c = 0; c < 3; ++c) dot += sh.rotation[c][i] * sh.rotation[c][k];
+                worst = std::max(worst, std::abs(dot - (i == k)));
+            }
+        const Mat3& q = sh.rotation;
+        const double det = q[0][0] * (q[1][1] * q[2][2] - q[1][2] * q[2][1]) -
+                           q[0][1] * (q[1][0] * q[2][2] - q[1][2] * q[2][0]) + q[0][2] * (q[1][0] * q[2][1] - q[1][1] * q[2][0]);
+        if (!(worst <= 1e-5) || !(det > 0))
+            throw Error(path, "\"rotation\".\"matrix\" is not a rotation (|RᵀR − I| = " + std::to_string(worst) +
+                                  ", det " + std::to_string(det) + ")");
     }
     auto cs = j.find("coefficients");
     if (cs == j.end() || !cs->is_array()) throw Error(path, "missing \"coefficients\" array");

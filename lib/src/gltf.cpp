@@ -22,6 +22,7 @@
 #include <cctype>
 #include <cerrno>
 #include <climits>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <deque>
@@ -188,6 +189,65 @@ const json& arrayOf(const json& o, const char* key) {
     return a.is_array() ? a : empty;
 }
 
+// The deepest nesting of arrays and objects in JSON text (strings skipped).
+// tinygltf converts `extras` and `extensions` recursively, so a deep one
+// would overflow the stack; glTF's own structure is under 10 levels.
+constexpr size_t kMaxJsonDepth = 512;
+
+size_t jsonNestingDepth(std::string_view text) {
+    size_t depth = 0, deepest = 0;
+    bool inString = false;
+    for (size_t i = 0; i < text.size(); ++i) {
+        const char c = text[i];
+        if (inString) {
+            if (c == '\\') ++i;
+            else if (c == '"') inString = false;
+        } else if (c == '"') {
+            inString = true;
+        } else if (c == '[' || c == '{') {
+            deepest = std::max(deepest, ++depth);
+        } else if ((c == ']' || c == '}') && depth > 0) {
+            --depth;
+        }
+    }
+    return deepest;
+}
+
+// What a Draco mesh stream's header says it holds, read before decoding:
+// the decoder allocates by these counts before it finds the data short.
+// Bitstream 2.2 (every Draco encoder since 1.0); nullopt for other
+// versions, point clouds and streams with metadata, which are left to the
+// decoder.
+struct DracoClaims {
+    uint64_t faces = 0;
+    uint64_t vertices = 0;  // sequential: points; edgebreaker: encoded vertices
+};
+
+std::optional<DracoClaims> dracoClaims(ByteSpan s) {
+    size_t at = 11;  // "DRACO", major, minor, encoder type, method, flags (u16)
+    if (s.size() < at || std::memcmp(s.data(), "DRACO", 5) != 0) return std::nullopt;
+    const int major = s[5], minor = s[6], type = s[7], method = s[8];
+    const unsigned flags = s[9] | (s[10] << 8);
+    if (major != 2 || minor != 2 || type != 1 || (flags & 0x8000) || method > 1) return std::nullopt;
+    auto varint = [&]() -> std::optional<uint64_t> {
+        uint64_t v = 0;
+        for (int shift = 0; shift < 35 && at < s.size(); shift += 7) {
+            const unsigned char b = s[at++];
+            v |= uint64_t(b & 0x7f) << shift;
+            if (!(b & 0x80)) return v;
+        }
+        return std::nullopt;
+    };
+    if (method == 1 && at++ >= s.size()) return std::nullopt;  // edgebreaker traversal type
+    DracoClaims c;
+    const auto first = varint(), second = varint();
+    if (!first || !second) return std::nullopt;
+    // Sequential: faces, points. Edgebreaker: encoded vertices, faces.
+    c.faces = method == 0 ? *first : *second;
+    c.vertices = method == 0 ? *second : *first;
+    return c;
+}
+
 // FsCallbacks serving tinygltf the external buffers resolved in step 1.
 using Cache = std::map<std::string, Bytes>;
 bool cachedFileExists(const std::string& key, void* cache) { return static_cast<Cache*>(cache)->count(key) > 0; }
@@ -287,6 +347,9 @@ private:
     }
 
     void parseJson() {
+        if (const size_t depth = jsonNestingDepth(text_); depth > kMaxJsonDepth)
+            fail("invalid glTF: the JSON is nested " + str(depth) + " levels deep (at most " + str(kMaxJsonDepth) +
+                 " are read)");
         try {
             doc_ = json::parse(text_);
         } catch (const json::exception& e) {
@@ -425,6 +488,18 @@ private:
                 const json& dracoAttributes = member(ext, "attributes");
                 if (!dracoAttributes.is_object()) fail(extWhere + ".attributes is missing");
 
+                const int64_t indices = index(prim, "indices", accessors.size(), where);
+                const std::string indicesWhere = "accessors[" + str(indices) + "] (indices of " + where + ")";
+                const uint64_t indexCount = indices >= 0 ? number(accessors[indices], "count", indicesWhere) : 0;
+                if (const auto claims = dracoClaims(views_[view])) {
+                    if (claims->vertices > options_.maxVertices)
+                        fail(where + ": Draco stream claims " + str(claims->vertices) + " vertices, more than --max-vertices (" +
+                             str(options_.maxVertices) + ")");
+                    if (indices >= 0 && claims->faces * 3 != indexCount)
+                        fail(where + ": Draco stream claims " + str(claims->faces) + " triangles but " + indicesWhere +
+                             " has count " + str(indexCount) + " (3 per triangle)");
+                }
+
                 draco::DecoderBuffer stream;
                 stream.Init(reinterpret_cast<const char*>(views_[view].data()), views_[view].size());
                 draco::Decoder decoder;
@@ -432,15 +507,20 @@ private:
                 if (!decoded.ok()) fail(where + ": corrupt Draco data (" + decoded.status().error_msg_string() + ")");
                 const draco::Mesh& mesh = *decoded.value();
 
-                const int64_t indices = index(prim, "indices", accessors.size(), where);
+                if (mesh.num_points() > options_.maxVertices)
+                    fail(where + ": the Draco mesh has " + str(mesh.num_points()) + " vertices, more than --max-vertices (" +
+                         str(options_.maxVertices) + ")");
                 if (indices >= 0) {
-                    const std::string aw = "accessors[" + str(indices) + "]";
-                    const size_t size = indexSize(static_cast<int>(number(accessors[indices], "componentType", aw)));
-                    if (size == 0) fail(aw + " (indices of " + where + ") does not have an unsigned integer componentType");
+                    const size_t size = indexSize(static_cast<int>(number(accessors[indices], "componentType", indicesWhere)));
+                    if (size == 0) fail(indicesWhere + " does not have an unsigned integer componentType");
                     if (size < 4 && mesh.num_points() > (1u << (8 * size)))
-                        fail(where + ": the Draco mesh's " + str(mesh.num_points()) + " vertices do not fit " + aw +
-                             "'s index type");
+                        fail(where + ": the Draco mesh's " + str(mesh.num_points()) + " vertices do not fit accessors[" +
+                             str(indices) + "]'s index type");
                     if (mesh.num_faces() == 0) fail(where + ": the Draco mesh has no triangles");
+                    // KHR_draco_mesh_compression: the accessors' counts are the decoded ones.
+                    if (indexCount != 3 * uint64_t(mesh.num_faces()))
+                        fail(where + ": the Draco mesh has " + str(mesh.num_faces()) + " triangles but " + indicesWhere +
+                             " has count " + str(indexCount));
                 }
                 const json& attributes = member(prim, "attributes");
                 for (const auto& [name, id] : dracoAttributes.items()) {
@@ -459,6 +539,10 @@ private:
                                            : type == "VEC4"         ? 4
                                                                     : 0;
                     if (components == 0) fail(aw + ".type must be SCALAR, VEC2, VEC3 or VEC4 for a Draco attribute");
+                    const uint64_t count = number(accessors[k], "count", aw);
+                    if (count != mesh.num_points())
+                        fail(where + ": the Draco mesh has " + str(mesh.num_points()) + " vertices but " + aw + " (" +
+                             name + ") has count " + str(count));
                     if (a->num_components() != components ||
                         static_cast<uint64_t>(componentTypeOf(a->data_type())) != number(accessors[k], "componentType", aw))
                         fail(where + ": Draco attribute " + name + " does not match " + aw + "'s type and componentType");
@@ -512,7 +596,70 @@ private:
             if (size == 0) fail(where + ".sparse.indices does not have an unsigned integer componentType");
             checkStorage(where + ".sparse.indices", s.indices.bufferView, s.indices.byteOffset, s.count, size, false);
             checkStorage(where + ".sparse.values", s.values.bufferView, s.values.byteOffset, s.count, element, false);
+            // glTF 2.0 §3.6.2.3: strictly increasing, each below the accessor's count.
+            int64_t previous = -1;
+            for (size_t i = 0; i < size_t(s.count); ++i) {
+                const uint32_t target = element32(s.indices.bufferView, s.indices.byteOffset, i, size);
+                if (target >= a.count)
+                    fail(where + ".sparse.indices: element " + str(i) + " is " + str(target) + ", out of range for " +
+                         str(a.count) + " elements");
+                if (int64_t(target) <= previous)
+                    fail(where + ".sparse.indices are not strictly increasing (element " + str(i) + ")");
+                previous = target;
+            }
         }
+    }
+
+    // Element i (of `size` bytes, unstrided) of bufferView `view` from
+    // `offset`, as an unsigned integer; checkStorage has checked the range.
+    uint32_t element32(int view, uint64_t offset, size_t i, size_t size) const {
+        const tinygltf::BufferView& v = model.bufferViews[view];
+        uint32_t value = 0;
+        std::memcpy(&value, model.buffers[v.buffer].data.data() + v.byteOffset + offset + i * size, size);
+        return value;
+    }
+
+    // glTF 2.0 §3.5: node, mesh and camera indices in range, and the nodes a
+    // forest: one parent at most, no cycles, scenes listing only roots.
+    void checkNodes() const {
+        const size_t n = model.nodes.size();
+        std::vector<int64_t> parent(n, -1);
+        for (size_t i = 0; i < n; ++i) {
+            const tinygltf::Node& node = model.nodes[i];
+            const std::string where = "nodes[" + str(i) + "]";
+            if (node.mesh < -1 || node.mesh >= int(model.meshes.size())) fail(where + ".mesh is not a valid index");
+            if (node.camera < -1 || node.camera >= int(model.cameras.size())) fail(where + ".camera is not a valid index");
+            for (int child : node.children) {
+                if (child < 0 || size_t(child) >= n)
+                    fail(where + ".children lists node " + str(child) + " (" + str(n) + " nodes)");
+                if (parent[child] >= 0)
+                    fail("nodes[" + str(child) + "] has two parents, nodes[" + str(parent[child]) + "] and " + where +
+                         " (glTF nodes form strict trees)");
+                parent[child] = int64_t(i);
+            }
+        }
+        // With one parent each, a node on a cycle never reaches a root.
+        enum : char { Unknown, Walking, Rooted };
+        std::vector<char> state(n, Unknown);
+        std::vector<size_t> path;
+        for (size_t i = 0; i < n; ++i) {
+            int64_t j = int64_t(i);
+            path.clear();
+            while (j >= 0 && state[j] == Unknown) state[j] = Walking, path.push_back(size_t(j)), j = parent[j];
+            if (j >= 0 && state[j] == Walking)
+                fail("nodes[" + str(j) + "] is its own ancestor (a cycle in the node hierarchy)");
+            for (size_t k : path) state[k] = Rooted;
+        }
+        if (model.defaultScene < -1 || model.defaultScene >= int(model.scenes.size()))
+            fail("scene " + str(model.defaultScene) + " is not a valid index (" + str(model.scenes.size()) + " scenes)");
+        for (size_t s = 0; s < model.scenes.size(); ++s)
+            for (int root : model.scenes[s].nodes) {
+                const std::string where = "scenes[" + str(s) + "].nodes";
+                if (root < 0 || size_t(root) >= n) fail(where + " lists node " + str(root) + " (" + str(n) + " nodes)");
+                if (parent[root] >= 0)
+                    fail(where + " lists nodes[" + str(root) + "], a child of nodes[" + str(parent[root]) +
+                         " (scene nodes must be roots)");
+            }
     }
 
     // tinygltf ignores a failed Draco decode (and decodes a bufferView shared
@@ -533,21 +680,31 @@ private:
         const std::string aw = "accessors[" + str(k) + "] (indices of " + where + ")";
         const size_t size = indexSize(a.componentType);
         if (a.type != TINYGLTF_TYPE_SCALAR || size == 0) fail(aw + " is not SCALAR with an unsigned integer componentType");
-        if (a.bufferView < 0) fail(aw + " has no bufferView");
-        const tinygltf::BufferView& v = model.bufferViews[a.bufferView];
-        const unsigned char* data = model.buffers[v.buffer].data.data() + v.byteOffset + a.byteOffset;
-        const size_t stride = v.byteStride ? v.byteStride : size;
-        for (size_t i = 0; i < a.count; ++i) {
-            uint32_t value = 0;
-            std::memcpy(&value, data + i * stride, size);
+        auto check = [&](uint32_t value, size_t i, const char* what) {
             if (value >= vertices)
-                fail(where + ": index " + str(value) + " (element " + str(i) + " of accessors[" + str(k) +
+                fail(where + ": index " + str(value) + " (" + what + " " + str(i) + " of accessors[" + str(k) +
                      "]) is out of range for " + str(vertices) + " vertices");
+        };
+        if (a.bufferView >= 0) {
+            const tinygltf::BufferView& v = model.bufferViews[a.bufferView];
+            const unsigned char* data = model.buffers[v.buffer].data.data() + v.byteOffset + a.byteOffset;
+            const size_t stride = v.byteStride ? v.byteStride : size;
+            for (size_t i = 0; i < a.count; ++i) {
+                uint32_t value = 0;
+                std::memcpy(&value, data + i * stride, size);
+                check(value, i, "element");
+            }
+        } else if (a.count > 0) {
+            check(0, 0, "element");  // no bufferView: zeros, before sparse substitution
         }
+        if (a.sparse.isSparse)
+            for (size_t i = 0; i < size_t(a.sparse.count); ++i)
+                check(element32(a.sparse.values.bufferView, a.sparse.values.byteOffset, i, size), i, "sparse value");
     }
 
     void checkModel() const {
         checkAccessors();
+        checkNodes();
         for (size_t m = 0; m < model.meshes.size(); ++m) {
             for (size_t p = 0; p < model.meshes[m].primitives.size(); ++p) {
                 const tinygltf::Primitive& prim = model.meshes[m].primitives[p];
@@ -571,6 +728,15 @@ private:
                 if (prim.indices >= 0) checkIndices(prim.indices, vertices.value_or(0), where);
             }
         }
+        uint64_t total = 0;
+        for (const tinygltf::Node& node : model.nodes) {
+            if (node.mesh < 0) continue;
+            for (const tinygltf::Primitive& prim : model.meshes[node.mesh].primitives)
+                if (!prim.attributes.empty()) total += model.accessors[prim.attributes.begin()->second].count;
+            if (total > options_.maxVertices)
+                fail("the scene's primitives hold more than " + str(options_.maxVertices) +
+                     " vertices (--max-vertices), counted once per node that instances them");
+        }
     }
 
     std::string path_;
@@ -592,6 +758,49 @@ std::string attributeType(const tinygltf::Accessor& a) {
 }
 
 }  // namespace
+
+namespace {
+
+// The node's local matrix: `matrix` (column-major in the file) or T·R·S.
+Mat4 localTransform(const tinygltf::Node& n) {
+    Mat4 m = identityMat4();
+    if (n.matrix.size() == 16) {
+        for (int c = 0; c < 4; ++c)
+            for (int r = 0; r < 4; ++r) m[r][c] = n.matrix[c * 4 + r];
+        return m;
+    }
+    double x = 0, y = 0, z = 0, w = 1;
+    if (n.rotation.size() == 4) x = n.rotation[0], y = n.rotation[1], z = n.rotation[2], w = n.rotation[3];
+    const double len = std::sqrt(x * x + y * y + z * z + w * w);
+    if (len > 0) x /= len, y /= len, z /= len, w /= len;
+    const double rot[3][3] = {{1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)},
+                              {2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)},
+                              {2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)}};
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) m[r][c] = rot[r][c] * (n.scale.size() == 3 ? n.scale[c] : 1);
+        m[r][3] = n.translation.size() == 3 ? n.translation[r] : 0;
+    }
+    return m;
+}
+
+}  // namespace
+
+std::vector<SceneNode> defaultSceneNodes(const tinygltf::Model& model) {
+    std::vector<SceneNode> out;
+    if (model.scenes.empty()) return out;
+    const tinygltf::Scene& scene = model.scenes[model.defaultScene >= 0 ? model.defaultScene : 0];
+    std::vector<std::pair<int, Mat4>> stack;  // (node, parent's world matrix)
+    for (auto r = scene.nodes.rbegin(); r != scene.nodes.rend(); ++r) stack.emplace_back(*r, identityMat4());
+    while (!stack.empty()) {
+        const auto [node, parent] = stack.back();
+        stack.pop_back();
+        const Mat4 world = multiply(parent, localTransform(model.nodes[node]));
+        const std::vector<int>& children = model.nodes[node].children;
+        for (auto c = children.rbegin(); c != children.rend(); ++c) stack.emplace_back(*c, world);
+        out.push_back({node, world});
+    }
+    return out;
+}
 
 GltfModel loadGltfModel(const std::string& path, const GltfOptions& options) {
     try {
@@ -633,12 +842,16 @@ json gltfSummary(const std::string& path, const GltfOptions& options) {
             // Baked by shbake prt: its transfer attributes and settings.
             const json& extras = member(member(arrayOf(arrayOf(loaded.doc, "meshes")[meshIndex], "primitives")[primIndex], "extras"), "shbake");
             if (!extras.is_null()) {
+                // _PRT_<n> in the order of n; other names are not shbake's.
+                std::map<uint64_t, std::string> numbered;
+                for (const auto& [name, k] : prim.attributes) {
+                    const std::string n = name.substr(std::min<size_t>(name.size(), 5));
+                    if (name.starts_with("_PRT_") && !n.empty() && n.size() <= 9 &&
+                        std::all_of(n.begin(), n.end(), [](unsigned char c) { return std::isdigit(c); }))
+                        numbered.emplace(std::stoull(n), name);
+                }
                 json transfer = json::array();
-                for (const auto& [name, k] : prim.attributes)
-                    if (name.starts_with("_PRT_")) transfer.push_back(name);
-                std::sort(transfer.begin(), transfer.end(), [](const json& a, const json& b) {
-                    return std::stoi(a.get<std::string>().substr(5)) < std::stoi(b.get<std::string>().substr(5));
-                });
+                for (const auto& [number, name] : numbered) transfer.push_back(name);
                 summary["transfer"] = {{"attributes", transfer}, {"settings", extras}};
             }
             primitives.push_back(std::move(summary));

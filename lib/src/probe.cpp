@@ -2,8 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <csetjmp>
+#include <cstdio>
+#include <cstring>
+#include <memory>
 
 #include <OpenImageIO/imageio.h>
+#include <png.h>
 
 #include "shbake/colour.h"
 #include "shbake/error.h"
@@ -33,6 +38,122 @@ int findChannel(const OIIO::ImageSpec& spec, std::initializer_list<const char*> 
     return -1;
 }
 
+// Checks done on the raw file before OpenImageIO opens it, for two faults
+// its readers handle badly.
+
+// OpenEXR allocates each header attribute by the size the file claims
+// before reading it (2 GB for a 500-byte file); refuse sizes larger than
+// what follows in the file. Anything else is left to OpenEXR's messages.
+void checkExrHeader(const std::string& path, std::FILE* f) {
+    std::fseek(f, 0, SEEK_END);
+    const long fileSize = std::ftell(f);
+    unsigned char version[4];
+    std::fseek(f, 4, SEEK_SET);
+    if (std::fread(version, 1, 4, f) != 4) return;
+    // Version 2 with only the flags OpenEXR knows (tiled, long names, deep,
+    // multi-part); other files are OpenEXR's to refuse.
+    if (version[0] != 2 || (version[1] & ~0x1e) || version[2] || version[3]) return;
+    const bool multiPart = version[1] & 0x10;  // bit 12 of the version field
+    auto cString = [&](std::string& s) {
+        s.clear();
+        for (int c; (c = std::fgetc(f)) != EOF;) {
+            if (c == 0) return true;
+            if (s.size() == 255 || c < 0x20 || c > 0x7e) return false;  // names and types are printable
+            s.push_back(char(c));
+        }
+        return false;
+    };
+    std::string name, type;
+    // Attributes up to an empty name; a multi-part file has one such header
+    // per part and an empty one after the last. Stops quietly at anything
+    // malformed.
+    bool headerEmpty = true;
+    while (cString(name)) {
+        if (name.empty()) {
+            if (!multiPart || headerEmpty) return;
+            headerEmpty = true;
+            continue;
+        }
+        headerEmpty = false;
+        unsigned char size[4];
+        if (!cString(type) || std::fread(size, 1, 4, f) != 4) return;
+        const std::int64_t claimed = std::int32_t(size[0] | size[1] << 8 | size[2] << 16 | std::uint32_t(size[3]) << 24);
+        const long left = fileSize - std::ftell(f);
+        if (claimed < 0 || claimed > left)
+            throw Error(path, "OpenEXR header cut short: attribute '" + name + "' claims " + std::to_string(claimed) +
+                                  " bytes, the file has " + std::to_string(left) + " after it");
+        std::fseek(f, long(claimed), SEEK_CUR);
+    }
+}
+
+// libpng prints "libpng error: ..." on stderr when OpenImageIO's error
+// handler returns, which it does, so a damaged PNG would put a stray line
+// beside shbake's own error. Decoding it once here with handlers that
+// only record the message catches every such error first: an image that
+// decodes here decodes in OpenImageIO (the same libpng). Memory is one row.
+struct PngCheck {
+    std::FILE* file;
+    std::int64_t maxPixels;
+    std::string message;       // libpng's error, or the pixel limit's
+    std::vector<png_byte> row;
+    std::jmp_buf fail;
+};
+
+[[noreturn]] void pngError(png_structp png, png_const_charp message) {
+    auto* check = static_cast<PngCheck*>(png_get_error_ptr(png));
+    check->message = "PNG read error: " + std::string(message ? message : "unknown libpng error");
+    std::longjmp(check->fail, 1);
+}
+
+void pngRead(png_structp png, png_bytep data, png_size_t length) {
+    auto* check = static_cast<PngCheck*>(png_get_io_ptr(png));
+    if (std::fread(data, 1, length, check->file) != length) png_error(png, "Read error: hit end of file");
+}
+
+// Decodes every row; false with check->message on failure. Everything it
+// changes after setjmp lives in *check, outside this frame, as longjmp
+// requires.
+bool decodePng(png_structp png, png_infop info, PngCheck* check) {
+    if (setjmp(check->fail)) return false;
+    png_set_read_fn(png, check, pngRead);
+    png_read_info(png, info);
+    const png_uint_32 w = png_get_image_width(png, info), h = png_get_image_height(png, info);
+    if (std::int64_t(w) * h > check->maxPixels) {
+        check->message = std::to_string(w) + "x" + std::to_string(h) + " exceeds the limit of " +
+                         std::to_string(check->maxPixels) + " pixels (--max-pixels)";
+        return false;
+    }
+    const int passes = png_set_interlace_handling(png);
+    png_read_update_info(png, info);
+    check->row.resize(png_get_rowbytes(png, info));
+    for (int pass = 0; pass < passes; ++pass)
+        for (png_uint_32 y = 0; y < h; ++y) png_read_row(png, check->row.data(), nullptr);
+    png_read_end(png, nullptr);
+    return true;
+}
+
+void checkPng(const std::string& path, std::FILE* f, std::int64_t maxPixels) {
+    std::fseek(f, 0, SEEK_SET);
+    PngCheck check{f, maxPixels, {}, {}, {}};
+    png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &check, pngError, [](png_structp, png_const_charp) {});
+    png_infop info = png ? png_create_info_struct(png) : nullptr;
+    const bool ok = info && decodePng(png, info, &check);
+    png_destroy_read_struct(&png, &info, nullptr);
+    if (!ok) throw Error(path, check.message.empty() ? "out of memory" : check.message);
+}
+
+// The checks above, by the file's signature (whatever its extension).
+void precheck(const std::string& path, std::int64_t maxPixels) {
+    const std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
+    if (!f) return;  // OpenImageIO reports why
+    unsigned char magic[8] = {};
+    const std::size_t n = std::fread(magic, 1, 8, f.get());
+    static const unsigned char kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    static const unsigned char kExr[4] = {0x76, 0x2f, 0x31, 0x01};
+    if (n == 8 && std::memcmp(magic, kPng, 8) == 0) checkPng(path, f.get(), maxPixels);
+    else if (n == 8 && std::memcmp(magic, kExr, 4) == 0) checkExrHeader(path, f.get());
+}
+
 const char* channelLabel(int c) { return c == 0 ? "R" : c == 1 ? "G" : "B"; }
 
 // One image file: its decoder, and which of its channels feed R, G, B.
@@ -45,6 +166,7 @@ struct Source {
     bool flipX = false, flipY = false;  // from the file's EXIF-style Orientation
 
     Source(const std::string& p, std::int64_t maxPixels) : path(p) {
+        precheck(path, maxPixels);
         OIIO::ImageSpec config;
         config.attribute("oiio:UnassociatedAlpha", 1);  // alpha is ignored: never premultiply colour by it
         in = OIIO::ImageInput::open(path, &config);

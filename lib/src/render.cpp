@@ -26,16 +26,6 @@ constexpr double kMaxFramebufferBytes = 4.0 * (1 << 30);  // refuse larger frame
 using Clock = std::chrono::steady_clock;
 double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-Mat4 identity4() { return {{{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}}}; }
-
-Mat4 mul(const Mat4& a, const Mat4& b) {
-    Mat4 r{};
-    for (int i = 0; i < 4; ++i)
-        for (int j = 0; j < 4; ++j)
-            for (int k = 0; k < 4; ++k) r[i][j] += a[i][k] * b[k][j];
-    return r;
-}
-
 // General 4×4 inverse by cofactors (double); a singular matrix throws.
 Mat4 inverse(const Mat4& m) {
     double a[16], inv[16];
@@ -127,7 +117,7 @@ Camera frameBounds(const Float3& lo, const Float3& hi, double yawDeg, double pit
     // Camera-to-world rotation Ry(yaw) · Rx(−pitch): its third column is the
     // direction from the centre to the eye.
     const Mat3 rot = multiply(rotationY(yawDeg), rotationYawPitchRoll(0, -pitchDeg, 0));
-    Mat4 world = identity4();
+    Mat4 world = identityMat4();
     for (int i = 0; i < 3; ++i) {
         for (int j = 0; j < 3; ++j) world[i][j] = rot[i][j];
         world[i][3] = c[i] + d * rot[i][2];
@@ -141,7 +131,7 @@ Camera frameBounds(const Float3& lo, const Float3& hi, double yawDeg, double pit
 Camera orbitCamera(const Camera& camera, const Float3& centre, double degrees) {
     // world' = T(c) Ry(θ) T(−c) world, so view' = view · T(c) Ry(−θ) T(−c).
     const Mat3 r = rotationY(-degrees);
-    Mat4 m = identity4();
+    Mat4 m = identityMat4();
     for (int i = 0; i < 3; ++i) {
         double t = centre[i];
         for (int j = 0; j < 3; ++j) {
@@ -151,7 +141,7 @@ Camera orbitCamera(const Camera& camera, const Float3& centre, double degrees) {
         m[i][3] = t;
     }
     Camera out = camera;
-    out.view = mul(camera.view, m);
+    out.view = multiply(camera.view, m);
     return out;
 }
 
@@ -846,7 +836,7 @@ struct Renderer::Impl {
     void forward(const Camera& cam, const Mat3& rotation, FrameTiming* timing) {
         auto t0 = Clock::now();
         const double aspect = double(settings.width) / settings.height;
-        const Mat4 viewProj = mul(projectionMatrix(cam, aspect), cam.view);
+        const Mat4 viewProj = multiply(projectionMatrix(cam, aspect), cam.view);
         const SHCoefficients sh = frameLighting(rotation, forwardProgram);
         std::vector<float> L(3 * std::size_t(lightStride), 0.0f);
         for (int c = 0; c < 3; ++c)
@@ -953,7 +943,7 @@ struct Renderer::Impl {
 
     void visibilityGl(const Camera& cam, const Mat3& rotation, FrameTiming* timing) {
         const double aspect = double(settings.width) / settings.height;
-        const Mat4 viewProj = mul(projectionMatrix(cam, aspect), cam.view);
+        const Mat4 viewProj = multiply(projectionMatrix(cam, aspect), cam.view);
         auto t0 = Clock::now();
         if (rasteriseVisibility(cam, viewProj) && timing) {
             glFinish();
@@ -1184,7 +1174,7 @@ struct Renderer::Impl {
     void visibilityCpu(const Camera& cam, const Mat3& rotation, FrameTiming* timing, Image& img) {
         const int w = settings.width, h = settings.height;
         const double aspect = double(w) / h;
-        const Mat4 viewProj = mul(projectionMatrix(cam, aspect), cam.view);
+        const Mat4 viewProj = multiply(projectionMatrix(cam, aspect), cam.view);
         auto t0 = Clock::now();
         const bool rasterised = rasteriseVisibility(cam, viewProj);
         if (rasterised || !cpuValid) {

@@ -1,7 +1,6 @@
 // The cameras of a glTF file (glTF 2.0 §3.10) for `evaluate --camera`.
 #include <cmath>
 #include <cstring>
-#include <functional>
 
 #include "shbake/error.h"
 #include "shbake/render.h"
@@ -11,40 +10,6 @@
 namespace shbake {
 namespace {
 
-Mat4 identity() { return {{{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}}}; }
-
-Mat4 mul(const Mat4& a, const Mat4& b) {
-    Mat4 r{};
-    for (int i = 0; i < 4; ++i)
-        for (int j = 0; j < 4; ++j)
-            for (int k = 0; k < 4; ++k) r[i][j] += a[i][k] * b[k][j];
-    return r;
-}
-
-// The node's local matrix: `matrix` (column-major) or T · R · S.
-Mat4 local(const tinygltf::Node& n) {
-    Mat4 m = identity();
-    if (n.matrix.size() == 16) {
-        for (int c = 0; c < 4; ++c)
-            for (int r = 0; r < 4; ++r) m[r][c] = n.matrix[c * 4 + r];
-        return m;
-    }
-    double x = 0, y = 0, z = 0, w = 1;
-    if (n.rotation.size() == 4) x = n.rotation[0], y = n.rotation[1], z = n.rotation[2], w = n.rotation[3];
-    const double len = std::sqrt(x * x + y * y + z * z + w * w);
-    if (len > 0) x /= len, y /= len, z /= len, w /= len;
-    const double rot[3][3] = {{1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)},
-                              {2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)},
-                              {2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)}};
-    const double s[3] = {n.scale.size() == 3 ? n.scale[0] : 1, n.scale.size() == 3 ? n.scale[1] : 1,
-                         n.scale.size() == 3 ? n.scale[2] : 1};
-    for (int r = 0; r < 3; ++r) {
-        for (int c = 0; c < 3; ++c) m[r][c] = rot[r][c] * s[c];
-        m[r][3] = n.translation.size() == 3 ? n.translation[r] : 0;
-    }
-    return m;
-}
-
 // Inverse of a camera node's world matrix: glTF cameras are rigid, but a
 // scaled parent is allowed, so the general inverse of the affine part.
 Mat4 inverseAffine(const Mat4& m, const std::string& path, const std::string& where) {
@@ -52,7 +17,7 @@ Mat4 inverseAffine(const Mat4& m, const std::string& path, const std::string& wh
                  k = m[2][2];
     const double det = a * (e * k - f * h) - b * (d * k - f * g) + c * (d * h - e * g);
     if (!(std::abs(det) > 1e-300) || !std::isfinite(det)) throw Error(path, where + " has a singular world transform");
-    Mat4 r = identity();
+    Mat4 r = identityMat4();
     r[0][0] = (e * k - f * h) / det, r[0][1] = (c * h - b * k) / det, r[0][2] = (b * f - c * e) / det;
     r[1][0] = (f * g - d * k) / det, r[1][1] = (a * k - c * g) / det, r[1][2] = (c * d - a * f) / det;
     r[2][0] = (d * h - e * g) / det, r[2][1] = (b * g - a * h) / det, r[2][2] = (a * e - b * d) / det;
@@ -66,44 +31,32 @@ std::vector<Camera> gltfCameras(const GltfDocument& doc) {
     const tinygltf::Model& model = doc.model().model;
     const std::string& path = doc.path();
     std::vector<Camera> cameras;
-    if (model.scenes.empty()) return cameras;
-    const int s = model.defaultScene >= 0 && model.defaultScene < int(model.scenes.size()) ? model.defaultScene : 0;
-    std::vector<char> onPath(model.nodes.size(), 0);
-    std::function<void(int, const Mat4&)> visit = [&](int index, const Mat4& parent) {
-        if (index < 0 || index >= int(model.nodes.size())) throw Error(path, "node index " + std::to_string(index) + " is out of range");
-        if (onPath[index]) throw Error(path, "nodes[" + std::to_string(index) + "] is its own ancestor");
-        onPath[index] = 1;
-        const tinygltf::Node& n = model.nodes[index];
-        const Mat4 world = mul(parent, local(n));
-        if (n.camera >= 0) {
-            const std::string where = "nodes[" + std::to_string(index) + "]";
-            if (n.camera >= int(model.cameras.size())) throw Error(path, where + ".camera is not a valid index");
-            const tinygltf::Camera& c = model.cameras[n.camera];
-            Camera cam;
-            cam.name = !c.name.empty() ? c.name : n.name;
-            cam.gltfIndex = n.camera;
-            cam.view = inverseAffine(world, path, where);
-            const std::string what = "cameras[" + std::to_string(n.camera) + "]";
-            if (c.type == "orthographic") {
-                cam.orthographic = true;
-                cam.xmag = c.orthographic.xmag, cam.ymag = c.orthographic.ymag;
-                cam.znear = c.orthographic.znear, cam.zfar = c.orthographic.zfar;
-                if (!(cam.ymag != 0) || !(cam.zfar > cam.znear) || cam.znear < 0)
-                    throw Error(path, what + ": orthographic camera needs ymag != 0 and zfar > znear >= 0");
-            } else {
-                cam.yfov = c.perspective.yfov;
-                cam.aspect = c.perspective.aspectRatio;
-                cam.znear = c.perspective.znear;
-                cam.zfar = c.perspective.zfar;
-                if (!(cam.yfov > 0 && cam.yfov < 3.14159) || !(cam.znear > 0) || (cam.zfar != 0 && !(cam.zfar > cam.znear)))
-                    throw Error(path, what + ": perspective camera needs 0 < yfov < pi, znear > 0 and zfar > znear");
-            }
-            cameras.push_back(cam);
+    for (const SceneNode& sn : defaultSceneNodes(model)) {
+        const tinygltf::Node& n = model.nodes[sn.node];
+        if (n.camera < 0) continue;
+        const std::string where = "nodes[" + std::to_string(sn.node) + "]";
+        const tinygltf::Camera& c = model.cameras[n.camera];
+        Camera cam;
+        cam.name = !c.name.empty() ? c.name : n.name;
+        cam.gltfIndex = n.camera;
+        cam.view = inverseAffine(sn.world, path, where);
+        const std::string what = "cameras[" + std::to_string(n.camera) + "]";
+        if (c.type == "orthographic") {
+            cam.orthographic = true;
+            cam.xmag = c.orthographic.xmag, cam.ymag = c.orthographic.ymag;
+            cam.znear = c.orthographic.znear, cam.zfar = c.orthographic.zfar;
+            if (!(cam.ymag != 0) || !(cam.zfar > cam.znear) || cam.znear < 0)
+                throw Error(path, what + ": orthographic camera needs ymag != 0 and zfar > znear >= 0");
+        } else {
+            cam.yfov = c.perspective.yfov;
+            cam.aspect = c.perspective.aspectRatio;
+            cam.znear = c.perspective.znear;
+            cam.zfar = c.perspective.zfar;
+            if (!(cam.yfov > 0 && cam.yfov < 3.14159) || !(cam.znear > 0) || (cam.zfar != 0 && !(cam.zfar > cam.znear)))
+                throw Error(path, what + ": perspective camera needs 0 < yfov < pi, znear > 0 and zfar > znear");
         }
-        for (int child : n.children) visit(child, world);
-        onPath[index] = 0;
-    };
-    for (int root : model.scenes[s].nodes) visit(root, identity());
+        cameras.push_back(cam);
+    }
     return cameras;
 }
 

@@ -24,57 +24,29 @@
 namespace shbake {
 namespace {
 
-using Mat4 = std::array<double, 16>;  // column-major
+using ColumnMajor4 = std::array<double, 16>;
 using Vec3 = std::array<double, 3>;
 
-constexpr Mat4 kIdentity{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
 constexpr std::uint64_t kMaxTexturePixels = 1ull << 28;
 
 std::string str(std::int64_t v) { return std::to_string(v); }
 
-Mat4 multiply(const Mat4& a, const Mat4& b) {
-    Mat4 r{};
+// The column-major form of a node's world matrix, as ScenePrimitive keeps it.
+ColumnMajor4 columnMajor(const Mat4& m) {
+    ColumnMajor4 out;
     for (int c = 0; c < 4; ++c)
-        for (int rr = 0; rr < 4; ++rr) {
-            double s = 0;
-            for (int k = 0; k < 4; ++k) s += a[k * 4 + rr] * b[c * 4 + k];
-            r[c * 4 + rr] = s;
-        }
-    return r;
+        for (int r = 0; r < 4; ++r) out[c * 4 + r] = m[r][c];
+    return out;
 }
 
-// glTF node transform: `matrix`, or T·R·S (glTF 2.0 §3.5.3).
-Mat4 localTransform(const tinygltf::Node& node) {
-    if (node.matrix.size() == 16) {
-        Mat4 m;
-        std::copy(node.matrix.begin(), node.matrix.end(), m.begin());
-        return m;
-    }
-    const Vec3 t = node.translation.size() == 3 ? Vec3{node.translation[0], node.translation[1], node.translation[2]}
-                                                : Vec3{0, 0, 0};
-    const Vec3 s = node.scale.size() == 3 ? Vec3{node.scale[0], node.scale[1], node.scale[2]} : Vec3{1, 1, 1};
-    double x = 0, y = 0, z = 0, w = 1;
-    if (node.rotation.size() == 4) x = node.rotation[0], y = node.rotation[1], z = node.rotation[2], w = node.rotation[3];
-    const double n = std::sqrt(x * x + y * y + z * z + w * w);
-    if (n > 0) x /= n, y /= n, z /= n, w /= n;
-    const double r[9] = {1 - 2 * (y * y + z * z), 2 * (x * y + z * w),     2 * (x * z - y * w),
-                         2 * (x * y - z * w),     1 - 2 * (x * x + z * z), 2 * (y * z + x * w),
-                         2 * (x * z + y * w),     2 * (y * z - x * w),     1 - 2 * (x * x + y * y)};  // columns
-    Mat4 m = kIdentity;
-    for (int c = 0; c < 3; ++c)
-        for (int rr = 0; rr < 3; ++rr) m[c * 4 + rr] = r[c * 3 + rr] * s[c];
-    m[12] = t[0], m[13] = t[1], m[14] = t[2];
-    return m;
-}
-
-Vec3 transformPoint(const Mat4& m, const Vec3& p) {
+Vec3 transformPoint(const ColumnMajor4& m, const Vec3& p) {
     return {m[0] * p[0] + m[4] * p[1] + m[8] * p[2] + m[12], m[1] * p[0] + m[5] * p[1] + m[9] * p[2] + m[13],
             m[2] * p[0] + m[6] * p[1] + m[10] * p[2] + m[14]};
 }
 
 // The cofactor matrix of the upper 3×3 (the inverse transpose times the
 // determinant): it maps normals, and keeps working for singular transforms.
-std::array<double, 9> normalMatrix(const Mat4& m, double& det) {
+std::array<double, 9> normalMatrix(const ColumnMajor4& m, double& det) {
     auto a = [&](int r, int c) { return m[c * 4 + r]; };
     std::array<double, 9> n;  // row-major
     n[0] = a(1, 1) * a(2, 2) - a(1, 2) * a(2, 1);
@@ -250,7 +222,7 @@ struct Builder {
 
     [[noreturn]] void fail(const std::string& cause) const { throw Error(gm.path, cause); }
 
-    void primitive(int nodeIndex, const Mat4& world, int meshIndex, int primIndex) {
+    void primitive(int nodeIndex, const ColumnMajor4& world, int meshIndex, int primIndex) {
         const tinygltf::Node& node = model.nodes[nodeIndex];
         const tinygltf::Primitive& prim = model.meshes[meshIndex].primitives[primIndex];
         const std::string where = "meshes[" + str(meshIndex) + "].primitives[" + str(primIndex) + "]";
@@ -373,18 +345,11 @@ struct Builder {
         return out;
     }
 
-    void node(int index, const Mat4& parent, std::vector<char>& onPath, int depth) {
-        if (index < 0 || index >= int(model.nodes.size())) fail("a scene refers to a missing node " + str(index));
-        if (onPath[index]) fail("nodes[" + str(index) + "] is its own ancestor (a cycle in the node hierarchy)");
-        onPath[index] = 1;
-        const tinygltf::Node& n = model.nodes[index];
-        const Mat4 world = multiply(parent, localTransform(n));
-        if (n.mesh >= 0) {
-            if (n.mesh >= int(model.meshes.size())) fail("nodes[" + str(index) + "].mesh is not a valid index");
-            for (size_t p = 0; p < model.meshes[n.mesh].primitives.size(); ++p) primitive(index, world, n.mesh, int(p));
-        }
-        for (int child : n.children) node(child, world, onPath, depth + 1);
-        onPath[index] = 0;
+    void node(const SceneNode& n) {
+        const int mesh = model.nodes[n.node].mesh;
+        if (mesh < 0) return;
+        const ColumnMajor4 world = columnMajor(n.world);
+        for (size_t p = 0; p < model.meshes[mesh].primitives.size(); ++p) primitive(n.node, world, mesh, int(p));
     }
 
     void textures() {
@@ -474,13 +439,7 @@ Scene loadScene(const GltfDocument& doc, const SceneOptions& options) {
     Builder b{gm, model, Reader(gm), {}};
     b.scene.path = gm.path;
     try {
-        std::vector<int> roots;
-        if (!model.scenes.empty()) {
-            const int s = model.defaultScene >= 0 && model.defaultScene < int(model.scenes.size()) ? model.defaultScene : 0;
-            roots = model.scenes[s].nodes;
-        }
-        std::vector<char> onPath(model.nodes.size(), 0);
-        for (int r : roots) b.node(r, kIdentity, onPath, 0);
+        for (const SceneNode& n : defaultSceneNodes(model)) b.node(n);
         if (options.loadTextures) b.textures();
     } catch (const Error&) {
         throw;

@@ -26,6 +26,7 @@
 #include <tiny_gltf.h>
 
 #include "shbake/gltf.h"
+#include "shbake/matrix.h"
 
 namespace shbake {
 
@@ -48,5 +49,18 @@ struct GltfModel {
 
 // Loads and checks `path`; every failure is an Error naming it.
 GltfModel loadGltfModel(const std::string& path, const GltfOptions& options);
+
+// A node of the default scene and its world transform: the product of each
+// ancestor's `matrix`, or T·R·S (glTF 2.0 §3.5.3), from its root down.
+struct SceneNode {
+    int node;
+    Mat4 world;
+};
+
+// The default scene's nodes (`scene`, else the first scene), each parent
+// before its children, in the file's order. loadGltfModel has checked that
+// the nodes form a forest, so the walk needs no checks and no recursion,
+// however deep the hierarchy.
+std::vector<SceneNode> defaultSceneNodes(const tinygltf::Model& model);
 
 }  // namespace shbake

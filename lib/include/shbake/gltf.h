@@ -15,10 +15,16 @@
 
 namespace shbake {
 
+constexpr std::uint64_t kDefaultMaxVertices = std::uint64_t(1) << 24;  // 16,777,216
+
 struct GltfOptions {
     // URIs that leave the input's folder (../, absolute paths, file://) are
     // refused unless this is set.
     bool allowExternalUris = false;
+    // Refuse files whose primitives, counted once per node that instances
+    // them, hold more vertices than this (the memory of a bake grows with
+    // it), and Draco streams claiming more, before decoding them.
+    std::uint64_t maxVertices = kDefaultMaxVertices;
 };
 
 // Summary of a glTF file for `shbake info`: scenes, nodes, meshes and their
