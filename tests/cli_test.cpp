@@ -1507,6 +1507,24 @@ TEST(BadInput, MaxPixelsIsCheckedBeforeReading) {
     EXPECT_EQ(r.out, "");
 }
 
+// Suzanne has 7503 vertices: a limit just below refuses it from the Draco
+// header (before decoding), one at the count reads it.
+TEST(BadInput, MaxVerticesIsCheckedBeforeDecoding) {
+    const std::string suzanne = samplePath("suzanne-draco.glb");
+    for (const char* command : {"info", "evaluate", "report"}) {
+        std::vector<std::string> args = {command, "--max-vertices", "7502", suzanne};
+        if (std::string(command) == "evaluate") args.insert(args.end(), {"--light", studio(), "-o", tempDir("cli_max_vertices") + "/r.png"});
+        if (std::string(command) == "report") args.insert(args.begin() + 1, studio());
+        const Result r = runCli(args);
+        EXPECT_EQ(r.status, 1) << r;
+        EXPECT_TRUE(isOneLine(r.err)) << r;
+        EXPECT_NE(r.err.find(suzanne + ": "), std::string::npos) << r;
+        EXPECT_NE(r.err.find("claims 7503 vertices, more than --max-vertices (7502)"), std::string::npos) << r;
+    }
+    const Result ok = runCli({"info", "--max-vertices", "7503", suzanne});
+    EXPECT_EQ(ok.status, 0) << ok;
+}
+
 TEST(BadInput, UnwritableOutputIsAnError) {
     const std::string dir = tempDir("cli_bad_output");
     fs::create_directories(dir + "/folder");

@@ -8,6 +8,7 @@
 #include <CLI/CLI.hpp>
 
 #include "shbake/coefficients.h"
+#include "shbake/gltf.h"
 #include "shbake/probe.h"
 #include "shbake/projection.h"
 
@@ -62,6 +63,10 @@ void registerEvaluate(CLI::App& app, Runner& run);
 // --colorspace, --nonfinite, --layout, --faces, --max-pixels: every command
 // that reads a probe.
 void addProbeOptions(CLI::App& cmd, ProbeOptions& options);
+// --allow-external-uris, --max-vertices: every command that reads a glTF.
+// `what` names the file in the help ("the glTF", "a glTF").
+void addGltfOptions(CLI::App& cmd, GltfOptions& options, const std::string& what = "the glTF");
+
 // The probe's name for messages: PROBE, or the first face of --faces.
 // Throws UsageError when neither or both are given.
 std::string probeName(const std::string& path, const ProbeOptions& options);

@@ -54,6 +54,14 @@ void addProbeOptions(CLI::App& cmd, ProbeOptions& options) {
         ->check(CLI::PositiveNumber);
 }
 
+void addGltfOptions(CLI::App& cmd, GltfOptions& options, const std::string& what) {
+    cmd.add_flag("--allow-external-uris", options.allowExternalUris, "Let " + what + " reference files outside its folder");
+    cmd.add_option("--max-vertices", options.maxVertices,
+                   "Refuse " + what + " when its primitives (once per instancing node) or a Draco stream hold more "
+                   "vertices than this, before decoding them. Default: " + std::to_string(kDefaultMaxVertices))
+        ->check(CLI::PositiveNumber);
+}
+
 std::string probeName(const std::string& path, const ProbeOptions& options) {
     if (!path.empty() && !options.faces.empty()) throw UsageError("give either PROBE or --faces, not both");
     if (path.empty() && options.faces.empty()) throw UsageError("a probe is needed: PROBE or --faces");

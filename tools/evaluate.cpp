@@ -50,7 +50,7 @@ struct EvaluateSettings {
     std::string turn = "light";
     std::string pipeline = "auto";
     std::string stats;
-    bool allowExternalUris = false;
+    GltfOptions gltfOptions;
     ProbeOptions probeOptions;
 };
 
@@ -152,7 +152,7 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
     const auto t0 = std::chrono::steady_clock::now();
 
     // The scene, its transfer and cameras.
-    const GltfDocument doc(s.mesh, {s.allowExternalUris});
+    const GltfDocument doc(s.mesh, s.gltfOptions);
     RenderScene rs;
     rs.scene = loadScene(doc, {.loadTextures = true});
     for (const std::string& w : rs.scene.warnings) ctx.warn(w);
@@ -396,7 +396,7 @@ void registerEvaluate(CLI::App& app, Runner& run) {
                     "shaded by an OpenGL pass). Default: auto")
         ->check(CLI::IsMember({"auto", "forward", "visibility", "visibility-gl"}));
     cmd->add_option("--stats", s->stats, "Write the turntable's timings as JSON to FILE");
-    cmd->add_flag("--allow-external-uris", s->allowExternalUris, "Let the glTF reference files outside its folder");
+    addGltfOptions(*cmd, s->gltfOptions);
     addProbeOptions(*cmd, s->probeOptions);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runEvaluate(*s, ctx); }; });
 }

@@ -20,7 +20,7 @@ using ojson = nlohmann::ordered_json;
 struct InfoSettings {
     std::string file;
     bool json = false;
-    bool allowExternalUris = false;
+    GltfOptions gltfOptions;
     ProbeOptions probeOptions;
 };
 
@@ -91,7 +91,7 @@ int runInfo(const InfoSettings& s, const Context&) {
     if (isCoefficientFile(s.file)) j = coefficientInfo(s.file);
     else if (ext == ".gltf" || ext == ".glb") {
         j["kind"] = "gltf";
-        const nlohmann::json summary = gltfSummary(s.file, {s.allowExternalUris});  // outlives the loop
+        const nlohmann::json summary = gltfSummary(s.file, s.gltfOptions);  // outlives the loop
         for (auto& [k, v] : summary.items()) j[k] = v;
     } else j = probeInfo(probeName(s.file, s.probeOptions), s.probeOptions);
     if (s.json) writeOutput("-", dumpJson(j));
@@ -106,7 +106,7 @@ void registerInfo(CLI::App& app, Runner& run) {
     CLI::App* cmd = app.add_subcommand("info", "What shbake sees in a probe, an SH coefficient file (.json) or a glTF (.gltf/.glb)");
     cmd->add_option("file", s->file, "Probe (or --faces), SH coefficient file or glTF");
     cmd->add_flag("--json", s->json, "Print JSON instead of text");
-    cmd->add_flag("--allow-external-uris", s->allowExternalUris, "Let a glTF reference files outside its folder");
+    addGltfOptions(*cmd, s->gltfOptions, "a glTF");
     addProbeOptions(*cmd, s->probeOptions);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runInfo(*s, ctx); }; });
 }

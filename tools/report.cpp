@@ -40,7 +40,7 @@ struct ReportSettings {
     int referenceRays = MeshReportOptions{}.referenceRays;
     int transferLmax = MeshReportOptions{}.lmax;
     std::uint64_t seed = MeshReportOptions{}.seed;
-    bool allowExternalUris = false;
+    GltfOptions gltfOptions;
 
     static std::string defaultModes() {
         std::string s;
@@ -126,7 +126,7 @@ int runReport(const ReportSettings& s, const Context& ctx) {
     // The mesh is read first, so that a bad mesh fails before the probe's work.
     std::optional<Scene> scene;
     if (meshOpts) {
-        const GltfDocument doc(s.mesh, {s.allowExternalUris});
+        const GltfDocument doc(s.mesh, s.gltfOptions);
         scene = loadScene(doc, {.loadTextures = true});
         for (const std::string& w : scene->warnings) ctx.warn(w);
         if (scene->primitives.empty()) throw Error(s.mesh, "no triangle primitive in the default scene to bake transfer at");
@@ -229,7 +229,7 @@ void registerReport(CLI::App& app, Runner& run) {
     cmd->add_option("--seed", s->seed,
                     "With a mesh: seed of the measured bakes (replicates and references use others). Default: " +
                         std::to_string(s->seed));
-    cmd->add_flag("--allow-external-uris", s->allowExternalUris, "With a mesh: let the glTF reference files outside its folder");
+    addGltfOptions(*cmd, s->gltfOptions, "the glTF (with a mesh)");
     addProbeOptions(*cmd, s->probeOptions);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runReport(*s, ctx); }; });
 }
