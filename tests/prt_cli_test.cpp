@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <set>
 #include <sstream>
 
@@ -15,6 +16,8 @@
 #include <OpenImageIO/imageio.h>
 
 #include "shbake/gltf.h"
+#include "shbake/render.h"
+#include "shbake/sampling.h"
 #include "shbake/scene.h"
 #include "test_util.h"
 
@@ -359,6 +362,18 @@ TEST(PrtCli, BadInputAndUsage) {
     EXPECT_EQ(r.status, 2) << r;
     r = cli({"prt", kSuzanne, "-o", dir + "/x.glb", "--transfer", "glossy"});
     EXPECT_EQ(r.status, 2) << r;
+    // N|auto options and fractions: a one-line usage error, nothing written.
+    for (const std::vector<std::string>& bad : std::vector<std::vector<std::string>>{
+             {"--rays", "abc"}, {"--rays", "0"}, {"--rays", "auto5"}, {"--lmax", "Auto"}, {"--lmax", "-1"},
+             {"--tolerance", "-1"}, {"--max-error", "two"}}) {
+        std::vector<std::string> args = {"prt", kSuzanne, "-o", dir + "/x.glb"};
+        args.insert(args.end(), bad.begin(), bad.end());
+        r = cli(args);
+        EXPECT_EQ(r.status, 2) << bad[0] << " " << bad[1] << "\n" << r;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r;
+        EXPECT_NE(r.err.find(bad[0] + ": "), std::string::npos) << r;
+    }
+    EXPECT_FALSE(fs::exists(dir + "/x.glb"));
 
     fs::copy_file(kSuzanne, dir + "/in.glb");
     const std::string before = readFile(dir + "/in.glb");
@@ -391,6 +406,209 @@ TEST(PrtCli, BadInputAndUsage) {
     r = cli({"-q", "prt", dir + "/sub/escape.gltf", "-o", dir + "/escape.glb", "--allow-external-uris"});
     EXPECT_EQ(r.status, 0) << r;
     expectValid({dir + "/escape.glb"});
+}
+
+// ---------------------------------------------------------------------------
+// --rays auto, --lmax auto, --max-error (issue 6)
+
+namespace {
+
+// The one receiving primitive's transfer as the file stores it.
+PrimitiveTransfer bakedTransfer(const std::string& file) {
+    const GltfDocument doc(file, {});
+    const std::vector<PrimitiveTransfer> t = gltfTransfer(doc, loadScene(doc, {}));
+    if (t.size() != 1 || !t[0].present()) throw std::runtime_error(file + ": no transfer");
+    return t[0];
+}
+
+// The relative standard error of bake `a` from a replicate `b`, computed
+// here (not by the library): RMS of (a − b)/√2 over every value, divided by
+// the RMS of a.
+double replicateError(const std::vector<float>& a, const std::vector<float>& b) {
+    EXPECT_EQ(a.size(), b.size());
+    double d2 = 0, a2 = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        const double d = (double(a[i]) - b[i]) / std::sqrt(2.0);
+        d2 += d * d, a2 += double(a[i]) * a[i];
+    }
+    return std::sqrt(d2 / a2);
+}
+
+// The truncation error at lmax L of lmax-`lmax` coefficients, computed
+// here: √(Σ dropped² / Σ all²) over every vertex and channel.
+double truncationError(const std::vector<float>& coeffs, int lmax, int L) {
+    const std::size_t n = std::size_t((lmax + 1) * (lmax + 1)), kept = std::size_t((L + 1) * (L + 1));
+    double dropped = 0, all = 0;
+    for (std::size_t i = 0; i < coeffs.size(); ++i) {
+        const double x2 = double(coeffs[i]) * coeffs[i];
+        all += x2;
+        if (i % n >= kept) dropped += x2;
+    }
+    return std::sqrt(dropped / all);
+}
+
+}  // namespace
+
+// --rays auto picks the fewest of 16, 32, 64, … whose replicate standard
+// error meets --tolerance. The choice is checked from independent runs with
+// fixed --rays: the chosen count and its replicate seed (hashSeed(seed, 1),
+// as the library's replicate) give a standard error, computed here, within
+// the tolerance, and half the rays do not. At lmax 2 Suzanne needs 64 rays
+// for 5% (16: ~12%, 32: ~7%, 64: ~3.6%): both sides are well clear of it.
+TEST(PrtCli, RaysAutoMeetsTheToleranceAndHalfTheRaysDoNot) {
+    const std::string dir = test::tempDir("prt-rays-auto");
+    const double tolerance = 0.05;
+    const Result r = cli({"prt", kSuzanne, "-o", dir + "/auto.glb", "--rays", "auto", "--tolerance", "5%", "--lmax", "2"});
+    ASSERT_EQ(r.status, 0) << r;
+    const json meta = gltfSummary(dir + "/auto.glb", {})["shbake"];
+    ASSERT_EQ(meta["rays_auto"], true) << meta.dump(1);
+    const int rays = meta["rays"].get<int>();
+    const double recorded = meta["standard_error"].get<double>();
+    EXPECT_NE(r.err.find("rays auto: " + std::to_string(rays) + " rays, standard error "), std::string::npos) << r;
+    EXPECT_NE(r.err.find(" (tried 16: "), std::string::npos) << r;
+    ASSERT_GE(rays, 32);  // else no cheaper count was tried
+    const json& tried = meta["rays_tried"];
+    ASSERT_GE(tried.size(), 2u);
+    EXPECT_EQ(tried.back()["rays"], rays);
+    EXPECT_EQ(tried.back()["standard_error"].get<double>(), recorded);
+    EXPECT_EQ(tried[tried.size() - 2]["rays"], rays / 2);
+    EXPECT_LE(recorded, tolerance);
+    EXPECT_GT(tried[tried.size() - 2]["standard_error"].get<double>(), tolerance);
+
+    auto bake = [&](int n, std::uint64_t seed) {
+        const std::string out = dir + "/" + std::to_string(n) + "-" + std::to_string(seed) + ".glb";
+        const Result b = cli({"-q", "prt", kSuzanne, "-o", out, "--rays", std::to_string(n), "--lmax", "2", "--seed", std::to_string(seed)});
+        EXPECT_EQ(b.status, 0) << b;
+        return bakedTransfer(out).coeffs;
+    };
+    const std::uint64_t replicateSeed = hashSeed(0, 1);
+    const std::vector<float> chosen = bake(rays, 0);
+    EXPECT_EQ(bakedTransfer(dir + "/auto.glb").coeffs, chosen);  // the auto bake is the fixed-count bake
+    const double atChosen = replicateError(chosen, bake(rays, replicateSeed));
+    const double atHalf = replicateError(bake(rays / 2, 0), bake(rays / 2, replicateSeed));
+    std::printf("rays auto, tolerance 5%%: %d rays, standard error %.4g (recorded %.4g); %d rays: %.4g\n", rays, atChosen,
+                recorded, rays / 2, atHalf);
+    EXPECT_LE(atChosen, tolerance);
+    EXPECT_GT(atHalf, tolerance);
+    EXPECT_NEAR(atChosen, recorded, 1e-6 * recorded);  // the same estimator on the same bakes
+}
+
+// The gate both ways: --max-error below the bake's standard error exits 3
+// with one line naming the measured error and the limit, and writes
+// nothing; above it, exit 0, the file, and the error in its metadata.
+// 64 rays at lmax 2 measure ~3.6% (see above). Unshadowed transfer has no
+// Monte Carlo error and passes even --max-error 0.
+TEST(PrtCli, MaxErrorGateExitsThreeAndWritesNothingOrPasses) {
+    const std::string dir = test::tempDir("prt-max-error");
+    const std::vector<std::string> bake = {"prt", kSuzanne, "--rays", "64", "--lmax", "2", "--max-error"};
+    auto with = [&](std::vector<std::string> args, const std::string& limit, const std::string& out) {
+        args.push_back(limit);
+        args.insert(args.end(), {"-o", out});
+        return cli(args);
+    };
+    Result r = with(bake, "1%", dir + "/strict.glb");
+    EXPECT_EQ(r.status, 3) << r;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r;
+    const std::regex failure(R"(^shbake prt: max-error: standard error ([0-9.]+)% > 1% \(.*\): FAILURE\n$)");
+    std::smatch m;
+    ASSERT_TRUE(std::regex_match(r.err, m, failure)) << r;
+    const double measured = std::stod(m[1]) / 100;
+    EXPECT_GT(measured, 0.01);
+    EXPECT_FALSE(fs::exists(dir + "/strict.glb"));
+    EXPECT_TRUE(fs::is_empty(dir)) << "a temporary file was left behind";
+
+    r = with(bake, "0.2", dir + "/loose.glb");
+    ASSERT_EQ(r.status, 0) << r;
+    EXPECT_NE(r.err.find("% <= 20% ("), std::string::npos) << r;
+    EXPECT_NE(r.err.find("): PASS\n"), std::string::npos) << r;
+    ASSERT_TRUE(fs::exists(dir + "/loose.glb"));
+    const json meta = gltfSummary(dir + "/loose.glb", {})["shbake"];
+    EXPECT_EQ(meta["max_error"], 0.2);
+    EXPECT_NEAR(meta["standard_error"].get<double>(), measured, 1e-4);  // the same bake, printed to 3 digits
+    EXPECT_FALSE(meta.contains("rays_auto"));
+    std::printf("max-error: 64 rays at lmax 2 measure %.4g\n", meta["standard_error"].get<double>());
+
+    r = cli({"prt", kSuzanne, "--transfer", "unshadowed", "--max-error", "0", "-o", dir + "/closed.glb"});
+    ASSERT_EQ(r.status, 0) << r;
+    EXPECT_NE(r.err.find("max-error: standard error 0% <= 0% (relative RMS of the transfer, closed form"), std::string::npos) << r;
+    EXPECT_EQ(gltfSummary(dir + "/closed.glb", {})["shbake"]["standard_error"], 0.0);
+    expectValid({dir + "/loose.glb", dir + "/closed.glb"});
+}
+
+// --lmax auto on unshadowed transfer against the closed form: band l of
+// (1/π) Â_l Y_lm(n) holds energy ∝ (2l+1) Â_l² at every normal, so the
+// truncation error at L is √(Σ_{l>L} (2l+1) Â_l² / Σ_{l≤8}) with
+// Â = π, 2π/3, π/4, 0, −π/24, 0, π/64, 0, −π/128: 79.0%, 35.3%, 8.63%,
+// 8.63%, 3.98%, … Tolerance 10% keeps lmax 2 (lmax 1: 35.3%), 5% lmax 4
+// (lmax 3: 8.63%). The file holds the lmax 8 closed form truncated.
+TEST(PrtCli, LmaxAutoOnUnshadowedTransferIsTheClampedCosineTail) {
+    const std::string dir = test::tempDir("prt-lmax-auto-closed");
+    const double pi = 3.14159265358979323846;
+    const double A[9] = {pi, 2 * pi / 3, pi / 4, 0, -pi / 24, 0, pi / 64, 0, -pi / 128};
+    auto tail = [&](int L) {
+        double t = 0, all = 0;
+        for (int l = 0; l <= 8; ++l) all += (2 * l + 1) * A[l] * A[l], t += l > L ? (2 * l + 1) * A[l] * A[l] : 0;
+        return std::sqrt(t / all);
+    };
+    ASSERT_EQ(cli({"-q", "prt", kSuzanne, "--transfer", "unshadowed", "--lmax", "8", "-o", dir + "/l8.glb"}).status, 0);
+    const std::vector<float> full = bakedTransfer(dir + "/l8.glb").coeffs;
+    for (const auto& [tolerance, expected] : std::vector<std::pair<std::string, int>>{{"0.1", 2}, {"5%", 4}}) {
+        const std::string out = dir + "/auto-" + std::to_string(expected) + ".glb";
+        const Result r = cli({"prt", kSuzanne, "--transfer", "unshadowed", "--lmax", "auto", "--tolerance", tolerance, "-o", out});
+        ASSERT_EQ(r.status, 0) << r;
+        const json meta = gltfSummary(out, {})["shbake"];
+        EXPECT_EQ(meta["lmax_auto"], true);
+        const int L = meta["lmax"].get<int>();
+        std::printf("lmax auto, unshadowed, tolerance %s: lmax %d, truncation error %.4g; lmax %d: %.4g\n", tolerance.c_str(), L,
+                    meta["truncation_error"].get<double>(), L - 1, tail(L - 1));
+        EXPECT_EQ(L, expected) << r;
+        EXPECT_NE(r.err.find("lmax auto: lmax " + std::to_string(L) + ", truncation error "), std::string::npos) << r;
+        const double tol = tolerance.ends_with("%") ? std::stod(tolerance) / 100 : std::stod(tolerance);
+        EXPECT_LE(tail(L), tol);
+        EXPECT_GT(tail(L - 1), tol);
+        ASSERT_EQ(meta["lmax_tried"].size(), std::size_t(L + 1));
+        for (int l = 0; l <= L; ++l) EXPECT_NEAR(meta["lmax_tried"][l].get<double>(), tail(l), 1e-5) << l;  // float coefficients
+        const PrimitiveTransfer t = bakedTransfer(out);
+        ASSERT_EQ(t.lmax, L);
+        const std::size_t n = std::size_t((L + 1) * (L + 1));
+        ASSERT_EQ(t.coeffs.size() * 81, full.size() * n);
+        for (std::size_t v = 0; v < t.coeffs.size() / n; ++v)
+            for (std::size_t i = 0; i < n; ++i) ASSERT_EQ(t.coeffs[v * n + i], full[v * 81 + i]) << v << " " << i;
+    }
+}
+
+// --lmax auto on a shadowed bake: the choice is checked on an independent
+// lmax 8 bake with the same rays and seed (the same directions), the
+// truncation error computed here: the chosen L meets the tolerance and L − 1
+// does not; and the auto file holds that bake's first (L+1)² coefficients:
+// it was truncated, not baked again. Monte Carlo noise spreads over every
+// band, so at 256 rays 19% keeps four bands.
+TEST(PrtCli, LmaxAutoOnShadowedTransferMeetsTheToleranceAndOneLessDoesNot) {
+    const std::string dir = test::tempDir("prt-lmax-auto");
+    // Between lmax 3's 16.7% and lmax 2's 20.9% (seed 0): the choice is 3.
+    const double tolerance = 0.19;
+    ASSERT_EQ(cli({"-q", "prt", kSuzanne, "--rays", "256", "--lmax", "8", "-o", dir + "/l8.glb"}).status, 0);
+    const Result r = cli({"prt", kSuzanne, "--rays", "256", "--lmax", "auto", "--tolerance", "0.19", "-o", dir + "/auto.glb"});
+    ASSERT_EQ(r.status, 0) << r;
+    const json meta = gltfSummary(dir + "/auto.glb", {})["shbake"];
+    EXPECT_EQ(meta["lmax_auto"], true);
+    const int L = meta["lmax"].get<int>();
+    ASSERT_GE(L, 1);
+    ASSERT_LT(L, 8);
+    const std::vector<float> full = bakedTransfer(dir + "/l8.glb").coeffs;
+    const double at = truncationError(full, 8, L), below = truncationError(full, 8, L - 1);
+    std::printf("lmax auto, shadowed 256 rays, tolerance 19%%: lmax %d, truncation error %.4g; lmax %d: %.4g\n", L, at, L - 1, below);
+    EXPECT_LE(at, tolerance);
+    EXPECT_GT(below, tolerance);
+    EXPECT_NEAR(meta["truncation_error"].get<double>(), at, 1e-9);
+    EXPECT_NE(r.err.find("lmax auto: lmax " + std::to_string(L) + ", truncation error "), std::string::npos) << r;
+    const PrimitiveTransfer t = bakedTransfer(dir + "/auto.glb");
+    ASSERT_EQ(t.lmax, L);
+    const std::size_t n = std::size_t((L + 1) * (L + 1));
+    ASSERT_EQ(t.coeffs.size() * 81, full.size() * n);
+    for (std::size_t v = 0; v < t.coeffs.size() / n; ++v)
+        for (std::size_t i = 0; i < n; ++i) ASSERT_EQ(t.coeffs[v * n + i], full[v * 81 + i]) << v << " " << i;
+    expectValid({dir + "/auto.glb"});
 }
 
 // Points and lines are skipped with a warning; degenerate triangles counted.

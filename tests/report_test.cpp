@@ -772,6 +772,8 @@ TEST(ReportMesh, RaysAutoMeetsTheToleranceAndHalfTheRaysDoNot) {
         d2 += d * d, r2 += double(ref.values[i]) * ref.values[i];
     }
     const double actual = std::sqrt(d2 / r2);
+    // The replicate it kept gives the same estimate (prt truncates both for --lmax auto).
+    EXPECT_EQ(transferStandardError(c.result, c.replicate), c.standardError);
     EXPECT_GT(c.standardError, actual / 1.5);
     EXPECT_LT(c.standardError, actual * 1.5);
     // Unshadowed needs no rays.
@@ -800,4 +802,76 @@ TEST(ReportMesh, BakeStandardErrorIsDeterministicAndZeroForTheClosedForm) {
     EXPECT_LT(e, 0.1);
     EXPECT_EQ(bakeStandardError(tracer, samples, nullptr, settings, baked), e);  // deterministic
     EXPECT_EQ(bakeStandardError(tracer, samples, nullptr, settings, unshadowedTransfer(samples, 4)), 0);
+}
+
+// ---------------------------------------------------------------------------
+// prt --lmax auto: the truncation error of transfer
+
+// Unshadowed transfer at normal n is T_lm = (1/π) Â_l Y_lm(n), and
+// Σ_m Y_lm(n)² = (2l+1)/(4π) for every n (the addition theorem), so band l
+// holds energy ∝ (2l+1) Â_l², whatever the normals. With the clamped
+// cosine's Â_l (Ramamoorthi & Hanrahan 2001, eq. 8): π, 2π/3, π/4, 0,
+// −π/24, 0, π/64, 0, −π/128 for l = 0..8, the truncation error at L is
+// √(Σ_{l>L} (2l+1) Â_l² / Σ_{l≤8} (2l+1) Â_l²): only bands 0–2 and the
+// even tail l = 4, 6, 8 are non-zero. Float storage limits the agreement to
+// ~1e-6 relative.
+TEST(ReportPrt, TruncationErrorOfUnshadowedTransferIsTheClampedCosineTail) {
+    const double A[9] = {kPi, 2 * kPi / 3, kPi / 4, 0, -kPi / 24, 0, kPi / 64, 0, -kPi / 128};
+    double band[9], total = 0;
+    for (int l = 0; l <= 8; ++l) total += band[l] = (2 * l + 1) * A[l] * A[l];
+    auto tail = [&](int L) {
+        double t = 0;
+        for (int l = L + 1; l <= 8; ++l) t += band[l];
+        return std::sqrt(t / total);
+    };
+    SampleSet s;
+    s.normals = {{0, 0, 1}, {1, 0, 0}, {0.48f, 0.6f, 0.64f}, {-0.6f, 0.0f, -0.8f}};
+    s.positions = s.origins = std::vector<Float3>(s.normals.size(), Float3{0, 0, 0});
+    s.excludedStart.assign(s.normals.size() + 1, 0);
+    const TransferResult t = unshadowedTransfer(s, 8);
+    for (int L = 0; L <= 8; ++L) EXPECT_NEAR(transferTruncationError(t, L), tail(L), 1e-6) << "L " << L;
+    EXPECT_NEAR(tail(2), 0.08627, 1e-5);  // what bands 0–2 (nine coefficients) leave out of the clamped cosine
+    EXPECT_EQ(tail(2), tail(3));          // Â_3 = 0
+    EXPECT_EQ(transferTruncationError(t, 8), 0);
+
+    // The smallest L meeting each tolerance, and the next cheaper does not:
+    // 10% → 2 (35.3% at 1), 5% → 4 (8.63% at 3), 3% → 6 (3.97% at 5), 1% → 8.
+    for (const auto& [tolerance, expected] : std::vector<std::pair<double, int>>{{0.1, 2}, {0.05, 4}, {0.03, 6}, {0.01, 8}}) {
+        const TransferLmaxChoice c = chooseTransferLmax(t, tolerance);
+        EXPECT_EQ(c.lmax, expected) << tolerance;
+        EXPECT_LE(c.error, tolerance);
+        EXPECT_GT(tail(c.lmax - 1), tolerance);
+        ASSERT_EQ(c.tried.size(), std::size_t(c.lmax + 1));
+        EXPECT_EQ(c.tried.back(), c.error);
+    }
+    EXPECT_EQ(chooseTransferLmax(t, 1.0).lmax, 0);
+
+    // Truncating is the bake at the smaller lmax (same values, same layout).
+    const TransferResult t4 = truncateTransfer(t, 4), direct = unshadowedTransfer(s, 4);
+    EXPECT_EQ(t4.lmax, 4);
+    EXPECT_EQ(t4.values, direct.values);
+    EXPECT_EQ(t4.sampleCount(), s.size());
+    EXPECT_THROW(transferTruncationError(t4, 5), Error);
+    EXPECT_THROW(truncateTransfer(t4, -1), Error);
+}
+
+// The measure on hand-made RGB transfer: the RMS is over every (sample,
+// channel) vector, so e(0) = √(dropped / all) of the pooled sums; all-zero
+// transfer (a closed room) has nothing to drop.
+TEST(ReportPrt, TruncationErrorPoolsSamplesAndChannels) {
+    TransferResult t;
+    t.mode = TransferMode::Interreflected;
+    t.lmax = 1;
+    t.channels = 3;
+    // Sample 0: R (1,0,0,0), G (2,0,0,0), B (0,0,0,0); sample 1: R (0,1,1,1), G (1,0,0,1), B (0,2,0,0).
+    t.values = {1, 0, 0, 0, 2, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 0, 0, 1, 0, 2, 0, 0};
+    // all = 1 + 4 + 3 + 2 + 4 = 14; dropped (i ≥ 1) = 3 + 1 + 4 = 8.
+    EXPECT_NEAR(transferTruncationError(t, 0), std::sqrt(8.0 / 14.0), 1e-12);
+    EXPECT_EQ(transferTruncationError(t, 1), 0);
+    const TransferResult t0 = truncateTransfer(t, 0);
+    EXPECT_EQ(t0.values, (std::vector<float>{1, 2, 0, 0, 1, 0}));
+    EXPECT_EQ(t0.channels, 3);
+    t.values.assign(t.values.size(), 0.0f);
+    EXPECT_EQ(transferTruncationError(t, 0), 0);
+    EXPECT_EQ(chooseTransferLmax(t, 0).lmax, 0);
 }

@@ -2,10 +2,12 @@
 // a glTF file. The pipeline, one stage per library module:
 //   gltf (read) → scene (world-space triangles) → raytrace (Embree BVH)
 //   → transfer (samples at the vertices, T per sample) → gltf (write).
+#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <optional>
 
 #include <fnmatch.h>
 #include <unistd.h>
@@ -15,6 +17,7 @@
 #include "shbake/gltf.h"
 #include "shbake/output.h"
 #include "shbake/raytrace.h"
+#include "shbake/report.h"
 #include "shbake/scene.h"
 #include "shbake/sh.h"
 #include "shbake/transfer.h"
@@ -29,14 +32,17 @@ struct PrtSettings {
     std::string output;
     TransferMode transfer = TransferMode::Shadowed;
     int lmax = kDefaultLmax;
+    bool lmaxAuto = false;   // --lmax auto: the smallest lmax whose truncation meets --tolerance
     int rays = kDefaultRays;
+    bool raysAuto = false;   // --rays auto: the fewest rays whose standard error meets --tolerance
     int bounces = kDefaultBounces;
     double tolerance = kDefaultTolerance;
+    std::string maxError;    // --max-error: the quality gate on the standard error ("" = none)
     std::uint64_t seed = 0;
     Sequence sequence = Sequence::Sobol;
     std::vector<std::string> receivers{"*"};
     std::vector<std::string> blockers{"*"};
-    bool allowExternalUris = false;
+    GltfOptions gltfOptions;
 };
 
 bool matchesAny(const std::vector<std::string>& globs, const std::string& name) {
@@ -51,6 +57,47 @@ std::string fixed(double v, int digits) {
     return buf;
 }
 
+std::string percent(double fraction) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.3g%%", 100 * fraction);
+    return buf;
+}
+
+// The value of an "N|auto" option (--rays, --lmax): "auto", or an integer
+// from lo to hi. Returns the reason it is not ("" when it is), and stores it
+// when `value` and `isAuto` are given. The option's check and its store
+// both call it, so they cannot disagree.
+std::string parseCountOrAuto(const std::string& v, int lo, int hi, int* value = nullptr, bool* isAuto = nullptr) {
+    int n = 0;
+    if (v != "auto") {
+        const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), n);
+        if (ec != std::errc() || end != v.data() + v.size() || n < lo || n > hi)
+            return "takes auto or an integer from " + std::to_string(lo) + " to " + std::to_string(hi);
+    }
+    if (isAuto) *isAuto = v == "auto";
+    if (value && v != "auto") *value = n;
+    return "";
+}
+
+CLI::Option* addCountOrAutoOption(CLI::App* cmd, const std::string& name, int& value, bool& isAuto, int lo, int hi,
+                                  const std::string& help, const std::string& typeName) {
+    return cmd
+        ->add_option_function<std::string>(
+            name, [&value, &isAuto, lo, hi](const std::string& v) { parseCountOrAuto(v, lo, hi, &value, &isAuto); }, help)
+        ->type_name(typeName)
+        ->check([lo, hi](const std::string& v) { return parseCountOrAuto(v, lo, hi); });
+}
+
+// A fraction as --tolerance and --max-error take it: 0.01 or 1%.
+std::string fractionError(const std::string& v) {
+    try {
+        parseFraction(v);
+        return std::string();
+    } catch (const Error& e) {
+        return e.cause();
+    }
+}
+
 int runPrt(const PrtSettings& s, const Context& ctx) {
     if (s.mesh.empty()) throw UsageError("a mesh is needed: shbake prt MESH -o OUT");
     if (s.output.empty()) throw UsageError("an output is needed: -o OUT.glb or -o OUT.gltf");
@@ -59,7 +106,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
     refuseOverwritingInputs(s.output, {s.mesh});
     const auto t0 = std::chrono::steady_clock::now();
 
-    const GltfDocument doc(s.mesh, {s.allowExternalUris});
+    const GltfDocument doc(s.mesh, s.gltfOptions);
     const bool bounces = s.transfer == TransferMode::Interreflected || s.transfer == TransferMode::Auto;
     const Scene scene = loadScene(doc, {.loadTextures = bounces});
     for (const std::string& w : scene.warnings) ctx.warn(w);
@@ -92,7 +139,9 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
 
     TransferSettings settings;
     settings.mode = s.transfer;
-    settings.lmax = s.lmax;
+    // --lmax auto bakes once at the largest lmax and truncates: each
+    // coefficient is its own integral over the same directions.
+    settings.lmax = s.lmaxAuto ? kMaxTransferLmax : s.lmax;
     settings.rays = s.rays;
     settings.sequence = s.sequence;
     settings.seed = s.seed;
@@ -105,15 +154,86 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
             std::fflush(stderr);
         };
     const auto t1 = std::chrono::steady_clock::now();
-    const TransferResult result = computeTransfer(tracer, samples, &shading, settings);
+    TransferResult result, replicate;  // replicate: of --rays auto's chosen bake (empty otherwise)
+    std::uint64_t raysTraced = 0;
+    RaysChoice raysChoice;
+    if (s.raysAuto) {
+        raysChoice = chooseRays(tracer, samples, &shading, settings, s.tolerance, kDefaultRaysAutoMax);
+        result = std::move(raysChoice.result);
+        replicate = std::move(raysChoice.replicate);
+        settings.rays = std::max(raysChoice.rays, 1);  // 0 for unshadowed, which takes none
+        for (const auto& [n, e] : raysChoice.tried) raysTraced += 2 * std::uint64_t(n) * samples.size();
+    } else {
+        result = computeTransfer(tracer, samples, &shading, settings);
+        raysTraced = result.rays;
+    }
     const double traceSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
     if (bar) std::fputs("\r\033[K", stderr);
     if (!result.reason.empty()) ctx.note("auto: " + result.reason);
     for (std::size_t b = 0; b < result.bounceEnergy.size(); ++b)
         ctx.note("bounce " + std::to_string(b + 1) + ": added energy " + fixed(100 * result.bounceEnergy[b], 4) +
                  "% of the direct light");
+    if (s.raysAuto) {
+        if (s.transfer == TransferMode::Unshadowed) {
+            ctx.note("rays auto: unshadowed transfer needs no rays (the closed form)");
+        } else {
+            std::string tried;
+            for (const auto& [n, e] : raysChoice.tried) tried += (tried.empty() ? "" : ", ") + std::to_string(n) + ": " + percent(e);
+            const std::string line = "rays auto: " + std::to_string(raysChoice.rays) + " rays, standard error " +
+                                     percent(raysChoice.standardError) + (raysChoice.met ? " <= " : " > ") +
+                                     percent(s.tolerance) + " (tried " + tried + ")";
+            if (raysChoice.met) ctx.note(line);
+            else ctx.warn(line + "; no ray count up to " + std::to_string(kDefaultRaysAutoMax) +
+                          " meets --tolerance, using " + std::to_string(raysChoice.rays));
+        }
+    }
 
-    const nlohmann::json conventions = transferConventions(result, settings);
+    TransferLmaxChoice lmaxChoice;
+    if (s.lmaxAuto) {
+        lmaxChoice = chooseTransferLmax(result, s.tolerance);
+        result = truncateTransfer(result, lmaxChoice.lmax);
+        if (!replicate.values.empty()) replicate = truncateTransfer(replicate, lmaxChoice.lmax);
+        settings.lmax = lmaxChoice.lmax;
+        std::string tried;
+        for (std::size_t l = 0; l < lmaxChoice.tried.size(); ++l)
+            tried += (tried.empty() ? "" : ", ") + std::to_string(l) + ": " + percent(lmaxChoice.tried[l]);
+        ctx.note("lmax auto: lmax " + std::to_string(lmaxChoice.lmax) + ", truncation error " + percent(lmaxChoice.error) +
+                 " <= " + percent(s.tolerance) + " (the transfer energy of bands above it; tried lmax " + tried + ")");
+    }
+
+    // The Monte Carlo standard error of what is written: from --rays auto's
+    // replicate, or (for --max-error) one replicate bake at the settings used.
+    std::optional<double> standardError;
+    if (result.mode == TransferMode::Unshadowed) standardError = 0.0;
+    else if (s.raysAuto) standardError = transferStandardError(result, replicate);
+    else if (!s.maxError.empty()) standardError = bakeStandardError(tracer, samples, &shading, settings, result);
+    if (!s.maxError.empty()) {
+        const double maxError = parseFraction(s.maxError);
+        const bool passed = *standardError <= maxError;
+        const std::string line = "max-error: standard error " + percent(*standardError) + (passed ? " <= " : " > ") +
+                                 percent(maxError) + " (relative RMS of the transfer, " +
+                                 (result.mode == TransferMode::Unshadowed
+                                      ? std::string("closed form, no Monte Carlo error")
+                                      : "from a replicate bake with an independent seed") +
+                                 "): " + (passed ? "PASS" : "FAILURE");
+        if (!passed) throw QualityGateFailure(line);
+        ctx.note(line);
+    }
+
+    nlohmann::json conventions = transferConventions(result, settings);
+    if (s.raysAuto) {
+        conventions["rays_auto"] = true;
+        nlohmann::json tried = nlohmann::json::array();
+        for (const auto& [n, e] : raysChoice.tried) tried.push_back({{"rays", n}, {"standard_error", e}});
+        conventions["rays_tried"] = tried;
+    }
+    if (standardError) conventions["standard_error"] = *standardError;
+    if (s.lmaxAuto) {
+        conventions["lmax_auto"] = true;
+        conventions["lmax_tried"] = lmaxChoice.tried;
+        conventions["truncation_error"] = lmaxChoice.error;
+    }
+    if (!s.maxError.empty()) conventions["max_error"] = parseFraction(s.maxError);
     std::vector<InstanceAttributes> added;
     std::size_t vertices = 0;
     for (std::size_t p = 0; p < P; ++p) {
@@ -139,7 +259,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
                           " values per vertex), " + std::to_string(vertices) + " vertices in " +
                           std::to_string(added.size()) + " primitive instances";
     if (result.rays > 0)
-        summary += ", " + std::to_string(result.rays) + " rays (" + fixed(result.rays / std::max(traceSeconds, 1e-9) / 1e6, 2) +
+        summary += ", " + std::to_string(result.rays) + " rays (" + fixed(raysTraced / std::max(traceSeconds, 1e-9) / 1e6, 2) +
                    " Mrays/s)";
     if (result.mode == TransferMode::Interreflected) summary += ", " + std::to_string(result.bounceEnergy.size()) + " bounces";
     ctx.note(summary + ", " + formatSeconds(secs));
@@ -160,20 +280,33 @@ void registerPrt(CLI::App& app, Runner& run) {
                                                                                  {"shadowed", TransferMode::Shadowed},
                                                                                  {"interreflected", TransferMode::Interreflected},
                                                                                  {"auto", TransferMode::Auto}}));
-    cmd->add_option("--lmax", s->lmax,
-                    "Highest SH band; (L+1)^2 coefficients per channel. Default: " + std::to_string(kDefaultLmax) +
-                        " (25 coefficients). Range: 0-" + std::to_string(kMaxTransferLmax))
-        ->check(CLI::Range(0, kMaxTransferLmax));
-    cmd->add_option("--rays", s->rays, "Rays per vertex. Default: " + std::to_string(kDefaultRays))
-        ->check(CLI::Range(1, 1 << 24));
+    addCountOrAutoOption(cmd, "--lmax", s->lmax, s->lmaxAuto, 0, kMaxTransferLmax,
+                         "Highest SH band; (L+1)^2 coefficients per channel, from 0 to " + std::to_string(kMaxTransferLmax) +
+                             "; or auto: bake at " + std::to_string(kMaxTransferLmax) +
+                             " and keep the smallest lmax whose dropped bands hold at most --tolerance of the transfer's "
+                             "energy. Default: " + std::to_string(kDefaultLmax) + " (25 coefficients)",
+                         "L|auto");
+    addCountOrAutoOption(cmd, "--rays", s->rays, s->raysAuto, 1, 1 << 24,
+                         "Rays per vertex, or auto: the fewest of 16, 32, 64, ... " + std::to_string(kDefaultRaysAutoMax) +
+                             " whose Monte Carlo standard error (from a replicate bake) is at most --tolerance. Default: " +
+                             std::to_string(kDefaultRays),
+                         "N|auto");
     cmd->add_option("--bounces", s->bounces,
                     "Most interreflection bounces (fewer when a bounce adds less than --tolerance). Default: " +
                         std::to_string(kDefaultBounces))
         ->check(CLI::Range(0, 100000));
-    cmd->add_option("--tolerance", s->tolerance,
-                    "Stop bouncing when a bounce adds less than this fraction of the direct light; auto's threshold. "
-                    "Default: 0.001")
-        ->check(CLI::NonNegativeNumber);
+    cmd->add_option_function<std::string>(
+           "--tolerance", [s](const std::string& v) { s->tolerance = parseFraction(v); },
+           "A fraction, 0.001 or 0.1%: stop bouncing when a bounce adds less than this of the direct light; "
+           "--transfer auto's threshold; --rays auto's largest relative standard error; --lmax auto's largest share of "
+           "the transfer's energy in the dropped bands. Default: 0.001")
+        ->type_name("X")
+        ->check(fractionError);
+    cmd->add_option("--max-error", s->maxError,
+                    "Quality gate: measure the bake's relative standard error (a replicate bake with an independent seed; "
+                    "0 for unshadowed) and exit 3, writing nothing, when it exceeds this (0.02 or 2%). Default: no gate")
+        ->type_name("X")
+        ->check(fractionError);
     cmd->add_option("--seed", s->seed, "Seed of every vertex's ray directions. Default: 0");
     cmd->add_option("--sequence", s->sequence,
                     "Ray directions: sobol (Owen-scrambled Sobol, quasi-Monte Carlo) or random (independent). "
@@ -188,7 +321,7 @@ void registerPrt(CLI::App& app, Runner& run) {
                     "Nodes whose triangles occlude (and reflect) light: globs on node names. Default: *")
         ->take_all()
         ->expected(1, 1 << 20);
-    cmd->add_flag("--allow-external-uris", s->allowExternalUris, "Let the glTF reference files outside its folder");
+    addGltfOptions(*cmd, s->gltfOptions);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runPrt(*s, ctx); }; });
 }
 

@@ -484,14 +484,20 @@ double transferStandardError(const TransferResult& a, const TransferResult& b) {
     return std::sqrt(d2 / a2);
 }
 
-double bakeStandardError(const RayTracer& tracer, const SampleSet& samples, const HitShading* shading,
-                         const TransferSettings& settings, const TransferResult& baked) {
-    if (baked.mode == TransferMode::Unshadowed) return 0;
+TransferResult replicateBake(const RayTracer& tracer, const SampleSet& samples, const HitShading* shading,
+                             const TransferSettings& settings, const TransferResult& baked) {
+    if (baked.mode == TransferMode::Unshadowed) return {};
     TransferSettings replica = settings;
     replica.mode = baked.mode;  // auto resolved
     replica.seed = hashSeed(settings.seed, 1);
     replica.progress = nullptr;
-    return transferStandardError(baked, computeTransfer(tracer, samples, shading, replica));
+    return computeTransfer(tracer, samples, shading, replica);
+}
+
+double bakeStandardError(const RayTracer& tracer, const SampleSet& samples, const HitShading* shading,
+                         const TransferSettings& settings, const TransferResult& baked) {
+    if (baked.mode == TransferMode::Unshadowed) return 0;
+    return transferStandardError(baked, replicateBake(tracer, samples, shading, settings, baked));
 }
 
 RaysChoice chooseRays(const RayTracer& tracer, const SampleSet& samples, const HitShading* shading,
@@ -508,12 +514,60 @@ RaysChoice chooseRays(const RayTracer& tracer, const SampleSet& samples, const H
         t.rays = rays;
         c.result = computeTransfer(tracer, samples, shading, t);
         c.rays = rays;
-        c.standardError = bakeStandardError(tracer, samples, shading, t, c.result);
+        c.replicate = replicateBake(tracer, samples, shading, t, c.result);
+        c.standardError = c.result.mode == TransferMode::Unshadowed ? 0 : transferStandardError(c.result, c.replicate);
         c.tried.push_back({rays, c.standardError});
         if (c.standardError <= tolerance) {
             c.met = true;
             break;
         }
+    }
+    return c;
+}
+
+// ---------------------------------------------------------------------------
+// prt --lmax auto
+
+namespace {
+
+void checkTruncation(const TransferResult& t, int lmax) {
+    if (lmax < 0 || lmax > t.lmax)
+        throw Error("", "cannot truncate lmax " + std::to_string(t.lmax) + " transfer to lmax " + std::to_string(lmax));
+}
+
+}  // namespace
+
+double transferTruncationError(const TransferResult& t, int lmax) {
+    checkTruncation(t, lmax);
+    const std::size_t n = std::size_t(shCount(t.lmax)), kept = std::size_t(shCount(lmax));
+    double dropped = 0, all = 0;
+    for (std::size_t v = 0; v < t.values.size(); v += n)  // one (sample, channel) vector at a time
+        for (std::size_t i = 0; i < n; ++i) {
+            const double x2 = double(t.values[v + i]) * t.values[v + i];
+            all += x2;
+            if (i >= kept) dropped += x2;
+        }
+    return all > 0 ? std::sqrt(dropped / all) : 0;
+}
+
+TransferResult truncateTransfer(const TransferResult& t, int lmax) {
+    checkTruncation(t, lmax);
+    const std::size_t n = std::size_t(shCount(t.lmax)), kept = std::size_t(shCount(lmax));
+    TransferResult out = t;
+    out.lmax = lmax;
+    out.values.clear();
+    out.values.reserve(t.values.size() / n * kept);
+    for (std::size_t v = 0; v < t.values.size(); v += n) out.values.insert(out.values.end(), t.values.begin() + v, t.values.begin() + v + kept);
+    return out;
+}
+
+TransferLmaxChoice chooseTransferLmax(const TransferResult& t, double tolerance) {
+    TransferLmaxChoice c;
+    for (int l = 0; l <= t.lmax; ++l) {
+        c.lmax = l;
+        c.error = transferTruncationError(t, l);
+        c.tried.push_back(c.error);
+        if (c.error <= tolerance) break;
     }
     return c;
 }
@@ -835,8 +889,10 @@ std::string svgPanel(const Plot& plot) {
     if (!(xlo <= xhi)) xlo = 1e-3, xhi = 1;
     if (!(ylo <= yhi)) ylo = 1e-3, yhi = 1;
     // A margin of 25% on each side, so no point or tolerance sits on the frame.
-    const auto [xa, xb] = decades(xlo / 1.25, xhi * 1.25);
-    const auto [ya, yb] = decades(ylo / 1.25, yhi * 1.25);
+    // (Not structured bindings: clang 14, which builds the fuzzers, cannot
+    // capture those in the lambdas below.)
+    const std::pair<int, int> xd = decades(xlo / 1.25, xhi * 1.25), yd = decades(ylo / 1.25, yhi * 1.25);
+    const int xa = xd.first, xb = xd.second, ya = yd.first, yb = yd.second;
     auto X = [&](double v) { return left + pw * (std::log10(v) - xa) / (xb - xa); };
     auto Y = [&](double v) { return top + ph * (1 - (std::log10(v) - ya) / (yb - ya)); };
     auto num = [](double v) { return format("%.2f", v); };

@@ -304,6 +304,7 @@ struct RaysChoice {
     double standardError = 0;     // of the bake at `rays`
     std::vector<std::pair<int, double>> tried;  // (rays, standard error), ascending
     TransferResult result;        // the bake at `rays` (settings.seed)
+    TransferResult replicate;     // its replicate (seed hashSeed(settings.seed, 1)); empty for unshadowed
 };
 
 // Bakes at 16, 32, 64, … ≤ maxRays rays (doubling: the error of scrambled
@@ -318,6 +319,44 @@ RaysChoice chooseRays(const RayTracer& tracer, const SampleSet& samples, const H
 // replicate bake. 0 for unshadowed transfer (the closed form).
 double bakeStandardError(const RayTracer& tracer, const SampleSet& samples, const HitShading* shading,
                          const TransferSettings& settings, const TransferResult& baked);
+
+// The replicate bakeStandardError() compares `baked` with: `settings` with
+// the mode `baked` resolved to and seed hashSeed(settings.seed, 1). Empty
+// (no values) for unshadowed transfer.
+TransferResult replicateBake(const RayTracer& tracer, const SampleSet& samples, const HitShading* shading,
+                             const TransferSettings& settings, const TransferResult& baked);
+
+// ---------------------------------------------------------------------------
+// --lmax auto for prt: the smallest lmax whose truncation of a bake keeps
+// the transfer within a tolerance.
+//
+// The truncation error of transfer `t` at lmax L: the energy of the dropped
+// coefficients (bands L+1 .. t.lmax) relative to the whole,
+//   e(L) = RMS_{p,c} ‖T_pc, i ≥ (L+1)²‖ / RMS_{p,c} ‖T_pc‖
+//        = √(Σ_{p,c} Σ_{i≥(L+1)²} T_pci² / Σ_{p,c} Σ_i T_pci²)
+// over samples p and channels c. Why it is the right measure: the lit result
+// B_pc = Σ_i L_ic T_pci drops D_pc = Σ_{i≥(L+1)²} L_ic T_pci, and by
+// Cauchy–Schwarz |D_pc| ≤ ‖L_c‖ ‖T_pc, dropped‖, so for any lighting with
+// ‖L_c‖ ≤ 1 the RMS of D over samples is at most e(L) · RMS ‖T_pc‖, and
+// RMS ‖T_pc‖ is, by the same inequality, the bound on the RMS of B itself
+// for such lighting: e(L) bounds the error relative to the brightest result
+// unit-norm lighting can give (a dim lighting's own result can be smaller).
+// Monte Carlo noise puts energy into every band, so a noisy bake keeps more
+// bands (the choice errs on the safe side). 0 when t is 0 everywhere.
+// Throws Error("", ...) unless 0 ≤ lmax ≤ t.lmax.
+double transferTruncationError(const TransferResult& t, int lmax);
+
+// The first (lmax+1)² coefficients of each sample and channel: the bake at
+// lmax (each coefficient is its own integral over the same directions).
+// bounceEnergy and the counters are kept. Throws as above.
+TransferResult truncateTransfer(const TransferResult& t, int lmax);
+
+struct TransferLmaxChoice {
+    int lmax = 0;               // the smallest meeting the tolerance (t.lmax always does: e = 0)
+    double error = 0;           // e(lmax)
+    std::vector<double> tried;  // e(0) .. e(lmax), in order
+};
+TransferLmaxChoice chooseTransferLmax(const TransferResult& t, double tolerance);
 
 // ---------------------------------------------------------------------------
 // Formats: an aligned, greppable table; CSV; JSON ("shbake-report/1"); SVG.
