@@ -18,7 +18,7 @@ set(SHBAKE_FUZZ_FLAGS -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-
 # libFuzzer would see nothing of the code it exercises. Only the modules the
 # readers need (not the renderer, ray tracer or transfer), which keeps this
 # second compile of lib/ short.
-set(SHBAKE_FUZZ_LIB_SOURCES error sh rotation colour layout probe window coefficients gltf gltf_write output tinygltf_impl scene)
+set(SHBAKE_FUZZ_LIB_SOURCES error sh rotation matrix colour layout probe window coefficients gltf gltf_write output tinygltf_impl scene)
 list(TRANSFORM SHBAKE_FUZZ_LIB_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/lib/src/)
 list(TRANSFORM SHBAKE_FUZZ_LIB_SOURCES APPEND .cpp)
 add_library(shbake_fuzzlib STATIC ${SHBAKE_FUZZ_LIB_SOURCES})
@@ -31,7 +31,7 @@ target_compile_options(shbake_fuzzlib PRIVATE ${SHBAKE_FUZZ_FLAGS} -fopenmp-simd
 set_source_files_properties(${PROJECT_SOURCE_DIR}/lib/src/tinygltf_impl.cpp PROPERTIES COMPILE_OPTIONS "-w")
 target_link_libraries(shbake_fuzzlib
   PUBLIC nlohmann_json::nlohmann_json PkgConfig::OpenImageIO
-  PRIVATE PkgConfig::OpenColorIO TBB::tbb draco::draco)
+  PRIVATE PkgConfig::OpenColorIO PNG::PNG TBB::tbb draco::draco)
 
 foreach(target probe gltf shjson)
   add_executable(fuzz_${target} fuzz_${target}.cpp)

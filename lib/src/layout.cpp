@@ -93,7 +93,8 @@ Layout layoutFromName(const std::string& name) {
     throw Error("", "unknown layout '" + name + "' (accepted: " + kLayoutList + ")");
 }
 
-Layout detectLayout(int w, int h, const std::string& path) {
+Layout detectLayout(int width, int height, const std::string& path) {
+    const std::int64_t w = width, h = height;  // 6 × a 32-bit size overflows int
     if (w == 2 * h) return Layout::LatLong;
     if (3 * w == 4 * h) return Layout::CrossHorizontal;
     if (4 * w == 3 * h) return Layout::CrossVertical;
@@ -105,7 +106,8 @@ Layout detectLayout(int w, int h, const std::string& path) {
     throw Error(path, "aspect ratio of " + size + " fits no layout (accepted: " + kLayoutList + ")");
 }
 
-void checkLayout(Layout layout, int w, int h, const std::string& path) {
+void checkLayout(Layout layout, int width, int height, const std::string& path) {
+    const std::int64_t w = width, h = height;
     bool ok = false;
     switch (layout) {
     case Layout::LatLong: ok = w == 2 * h; break;

@@ -38,13 +38,21 @@ int findChannel(const OIIO::ImageSpec& spec, std::initializer_list<const char*> 
     return -1;
 }
 
-// Checks done on the raw file before OpenImageIO opens it, for two faults
-// its readers handle badly.
+// Checks done on the raw file before OpenImageIO opens it, for faults its
+// readers handle badly.
 
-// OpenEXR allocates each header attribute by the size the file claims
-// before reading it (2 GB for a 500-byte file); refuse sizes larger than
-// what follows in the file. Anything else is left to OpenEXR's messages.
-void checkExrHeader(const std::string& path, std::FILE* f) {
+[[noreturn]] void tooManyPixels(const std::string& path, std::int64_t w, std::int64_t h, std::int64_t maxPixels,
+                                const std::string& what = "") {
+    throw Error(path, what + std::to_string(w) + "x" + std::to_string(h) + " exceeds the limit of " +
+                          std::to_string(maxPixels) + " pixels (--max-pixels)");
+}
+
+// OpenEXR allocates while it opens a file: each header attribute at the
+// size the file claims (2 GB for a 500-byte file), the line offset table by
+// the data window's height, tile buffers by the tile size. Refuse attribute
+// sizes larger than what follows in the file, and data windows and tiles
+// over --max-pixels, before that. Anything else is left to OpenEXR.
+void checkExrHeader(const std::string& path, std::FILE* f, std::int64_t maxPixels) {
     std::fseek(f, 0, SEEK_END);
     const long fileSize = std::ftell(f);
     unsigned char version[4];
@@ -63,6 +71,9 @@ void checkExrHeader(const std::string& path, std::FILE* f) {
         }
         return false;
     };
+    auto i32 = [](const unsigned char* p) {  // little-endian, as EXR stores them
+        return std::int64_t(std::int32_t(p[0] | p[1] << 8 | p[2] << 16 | std::uint32_t(p[3]) << 24));
+    };
     std::string name, type;
     // Attributes up to an empty name; a multi-part file has one such header
     // per part and an empty one after the last. Stops quietly at anything
@@ -77,11 +88,21 @@ void checkExrHeader(const std::string& path, std::FILE* f) {
         headerEmpty = false;
         unsigned char size[4];
         if (!cString(type) || std::fread(size, 1, 4, f) != 4) return;
-        const std::int64_t claimed = std::int32_t(size[0] | size[1] << 8 | size[2] << 16 | std::uint32_t(size[3]) << 24);
+        const std::int64_t claimed = i32(size);
         const long left = fileSize - std::ftell(f);
         if (claimed < 0 || claimed > left)
             throw Error(path, "OpenEXR header cut short: attribute '" + name + "' claims " + std::to_string(claimed) +
                                   " bytes, the file has " + std::to_string(left) + " after it");
+        const bool window = name == "dataWindow" && type == "box2i" && claimed == 16;
+        const bool tiles = name == "tiles" && type == "tiledesc" && claimed == 9;
+        if (window || tiles) {
+            unsigned char value[16];
+            if (std::fread(value, 1, std::size_t(claimed), f) != std::size_t(claimed)) return;
+            const std::int64_t w = window ? i32(value + 8) - i32(value) + 1 : std::uint32_t(i32(value));
+            const std::int64_t h = window ? i32(value + 12) - i32(value + 4) + 1 : std::uint32_t(i32(value + 4));
+            if (w > 0 && h > 0 && w * h > maxPixels) tooManyPixels(path, w, h, maxPixels, tiles ? "a tile size of " : "");
+            continue;
+        }
         std::fseek(f, long(claimed), SEEK_CUR);
     }
 }
@@ -118,11 +139,7 @@ bool decodePng(png_structp png, png_infop info, PngCheck* check) {
     png_set_read_fn(png, check, pngRead);
     png_read_info(png, info);
     const png_uint_32 w = png_get_image_width(png, info), h = png_get_image_height(png, info);
-    if (std::int64_t(w) * h > check->maxPixels) {
-        check->message = std::to_string(w) + "x" + std::to_string(h) + " exceeds the limit of " +
-                         std::to_string(check->maxPixels) + " pixels (--max-pixels)";
-        return false;
-    }
+    if (std::int64_t(w) * h > check->maxPixels) return false;  // checkPng reports it
     const int passes = png_set_interlace_handling(png);
     png_read_update_info(png, info);
     check->row.resize(png_get_rowbytes(png, info));
@@ -138,8 +155,11 @@ void checkPng(const std::string& path, std::FILE* f, std::int64_t maxPixels) {
     png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &check, pngError, [](png_structp, png_const_charp) {});
     png_infop info = png ? png_create_info_struct(png) : nullptr;
     const bool ok = info && decodePng(png, info, &check);
+    const std::int64_t w = ok || !info ? 0 : png_get_image_width(png, info), h = ok || !info ? 0 : png_get_image_height(png, info);
     png_destroy_read_struct(&png, &info, nullptr);
-    if (!ok) throw Error(path, check.message.empty() ? "out of memory" : check.message);
+    if (ok) return;
+    if (check.message.empty() && w * h > maxPixels) tooManyPixels(path, w, h, maxPixels);
+    throw Error(path, check.message.empty() ? "out of memory" : check.message);
 }
 
 // The checks above, by the file's signature (whatever its extension).
@@ -151,7 +171,7 @@ void precheck(const std::string& path, std::int64_t maxPixels) {
     static const unsigned char kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
     static const unsigned char kExr[4] = {0x76, 0x2f, 0x31, 0x01};
     if (n == 8 && std::memcmp(magic, kPng, 8) == 0) checkPng(path, f.get(), maxPixels);
-    else if (n == 8 && std::memcmp(magic, kExr, 4) == 0) checkExrHeader(path, f.get());
+    else if (n == 8 && std::memcmp(magic, kExr, 4) == 0) checkExrHeader(path, f.get(), maxPixels);
 }
 
 const char* channelLabel(int c) { return c == 0 ? "R" : c == 1 ? "G" : "B"; }
@@ -184,9 +204,7 @@ struct Source {
         flipX = orientation == 2 || orientation == 3;
         flipY = orientation == 3 || orientation == 4;
         const std::int64_t pixels = std::int64_t(spec.width) * spec.height;
-        if (pixels > maxPixels)
-            throw Error(path, std::to_string(spec.width) + "x" + std::to_string(spec.height) + " exceeds the limit of " +
-                                  std::to_string(maxPixels) + " pixels (--max-pixels)");
+        if (pixels > maxPixels) tooManyPixels(path, spec.width, spec.height, maxPixels);
         // R, G, B by name; else luminance (Y) or a single channel replicated;
         // else the first three channels.
         int r = findChannel(spec, {"R", "red"}), g = findChannel(spec, {"G", "green"}), b = findChannel(spec, {"B", "blue"});

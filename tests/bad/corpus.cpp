@@ -414,7 +414,7 @@ const std::vector<Entry>& entries() {
         add({"exr-window-inverted.exr", Kind::Probe, E::Error, {"Invalid display window", "Invalid data window"},
              "dataWindow with xmax < xmin"},
             bytes([](const Gen& g) { return withWindow(g.exr, 63, 0, 0, 31); }));
-        add({"exr-huge-tiles.exr", Kind::Probe, E::Error, {"Tile size too large"},
+        add({"exr-huge-tiles.exr", Kind::Probe, E::Error, {"Tile size too large", "--max-pixels"},
              "tiled 64x32 whose tile description claims 2^30 x 2^30 tiles"},
             bytes([](const Gen& g) {
                 Bytes b = g.exrTiled;
