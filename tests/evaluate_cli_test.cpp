@@ -212,7 +212,7 @@ std::string writeGltf(const std::string& path, const Mesh& m) {
     j["nodes"] = {{{"mesh", 0}, {"name", "thing"}}};
     j["scenes"] = {{{"nodes", {0}}}};
     if (!m.camera.is_null()) {
-        j["cameras"] = {m.camera};
+        j["cameras"] = json::array({m.camera});
         json node = m.cameraNode;
         node["camera"] = 0;
         node["name"] = "eye-node";

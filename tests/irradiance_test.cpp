@@ -102,7 +102,9 @@ TEST_P(ShVsExact, ErrorFallsWithLmaxAndIsInThePapersRange) {
         previous = err.mean;
         // R&H 2001 report ~1% at lmax 2 on their probes; these two have small
         // bright lights (studio softboxes, a sun), so allow up to 10%.
-        if (lmax == 2) EXPECT_LT(err.mean, 0.10);
+        if (lmax == 2) {
+            EXPECT_LT(err.mean, 0.10);
+        }
     }
 }
 
