@@ -24,6 +24,13 @@ add_compile_options(-Wall -Wextra -Wpedantic -fno-fast-math)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   add_compile_options(-Wno-restrict -Wno-maybe-uninitialized)
 endif()
+# libFuzzer harnesses for the probe, glTF and SH JSON readers (clang only;
+# scripts/fuzz.sh builds and runs them). They run under the sanitizers, and
+# so does everything else in such a build.
+option(SHBAKE_FUZZ "Build the libFuzzer harnesses in fuzz/ (needs clang; implies SHBAKE_SANITIZE)" OFF)
+if(SHBAKE_FUZZ)
+  set(SHBAKE_SANITIZE ON)
+endif()
 if(SHBAKE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
@@ -46,9 +53,6 @@ find_package(PNG REQUIRED)
 add_subdirectory(lib)
 add_subdirectory(tools)
 
-# libFuzzer harnesses for the probe, glTF and SH JSON readers (clang only;
-# scripts/fuzz.sh builds and runs them).
-option(SHBAKE_FUZZ "Build the libFuzzer harnesses in fuzz/ (needs clang)" OFF)
 if(SHBAKE_FUZZ)
   add_subdirectory(fuzz)
 endif()

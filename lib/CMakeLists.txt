@@ -5,6 +5,7 @@ add_library(shbake SHARED
   src/colour.cpp
   src/layout.cpp
   src/probe.cpp
+  src/png_check.cpp
   src/projection.cpp
   src/coefficients.cpp
   src/matrix.cpp

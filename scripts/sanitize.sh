@@ -1,33 +1,42 @@
 #!/bin/sh
-# The test suite under AddressSanitizer and UndefinedBehaviorSanitizer
-# (SHBAKE_SANITIZE=ON), in a build folder of its own:
+# shbake under AddressSanitizer and UndefinedBehaviorSanitizer
+# (SHBAKE_SANITIZE=ON), built with clang in a folder of its own together with
+# the libFuzzer harnesses (SHBAKE_FUZZ=ON), so that scripts/fuzz.sh reuses it:
 #
-#   scripts/sanitize.sh [BUILD_DIR]     (default: build-sanitize)
+#   scripts/sanitize.sh [--all] [BUILD_DIR]     (default: build-sanitize)
 #
-# The compiler is the default one (gcc, as for the normal build); with
-# CC=clang CXX=clang++ the fuzz harnesses are configured in the same folder
-# too, and scripts/fuzz.sh SECONDS BUILD_DIR reuses its objects.
+# Without --all (what .ci/run does): the tests that feed shbake files nobody
+# checked, which is where memory errors would come from: the bad-input
+# corpus walked through every command (corpus_test: ~600 runs of the
+# sanitized CLI) and the unit tests of every reader (probe, layout, glTF,
+# scene, SH JSON, outputs). About 2 minutes of tests on 2 cores.
 #
-# Left out: tests labelled "slow" (kill_test, determinism_test). They run
-# shbake dozens of times on large probes to test timing and repeatability,
-# which the sanitizers slow 2-3x without looking at anything new: the same
-# code paths run on small inputs in cli_test, corpus_test and the unit
-# tests. Also install_consumer, which builds a project against the
-# installed package and would need the sanitizer flags itself. Everything
-# else runs, the bad-input corpus first among them.
+# With --all: the whole test suite but install_consumer (it builds a
+# project against the installed package, which would need the sanitizer
+# flags itself). About 9 minutes of tests on 2 cores: the sanitizers slow
+# the bakes of report_test, kill_test and the CLI tests 3-10x.
 set -eu
 cd "$(dirname "$0")/.."
+all=no
+if [ "${1:-}" = "--all" ]; then all=yes; shift; fi
 build=${1:-build-sanitize}
 root=$(pwd)
 
-fuzz=OFF
-case "$("${CXX:-c++}" --version 2>/dev/null | head -1)" in *clang*) fuzz=ON ;; esac
-
-# RelWithDebInfo: -O2 keeps the sanitized suite fast, -g gives reports with
+# RelWithDebInfo: -O2 keeps the sanitized runs fast, -g gives reports with
 # file and line.
-cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSHBAKE_SANITIZE=ON \
-  -DSHBAKE_BUILD_BENCH=OFF -DSHBAKE_FUZZ=$fuzz >/dev/null
-cmake --build "$build"
+cmake -S . -B "$build" -G Ninja -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSHBAKE_SANITIZE=ON -DSHBAKE_FUZZ=ON -DSHBAKE_BUILD_BENCH=OFF >/dev/null
+readers="sh layout probe coefficients gltf scene output"
+if [ $all = yes ]; then
+  cmake --build "$build"
+  tests='.'
+else
+  targets="shbake-cli make_bad_corpus corpus_test fuzz_probe fuzz_gltf fuzz_shjson"
+  for t in $readers; do targets="$targets ${t}_test"; done
+  # shellcheck disable=SC2086
+  cmake --build "$build" --target $targets
+  tests="^(bad_corpus_generate|corpus_test|$(echo $readers | tr ' ' '|'))\$"
+fi
 
 # Errors abort with exit codes no test expects (1 is shbake's own bad-input
 # status, and ASan's default), so a report can never pass as an error message.
@@ -35,4 +44,4 @@ cmake --build "$build"
 export ASAN_OPTIONS="exitcode=86:detect_leaks=1:strict_string_checks=1${ASAN_OPTIONS:+:$ASAN_OPTIONS}"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:exitcode=87${UBSAN_OPTIONS:+:$UBSAN_OPTIONS}"
 export LSAN_OPTIONS="suppressions=$root/fuzz/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
-ctest --test-dir "$build" --output-on-failure -j "$(nproc)" -LE slow -E "^install_consumer$"
+ctest --test-dir "$build" --output-on-failure -j "$(nproc)" -R "$tests" -E "^install_consumer$"

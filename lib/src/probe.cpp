@@ -2,14 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <csetjmp>
 #include <cstdio>
 #include <cstring>
 #include <memory>
 
 #include <OpenImageIO/imageio.h>
-#include <png.h>
 
+#include "png_check.h"
 #include "shbake/colour.h"
 #include "shbake/error.h"
 
@@ -107,61 +106,6 @@ void checkExrHeader(const std::string& path, std::FILE* f, std::int64_t maxPixel
     }
 }
 
-// libpng prints "libpng error: ..." on stderr when OpenImageIO's error
-// handler returns, which it does, so a damaged PNG would put a stray line
-// beside shbake's own error. Decoding it once here with handlers that
-// only record the message catches every such error first: an image that
-// decodes here decodes in OpenImageIO (the same libpng). Memory is one row.
-struct PngCheck {
-    std::FILE* file;
-    std::int64_t maxPixels;
-    std::string message;       // libpng's error, or the pixel limit's
-    std::vector<png_byte> row;
-    std::jmp_buf fail;
-};
-
-[[noreturn]] void pngError(png_structp png, png_const_charp message) {
-    auto* check = static_cast<PngCheck*>(png_get_error_ptr(png));
-    check->message = "PNG read error: " + std::string(message ? message : "unknown libpng error");
-    std::longjmp(check->fail, 1);
-}
-
-void pngRead(png_structp png, png_bytep data, png_size_t length) {
-    auto* check = static_cast<PngCheck*>(png_get_io_ptr(png));
-    if (std::fread(data, 1, length, check->file) != length) png_error(png, "Read error: hit end of file");
-}
-
-// Decodes every row; false with check->message on failure. Everything it
-// changes after setjmp lives in *check, outside this frame, as longjmp
-// requires.
-bool decodePng(png_structp png, png_infop info, PngCheck* check) {
-    if (setjmp(check->fail)) return false;
-    png_set_read_fn(png, check, pngRead);
-    png_read_info(png, info);
-    const png_uint_32 w = png_get_image_width(png, info), h = png_get_image_height(png, info);
-    if (std::int64_t(w) * h > check->maxPixels) return false;  // checkPng reports it
-    const int passes = png_set_interlace_handling(png);
-    png_read_update_info(png, info);
-    check->row.resize(png_get_rowbytes(png, info));
-    for (int pass = 0; pass < passes; ++pass)
-        for (png_uint_32 y = 0; y < h; ++y) png_read_row(png, check->row.data(), nullptr);
-    png_read_end(png, nullptr);
-    return true;
-}
-
-void checkPng(const std::string& path, std::FILE* f, std::int64_t maxPixels) {
-    std::fseek(f, 0, SEEK_SET);
-    PngCheck check{f, maxPixels, {}, {}, {}};
-    png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &check, pngError, [](png_structp, png_const_charp) {});
-    png_infop info = png ? png_create_info_struct(png) : nullptr;
-    const bool ok = info && decodePng(png, info, &check);
-    const std::int64_t w = ok || !info ? 0 : png_get_image_width(png, info), h = ok || !info ? 0 : png_get_image_height(png, info);
-    png_destroy_read_struct(&png, &info, nullptr);
-    if (ok) return;
-    if (check.message.empty() && w * h > maxPixels) tooManyPixels(path, w, h, maxPixels);
-    throw Error(path, check.message.empty() ? "out of memory" : check.message);
-}
-
 // The checks above, by the file's signature (whatever its extension).
 void precheck(const std::string& path, std::int64_t maxPixels) {
     const std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
@@ -170,7 +114,12 @@ void precheck(const std::string& path, std::int64_t maxPixels) {
     const std::size_t n = std::fread(magic, 1, 8, f.get());
     static const unsigned char kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
     static const unsigned char kExr[4] = {0x76, 0x2f, 0x31, 0x01};
-    if (n == 8 && std::memcmp(magic, kPng, 8) == 0) checkPng(path, f.get(), maxPixels);
+    if (n == 8 && std::memcmp(magic, kPng, 8) == 0) {
+        std::fseek(f.get(), 0, SEEK_SET);
+        const PngCheck png = checkPng(f.get(), maxPixels);
+        if (png.tooLarge) tooManyPixels(path, png.width, png.height, maxPixels);
+        if (!png.ok()) throw Error(path, png.error);
+    }
     else if (n == 8 && std::memcmp(magic, kExr, 4) == 0) checkExrHeader(path, f.get(), maxPixels);
 }
 

@@ -18,6 +18,7 @@
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
+#include "png_check.h"
 #include "shbake/error.h"
 #include "tinygltf.h"
 
@@ -400,6 +401,18 @@ struct Builder {
             unsigned char chunk[1 << 16];
             while (size_t k = std::fread(chunk, 1, sizeof chunk, f.get())) fileBytes.insert(fileBytes.end(), chunk, chunk + k);
             bytes = &fileBytes;
+        }
+        static const unsigned char kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+        if (bytes->size() >= 8 && std::memcmp(bytes->data(), kPngSignature, 8) == 0) {
+            const PngCheck png = checkPng(bytes->data(), bytes->size(), kMaxTexturePixels);
+            if (png.tooLarge) {
+                why = "image size " + str(png.width) + "x" + str(png.height) + " is out of range";
+                return false;
+            }
+            if (!png.ok()) {
+                why = "cannot decode the image (" + png.error + ")";
+                return false;
+            }
         }
         OIIO::Filesystem::IOMemReader memory(bytes->data(), bytes->size());
         auto in = OIIO::ImageInput::open(name, nullptr, &memory);

@@ -794,6 +794,28 @@ const std::vector<Entry>& entries() {
                  t.doc["meshes"][0]["primitives"][0]["material"] = 0;
              });
 
+        // OpenImageIO's PNG reader lets libpng print its own stderr line and
+        // leak on a damaged PNG (found by fuzz_gltf); textures are checked
+        // with libpng first and skipped with a warning.
+        add({"gltf-texture-png-cut.gltf", Kind::Gltf, E::Warning, {"PNG read error"},
+             "a data-URI PNG base colour texture cut at half its size",
+             {{"info", E::Reads}, {"prt", E::Reads}}},
+            [](const Gen& g, const std::string& path) {
+                Gltf t = tetrahedron();
+                const std::size_t at = t.bin.size();
+                const float uv[4][2] = {{0, 0}, {1, 0}, {0, 1}, {1, 1}};
+                append(t.bin, uv, sizeof uv);
+                t.doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", at}, {"byteLength", sizeof uv}});
+                t.doc["accessors"].push_back(
+                    {{"bufferView", t.doc["bufferViews"].size() - 1}, {"componentType", 5126}, {"count", 4}, {"type", "VEC2"}});
+                t.doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = t.doc["accessors"].size() - 1;
+                t.doc["images"] = {{{"uri", "data:image/png;base64," + base64(g.png.substr(0, g.png.size() / 2))}}};
+                t.doc["textures"] = {{{"source", 0}}};
+                t.doc["materials"] = {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}};
+                t.doc["meshes"][0]["primitives"][0]["material"] = 0;
+                save(path, embedded(t));
+            });
+
         // ---- glTF: Draco ----------------------------------------------------
         gltf({"draco-corrupt.glb", Kind::Gltf, E::Error, {"corrupt Draco data", "Draco"},
               "suzanne-draco.glb with 256 bytes of its Draco stream's symbol data zeroed"},

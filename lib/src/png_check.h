@@ -1,0 +1,29 @@
+// Private to the library: a silent, complete libpng decode of a PNG before
+// OpenImageIO reads it.
+//
+// OpenImageIO 2.4's PNG error handler returns to libpng, which then prints
+// "libpng error: ..." on stderr itself and longjmps past OpenImageIO's
+// frames (leaking the error string). A damaged PNG would so put a stray line
+// beside shbake's one-line error. Decoding it first with handlers that only
+// record the message catches every such error: an image that decodes here
+// decodes in OpenImageIO (the same libpng). Memory: one row.
+#pragma once
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <string>
+
+namespace shbake {
+
+struct PngCheck {
+    std::string error;       // "PNG read error: <libpng's message>", or "" when it decodes
+    bool tooLarge = false;   // width × height over the limit (then not decoded; error empty)
+    std::int64_t width = 0, height = 0;
+    bool ok() const { return error.empty() && !tooLarge; }
+};
+
+// From the current position of `file`.
+PngCheck checkPng(std::FILE* file, std::int64_t maxPixels);
+PngCheck checkPng(const unsigned char* data, std::size_t size, std::int64_t maxPixels);
+
+}  // namespace shbake
