@@ -11,6 +11,8 @@
 #include <set>
 #include <sstream>
 
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <OpenImageIO/imageio.h>
@@ -48,7 +50,9 @@ std::string quote(const std::string& s) {
 // Runs a command line through the shell, stdout and stderr captured.
 Result run(const std::string& command) {
     static int counter = 0;
-    const std::string base = std::string(SHBAKE_TEST_TMP) + "/prt-cli-capture-" + std::to_string(counter++);
+    // The process id too: ctest runs each test as its own process, two at a time.
+    const std::string base = std::string(SHBAKE_TEST_TMP) + "/prt-cli-capture-" + std::to_string(::getpid()) + "-" +
+                             std::to_string(counter++);
     fs::create_directories(SHBAKE_TEST_TMP);
     const int ws = std::system((command + " < /dev/null > " + base + ".out 2> " + base + ".err").c_str());
     Result r;
