@@ -22,10 +22,12 @@ if [ "${1:-}" = "--all" ]; then all=yes; shift; fi
 build=${1:-build-sanitize}
 root=$(pwd)
 
-# RelWithDebInfo: -O2 keeps the sanitized runs fast, -g gives reports with
-# file and line.
+# -O1 (what the sanitizers' authors advise) with line tables only: reports
+# keep file and line, and the build takes less time than with -O2 -g.
 cmake -S . -B "$build" -G Ninja -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSHBAKE_SANITIZE=ON -DSHBAKE_FUZZ=ON -DSHBAKE_BUILD_BENCH=OFF >/dev/null
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only -DNDEBUG" \
+  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only -DNDEBUG" \
+  -DSHBAKE_SANITIZE=ON -DSHBAKE_FUZZ=ON -DSHBAKE_BUILD_BENCH=OFF >/dev/null
 readers="sh layout probe coefficients gltf scene output"
 if [ $all = yes ]; then
   cmake --build "$build"
