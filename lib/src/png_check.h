@@ -22,6 +22,13 @@ struct PngCheck {
     bool ok() const { return error.empty() && !tooLarge; }
 };
 
+// The first four bytes of the PNG signature: enough for OpenImageIO to take
+// the file for a PNG, and so for libpng to complain of the other four
+// (e.g. "PNG file corrupted by ASCII conversion").
+inline bool looksLikePng(const unsigned char* p, std::size_t n) {
+    return n >= 4 && p[0] == 0x89 && p[1] == 'P' && p[2] == 'N' && p[3] == 'G';
+}
+
 // From the current position of `file`.
 PngCheck checkPng(std::FILE* file, std::int64_t maxPixels);
 PngCheck checkPng(const unsigned char* data, std::size_t size, std::int64_t maxPixels);

@@ -112,9 +112,8 @@ void precheck(const std::string& path, std::int64_t maxPixels) {
     if (!f) return;  // OpenImageIO reports why
     unsigned char magic[8] = {};
     const std::size_t n = std::fread(magic, 1, 8, f.get());
-    static const unsigned char kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
     static const unsigned char kExr[4] = {0x76, 0x2f, 0x31, 0x01};
-    if (n == 8 && std::memcmp(magic, kPng, 8) == 0) {
+    if (looksLikePng(magic, n)) {
         std::fseek(f.get(), 0, SEEK_SET);
         const PngCheck png = checkPng(f.get(), maxPixels);
         if (png.tooLarge) tooManyPixels(path, png.width, png.height, maxPixels);

@@ -402,8 +402,7 @@ struct Builder {
             while (size_t k = std::fread(chunk, 1, sizeof chunk, f.get())) fileBytes.insert(fileBytes.end(), chunk, chunk + k);
             bytes = &fileBytes;
         }
-        static const unsigned char kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-        if (bytes->size() >= 8 && std::memcmp(bytes->data(), kPngSignature, 8) == 0) {
+        if (looksLikePng(bytes->data(), bytes->size())) {
             const PngCheck png = checkPng(bytes->data(), bytes->size(), kMaxTexturePixels);
             if (png.tooLarge) {
                 why = "image size " + str(png.width) + "x" + str(png.height) + " is out of range";

@@ -491,6 +491,11 @@ const std::vector<Entry>& entries() {
         add({"png-absurd.png", Kind::Probe, E::Error, {"--max-pixels"},
              "IHDR claims 200000x100000 (CRC fixed), 64x32 of data"},
             bytes([](const Gen& g) { return pngWithSize(g.png, 200000, 100000); }));
+        // The 4-byte prefix OpenImageIO takes for a PNG, then "\n" for "\r\n"
+        // (found by fuzz_probe: libpng printed its own line for it).
+        add({"png-ascii-converted.png", Kind::Probe, E::Error, {"ASCII conversion"},
+             "the signature's CR LF turned into LF, as a text-mode transfer does"},
+            bytes([](const Gen& g) { return g.png.substr(0, 4) + g.png.substr(5); }));
         add({"png-width-2g.png", Kind::Probe, E::Error, {"Invalid IHDR"},
              "IHDR claims 2^31-1 x 1 (CRC fixed)"},
             bytes([](const Gen& g) { return pngWithSize(g.png, 0x7fffffffu, 1); }));
