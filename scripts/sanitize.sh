@@ -9,12 +9,13 @@
 # checked, which is where memory errors would come from: the bad-input
 # corpus walked through every command (corpus_test: ~600 runs of the
 # sanitized CLI) and the unit tests of every reader (probe, layout, glTF,
-# scene, SH JSON, outputs). About 2 minutes of tests on 2 cores.
+# scene, SH JSON, outputs). About 2.5 minutes of tests on 2 cores.
 #
 # With --all: the whole test suite but install_consumer (it builds a
 # project against the installed package, which would need the sanitizer
-# flags itself). About 9 minutes of tests on 2 cores: the sanitizers slow
-# the bakes of report_test, kill_test and the CLI tests 3-10x.
+# flags itself). About 9 minutes of tests on 2 idle cores: the sanitizers
+# slow the bakes of report_test, kill_test and the CLI tests 3-10x. Too
+# long for CI beside the normal suite, so CI runs the subset.
 set -eu
 cd "$(dirname "$0")/.."
 all=no
