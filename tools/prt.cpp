@@ -37,7 +37,7 @@ struct PrtSettings {
     bool raysAuto = false;   // --rays auto: the fewest rays whose standard error meets --tolerance
     int bounces = kDefaultBounces;
     double tolerance = kDefaultTolerance;
-    std::string maxError;    // --max-error: the quality gate on the standard error ("" = none)
+    std::optional<double> maxError;  // --max-error: the quality gate on the standard error
     std::uint64_t seed = 0;
     Sequence sequence = Sequence::Sobol;
     std::vector<std::string> receivers{"*"};
@@ -206,9 +206,9 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
     std::optional<double> standardError;
     if (result.mode == TransferMode::Unshadowed) standardError = 0.0;
     else if (s.raysAuto) standardError = transferStandardError(result, replicate);
-    else if (!s.maxError.empty()) standardError = bakeStandardError(tracer, samples, &shading, settings, result);
-    if (!s.maxError.empty()) {
-        const double maxError = parseFraction(s.maxError);
+    else if (s.maxError) standardError = bakeStandardError(tracer, samples, &shading, settings, result);
+    if (s.maxError) {
+        const double maxError = *s.maxError;
         const bool passed = *standardError <= maxError;
         const std::string line = "max-error: standard error " + percent(*standardError) + (passed ? " <= " : " > ") +
                                  percent(maxError) + " (relative RMS of the transfer, " +
@@ -233,7 +233,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
         conventions["lmax_tried"] = lmaxChoice.tried;
         conventions["truncation_error"] = lmaxChoice.error;
     }
-    if (!s.maxError.empty()) conventions["max_error"] = parseFraction(s.maxError);
+    if (s.maxError) conventions["max_error"] = *s.maxError;
     std::vector<InstanceAttributes> added;
     std::size_t vertices = 0;
     for (std::size_t p = 0; p < P; ++p) {
@@ -302,7 +302,8 @@ void registerPrt(CLI::App& app, Runner& run) {
            "the transfer's energy in the dropped bands. Default: 0.001")
         ->type_name("X")
         ->check(fractionError);
-    cmd->add_option("--max-error", s->maxError,
+    cmd->add_option_function<std::string>(
+           "--max-error", [s](const std::string& v) { s->maxError = parseFraction(v); },
                     "Quality gate: measure the bake's relative standard error (a replicate bake with an independent seed; "
                     "0 for unshadowed) and exit 3, writing nothing, when it exceeds this (0.02 or 2%). Default: no gate")
         ->type_name("X")
