@@ -6,6 +6,7 @@ add_library(shbake SHARED
   src/layout.cpp
   src/probe.cpp
   src/png_check.cpp
+  src/exr_check.cpp
   src/projection.cpp
   src/coefficients.cpp
   src/matrix.cpp

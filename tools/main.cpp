@@ -3,6 +3,7 @@
 #include <clocale>
 #include <cstdio>
 #include <memory>
+#include <string>
 
 #include <tbb/global_control.h>
 
@@ -11,6 +12,27 @@
 
 using namespace shbake;
 using namespace shbake::cli;
+
+namespace {
+
+// A message on one line whatever it quotes: control characters (a newline in
+// a file name, or in the attribute name of a damaged file) as \xHH.
+std::string oneLine(const char* message) {
+    std::string line;
+    for (const char* p = message; *p; ++p) {
+        const auto c = static_cast<unsigned char>(*p);
+        if (c >= 0x20 && c != 0x7f) {
+            line += char(c);
+            continue;
+        }
+        char hex[5];
+        std::snprintf(hex, sizeof hex, "\\x%02x", c);
+        line += hex;
+    }
+    return line;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
     std::setlocale(LC_ALL, "C");  // numbers are parsed and printed with '.', whatever the user's locale
@@ -85,19 +107,20 @@ int main(int argc, char** argv) {
     try {
         return run(ctx);
     } catch (const QualityGateFailure& e) {
-        std::fprintf(stderr, "shbake %s: %s\n", ctx.command.c_str(), e.what());
+        std::fprintf(stderr, "shbake %s: %s\n", ctx.command.c_str(), oneLine(e.what()).c_str());
         return kExitQualityGate;
     } catch (const UsageError& e) {
-        std::fprintf(stderr, "shbake %s: %s (see shbake help %s)\n", ctx.command.c_str(), e.what(), ctx.command.c_str());
+        std::fprintf(stderr, "shbake %s: %s (see shbake help %s)\n", ctx.command.c_str(), oneLine(e.what()).c_str(),
+                     ctx.command.c_str());
         return kExitUsage;
     } catch (const Error& e) {
-        std::fprintf(stderr, "shbake %s: error: %s\n", ctx.command.c_str(), e.what());
+        std::fprintf(stderr, "shbake %s: error: %s\n", ctx.command.c_str(), oneLine(e.what()).c_str());
         return kExitFailure;
     } catch (const std::bad_alloc&) {
         std::fprintf(stderr, "shbake %s: error: out of memory\n", ctx.command.c_str());
         return kExitFailure;
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "shbake %s: error: %s\n", ctx.command.c_str(), e.what());
+        std::fprintf(stderr, "shbake %s: error: %s\n", ctx.command.c_str(), oneLine(e.what()).c_str());
         return kExitFailure;
     }
 }

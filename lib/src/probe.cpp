@@ -8,6 +8,7 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include "exr_check.h"
 #include "png_check.h"
 #include "shbake/colour.h"
 #include "shbake/error.h"
@@ -37,76 +38,15 @@ int findChannel(const OIIO::ImageSpec& spec, std::initializer_list<const char*> 
     return -1;
 }
 
-// Checks done on the raw file before OpenImageIO opens it, for faults its
-// readers handle badly.
-
 [[noreturn]] void tooManyPixels(const std::string& path, std::int64_t w, std::int64_t h, std::int64_t maxPixels,
                                 const std::string& what = "") {
     throw Error(path, what + std::to_string(w) + "x" + std::to_string(h) + " exceeds the limit of " +
                           std::to_string(maxPixels) + " pixels (--max-pixels)");
 }
 
-// OpenEXR allocates while it opens a file: each header attribute at the
-// size the file claims (2 GB for a 500-byte file), the line offset table by
-// the data window's height, tile buffers by the tile size. Refuse attribute
-// sizes larger than what follows in the file, and data windows and tiles
-// over --max-pixels, before that. Anything else is left to OpenEXR.
-void checkExrHeader(const std::string& path, std::FILE* f, std::int64_t maxPixels) {
-    std::fseek(f, 0, SEEK_END);
-    const long fileSize = std::ftell(f);
-    unsigned char version[4];
-    std::fseek(f, 4, SEEK_SET);
-    if (std::fread(version, 1, 4, f) != 4) return;
-    // Version 2 with only the flags OpenEXR knows (tiled, long names, deep,
-    // multi-part); other files are OpenEXR's to refuse.
-    if (version[0] != 2 || (version[1] & ~0x1e) || version[2] || version[3]) return;
-    const bool multiPart = version[1] & 0x10;  // bit 12 of the version field
-    auto cString = [&](std::string& s) {
-        s.clear();
-        for (int c; (c = std::fgetc(f)) != EOF;) {
-            if (c == 0) return true;
-            if (s.size() == 255 || c < 0x20 || c > 0x7e) return false;  // names and types are printable
-            s.push_back(char(c));
-        }
-        return false;
-    };
-    auto i32 = [](const unsigned char* p) {  // little-endian, as EXR stores them
-        return std::int64_t(std::int32_t(p[0] | p[1] << 8 | p[2] << 16 | std::uint32_t(p[3]) << 24));
-    };
-    std::string name, type;
-    // Attributes up to an empty name; a multi-part file has one such header
-    // per part and an empty one after the last. Stops quietly at anything
-    // malformed.
-    bool headerEmpty = true;
-    while (cString(name)) {
-        if (name.empty()) {
-            if (!multiPart || headerEmpty) return;
-            headerEmpty = true;
-            continue;
-        }
-        headerEmpty = false;
-        unsigned char size[4];
-        if (!cString(type) || std::fread(size, 1, 4, f) != 4) return;
-        const std::int64_t claimed = i32(size);
-        const long left = fileSize - std::ftell(f);
-        if (claimed < 0 || claimed > left)
-            throw Error(path, "OpenEXR header cut short: attribute '" + name + "' claims " + std::to_string(claimed) +
-                                  " bytes, the file has " + std::to_string(left) + " after it");
-        const bool window = name == "dataWindow" && type == "box2i" && claimed == 16;
-        const bool tiles = name == "tiles" && type == "tiledesc" && claimed == 9;
-        if (window || tiles) {
-            unsigned char value[16];
-            if (std::fread(value, 1, std::size_t(claimed), f) != std::size_t(claimed)) return;
-            const std::int64_t w = window ? i32(value + 8) - i32(value) + 1 : std::uint32_t(i32(value));
-            const std::int64_t h = window ? i32(value + 12) - i32(value + 4) + 1 : std::uint32_t(i32(value + 4));
-            if (w > 0 && h > 0 && w * h > maxPixels) tooManyPixels(path, w, h, maxPixels, tiles ? "a tile size of " : "");
-            continue;
-        }
-        std::fseek(f, long(claimed), SEEK_CUR);
-    }
-}
-
-// The checks above, by the file's signature (whatever its extension).
+// Checks on the raw file before OpenImageIO opens it, for faults its readers
+// handle badly (exr_check.h, png_check.h), by the file's signature whatever
+// its extension.
 void precheck(const std::string& path, std::int64_t maxPixels) {
     const std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
     if (!f) return;  // OpenImageIO reports why
@@ -119,7 +59,11 @@ void precheck(const std::string& path, std::int64_t maxPixels) {
         if (png.tooLarge) tooManyPixels(path, png.width, png.height, maxPixels);
         if (!png.ok()) throw Error(path, png.error);
     }
-    else if (n == 8 && std::memcmp(magic, kExr, 4) == 0) checkExrHeader(path, f.get(), maxPixels);
+    else if (n == 8 && std::memcmp(magic, kExr, 4) == 0) {
+        const ExrCheck exr = checkExrHeader(f.get(), maxPixels);
+        if (exr.tooLarge) tooManyPixels(path, exr.width, exr.height, maxPixels, exr.tile ? "a tile size of " : "");
+        if (!exr.ok()) throw Error(path, exr.error);
+    }
 }
 
 const char* channelLabel(int c) { return c == 0 ? "R" : c == 1 ? "G" : "B"; }
@@ -131,6 +75,7 @@ struct Source {
     OIIO::ImageSpec spec;
     std::array<int, 3> rgb{};
     std::vector<float> raw;  // a block of rows in the file's channels
+    std::vector<unsigned char> native;  // the same in the file's type
     bool flipX = false, flipY = false;  // from the file's EXIF-style Orientation
 
     Source(const std::string& p, std::int64_t maxPixels) : path(p) {
@@ -197,7 +142,19 @@ struct Source {
             ok = in->read_tiles(0, 0, spec.x, spec.x + spec.width, spec.y + t0, spec.y + t1, spec.z, spec.z + 1, 0,
                                 spec.nchannels, OIIO::TypeFloat, tiles.data());
             raw.assign(tiles.begin() + std::ptrdiff_t(rowValues) * (y0 - t0), tiles.begin() + std::ptrdiff_t(rowValues) * (y1 - t0));
-        } else {
+        } else if (spec.channelformats.empty()) {
+            // In the file's type (TypeUnknown: even asked for its own type,
+            // OpenImageIO 2.4 goes through a 64 MB buffer per call), then
+            // converted as it would.
+            const std::size_t rows = std::size_t(y1 - y0), rowBytes = spec.scanline_bytes(true);
+            native.resize(rowBytes * rows);
+            raw.resize(rowValues * rows);
+            ok = in->read_scanlines(0, 0, spec.y + y0, spec.y + y1, spec.z, 0, spec.nchannels, OIIO::TypeUnknown,
+                                    native.data());
+            for (std::size_t r = 0; ok && r < rows; ++r)
+                ok = OIIO::convert_pixel_values(spec.format, native.data() + r * rowBytes, OIIO::TypeFloat,
+                                                raw.data() + r * rowValues, int(rowValues));
+        } else {  // channels of several types
             raw.resize(rowValues * (y1 - y0));
             ok = in->read_scanlines(0, 0, spec.y + y0, spec.y + y1, spec.z, 0, spec.nchannels, OIIO::TypeFloat, raw.data());
         }

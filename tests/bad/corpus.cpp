@@ -149,6 +149,14 @@ Bytes withWindow(Bytes b, std::int32_t xmin, std::int32_t ymin, std::int32_t xma
     return b;
 }
 
+// Puts an attribute (name, type, the size it states, its bytes) first in
+// the header.
+Bytes withAttribute(const Bytes& exr, const Bytes& name, const Bytes& type, std::int32_t size, const Bytes& value) {
+    Bytes attribute = name + '\0' + type + '\0' + "size" + value;
+    put(attribute, name.size() + type.size() + 2, size);
+    return exr.substr(0, 8) + attribute + exr.substr(8);
+}
+
 std::uint32_t crc32(const unsigned char* p, std::size_t n) {
     std::uint32_t c = 0xffffffffu;
     for (std::size_t i = 0; i < n; ++i) {
@@ -399,12 +407,38 @@ const std::vector<Entry>& entries() {
             bytes([](const Gen& g) { return withWindow(g.exr, 0, 0, 200000 - 1, 100000 - 1); }));
         // OpenEXR allocates an attribute at its claimed size before reading
         // it: the run's peak memory shows whether anything checked first.
-        add({"exr-huge-attribute.exr", Kind::Probe, E::Error, {"Unexpected end of file", "header cut short"},
+        add({"exr-huge-attribute.exr", Kind::Probe, E::Error, {"header cut short"},
              "a string attribute claiming 2 GB in a file of 500 bytes"},
+            bytes([](const Gen& g) { return withAttribute(g.exr, "comments", "string", 0x7ffffff0, Bytes(16, 'x')); }));
+        // OpenEXR takes any bytes but NUL in a name.
+        add({"exr-huge-attribute-binary-name.exr", Kind::Probe, E::Error, {"header cut short"},
+             "an attribute named \\x07\\x0a\\xff of an unknown type claiming 2 GB"},
+            bytes([](const Gen& g) { return withAttribute(g.exr, "\x07\n\xff", "blob", 0x7ffffff0, Bytes(16, 'x')); }));
+        add({"exr-huge-preview.exr", Kind::Probe, E::Error, {"does not end at its stated 16 bytes"},
+             "a preview image of 65535x65535 (16 GB of RGBA8) in 16 bytes"},
             bytes([](const Gen& g) {
-                Bytes attribute = Bytes("comments") + '\0' + "string" + '\0' + "xxxx" + Bytes(16, 'x');
-                put<std::int32_t>(attribute, 16, 0x7ffffff0);
-                return g.exr.substr(0, 8) + attribute + g.exr.substr(8);
+                Bytes size(16, '\0');
+                put<std::uint32_t>(size, 0, 65535), put<std::uint32_t>(size, 4, 65535);
+                return withAttribute(g.exr, "preview", "preview", 16, size);
+            }));
+        add({"exr-huge-string-in-vector.exr", Kind::Probe, E::Error, {"does not end at its stated 16 bytes"},
+             "a string vector of 16 bytes whose first string claims 2 GB"},
+            bytes([](const Gen& g) {
+                Bytes strings(16, 'x');
+                put<std::int32_t>(strings, 0, 0x7ffffff0);
+                return withAttribute(g.exr, "multiView", "stringvector", 16, strings);
+            }));
+        add({"exr-box-size-wrong.exr", Kind::Probe, E::Error, {"does not end at its stated 4 bytes"},
+             "a box2i attribute stating 4 bytes (OpenEXR reads 16: the header out of step)"},
+            bytes([](const Gen& g) { return withAttribute(g.exr, "originalDataWindow", "box2i", 4, Bytes(4, '\0')); }));
+        add({"exr-channels-overrun.exr", Kind::Probe, E::Error, {"does not end at its stated"},
+             "the channel list stating 2 bytes fewer than its entries take"},
+            bytes([](const Gen& g) {
+                Bytes b = g.exr;
+                const Exr e = parseExr(b, 0);
+                const std::size_t at = e.attributes.at("channels").value;
+                put<std::int32_t>(b, at - 4, std::int32_t(e.attributes.at("channels").size - 2));
+                return b;
             }));
         add({"exr-window-overflow.exr", Kind::Probe, E::Error, {"Invalid display window", "Invalid data window", "--max-pixels"},
              "dataWindow from INT_MIN to INT_MAX (width overflows 32 bits)"},
