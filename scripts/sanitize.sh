@@ -7,15 +7,18 @@
 #
 # Without --all (what .ci/run does): the tests that feed shbake files nobody
 # checked, which is where memory errors would come from: the bad-input
-# corpus walked through every command (corpus_test: ~600 runs of the
+# corpus walked through every command (corpus_test: ~630 runs of the
 # sanitized CLI) and the unit tests of every reader (probe, layout, glTF,
-# scene, SH JSON, outputs). About 2.5 minutes of tests on 2 cores.
+# scene, SH JSON, outputs).
 #
 # With --all: the whole test suite but install_consumer (it builds a
 # project against the installed package, which would need the sanitizer
-# flags itself). About 9 minutes of tests on 2 idle cores: the sanitizers
-# slow the bakes of report_test, kill_test and the CLI tests 3-10x. Too
-# long for CI beside the normal suite, so CI runs the subset.
+# flags itself). Measured here on 2 cores: 275/275 pass, 764 s of tests
+# after a 6-minute build. Each sanitized shbake process spends ~0.3 s
+# starting (OpenImageIO loads 260 libraries) and the suite starts thousands;
+# too long for CI beside the normal suite, so CI runs the subset. Tests that
+# measure peak memory skip that check here: the allocator's quarantine
+# keeps freed blocks resident on purpose; the normal build checks it.
 set -eu
 cd "$(dirname "$0")/.."
 all=no
@@ -23,11 +26,12 @@ if [ "${1:-}" = "--all" ]; then all=yes; shift; fi
 build=${1:-build-sanitize}
 root=$(pwd)
 
-# -O1 (what the sanitizers' authors advise) with line tables only: reports
-# keep file and line, and the build takes less time than with -O2 -g.
+# -O2 with line tables only: reports keep file and line. At -O1 (the least
+# the sanitizers' authors advise) the brute-force kernels were not
+# vectorised: Determinism.IrradianceExactExr took 41 s at -O1, 7.9 s at -O2.
 cmake -S . -B "$build" -G Ninja -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only -DNDEBUG" \
-  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only -DNDEBUG" \
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O2 -gline-tables-only -DNDEBUG" \
+  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -gline-tables-only -DNDEBUG" \
   -DSHBAKE_SANITIZE=ON -DSHBAKE_FUZZ=ON -DSHBAKE_BUILD_BENCH=OFF >/dev/null
 readers="sh layout probe coefficients gltf scene output"
 if [ $all = yes ]; then

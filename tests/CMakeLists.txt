@@ -29,6 +29,10 @@ foreach(t ${SHBAKE_UNIT_TESTS})
   add_test(NAME ${t} COMMAND ${t}_test)
   set_tests_properties(${t} PROPERTIES TIMEOUT 600)
 endforeach()
+# The longest first when ctest has no timings of its own (a clean clone), so
+# that -j 2 does not end on one of them alone. Seconds under the sanitizers.
+set_tests_properties(report PROPERTIES COST 200)
+set_tests_properties(hardcases projection transfer PROPERTIES COST 60)
 
 add_executable(cli_test cli_test.cpp)
 target_link_libraries(cli_test PRIVATE shbake_test_util GTest::gtest_main)
@@ -115,7 +119,7 @@ endforeach()
 # One ctest test: corpus_test runs its ~600 shbake children in parallel
 # itself (gtest still names each case and command that fails).
 add_test(NAME corpus_test COMMAND corpus_test)
-set_tests_properties(corpus_test PROPERTIES TIMEOUT 900 FIXTURES_REQUIRED bad_corpus LABELS reliability)
+set_tests_properties(corpus_test PROPERTIES TIMEOUT 900 FIXTURES_REQUIRED bad_corpus LABELS reliability COST 400)
 # Timing-driven (kill) and repeat-everything (determinism) tests.
-gtest_discover_tests(kill_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS reliability)
+gtest_discover_tests(kill_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS reliability COST 300)
 gtest_discover_tests(determinism_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS reliability)

@@ -377,7 +377,11 @@ TEST(HardCases, VeryLargeProbeIsProjectedWithoutHoldingTheImage) {
     // Budget: 12 MiB of reference texels, ~6 MiB row blocks for each of the
     // projection pipeline's 3 tokens, OpenEXR's chunk buffers: well under
     // the 96 MiB a held image would need.
-    if (reset) {
+    // Not under AddressSanitizer: its quarantine keeps up to 256 MiB of
+    // freed blocks resident on purpose.
+    if (test::underAddressSanitizer()) {
+        std::printf("peak grew by %ld KiB (not checked under AddressSanitizer)\n", grown);
+    } else if (reset) {
         EXPECT_LT(grown, 60 * 1024) << "peak grew by " << grown << " KiB";
     } else {
         ADD_FAILURE() << "cannot reset the peak RSS (/proc/self/clear_refs)";

@@ -15,4 +15,20 @@ std::string writeLatLongExr(const std::string& path, int width, int height, cons
 
 std::string samplePath(const std::string& name);
 
+// True when this test binary (and so the shbake it tests, built alike) was
+// compiled with AddressSanitizer.
+constexpr bool underAddressSanitizer() {
+#if defined(__SANITIZE_ADDRESS__)
+    return true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+    return true;
+#else
+    return false;
+#endif
+#else
+    return false;
+#endif
+}
+
 }  // namespace shbake::test

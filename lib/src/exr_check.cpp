@@ -138,7 +138,7 @@ ExrCheck checkExrHeader(std::FILE* file, std::int64_t maxPixels) {
             if (!in.read(value, std::size_t(claimed))) return check;
             const std::int64_t w = window ? i32(value + 8) - i32(value) + 1 : u32(value);
             const std::int64_t h = window ? i32(value + 12) - i32(value + 4) + 1 : u32(value + 4);
-            if (w > 0 && h > 0 && w * h > maxPixels) {
+            if (w > 0 && h > 0 && w > maxPixels / h) {  // w × h > maxPixels, without overflowing 2^63
                 check.tooLarge = true, check.tile = tiles, check.width = w, check.height = h;
                 return check;
             }

@@ -457,6 +457,14 @@ const std::vector<Entry>& entries() {
                 put<std::uint32_t>(b, at, 1u << 30), put<std::uint32_t>(b, at + 4, 1u << 30);
                 return b;
             }));
+        add({"exr-tiles-overflow.exr", Kind::Probe, E::Error, {"--max-pixels"},
+             "tiled 64x32 whose tiles claim 4294967295 x 4294967295 (the product overflows 64 bits; found by fuzz_probe)"},
+            bytes([](const Gen& g) {
+                Bytes b = g.exrTiled;
+                const std::size_t at = parseExr(b, 0).attributes.at("tiles").value;
+                put<std::uint32_t>(b, at, 0xffffffffu), put<std::uint32_t>(b, at + 4, 0xffffffffu);
+                return b;
+            }));
         add({"exr-nan-last-row.exr", Kind::Probe, E::Error, {"pixel (63, 31) G is NaN"},
              "half-float NaN in the last pixel: found only after every other row was read", infoReads},
             [](const Gen&, const std::string& path) {

@@ -8,6 +8,8 @@
 
 #include <sys/types.h>
 
+#include "../test_util.h"
+
 namespace shbake::test {
 
 struct RunOptions {
@@ -42,10 +44,6 @@ RunResult runProgram(const std::string& program, const std::vector<std::string>&
 // Starts `program args...` with stdout and stderr sent to /dev/null and
 // returns its pid (for the kill test, which waits for it itself).
 pid_t startProgram(const std::string& program, const std::vector<std::string>& args);
-
-// True when this test binary (and so the shbake it tests, built alike) was
-// compiled with AddressSanitizer.
-bool underAddressSanitizer();
 
 std::string readFile(const std::string& path);
 void writeFile(const std::string& path, const std::string& data);
