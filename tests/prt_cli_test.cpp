@@ -366,10 +366,11 @@ TEST(PrtCli, BadInputAndUsage) {
     EXPECT_EQ(r.status, 2) << r;
     r = cli({"prt", kSuzanne, "-o", dir + "/x.glb", "--transfer", "glossy"});
     EXPECT_EQ(r.status, 2) << r;
-    // N|auto options and fractions: a one-line usage error, nothing written.
+    // N|auto options, fractions and names (not the enums' numbers): a
+    // one-line usage error, nothing written.
     for (const std::vector<std::string>& bad : std::vector<std::vector<std::string>>{
              {"--rays", "abc"}, {"--rays", "0"}, {"--rays", "auto5"}, {"--lmax", "Auto"}, {"--lmax", "-1"},
-             {"--tolerance", "-1"}, {"--max-error", "two"}}) {
+             {"--tolerance", "-1"}, {"--max-error", "two"}, {"--transfer", "2"}, {"--sequence", "0"}}) {
         std::vector<std::string> args = {"prt", kSuzanne, "-o", dir + "/x.glb"};
         args.insert(args.end(), bad.begin(), bad.end());
         r = cli(args);

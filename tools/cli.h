@@ -2,8 +2,10 @@
 // the probe options, and the registration of each command (one file each).
 #pragma once
 #include <functional>
+#include <map>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -111,5 +113,17 @@ void refusePresetWithFormat(const std::string& preset, const std::string& format
 bool isCoefficientFile(const std::string& path);
 
 std::string formatSeconds(double s);
+
+// An option taking one of the names of `names`, and nothing else (CLI11's
+// CheckedTransformer would also take the enum's numbers: "--transfer 2").
+template <class E>
+CLI::Option* addEnumOption(CLI::App& cmd, const std::string& flag, E& target, const std::map<std::string, E>& names,
+                           const std::string& help) {
+    std::vector<std::string> keys;
+    for (const auto& entry : names) keys.push_back(entry.first);
+    return cmd.add_option_function<std::string>(flag, [&target, names](const std::string& v) { target = names.at(v); },
+                                                help)
+        ->check(CLI::IsMember(keys));
+}
 
 }  // namespace shbake::cli

@@ -273,13 +273,13 @@ void registerPrt(CLI::App& app, Runner& run) {
     CLI::App* cmd = app.add_subcommand("prt", "Per-vertex radiance transfer baked into a copy of a glTF (.gltf/.glb)");
     cmd->add_option("mesh", s->mesh, "Input glTF: .gltf (external or data-URI buffers) or .glb; Draco and quantized meshes");
     cmd->add_option("-o,--output", s->output, "Output glTF, .glb or .gltf (by its extension); required");
-    cmd->add_option("--transfer", s->transfer,
-                    "unshadowed (closed form, no rays), shadowed, interreflected (RGB) or auto (the cheapest mode that "
-                    "changes the result by more than --tolerance). Default: shadowed")
-        ->transform(CLI::CheckedTransformer(std::map<std::string, TransferMode>{{"unshadowed", TransferMode::Unshadowed},
-                                                                                 {"shadowed", TransferMode::Shadowed},
-                                                                                 {"interreflected", TransferMode::Interreflected},
-                                                                                 {"auto", TransferMode::Auto}}));
+    addEnumOption(*cmd, "--transfer", s->transfer,
+                  {{"unshadowed", TransferMode::Unshadowed},
+                   {"shadowed", TransferMode::Shadowed},
+                   {"interreflected", TransferMode::Interreflected},
+                   {"auto", TransferMode::Auto}},
+                  "unshadowed (closed form, no rays), shadowed, interreflected (RGB) or auto (the cheapest mode that "
+                  "changes the result by more than --tolerance). Default: shadowed");
     addCountOrAutoOption(cmd, "--lmax", s->lmax, s->lmaxAuto, 0, kMaxTransferLmax,
                          "Highest SH band; (L+1)^2 coefficients per channel, from 0 to " + std::to_string(kMaxTransferLmax) +
                              "; or auto: bake at " + std::to_string(kMaxTransferLmax) +
@@ -309,11 +309,9 @@ void registerPrt(CLI::App& app, Runner& run) {
         ->type_name("X")
         ->check(fractionError);
     cmd->add_option("--seed", s->seed, "Seed of every vertex's ray directions. Default: 0");
-    cmd->add_option("--sequence", s->sequence,
-                    "Ray directions: sobol (Owen-scrambled Sobol, quasi-Monte Carlo) or random (independent). "
-                    "Default: sobol")
-        ->transform(CLI::CheckedTransformer(std::map<std::string, Sequence>{{"sobol", Sequence::Sobol},
-                                                                             {"random", Sequence::Random}}));
+    addEnumOption(*cmd, "--sequence", s->sequence, {{"sobol", Sequence::Sobol}, {"random", Sequence::Random}},
+                  "Ray directions: sobol (Owen-scrambled Sobol, quasi-Monte Carlo) or random (independent). "
+                  "Default: sobol");
     cmd->add_option("--receivers", s->receivers,
                     "Nodes that receive transfer: shell glob(s) on node names, repeatable. Default: *")
         ->take_all()
