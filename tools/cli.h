@@ -114,6 +114,11 @@ bool isCoefficientFile(const std::string& path);
 
 std::string formatSeconds(double s);
 
+// An "N|auto" option (--lmax, --rays): "auto" sets `isAuto`, an integer
+// from lo to hi sets `value`; anything else is a usage error.
+CLI::Option* addCountOrAutoOption(CLI::App& cmd, const std::string& name, int& value, bool& isAuto, int lo, int hi,
+                                  const std::string& help, const std::string& typeName);
+
 // An option taking one of the names of `names`, and nothing else (CLI11's
 // CheckedTransformer would also take the enum's numbers: "--transfer 2").
 template <class E>

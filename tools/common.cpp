@@ -72,25 +72,41 @@ std::vector<std::string> probeFiles(const std::string& path, const ProbeOptions&
     return options.faces.empty() ? std::vector<std::string>{path} : options.faces;
 }
 
+namespace {
+
+// The value of an "N|auto" option (--rays, --lmax): "auto", or an integer
+// from lo to hi. Returns the reason it is not ("" when it is), and stores it
+// when `value` and `isAuto` are given. The option's check and its store
+// both call it, so they cannot disagree.
+std::string parseCountOrAuto(const std::string& v, int lo, int hi, int* value = nullptr, bool* isAuto = nullptr) {
+    int n = 0;
+    if (v != "auto") {
+        const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), n);
+        if (ec != std::errc() || end != v.data() + v.size() || n < lo || n > hi)
+            return "takes auto or an integer from " + std::to_string(lo) + " to " + std::to_string(hi);
+    }
+    if (isAuto) *isAuto = v == "auto";
+    if (value && v != "auto") *value = n;
+    return "";
+}
+
+}  // namespace
+
+CLI::Option* addCountOrAutoOption(CLI::App& cmd, const std::string& name, int& value, bool& isAuto, int lo, int hi,
+                                  const std::string& help, const std::string& typeName) {
+    return cmd
+        .add_option_function<std::string>(
+            name, [&value, &isAuto, lo, hi](const std::string& v) { parseCountOrAuto(v, lo, hi, &value, &isAuto); }, help)
+        ->type_name(typeName)
+        ->check([lo, hi](const std::string& v) { return parseCountOrAuto(v, lo, hi); });
+}
+
 void addLightingOptions(CLI::App& cmd, LightingSettings& s, bool withLmax) {
     if (withLmax) {
-        cmd.add_option_function<std::string>(
-               "--lmax",
-               [&s](const std::string& v) {
-                   s.lmaxAuto = v == "auto";
-                   if (!s.lmaxAuto) s.lmax = std::stoi(v);
-               },
-               "Highest SH band, (L+1)^2 coefficients, or auto: the smallest lmax whose irradiance error against the "
-               "exact irradiance meets --tolerance. Default: " + std::to_string(s.lmax))
-            ->type_name("L|auto")
-            ->check([&s](const std::string& v) {
-                if (v == "auto") return std::string();
-                int l = -1;
-                const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), l);
-                if (ec != std::errc() || end != v.data() + v.size() || l < 0 || l > s.lmaxLimit)
-                    return "takes auto or an integer from 0 to " + std::to_string(s.lmaxLimit);
-                return std::string();
-            });
+        addCountOrAutoOption(cmd, "--lmax", s.lmax, s.lmaxAuto, 0, s.lmaxLimit,
+                             "Highest SH band, (L+1)^2 coefficients, or auto: the smallest lmax whose irradiance error "
+                             "against the exact irradiance meets --tolerance. Default: " + std::to_string(s.lmax),
+                             "L|auto");
         cmd.add_option("--tolerance", s.tolerance,
                        "For --lmax auto: the largest irradiance error accepted, as 0.01 or 1%. Default: 1%");
     }

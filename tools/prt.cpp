@@ -2,7 +2,6 @@
 // a glTF file. The pipeline, one stage per library module:
 //   gltf (read) → scene (world-space triangles) → raytrace (Embree BVH)
 //   → transfer (samples at the vertices, T per sample) → gltf (write).
-#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -61,31 +60,6 @@ std::string percent(double fraction) {
     char buf[64];
     std::snprintf(buf, sizeof buf, "%.3g%%", 100 * fraction);
     return buf;
-}
-
-// The value of an "N|auto" option (--rays, --lmax): "auto", or an integer
-// from lo to hi. Returns the reason it is not ("" when it is), and stores it
-// when `value` and `isAuto` are given. The option's check and its store
-// both call it, so they cannot disagree.
-std::string parseCountOrAuto(const std::string& v, int lo, int hi, int* value = nullptr, bool* isAuto = nullptr) {
-    int n = 0;
-    if (v != "auto") {
-        const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), n);
-        if (ec != std::errc() || end != v.data() + v.size() || n < lo || n > hi)
-            return "takes auto or an integer from " + std::to_string(lo) + " to " + std::to_string(hi);
-    }
-    if (isAuto) *isAuto = v == "auto";
-    if (value && v != "auto") *value = n;
-    return "";
-}
-
-CLI::Option* addCountOrAutoOption(CLI::App* cmd, const std::string& name, int& value, bool& isAuto, int lo, int hi,
-                                  const std::string& help, const std::string& typeName) {
-    return cmd
-        ->add_option_function<std::string>(
-            name, [&value, &isAuto, lo, hi](const std::string& v) { parseCountOrAuto(v, lo, hi, &value, &isAuto); }, help)
-        ->type_name(typeName)
-        ->check([lo, hi](const std::string& v) { return parseCountOrAuto(v, lo, hi); });
 }
 
 // A fraction as --tolerance and --max-error take it: 0.01 or 1%.
@@ -280,13 +254,13 @@ void registerPrt(CLI::App& app, Runner& run) {
                    {"auto", TransferMode::Auto}},
                   "unshadowed (closed form, no rays), shadowed, interreflected (RGB) or auto (the cheapest mode that "
                   "changes the result by more than --tolerance). Default: shadowed");
-    addCountOrAutoOption(cmd, "--lmax", s->lmax, s->lmaxAuto, 0, kMaxTransferLmax,
+    addCountOrAutoOption(*cmd, "--lmax", s->lmax, s->lmaxAuto, 0, kMaxTransferLmax,
                          "Highest SH band; (L+1)^2 coefficients per channel, from 0 to " + std::to_string(kMaxTransferLmax) +
                              "; or auto: bake at " + std::to_string(kMaxTransferLmax) +
                              " and keep the smallest lmax whose dropped bands hold at most --tolerance of the transfer's "
                              "energy. Default: " + std::to_string(kDefaultLmax) + " (25 coefficients)",
                          "L|auto");
-    addCountOrAutoOption(cmd, "--rays", s->rays, s->raysAuto, 1, 1 << 24,
+    addCountOrAutoOption(*cmd, "--rays", s->rays, s->raysAuto, 1, 1 << 24,
                          "Rays per vertex, or auto: the fewest of 16, 32, 64, ... " + std::to_string(kDefaultRaysAutoMax) +
                              " whose Monte Carlo standard error (from a replicate bake) is at most --tolerance. Default: " +
                              std::to_string(kDefaultRays),
