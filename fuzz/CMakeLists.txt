@@ -8,11 +8,18 @@ if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
                       "configure with -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++")
 endif()
 
-# Coverage instrumentation for libFuzzer on the library the harnesses
-# exercise (the sanitizers are on everywhere: SHBAKE_FUZZ implies
-# SHBAKE_SANITIZE). The same instrumented library serves the sanitized test
-# suite of that build, so lib/ is compiled once for both.
-target_compile_options(shbake PRIVATE -fsanitize=fuzzer-no-link)
+# Coverage instrumentation for libFuzzer on the readers the harnesses
+# exercise: where the input decides the branches. The sanitizers are on
+# everywhere (SHBAKE_FUZZ implies SHBAKE_SANITIZE), and the same library
+# serves the sanitized test suite of that build, so lib/ is compiled once for
+# both. The numeric kernels stay uninstrumented: coverage counters and
+# comparison hooks in their inner loops made the suite's brute-force bakes
+# ~25x slower (irradiance --method exact: 0.44 s normal, 10.9 s).
+set(readers error layout probe png_check exr_check colour coefficients output gltf tinygltf_impl scene gltf_write)
+list(TRANSFORM readers PREPEND ${PROJECT_SOURCE_DIR}/lib/src/)
+list(TRANSFORM readers APPEND .cpp)
+set_property(SOURCE ${readers} DIRECTORY ${PROJECT_SOURCE_DIR}/lib
+             APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
 
 foreach(target probe gltf shjson)
   add_executable(fuzz_${target} fuzz_${target}.cpp)

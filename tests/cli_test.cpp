@@ -1,10 +1,9 @@
-// End-to-end tests of the shbake binary: each test runs SHBAKE_BIN in a child
+// End-to-end tests of the shbake binary: each test runs shbake in a child
 // process with stdout and stderr captured to files, and checks the exit
 // status, both streams and the files it leaves behind. Covers the man pages
 // against --help (one option table, STYLE.md), SPEC §2 conventions as seen
 // from outside, the output formats, and SPEC §4 bad-input behaviour.
 #include <algorithm>
-#include <cerrno>
 #include <cstring>
 #include <cmath>
 #include <cstdlib>
@@ -19,8 +18,6 @@
 #include <string>
 #include <vector>
 
-#include <fcntl.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
@@ -28,6 +25,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include "shbake/error.h"
+#include "process.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -38,77 +36,16 @@ using shbake::test::tempDir;
 namespace {
 
 // ---------------------------------------------------------------------------
-// Running the binary
+// Running the binary (process.h)
 
-struct Result {
-    int status = -1;  // exit status, or 128 + signal number when killed
-    bool signaled = false;
-    std::string out, err;
-};
-
-std::ostream& operator<<(std::ostream& o, const Result& r) {
-    return o << "exit " << r.status << (r.signaled ? " (signal)" : "") << "\n--- stdout ---\n"
-             << r.out.substr(0, 2000) << "\n--- stderr ---\n" << r.err.substr(0, 2000);
-}
-
-std::string readFile(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::ostringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
-
-void writeFile(const std::string& path, const std::string& data) {
-    std::ofstream out(path, std::ios::binary);
-    out << data;
-    if (!out) throw std::runtime_error("cannot write " + path);
-}
-
-struct RunOptions {
-    std::string cwd;                                             // "" = the test's own
-    std::map<std::string, std::optional<std::string>> env;       // nullopt = unset
-};
+using Result = shbake::test::RunResult;
+using shbake::test::readFile;
+using shbake::test::RunOptions;
+using shbake::test::writeFile;
 
 // Runs `shbake args...`; stdin is /dev/null.
 Result runCli(const std::vector<std::string>& args, const RunOptions& options = {}) {
-    static int counter = 0;
-    const fs::path dir = fs::path(SHBAKE_TEST_TMP) / ("cli_capture-" + std::to_string(::getpid()));
-    fs::create_directories(dir);
-    const std::string outPath = (dir / (std::to_string(counter) + ".out")).string();
-    const std::string errPath = (dir / (std::to_string(counter) + ".err")).string();
-    ++counter;
-
-    std::vector<std::string> argvStrings{SHBAKE_BIN};
-    argvStrings.insert(argvStrings.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (std::string& a : argvStrings) argv.push_back(a.data());
-    argv.push_back(nullptr);
-
-    const pid_t pid = ::fork();
-    if (pid < 0) throw std::runtime_error("fork failed");
-    if (pid == 0) {
-        const int in = ::open("/dev/null", O_RDONLY);
-        const int out = ::open(outPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        const int err = ::open(errPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        if (in < 0 || out < 0 || err < 0) ::_exit(126);
-        ::dup2(in, 0), ::dup2(out, 1), ::dup2(err, 2);
-        if (!options.cwd.empty() && ::chdir(options.cwd.c_str()) != 0) ::_exit(126);
-        for (const auto& [name, value] : options.env) {
-            if (value) ::setenv(name.c_str(), value->c_str(), 1);
-            else ::unsetenv(name.c_str());
-        }
-        ::execv(argv[0], argv.data());
-        ::_exit(127);
-    }
-    int ws = 0;
-    while (::waitpid(pid, &ws, 0) < 0)
-        if (errno != EINTR) throw std::runtime_error("waitpid failed");
-    Result r;
-    if (WIFEXITED(ws)) r.status = WEXITSTATUS(ws);
-    else if (WIFSIGNALED(ws)) r.status = 128 + WTERMSIG(ws), r.signaled = true;
-    r.out = readFile(outPath);
-    r.err = readFile(errPath);
-    return r;
+    return shbake::test::runShbake(args, options);
 }
 
 // Exactly one complete line.

@@ -28,7 +28,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include "bad/corpus.h"
-#include "bad/process.h"
+#include "process.h"
 #include "shbake/error.h"
 #include "shbake/gltf.h"
 
@@ -220,7 +220,7 @@ const Results& results() {
         for (std::size_t k = 0; k < commands().size(); ++k) {
             const Command& cmd = commands()[k];
             Availability a;
-            if (!helps.count(cmd.needs)) helps[cmd.needs] = shbake::test::runProgram(SHBAKE_BIN, {"help", cmd.needs}).status == 0;
+            if (!helps.count(cmd.needs)) helps[cmd.needs] = shbake::test::runShbake({"help", cmd.needs}).status == 0;
             if (!helps[cmd.needs]) {
                 a.note = "shbake has no '" + cmd.needs + "' command yet";
             } else {
@@ -228,7 +228,7 @@ const Results& results() {
                 fs::create_directories(dir);
                 const std::vector<std::string> args =
                     argsOf(cmd, kCorpus + "/good/" + goodInput(cmd.kind), cmd.output.empty() ? "" : (dir / cmd.output).string());
-                const RunResult r = shbake::test::runProgram(SHBAKE_BIN, args, runOptions());
+                const RunResult r = shbake::test::runShbake(args, runOptions());
                 if (r.status == 0) a.runs = true;
                 else if (r.status == 2) a.note = "'shbake " + cmd.needs + "' refuses the good input: " + r.err;
                 else a.failure = shbake::test::describe(args, r);
@@ -252,7 +252,7 @@ const Results& results() {
                 o.args = argsOf(cmd, o.input, o.output);
                 o.corpusBefore = listDir(kCorpus);
                 o.inputBefore = fingerprint(o.input);
-                o.result = shbake::test::runProgram(SHBAKE_BIN, o.args, runOptions());
+                o.result = shbake::test::runShbake(o.args, runOptions());
                 o.corpusAfter = listDir(kCorpus);
                 o.inputAfter = fingerprint(o.input);
                 o.outputs = listDir(o.outDir);
@@ -363,8 +363,8 @@ TEST(CorpusWrongExtension, ImageIsReadAsItsRealFormat) {
     results();  // writes the corpus when run without ctest's fixture
     for (const auto& [named, real] : std::vector<std::pair<std::string, std::string>>{{"png-named.exr", "good/base.png"},
                                                                                       {"exr-named.hdr", "good/base.exr"}}) {
-        const RunResult a = shbake::test::runProgram(SHBAKE_BIN, {"project", kCorpus + "/" + named});
-        const RunResult b = shbake::test::runProgram(SHBAKE_BIN, {"project", kCorpus + "/" + real});
+        const RunResult a = shbake::test::runShbake({"project", kCorpus + "/" + named});
+        const RunResult b = shbake::test::runShbake({"project", kCorpus + "/" + real});
         ASSERT_EQ(a.status, 0) << shbake::test::describe({"project", named}, a);
         ASSERT_EQ(b.status, 0) << shbake::test::describe({"project", real}, b);
         const nlohmann::json ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);

@@ -20,7 +20,7 @@
 #include <gtest/gtest.h>
 #include <OpenImageIO/imageio.h>
 
-#include "bad/process.h"
+#include "process.h"
 
 namespace fs = std::filesystem;
 using shbake::test::readFile;
@@ -32,7 +32,7 @@ const std::string kStudio = SHBAKE_SAMPLES "/studio.exr";
 const std::string kSuzanne = SHBAKE_SAMPLES "/suzanne-draco.glb";
 const std::vector<int> kThreads = {1, 2, 8};
 
-bool hasCommand(const std::string& name) { return shbake::test::runProgram(SHBAKE_BIN, {"help", name}).status == 0; }
+bool hasCommand(const std::string& name) { return shbake::test::runShbake({"help", name}).status == 0; }
 
 std::string tempDir(const std::string& name) {
     const fs::path dir = fs::path(SHBAKE_TEST_TMP) / (name + "-" + std::to_string(::getpid()));
@@ -96,7 +96,7 @@ void expectDeterministic(const std::string& name, const std::vector<std::string>
         for (const std::string& s : args) a.push_back(s == "{out}" ? out : s);
         shbake::test::RunOptions options;
         options.timeoutSeconds = 600;
-        const RunResult r = shbake::test::runProgram(SHBAKE_BIN, a, options);
+        const RunResult r = shbake::test::runShbake(a, options);
         ASSERT_EQ(r.status, 0) << shbake::test::describe(a, r);
         outputs.push_back(out);
     }

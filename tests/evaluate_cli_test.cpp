@@ -5,7 +5,6 @@
 // and --threads, meshes without normals or transfer, SH files as light,
 // cameras, textures, turntables and the one-line errors.
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -17,8 +16,6 @@
 #include <string>
 #include <vector>
 
-#include <fcntl.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
@@ -27,6 +24,7 @@
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
 
+#include "process.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -37,62 +35,16 @@ using shbake::test::tempDir;
 namespace {
 
 // ---------------------------------------------------------------------------
-// Running the binary
+// Running the binary (process.h)
 
-struct Result {
-    int status = -1;
-    std::string out, err;
-};
-
-std::ostream& operator<<(std::ostream& o, const Result& r) {
-    return o << "exit " << r.status << "\n--- stdout ---\n" << r.out.substr(0, 2000) << "\n--- stderr ---\n" << r.err.substr(0, 2000);
-}
-
-std::string readFile(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::ostringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
-
-void writeFile(const std::string& path, const std::string& data) {
-    std::ofstream out(path, std::ios::binary);
-    out << data;
-    if (!out) throw std::runtime_error("cannot write " + path);
-}
+using Result = shbake::test::RunResult;
+using shbake::test::readFile;
+using shbake::test::writeFile;
 
 Result run(const std::vector<std::string>& args, const std::map<std::string, std::string>& env = {}) {
-    static int counter = 0;
-    const fs::path dir = fs::path(SHBAKE_TEST_TMP) / ("evaluate_capture-" + std::to_string(::getpid()));
-    fs::create_directories(dir);
-    const std::string outPath = (dir / (std::to_string(counter) + ".out")).string();
-    const std::string errPath = (dir / (std::to_string(counter) + ".err")).string();
-    ++counter;
-    std::vector<std::string> argvStrings{SHBAKE_BIN};
-    argvStrings.insert(argvStrings.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (std::string& a : argvStrings) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    const pid_t pid = ::fork();
-    if (pid < 0) throw std::runtime_error("fork failed");
-    if (pid == 0) {
-        const int in = ::open("/dev/null", O_RDONLY);
-        const int out = ::open(outPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        const int err = ::open(errPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        if (in < 0 || out < 0 || err < 0) ::_exit(126);
-        ::dup2(in, 0), ::dup2(out, 1), ::dup2(err, 2);
-        for (const auto& [name, value] : env) ::setenv(name.c_str(), value.c_str(), 1);
-        ::execv(argv[0], argv.data());
-        ::_exit(127);
-    }
-    int ws = 0;
-    while (::waitpid(pid, &ws, 0) < 0)
-        if (errno != EINTR) throw std::runtime_error("waitpid failed");
-    Result r;
-    r.status = WIFEXITED(ws) ? WEXITSTATUS(ws) : 128 + WTERMSIG(ws);
-    r.out = readFile(outPath);
-    r.err = readFile(errPath);
-    return r;
+    shbake::test::RunOptions options;
+    for (const auto& [name, value] : env) options.env[name] = value;
+    return shbake::test::runShbake(args, options);
 }
 
 bool isOneLine(const std::string& s) { return !s.empty() && s.back() == '\n' && std::count(s.begin(), s.end(), '\n') == 1; }

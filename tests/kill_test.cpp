@@ -34,7 +34,7 @@
 #include <gtest/gtest.h>
 #include <OpenImageIO/imageio.h>
 
-#include "bad/process.h"
+#include "process.h"
 
 namespace fs = std::filesystem;
 using shbake::test::readFile;
@@ -122,7 +122,7 @@ void killRepeatedly(const Bake& b, std::mt19937& rng, Tally& tally) {
     // The reference: also measures the whole run and the write phase (from
     // the temporary's appearance to the exit).
     const auto t0 = Clock::now();
-    const pid_t ref = shbake::test::startProgram(SHBAKE_BIN, args);
+    const pid_t ref = shbake::test::startShbake(args);
     std::optional<Clock::time_point> tempSeen;
     int ws = 0;
     while (::waitpid(ref, &ws, WNOHANG) == 0) {
@@ -144,7 +144,7 @@ void killRepeatedly(const Bake& b, std::mt19937& rng, Tally& tally) {
         const bool duringWrite = i >= b.uniformKills;
         const bool hadPrevious = i % 2 == 1;
         if (hadPrevious) shbake::test::writeFile(target, previousBytes);
-        const pid_t pid = shbake::test::startProgram(SHBAKE_BIN, args);
+        const pid_t pid = shbake::test::startShbake(args);
         const auto start = Clock::now();
         double delay;
         if (duringWrite) {

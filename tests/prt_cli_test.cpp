@@ -21,6 +21,7 @@
 #include "shbake/render.h"
 #include "shbake/sampling.h"
 #include "shbake/scene.h"
+#include "process.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -29,54 +30,19 @@ using namespace shbake;
 
 namespace {
 
-struct Result {
-    int status = -1;
-    std::string out, err;
-};
+// Running the binary and the validator (process.h).
+using Result = shbake::test::RunResult;
+using shbake::test::readFile;
 
-std::string readFile(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::ostringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
-
-std::string quote(const std::string& s) {
-    std::string q = "'";
-    for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-    return q + "'";
-}
-
-// Runs a command line through the shell, stdout and stderr captured.
-Result run(const std::string& command) {
-    static int counter = 0;
-    // The process id too: ctest runs each test as its own process, two at a time.
-    const std::string base = std::string(SHBAKE_TEST_TMP) + "/prt-cli-capture-" + std::to_string(::getpid()) + "-" +
-                             std::to_string(counter++);
-    fs::create_directories(SHBAKE_TEST_TMP);
-    const int ws = std::system((command + " < /dev/null > " + base + ".out 2> " + base + ".err").c_str());
-    Result r;
-    r.status = WIFEXITED(ws) ? WEXITSTATUS(ws) : 128;
-    r.out = readFile(base + ".out");
-    r.err = readFile(base + ".err");
-    return r;
-}
-
-Result cli(const std::vector<std::string>& args) {
-    std::string cmd = quote(SHBAKE_BIN);
-    for (const std::string& a : args) cmd += " " + quote(a);
-    return run(cmd);
-}
-
-std::ostream& operator<<(std::ostream& o, const Result& r) {
-    return o << "exit " << r.status << "\n--- stdout ---\n" << r.out.substr(0, 2000) << "\n--- stderr ---\n" << r.err.substr(0, 2000);
-}
+Result cli(const std::vector<std::string>& args) { return shbake::test::runShbake(args); }
 
 // The Khronos validator over `files`: every one must have 0 errors.
 void expectValid(const std::vector<std::string>& files) {
-    std::string cmd = "node " + quote(SHBAKE_VALIDATE);
-    for (const std::string& f : files) cmd += " " + quote(f);
-    const Result r = run(cmd);
+    std::vector<std::string> args{"node", SHBAKE_VALIDATE};
+    args.insert(args.end(), files.begin(), files.end());
+    shbake::test::RunOptions options;
+    options.memoryCapMiB = 0;  // V8 reserves address space by the gigabyte
+    const Result r = shbake::test::runProgram("/usr/bin/env", args, options);
     EXPECT_EQ(r.status, 0) << "glTF validator:\n" << r;
 }
 

@@ -11,7 +11,6 @@
 #include <regex>
 #include <sstream>
 
-#include <sys/wait.h>
 
 #include <gtest/gtest.h>
 #include <OpenImageIO/imageio.h>
@@ -19,6 +18,7 @@
 #include "shbake/error.h"
 #include "shbake/projection.h"
 #include "shbake/sh.h"
+#include "process.h"
 #include "test_util.h"
 
 using namespace shbake;
@@ -517,21 +517,19 @@ TEST(ReportSvg, ZeroAndEmptySeriesDoNotBreakTheAxes) {
 // The command: exit status of --tolerance (0 when met, 3 when nothing meets)
 
 namespace {
-std::string binary() {
-    // tests/report_test and tools/shbake sit side by side in the build tree.
-    return (std::filesystem::read_symlink("/proc/self/exe").parent_path().parent_path() / "tools" / "shbake").string();
-}
+// The exit status of `shbake ARGS...` (words split on spaces); `out` gets its
+// stdout and stderr.
 int runStatus(const std::string& args, std::string& out) {
-    const std::string file = test::tempDir("report-cli") + "/out.txt";
-    const int rc = std::system((binary() + " " + args + " > " + file + " 2>&1").c_str());
-    std::ifstream in(file);
-    out.assign(std::istreambuf_iterator<char>(in), {});
-    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+    std::vector<std::string> words;
+    std::istringstream in(args);
+    for (std::string w; in >> w;) words.push_back(w);
+    const test::RunResult r = test::runShbake(words);
+    out = r.out + r.err;
+    return r.status;
 }
 }  // namespace
 
 TEST(ReportCli, ToleranceExitStatusBothWays) {
-    ASSERT_TRUE(std::filesystem::exists(binary())) << binary();
     const std::string probe = test::samplePath("sky.exr");
     std::string out;
     const std::string common = "report --lmax-max 4 --windows none,auto --repeats 1 " + probe;

@@ -24,6 +24,10 @@ enum ExitCode {
     kExitQualityGate = 3,  ///< a quality gate failed: --max-error exceeded, --lmax auto or report found nothing within --tolerance
 };
 
+// The whole command line: parses argv, runs the command, returns its exit
+// status. main() is this; the tests' fork server (tests/launcher.cpp) too.
+int run(int argc, char** argv);
+
 // A usage error found after parsing (exit 2), e.g. a missing probe.
 struct UsageError : std::runtime_error {
     using std::runtime_error::runtime_error;
