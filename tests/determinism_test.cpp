@@ -133,7 +133,7 @@ TEST(Determinism, IrradianceShExr) {
 }
 
 TEST(Determinism, IrradianceExactExr) {
-    expectDeterministic("irradiance-exact", {"irradiance", kStudio, "--method", "exact", "--size", "64x32", "-o", "{out}"},
+    expectDeterministic("irradiance-exact", {"irradiance", kStudio, "--method", "exact", "--size", "32x16", "-o", "{out}"},
                         "irradiance.exr");
 }
 

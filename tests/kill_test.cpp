@@ -120,19 +120,21 @@ void killRepeatedly(const Bake& b, std::mt19937& rng, Tally& tally) {
     const std::vector<std::string> args = withOutput(b, target);
 
     // The reference: also measures the whole run and the write phase (from
-    // the temporary's appearance to the exit).
+    // the temporary's appearance to the target's; what follows the rename,
+    // such as LeakSanitizer's check at exit, is not the write).
     const auto t0 = Clock::now();
     const pid_t ref = shbake::test::startShbake(args);
-    std::optional<Clock::time_point> tempSeen;
+    std::optional<Clock::time_point> tempSeen, renamed;
     int ws = 0;
     while (::waitpid(ref, &ws, WNOHANG) == 0) {
         if (!tempSeen && hasTemporary(dir, b.target)) tempSeen = Clock::now();
+        if (tempSeen && !renamed && fs::exists(target)) renamed = Clock::now();
         std::this_thread::sleep_for(std::chrono::microseconds(500));
     }
     const auto t1 = Clock::now();
     ASSERT_TRUE(WIFEXITED(ws) && WEXITSTATUS(ws) == 0) << "the reference run failed";
     const double total = std::chrono::duration<double>(t1 - t0).count();
-    const double write = tempSeen ? std::chrono::duration<double>(t1 - *tempSeen).count() : 0.0;
+    const double write = tempSeen ? std::chrono::duration<double>(renamed.value_or(t1) - *tempSeen).count() : 0.0;
     const std::string reference = content(target);
     ASSERT_FALSE(reference.empty()) << "the reference output does not read back";
     // What an earlier bake left at the target: distinct from any new output.
@@ -208,8 +210,12 @@ void killRepeatedly(const Bake& b, std::mt19937& rng, Tally& tally) {
 
 TEST(Kill, OutputIsAbsentPreviousOrCompleteAfterSigkill) {
     const std::string dir = tempDir("kill-probes");
-    const std::string small = writeProbe(dir + "/probe-512.exr", 512, 256);
-    const std::string large = writeProbe(dir + "/probe-2048.exr", 2048, 1024);
+    // Probes a quarter the size under AddressSanitizer, which makes the bakes
+    // ~6x slower: runs of about the same length, so kills land in the same
+    // phases at the same cost.
+    const int shrink = shbake::test::underAddressSanitizer() ? 2 : 1;
+    const std::string small = writeProbe(dir + "/probe-small.exr", 512 / shrink, 256 / shrink);
+    const std::string large = writeProbe(dir + "/probe-large.exr", 2048 / shrink, 1024 / shrink);
     const std::vector<Bake> bakes = {
         {"exact", {"-q", "irradiance", "--method", "exact", "--size", "64x32", small, "-o", "{out}"}, "irradiance.exr", 20, 0},
         {"sh-map", {"-q", "irradiance", "--size", "1024x512", small, "-o", "{out}"}, "map.exr", 10, 10},

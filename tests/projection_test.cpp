@@ -32,6 +32,12 @@ std::vector<std::array<double, 3>> bruteForce(const std::string& path, int lmax)
     std::vector<float> px(std::size_t(w) * h * img.nchannels());
     img.get_pixels(img.roi(), OIIO::TypeFloat, px.data());
     const double pi = std::numbers::pi;
+    std::vector<double> norm(n);  // the factorial normalisation of each (l, m)
+    for (int l = 0; l <= lmax; ++l)
+        for (int m = -l; m <= l; ++m) {
+            const int am = std::abs(m);
+            norm[shIndex(l, m)] = std::sqrt((2 * l + 1) / (4 * pi) * std::tgamma(l - am + 1) / std::tgamma(l + am + 1));
+        }
     std::vector<std::vector<double>> rows(h, std::vector<double>(std::size_t(n) * 3, 0.0));
     tbb::parallel_for(0, h, [&](int r) {
         const double t0 = pi * r / h, t1 = pi * (r + 1) / h, dw = 2 * pi / w * (std::cos(t0) - std::cos(t1));
@@ -43,11 +49,10 @@ std::vector<std::array<double, 3>> bruteForce(const std::string& path, int lmax)
             for (int l = 0; l <= lmax; ++l)
                 for (int m = -l; m <= l; ++m) {
                     const int am = std::abs(m);
-                    const double norm = std::sqrt((2 * l + 1) / (4 * pi) * std::tgamma(l - am + 1) / std::tgamma(l + am + 1));
-                    const double plm = std::assoc_legendre(l, am, std::cos(tw));
-                    const double y = m == 0 ? norm * plm
-                                   : m > 0  ? std::numbers::sqrt2 * norm * plm * std::cos(m * pw)
-                                            : std::numbers::sqrt2 * norm * plm * std::sin(am * pw);
+                    const double k = norm[shIndex(l, m)], plm = std::assoc_legendre(l, am, std::cos(tw));
+                    const double y = m == 0 ? k * plm
+                                   : m > 0  ? std::numbers::sqrt2 * k * plm * std::cos(m * pw)
+                                            : std::numbers::sqrt2 * k * plm * std::sin(am * pw);
                     for (int ch = 0; ch < 3; ++ch) rows[r][shIndex(l, m) * 3 + ch] += y * dw * p[ch];
                 }
         }

@@ -117,6 +117,8 @@ void refusePresetWithFormat(const std::string& preset, const std::string& format
 bool isCoefficientFile(const std::string& path);
 
 std::string formatSeconds(double s);
+// One number through a printf format ("%.3g").
+std::string fmt(const char* format, double v);
 
 // An "N|auto" option (--lmax, --rays): "auto" sets `isAuto`, an integer
 // from lo to hi sets `value`; anything else is a usage error.

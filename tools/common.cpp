@@ -259,6 +259,12 @@ SHCoefficients loadLighting(const Context& ctx, const std::string& path, const P
     return prepareLighting(ctx, path, probe, s).sh;
 }
 
+std::string fmt(const char* format, double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, format, v);
+    return buf;
+}
+
 std::string formatSeconds(double s) {
     char buf[32];
     if (s < 1) std::snprintf(buf, sizeof buf, "%.0f ms", s * 1e3);

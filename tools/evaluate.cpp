@@ -54,12 +54,6 @@ struct EvaluateSettings {
     ProbeOptions probeOptions;
 };
 
-std::string fmt(const char* f, double v) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, f, v);
-    return buf;
-}
-
 std::pair<int, int> parseSize(const std::string& text) {
     int w = 0, h = 0;
     char extra;

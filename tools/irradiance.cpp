@@ -53,12 +53,6 @@ std::pair<int, int> outputSize(const IrradianceSettings& s, Layout layout) {
     }
 }
 
-std::string fmt(const char* f, double v) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, f, v);
-    return buf;
-}
-
 int runIrradiance(const IrradianceSettings& s, const Context& ctx) {
     const Layout layout = layoutFromName(s.outputLayout);
     const auto [w, h] = outputSize(s, layout);
