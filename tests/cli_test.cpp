@@ -1581,3 +1581,38 @@ TEST(QualityGate, LmaxAutoPicksTheSmallestMeetingTheToleranceAndRecordsIt) {
     ASSERT_EQ(runCli({"project", "-o", dir + "/sh.json", studio()}).status, 0);
     EXPECT_EQ(runCli({"matrix", "--max-error", "5%", dir + "/sh.json"}).status, 2);
 }
+
+// ===========================================================================
+// The fork server (process.h) runs a command as the exec'd binary does:
+// the same status and streams for results, usage errors, bad input and
+// files relative to the working folder, and the same pixels in a file.
+
+TEST(Launcher, CommandsRunAsTheExecutedBinaryRunsThem) {
+    const std::string dir = tempDir("launcher");
+    const RunOptions inSamples{.cwd = fs::path(studio()).parent_path().string(), .env = {}};
+    const std::vector<std::vector<std::string>> commands = {
+        {"--version"},
+        {"help", "matrix"},
+        {"project", "studio.exr", "--lmax", "3"},
+        {"-q", "matrix", "sky.exr", "--format", "glsl"},
+        {"project", "--lmax", "x", "studio.exr"},
+        {"info", "missing.exr"},
+        {"-q", "irradiance", "studio.exr", "--size", "32x16", "-o", dir + "/{}.exr"},
+    };
+    for (const std::vector<std::string>& c : commands) {
+        std::vector<std::string> launchedArgs, executedArgs;
+        for (const std::string& a : c) {
+            launchedArgs.push_back(std::regex_replace(a, std::regex("\\{\\}"), "launched"));
+            executedArgs.push_back(std::regex_replace(a, std::regex("\\{\\}"), "executed"));
+        }
+        const Result launched = runCli(launchedArgs, inSamples);
+        const Result executed = shbake::test::runProgram(SHBAKE_BIN, executedArgs, inSamples);
+        SCOPED_TRACE(shbake::test::describe(c, executed));
+        EXPECT_EQ(launched.status, executed.status) << launched;
+        EXPECT_EQ(launched.out, executed.out);
+        const std::regex duration("[0-9.]+ m?s\\b");  // the closing summary's time
+        EXPECT_EQ(std::regex_replace(launched.err, duration, "T"), std::regex_replace(executed.err, duration, "T"));
+    }
+    // EXR metadata holds the time of writing: the pixels must agree.
+    EXPECT_EQ(readImage(dir + "/launched.exr").pixels, readImage(dir + "/executed.exr").pixels);
+}
