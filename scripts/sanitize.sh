@@ -5,10 +5,9 @@
 #
 #   scripts/sanitize.sh [BUILD_DIR]     (default: build-sanitize)
 #
-# All but install_consumer, which builds a project against the installed
-# package (it would need the sanitizer flags itself). Tests that measure peak
-# memory skip that check here: the allocator's quarantine keeps freed blocks
-# resident on purpose; the normal build checks it.
+# Tests that measure peak memory skip that check here: the allocator's
+# quarantine keeps freed blocks resident on purpose; the normal build checks
+# it.
 set -eu
 cd "$(dirname "$0")/.."
 build=${1:-build-sanitize}
@@ -29,4 +28,4 @@ cmake --build "$build"
 export ASAN_OPTIONS="exitcode=86:detect_leaks=1:strict_string_checks=1${ASAN_OPTIONS:+:$ASAN_OPTIONS}"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:exitcode=87${UBSAN_OPTIONS:+:$UBSAN_OPTIONS}"
 export LSAN_OPTIONS="suppressions=$root/fuzz/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
-ctest --test-dir "$build" --output-on-failure -j "$(nproc)" -E "^install_consumer$"
+ctest --test-dir "$build" --output-on-failure -j "$(nproc)"

@@ -60,9 +60,16 @@ foreach(page ${SHBAKE_MAN_PAGES})
 endforeach()
 
 # find_package(shbake) works from a consumer project against an install tree.
+# The consumer is built with this build's compiler, and its sanitizers when
+# there are any (the installed library needs their runtime).
+set(SHBAKE_CONSUMER_FLAGS "")
+if(SHBAKE_SANITIZE)
+  set(SHBAKE_CONSUMER_FLAGS "-fsanitize=address,undefined")
+endif()
 add_test(NAME install_consumer
   COMMAND ${CMAKE_COMMAND} -DSOURCE=${PROJECT_SOURCE_DIR} -DBUILD=${PROJECT_BINARY_DIR}
-          -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+          -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer -DCXX=${CMAKE_CXX_COMPILER} "-DFLAGS=${SHBAKE_CONSUMER_FLAGS}"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
 
 # shbake prt end to end; every glTF it writes goes through the Khronos

@@ -1,5 +1,6 @@
-# Installs the build tree into WORK/prefix, builds the consumer against it and
-# checks what it prints. Run by ctest (install_consumer).
+# Installs the build tree into WORK/prefix, builds the consumer against it
+# (with compiler CXX and compile and link flags FLAGS) and checks what it
+# prints. Run by ctest (install_consumer).
 file(REMOVE_RECURSE ${WORK})
 execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD} --prefix ${WORK}/prefix RESULT_VARIABLE rc OUTPUT_QUIET)
 if(rc)
@@ -11,7 +12,8 @@ foreach(f bin/shbake share/man/man1/shbake.1 share/man/man1/shbake-project.1 inc
   endif()
 endforeach()
 execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE}/tests/consumer -B ${WORK}/build -G Ninja
-                        -DCMAKE_PREFIX_PATH=${WORK}/prefix RESULT_VARIABLE rc)
+                        -DCMAKE_PREFIX_PATH=${WORK}/prefix -DCMAKE_CXX_COMPILER=${CXX} "-DCMAKE_CXX_FLAGS=${FLAGS}"
+                        "-DCMAKE_EXE_LINKER_FLAGS=${FLAGS}" RESULT_VARIABLE rc)
 if(rc)
   message(FATAL_ERROR "consumer configure failed")
 endif()
