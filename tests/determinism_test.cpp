@@ -24,6 +24,7 @@
 
 namespace fs = std::filesystem;
 using shbake::test::readFile;
+using shbake::test::tempDir;
 using shbake::test::RunResult;
 
 namespace {
@@ -33,13 +34,6 @@ const std::string kSuzanne = SHBAKE_SAMPLES "/suzanne-draco.glb";
 const std::vector<int> kThreads = {1, 2, 8};
 
 bool hasCommand(const std::string& name) { return shbake::test::runShbake({"help", name}).status == 0; }
-
-std::string tempDir(const std::string& name) {
-    const fs::path dir = fs::path(SHBAKE_TEST_TMP) / (name + "-" + std::to_string(::getpid()));
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    return dir.string();
-}
 
 struct Pixels {
     int width = 0, height = 0, channels = 0;

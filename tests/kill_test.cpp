@@ -38,17 +38,11 @@
 
 namespace fs = std::filesystem;
 using shbake::test::readFile;
+using shbake::test::tempDir;
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-std::string tempDir(const std::string& name) {
-    const fs::path dir = fs::path(SHBAKE_TEST_TMP) / (name + "-" + std::to_string(::getpid()));
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    return dir.string();
-}
 
 // A smooth lat-long probe, big enough that a bake takes a good fraction of
 // a second.

@@ -118,20 +118,20 @@ struct Capture {
     }
 };
 
-// fork + exec of `argv`, stdio from `c`, in `cwd`; before fork() everything
-// is built, since tests run children from several threads and after fork()
-// only async-signal-safe calls are allowed.
-pid_t spawn(std::vector<std::string> argv, std::vector<std::string> env, const std::string& cwd, long long capMiB,
+// fork + exec of `argv` with stdio `in`, `out`, `err`, in `cwd`, under
+// RLIMIT_AS `rlimitBytes` (0: none); before fork() everything is built, since
+// tests run children from several threads and after fork() only
+// async-signal-safe calls are allowed.
+pid_t spawn(std::vector<std::string> argv, std::vector<std::string> env, const std::string& cwd, long long rlimitBytes,
             int in, int out, int err) {
     std::vector<char*> argp = pointersTo(argv), envp = pointersTo(env);
-    const rlim_t cap = rlim_t(capMiB) << 20;
-    const rlimit limit{cap, cap};
+    const rlimit limit{rlim_t(rlimitBytes), rlim_t(rlimitBytes)};
     const pid_t pid = ::fork();
     if (pid < 0) throw std::runtime_error("fork failed");
     if (pid == 0) {
         ::dup2(in, 0), ::dup2(out, 1), ::dup2(err, 2);
         if (!cwd.empty() && ::chdir(cwd.c_str()) != 0) ::_exit(126);
-        if (capMiB > 0 && !underAddressSanitizer()) ::setrlimit(RLIMIT_AS, &limit);
+        if (rlimitBytes > 0) ::setrlimit(RLIMIT_AS, &limit);
         ::execve(argp[0], argp.data(), envp.data());
         ::_exit(127);
     }
@@ -262,8 +262,7 @@ RunResult run(bool launched, const std::string& program, const std::vector<std::
     const pid_t pid =
         launched ? launcherFor(asanCap ? options.memoryCapMiB : 0)
                        .start(argv, environmentWith(env), options.cwd, rlimitBytes, capture.in, capture.out, capture.err)
-                 : spawn(argv, environmentWith(env), options.cwd, options.memoryCapMiB, capture.in, capture.out,
-                         capture.err);
+                 : spawn(argv, environmentWith(env), options.cwd, rlimitBytes, capture.in, capture.out, capture.err);
     return waitFor(pid, capture, options.timeoutSeconds, t0);
 }
 
