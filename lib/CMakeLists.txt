@@ -1,6 +1,7 @@
 add_library(shbake SHARED
   src/error.cpp
   src/sh.cpp
+  src/math.cpp
   src/rotation.cpp
   src/colour.cpp
   src/layout.cpp

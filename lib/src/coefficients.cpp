@@ -63,13 +63,8 @@ RGB irradianceAt(const SHCoefficients& sh, double x, double y, double z) {
 MinIrradiance minIrradiance(const SHCoefficients& sh, int samples) {
     // Fibonacci sphere: near-uniform, deterministic, covers both poles.
     std::vector<RGB> e(samples);
-    std::vector<std::array<double, 3>> n(samples);
-    const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
-    tbb::parallel_for(0, samples, [&](int i) {
-        const double z = 1 - (2.0 * i + 1) / samples, r = std::sqrt(1 - z * z), phi = golden * i;
-        n[i] = {r * std::cos(phi), r * std::sin(phi), z};
-        e[i] = irradianceAt(sh, n[i][0], n[i][1], n[i][2]);
-    });
+    const std::vector<Vec3> n = fibonacciSphere(samples);
+    tbb::parallel_for(0, samples, [&](int i) { e[i] = irradianceAt(sh, n[i][0], n[i][1], n[i][2]); });
     MinIrradiance best;
     best.value = INFINITY;
     for (int i = 0; i < samples; ++i)

@@ -39,16 +39,6 @@ IrradianceMatrices irradianceMatrices(const SHCoefficients& sh) {
     return out;
 }
 
-Mat4 identityMat4() { return {{{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}}}; }
-
-Mat4 multiply(const Mat4& a, const Mat4& b) {
-    Mat4 r{};
-    for (int i = 0; i < 4; ++i)
-        for (int j = 0; j < 4; ++j)
-            for (int k = 0; k < 4; ++k) r[i][j] += a[i][k] * b[k][j];
-    return r;
-}
-
 double evalMatrix(const Mat4& m, double x, double y, double z) {
     const double n[4] = {x, y, z, 1};
     double e = 0;

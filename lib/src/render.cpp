@@ -65,13 +65,6 @@ std::array<float, 9> rowMajor(const Mat3& m) {
     return f;
 }
 
-Mat3 transpose(const Mat3& m) {
-    Mat3 t;
-    for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) t[i][j] = m[j][i];
-    return t;
-}
-
 // The lighting turned by `r` (SHRotation), radiance coefficients.
 SHCoefficients rotated(const SHCoefficients& sh, const Mat3& r) {
     if (r == identityMat3()) return sh;

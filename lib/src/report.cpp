@@ -51,16 +51,6 @@ double median(std::vector<double> v) {
 // ---------------------------------------------------------------------------
 // The reference
 
-std::vector<Vec3> fibonacciSphere(int count) {
-    std::vector<Vec3> n(std::max(0, count));
-    const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
-    for (int i = 0; i < count; ++i) {
-        const double z = 1 - (2.0 * i + 1) / count, r = std::sqrt(std::max(0.0, 1 - z * z)), phi = golden * i;
-        n[i] = {r * std::cos(phi), r * std::sin(phi), z};
-    }
-    return n;
-}
-
 int referenceDownsample(int width, int height, std::size_t maxTexels) {
     maxTexels = std::max<std::size_t>(1, maxTexels);
     auto texels = [&](int n) { return std::size_t((width + n - 1) / n) * std::size_t((height + n - 1) / n); };

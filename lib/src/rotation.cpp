@@ -7,16 +7,6 @@
 
 namespace shbake {
 
-Mat3 identityMat3() { return {{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}}; }
-
-Mat3 multiply(const Mat3& a, const Mat3& b) {
-    Mat3 r{};
-    for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j)
-            for (int k = 0; k < 3; ++k) r[i][j] += a[i][k] * b[k][j];
-    return r;
-}
-
 namespace {
 // cos and sin of an angle in degrees, exact at multiples of 90° so that
 // quarter turns permute coefficients without round-off.

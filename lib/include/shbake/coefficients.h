@@ -19,8 +19,6 @@
 
 namespace shbake {
 
-using RGB = std::array<double, 3>;
-
 enum class Quantity { Radiance, Irradiance };
 const char* quantityName(Quantity);
 

@@ -29,6 +29,8 @@
 #include <array>
 #include <string>
 
+#include "shbake/math.h"
+
 namespace shbake {
 
 enum class Layout { LatLong, CrossHorizontal, CrossVertical, StripHorizontal, StripVertical, Faces, Angular, MirrorBall };
@@ -47,8 +49,6 @@ Layout layoutFromName(const std::string& name);
 Layout detectLayout(int width, int height, const std::string& path);
 // Throws Error(path, ...) unless a W×H image can hold `layout`.
 void checkLayout(Layout layout, int width, int height, const std::string& path);
-
-using Vec3 = std::array<double, 3>;
 
 // u = (c+½)/W, v = (r+½)/H for lat-long.
 Vec3 latlongDirection(double u, double v);

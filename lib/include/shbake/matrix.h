@@ -10,13 +10,6 @@
 
 namespace shbake {
 
-// m[row][col]. Also the 4×4 transforms of glTF nodes and cameras, acting
-// on column vectors (x, y, z, 1).
-using Mat4 = std::array<std::array<double, 4>, 4>;
-
-Mat4 identityMat4();
-Mat4 multiply(const Mat4& a, const Mat4& b);
-
 // c1..c5 of the paper, written exactly: c1 = Â_2·(1.092548/2)·... as
 // derived in matrix.cpp; the rounded values are 0.429043, 0.511664,
 // 0.743125, 0.886227, 0.247708.

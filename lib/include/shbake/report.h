@@ -52,9 +52,6 @@ constexpr int kDefaultReferenceNormals = 2048;
 // against 2048 normals is about 0.1 s on two cores.
 constexpr std::size_t kDefaultReferenceTexels = std::size_t(1) << 18;
 
-// `count` unit normals of the Fibonacci sphere: z_i = 1 − (2i + 1)/count,
-// azimuth i × the golden angle (the same sphere as minIrradiance()).
-std::vector<Vec3> fibonacciSphere(int count);
 
 // The smallest N ≥ 1 with ⌈W/N⌉·⌈H/N⌉ ≤ maxTexels.
 int referenceDownsample(int width, int height, std::size_t maxTexels = kDefaultReferenceTexels);

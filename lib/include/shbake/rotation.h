@@ -10,12 +10,10 @@
 #include <array>
 #include <vector>
 
+#include "shbake/math.h"
+
 namespace shbake {
 
-using Mat3 = std::array<std::array<double, 3>, 3>;  // row-major, acts on column vectors
-
-Mat3 identityMat3();
-Mat3 multiply(const Mat3& a, const Mat3& b);
 // Right-handed rotation by `degrees` about the world +Y axis (up).
 Mat3 rotationY(double degrees);
 // yaw about +Y, then pitch about +X, then roll about +Z, applied to the
