@@ -24,6 +24,7 @@ add_library(shbake SHARED
   src/raytrace.cpp
   src/transfer.cpp
   src/gltf_write.cpp
+  src/transfer_format.cpp
   src/render.cpp
   src/render_gl.cpp
   src/render_gltf.cpp

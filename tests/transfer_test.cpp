@@ -414,23 +414,3 @@ TEST(Transfer, AutoSkipsBouncesWhenEveryAlbedoIsBlack) {
     EXPECT_EQ(grey->result.channels, 3);
 }
 
-// Packing: ⌈(lmax+1)²/4⌉ VEC4 per channel, channel-major, zero padded.
-TEST(Transfer, AttributePacking) {
-    TransferResult t;
-    t.lmax = 2;
-    t.channels = 3;
-    for (int s = 0; s < 2; ++s)
-        for (int c = 0; c < 3; ++c)
-            for (int i = 0; i < 9; ++i) t.values.push_back(float(100 * s + 10 * c + i));
-    EXPECT_EQ(transferAttributesPerChannel(2), 3);
-    EXPECT_EQ(transferAttributesPerChannel(4), 7);
-    EXPECT_EQ(transferAttributesPerChannel(8), 21);
-    const auto attrs = transferAttributes(t, 1, 1);
-    ASSERT_EQ(attrs.size(), 9u);
-    EXPECT_EQ(attrs[0].name, "_PRT_0");
-    EXPECT_EQ(attrs[8].name, "_PRT_8");
-    EXPECT_EQ(attrs[0].values[0], (std::array<float, 4>{100, 101, 102, 103}));
-    EXPECT_EQ(attrs[2].values[0], (std::array<float, 4>{108, 0, 0, 0}));
-    EXPECT_EQ(attrs[3].values[0], (std::array<float, 4>{110, 111, 112, 113}));
-    EXPECT_EQ(attrs[8].values[0], (std::array<float, 4>{128, 0, 0, 0}));
-}

@@ -16,6 +16,7 @@
 //  3. The Model is checked: accessors inside their bufferViews, index values
 //     below the vertex count, and Draco data that tinygltf left undecoded.
 #include "shbake/gltf.h"
+#include "shbake/transfer_format.h"
 
 #include <algorithm>
 #include <bit>
@@ -840,16 +841,12 @@ json gltfSummary(const std::string& path, const GltfOptions& options) {
                             {"material", prim.material >= 0 ? json(prim.material) : json()},
                             {"draco", prim.extensions.count(kDraco) > 0}};
             // Baked by shbake prt: its transfer attributes and settings.
-            const json& extras = member(member(arrayOf(arrayOf(loaded.doc, "meshes")[meshIndex], "primitives")[primIndex], "extras"), "shbake");
+            const json& extras = member(member(arrayOf(arrayOf(loaded.doc, "meshes")[meshIndex], "primitives")[primIndex], "extras"), kTransferExtrasKey);
             if (!extras.is_null()) {
                 // _PRT_<n> in the order of n; other names are not shbake's.
-                std::map<uint64_t, std::string> numbered;
-                for (const auto& [name, k] : prim.attributes) {
-                    const std::string n = name.substr(std::min<size_t>(name.size(), 5));
-                    if (name.starts_with("_PRT_") && !n.empty() && n.size() <= 9 &&
-                        std::all_of(n.begin(), n.end(), [](unsigned char c) { return std::isdigit(c); }))
-                        numbered.emplace(std::stoull(n), name);
-                }
+                std::map<int, std::string> numbered;
+                for (const auto& [name, k] : prim.attributes)
+                    if (const std::optional<int> n = transferAttributeIndex(name)) numbered.emplace(*n, name);
                 json transfer = json::array();
                 for (const auto& [number, name] : numbered) transfer.push_back(name);
                 summary["transfer"] = {{"attributes", transfer}, {"settings", extras}};
@@ -862,7 +859,7 @@ json gltfSummary(const std::string& path, const GltfOptions& options) {
         meshes.push_back({{"name", mesh.name}, {"primitives", primitives}});
     }
     json bake;  // shbake prt's settings, when the file was baked
-    bake = member(member(member(loaded.doc, "asset"), "extras"), "shbake");
+    bake = member(member(member(loaded.doc, "asset"), "extras"), kTransferExtrasKey);
     json out = {{"path", path},
             {"format", loaded.glb ? "glb" : "gltf"},
             {"generator", model.asset.generator},

@@ -14,6 +14,7 @@
 
 #include "shbake/error.h"
 #include "shbake/gltf.h"
+#include "shbake/transfer_format.h"
 #include "shbake/output.h"
 #include "tinygltf.h"
 
@@ -244,7 +245,7 @@ public:
         json& jp = out_["meshes"][meshOf_.at(a.node)]["primitives"][a.primitive];
         // A file baked before: its transfer attributes are replaced.
         for (auto it = jp["attributes"].begin(); it != jp["attributes"].end();) {
-            if (it.key().starts_with("_PRT_")) it = jp["attributes"].erase(it);
+            if (transferAttributeIndex(it.key())) it = jp["attributes"].erase(it);
             else ++it;
         }
         for (const AddedAttribute& attr : a.attributes) {

@@ -5,27 +5,10 @@
 #include "shbake/error.h"
 #include "shbake/render.h"
 #include "shbake/sh.h"
+#include "shbake/transfer_format.h"
 #include "tinygltf.h"
 
 namespace shbake {
-namespace {
-
-// Inverse of a camera node's world matrix: glTF cameras are rigid, but a
-// scaled parent is allowed, so the general inverse of the affine part.
-Mat4 inverseAffine(const Mat4& m, const std::string& path, const std::string& where) {
-    const double a = m[0][0], b = m[0][1], c = m[0][2], d = m[1][0], e = m[1][1], f = m[1][2], g = m[2][0], h = m[2][1],
-                 k = m[2][2];
-    const double det = a * (e * k - f * h) - b * (d * k - f * g) + c * (d * h - e * g);
-    if (!(std::abs(det) > 1e-300) || !std::isfinite(det)) throw Error(path, where + " has a singular world transform");
-    Mat4 r = identityMat4();
-    r[0][0] = (e * k - f * h) / det, r[0][1] = (c * h - b * k) / det, r[0][2] = (b * f - c * e) / det;
-    r[1][0] = (f * g - d * k) / det, r[1][1] = (a * k - c * g) / det, r[1][2] = (c * d - a * f) / det;
-    r[2][0] = (d * h - e * g) / det, r[2][1] = (b * g - a * h) / det, r[2][2] = (a * e - b * d) / det;
-    for (int i = 0; i < 3; ++i) r[i][3] = -(r[i][0] * m[0][3] + r[i][1] * m[1][3] + r[i][2] * m[2][3]);
-    return r;
-}
-
-}  // namespace
 
 std::vector<Camera> gltfCameras(const GltfDocument& doc) {
     const tinygltf::Model& model = doc.model().model;
@@ -39,7 +22,8 @@ std::vector<Camera> gltfCameras(const GltfDocument& doc) {
         Camera cam;
         cam.name = !c.name.empty() ? c.name : n.name;
         cam.gltfIndex = n.camera;
-        cam.view = inverseAffine(sn.world, path, where);
+        // glTF cameras are rigid, but a scaled parent is allowed: the general inverse.
+        if (!inverse(sn.world, cam.view)) throw Error(path, where + " has a singular world transform");
         const std::string what = "cameras[" + std::to_string(n.camera) + "]";
         if (c.type == "orthographic") {
             cam.orthographic = true;
@@ -67,15 +51,6 @@ namespace {
 
 using nlohmann::json;
 
-// The "shbake-prt/1" object at `extras`: extras.shbake or extras itself.
-const json* conventionsIn(const json& extras) {
-    if (!extras.is_object()) return nullptr;
-    if (auto it = extras.find("shbake"); it != extras.end() && it->is_object() && it->value("schema", "") == "shbake-prt/1")
-        return &*it;
-    if (extras.value("schema", "") == "shbake-prt/1") return &extras;
-    return nullptr;
-}
-
 const json& at(const json& j, const char* key) {
     static const json null;
     if (!j.is_object()) return null;
@@ -89,7 +64,7 @@ std::vector<PrimitiveTransfer> gltfTransfer(const GltfDocument& doc, const Scene
     const GltfModel& gm = doc.model();
     const tinygltf::Model& model = gm.model;
     const std::string& path = doc.path();
-    const json* assetConventions = conventionsIn(at(at(gm.doc, "asset"), "extras"));
+    const json* assetConventions = findTransferConventions(at(at(gm.doc, "asset"), "extras"));
     std::vector<PrimitiveTransfer> out(scene.primitives.size());
     for (std::size_t k = 0; k < scene.primitives.size(); ++k) {
         const ScenePrimitive& sp = scene.primitives[k];
@@ -99,35 +74,27 @@ std::vector<PrimitiveTransfer> gltfTransfer(const GltfDocument& doc, const Scene
         const tinygltf::Primitive& prim = model.meshes[sp.mesh].primitives[sp.primitive];
         const std::string where = "meshes[" + std::to_string(sp.mesh) + "].primitives[" + std::to_string(sp.primitive) + "]";
         int attributes = 0;
-        while (prim.attributes.count("_PRT_" + std::to_string(attributes))) ++attributes;
+        while (prim.attributes.count(transferAttributeName(attributes))) ++attributes;
         if (attributes == 0) continue;
         const json* conventions = nullptr;
         const json& meshes = at(gm.doc, "meshes");
         if (meshes.is_array() && sp.mesh < int(meshes.size())) {
             const json& prims = at(meshes[sp.mesh], "primitives");
-            if (prims.is_array() && sp.primitive < int(prims.size())) conventions = conventionsIn(at(prims[sp.primitive], "extras"));
+            if (prims.is_array() && sp.primitive < int(prims.size())) conventions = findTransferConventions(at(prims[sp.primitive], "extras"));
         }
         if (!conventions) conventions = assetConventions;
         if (!conventions)
-            throw Error(path, where + " has _PRT_ attributes but no \"shbake-prt/1\" conventions in its extras or the asset's");
-        const json& lmaxJ = at(*conventions, "lmax");
-        const json& channelsJ = at(*conventions, "channels");
-        if (!lmaxJ.is_number_integer() || lmaxJ.get<int>() < 0 || lmaxJ.get<int>() > kMaxLmax)
-            throw Error(path, where + ": the transfer conventions have no valid lmax");
-        const int lmax = lmaxJ.get<int>();
-        const int channels = channelsJ.is_array() ? int(channelsJ.size()) : channelsJ.is_number_integer() ? channelsJ.get<int>() : 0;
-        if (channels != 1 && channels != 3) throw Error(path, where + ": the transfer conventions name 1 or 3 channels");
-        const int n = shCount(lmax), perChannel = (n + 3) / 4;
-        if (attributes != perChannel * channels)
-            throw Error(path, where + " has " + std::to_string(attributes) + " _PRT_ attributes; lmax " + std::to_string(lmax) +
-                                  " with " + std::to_string(channels) + " channel(s) needs " + std::to_string(perChannel * channels));
+            throw Error(path, where + " has " + kTransferAttributePrefix + " attributes but no \"" + kTransferSchema +
+                                  "\" conventions in its extras or the asset's");
+        const TransferLayout layout = transferLayoutOf(*conventions, attributes, path, where);
+        const int n = layout.coefficients();
         const std::size_t nv = sp.positions.size();
         PrimitiveTransfer t;
-        t.lmax = lmax, t.channels = channels;
+        t.lmax = layout.lmax, t.channels = layout.channels;
         t.mode = at(*conventions, "mode").is_string() ? at(*conventions, "mode").get<std::string>() : "";
-        t.coeffs.assign(nv * channels * n, 0.0f);
+        t.coeffs.assign(nv * layout.channels * n, 0.0f);
         for (int a = 0; a < attributes; ++a) {
-            const std::string name = "_PRT_" + std::to_string(a);
+            const std::string name = transferAttributeName(a);
             const int index = prim.attributes.at(name);
             if (index < 0 || index >= int(model.accessors.size())) throw Error(path, where + "." + name + " is not a valid accessor");
             const tinygltf::Accessor& acc = model.accessors[index];
@@ -144,11 +111,10 @@ std::vector<PrimitiveTransfer> gltfTransfer(const GltfDocument& doc, const Scene
             const std::size_t start = view.byteOffset + acc.byteOffset;
             if (stride < 16 || (nv > 0 && start + (nv - 1) * stride + 16 > std::min<std::size_t>(data.size(), view.byteOffset + view.byteLength)))
                 throw Error(path, aw + " lies outside its bufferView");
-            const int channel = a / perChannel, j = a % perChannel;
             for (std::size_t v = 0; v < nv; ++v) {
                 float f[4];
                 std::memcpy(f, &data[start + v * stride], sizeof f);
-                for (int q = 0; q < 4 && 4 * j + q < n; ++q) t.coeffs[(v * channels + channel) * n + 4 * j + q] = f[q];
+                decodeTransferAttribute(layout, a, v, f, t.coeffs);
             }
         }
         out[k] = std::move(t);

@@ -14,6 +14,7 @@
 
 #include "shbake/error.h"
 #include "shbake/sh.h"
+#include "shbake/transfer_format.h"
 
 namespace shbake {
 
@@ -438,49 +439,17 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
     return r;
 }
 
-int transferAttributesPerChannel(int lmax) { return (shCount(lmax) + 3) / 4; }
-
 std::vector<AddedAttribute> transferAttributes(const TransferResult& t, std::size_t first, std::size_t count) {
-    const int n = shCount(t.lmax), k = transferAttributesPerChannel(t.lmax);
-    std::vector<AddedAttribute> out(std::size_t(t.channels) * k);
-    for (int c = 0; c < t.channels; ++c)
-        for (int j = 0; j < k; ++j) {
-            AddedAttribute& a = out[std::size_t(c) * k + j];
-            a.name = "_PRT_" + std::to_string(c * k + j);
-            a.values.resize(count);
-            for (std::size_t v = 0; v < count; ++v)
-                for (int e = 0; e < 4; ++e) {
-                    const int i = 4 * j + e;
-                    a.values[v][e] = i < n ? t.values[((first + v) * t.channels + c) * n + i] : 0.0f;
-                }
-        }
-    return out;
+    return encodeTransferAttributes({t.lmax, t.channels}, t.values, first, count);
 }
 
 nlohmann::json transferConventions(const TransferResult& t, const TransferSettings& settings) {
-    nlohmann::json j;
-    const int k = transferAttributesPerChannel(t.lmax);
-    j["schema"] = "shbake-prt/1";
+    nlohmann::json j = transferFormatMetadata({t.lmax, t.channels});
     j["generator"] = std::string("shbake ") + version();
     j["shbakeVersion"] = version();
-    j["quantity"] = "diffuse radiance transfer T_i: exit radiance B = albedo * sum_i L_i T_i, L_i radiance coefficients";
     j["mode"] = transferModeName(t.mode);
     j["requestedMode"] = transferModeName(settings.mode);
     if (!t.reason.empty()) j["autoReason"] = t.reason;
-    j["lmax"] = t.lmax;
-    j["coefficients"] = shCount(t.lmax);
-    j["basis"] = "real orthonormal SH, polynomials in (x, y, z), polar axis +Z";
-    j["phase"] = "no Condon-Shortley phase";
-    j["indexing"] = "i = l*(l+1)+m";
-    j["frame"] = "glTF world: right-handed, +Y up";
-    j["includesOneOverPi"] = true;
-    j["includesAlbedo"] = false;
-    j["channels"] = t.channels == 3 ? nlohmann::json{"R", "G", "B"} : nlohmann::json{"mono"};
-    nlohmann::json names = nlohmann::json::array();
-    for (int a = 0; a < t.channels * k; ++a) names.push_back("_PRT_" + std::to_string(a));
-    j["attributes"] = names;
-    j["packing"] = "VEC4 FLOAT; attribute _PRT_(c*" + std::to_string(k) +
-                   "+j) holds coefficients 4j..4j+3 of channel c, zero past the last coefficient";
     const bool rays = t.mode != TransferMode::Unshadowed || settings.mode == TransferMode::Auto;
     j["rays"] = rays ? settings.rays : 0;
     j["sequence"] = settings.sequence == Sequence::Sobol ? "sobol" : "random";

@@ -152,10 +152,8 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
                                const TransferSettings& settings);
 
 // The glTF vertex attributes of samples [first, first + count) (a primitive's
-// vertices): ⌈(lmax+1)²/4⌉ VEC4 per channel, named _PRT_0, _PRT_1, …;
-// attribute c·k + j (k per channel) holds coefficients 4j … 4j+3 of channel
-// c (R, G, B; one channel for mono transfer), zero past the last.
-int transferAttributesPerChannel(int lmax);
+// vertices), in the transfer format's vertex-attributes encoding
+// (transfer_format.h).
 std::vector<AddedAttribute> transferAttributes(const TransferResult& t, std::size_t first, std::size_t count);
 
 // The conventions and bake settings written into the glTF's extras.

@@ -1,0 +1,120 @@
+#include "shbake/transfer_format.h"
+
+#include <charconv>
+
+#include "shbake/error.h"
+#include "shbake/sh.h"
+
+namespace shbake {
+
+using nlohmann::json;
+
+std::string transferAttributeName(int index) { return kTransferAttributePrefix + std::to_string(index); }
+
+std::optional<int> transferAttributeIndex(std::string_view name) {
+    const std::string_view prefix = kTransferAttributePrefix;
+    if (!name.starts_with(prefix)) return std::nullopt;
+    const std::string_view digits = name.substr(prefix.size());
+    // Decimal digits only, no sign, no leading zero but "0" itself.
+    if (digits.empty() || digits.size() > 9 || (digits.size() > 1 && digits[0] == '0')) return std::nullopt;
+    int index = 0;
+    const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), index);
+    if (ec != std::errc() || end != digits.data() + digits.size() || digits[0] == '-' || digits[0] == '+') return std::nullopt;
+    return index;
+}
+
+std::vector<AddedAttribute> encodeTransferAttributes(const TransferLayout& layout, std::span<const float> values,
+                                                     std::size_t first, std::size_t count) {
+    const int n = layout.coefficients(), k = layout.attributesPerChannel();
+    std::vector<AddedAttribute> out(std::size_t(layout.attributeCount()));
+    for (int c = 0; c < layout.channels; ++c)
+        for (int j = 0; j < k; ++j) {
+            AddedAttribute& a = out[std::size_t(c) * k + j];
+            a.name = transferAttributeName(c * k + j);
+            a.values.resize(count);
+            for (std::size_t v = 0; v < count; ++v)
+                for (int e = 0; e < 4; ++e) {
+                    const int i = 4 * j + e;
+                    a.values[v][e] = i < n ? values[((first + v) * layout.channels + c) * n + i] : 0.0f;
+                }
+        }
+    return out;
+}
+
+void decodeTransferAttribute(const TransferLayout& layout, int attribute, std::size_t vertex, const float v[4],
+                             std::span<float> values) {
+    const int n = layout.coefficients(), k = layout.attributesPerChannel();
+    const int channel = attribute / k, j = attribute % k;
+    for (int q = 0; q < 4 && 4 * j + q < n; ++q) values[(vertex * layout.channels + channel) * n + 4 * j + q] = v[q];
+}
+
+json transferFormatMetadata(const TransferLayout& layout) {
+    json j;
+    const int k = layout.attributesPerChannel();
+    j["schema"] = kTransferSchema;
+    j["quantity"] = "diffuse radiance transfer T_i: exit radiance B = albedo * sum_i L_i T_i, L_i radiance coefficients";
+    j["lmax"] = layout.lmax;
+    j["coefficients"] = layout.coefficients();
+    j["basis"] = "real orthonormal SH, polynomials in (x, y, z), polar axis +Z";
+    j["phase"] = "no Condon-Shortley phase";
+    j["indexing"] = "i = l*(l+1)+m";
+    j["frame"] = "glTF world: right-handed, +Y up";
+    j["includesOneOverPi"] = true;
+    j["includesAlbedo"] = false;
+    j["channels"] = layout.channels == 3 ? json{"R", "G", "B"} : json{"mono"};
+    json names = json::array();
+    for (int a = 0; a < layout.attributeCount(); ++a) names.push_back(transferAttributeName(a));
+    j["attributes"] = names;
+    j["packing"] = "VEC4 FLOAT; attribute _PRT_(c*" + std::to_string(k) +
+                   "+j) holds coefficients 4j..4j+3 of channel c, zero past the last coefficient";
+    return j;
+}
+
+namespace {
+// The N of "shbake-prt/N", 0 for any other string.
+int schemaVersion(const json& conventions) {
+    const json::const_iterator it = conventions.find("schema");
+    if (it == conventions.end() || !it->is_string()) return 0;
+    const std::string& s = it->get_ref<const std::string&>();
+    const std::string_view prefix = "shbake-prt/";
+    if (!s.starts_with(prefix)) return 0;
+    int version = 0;
+    const auto [end, ec] = std::from_chars(s.data() + prefix.size(), s.data() + s.size(), version);
+    return ec == std::errc() && end == s.data() + s.size() && version > 0 ? version : 0;
+}
+}  // namespace
+
+const json* findTransferConventions(const json& extras) {
+    if (!extras.is_object()) return nullptr;
+    if (auto it = extras.find(kTransferExtrasKey); it != extras.end() && it->is_object() && schemaVersion(*it) > 0)
+        return &*it;
+    return schemaVersion(extras) > 0 ? &extras : nullptr;
+}
+
+TransferLayout transferLayoutOf(const json& conventions, int attributes, const std::string& path,
+                                const std::string& where) {
+    const int version = schemaVersion(conventions);
+    if (version > kTransferSchemaVersion)
+        throw Error(path, where + ": the transfer is in schema shbake-prt/" + std::to_string(version) +
+                              "; this shbake reads up to " + kTransferSchema);
+    if (const auto e = conventions.find("encoding"); e != conventions.end() && *e != "vertex-attributes")
+        throw Error(path, where + ": the transfer's encoding " + e->dump() + " is not one this shbake reads (vertex-attributes)");
+    const auto lmaxJ = conventions.find("lmax");
+    if (lmaxJ == conventions.end() || !lmaxJ->is_number_integer() || lmaxJ->get<int>() < 0 || lmaxJ->get<int>() > kMaxLmax)
+        throw Error(path, where + ": the transfer conventions have no valid lmax");
+    const auto channelsJ = conventions.find("channels");
+    TransferLayout layout;
+    layout.lmax = lmaxJ->get<int>();
+    layout.channels = channelsJ == conventions.end() ? 0
+                      : channelsJ->is_array()        ? int(channelsJ->size())
+                      : channelsJ->is_number_integer() ? channelsJ->get<int>()
+                                                       : 0;
+    if (layout.channels != 1 && layout.channels != 3) throw Error(path, where + ": the transfer conventions name 1 or 3 channels");
+    if (attributes != layout.attributeCount())
+        throw Error(path, where + " has " + std::to_string(attributes) + " _PRT_ attributes; lmax " + std::to_string(layout.lmax) +
+                            " with " + std::to_string(layout.channels) + " channel(s) needs " +
+                            std::to_string(layout.attributeCount()));
+    return layout;
+}
+
+}  // namespace shbake
