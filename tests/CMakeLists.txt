@@ -141,3 +141,11 @@ add_test(NAME kill COMMAND kill_test)
 add_test(NAME determinism COMMAND determinism_test)
 set_tests_properties(kill determinism PROPERTIES TIMEOUT 900 LABELS reliability)
 set_tests_properties(kill PROPERTIES COST 300)
+
+# Stages include only earlier stages (cmake/stage_order.cmake); a planted
+# backward include shows that the check fails when one does.
+add_test(NAME stage_order COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/cmake/stage_order.cmake)
+add_test(NAME stage_order_planted COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -DPLANT=1
+  -P ${PROJECT_SOURCE_DIR}/cmake/stage_order.cmake)
+set_tests_properties(stage_order_planted PROPERTIES
+  PASS_REGULAR_EXPRESSION "sh\\.cpp \\(core\\) includes transfer\\.h of a later stage \\(transfer\\)")

@@ -26,7 +26,7 @@
 #include <tiny_gltf.h>
 
 #include "shbake/gltf.h"
-#include "shbake/matrix.h"
+#include "shbake/math.h"
 
 namespace shbake {
 
