@@ -17,7 +17,10 @@ add_library(shbake SHARED
   src/image.cpp
   src/irradiance.cpp
   src/presets.cpp
+  src/format.cpp
+  src/quality.cpp
   src/report.cpp
+  src/svg.cpp
   src/scene.cpp
   src/sampling.cpp
   src/raytrace.cpp

@@ -1300,7 +1300,7 @@ std::vector<std::string> badArgs(const std::string& variant, const std::string& 
     if (variant == "irradiance_o") return {"irradiance", input, "-o", out + "/out.exr"};
     if (variant == "info") return {"info", input};
     if (variant == "report") return {"report", "--lmax-max", "2", "--windows", "none", input};
-    if (variant == "report_json") return {"report", "--lmax-max", "2", "--windows", "none", "--json", out + "/out.json", input};
+    if (variant == "report_json") return {"report", "--lmax-max", "2", "--windows", "none", "--json", input};
     if (variant == "evaluate_light") return {"evaluate", good, "--light", input, "--size", "16x16", "-o", out + "/out.png"};
     if (variant == "evaluate_mesh") return {"evaluate", input, "--light", studio(), "--size", "16x16", "-o", out + "/out.png"};
     if (variant == "prt_o") return {"prt", input, "-o", out + "/out.glb"};
@@ -1565,13 +1565,40 @@ TEST(QualityGate, MaxErrorExitsThreeAndWritesNothingWhenExceeded) {
     EXPECT_FALSE(std::filesystem::exists(dir + "/fail.exr"));
 }
 
+namespace {
+
+// The one shape of "lmax_auto" (quality.h's lmaxAutoJson): the lmax chosen,
+// the tolerance, what was measured, its error and every lmax tried, the
+// last the chosen one, the one before it above the tolerance.
+void expectLmaxAutoShape(const json& a, int lmax, double tolerance) {
+    ASSERT_TRUE(a.is_object()) << a;
+    EXPECT_EQ(a["lmax"], lmax) << a;
+    EXPECT_DOUBLE_EQ(a["tolerance"].get<double>(), tolerance) << a;
+    EXPECT_TRUE(a["measure"].is_string()) << a;
+    EXPECT_EQ(a["met"], true) << a;
+    EXPECT_LE(a["error"].get<double>(), tolerance) << a;
+    const json& tried = a["tried"];
+    ASSERT_EQ(tried.size(), std::size_t(lmax + 1)) << a;
+    for (int l = 0; l <= lmax; ++l) EXPECT_EQ(tried[l]["lmax"], l) << a;
+    EXPECT_EQ(tried.back()["error"], a["error"]) << a;
+    if (lmax > 0) {
+        EXPECT_GT(tried[lmax - 1]["error"].get<double>(), tolerance) << a;
+    }
+}
+
+}  // namespace
+
 TEST(QualityGate, LmaxAutoPicksTheSmallestMeetingTheToleranceAndRecordsIt) {
     // Mean error on studio: lmax 2 and 3 8.07%, lmax 4 4.23% (odd bands add nothing).
     const Result r = runCli({"project", "--lmax", "auto", "--tolerance", "5%", studio()});
     ASSERT_EQ(r.status, 0) << r;
     const json j = parseJson(r.out);
     EXPECT_EQ(j["lmax"], 4);
-    EXPECT_NE(j["lmax_auto"].get<std::string>().find("<= 5%"), std::string::npos) << j["lmax_auto"];
+    expectLmaxAutoShape(j["lmax_auto"], 4, 0.05);
+    // The same shape in the matrices' JSON (bands 0-2: 10% is met at lmax 2).
+    const Result mj = runCli({"matrix", "--lmax", "auto", "--tolerance", "10%", studio()});
+    ASSERT_EQ(mj.status, 0) << mj;
+    expectLmaxAutoShape(parseJson(mj.out)["lmax_auto"], 2, 0.1);
     // The matrices hold bands 0-2 only: 1% cannot be met, exit 3.
     const Result m = runCli({"matrix", "--lmax", "auto", "--tolerance", "1%", studio()});
     EXPECT_EQ(m.status, 3) << m;

@@ -528,17 +528,18 @@ TEST(PrtCli, LmaxAutoOnUnshadowedTransferIsTheClampedCosineTail) {
         const Result r = cli({"prt", kSuzanne, "--transfer", "unshadowed", "--lmax", "auto", "--tolerance", tolerance, "-o", out});
         ASSERT_EQ(r.status, 0) << r;
         const json meta = gltfSummary(out, {})["shbake"];
-        EXPECT_EQ(meta["lmax_auto"], true);
+        const json& chosen = meta["lmax_auto"];  // the one lmax_auto shape of every output (quality.h)
         const int L = meta["lmax"].get<int>();
+        EXPECT_EQ(chosen["lmax"], L);
         std::printf("lmax auto, unshadowed, tolerance %s: lmax %d, truncation error %.4g; lmax %d: %.4g\n", tolerance.c_str(), L,
-                    meta["truncation_error"].get<double>(), L - 1, tail(L - 1));
+                    chosen["error"].get<double>(), L - 1, tail(L - 1));
         EXPECT_EQ(L, expected) << r;
         EXPECT_NE(r.err.find("lmax auto: lmax " + std::to_string(L) + ", truncation error "), std::string::npos) << r;
         const double tol = tolerance.ends_with("%") ? std::stod(tolerance) / 100 : std::stod(tolerance);
         EXPECT_LE(tail(L), tol);
         EXPECT_GT(tail(L - 1), tol);
-        ASSERT_EQ(meta["lmax_tried"].size(), std::size_t(L + 1));
-        for (int l = 0; l <= L; ++l) EXPECT_NEAR(meta["lmax_tried"][l].get<double>(), tail(l), 1e-5) << l;  // float coefficients
+        ASSERT_EQ(chosen["tried"].size(), std::size_t(L + 1));
+        for (int l = 0; l <= L; ++l) EXPECT_NEAR(chosen["tried"][l]["error"].get<double>(), tail(l), 1e-5) << l;  // float coefficients
         const PrimitiveTransfer t = bakedTransfer(out);
         ASSERT_EQ(t.lmax, L);
         const std::size_t n = std::size_t((L + 1) * (L + 1));
@@ -562,8 +563,8 @@ TEST(PrtCli, LmaxAutoOnShadowedTransferMeetsTheToleranceAndOneLessDoesNot) {
     const Result r = cli({"prt", kSuzanne, "--rays", "256", "--lmax", "auto", "--tolerance", "0.19", "-o", dir + "/auto.glb"});
     ASSERT_EQ(r.status, 0) << r;
     const json meta = gltfSummary(dir + "/auto.glb", {})["shbake"];
-    EXPECT_EQ(meta["lmax_auto"], true);
     const int L = meta["lmax"].get<int>();
+    EXPECT_EQ(meta["lmax_auto"]["lmax"], L);
     ASSERT_GE(L, 1);
     ASSERT_LT(L, 8);
     const std::vector<float> full = bakedTransfer(dir + "/l8.glb").coeffs;
@@ -571,7 +572,7 @@ TEST(PrtCli, LmaxAutoOnShadowedTransferMeetsTheToleranceAndOneLessDoesNot) {
     std::printf("lmax auto, shadowed 256 rays, tolerance 19%%: lmax %d, truncation error %.4g; lmax %d: %.4g\n", L, at, L - 1, below);
     EXPECT_LE(at, tolerance);
     EXPECT_GT(below, tolerance);
-    EXPECT_NEAR(meta["truncation_error"].get<double>(), at, 1e-9);
+    EXPECT_NEAR(meta["lmax_auto"]["error"].get<double>(), at, 1e-9);
     EXPECT_NE(r.err.find("lmax auto: lmax " + std::to_string(L) + ", truncation error "), std::string::npos) << r;
     const PrimitiveTransfer t = bakedTransfer(dir + "/auto.glb");
     ASSERT_EQ(t.lmax, L);

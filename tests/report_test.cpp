@@ -1,6 +1,7 @@
-// report.h: the irradiance error measure against closed forms, the choice
-// of the smallest lmax meeting a tolerance (--lmax auto) and the gate
-// (--max-error), each checked both ways, and the report's formats.
+// quality.h and report.h: the irradiance error measure against closed
+// forms, the choice of the smallest lmax meeting a tolerance (--lmax auto)
+// and the gate (--max-error), each checked both ways, the report's tables
+// and formats, and svg.h's plots.
 #include "shbake/report.h"
 
 #include <cmath>
@@ -65,6 +66,30 @@ SHCoefficients project(const std::string& path, int lmax) {
     ProbeReader probe(path, {});
     return projectProbe(probe, {lmax, {}});
 }
+
+// The first (L+1)² coefficients through the public path: --lmax auto from
+// lmaxMin = L meets an infinite tolerance at its first try, unwindowed.
+SHCoefficients truncated(const SHCoefficients& sh, int lmax, const IrradianceReference& ref) {
+    return chooseLmax(sh, WindowSpec{}, ref, INFINITY, ErrorMetric::Mean, lmax).windowed.sh;
+}
+
+// The smallest lmax whose row for `window` has `metric` ≤ tolerance; −1 when none.
+int smallestLmaxMeeting(const ProbeErrorTable& t, const std::string& window, double tolerance, ErrorMetric metric = ErrorMetric::Mean) {
+    for (const ProbeErrorRow& r : t.rows)  // lmax-major, ascending
+        if (r.window == window && metricValue(r.error.luminance, metric) <= tolerance) return r.lmax;
+    return -1;
+}
+
+// The fewest rays whose row for `mode` meets the tolerance against its own reference; −1 when none.
+int smallestRaysMeeting(const MeshErrorTable& t, const std::string& mode, double tolerance) {
+    for (const MeshErrorRow& r : t.rows)  // rays ascending within a mode
+        if (r.mode == mode && r.rays > 0 && r.error.mean <= tolerance) return r.rays;
+    return -1;
+}
+
+// e(L) for L = 0..t.lmax through the public path: a negative tolerance is
+// never met, so prt's --lmax auto tries every lmax.
+std::vector<double> truncationErrors(const TransferResult& t) { return chooseTransferLmax(t, -1).tried; }
 
 IrradianceReference referenceOf(const std::string& path, int normals = kDefaultReferenceNormals) {
     ReferenceOptions o;
@@ -146,54 +171,50 @@ TEST(Report, FibonacciSphereIsUnitAndBalanced) {
     EXPECT_NEAR(mean[1], 0, 1e-3);
 }
 
+// The downsample the reference picks is the smallest N whose merged texels
+// fit the budget: ⌈W/N⌉·⌈H/N⌉ ≤ maxTexels < ⌈W/(N−1)⌉·⌈H/(N−1)⌉.
 TEST(Report, ReferenceDownsampleIsTheSmallestWithinTheBudget) {
-    EXPECT_EQ(referenceDownsample(512, 256), 1);
-    EXPECT_EQ(referenceDownsample(2, 1), 1);
-    // 4096×2048: N = 6 gives 683·342 = 233586 ≤ 2^18 texels; N = 5 gives 820·410 = 336200.
-    EXPECT_EQ(referenceDownsample(4096, 2048), 6);
-    for (int w : {1000, 4096, 8192, 16384, 777})
-        for (std::size_t budget : {std::size_t(1000), std::size_t(1) << 18}) {
-            const int n = referenceDownsample(w, w / 2, budget);
-            auto texels = [&](int k) { return std::size_t((w + k - 1) / k) * std::size_t((w / 2 + k - 1) / k); };
-            EXPECT_LE(texels(n), budget) << w << " " << budget;
-            if (n > 1) {
-                EXPECT_GT(texels(n - 1), budget) << w << " " << budget;
-            }
+    const std::string dir = test::tempDir("report-downsample");
+    for (const auto& [w, budget] : std::vector<std::pair<int, std::size_t>>{{64, 1u << 18}, {200, 1000}, {778, 1000}, {130, 77}}) {
+        const std::string path = writeExr(dir + "/p" + std::to_string(w) + ".exr", w, w / 2, std::vector<float>(std::size_t(w) * (w / 2) * 3, 1));
+        ReferenceOptions o;
+        o.normals = 1;
+        o.maxTexels = budget;
+        o.estimateError = false;
+        const IrradianceReference ref = exactReference(probeOpener(path, {}), o);
+        const int n = ref.downsample;
+        auto texels = [&](int k) { return std::size_t((w + k - 1) / k) * std::size_t((w / 2 + k - 1) / k); };
+        EXPECT_EQ(ref.texels, texels(n)) << w << " " << budget;
+        EXPECT_LE(texels(n), budget) << w << " " << budget;
+        if (n > 1) {
+            EXPECT_GT(texels(n - 1), budget) << w << " " << budget;
         }
-}
-
-// The CLI's help prints kDefaultReportWindows; the library's default list
-// must be the same windows.
-TEST(Report, DefaultWindowsAgree) {
-    std::string joined;
-    for (const std::string& w : ProbeReportOptions{}.windows) joined += (joined.empty() ? "" : ",") + w;
-    EXPECT_EQ(joined, kDefaultReportWindows);
-}
-
-TEST(Report, ParseFraction) {
-    EXPECT_DOUBLE_EQ(parseFraction("0.01"), 0.01);
-    EXPECT_DOUBLE_EQ(parseFraction("1%"), 0.01);
-    EXPECT_DOUBLE_EQ(parseFraction("0"), 0);
-    EXPECT_DOUBLE_EQ(parseFraction("2.5%"), 0.025);
-    for (const char* bad : {"", "%", "abc", "-1", "1%%", "nan", "inf", "0.1x"}) EXPECT_THROW(parseFraction(bad), Error) << bad;
-    EXPECT_EQ(errorMetricFromName("rms"), ErrorMetric::Rms);
-    EXPECT_THROW(errorMetricFromName("median"), Error);
-}
-
-TEST(Report, ChannelErrorMatchesRelativeErrorOnGrey) {
-    // On grey values luminance equals each channel (0.2126 + 0.7152 + 0.0722 = 1).
-    const std::vector<RGB> exact{{1, 1, 1}, {2, 2, 2}, {4, 4, 4}}, approx{{1.5, 1.5, 1.5}, {2, 2, 2}, {3, 3, 3}};
-    const IrradianceError lum = relativeError(approx, exact);
-    for (int c = 0; c < 3; ++c) {
-        const IrradianceError e = channelError(approx, exact, c);
-        EXPECT_NEAR(e.mean, lum.mean, 1e-15);
-        EXPECT_NEAR(e.rms, lum.rms, 1e-15);
-        EXPECT_NEAR(e.max, lum.max, 1e-15);
     }
-    // Σ|Δ| / Σ ref = 1.5 / 7; max |Δ|/ref = 0.5 at the first normal.
-    EXPECT_NEAR(lum.mean, 1.5 / 7, 1e-15);
-    EXPECT_NEAR(lum.max, 0.5, 1e-15);
-    EXPECT_NEAR(lum.rms, std::sqrt(1.25 / 21), 1e-15);
+}
+
+// On grey values luminance equals each channel (0.2126 + 0.7152 + 0.0722 = 1):
+// shError's channel errors equal its luminance error. The reference is made
+// by hand (three normals, E = 1, 2, 4); lmax 0 coefficients give the same
+// E = Â_0 L_00 Y_00 = 1.5 at every normal.
+TEST(Report, ChannelErrorMatchesRelativeErrorOnGrey) {
+    IrradianceReference ref;
+    ref.normals = {{0, 0, 1}, {1, 0, 0}, {0, 1, 0}};
+    ref.exact = {{1, 1, 1}, {2, 2, 2}, {4, 4, 4}};
+    SHCoefficients sh;
+    sh.lmax = 0;
+    const double l00 = 1.5 / (kPi * 0.5 / std::sqrt(kPi));  // E = Â_0 L_00 Y_00, Y_00 = 1/(2√π)
+    sh.rgb = {{l00, l00, l00}};
+    const ShError e = shError(sh, ref);
+    for (int c = 0; c < 3; ++c) {
+        EXPECT_NEAR(e.channel[c].mean, e.luminance.mean, 1e-15);
+        EXPECT_NEAR(e.channel[c].rms, e.luminance.rms, 1e-15);
+        EXPECT_NEAR(e.channel[c].max, e.luminance.max, 1e-15);
+    }
+    // Σ|Δ| / Σ ref = (0.5 + 0.5 + 2.5) / 7; max |Δ|/ref = 0.625 at E = 4;
+    // rms √((0.25 + 0.25 + 6.25) / 21). Round-off of Y_00 and Â_0 only.
+    EXPECT_NEAR(e.luminance.mean, 3.5 / 7, 1e-14);
+    EXPECT_NEAR(e.luminance.max, 0.625, 1e-14);
+    EXPECT_NEAR(e.luminance.rms, std::sqrt(6.75 / 21), 1e-14);
 }
 
 // ---------------------------------------------------------------------------
@@ -263,7 +284,7 @@ TEST(Report, TurnedReferenceMatchesTurnedCoefficients) {
     ProbeReader probe(linearProbe(), {});
     const SHCoefficients sh = projectProbe(probe, {1, r});
     EXPECT_LT(shError(sh, ref).luminance.mean, 2e-4);
-    EXPECT_NEAR(shError(truncateCoefficients(sh, 0), ref).luminance.mean, kLumA / 2, 1e-3);
+    EXPECT_NEAR(shError(truncated(sh, 0, ref), ref).luminance.mean, kLumA / 2, 1e-3);
 }
 
 // ---------------------------------------------------------------------------
@@ -329,15 +350,19 @@ TEST(Report, TruncationEqualsProjectionAtTheSmallerLmax) {
     const SHCoefficients eight = projectProbe(probe, {8, {30, 10, 0}});
     ProbeReader again(test::samplePath("sky.exr"), {});
     const SHCoefficients two = projectProbe(again, {2, {30, 10, 0}});
-    const SHCoefficients cut = truncateCoefficients(eight, 2);
+    IrradianceReference ref;  // any reference turned alike: only the truncation is looked at
+    ref.normals = {{0, 0, 1}};
+    ref.exact = {{1, 1, 1}};
+    ref.rotation = Rotation{30, 10, 0}.matrix();
+    const SHCoefficients cut = truncated(eight, 2, ref);
     ASSERT_EQ(cut.rgb.size(), 9u);
     for (int i = 0; i < 9; ++i)
         for (int c = 0; c < 3; ++c)  // round-off of the separable sums and the rotation only
             EXPECT_NEAR(cut.rgb[i][c], two.rgb[i][c], 1e-12 * std::abs(two.rgb[0][c])) << i << " " << c;
-    EXPECT_THROW(truncateCoefficients(two, 3), Error);
+    EXPECT_THROW(truncated(two, 3, ref), Error);
     SHCoefficients windowed = eight;
     windowed.window = "hann";
-    EXPECT_THROW(truncateCoefficients(windowed, 2), Error);
+    EXPECT_THROW(truncated(windowed, 2, ref), Error);
 }
 
 class LmaxAuto : public ::testing::TestWithParam<std::tuple<std::string, std::string, double>> {};
@@ -508,7 +533,7 @@ TEST_F(ReportFormats, SvgHasASeriesPerWindowAxesAndTheTolerance) {
 TEST(ReportSvg, ZeroAndEmptySeriesDoNotBreakTheAxes) {
     Plot p;
     p.series = {{"empty", {}}, {"zero", {{0.01, 0, "0"}, {0, 0.1, "1"}, {0.02, 0.05, "2"}}}};
-    const std::string svg = svgPlot(p);
+    const std::string svg = svgPlots({p});
     EXPECT_NE(svg.find("2 point(s) with zero time or error are not drawn"), std::string::npos);
     EXPECT_FALSE(hasNonFiniteNumber(svg)) << svg;
 }
@@ -827,10 +852,12 @@ TEST(ReportPrt, TruncationErrorOfUnshadowedTransferIsTheClampedCosineTail) {
     s.positions = s.origins = std::vector<Float3>(s.normals.size(), Float3{0, 0, 0});
     s.excludedStart.assign(s.normals.size() + 1, 0);
     const TransferResult t = unshadowedTransfer(s, 8);
-    for (int L = 0; L <= 8; ++L) EXPECT_NEAR(transferTruncationError(t, L), tail(L), 1e-6) << "L " << L;
+    const std::vector<double> e = truncationErrors(t);
+    ASSERT_EQ(e.size(), 9u);
+    for (int L = 0; L <= 8; ++L) EXPECT_NEAR(e[L], tail(L), 1e-6) << "L " << L;
     EXPECT_NEAR(tail(2), 0.08627, 1e-5);  // what bands 0–2 (nine coefficients) leave out of the clamped cosine
     EXPECT_EQ(tail(2), tail(3));          // Â_3 = 0
-    EXPECT_EQ(transferTruncationError(t, 8), 0);
+    EXPECT_EQ(e[8], 0);
 
     // The smallest L meeting each tolerance, and the next cheaper does not:
     // 10% → 2 (35.3% at 1), 5% → 4 (8.63% at 3), 3% → 6 (3.97% at 5), 1% → 8.
@@ -849,7 +876,7 @@ TEST(ReportPrt, TruncationErrorOfUnshadowedTransferIsTheClampedCosineTail) {
     EXPECT_EQ(t4.lmax, 4);
     EXPECT_EQ(t4.values, direct.values);
     EXPECT_EQ(t4.sampleCount(), s.size());
-    EXPECT_THROW(transferTruncationError(t4, 5), Error);
+    EXPECT_THROW(truncateTransfer(t4, 5), Error);
     EXPECT_THROW(truncateTransfer(t4, -1), Error);
 }
 
@@ -864,12 +891,12 @@ TEST(ReportPrt, TruncationErrorPoolsSamplesAndChannels) {
     // Sample 0: R (1,0,0,0), G (2,0,0,0), B (0,0,0,0); sample 1: R (0,1,1,1), G (1,0,0,1), B (0,2,0,0).
     t.values = {1, 0, 0, 0, 2, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 0, 0, 1, 0, 2, 0, 0};
     // all = 1 + 4 + 3 + 2 + 4 = 14; dropped (i ≥ 1) = 3 + 1 + 4 = 8.
-    EXPECT_NEAR(transferTruncationError(t, 0), std::sqrt(8.0 / 14.0), 1e-12);
-    EXPECT_EQ(transferTruncationError(t, 1), 0);
+    EXPECT_NEAR(truncationErrors(t)[0], std::sqrt(8.0 / 14.0), 1e-12);
+    EXPECT_EQ(truncationErrors(t)[1], 0);
     const TransferResult t0 = truncateTransfer(t, 0);
     EXPECT_EQ(t0.values, (std::vector<float>{1, 2, 0, 0, 1, 0}));
     EXPECT_EQ(t0.channels, 3);
     t.values.assign(t.values.size(), 0.0f);
-    EXPECT_EQ(transferTruncationError(t, 0), 0);
+    EXPECT_EQ(truncationErrors(t)[0], 0);
     EXPECT_EQ(chooseTransferLmax(t, 0).lmax, 0);
 }

@@ -3,6 +3,7 @@
 #pragma once
 #include <functional>
 #include <map>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -10,9 +11,13 @@
 #include <CLI/CLI.hpp>
 
 #include "shbake/coefficients.h"
+#include "shbake/error.h"
 #include "shbake/gltf.h"
 #include "shbake/probe.h"
 #include "shbake/projection.h"
+#include "shbake/quality.h"
+#include "shbake/rotation.h"
+#include "shbake/sh.h"
 
 namespace shbake::cli {
 
@@ -79,18 +84,83 @@ std::string probeName(const std::string& path, const ProbeOptions& options);
 // Every file a probe argument reads (PROBE, or the six faces).
 std::vector<std::string> probeFiles(const std::string& path, const ProbeOptions& options);
 
-// --lmax, --rotate, --rotate-y, --window: how a command turns a probe or
-// an SH file into the lighting it uses.
+// The one way an option takes a value: `parse` turns the text into the
+// value or throws Error("", cause). The option's check and its store both
+// call it, so they cannot disagree, and a bad value is a usage error that
+// names the option (exit 2), found while the command line is parsed, before
+// any work.
+template <class T>
+CLI::Option* addParsedOption(CLI::App& cmd, const std::string& flags, T& target,
+                             std::function<T(const std::string&)> parse, const std::string& help,
+                             const std::string& typeName) {
+    return cmd.add_option_function<std::string>(flags, [&target, parse](const std::string& v) { target = parse(v); }, help)
+        ->type_name(typeName)
+        ->check([parse](const std::string& v) {
+            try {
+                parse(v);
+                return std::string();
+            } catch (const Error& e) {
+                return e.cause();
+            }
+        });
+}
+
+// An option taking one of the names of `names`, and nothing else (CLI11's
+// CheckedTransformer would also take the enum's numbers: "--transfer 2").
+// The help ends with "Default: " and the name of target's value, when
+// `names` has one (else the help says the default itself).
+template <class E>
+CLI::Option* addEnumOption(CLI::App& cmd, const std::string& flag, E& target, const std::map<std::string, E>& names,
+                           const std::string& help) {
+    std::string list, defaultName;
+    for (const auto& entry : names) {
+        list += (list.empty() ? "" : ", ") + entry.first;
+        if (entry.second == target) defaultName = entry.first;
+    }
+    return addParsedOption<E>(
+        cmd, flag, target,
+        [names, list](const std::string& v) {
+            const auto it = names.find(v);
+            if (it == names.end()) throw Error("", "takes one of " + list + ", not '" + v + "'");
+            return it->second;
+        },
+        defaultName.empty() ? help : help + ". Default: " + defaultName, "NAME");
+}
+
+// A relative error or tolerance as written on a command line: "0.01" or
+// "1%" (both 0.01). Throws Error("", ...) unless finite and ≥ 0.
+double parseFraction(const std::string& text);
+// An option taking such a fraction; a default value is printed in the help
+// by the caller (fractionText).
+CLI::Option* addFractionOption(CLI::App& cmd, const std::string& flag, double& target, const std::string& help);
+CLI::Option* addFractionOption(CLI::App& cmd, const std::string& flag, std::optional<double>& target, const std::string& help);
+// A fraction as the help and the messages print it: 0.01 -> "1%".
+std::string fractionText(double fraction);
+
+// --rotate, --rotate-y: how a command turns the lighting (shbake(1)).
+struct RotationSettings {
+    std::vector<double> rotate;  // yaw, pitch, roll in degrees; empty when not given
+    double rotateY = 0;
+};
+void addRotationOptions(CLI::App& cmd, RotationSettings& settings);
+// The rotation asked for; throws UsageError when both options are given.
+Rotation rotationOf(const RotationSettings& settings);
+
+// --metric, for --tolerance and --max-error.
+void addMetricOption(CLI::App& cmd, ErrorMetric& metric, const std::string& help);
+
+// --lmax, --tolerance, --max-error, --metric, --rotate, --rotate-y,
+// --window: how a command turns a probe or an SH file into the lighting it
+// uses. Every value is checked when the options are parsed.
 struct LightingSettings {
     int lmax = 2;
     bool lmaxAuto = false;        // --lmax auto: the smallest lmax meeting --tolerance
-    int lmaxLimit = 64;           // the largest lmax the command takes (matrix: 2)
-    std::string tolerance;        // --tolerance for --lmax auto ("" = 1%)
-    std::string maxError;         // --max-error: the quality gate ("" = none)
-    std::string metric = "mean";  // --metric: mean, rms or max
-    std::string window = "none";
-    std::vector<double> rotate;  // yaw, pitch, roll in degrees
-    double rotateY = 0;
+    int lmaxLimit = kMaxLmax;     // the largest lmax the command takes (matrix: 2)
+    double tolerance = kDefaultLmaxAutoTolerance;  // --tolerance, for --lmax auto
+    std::optional<double> maxError;                // --max-error: the quality gate
+    ErrorMetric metric = ErrorMetric::Mean;        // --metric
+    std::string window = "none";  // a name parseWindow() takes
+    RotationSettings rotation;
 };
 void addLightingOptions(CLI::App& cmd, LightingSettings& settings, bool withLmax);
 
@@ -104,10 +174,6 @@ struct Lighting {
 Lighting prepareLighting(const Context& ctx, const std::string& input, const ProbeOptions& probe,
                          const LightingSettings& settings);
 
-// prepareLighting at `projection`'s lmax and rotation, no window.
-SHCoefficients loadLighting(const Context& ctx, const std::string& path, const ProbeOptions& probe,
-                            const ProjectionOptions& projection);
-
 // --preset NAME: write an engine's own form instead (presets.h).
 void addPresetOption(CLI::App& cmd, std::string& preset);
 // Usage error for --preset beside --format (call before the work).
@@ -120,21 +186,12 @@ std::string formatSeconds(double s);
 // One number through a printf format ("%.3g").
 std::string fmt(const char* format, double v);
 
+// An integer from lo to hi, as an option takes it; throws Error("", ...).
+int parseInteger(const std::string& text, int lo, int hi);
+
 // An "N|auto" option (--lmax, --rays): "auto" sets `isAuto`, an integer
 // from lo to hi sets `value`; anything else is a usage error.
 CLI::Option* addCountOrAutoOption(CLI::App& cmd, const std::string& name, int& value, bool& isAuto, int lo, int hi,
                                   const std::string& help, const std::string& typeName);
-
-// An option taking one of the names of `names`, and nothing else (CLI11's
-// CheckedTransformer would also take the enum's numbers: "--transfer 2").
-template <class E>
-CLI::Option* addEnumOption(CLI::App& cmd, const std::string& flag, E& target, const std::map<std::string, E>& names,
-                           const std::string& help) {
-    std::vector<std::string> keys;
-    for (const auto& entry : names) keys.push_back(entry.first);
-    return cmd.add_option_function<std::string>(flag, [&target, names](const std::string& v) { target = names.at(v); },
-                                                help)
-        ->check(CLI::IsMember(keys));
-}
 
 }  // namespace shbake::cli

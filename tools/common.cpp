@@ -8,7 +8,7 @@
 #include "cli.h"
 #include "shbake/error.h"
 #include "shbake/presets.h"
-#include "shbake/report.h"
+#include "shbake/quality.h"
 #include "shbake/sh.h"
 #include "shbake/window.h"
 
@@ -28,29 +28,19 @@ void addProbeOptions(CLI::App& cmd, ProbeOptions& options) {
     cmd.add_option("--colorspace", options.colorspace,
                    "Colour space of the probe's pixels, a name in the OCIO config ($OCIO or the bundled one). "
                    "Default: lin_rec709 for EXR/HDR, srgb_texture for 8/16-bit images");
-    cmd.add_option_function<std::string>(
-           "--nonfinite", [&options](const std::string& v) { options.nonfinite = v == "zero" ? NonFinite::Zero : NonFinite::Error; },
-           "What to do with NaN/Inf pixels: error (name the first one, exit 1) or zero (replace and count). Default: error")
-        ->check(CLI::IsMember({"error", "zero"}));
-    std::vector<std::string> names;
-    for (int l = 0; l <= int(Layout::MirrorBall); ++l) names.push_back(layoutName(Layout(l)));
-    cmd.add_option_function<std::string>(
-           "--layout", [&options](const std::string& name) { options.layout = layoutFromName(name); },
-           std::string("Probe layout: ") + kLayoutList + ". Default: from the aspect ratio (square images need it)")
-        ->check(CLI::IsMember(names));
-    cmd.add_option_function<std::string>(
-        "--faces",
-        [&options](const std::string& spec) {
-            try {
-                options.faces = facePaths(spec);
-            } catch (const Error& e) {
-                throw CLI::ValidationError("--faces", e.cause());
-            }
-        },
+    addEnumOption(cmd, "--nonfinite", options.nonfinite, {{"error", NonFinite::Error}, {"zero", NonFinite::Zero}},
+                  "What to do with NaN/Inf pixels: error (name the first one, exit 1) or zero (replace and count)");
+    std::map<std::string, std::optional<Layout>> layouts;
+    for (int l = 0; l <= int(Layout::MirrorBall); ++l) layouts[layoutName(Layout(l))] = Layout(l);
+    addEnumOption(cmd, "--layout", options.layout, layouts,
+                  std::string("Probe layout: ") + kLayoutList + ". Default: from the aspect ratio (square images need it)");
+    addParsedOption<std::vector<std::string>>(
+        cmd, "--faces", options.faces, facePaths,
         "Six cube-face files: a pattern with {face} (px nx py ny pz nz) or six comma-separated paths +X,-X,+Y,-Y,+Z,-Z; "
-        "PROBE is then omitted");
+        "PROBE is then omitted",
+        "PATTERN");
     cmd.add_option("--max-pixels", options.maxPixels,
-                   "Refuse probes with more pixels than this, before reading them. Default: " + std::to_string(kDefaultMaxPixels))
+                   "Refuse probes with more pixels than this, before reading them. Default: " + std::to_string(ProbeOptions{}.maxPixels))
         ->check(CLI::PositiveNumber);
 }
 
@@ -58,7 +48,7 @@ void addGltfOptions(CLI::App& cmd, GltfOptions& options, const std::string& what
     cmd.add_flag("--allow-external-uris", options.allowExternalUris, "Let " + what + " reference files outside its folder");
     cmd.add_option("--max-vertices", options.maxVertices,
                    "Refuse " + what + " when its primitives (once per instancing node) or a Draco stream hold more "
-                   "vertices than this, before decoding them. Default: " + std::to_string(kDefaultMaxVertices))
+                   "vertices than this, before decoding them. Default: " + std::to_string(GltfOptions{}.maxVertices))
         ->check(CLI::PositiveNumber);
 }
 
@@ -72,97 +62,138 @@ std::vector<std::string> probeFiles(const std::string& path, const ProbeOptions&
     return options.faces.empty() ? std::vector<std::string>{path} : options.faces;
 }
 
+CLI::Option* addCountOrAutoOption(CLI::App& cmd, const std::string& name, int& value, bool& isAuto, int lo, int hi,
+                                  const std::string& help, const std::string& typeName) {
+    return cmd.add_option_function<std::string>(
+                  name,
+                  [&value, &isAuto, lo, hi](const std::string& v) {
+                      isAuto = v == "auto";
+                      if (!isAuto) value = parseInteger(v, lo, hi);
+                  },
+                  help)
+        ->type_name(typeName)
+        ->check([lo, hi](const std::string& v) {
+            if (v == "auto") return std::string();
+            try {
+                parseInteger(v, lo, hi);
+                return std::string();
+            } catch (const Error&) {
+                return "takes auto or an integer from " + std::to_string(lo) + " to " + std::to_string(hi);
+            }
+        });
+}
+
+int parseInteger(const std::string& v, int lo, int hi) {
+    int n = 0;
+    const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), n);
+    if (ec != std::errc() || end != v.data() + v.size() || n < lo || n > hi)
+        throw Error("", "takes an integer from " + std::to_string(lo) + " to " + std::to_string(hi) + ", not '" + v + "'");
+    return n;
+}
+
+double parseFraction(const std::string& text) {
+    std::string s = text;
+    const bool pct = !s.empty() && s.back() == '%';
+    if (pct) s.pop_back();
+    char* end = nullptr;
+    const double v = std::strtod(s.c_str(), &end);
+    if (s.empty() || *end != '\0' || !std::isfinite(v) || v < 0)
+        throw Error("", "a relative error is a number ≥ 0 such as 0.01 or 1%, not '" + text + "'");
+    return pct ? v / 100 : v;
+}
+
+CLI::Option* addFractionOption(CLI::App& cmd, const std::string& flag, double& target, const std::string& help) {
+    return addParsedOption<double>(cmd, flag, target, parseFraction, help, "X");
+}
+
+CLI::Option* addFractionOption(CLI::App& cmd, const std::string& flag, std::optional<double>& target, const std::string& help) {
+    return addParsedOption<std::optional<double>>(
+        cmd, flag, target, [](const std::string& v) { return std::optional<double>(parseFraction(v)); }, help, "X");
+}
+
+std::string fractionText(double fraction) { return fmt("%.4g%%", 100 * fraction); }
+
 namespace {
 
-// The value of an "N|auto" option (--rays, --lmax): "auto", or an integer
-// from lo to hi. Returns the reason it is not ("" when it is), and stores it
-// when `value` and `isAuto` are given. The option's check and its store
-// both call it, so they cannot disagree.
-std::string parseCountOrAuto(const std::string& v, int lo, int hi, int* value = nullptr, bool* isAuto = nullptr) {
-    int n = 0;
-    if (v != "auto") {
-        const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), n);
-        if (ec != std::errc() || end != v.data() + v.size() || n < lo || n > hi)
-            return "takes auto or an integer from " + std::to_string(lo) + " to " + std::to_string(hi);
+// "YAW,PITCH,ROLL": three finite numbers in degrees.
+std::vector<double> parseRotate(const std::string& v) {
+    std::vector<double> angles;
+    std::stringstream in(v);
+    for (std::string item; std::getline(in, item, ',');) {
+        double d = 0;
+        const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), d);
+        if (ec != std::errc() || end != item.data() + item.size() || !std::isfinite(d))
+            throw Error("", "not a number: '" + item + "'");
+        angles.push_back(d);
     }
-    if (isAuto) *isAuto = v == "auto";
-    if (value && v != "auto") *value = n;
-    return "";
+    if (angles.size() != 3) throw Error("", "takes YAW,PITCH,ROLL, three numbers");
+    return angles;
 }
 
 }  // namespace
 
-CLI::Option* addCountOrAutoOption(CLI::App& cmd, const std::string& name, int& value, bool& isAuto, int lo, int hi,
-                                  const std::string& help, const std::string& typeName) {
-    return cmd
-        .add_option_function<std::string>(
-            name, [&value, &isAuto, lo, hi](const std::string& v) { parseCountOrAuto(v, lo, hi, &value, &isAuto); }, help)
-        ->type_name(typeName)
-        ->check([lo, hi](const std::string& v) { return parseCountOrAuto(v, lo, hi); });
+void addRotationOptions(CLI::App& cmd, RotationSettings& s) {
+    const Rotation none;
+    // One argument "YAW,PITCH,ROLL": CLI11's expected(3) counts arguments
+    // before splitting at the delimiter, so it swallowed the next one.
+    addParsedOption<std::vector<double>>(
+        cmd, "--rotate", s.rotate, parseRotate,
+        "Turn the lighting by YAW,PITCH,ROLL degrees: R = Rz(roll) Rx(pitch) Ry(yaw), right-handed. Default: " +
+            fmt("%g", none.yaw) + "," + fmt("%g", none.pitch) + "," + fmt("%g", none.roll),
+        "YAW,PITCH,ROLL");
+    cmd.add_option("--rotate-y", s.rotateY,
+                   "Turn the lighting about +Y by DEG degrees (= --rotate DEG,0,0; +X goes to -Z). Default: " + fmt("%g", s.rotateY))
+        ->type_name("DEG");
+}
+
+Rotation rotationOf(const RotationSettings& s) {
+    if (!s.rotate.empty() && s.rotateY != 0) throw UsageError("give --rotate or --rotate-y, not both");
+    if (!s.rotate.empty()) return {s.rotate[0], s.rotate[1], s.rotate[2]};
+    return {s.rotateY, 0, 0};
+}
+
+void addMetricOption(CLI::App& cmd, ErrorMetric& metric, const std::string& help) {
+    addEnumOption(cmd, "--metric", metric, {{"mean", ErrorMetric::Mean}, {"rms", ErrorMetric::Rms}, {"max", ErrorMetric::Max}},
+                  help + ": " + kErrorMetricList + " (of luminance)");
 }
 
 void addLightingOptions(CLI::App& cmd, LightingSettings& s, bool withLmax) {
     if (withLmax) {
         addCountOrAutoOption(cmd, "--lmax", s.lmax, s.lmaxAuto, 0, s.lmaxLimit,
-                             "Highest SH band, (L+1)^2 coefficients, or auto: the smallest lmax whose irradiance error "
-                             "against the exact irradiance meets --tolerance. Default: " + std::to_string(s.lmax),
+                             "Highest SH band, (L+1)^2 coefficients, or auto: the smallest lmax up to " +
+                                 std::to_string(std::min(kDefaultLmaxAutoMax, s.lmaxLimit)) +
+                                 " whose irradiance error against the exact irradiance meets --tolerance. Default: " +
+                                 std::to_string(s.lmax),
                              "L|auto");
-        cmd.add_option("--tolerance", s.tolerance,
-                       "For --lmax auto: the largest irradiance error accepted, as 0.01 or 1%. Default: 1%");
+        addFractionOption(cmd, "--tolerance", s.tolerance,
+                          "For --lmax auto: the largest irradiance error (--metric, luminance, against the exact "
+                          "irradiance) accepted, as 0.01 or 1%. Default: " + fractionText(s.tolerance));
     }
-    cmd.add_option("--max-error", s.maxError,
-                   "Quality gate: measure the irradiance error of the result against the exact irradiance and exit 3, "
-                   "writing nothing, when it exceeds this (0.02 or 2%). Default: no gate");
-    cmd.add_option("--metric", s.metric, "Error measured by --tolerance and --max-error: mean, rms or max (luminance). Default: mean")
-        ->check(CLI::IsMember({"mean", "rms", "max"}));
-    // One argument "YAW,PITCH,ROLL": CLI11's expected(3) counts arguments
-    // before splitting at the delimiter, so it swallowed the next one.
-    cmd.add_option_function<std::string>(
-           "--rotate",
-           [&s](const std::string& v) {
-               s.rotate.clear();
-               std::stringstream in(v);
-               for (std::string item; std::getline(in, item, ',');) s.rotate.push_back(std::stod(item));
-           },
-           "Turn the lighting by YAW,PITCH,ROLL degrees: R = Rz(roll) Rx(pitch) Ry(yaw), right-handed. Default: 0,0,0")
-        ->type_name("YAW,PITCH,ROLL")
-        ->check([](const std::string& v) {
-            std::stringstream in(v);
-            int n = 0;
-            for (std::string item; std::getline(in, item, ','); ++n) {
-                double d;
-                const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), d);
-                if (ec != std::errc() || end != item.data() + item.size() || !std::isfinite(d))
-                    return std::string("not a number: '" + item + "'");
-            }
-            return n == 3 ? std::string() : std::string("takes YAW,PITCH,ROLL, three numbers");
-        });
-    cmd.add_option("--rotate-y", s.rotateY, "Turn the lighting about +Y by DEG degrees (= --rotate DEG,0,0; +X goes to -Z). Default: 0");
-    cmd.add_option("--window", s.window,
-                   "Window against ringing: none, hann, lanczos, sloan[=LAMBDA] or auto (the mildest keeping irradiance >= 0). "
-                   "Default: none")
-        ->check([](const std::string& w) {
-            try {
-                parseWindow(w);
-                return std::string();
-            } catch (const Error& e) {
-                return e.cause();
-            }
-        });
+    addFractionOption(cmd, "--max-error", s.maxError,
+                      "Quality gate: measure the irradiance error of the result against the exact irradiance and exit 3, "
+                      "writing nothing, when it exceeds this (0.02 or 2%). Default: no gate");
+    addMetricOption(cmd, s.metric, "Error measured by --tolerance and --max-error");
+    addRotationOptions(cmd, s.rotation);
+    addParsedOption<std::string>(
+        cmd, "--window", s.window,
+        [](const std::string& w) {
+            parseWindow(w);
+            return w;
+        },
+        "Window against ringing: none, hann, lanczos, sloan[=LAMBDA] or auto (the mildest keeping irradiance >= 0). "
+        "Default: " + s.window,
+        "WINDOW");
 }
 
 void addPresetOption(CLI::App& cmd, std::string& preset) {
-    cmd.add_option("--preset", preset,
-                   std::string("Write the lighting as an engine expects it: ") + kPresetList +
-                       " (mappings in shbake-project(1)). Default: none")
-        ->check([](const std::string& name) {
-            try {
-                presetFromName(name);
-                return std::string();
-            } catch (const Error& e) {
-                return e.cause();
-            }
-        });
+    addParsedOption<std::string>(
+        cmd, "--preset", preset,
+        [](const std::string& name) {
+            presetFromName(name);
+            return name;
+        },
+        std::string("Write the lighting as an engine expects it: ") + kPresetList + " (mappings in shbake-project(1)). Default: none",
+        "NAME");
 }
 
 void refusePresetWithFormat(const std::string& preset, const std::string& format) {
@@ -171,12 +202,6 @@ void refusePresetWithFormat(const std::string& preset, const std::string& format
 
 namespace {
 
-Rotation rotationOf(const LightingSettings& s) {
-    if (!s.rotate.empty() && s.rotateY != 0) throw UsageError("give --rotate or --rotate-y, not both");
-    if (!s.rotate.empty()) return {s.rotate[0], s.rotate[1], s.rotate[2]};
-    return {s.rotateY, 0, 0};
-}
-
 std::string channelName(int c) { return c == 0 ? "R" : c == 1 ? "G" : "B"; }
 
 }  // namespace
@@ -184,8 +209,8 @@ std::string channelName(int c) { return c == 0 ? "R" : c == 1 ? "G" : "B"; }
 Lighting prepareLighting(const Context& ctx, const std::string& input, const ProbeOptions& probeOptions,
                          const LightingSettings& settings) {
     if (!input.empty() && !probeOptions.faces.empty()) throw UsageError("give either PROBE or --faces, not both");
-    const Rotation rotation = rotationOf(settings);
-    if ((settings.lmaxAuto || !settings.maxError.empty()) && isCoefficientFile(input))
+    const Rotation rotation = rotationOf(settings.rotation);
+    if ((settings.lmaxAuto || settings.maxError) && isCoefficientFile(input))
         throw UsageError("--lmax auto and --max-error measure against the probe; give the probe, not an SH file");
     SHCoefficients raw;
     if (isCoefficientFile(input)) {
@@ -207,15 +232,15 @@ Lighting prepareLighting(const Context& ctx, const std::string& input, const Pro
             ctx.warn(path + ": " + std::to_string(st.negativePixels) + " pixels have negative values (kept as they are)");
     }
     Windowed w;
-    const ErrorMetric metric = errorMetricFromName(settings.metric);
+    const ErrorMetric metric = settings.metric;
     std::optional<IrradianceReference> reference;
-    if (settings.lmaxAuto || !settings.maxError.empty()) {
+    if (settings.lmaxAuto || settings.maxError) {
         ReferenceOptions ro;
         ro.rotation = rotation.matrix();
         reference = exactReference(probeOpener(probeName(input, probeOptions), probeOptions), ro);
     }
     if (settings.lmaxAuto) {
-        const double tolerance = settings.tolerance.empty() ? kDefaultLmaxAutoTolerance : parseFraction(settings.tolerance);
+        const double tolerance = settings.tolerance;
         const LmaxChoice c = chooseLmax(raw, parseWindow(settings.window), *reference, tolerance, metric);
         char line[160];
         std::snprintf(line, sizeof line, "lmax auto: lmax %d, %s error %.3g%% %s %.3g%%", c.lmax, errorMetricName(metric),
@@ -223,12 +248,12 @@ Lighting prepareLighting(const Context& ctx, const std::string& input, const Pro
         if (!c.met) throw QualityGateFailure(std::string(line) + " (no lmax up to " + std::to_string(raw.lmax) + " meets it)");
         ctx.note(line);
         w = c.windowed;
-        w.sh.lmaxAuto = line;
+        w.sh.lmaxAuto = lmaxAutoJson(c, tolerance, metric);
     } else {
         w = applyWindow(raw, parseWindow(settings.window));
     }
-    if (!settings.maxError.empty()) {
-        const GateResult g = checkMaxError(w.sh, *reference, parseFraction(settings.maxError), metric);
+    if (settings.maxError) {
+        const GateResult g = checkMaxError(w.sh, *reference, *settings.maxError, metric);
         if (!g.passed) throw QualityGateFailure(gateLine(g, *reference));
         ctx.note(gateLine(g, *reference));
     }
@@ -251,13 +276,7 @@ Lighting prepareLighting(const Context& ctx, const std::string& input, const Pro
 
 bool isCoefficientFile(const std::string& path) { return std::filesystem::path(path).extension() == ".json"; }
 
-SHCoefficients loadLighting(const Context& ctx, const std::string& path, const ProbeOptions& probe,
-                            const ProjectionOptions& projection) {
-    LightingSettings s;
-    s.lmax = projection.lmax;
-    s.rotate = {projection.rotation.yaw, projection.rotation.pitch, projection.rotation.roll};
-    return prepareLighting(ctx, path, probe, s).sh;
-}
+
 
 std::string fmt(const char* format, double v) {
     char buf[64];

@@ -26,8 +26,7 @@ struct InfoSettings {
 
 ojson rgbJson(const std::array<double, 3>& v) { return {v[0], v[1], v[2]}; }
 
-ojson probeInfo(const std::string& path, ProbeOptions options) {
-    options.nonfinite = NonFinite::Zero;  // count them instead of stopping at the first
+ojson probeInfo(const std::string& path, const ProbeOptions& options) {
     ProbeReader probe(path, options);
     const ProbeHeader& h = probe.header();
     const ProbeSummary s = summarizeProbe(probe);
@@ -105,8 +104,9 @@ void registerInfo(CLI::App& app, Runner& run) {
     auto s = std::make_shared<InfoSettings>();
     CLI::App* cmd = app.add_subcommand("info", "What shbake sees in a probe, an SH coefficient file (.json) or a glTF (.gltf/.glb)");
     cmd->add_option("file", s->file, "Probe (or --faces), SH coefficient file or glTF");
-    cmd->add_flag("--json", s->json, "Print JSON instead of text");
+    cmd->add_flag("--json", s->json, "Print the summary as JSON instead of text on stdout");
     addGltfOptions(*cmd, s->gltfOptions, "a glTF");
+    s->probeOptions.nonfinite = NonFinite::Zero;  // info counts them unless --nonfinite error
     addProbeOptions(*cmd, s->probeOptions);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runInfo(*s, ctx); }; });
 }

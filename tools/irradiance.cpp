@@ -13,12 +13,35 @@ namespace shbake::cli {
 
 namespace {
 
+// --size: WxH, or N (h = 0): a lat-long width or a cube face size.
+struct SizeArg {
+    int w = 0, h = 0;  // 0 = not given
+    std::string text;  // as typed, for messages
+};
+
+// The sizes written without --size.
+constexpr int kDefaultLatLongWidth = 128;  // and half as high
+constexpr int kDefaultFaceSize = 32;
+
+SizeArg parseMapSize(const std::string& text) {
+    SizeArg a{0, 0, text};
+    char extra;
+    if (std::sscanf(text.c_str(), "%dx%d%c", &a.w, &a.h, &extra) == 2) {
+    } else if (std::sscanf(text.c_str(), "%d%c", &a.w, &extra) == 1) {
+        a.h = 0;
+    } else {
+        throw Error("", "takes WxH or N, not '" + text + "'");
+    }
+    if (a.w <= 0 || a.h < 0 || a.w > 65536 || a.h > 65536) throw Error("", "out of range: " + text);
+    return a;
+}
+
 struct IrradianceSettings {
     std::string probe;
     std::string output;
     std::string method = "sh";
     std::string outputLayout = "latlong";
-    std::string size;  // "" = 128x64 lat-long, 32 per cube face
+    SizeArg size;
     std::string quantity = "irradiance";
     int downsample = 1;
     LightingSettings lighting;
@@ -29,21 +52,11 @@ struct IrradianceSettings {
 constexpr std::size_t kMaxExactTexels = std::size_t(1) << 25;
 
 std::pair<int, int> outputSize(const IrradianceSettings& s, Layout layout) {
-    int w = 0, h = 0;
-    char extra;
-    if (!s.size.empty()) {
-        if (std::sscanf(s.size.c_str(), "%dx%d%c", &w, &h, &extra) == 2) {
-        } else if (std::sscanf(s.size.c_str(), "%d%c", &w, &extra) == 1) {
-            h = 0;
-        } else {
-            throw UsageError("--size takes WxH or N, not '" + s.size + "'");
-        }
-        if (w <= 0 || h < 0 || w > 65536 || h > 65536) throw UsageError("--size out of range: " + s.size);
-    }
-    const int face = w > 0 && h == 0 ? w : 32;
+    const int w = s.size.w, h = s.size.h;
+    const int face = w > 0 && h == 0 ? w : kDefaultFaceSize;
     switch (layout) {
     case Layout::LatLong:
-        if (w == 0) return {128, 64};
+        if (w == 0) return {kDefaultLatLongWidth, kDefaultLatLongWidth / 2};
         return {w, h == 0 ? std::max(1, w / 2) : h};
     case Layout::CrossHorizontal: return h ? std::pair{w, h} : std::pair{4 * face, 3 * face};
     case Layout::CrossVertical: return h ? std::pair{w, h} : std::pair{3 * face, 4 * face};
@@ -59,13 +72,13 @@ int runIrradiance(const IrradianceSettings& s, const Context& ctx) {
     try {
         checkLayout(layout, w, h, s.output);
     } catch (const Error& e) {
-        throw UsageError("--size " + s.size + ": " + e.cause());
+        throw UsageError("--size " + s.size.text + ": " + e.cause());
     }
     if (s.method == "exact") {
         if (isCoefficientFile(s.probe)) throw UsageError("--method exact integrates a probe, not an SH file");
-        if (s.lighting.window != "none" || s.lighting.lmax != 2 || s.lighting.lmaxAuto || !s.lighting.maxError.empty())
+        if (s.lighting.window != "none" || s.lighting.lmax != LightingSettings{}.lmax || s.lighting.lmaxAuto || s.lighting.maxError)
             throw UsageError("--lmax, --window and --max-error apply to --method sh");
-        if (!s.lighting.rotate.empty() && s.lighting.rotateY != 0) throw UsageError("give --rotate or --rotate-y, not both");
+        rotationOf(s.lighting.rotation);  // a usage error before the work
     }
     refuseOverwritingInputs(s.output, probeFiles(s.probe, s.probeOptions));
     checkOutputPath(s.output);
@@ -82,12 +95,10 @@ int runIrradiance(const IrradianceSettings& s, const Context& ctx) {
                 {"shbake:lmax", std::to_string(light.sh.lmax)},
                 {"shbake:window", light.sh.window},
                 {"shbake:min_irradiance", fmt("%.9g", light.minE.value)}};
-        if (!light.sh.lmaxAuto.empty()) meta.push_back({"shbake:lmax_auto", light.sh.lmaxAuto});
+        if (!light.sh.lmaxAuto.is_null()) meta.push_back({"shbake:lmax_auto", light.sh.lmaxAuto.dump()});
     } else {
         // The lighting turned by R has E'(n) = E(R⁻¹ n).
-        const Mat3 r = (s.lighting.rotate.empty() ? Rotation{s.lighting.rotateY, 0, 0}
-                                                  : Rotation{s.lighting.rotate[0], s.lighting.rotate[1], s.lighting.rotate[2]})
-                           .matrix();
+        const Mat3 r = rotationOf(s.lighting.rotation).matrix();
         std::vector<Vec3> turned(normals.size());
         for (std::size_t i = 0; i < normals.size(); ++i)
             for (int k = 0; k < 3; ++k) turned[i][k] = r[0][k] * normals[i][0] + r[1][k] * normals[i][1] + r[2][k] * normals[i][2];
@@ -142,14 +153,18 @@ void registerIrradiance(CLI::App& app, Runner& run) {
     CLI::App* cmd = app.add_subcommand("irradiance", "An irradiance map of a probe (EXR, HDR or PNG), from SH or exact");
     cmd->add_option("probe", s->probe, "Light probe (any layout), or an SH coefficient file (.json) for --method sh");
     cmd->add_option("-o,--output", s->output, "Output image: .exr (linear float, metadata), .hdr, .png (sRGB display)")->required();
-    cmd->add_option("--method", s->method, "sh (from SH of --lmax) or exact (every texel against every normal). Default: sh")
+    cmd->add_option("--method", s->method, "sh (from SH of --lmax) or exact (every texel against every normal). Default: " + s->method)
         ->check(CLI::IsMember({"sh", "exact"}));
-    cmd->add_option("--output-layout", s->outputLayout, "latlong, hcross, vcross, hstrip or vstrip. Default: latlong")
+    cmd->add_option("--output-layout", s->outputLayout, "latlong, hcross, vcross, hstrip or vstrip. Default: " + s->outputLayout)
         ->check(CLI::IsMember({"latlong", "hcross", "vcross", "hstrip", "vstrip"}));
-    cmd->add_option("--size", s->size, "WxH, or N (lat-long width, or cube face size). Default: 128x64, faces 32");
-    cmd->add_option("--quantity", s->quantity, "irradiance (E) or radiance (E/pi, a white Lambertian surface). Default: irradiance")
+    addParsedOption<SizeArg>(*cmd, "--size", s->size, parseMapSize,
+                             "WxH, or N (lat-long width, or cube face size). Default: " + std::to_string(kDefaultLatLongWidth) +
+                                 "x" + std::to_string(kDefaultLatLongWidth / 2) + ", faces " + std::to_string(kDefaultFaceSize),
+                             "SIZE");
+    cmd->add_option("--quantity", s->quantity, "irradiance (E) or radiance (E/pi, a white Lambertian surface). Default: " + s->quantity)
         ->check(CLI::IsMember({"irradiance", "radiance"}));
-    cmd->add_option("--downsample", s->downsample, "For --method exact: merge NxN probe texels first, and report the error. Default: 1")
+    cmd->add_option("--downsample", s->downsample, "For --method exact: merge NxN probe texels first, and report the error. Default: " +
+                        std::to_string(s->downsample))
         ->check(CLI::Range(1, 4096));
     addLightingOptions(*cmd, s->lighting, true);
     addProbeOptions(*cmd, s->probeOptions);

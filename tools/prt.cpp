@@ -16,7 +16,7 @@
 #include "shbake/gltf.h"
 #include "shbake/output.h"
 #include "shbake/raytrace.h"
-#include "shbake/report.h"
+#include "shbake/quality.h"
 #include "shbake/scene.h"
 #include "shbake/sh.h"
 #include "shbake/transfer.h"
@@ -50,27 +50,14 @@ bool matchesAny(const std::vector<std::string>& globs, const std::string& name) 
     return false;
 }
 
-std::string fixed(double v, int digits) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-    return buf;
+std::string percent(double fraction) { return fmt("%.3g%%", 100 * fraction); }
+
+std::string joinedWords(const std::vector<std::string>& words) {
+    std::string s;
+    for (const std::string& w : words) s += (s.empty() ? "" : " ") + w;
+    return s;
 }
 
-std::string percent(double fraction) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.3g%%", 100 * fraction);
-    return buf;
-}
-
-// A fraction as --tolerance and --max-error take it: 0.01 or 1%.
-std::string fractionError(const std::string& v) {
-    try {
-        parseFraction(v);
-        return std::string();
-    } catch (const Error& e) {
-        return e.cause();
-    }
-}
 
 int runPrt(const PrtSettings& s, const Context& ctx) {
     if (s.mesh.empty()) throw UsageError("a mesh is needed: shbake prt MESH -o OUT");
@@ -145,7 +132,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
     if (bar) std::fputs("\r\033[K", stderr);
     if (!result.reason.empty()) ctx.note("auto: " + result.reason);
     for (std::size_t b = 0; b < result.bounceEnergy.size(); ++b)
-        ctx.note("bounce " + std::to_string(b + 1) + ": added energy " + fixed(100 * result.bounceEnergy[b], 4) +
+        ctx.note("bounce " + std::to_string(b + 1) + ": added energy " + fmt("%.4f", 100 * result.bounceEnergy[b]) +
                  "% of the direct light");
     if (s.raysAuto) {
         if (s.transfer == TransferMode::Unshadowed) {
@@ -202,11 +189,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
         conventions["rays_tried"] = tried;
     }
     if (standardError) conventions["standard_error"] = *standardError;
-    if (s.lmaxAuto) {
-        conventions["lmax_auto"] = true;
-        conventions["lmax_tried"] = lmaxChoice.tried;
-        conventions["truncation_error"] = lmaxChoice.error;
-    }
+    if (s.lmaxAuto) conventions["lmax_auto"] = lmaxAutoJson(lmaxChoice, s.tolerance);
     if (s.maxError) conventions["max_error"] = *s.maxError;
     std::vector<InstanceAttributes> added;
     std::size_t vertices = 0;
@@ -233,7 +216,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
                           " values per vertex), " + std::to_string(vertices) + " vertices in " +
                           std::to_string(added.size()) + " primitive instances";
     if (result.rays > 0)
-        summary += ", " + std::to_string(result.rays) + " rays (" + fixed(raysTraced / std::max(traceSeconds, 1e-9) / 1e6, 2) +
+        summary += ", " + std::to_string(result.rays) + " rays (" + fmt("%.2f", raysTraced / std::max(traceSeconds, 1e-9) / 1e6) +
                    " Mrays/s)";
     if (result.mode == TransferMode::Interreflected) summary += ", " + std::to_string(result.bounceEnergy.size()) + " bounces";
     ctx.note(summary + ", " + formatSeconds(secs));
@@ -253,7 +236,7 @@ void registerPrt(CLI::App& app, Runner& run) {
                    {"interreflected", TransferMode::Interreflected},
                    {"auto", TransferMode::Auto}},
                   "unshadowed (closed form, no rays), shadowed, interreflected (RGB) or auto (the cheapest mode that "
-                  "changes the result by more than --tolerance). Default: shadowed");
+                  "changes the result by more than --tolerance)");
     addCountOrAutoOption(*cmd, "--lmax", s->lmax, s->lmaxAuto, 0, kMaxTransferLmax,
                          "Highest SH band; (L+1)^2 coefficients per channel, from 0 to " + std::to_string(kMaxTransferLmax) +
                              "; or auto: bake at " + std::to_string(kMaxTransferLmax) +
@@ -269,29 +252,22 @@ void registerPrt(CLI::App& app, Runner& run) {
                     "Most interreflection bounces (fewer when a bounce adds less than --tolerance). Default: " +
                         std::to_string(kDefaultBounces))
         ->check(CLI::Range(0, 100000));
-    cmd->add_option_function<std::string>(
-           "--tolerance", [s](const std::string& v) { s->tolerance = parseFraction(v); },
-           "A fraction, 0.001 or 0.1%: stop bouncing when a bounce adds less than this of the direct light; "
-           "--transfer auto's threshold; --rays auto's largest relative standard error; --lmax auto's largest share of "
-           "the transfer's energy in the dropped bands. Default: 0.001")
-        ->type_name("X")
-        ->check(fractionError);
-    cmd->add_option_function<std::string>(
-           "--max-error", [s](const std::string& v) { s->maxError = parseFraction(v); },
-                    "Quality gate: measure the bake's relative standard error (a replicate bake with an independent seed; "
-                    "0 for unshadowed) and exit 3, writing nothing, when it exceeds this (0.02 or 2%). Default: no gate")
-        ->type_name("X")
-        ->check(fractionError);
-    cmd->add_option("--seed", s->seed, "Seed of every vertex's ray directions. Default: 0");
+    addFractionOption(*cmd, "--tolerance", s->tolerance,
+                      "A fraction, 0.001 or 0.1%: stop bouncing when a bounce adds less than this of the direct light; "
+                      "--transfer auto's threshold; --rays auto's largest relative standard error; --lmax auto's largest share of "
+                      "the transfer's energy in the dropped bands. Default: " + fmt("%g", s->tolerance));
+    addFractionOption(*cmd, "--max-error", s->maxError,
+                      "Quality gate: measure the bake's relative standard error (a replicate bake with an independent seed; "
+                      "0 for unshadowed) and exit 3, writing nothing, when it exceeds this (0.02 or 2%). Default: no gate");
+    cmd->add_option("--seed", s->seed, "Seed of every vertex's ray directions. Default: " + std::to_string(s->seed));
     addEnumOption(*cmd, "--sequence", s->sequence, {{"sobol", Sequence::Sobol}, {"random", Sequence::Random}},
-                  "Ray directions: sobol (Owen-scrambled Sobol, quasi-Monte Carlo) or random (independent). "
-                  "Default: sobol");
+                  "Ray directions: sobol (Owen-scrambled Sobol, quasi-Monte Carlo) or random (independent)");
     cmd->add_option("--receivers", s->receivers,
-                    "Nodes that receive transfer: shell glob(s) on node names, repeatable. Default: *")
+                    "Nodes that receive transfer: shell glob(s) on node names, repeatable. Default: " + joinedWords(s->receivers))
         ->take_all()
         ->expected(1, 1 << 20);
     cmd->add_option("--blockers", s->blockers,
-                    "Nodes whose triangles occlude (and reflect) light: globs on node names. Default: *")
+                    "Nodes whose triangles occlude (and reflect) light: globs on node names. Default: " + joinedWords(s->blockers))
         ->take_all()
         ->expected(1, 1 << 20);
     addGltfOptions(*cmd, s->gltfOptions);

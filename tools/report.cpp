@@ -26,60 +26,67 @@ struct ReportSettings {
     std::string probe;
     std::string mesh;
     int lmaxMax = kDefaultReportLmaxMax;
-    std::string windows = kDefaultReportWindows;
+    std::vector<std::string> windows = ProbeReportOptions{}.windows;
     int repeats = kDefaultReportRepeats;
     int normals = kDefaultReferenceNormals;
     int downsample = 0;  // 0 = automatic
-    std::string tolerance;  // "" = none; "0.01" or "1%"
-    std::string metric = "mean";
-    std::string csv, json, svg;
+    std::optional<double> tolerance;
+    ErrorMetric metric = ErrorMetric::Mean;
+    bool json = false;  // the JSON instead of the table on stdout
+    std::string csv, svg;
+    RotationSettings rotation;
     ProbeOptions probeOptions;
     // The mesh half (defaults: MeshReportOptions's).
-    std::string transfer = defaultModes();
-    std::string rays = defaultRays();
+    std::vector<TransferMode> transfer = MeshReportOptions{}.modes;
+    std::vector<int> rays = MeshReportOptions{}.rays;
     int referenceRays = MeshReportOptions{}.referenceRays;
     int transferLmax = MeshReportOptions{}.lmax;
     std::uint64_t seed = MeshReportOptions{}.seed;
     GltfOptions gltfOptions;
-
-    static std::string defaultModes() {
-        std::string s;
-        for (TransferMode m : MeshReportOptions{}.modes) s += (s.empty() ? "" : ",") + std::string(transferModeName(m));
-        return s;
-    }
-    static std::string defaultRays() {
-        std::string s;
-        for (int r : MeshReportOptions{}.rays) s += (s.empty() ? "" : ",") + std::to_string(r);
-        return s;
-    }
 };
 
-std::vector<std::string> splitList(const std::string& list) {
-    std::vector<std::string> out;
-    std::stringstream in(list);
-    for (std::string item; std::getline(in, item, ',');)
-        if (!item.empty()) out.push_back(item);
-    return out;
+// A comma-separated list, each item through `parse`; at least one item.
+template <class T>
+std::function<std::vector<T>(const std::string&)> listOf(std::function<T(const std::string&)> parse) {
+    return [parse](const std::string& list) {
+        std::vector<T> out;
+        std::stringstream in(list);
+        for (std::string item; std::getline(in, item, ',');)
+            if (!item.empty()) out.push_back(parse(item));
+        if (out.empty()) throw Error("", "needs at least one item");
+        return out;
+    };
+}
+
+TransferMode parseMeasuredMode(const std::string& m) {
+    if (m == "unshadowed") return TransferMode::Unshadowed;
+    if (m == "shadowed") return TransferMode::Shadowed;
+    if (m == "interreflected") return TransferMode::Interreflected;
+    throw Error("", "unknown mode '" + m + "' (unshadowed, shadowed, interreflected)");
+}
+
+std::string modeList(const std::vector<TransferMode>& modes) {
+    std::string s;
+    for (TransferMode m : modes) s += (s.empty() ? "" : ",") + std::string(transferModeName(m));
+    return s;
+}
+
+std::string rayList(const std::vector<int>& rays) {
+    std::string s;
+    for (int r : rays) s += (s.empty() ? "" : ",") + std::to_string(r);
+    return s;
+}
+
+std::string windowList(const std::vector<std::string>& windows) {
+    std::string s;
+    for (const std::string& w : windows) s += (s.empty() ? "" : ",") + w;
+    return s;
 }
 
 MeshReportOptions meshOptions(const ReportSettings& s) {
     MeshReportOptions o;
-    o.modes.clear();
-    for (const std::string& m : splitList(s.transfer)) {
-        if (m == "unshadowed") o.modes.push_back(TransferMode::Unshadowed);
-        else if (m == "shadowed") o.modes.push_back(TransferMode::Shadowed);
-        else if (m == "interreflected") o.modes.push_back(TransferMode::Interreflected);
-        else throw UsageError("--transfer: unknown mode '" + m + "' (unshadowed, shadowed, interreflected)");
-    }
-    if (o.modes.empty()) throw UsageError("--transfer needs at least one mode");
-    o.rays.clear();
-    for (const std::string& r : splitList(s.rays)) {
-        char* end = nullptr;
-        const long n = std::strtol(r.c_str(), &end, 10);
-        if (*end != '\0' || n < 1 || n > (1 << 20)) throw UsageError("--rays: '" + r + "' is not a ray count from 1 to 1048576");
-        o.rays.push_back(int(n));
-    }
-    if (o.rays.empty()) throw UsageError("--rays needs at least one ray count");
+    o.modes = s.transfer;
+    o.rays = s.rays;
     o.referenceRays = s.referenceRays;
     o.lmax = s.transferLmax;
     o.seed = s.seed;
@@ -94,33 +101,25 @@ int runReport(const ReportSettings& s, const Context& ctx) {
     const std::string name = probeName(s.probe, s.probeOptions);
     std::vector<std::string> inputs = probeFiles(s.probe, s.probeOptions);
     if (!s.mesh.empty()) inputs.push_back(s.mesh);
-    int toStdout = 0;
-    for (const std::string* out : {&s.csv, &s.json, &s.svg})
+    int toStdout = s.json;
+    for (const std::string* out : {&s.csv, &s.svg})
         if (!out->empty()) {
             refuseOverwritingInputs(*out, inputs);
             toStdout += *out == "-";
         }
-    if (toStdout > 1) throw UsageError("only one of --csv, --json and --svg can write to stdout (-)");
+    if (toStdout > 1) throw UsageError("only one of --json, --csv - and --svg - can write to stdout");
+    const Rotation rotation = rotationOf(s.rotation);
 
     ProbeReportOptions options;
     options.lmaxMax = s.lmaxMax;
-    options.windows = splitList(s.windows);
-    if (options.windows.empty()) throw UsageError("--windows needs at least one window");
-    for (const std::string& w : options.windows) try {
-            parseWindow(w);
-        } catch (const Error& e) {
-            throw UsageError("--windows: " + e.cause());
-        }
+    options.windows = s.windows;
     options.repeats = s.repeats;
+    options.rotation = rotation;
     options.reference.normals = s.normals;
     options.reference.downsample = s.downsample;
     std::optional<ReportTolerance> tolerance;
-    const ErrorMetric metric = errorMetricFromName(s.metric);
-    if (!s.tolerance.empty()) try {
-            tolerance = ReportTolerance{parseFraction(s.tolerance), metric};
-        } catch (const Error& e) {
-            throw UsageError("--tolerance: " + e.cause());
-        }
+    const ErrorMetric metric = s.metric;
+    if (s.tolerance) tolerance = ReportTolerance{*s.tolerance, metric};
     const std::optional<MeshReportOptions> meshOpts = s.mesh.empty() ? std::nullopt : std::optional(meshOptions(s));
 
     // The mesh is read first, so that a bad mesh fails before the probe's work.
@@ -156,19 +155,19 @@ int runReport(const ReportSettings& s, const Context& ctx) {
     if (meshOpts) {
         const auto t1 = std::chrono::steady_clock::now();
         const std::unique_ptr<ProbeReader> probe = probeOpener(name, s.probeOptions)();
-        const SHCoefficients lighting = projectProbe(*probe, {meshOpts->lmax, {}});
+        const SHCoefficients lighting = projectProbe(*probe, {meshOpts->lmax, rotation});
         mesh = measureMesh(*scene, lighting, *meshOpts);
-        ctx.note(s.mesh + ": " + std::to_string(mesh->rows.size()) + " bakes (" + s.transfer + "; rays " + s.rays +
+        ctx.note(s.mesh + ": " + std::to_string(mesh->rows.size()) + " bakes (" + modeList(s.transfer) + "; rays " + rayList(s.rays) +
                  "; references of 2 x " + std::to_string(s.referenceRays) + " rays), " + formatSeconds(elapsed(t1)));
     }
     const MeshErrorTable* meshTable = mesh ? &*mesh : nullptr;
 
-    if (toStdout == 0) writeOutput("-", reportText(&table, meshTable, tolerance));
+    if (s.json) writeOutput("-", dumpJson(reportJson(&table, meshTable, tolerance)));
+    else if (toStdout == 0) writeOutput("-", reportText(&table, meshTable, tolerance));
     if (!s.csv.empty()) writeOutput(s.csv, reportCsv(&table, meshTable));
-    if (!s.json.empty()) writeOutput(s.json, dumpJson(reportJson(&table, meshTable, tolerance)));
     if (!s.svg.empty())
         writeOutput(s.svg, svgPlots(reportPlots(&table, meshTable, metric, tolerance ? std::optional(tolerance->value) : std::nullopt)));
-    for (const auto& [flag, path] : {std::pair{"--csv", &s.csv}, {"--json", &s.json}, {"--svg", &s.svg}})
+    for (const auto& [flag, path] : {std::pair{"--csv", &s.csv}, {"--svg", &s.svg}})
         if (!path->empty() && *path != "-") ctx.detail(std::string(flag) + ": wrote " + *path);
 
     if (tolerance) {
@@ -176,7 +175,8 @@ int runReport(const ReportSettings& s, const Context& ctx) {
         const bool meshMet = !mesh || cheapestMeshMeeting(*mesh, tolerance->value, tolerance->metric) != nullptr;
         if (!probeMet || !meshMet) {
             const char* which = !probeMet && !meshMet ? " of the probe or the mesh" : !probeMet ? " of the probe" : " of the mesh";
-            ctx.note(std::string("no setting") + which + " meets --tolerance " + s.tolerance + " (" + s.metric + "): FAILURE");
+            ctx.note(std::string("no setting") + which + " meets --tolerance " + fractionText(tolerance->value) + " (" +
+                     errorMetricName(metric) + "): FAILURE");
             return kExitQualityGate;
         }
     }
@@ -191,34 +191,43 @@ void registerReport(CLI::App& app, Runner& run) {
         "report", "Speed against error: SH irradiance per lmax and window, transfer per mode and ray count (table, CSV, JSON, SVG)");
     cmd->add_option("probe", s->probe, "Light probe (any layout, see --layout)");
     cmd->add_option("mesh", s->mesh, "glTF mesh (.gltf or .glb): also measure transfer bakes lit by the probe");
-    cmd->add_option("--lmax-max", s->lmaxMax, "Measure lmax 0 to L. Default: " + std::to_string(kDefaultReportLmaxMax))
+    cmd->add_option("--lmax-max", s->lmaxMax, "Measure lmax 0 to L. Default: " + std::to_string(s->lmaxMax))
         ->check(CLI::Range(0, kMaxLmax));
-    cmd->add_option("--windows", s->windows,
-                    std::string("Comma-separated windows to measure: none, hann, lanczos, sloan, sloan=LAMBDA, auto. Default: ") +
-                        kDefaultReportWindows);
+    addParsedOption<std::vector<std::string>>(
+        *cmd, "--windows", s->windows, listOf<std::string>([](const std::string& w) {
+            parseWindow(w);
+            return w;
+        }),
+        "Comma-separated windows to measure: none, hann, lanczos, sloan, sloan=LAMBDA, auto. Default: " + windowList(s->windows),
+        "LIST");
     cmd->add_option("--repeats", s->repeats,
-                    "Time each projection this many times and keep the median. Default: " + std::to_string(kDefaultReportRepeats))
+                    "Time each projection this many times and keep the median. Default: " + std::to_string(s->repeats))
         ->check(CLI::Range(1, 1000));
     cmd->add_option("--normals", s->normals,
                     "Normals of the Fibonacci sphere the errors are measured on. Default: " +
-                        std::to_string(kDefaultReferenceNormals))
+                        std::to_string(s->normals))
         ->check(CLI::Range(1, 1 << 20));
     cmd->add_option("--downsample", s->downsample,
                     "Merge NxN probe texels for the exact reference; 0 = the smallest N keeping at most " +
-                        std::to_string(kDefaultReferenceTexels) + " texels. Default: 0")
+                        std::to_string(kDefaultReferenceTexels) + " texels. Default: " + std::to_string(s->downsample))
         ->check(CLI::Range(0, 4096));
-    cmd->add_option("--tolerance", s->tolerance,
-                    "Print the cheapest setting whose error is at most X (0.01 or 1%); exit 3 if none is. Default: none");
-    cmd->add_option("--metric", s->metric, std::string("Error compared with --tolerance and plotted: ") + kErrorMetricList +
-                                               " (of luminance). Default: mean")
-        ->check(CLI::IsMember({"mean", "rms", "max"}));
+    addFractionOption(*cmd, "--tolerance", s->tolerance,
+                      "Print the cheapest setting whose error (--metric: of the SH irradiance against the exact irradiance; "
+                      "with a mesh, also of the lit result against the most complete reference) is at most X (0.01 or 1%); "
+                      "exit 3 if none is. Default: none");
+    addMetricOption(*cmd, s->metric, "Error compared with --tolerance and plotted");
+    cmd->add_flag("--json", s->json, "Print the table as JSON (shbake-report/1) instead of text on stdout");
     cmd->add_option("--csv", s->csv, "Also write the table as CSV to FILE (- for stdout, instead of the table)");
-    cmd->add_option("--json", s->json, "Also write the table as JSON (shbake-report/1) to FILE (- for stdout, instead of the table)");
     cmd->add_option("--svg", s->svg, "Also write a log-log plot of error against time, one series per window, to FILE");
-    cmd->add_option("--transfer", s->transfer,
-                    "With a mesh: comma-separated transfer modes to measure: unshadowed, shadowed, interreflected. Default: " +
-                        s->transfer);
-    cmd->add_option("--rays", s->rays, "With a mesh: comma-separated ray counts per vertex to measure. Default: " + s->rays);
+    addRotationOptions(*cmd, s->rotation);
+    addParsedOption<std::vector<TransferMode>>(
+        *cmd, "--transfer", s->transfer, listOf<TransferMode>(parseMeasuredMode),
+        "With a mesh: comma-separated transfer modes to measure: unshadowed, shadowed, interreflected. Default: " +
+            modeList(s->transfer),
+        "LIST");
+    addParsedOption<std::vector<int>>(
+        *cmd, "--rays", s->rays, listOf<int>([](const std::string& r) { return parseInteger(r, 1, 1 << 20); }),
+        "With a mesh: comma-separated ray counts per vertex to measure. Default: " + rayList(s->rays), "LIST");
     cmd->add_option("--reference-rays", s->referenceRays,
                     "With a mesh: rays of each of the two reference bakes of shadowed and interreflected transfer. Default: " +
                         std::to_string(s->referenceRays))

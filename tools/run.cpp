@@ -71,7 +71,7 @@ int shbake::cli::run(int argc, char** argv) {
             }
             for (CLI::App* sub : app.get_subcommands({}))
                 if (sub->get_name() == helpTopic) {
-                    std::fputs(sub->help().c_str(), stdout);
+                    std::fputs(sub->help(app.get_name()).c_str(), stdout);
                     return int(kExitOk);
                 }
             std::fprintf(stderr, "shbake help: unknown command '%s' (see shbake --help)\n", helpTopic.c_str());
@@ -82,8 +82,9 @@ int shbake::cli::run(int argc, char** argv) {
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp&) {
-        const CLI::App* sub = app.get_subcommands().empty() ? &app : app.get_subcommands().front();
-        std::fputs(sub->help().c_str(), stdout);
+        // A command's usage line names the program too: "Usage: shbake project [OPTIONS] [probe]".
+        const std::string help = app.get_subcommands().empty() ? app.help() : app.get_subcommands().front()->help(app.get_name());
+        std::fputs(help.c_str(), stdout);
         return kExitOk;
     } catch (const CLI::CallForVersion& e) {
         std::printf("%s\n", e.what());

@@ -12,6 +12,7 @@
 #include <tbb/parallel_for.h>
 
 #include "shbake/error.h"
+#include "shbake/output.h"
 #include "shbake/sh.h"
 
 namespace shbake {
@@ -114,47 +115,6 @@ std::string num(double v, int digits = 9) {
 
 }  // namespace
 
-namespace {
-void dumpInto(const ojson& j, int indent, std::string& out) {
-    const std::string pad(indent + 2, ' ');
-    auto scalar = [](const ojson& v) { return !v.is_object() && !v.is_array(); };
-    if (j.is_object()) {
-        if (j.empty()) return void(out += "{}");
-        out += "{\n";
-        bool first = true;
-        for (auto it = j.begin(); it != j.end(); ++it) {
-            if (!first) out += ",\n";
-            first = false;
-            out += pad + ojson(it.key()).dump() + ": ";
-            dumpInto(*it, indent + 2, out);
-        }
-        out += "\n" + std::string(indent, ' ') + "}";
-    } else if (j.is_array()) {
-        const bool flat = std::all_of(j.begin(), j.end(), scalar);
-        out += flat ? "[" : "[\n";
-        for (std::size_t i = 0; i < j.size(); ++i) {
-            if (i) out += flat ? ", " : ",\n";
-            if (!flat) out += pad;
-            dumpInto(j[i], indent + 2, out);
-        }
-        out += flat ? "]" : "\n" + std::string(indent, ' ') + "]";
-    } else if (j.is_number_float()) {
-        char buf[40];
-        std::snprintf(buf, sizeof buf, "%.17g", j.get<double>());
-        out += buf;
-        // Keep it a float in JSON's eyes ("1" would read back as an integer).
-        if (std::string_view(buf).find_first_of(".eEn") == std::string_view::npos) out += ".0";
-    } else {
-        out += j.dump();
-    }
-}
-}  // namespace
-
-std::string dumpJson(const ojson& j) {
-    std::string out;
-    dumpInto(j, 0, out);
-    return out + "\n";
-}
 
 std::string toJson(const SHCoefficients& sh, const MinIrradiance& minE) {
     ojson j;
@@ -171,7 +131,7 @@ std::string toJson(const SHCoefficients& sh, const MinIrradiance& minE) {
     j["colorspace"] = "lin_rec709";
     j["window"] = sh.window;
     j["rotation"] = rotationJson(sh.rotation);
-    if (!sh.lmaxAuto.empty()) j["lmax_auto"] = sh.lmaxAuto;
+    if (!sh.lmaxAuto.is_null()) j["lmax_auto"] = sh.lmaxAuto;
     if (sh.source) {
         const SourceProbe& p = *sh.source;
         j["source"] = {{"path", p.path},

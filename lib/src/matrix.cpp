@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "shbake/error.h"
+#include "shbake/output.h"
 #include "shbake/sh.h"
 
 namespace shbake {
@@ -115,7 +116,7 @@ std::string matrixToJson(const IrradianceMatrices& m, const SHCoefficients& from
     j["window"] = from.window;
     j["rotation"] = rotationJson(from.rotation);
     j["from_lmax"] = from.lmax;
-    if (!from.lmaxAuto.empty()) j["lmax_auto"] = from.lmaxAuto;
+    if (!from.lmaxAuto.is_null()) j["lmax_auto"] = from.lmaxAuto;
     if (from.source) j["source"] = {{"path", from.source->path}, {"layout", from.source->layout}};
     const char* names[3] = {"R", "G", "B"};
     for (int ch = 0; ch < 3; ++ch) {

@@ -1,5 +1,6 @@
 #include "shbake/output.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -9,6 +10,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include "format.h"
 #include "shbake/error.h"
 
 namespace fs = std::filesystem;
@@ -69,6 +71,50 @@ void writeOutput(const std::string& path, const std::string& data) {
     const bool ok = std::fwrite(data.data(), 1, data.size(), f) == data.size();
     if (std::fclose(f) != 0 || !ok) throw Error(path, std::string("cannot write: ") + std::strerror(errno));
     out.commit();
+}
+
+namespace {
+
+using ojson = nlohmann::ordered_json;
+
+void dumpInto(const ojson& j, int indent, std::string& out) {
+    const std::string pad(indent + 2, ' ');
+    auto scalar = [](const ojson& v) { return !v.is_object() && !v.is_array(); };
+    if (j.is_object()) {
+        if (j.empty()) return void(out += "{}");
+        out += "{\n";
+        bool first = true;
+        for (auto it = j.begin(); it != j.end(); ++it) {
+            if (!first) out += ",\n";
+            first = false;
+            out += pad + ojson(it.key()).dump() + ": ";
+            dumpInto(*it, indent + 2, out);
+        }
+        out += "\n" + std::string(indent, ' ') + "}";
+    } else if (j.is_array()) {
+        const bool flat = std::all_of(j.begin(), j.end(), scalar);
+        out += flat ? "[" : "[\n";
+        for (std::size_t i = 0; i < j.size(); ++i) {
+            if (i) out += flat ? ", " : ",\n";
+            if (!flat) out += pad;
+            dumpInto(j[i], indent + 2, out);
+        }
+        out += flat ? "]" : "\n" + std::string(indent, ' ') + "]";
+    } else if (j.is_number_float()) {
+        const std::string number = formatNumber("%.17g", j.get<double>());
+        out += number;
+        // Keep it a float in JSON's eyes ("1" would read back as an integer).
+        if (number.find_first_of(".eEn") == std::string::npos) out += ".0";
+    } else {
+        out += j.dump();
+    }
+}
+}  // namespace
+
+std::string dumpJson(const ojson& j) {
+    std::string out;
+    dumpInto(j, 0, out);
+    return out + "\n";
 }
 
 }  // namespace shbake

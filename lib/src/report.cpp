@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <numbers>
 
+#include "format.h"
 #include "shbake/error.h"
 #include "shbake/projection.h"
 #include "shbake/raytrace.h"
@@ -20,21 +20,12 @@ double secondsSince(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-std::string format(const char* f, double v) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, f, v);
-    return buf;
-}
+std::string format(const char* f, double v) { return formatNumber(f, v); }
 
 // 0.01234 -> "1.234%" (fixed, for the aligned table).
 std::string percent(double fraction, int width = 7) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%*.3f%%", width, 100 * fraction);
-    return buf;
+    return formatNumber("%" + std::to_string(width) + ".3f%%", 100 * fraction);
 }
-
-// 0.01 -> "1%", 0.00125 -> "0.125%" (short, for prose).
-std::string shortPercent(double fraction) { return format("%.4g%%", 100 * fraction); }
 
 std::string milliseconds(double s) { return format("%9.2f ms", 1e3 * s); }
 
@@ -47,140 +38,6 @@ double median(std::vector<double> v) {
 }
 
 }  // namespace
-
-// ---------------------------------------------------------------------------
-// The reference
-
-std::vector<Vec3> fibonacciSphere(int count) {
-    std::vector<Vec3> n(std::max(0, count));
-    const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
-    for (int i = 0; i < count; ++i) {
-        const double z = 1 - (2.0 * i + 1) / count, r = std::sqrt(std::max(0.0, 1 - z * z)), phi = golden * i;
-        n[i] = {r * std::cos(phi), r * std::sin(phi), z};
-    }
-    return n;
-}
-
-int referenceDownsample(int width, int height, std::size_t maxTexels) {
-    maxTexels = std::max<std::size_t>(1, maxTexels);
-    auto texels = [&](int n) { return std::size_t((width + n - 1) / n) * std::size_t((height + n - 1) / n); };
-    // Start from the square-root estimate and step up: ⌈·⌉ makes it a floor.
-    int n = std::max(1, int(std::sqrt(double(width) * height / double(maxTexels))));
-    while (n > 1 && texels(n - 1) <= maxTexels) --n;
-    while (texels(n) > maxTexels) ++n;
-    return n;
-}
-
-ProbeOpener probeOpener(const std::string& path, const ProbeOptions& options) {
-    return [path, options] { return std::make_unique<ProbeReader>(path, options); };
-}
-
-IrradianceReference exactReference(const ProbeOpener& open, const ReferenceOptions& o) {
-    if (o.normals < 1) throw Error("", "the irradiance reference needs at least one normal");
-    if (o.downsample < 0) throw Error("", "the reference's downsample must be ≥ 1 (or 0 for automatic)");
-    const auto t0 = std::chrono::steady_clock::now();
-    IrradianceReference ref;
-    ref.normals = fibonacciSphere(o.normals);
-    ref.rotation = o.rotation;
-    // The lighting turned by R has E'(n) = E(R⁻¹ n) = E(Rᵀ n).
-    std::vector<Vec3> turned(ref.normals.size());
-    const Mat3& r = o.rotation;
-    for (std::size_t i = 0; i < turned.size(); ++i)
-        for (int k = 0; k < 3; ++k)
-            turned[i][k] = r[0][k] * ref.normals[i][0] + r[1][k] * ref.normals[i][1] + r[2][k] * ref.normals[i][2];
-    {
-        std::unique_ptr<ProbeReader> probe = open();
-        ref.header = probe->header();
-        ref.downsample = o.downsample > 0 ? o.downsample : referenceDownsample(ref.header.width, ref.header.height, o.maxTexels);
-        const ProbeTexels texels = gatherTexels(*probe, ref.downsample);
-        ref.stats = probe->stats();
-        ref.texels = texels.size();
-        ref.exact = exactIrradiance(texels, turned);
-    }
-    if (o.estimateError) {
-        std::unique_ptr<ProbeReader> probe = open();
-        const std::vector<RGB> coarse = exactIrradiance(gatherTexels(*probe, 2 * ref.downsample), turned);
-        ref.selfError = relativeError(coarse, ref.exact);
-        ref.errorEstimated = true;
-    }
-    ref.seconds = secondsSince(t0);
-    return ref;
-}
-
-// ---------------------------------------------------------------------------
-// Errors
-
-namespace {
-
-double luminance(const RGB& c) { return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]; }
-
-// relativeError(), except that an approximation of a reference that is zero
-// everywhere is infinitely wrong unless it is zero too (relativeError says 0:
-// light in a closed room must not look exact).
-IrradianceError relativeErrorOf(const std::vector<RGB>& approx, const std::vector<RGB>& exact) {
-    double ref = 0, diff = 0;
-    for (std::size_t i = 0; i < exact.size(); ++i) ref += std::abs(luminance(exact[i])), diff += std::abs(luminance(approx[i]) - luminance(exact[i]));
-    if (ref == 0 && diff > 0) return {INFINITY, INFINITY, INFINITY};
-    return relativeError(approx, exact);
-}
-
-}  // namespace
-
-IrradianceError channelError(const std::vector<RGB>& approx, const std::vector<RGB>& exact, int c) {
-    IrradianceError e;
-    double sum = 0, sumSq = 0, diff = 0, diffSq = 0;
-    for (std::size_t i = 0; i < exact.size(); ++i) {
-        const double ref = exact[i][c], d = std::abs(approx[i][c] - ref);
-        sum += std::abs(ref), sumSq += ref * ref, diff += d, diffSq += d * d;
-        if (ref > 0) e.max = std::max(e.max, d / ref);
-    }
-    if (sum > 0) e.mean = diff / sum, e.rms = std::sqrt(diffSq / sumSq);
-    else if (diff > 0) e.mean = e.rms = e.max = INFINITY;  // as relativeErrorOf()
-    return e;
-}
-
-ShError shError(const SHCoefficients& sh, const IrradianceReference& reference) {
-    for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j)
-            if (std::abs(sh.rotation[i][j] - reference.rotation[i][j]) > 1e-9)
-                throw Error("", "the coefficients and the irradiance reference are turned by different rotations");
-    const std::vector<RGB> approx = shIrradiance(sh, reference.normals);
-    ShError e;
-    e.luminance = relativeErrorOf(approx, reference.exact);
-    for (int c = 0; c < 3; ++c) e.channel[c] = channelError(approx, reference.exact, c);
-    return e;
-}
-
-const char* errorMetricName(ErrorMetric m) {
-    switch (m) {
-    case ErrorMetric::Mean: return "mean";
-    case ErrorMetric::Rms: return "rms";
-    case ErrorMetric::Max: return "max";
-    }
-    return "mean";
-}
-
-ErrorMetric errorMetricFromName(const std::string& name) {
-    if (name == "mean") return ErrorMetric::Mean;
-    if (name == "rms") return ErrorMetric::Rms;
-    if (name == "max") return ErrorMetric::Max;
-    throw Error("", "unknown error metric '" + name + "' (" + kErrorMetricList + ")");
-}
-
-double metricValue(const IrradianceError& e, ErrorMetric m) {
-    return m == ErrorMetric::Mean ? e.mean : m == ErrorMetric::Rms ? e.rms : e.max;
-}
-
-double parseFraction(const std::string& text) {
-    std::string s = text;
-    const bool pct = !s.empty() && s.back() == '%';
-    if (pct) s.pop_back();
-    char* end = nullptr;
-    const double v = std::strtod(s.c_str(), &end);
-    if (s.empty() || *end != '\0' || !std::isfinite(v) || v < 0)
-        throw Error("", "a relative error is a number ≥ 0 such as 0.01 or 1%, not '" + text + "'");
-    return pct ? v / 100 : v;
-}
 
 // ---------------------------------------------------------------------------
 // The probe table
@@ -236,14 +93,6 @@ ProbeErrorTable measureProbe(const ProbeOpener& open, const ProbeReportOptions& 
     return table;
 }
 
-int smallestLmaxMeeting(const ProbeErrorTable& table, const std::string& window, double tolerance, ErrorMetric metric) {
-    int best = -1;
-    for (const ProbeErrorRow& r : table.rows)
-        if (r.window == window && metricValue(r.error.luminance, metric) <= tolerance && (best < 0 || r.lmax < best))
-            best = r.lmax;
-    return best;
-}
-
 const ProbeErrorRow* cheapestMeeting(const ProbeErrorTable& table, double tolerance, ErrorMetric metric) {
     const ProbeErrorRow* best = nullptr;
     auto better = [&](const ProbeErrorRow& a, const ProbeErrorRow& b) {  // a cheaper or better than b
@@ -257,54 +106,6 @@ const ProbeErrorRow* cheapestMeeting(const ProbeErrorTable& table, double tolera
     for (const ProbeErrorRow& r : table.rows)
         if (metricValue(r.error.luminance, metric) <= tolerance && (!best || better(r, *best))) best = &r;
     return best;
-}
-
-// ---------------------------------------------------------------------------
-// --lmax auto and --max-error
-
-SHCoefficients truncateCoefficients(const SHCoefficients& sh, int lmax) {
-    if (lmax < 0 || lmax > sh.lmax)
-        throw Error("", "cannot truncate lmax " + std::to_string(sh.lmax) + " coefficients to lmax " + std::to_string(lmax));
-    if (sh.window != "none") throw Error("", "truncate coefficients before windowing them (they have window " + sh.window + ")");
-    SHCoefficients out = sh;
-    out.lmax = lmax;
-    out.rgb.resize(shCount(lmax));
-    return out;
-}
-
-LmaxChoice chooseLmax(const SHCoefficients& radiance, const WindowSpec& window, const IrradianceReference& reference,
-                      double tolerance, ErrorMetric metric, int lmaxMin) {
-    if (radiance.quantity != Quantity::Radiance) throw Error("", "--lmax auto needs radiance coefficients L_lm");
-    if (lmaxMin < 0 || lmaxMin > radiance.lmax)
-        throw Error("", "--lmax auto: no lmax from " + std::to_string(lmaxMin) + " to " + std::to_string(radiance.lmax));
-    LmaxChoice choice;
-    for (int l = lmaxMin; l <= radiance.lmax; ++l) {
-        choice.windowed = applyWindow(truncateCoefficients(radiance, l), window);
-        choice.error = shError(choice.windowed.sh, reference);
-        choice.lmax = l;
-        choice.tried.push_back(metricValue(choice.error.luminance, metric));
-        if (choice.tried.back() <= tolerance) {
-            choice.met = true;
-            break;
-        }
-    }
-    return choice;
-}
-
-GateResult checkMaxError(const SHCoefficients& sh, const IrradianceReference& reference, double maxError, ErrorMetric metric) {
-    GateResult g;
-    g.error = shError(sh, reference);
-    g.value = metricValue(g.error.luminance, metric);
-    g.maxError = maxError;
-    g.metric = metric;
-    g.passed = g.value <= maxError;
-    return g;
-}
-
-std::string gateLine(const GateResult& g, const IrradianceReference& reference) {
-    return std::string("max-error: ") + errorMetricName(g.metric) + " " + shortPercent(g.value) + (g.passed ? " <= " : " > ") +
-           shortPercent(g.maxError) + " (luminance, exact irradiance at " + std::to_string(reference.normals.size()) +
-           " normals, downsample " + std::to_string(reference.downsample) + "): " + (g.passed ? "PASS" : "FAILURE");
 }
 
 // ---------------------------------------------------------------------------
@@ -331,17 +132,6 @@ std::vector<RGB> litResult(const TransferResult& t, const SHCoefficients& lighti
             out[s][c] = b;
         }
     return out;
-}
-
-// RMS over samples of the luminance of (a − b) · scale, relative to the RMS
-// luminance of `ref`.
-double relativeRms(const std::vector<RGB>& a, const std::vector<RGB>& b, double scale, const std::vector<RGB>& ref) {
-    double d2 = 0, r2 = 0;
-    for (std::size_t s = 0; s < ref.size(); ++s) {
-        const double d = (luminance(a[s]) - luminance(b[s])) * scale, r = luminance(ref[s]);
-        d2 += d * d, r2 += r * r;
-    }
-    return r2 > 0 ? std::sqrt(d2 / r2) : 0;
 }
 
 int modeCost(const std::string& mode) { return mode == "unshadowed" ? 0 : mode == "shadowed" ? 1 : 2; }
@@ -427,7 +217,7 @@ MeshErrorTable measureMesh(const Scene& scene, const SHCoefficients& lighting, c
             for (std::size_t s = 0; s < ref.size(); ++s)
                 for (int c = 0; c < 3; ++c) ref[s][c] = 0.5 * (a.lit[s][c] + b.lit[s][c]);
             // The mean of two replicates: each has error (a − b)/√2, their mean (a − b)/2.
-            refStandardError = relativeRms(a.lit, b.lit, 0.5, ref);
+            refStandardError = relativeRmsDifference(a.lit, b.lit, 0.5, ref);
             refName = "2 x " + std::to_string(o.referenceRays) + "-ray bakes";
         }
         std::vector<int> rays = o.rays;
@@ -439,8 +229,8 @@ MeshErrorTable measureMesh(const Scene& scene, const SHCoefficients& lighting, c
             row.mode = name;
             row.rays = n;
             row.seconds = a.seconds;
-            row.error = relativeErrorOf(a.lit, ref);
-            row.standardError = relativeRms(a.lit, b.lit, 1 / std::sqrt(2.0), ref);
+            row.error = luminanceError(a.lit, ref);
+            row.standardError = relativeRmsDifference(a.lit, b.lit, 1 / std::sqrt(2.0), ref);
             row.referenceStandardError = refStandardError;
             row.reference = refName;
             table.rows.push_back(row);
@@ -449,15 +239,8 @@ MeshErrorTable measureMesh(const Scene& scene, const SHCoefficients& lighting, c
     }
     // `total`: every row (the closed form included) against the most complete reference.
     table.completeMode = transferModeName(o.modes[complete]);
-    for (std::size_t i = 0; i < table.rows.size(); ++i) table.rows[i].total = relativeErrorOf(rowLit[i], references[complete]);
+    for (std::size_t i = 0; i < table.rows.size(); ++i) table.rows[i].total = luminanceError(rowLit[i], references[complete]);
     return table;
-}
-
-int smallestRaysMeeting(const MeshErrorTable& table, const std::string& mode, double tolerance, ErrorMetric metric) {
-    int best = -1;
-    for (const MeshErrorRow& r : table.rows)
-        if (r.mode == mode && r.rays > 0 && metricValue(r.error, metric) <= tolerance && (best < 0 || r.rays < best)) best = r.rays;
-    return best;
 }
 
 const MeshErrorRow* cheapestMeshMeeting(const MeshErrorTable& table, double tolerance, ErrorMetric metric) {
@@ -468,108 +251,6 @@ const MeshErrorRow* cheapestMeshMeeting(const MeshErrorTable& table, double tole
             best = &r;
     }
     return best;
-}
-
-// ---------------------------------------------------------------------------
-// --rays auto, prt --max-error
-
-double transferStandardError(const TransferResult& a, const TransferResult& b) {
-    if (a.values.size() != b.values.size()) throw Error("", "replicate bakes of different sizes");
-    double d2 = 0, a2 = 0;
-    for (std::size_t i = 0; i < a.values.size(); ++i) {
-        const double d = (double(a.values[i]) - b.values[i]) / std::sqrt(2.0);
-        d2 += d * d, a2 += double(a.values[i]) * a.values[i];
-    }
-    if (a2 == 0) return d2 == 0 ? 0 : INFINITY;
-    return std::sqrt(d2 / a2);
-}
-
-TransferResult replicateBake(const RayTracer& tracer, const SampleSet& samples, const HitShading* shading,
-                             const TransferSettings& settings, const TransferResult& baked) {
-    if (baked.mode == TransferMode::Unshadowed) return {};
-    TransferSettings replica = settings;
-    replica.mode = baked.mode;  // auto resolved
-    replica.seed = hashSeed(settings.seed, 1);
-    replica.progress = nullptr;
-    return computeTransfer(tracer, samples, shading, replica);
-}
-
-double bakeStandardError(const RayTracer& tracer, const SampleSet& samples, const HitShading* shading,
-                         const TransferSettings& settings, const TransferResult& baked) {
-    if (baked.mode == TransferMode::Unshadowed) return 0;
-    return transferStandardError(baked, replicateBake(tracer, samples, shading, settings, baked));
-}
-
-RaysChoice chooseRays(const RayTracer& tracer, const SampleSet& samples, const HitShading* shading,
-                      const TransferSettings& settings, double tolerance, int maxRays) {
-    RaysChoice c;
-    if (settings.mode == TransferMode::Unshadowed) {
-        c.met = true;
-        c.result = unshadowedTransfer(samples, settings.lmax);
-        c.tried.push_back({0, 0.0});
-        return c;
-    }
-    for (int rays = 16; rays <= std::max(16, maxRays); rays *= 2) {
-        TransferSettings t = settings;
-        t.rays = rays;
-        c.result = computeTransfer(tracer, samples, shading, t);
-        c.rays = rays;
-        c.replicate = replicateBake(tracer, samples, shading, t, c.result);
-        c.standardError = c.result.mode == TransferMode::Unshadowed ? 0 : transferStandardError(c.result, c.replicate);
-        c.tried.push_back({rays, c.standardError});
-        if (c.standardError <= tolerance) {
-            c.met = true;
-            break;
-        }
-    }
-    return c;
-}
-
-// ---------------------------------------------------------------------------
-// prt --lmax auto
-
-namespace {
-
-void checkTruncation(const TransferResult& t, int lmax) {
-    if (lmax < 0 || lmax > t.lmax)
-        throw Error("", "cannot truncate lmax " + std::to_string(t.lmax) + " transfer to lmax " + std::to_string(lmax));
-}
-
-}  // namespace
-
-double transferTruncationError(const TransferResult& t, int lmax) {
-    checkTruncation(t, lmax);
-    const std::size_t n = std::size_t(shCount(t.lmax)), kept = std::size_t(shCount(lmax));
-    double dropped = 0, all = 0;
-    for (std::size_t v = 0; v < t.values.size(); v += n)  // one (sample, channel) vector at a time
-        for (std::size_t i = 0; i < n; ++i) {
-            const double x2 = double(t.values[v + i]) * t.values[v + i];
-            all += x2;
-            if (i >= kept) dropped += x2;
-        }
-    return all > 0 ? std::sqrt(dropped / all) : 0;
-}
-
-TransferResult truncateTransfer(const TransferResult& t, int lmax) {
-    checkTruncation(t, lmax);
-    const std::size_t n = std::size_t(shCount(t.lmax)), kept = std::size_t(shCount(lmax));
-    TransferResult out = t;
-    out.lmax = lmax;
-    out.values.clear();
-    out.values.reserve(t.values.size() / n * kept);
-    for (std::size_t v = 0; v < t.values.size(); v += n) out.values.insert(out.values.end(), t.values.begin() + v, t.values.begin() + v + kept);
-    return out;
-}
-
-TransferLmaxChoice chooseTransferLmax(const TransferResult& t, double tolerance) {
-    TransferLmaxChoice c;
-    for (int l = 0; l <= t.lmax; ++l) {
-        c.lmax = l;
-        c.error = transferTruncationError(t, l);
-        c.tried.push_back(c.error);
-        if (c.error <= tolerance) break;
-    }
-    return c;
 }
 
 // ---------------------------------------------------------------------------
@@ -830,159 +511,6 @@ nlohmann::ordered_json reportJson(const ProbeErrorTable* probe, const MeshErrorT
     }
     return j;
 }
-
-// ---------------------------------------------------------------------------
-// SVG
-
-namespace {
-
-std::string xmlEscape(const std::string& s) {
-    std::string out;
-    for (char c : s) {
-        switch (c) {
-        case '&': out += "&amp;"; break;
-        case '<': out += "&lt;"; break;
-        case '>': out += "&gt;"; break;
-        case '"': out += "&quot;"; break;
-        default: out += c;
-        }
-    }
-    return out;
-}
-
-// Decades [lo, hi] (powers of ten) covering the values, at least one apart.
-std::pair<int, int> decades(double lo, double hi) {
-    int a = int(std::floor(std::log10(lo) + 1e-9)), b = int(std::ceil(std::log10(hi) - 1e-9));
-    if (b <= a) b = a + 1;
-    return {a, b};
-}
-
-std::string tickLabel(int decade, double mantissa, bool asPercent) {
-    const double v = mantissa * std::pow(10.0, decade) * (asPercent ? 100 : 1);
-    return format("%.6g", v) + (asPercent ? "%" : "");
-}
-
-const char* kPalette[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"};
-
-}  // namespace
-
-namespace {
-
-constexpr double kPanelW = 800, kPanelH = 500;
-
-// One plot: the elements of a kPanelW × kPanelH panel.
-std::string svgPanel(const Plot& plot) {
-    constexpr double W = kPanelW, H = kPanelH, left = 90, right = 210, top = 50, bottom = 70;
-    const double pw = W - left - right, ph = H - top - bottom;
-    double xlo = INFINITY, xhi = -INFINITY, ylo = INFINITY, yhi = -INFINITY;
-    int hidden = 0;
-    for (const PlotSeries& s : plot.series)
-        for (const PlotPoint& p : s.points) {
-            if (!(p.seconds > 0) || !(p.error > 0) || !std::isfinite(p.seconds) || !std::isfinite(p.error)) {
-                ++hidden;
-                continue;
-            }
-            xlo = std::min(xlo, p.seconds), xhi = std::max(xhi, p.seconds);
-            ylo = std::min(ylo, p.error), yhi = std::max(yhi, p.error);
-        }
-    if (plot.tolerance && *plot.tolerance > 0) ylo = std::min(ylo, *plot.tolerance), yhi = std::max(yhi, *plot.tolerance);
-    if (!(xlo <= xhi)) xlo = 1e-3, xhi = 1;
-    if (!(ylo <= yhi)) ylo = 1e-3, yhi = 1;
-    // A margin of 25% on each side, so no point or tolerance sits on the frame.
-    // (Not structured bindings: clang 14, which builds the fuzzers, cannot
-    // capture those in the lambdas below.)
-    const std::pair<int, int> xd = decades(xlo / 1.25, xhi * 1.25), yd = decades(ylo / 1.25, yhi * 1.25);
-    const int xa = xd.first, xb = xd.second, ya = yd.first, yb = yd.second;
-    auto X = [&](double v) { return left + pw * (std::log10(v) - xa) / (xb - xa); };
-    auto Y = [&](double v) { return top + ph * (1 - (std::log10(v) - ya) / (yb - ya)); };
-    auto num = [](double v) { return format("%.2f", v); };
-
-    std::string s = "<rect width=\"" + num(W) + "\" height=\"" + num(H) + "\" fill=\"white\"/>\n";
-    s += "<text x=\"" + num(left + pw / 2) + "\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">" + xmlEscape(plot.title) + "</text>\n";
-    // Grid and ticks: a labelled line per decade, unlabelled ones at 2..9
-    // (labelled at 2 and 5 when the axis spans a single decade).
-    s += "<g class=\"grid\" stroke=\"#e0e0e0\" stroke-width=\"1\">\n";
-    std::string labels;
-    for (int axis = 0; axis < 2; ++axis) {
-        const int a = axis == 0 ? xa : ya, b = axis == 0 ? xb : yb;
-        for (int d = a; d <= b; ++d)
-            for (int m = 1; m <= 9; ++m) {
-                if (d == b && m > 1) break;
-                const double v = m * std::pow(10.0, d);
-                const bool labelled = m == 1 || (b - a == 1 && (m == 2 || m == 5));
-                const std::string stroke = m == 1 ? " stroke=\"#b0b0b0\"" : "";
-                if (axis == 0) {
-                    const double x = X(v);
-                    s += "<line x1=\"" + num(x) + "\" y1=\"" + num(top) + "\" x2=\"" + num(x) + "\" y2=\"" + num(top + ph) + "\"" + stroke + "/>\n";
-                    if (labelled)
-                        labels += "<text class=\"tick\" x=\"" + num(x) + "\" y=\"" + num(top + ph + 18) + "\" text-anchor=\"middle\">" +
-                                  tickLabel(d, m, false) + "</text>\n";
-                } else {
-                    const double y = Y(v);
-                    s += "<line x1=\"" + num(left) + "\" y1=\"" + num(y) + "\" x2=\"" + num(left + pw) + "\" y2=\"" + num(y) + "\"" + stroke + "/>\n";
-                    if (labelled)
-                        labels += "<text class=\"tick\" x=\"" + num(left - 8) + "\" y=\"" + num(y + 4) + "\" text-anchor=\"end\">" +
-                                  tickLabel(d, m, true) + "</text>\n";
-                }
-            }
-    }
-    s += "</g>\n" + labels;
-    s += "<rect x=\"" + num(left) + "\" y=\"" + num(top) + "\" width=\"" + num(pw) + "\" height=\"" + num(ph) +
-         "\" fill=\"none\" stroke=\"black\"/>\n";
-    s += "<text class=\"xlabel\" x=\"" + num(left + pw / 2) + "\" y=\"" + num(H - 22) + "\" text-anchor=\"middle\">" +
-         xmlEscape(plot.xLabel) + " (log)</text>\n";
-    s += "<text class=\"ylabel\" transform=\"translate(22 " + num(top + ph / 2) + ") rotate(-90)\" text-anchor=\"middle\">" +
-         xmlEscape(plot.yLabel) + " (log)</text>\n";
-    if (plot.tolerance && *plot.tolerance > 0) {
-        const double y = Y(*plot.tolerance);
-        s += "<line class=\"tolerance\" x1=\"" + num(left) + "\" y1=\"" + num(y) + "\" x2=\"" + num(left + pw) + "\" y2=\"" + num(y) +
-             "\" stroke=\"#d62728\" stroke-width=\"1.5\" stroke-dasharray=\"6 4\"/>\n";
-        s += "<text x=\"" + num(left + pw - 4) + "\" y=\"" + num(y - 5) + "\" text-anchor=\"end\" fill=\"#d62728\">tolerance " +
-             xmlEscape(shortPercent(*plot.tolerance)) + "</text>\n";
-    }
-    for (std::size_t i = 0; i < plot.series.size(); ++i) {
-        const PlotSeries& ser = plot.series[i];
-        const std::string colour = kPalette[i % (sizeof kPalette / sizeof *kPalette)];
-        std::string points, marks;
-        for (const PlotPoint& p : ser.points) {
-            if (!(p.seconds > 0) || !(p.error > 0) || !std::isfinite(p.seconds) || !std::isfinite(p.error)) continue;
-            points += num(X(p.seconds)) + "," + num(Y(p.error)) + " ";
-            marks += "<circle cx=\"" + num(X(p.seconds)) + "\" cy=\"" + num(Y(p.error)) + "\" r=\"3\"/>\n";
-            if (!p.label.empty())
-                marks += "<text x=\"" + num(X(p.seconds) + 5) + "\" y=\"" + num(Y(p.error) - 4) + "\" font-size=\"10\">" +
-                         xmlEscape(p.label) + "</text>\n";
-        }
-        s += "<g class=\"series\" data-name=\"" + xmlEscape(ser.name) + "\" fill=\"" + colour + "\">\n";
-        if (!points.empty()) {
-            points.pop_back();
-            s += "<polyline points=\"" + points + "\" fill=\"none\" stroke=\"" + colour + "\" stroke-width=\"1.5\"/>\n";
-        }
-        s += marks + "</g>\n";
-        const double ly = top + 10 + 20 * double(i);
-        s += "<line x1=\"" + num(left + pw + 14) + "\" y1=\"" + num(ly) + "\" x2=\"" + num(left + pw + 40) + "\" y2=\"" + num(ly) +
-             "\" stroke=\"" + colour + "\" stroke-width=\"2\"/>\n";
-        s += "<text class=\"legend\" x=\"" + num(left + pw + 46) + "\" y=\"" + num(ly + 4) + "\">" + xmlEscape(ser.name) + "</text>\n";
-    }
-    if (hidden > 0)
-        s += "<text x=\"" + num(left) + "\" y=\"" + num(H - 6) + "\" font-size=\"10\">" + std::to_string(hidden) +
-             " point(s) with zero time or error are not drawn on log axes</text>\n";
-    return s;
-}
-
-}  // namespace
-
-std::string svgPlots(const std::vector<Plot>& plots) {
-    const double h = kPanelH * std::max<std::size_t>(1, plots.size());
-    auto num = [](double v) { return format("%.2f", v); };
-    std::string s = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
-    s += "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + num(kPanelW) + "\" height=\"" + num(h) + "\" viewBox=\"0 0 " +
-         num(kPanelW) + " " + num(h) + "\" font-family=\"sans-serif\" font-size=\"12\">\n";
-    for (std::size_t i = 0; i < plots.size(); ++i)
-        s += "<g class=\"panel\" transform=\"translate(0 " + num(kPanelH * double(i)) + ")\">\n" + svgPanel(plots[i]) + "</g>\n";
-    return s + "</svg>\n";
-}
-
-std::string svgPlot(const Plot& plot) { return svgPlots({plot}); }
 
 std::vector<Plot> reportPlots(const ProbeErrorTable* probe, const MeshErrorTable* mesh, ErrorMetric metric,
                               const std::optional<double>& tolerance) {

@@ -45,7 +45,7 @@ struct SHCoefficients {
     std::vector<RGB> rgb;             // shCount(lmax) entries
     std::string window = "none";      // the window applied (none so far)
     Mat3 rotation = identityMat3();   // rotation applied to the probe (rotation.h)
-    std::string lmaxAuto;             // how --lmax auto chose lmax ("" when it did not)
+    nlohmann::ordered_json lmaxAuto;  // how --lmax auto chose lmax (quality.h's lmaxAutoJson), null when it did not
     std::optional<SourceProbe> source;
 };
 
@@ -70,9 +70,6 @@ std::string toC(const SHCoefficients& sh);
 std::string toGlsl(const SHCoefficients& sh);
 std::string toText(const SHCoefficients& sh, const MinIrradiance& minE);
 
-// JSON text with objects indented and arrays of numbers or strings on one
-// line ([r, g, b] per coefficient), numbers with 17 significant digits.
-std::string dumpJson(const nlohmann::ordered_json& j);
 // The "rotation" object of the schemas.
 nlohmann::ordered_json rotationJson(const Mat3& r);
 

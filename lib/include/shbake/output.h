@@ -5,7 +5,14 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 namespace shbake {
+
+// JSON text with objects indented and arrays of numbers or strings on one
+// line ([r, g, b] per coefficient), numbers with 17 significant digits
+// (std::to_chars: a '.' whatever the locale), and a final newline.
+std::string dumpJson(const nlohmann::ordered_json& j);
 
 // Throws Error(output, ...) if `output` is the same file as one of `inputs`.
 void refuseOverwritingInputs(const std::string& output, const std::vector<std::string>& inputs);
