@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 #include <OpenImageIO/imageio.h>
 
+#include "../tests/fixtures.h"
 #include "shbake/coefficients.h"
 
 namespace fs = std::filesystem;
@@ -64,17 +65,6 @@ void image(const fs::path& path, int w, int h, int channels, OIIO::TypeDesc type
 
 // ---- glTF
 
-std::string base64(const Bytes& data) {
-    static const char* digits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string out;
-    for (size_t i = 0; i < data.size(); i += 3) {
-        auto byte = [&](size_t k) { return k < data.size() ? uint32_t(uint8_t(data[k])) : 0u; };
-        const uint32_t v = byte(i) << 16 | byte(i + 1) << 8 | byte(i + 2);
-        for (size_t k = 0; k < 4; ++k) out += i + k <= data.size() ? digits[(v >> (18 - 6 * k)) & 63] : '=';
-    }
-    return out;
-}
-
 Bytes glb(const json& doc, Bytes bin) {
     std::string text = doc.dump();
     text.resize((text.size() + 3) / 4 * 4, ' ');
@@ -89,7 +79,7 @@ Bytes glb(const json& doc, Bytes bin) {
 }
 
 Bytes embedded(json doc, const Bytes& bin) {
-    doc["buffers"] = {{{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64(bin)}}};
+    doc["buffers"] = {{{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + shbake::fixtures::base64(bin)}}};
     return doc.dump();
 }
 
@@ -286,7 +276,7 @@ int main(int argc, char** argv) {
             // A base colour texture (4x4 PNG, a data URI) and a sampler.
             image(root / "texture.png", 4, 4, 3, OIIO::TypeUInt8);
             json d = t.doc;
-            d["images"] = {{{"uri", "data:image/png;base64," + base64(slurp(root / "texture.png"))}}};
+            d["images"] = {{{"uri", "data:image/png;base64," + shbake::fixtures::base64(slurp(root / "texture.png"))}}};
             fs::remove(root / "texture.png");
             d["samplers"] = {{{"wrapS", 33648}, {"wrapT", 33071}}};
             d["textures"] = {{{"source", 0}, {"sampler", 0}}};

@@ -44,7 +44,7 @@ target_compile_options(shbake PRIVATE -fopenmp-simd)
 # values; without errno to set and with floating-point exception flags never
 # read, GCC can vectorise them. No result changes (IEEE arithmetic either way).
 set_source_files_properties(src/render.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
-# tinygltf is compiled here (not Debian's libtinygltf) so that Draco is enabled.
+# tinygltf's implementation is compiled here (tinygltf_impl.cpp), its warnings off.
 set_source_files_properties(src/tinygltf_impl.cpp PROPERTIES COMPILE_OPTIONS "-w")
 target_include_directories(shbake PRIVATE /usr/include/stb)
 target_link_libraries(shbake

@@ -7,7 +7,7 @@ packages="cmake ninja-build g++ pkg-config make
   libtinygltf-dev libdraco-dev libstb-dev libembree-dev libtbb-dev
   libcli11-dev nlohmann-json3-dev libgtest-dev
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri
-  mandoc clang libclang-rt-14-dev"
+  mandoc clang libclang-rt-14-dev locales"
 # The Khronos glTF validator (tests validate every glTF shbake writes) runs
 # on Node.js; use the machine's node if it has one.
 command -v node >/dev/null 2>&1 || packages="$packages nodejs npm"

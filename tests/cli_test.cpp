@@ -25,12 +25,14 @@
 #include <OpenImageIO/imageio.h>
 
 #include "shbake/error.h"
+#include "fixtures.h"
 #include "process.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 using shbake::test::samplePath;
+namespace fixtures = shbake::fixtures;
 using shbake::test::tempDir;
 
 namespace {
@@ -89,11 +91,7 @@ public:
 // direction of each pixel is computed here from shbake(1)'s formula.
 
 void writeExr(const std::string& path, int w, int h, const std::vector<float>& rgb) {
-    auto out = OIIO::ImageOutput::create(path);
-    OIIO::ImageSpec spec(w, h, 3, OIIO::TypeFloat);
-    spec.attribute("compression", "zip");
-    if (!out || !out->open(path, spec) || !out->write_image(OIIO::TypeFloat, rgb.data()) || !out->close())
-        throw std::runtime_error("cannot write " + path);
+    fixtures::writeFloatImage(path, w, h, 3, rgb.data());
 }
 
 // shbake(1) CONVENTIONS: u = (c+½)/W, v = (r+½)/H, θ = πv, φ = 2πu,
@@ -213,6 +211,92 @@ std::string joined(const std::set<std::string>& s) {
     return r;
 }
 
+// Each option's description in CLI11's help: the text after the option's
+// names on its line, or on the next lines when the names are long.
+std::map<std::string, std::string> helpDescriptions(const std::string& help) {
+    std::map<std::string, std::string> out;
+    std::vector<std::string> current;
+    bool inOptions = false;
+    for (const std::string& line : lines(help)) {
+        if (line == "Options:") {
+            inOptions = true;
+            continue;
+        }
+        if (!inOptions) continue;
+        if (line.empty() || line[0] != ' ') {
+            inOptions = false;
+            continue;
+        }
+        const auto start = line.find_first_not_of(' ');
+        if (start == 2 && line[start] == '-') {  // a new option: names, type, description
+            current.clear();
+            const std::string first = line.substr(start, line.find(' ', start) - start);
+            std::stringstream names(first);
+            for (std::string n; std::getline(names, n, ',');) current.push_back(n);
+            const auto gap = line.find("  ", start);
+            const std::string rest = gap == std::string::npos ? "" : line.substr(line.find_first_not_of(' ', gap));
+            for (const std::string& n : current) out[n] = rest;
+        } else {
+            for (const std::string& n : current) out[n] += (out[n].empty() ? "" : " ") + line.substr(start);
+        }
+    }
+    return out;
+}
+
+// mdoc text as it reads: macros dropped, `Fl \-x` as --x, `\-` as -.
+std::string manText(const std::string& mdoc) {
+    std::string out;
+    for (const std::string& line : lines(mdoc)) {
+        std::string l;
+        if (!line.empty() && line[0] == '.') {
+            std::istringstream words(line.substr(1));
+            bool flag = false;
+            for (std::string w; words >> w;) {
+                if (isMdocMacro(w)) {
+                    flag = w == "Fl";
+                    continue;
+                }
+                l += (l.empty() ? "" : " ") + std::string(flag ? "-" : "") + w;
+                flag = false;
+            }
+        } else {
+            l = line;
+        }
+        out += (out.empty() ? "" : " ") + l;
+    }
+    return std::regex_replace(out, std::regex(R"(\\-)"), "-");
+}
+
+// The items of an mdoc list in `section`: the text of each `.It` whose head
+// starts with `head` (e.g. "Fl \\-lmax" or "0"), up to the next `.It` of
+// the same list (nested lists stay inside).
+std::map<std::string, std::string> manItems(const std::string& section) {
+    std::map<std::string, std::string> items;
+    std::string key;
+    int depth = 0;
+    for (const std::string& line : lines(section)) {
+        if (line.rfind(".Bl", 0) == 0) ++depth;
+        if (line.rfind(".El", 0) == 0) --depth;
+        if (depth == 1 && line.rfind(".It ", 0) == 0) {
+            key = line.substr(4);
+            items[key] = "";
+            continue;
+        }
+        if (!key.empty()) items[key] += line + "\n";
+    }
+    return items;
+}
+
+// The first word of a default: "1%" of "1% (the 2001 paper's figure)".
+std::string firstWord(std::string text) {
+    const auto start = text.find_first_not_of(' ');
+    if (start == std::string::npos) return "";
+    text = text.substr(start);
+    std::string w = text.substr(0, text.find_first_of(" ;("));
+    while (!w.empty() && (w.back() == '.' || w.back() == ',')) w.pop_back();
+    return w;
+}
+
 }  // namespace
 
 // ===========================================================================
@@ -275,6 +359,97 @@ TEST_P(ManPage, HelpCommandPrintsTheSameTextAsDashDashHelp) {
     EXPECT_EQ(viaHelp.out, viaFlag.out);
     EXPECT_EQ(viaFlag.err, "");
     EXPECT_EQ(viaHelp.err, "");
+}
+
+// Every default the help prints (from the code's constants) is the default
+// the man page states for that option: the first word of each must agree
+// ("Default: 1%" and "Default: 1% (the 2001 paper's figure ...)").
+TEST_P(ManPage, DefaultsAreTheCodes) {
+    const std::string cmd = GetParam();
+    std::vector<std::string> args;
+    if (!cmd.empty()) args.push_back(cmd);
+    args.push_back("--help");
+    const std::map<std::string, std::string> help = helpDescriptions(runCli(args).out);
+    const std::map<std::string, std::string> items = manItems(manSection(readFile(manPath(cmd)), "OPTIONS"));
+    int compared = 0;
+    for (const auto& [head, body] : items) {
+        const std::set<std::string> flags = manFlags("." + std::string("It ") + head);
+        for (const std::string& flag : flags) {
+            const auto h = help.find(flag);
+            if (h == help.end()) continue;
+            const auto at = h->second.find("Default: ");
+            if (at == std::string::npos) continue;
+            const std::string fromHelp = firstWord(h->second.substr(at + 9));
+            const std::string text = manText(body);
+            const auto mat = text.find("Default:");
+            ASSERT_NE(mat, std::string::npos) << manPath(cmd) << ": " << flag << " has no Default:, --help says " << fromHelp;
+            EXPECT_EQ(firstWord(text.substr(mat + 8)), fromHelp) << manPath(cmd) << ": " << flag << "\nman: " << text << "\nhelp: " << h->second;
+            ++compared;
+        }
+    }
+    if (!cmd.empty()) {
+        EXPECT_GE(compared, 1) << "no default compared for " << cmd;
+    }
+}
+
+// EXIT STATUS against the code: the page lists 0, 1, 2, and 3 exactly when
+// the command has a quality gate (--max-error or --tolerance), and each case
+// below exits with the status under whose item the page names it.
+struct ExitCase {
+    std::string command;
+    std::vector<std::string> args;
+    int status;
+    std::string phrase;  // in the page's item for `status` (manText)
+};
+
+TEST(ManPages, ExitStatusIsTheCodes) {
+    const std::string dir = tempDir("cli_exit_status");
+    const std::string studioPath = samplePath("studio.exr"), mesh = samplePath("suzanne-draco.glb");
+    const std::string missing = dir + "/missing.exr";
+    const std::vector<ExitCase> cases = {
+        {"project", {studioPath, "--max-error", "two"}, 2, "bad option value"},
+        {"project", {missing}, 1, "missing"},
+        {"project", {dir + "/x.json"}, 2, "an SH coefficient file as probe"},
+        {"project", {studioPath, "--preset", "threejs", "--format", "json"}, 2, "--preset with --format"},
+        {"project", {studioPath, "--rotate", "1,2,3", "--rotate-y", "4"}, 2, "--rotate with --rotate-y"},
+        {"matrix", {studioPath, "--preset", "threejs", "--format", "json"}, 2, "--preset with --format"},
+        {"matrix", {missing}, 1, "missing"},
+        {"irradiance", {studioPath, "--size", "3x", "-o", dir + "/e.exr"}, 2, "a malformed --size"},
+        {"irradiance", {studioPath, "--output-layout", "hcross", "--size", "10x10", "-o", dir + "/e.exr"}, 2,
+         "an output size that does not fit the output layout"},
+        {"irradiance", {studioPath}, 2, "no -o"},
+        {"irradiance", {missing, "-o", dir + "/e.exr"}, 1, "missing"},
+        {"info", {studioPath, "--faces", "a,b,c,d,e,f"}, 2, "not exactly one of file and --faces"},
+        {"info", {missing}, 1, "missing"},
+        {"prt", {mesh, "-o", dir + "/out.obj"}, 2, "an output that does not end in .glb or .gltf"},
+        {"prt", {dir + "/missing.glb", "-o", dir + "/out.glb"}, 1, "missing"},
+        {"report", {studioPath, "--rotate", "1,2,3", "--rotate-y", "4"}, 2, "--rotate with --rotate-y"},
+        {"report", {studioPath, "--windows", "bogus"}, 2, "a malformed window"},
+        {"report", {missing}, 1, "missing"},
+    };
+    std::set<std::string> covered;
+    for (const ExitCase& c : cases) {
+        std::vector<std::string> args{c.command};
+        args.insert(args.end(), c.args.begin(), c.args.end());
+        const Result r = runCli(args);
+        EXPECT_EQ(r.status, c.status) << r;
+        const std::map<std::string, std::string> items = manItems(manSection(readFile(manPath(c.command)), "EXIT STATUS"));
+        const auto item = items.find(std::to_string(c.status));
+        ASSERT_NE(item, items.end()) << manPath(c.command) << " has no item " << c.status;
+        EXPECT_NE(manText(item->second).find(c.phrase), std::string::npos)
+            << manPath(c.command) << " EXIT STATUS " << c.status << " does not say '" << c.phrase << "':\n" << manText(item->second);
+        covered.insert(c.command);
+    }
+    for (const std::string& cmd : commands()) {
+        const std::string help = runCli({cmd, "--help"}).out;
+        const bool gate = help.find("--max-error") != std::string::npos || help.find("  --tolerance") != std::string::npos;
+        std::set<std::string> codes;
+        for (const auto& [head, body] : manItems(manSection(readFile(manPath(cmd)), "EXIT STATUS"))) codes.insert(head);
+        std::set<std::string> expected{"0", "1", "2"};
+        if (gate) expected.insert("3");
+        EXPECT_EQ(codes, expected) << manPath(cmd) << " EXIT STATUS lists " << joined(codes);
+    }
+    for (const char* cmd : {"project", "matrix", "irradiance", "info", "prt", "report"}) EXPECT_TRUE(covered.count(cmd)) << cmd;
 }
 
 std::vector<std::string> manPageParams() {
@@ -1012,21 +1187,6 @@ TEST(Irradiance, ConstantEnvironmentGivesPi) {
 // prt
 
 namespace {
-std::string unbase64(const std::string& text) {
-    std::string out;
-    unsigned v = 0;
-    int bits = 0;
-    for (char c : text) {
-        const char* abc = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-        const char* at = std::strchr(abc, c);
-        if (c == '=' || !at || !c) break;
-        v = v << 6 | unsigned(at - abc);
-        bits += 6;
-        if (bits >= 8) bits -= 8, out += char(v >> bits & 0xff);
-    }
-    return out;
-}
-
 // Float components of accessor `index` of a .gltf whose buffers are data URIs.
 std::vector<std::vector<float>> floatAccessor(const json& g, int index) {
     const json& a = g["accessors"][index];
@@ -1034,7 +1194,7 @@ std::vector<std::vector<float>> floatAccessor(const json& g, int index) {
     const int n = a["type"] == "VEC4" ? 4 : a["type"] == "VEC3" ? 3 : a["type"] == "VEC2" ? 2 : 1;
     const json& view = g["bufferViews"][a["bufferView"].get<int>()];
     const std::string uri = g["buffers"][view["buffer"].get<int>()]["uri"];
-    const std::string bytes = unbase64(uri.substr(uri.find(',') + 1));
+    const std::string bytes = fixtures::base64Decode(uri.substr(uri.find(',') + 1));
     const std::size_t start = view.value("byteOffset", 0) + a.value("byteOffset", 0);
     const std::size_t stride = view.value("byteStride", 4 * n);
     std::vector<std::vector<float>> v(a["count"].get<std::size_t>(), std::vector<float>(n));
@@ -1212,21 +1372,6 @@ std::string perProcess(const std::string& name) { return name + "-" + std::to_st
 
 std::string badDir() { return std::string(SHBAKE_TEST_TMP) + "/" + perProcess("cli_bad_inputs"); }
 
-std::string base64(const std::string& bytes) {
-    static const char* abc = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string out;
-    for (std::size_t i = 0; i < bytes.size(); i += 3) {
-        const unsigned b0 = (unsigned char)bytes[i], b1 = i + 1 < bytes.size() ? (unsigned char)bytes[i + 1] : 0,
-                       b2 = i + 2 < bytes.size() ? (unsigned char)bytes[i + 2] : 0;
-        const unsigned v = b0 << 16 | b1 << 8 | b2;
-        out += abc[v >> 18 & 63];
-        out += abc[v >> 12 & 63];
-        out += i + 1 < bytes.size() ? abc[v >> 6 & 63] : '=';
-        out += i + 2 < bytes.size() ? abc[v & 63] : '=';
-    }
-    return out;
-}
-
 // A one-triangle glTF with its buffer in a data URI; `edit` spoils it.
 std::string triangleGltf(const std::function<void(json&)>& edit) {
     const float xyz[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
@@ -1236,7 +1381,7 @@ std::string triangleGltf(const std::function<void(json&)>& edit) {
         "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}],
         "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
         "nodes": [{"mesh": 0, "name": "triangle"}], "scenes": [{"nodes": [0]}], "scene": 0})");
-    j["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64(data);
+    j["buffers"][0]["uri"] = "data:application/octet-stream;base64," + fixtures::base64(data);
     edit(j);
     return j.dump();
 }

@@ -12,7 +12,9 @@
 //     bufferViews, and decodes each Draco stream once to check it against the
 //     accessors it fills.
 //  2. tinygltf builds the Model, reading external buffers only from step 1's
-//     cache (tinygltf_impl.cpp compiles it without filesystem access).
+//     cache (tinygltf_impl.cpp compiles it without filesystem access and
+//     without its Draco decoder); step 1's decoded streams fill the Draco
+//     accessors, as tinygltf's decoder would have, so each is decoded once.
 //  3. The Model is checked: accessors inside their bufferViews, index values
 //     below the vertex count, and Draco data that tinygltf left undecoded.
 #include "shbake/gltf.h"
@@ -297,6 +299,7 @@ public:
         checkBufferViews();
         checkDracoStreams();
         load();
+        fillDracoAccessors();
         checkModel();
     }
 
@@ -500,12 +503,16 @@ private:
                              " has count " + str(indexCount) + " (3 per triangle)");
                 }
 
-                draco::DecoderBuffer stream;
-                stream.Init(reinterpret_cast<const char*>(views_[view].data()), views_[view].size());
-                draco::Decoder decoder;
-                auto decoded = decoder.DecodeMeshFromBuffer(&stream);
-                if (!decoded.ok()) fail(where + ": corrupt Draco data (" + decoded.status().error_msg_string() + ")");
-                const draco::Mesh& mesh = *decoded.value();
+                std::unique_ptr<draco::Mesh>& slot = decoded_[static_cast<int>(view)];
+                if (!slot) {  // primitives sharing a stream decode it once
+                    draco::DecoderBuffer stream;
+                    stream.Init(reinterpret_cast<const char*>(views_[view].data()), views_[view].size());
+                    draco::Decoder decoder;
+                    auto decoded = decoder.DecodeMeshFromBuffer(&stream);
+                    if (!decoded.ok()) fail(where + ": corrupt Draco data (" + decoded.status().error_msg_string() + ")");
+                    slot = std::move(decoded).value();
+                }
+                const draco::Mesh& mesh = *slot;
 
                 if (mesh.num_points() > options_.maxVertices)
                     fail(where + ": the Draco mesh has " + str(mesh.num_points()) + " vertices, more than --max-vertices (" +
@@ -549,6 +556,72 @@ private:
                 }
             }
         }
+    }
+
+    // The decoded Draco data into the Model: what tinygltf's own decoder
+    // (ParseDracoExtension, compiled out in tinygltf_impl.cpp so that each
+    // stream is decoded once, by checkDracoStreams) does, in its order: per
+    // primitive in file order, the first to name a stream gets a new buffer
+    // and bufferView for its indices, then one per attribute in name order;
+    // a later primitive naming the same stream is left as tinygltf leaves it.
+    void fillDracoAccessors() {
+        std::set<int> filled;
+        for (tinygltf::Mesh& m : model.meshes)
+            for (tinygltf::Primitive& prim : m.primitives) {
+                const auto ext = prim.extensions.find(kDraco);
+                if (ext == prim.extensions.end()) continue;
+                const tinygltf::Value& view = ext->second.Get("bufferView");
+                const tinygltf::Value& attributes = ext->second.Get("attributes");
+                if (!view.IsInt() || !attributes.IsObject() || !filled.insert(view.Get<int>()).second) continue;
+                const auto found = decoded_.find(view.Get<int>());
+                if (found == decoded_.end()) continue;  // checkDracoStreams decodes every stream a primitive names
+                model.bufferViews[size_t(view.Get<int>())].dracoDecoded = true;
+                const draco::Mesh& mesh = *found->second;
+                if (prim.indices >= 0) {
+                    tinygltf::Accessor& a = model.accessors[prim.indices];
+                    const size_t size = size_t(tinygltf::GetComponentSizeInBytes(uint32_t(a.componentType)));
+                    tinygltf::Buffer b;
+                    b.data.resize(size_t(mesh.num_faces()) * 3 * size);
+                    for (draco::FaceIndex f(0); f < mesh.num_faces(); ++f)
+                        for (int k = 0; k < 3; ++k) {
+                            const uint32_t v = mesh.face(f)[k].value();
+                            std::memcpy(b.data.data() + (size_t(f.value()) * 3 + size_t(k)) * size, &v, size);  // little-endian
+                        }
+                    appendView(std::move(b), 0, 0, TINYGLTF_TARGET_ARRAY_BUFFER);
+                    a.bufferView = int(model.bufferViews.size() - 1);
+                    a.count = size_t(mesh.num_faces()) * 3;
+                }
+                for (const std::string& name : attributes.Keys()) {
+                    const tinygltf::Value& id = attributes.Get(name);
+                    const auto attribute = prim.attributes.find(name);
+                    if (!id.IsInt() || attribute == prim.attributes.end()) break;
+                    const draco::PointAttribute* pa = mesh.GetAttributeByUniqueId(uint32_t(id.Get<int>()));
+                    tinygltf::Accessor& a = model.accessors[attribute->second];
+                    tinygltf::Buffer b;
+                    b.data.resize(size_t(mesh.num_points()) * size_t(pa->num_components()) *
+                                  size_t(tinygltf::GetComponentSizeInBytes(uint32_t(a.componentType))));
+                    // checkDracoStreams made the accessor's componentType the attribute's own.
+                    size_t at = 0;
+                    const size_t bytes = b.data.size() / std::max<size_t>(1, mesh.num_points());
+                    for (draco::PointIndex i(0); i < mesh.num_points(); ++i, at += bytes)
+                        std::memcpy(b.data.data() + at, pa->GetAddressOfMappedIndex(i), bytes);
+                    appendView(std::move(b), pa->byte_offset(), pa->byte_stride(),
+                               prim.indices >= 0 ? TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER : TINYGLTF_TARGET_ARRAY_BUFFER);
+                    a.bufferView = int(model.bufferViews.size() - 1);
+                    a.count = size_t(mesh.num_points());
+                }
+            }
+    }
+
+    void appendView(tinygltf::Buffer buffer, size_t byteOffset, size_t byteStride, int target) {
+        tinygltf::BufferView v;
+        v.byteLength = buffer.data.size();
+        model.buffers.push_back(std::move(buffer));
+        v.buffer = int(model.buffers.size() - 1);
+        v.byteOffset = byteOffset;
+        v.byteStride = byteStride;
+        v.target = target;
+        model.bufferViews.push_back(std::move(v));
     }
 
     void load() {
@@ -751,6 +824,7 @@ private:
     std::deque<Bytes> dataUris_;     // decoded data-URI buffers (stable addresses)
     Cache external_;                 // external buffers, keyed as tinygltf looks them up
     std::set<int> dracoViews_;       // bufferViews holding Draco streams
+    std::map<int, std::unique_ptr<draco::Mesh>> decoded_;  // each stream, decoded once, by bufferView
 };
 
 std::string attributeType(const tinygltf::Accessor& a) {

@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <random>
 
+#include <signal.h>
+
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -26,14 +28,52 @@ void refuseOverwritingInputs(const std::string& output, const std::vector<std::s
 }
 
 namespace {
+
+// ".NAME.shbake-": the start of every temporary of NAME; then the writer's
+// pid, '-', a random number and ".tmp".
+std::string tempPrefix(const fs::path& target) { return "." + target.filename().string() + ".shbake-"; }
+
 std::string tempPathBeside(const std::string& path) {
     const fs::path p(path);
     std::random_device rd;
-    const std::string name = "." + p.filename().string() + ".shbake-" + std::to_string(::getpid()) + "-" +
-                             std::to_string(rd() & 0xffffff) + ".tmp";
+    const std::string name = tempPrefix(p) + std::to_string(::getpid()) + "-" + std::to_string(rd() & 0xffffff) + ".tmp";
     return (p.parent_path() / name).string();
 }
+
+// The pid in a temporary's name ".NAME.shbake-PID-RANDOM.tmp", or 0 when
+// `file` is not one of NAME's temporaries.
+pid_t tempOwner(const std::string& file, const std::string& prefix) {
+    if (file.rfind(prefix, 0) != 0 || file.size() < prefix.size() + 7 || file.compare(file.size() - 4, 4, ".tmp") != 0) return 0;
+    const std::string rest = file.substr(prefix.size(), file.size() - 4 - prefix.size());  // PID-RANDOM
+    const std::size_t dash = rest.find('-');
+    if (dash == 0 || dash == std::string::npos || dash + 1 == rest.size()) return 0;
+    const auto digits = [](const std::string& t) { return t.find_first_not_of("0123456789") == std::string::npos; };
+    const std::string pid = rest.substr(0, dash), random = rest.substr(dash + 1);
+    if (!digits(pid) || !digits(random) || pid.size() > 9) return 0;
+    return pid_t(std::stol(pid));
+}
+
 }  // namespace
+
+int removeStaleTemporaries(const std::string& path) {
+    if (path == "-") return 0;
+    const fs::path target(path);
+    const fs::path folder = target.parent_path().empty() ? fs::path(".") : target.parent_path();
+    const std::string prefix = tempPrefix(target);
+    int removed = 0;
+    std::error_code ec;
+    for (fs::directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec)) {
+        const std::string file = it->path().filename().string();
+        const pid_t pid = tempOwner(file, prefix);
+        // Only a writer that no longer runs: kill(pid, 0) fails with ESRCH.
+        // A live process (this one, a concurrent shbake, or a process that
+        // reused the pid) keeps its file.
+        if (pid <= 0 || ::kill(pid, 0) == 0 || errno != ESRCH) continue;
+        std::error_code rm;
+        if (it->is_regular_file(rm) && fs::remove(it->path(), rm)) ++removed;
+    }
+    return removed;
+}
 
 void checkOutputPath(const std::string& path) {
     if (path == "-") return;
@@ -43,7 +83,10 @@ void checkOutputPath(const std::string& path) {
     if (fs::is_directory(path, ec)) throw Error(path, "is a folder");
 }
 
-AtomicOutput::AtomicOutput(const std::string& path) : path_(path), temp_(tempPathBeside(path)) { checkOutputPath(path); }
+AtomicOutput::AtomicOutput(const std::string& path) : path_(path), temp_(tempPathBeside(path)) {
+    checkOutputPath(path);
+    removeStaleTemporaries(path);
+}
 
 AtomicOutput::~AtomicOutput() {
     if (!committed_) std::remove(temp_.c_str());

@@ -6,8 +6,8 @@
 // TINYGLTF_NO_STB_IMAGE, TINYGLTF_NO_STB_IMAGE_WRITE and TINYGLTF_NO_FS change
 // the members of tinygltf::TinyGLTF, so every file that includes tiny_gltf.h
 // must define them identically (One Definition Rule); include this header
-// instead of tiny_gltf.h. tinygltf_impl.cpp adds TINYGLTF_IMPLEMENTATION and
-// TINYGLTF_ENABLE_DRACO before including it.
+// instead of tiny_gltf.h. tinygltf_impl.cpp adds TINYGLTF_IMPLEMENTATION
+// before including it.
 #pragma once
 #ifndef TINYGLTF_NO_STB_IMAGE
 #define TINYGLTF_NO_STB_IMAGE

@@ -1,6 +1,7 @@
 // Writing results: "-" is stdout; a file is written to a temporary in the
 // same folder and renamed over the target, so a failed or killed run never
-// leaves a partial output. Writing over an input is refused.
+// leaves a partial output (a SIGKILLed one leaves its temporary, which the
+// next write of the same file removes). Writing over an input is refused.
 #pragma once
 #include <string>
 #include <vector>
@@ -24,6 +25,14 @@ void checkOutputPath(const std::string& path);
 
 // Writes `data` to `path` atomically (or to stdout for "-").
 void writeOutput(const std::string& path, const std::string& data);
+
+// Removes the temporaries of `path` that a killed run left beside it:
+// ".NAME.shbake-PID-RANDOM.tmp" (NAME the file name of `path`) whose PID
+// is no running process. Temporaries of other names, and of live processes,
+// are kept. Returns how many it removed; AtomicOutput calls it. (A pid names
+// a process of this machine and pid namespace only: folders shared with
+// another machine or container keep their temporaries until a run there.)
+int removeStaleTemporaries(const std::string& path);
 
 // A temporary path beside `path` for writers that need a file name
 // (OpenImageIO, tinygltf); commit() renames it, the destructor removes it.
