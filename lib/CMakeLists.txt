@@ -18,7 +18,10 @@ add_library(shbake SHARED
   src/image.cpp
   src/irradiance.cpp
   src/presets.cpp
+  src/format.cpp
+  src/quality.cpp
   src/report.cpp
+  src/svg.cpp
   src/scene.cpp
   src/sampling.cpp
   src/raytrace.cpp
@@ -43,7 +46,7 @@ target_compile_options(shbake PRIVATE -fopenmp-simd)
 # values; without errno to set and with floating-point exception flags never
 # read, GCC can vectorise them. No result changes (IEEE arithmetic either way).
 set_source_files_properties(src/render.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
-# tinygltf is compiled here (not Debian's libtinygltf) so that Draco is enabled.
+# tinygltf's implementation is compiled here (tinygltf_impl.cpp), its warnings off.
 set_source_files_properties(src/tinygltf_impl.cpp PROPERTIES COMPILE_OPTIONS "-w")
 target_include_directories(shbake PRIVATE /usr/include/stb)
 target_link_libraries(shbake
