@@ -49,6 +49,7 @@ find_package(draco CONFIG REQUIRED)
 find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
 find_package(embree 3 CONFIG REQUIRED)
 find_package(PNG REQUIRED)
+find_package(OpenEXR CONFIG REQUIRED)
 
 add_subdirectory(lib)
 add_subdirectory(tools)
@@ -69,3 +70,12 @@ option(SHBAKE_BUILD_BENCH "Build the benchmarks" ON)
 if(SHBAKE_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# Programs linking libshbake load its plugins (lib/src/plugin.h) at run
+# time: building one builds them (they link libshbake, so libshbake itself
+# cannot depend on them).
+foreach(target shbake_commands shbake_test_util bench_project bench_prt fuzz_probe fuzz_gltf fuzz_shjson fuzz_make_seeds)
+  if(TARGET ${target})
+    add_dependencies(${target} shbake-oiio shbake-render)
+  endif()
+endforeach()

@@ -7,6 +7,9 @@ add_library(shbake SHARED
   src/probe.cpp
   src/png_check.cpp
   src/exr_check.cpp
+  src/exr_io.cpp
+  src/hdr_io.cpp
+  src/plugin.cpp
   src/projection.cpp
   src/coefficients.cpp
   src/matrix.cpp
@@ -23,9 +26,7 @@ add_library(shbake SHARED
   src/raytrace.cpp
   src/transfer.cpp
   src/gltf_write.cpp
-  src/render.cpp
-  src/render_gl.cpp
-  src/render_gltf.cpp
+  src/load_render.cpp
 )
 add_library(shbake::shbake ALIAS shbake)
 target_include_directories(shbake PUBLIC
@@ -44,16 +45,41 @@ set_source_files_properties(src/render.cpp PROPERTIES COMPILE_OPTIONS "-fno-math
 # tinygltf is compiled here (not Debian's libtinygltf) so that Draco is enabled.
 set_source_files_properties(src/tinygltf_impl.cpp PROPERTIES COMPILE_OPTIONS "-w")
 target_include_directories(shbake PRIVATE /usr/include/stb)
+# What every command may need is linked; OpenImageIO and EGL/OpenGL are not
+# (plugins below). Nothing here may link them: `ldd libshbake.so` is checked
+# by the startup test (tests/CMakeLists.txt).
 target_link_libraries(shbake
   PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::OpenImageIO PkgConfig::OpenColorIO PNG::PNG TBB::tbb draco::draco embree
-  OpenGL::OpenGL OpenGL::EGL)
+  PRIVATE OpenEXR::OpenEXR PkgConfig::OpenColorIO PNG::PNG TBB::tbb draco::draco embree ${CMAKE_DL_LIBS})
 set_target_properties(shbake PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   OUTPUT_NAME shbake)
+
+# Plugins (src/plugin.h), loaded by libshbake from its own folder when a
+# command first needs them. Debian's OpenImageIO alone pulls in ~260
+# libraries (0.3 s and 100 MB at every start when linked).
+#  - libshbake-oiio.so: OpenImageIO, for image formats without a reader or
+#    writer of shbake's own (src/image_source.h);
+add_library(shbake-oiio MODULE src/oiio_plugin.cpp)
+target_link_libraries(shbake-oiio PRIVATE shbake PkgConfig::OpenImageIO)
+#  - libshbake-render.so: the renderer (every src/render*.cpp) with EGL and
+#    OpenGL, for `evaluate`; libshbake's forwarders (src/load_render.cpp)
+#    load it. It exports its entry point only (src/render_plugin.map).
+file(GLOB shbake_render_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/render*.cpp)
+add_library(shbake-render MODULE ${shbake_render_sources})
+target_link_libraries(shbake-render PRIVATE shbake TBB::tbb OpenGL::OpenGL OpenGL::EGL)
+target_compile_options(shbake-render PRIVATE -fopenmp-simd)
+target_link_options(shbake-render PRIVATE -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/src/render_plugin.map)
+set_property(TARGET shbake-render APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/render_plugin.map)
+foreach(plugin shbake-oiio shbake-render)
+  target_include_directories(${plugin} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  # Every symbol resolved at load: a plugin that cannot work fails to load.
+  target_link_options(${plugin} PRIVATE -Wl,--no-undefined)
+endforeach()
 
 install(TARGETS shbake EXPORT shbakeTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS shbake-oiio shbake-render LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/shbake DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 
 include(CMakePackageConfigHelpers)

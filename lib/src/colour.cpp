@@ -1,5 +1,6 @@
 #include "shbake/colour.h"
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 
@@ -84,9 +85,12 @@ void ColourConverter::apply(float* rgb, long long count) const {
     impl_->cpu->apply(desc);
 }
 
-std::string defaultColourSpace(const std::string& formatName) {
-    if (formatName == "openexr" || formatName == "hdr") return kWorkingSpace;
-    return "srgb_texture";
+std::string defaultColourSpace(bool floatingPoint, const std::string& declared) {
+    std::string name = declared;
+    std::transform(name.begin(), name.end(), name.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    if (name == "srgb" || name == "srgb_texture") return "srgb_texture";
+    if (name == "linear" || name == "scene_linear" || name == "lin_srgb" || name == kWorkingSpace) return kWorkingSpace;
+    return floatingPoint ? kWorkingSpace : "srgb_texture";
 }
 
 }  // namespace shbake

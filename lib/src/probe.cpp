@@ -6,10 +6,9 @@
 #include <cstring>
 #include <memory>
 
-#include <OpenImageIO/imageio.h>
+#include <strings.h>
 
-#include "exr_check.h"
-#include "png_check.h"
+#include "image_source.h"
 #include "shbake/colour.h"
 #include "shbake/error.h"
 
@@ -17,79 +16,31 @@ namespace shbake {
 
 namespace {
 
-// OpenImageIO's messages can span lines; keep the first, which says what failed.
-std::string firstLine(std::string s) {
-    if (auto nl = s.find('\n'); nl != std::string::npos) s.resize(nl);
-    return s.empty() ? "unreadable image" : s;
-}
-
-// Scanlines per compressed chunk of an OpenEXR file (the decoder's unit).
-int exrLinesPerChunk(const std::string& compression) {
-    if (compression == "zip" || compression == "pxr24") return 16;
-    if (compression == "piz" || compression == "b44" || compression == "b44a" || compression == "dwaa") return 32;
-    if (compression == "dwab") return 256;
-    return 1;
-}
-
-int findChannel(const OIIO::ImageSpec& spec, std::initializer_list<const char*> names) {
-    for (int c = 0; c < spec.nchannels; ++c)
-        for (const char* n : names)
-            if (OIIO::Strutil::iequals(spec.channelnames[c], n)) return c;
+int findChannel(const std::vector<std::string>& names, std::initializer_list<const char*> wanted) {
+    for (int c = 0; c < int(names.size()); ++c)
+        for (const char* n : wanted)
+            if (strcasecmp(names[c].c_str(), n) == 0) return c;
     return -1;
-}
-
-[[noreturn]] void tooManyPixels(const std::string& path, std::int64_t w, std::int64_t h, std::int64_t maxPixels,
-                                const std::string& what = "") {
-    throw Error(path, what + std::to_string(w) + "x" + std::to_string(h) + " exceeds the limit of " +
-                          std::to_string(maxPixels) + " pixels (--max-pixels)");
-}
-
-// Checks on the raw file before OpenImageIO opens it, for faults its readers
-// handle badly (exr_check.h, png_check.h), by the file's signature whatever
-// its extension.
-void precheck(const std::string& path, std::int64_t maxPixels) {
-    const std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
-    if (!f) return;  // OpenImageIO reports why
-    unsigned char magic[8] = {};
-    const std::size_t n = std::fread(magic, 1, 8, f.get());
-    static const unsigned char kExr[4] = {0x76, 0x2f, 0x31, 0x01};
-    if (looksLikePng(magic, n)) {
-        std::fseek(f.get(), 0, SEEK_SET);
-        const PngCheck png = checkPng(f.get(), maxPixels);
-        if (png.tooLarge) tooManyPixels(path, png.width, png.height, maxPixels);
-        if (!png.ok()) throw Error(path, png.error);
-    }
-    else if (n == 8 && std::memcmp(magic, kExr, 4) == 0) {
-        const ExrCheck exr = checkExrHeader(f.get(), maxPixels);
-        if (exr.tooLarge) tooManyPixels(path, exr.width, exr.height, maxPixels, exr.tile ? "a tile size of " : "");
-        if (!exr.ok()) throw Error(path, exr.error);
-    }
 }
 
 const char* channelLabel(int c) { return c == 0 ? "R" : c == 1 ? "G" : "B"; }
 
-// One image file: its decoder, and which of its channels feed R, G, B.
+// One image file: its decoder (image_source.h), and which of its channels
+// feed R, G, B.
 struct Source {
     std::string path;
-    std::unique_ptr<OIIO::ImageInput> in;
-    OIIO::ImageSpec spec;
+    std::unique_ptr<detail::ImageSource> in;
     std::array<int, 3> rgb{};
     std::vector<float> raw;  // a block of rows in the file's channels
-    std::vector<unsigned char> native;  // the same in the file's type
     bool flipX = false, flipY = false;  // from the file's EXIF-style Orientation
 
-    Source(const std::string& p, std::int64_t maxPixels) : path(p) {
-        precheck(path, maxPixels);
-        OIIO::ImageSpec config;
-        config.attribute("oiio:UnassociatedAlpha", 1);  // alpha is ignored: never premultiply colour by it
-        in = OIIO::ImageInput::open(path, &config);
-        if (!in) throw Error(path, firstLine(OIIO::geterror()));
-        spec = in->spec();
+    Source(const std::string& p, std::int64_t maxPixels) : path(p), in(detail::openImage(p, maxPixels)) {
+        const detail::ImageInfo& spec = in->info();
         if (spec.deep) throw Error(path, "deep images are not light probes");
-        if (spec.depth > 1) throw Error(path, "volume images are not light probes");
-        if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) throw Error(path, "image has no pixels");
-        // OIIO returns pixels as stored and reports how to display them.
-        const int orientation = spec.get_int_attribute("Orientation", 1);
+        if (spec.volume) throw Error(path, "volume images are not light probes");
+        if (spec.width <= 0 || spec.height <= 0 || spec.channels <= 0) throw Error(path, "image has no pixels");
+        // The readers return pixels as stored and report how to display them.
+        const int orientation = spec.orientation;
         if (orientation < 1 || orientation > 4)
             throw Error(path, "Orientation " + std::to_string(orientation) +
                                   " (stored transposed or turned 90 degrees) is not supported; "
@@ -97,72 +48,36 @@ struct Source {
         flipX = orientation == 2 || orientation == 3;
         flipY = orientation == 3 || orientation == 4;
         const std::int64_t pixels = std::int64_t(spec.width) * spec.height;
-        if (pixels > maxPixels) tooManyPixels(path, spec.width, spec.height, maxPixels);
+        if (pixels > maxPixels) detail::tooManyPixels(path, spec.width, spec.height, maxPixels);
         // R, G, B by name; else luminance (Y) or a single channel replicated;
         // else the first three channels.
-        int r = findChannel(spec, {"R", "red"}), g = findChannel(spec, {"G", "green"}), b = findChannel(spec, {"B", "blue"});
+        const auto& names = spec.channelNames;
+        int r = findChannel(names, {"R", "red"}), g = findChannel(names, {"G", "green"}), b = findChannel(names, {"B", "blue"});
         if (r < 0 || g < 0 || b < 0) {
-            const int y = findChannel(spec, {"Y", "L"});
-            if (y >= 0 || spec.nchannels < 3) r = g = b = std::max(y, 0);
+            const int y = findChannel(names, {"Y", "L"});
+            if (y >= 0 || spec.channels < 3) r = g = b = std::max(y, 0);
             else r = 0, g = 1, b = 2;
         }
         rgb = {r, g, b};
     }
 
+    const detail::ImageInfo& spec() const { return in->info(); }
+
     // Rows [y0, y1) (top down, as displayed) of every channel into `raw`, as float.
     void read(int y0, int y1) {
-        if (flipY) {
-            const int h = spec.height;
-            readStored(h - y1, h - y0);
-        } else {
-            readStored(y0, y1);
-        }
-        const std::size_t rowValues = std::size_t(spec.width) * spec.nchannels, rows = std::size_t(y1 - y0);
-        const std::size_t nch = std::size_t(spec.nchannels);
+        const int h = spec().height, w = spec().width;
+        if (flipY) in->readRows(h - y1, h - y0, raw);
+        else in->readRows(y0, y1, raw);
+        const std::size_t nch = std::size_t(spec().channels), rowValues = std::size_t(w) * nch, rows = std::size_t(y1 - y0);
         if (flipY)
             for (std::size_t r = 0; r < rows / 2; ++r)
                 std::swap_ranges(raw.begin() + r * rowValues, raw.begin() + (r + 1) * rowValues,
                                  raw.begin() + (rows - 1 - r) * rowValues);
         if (flipX)
             for (std::size_t r = 0; r < rows; ++r)
-                for (std::size_t a = 0, b = spec.width - 1; a < b; ++a, --b)
+                for (std::size_t a = 0, b = w - 1; a < b; ++a, --b)
                     std::swap_ranges(raw.begin() + r * rowValues + a * nch, raw.begin() + r * rowValues + (a + 1) * nch,
                                      raw.begin() + r * rowValues + b * nch);
-    }
-
-    // Stored rows [y0, y1).
-    void readStored(int y0, int y1) {
-        const std::size_t rowValues = std::size_t(spec.width) * spec.nchannels;
-        bool ok;
-        if (spec.tile_width > 0) {
-            // Tiles are read whole: read the tile rows covering [y0, y1).
-            const int th = spec.tile_height;
-            const int t0 = y0 / th * th, t1 = std::min(spec.height, (y1 + th - 1) / th * th);
-            std::vector<float> tiles(rowValues * (t1 - t0));
-            ok = in->read_tiles(0, 0, spec.x, spec.x + spec.width, spec.y + t0, spec.y + t1, spec.z, spec.z + 1, 0,
-                                spec.nchannels, OIIO::TypeFloat, tiles.data());
-            raw.assign(tiles.begin() + std::ptrdiff_t(rowValues) * (y0 - t0), tiles.begin() + std::ptrdiff_t(rowValues) * (y1 - t0));
-        } else if (spec.channelformats.empty()) {
-            // In the file's type (TypeUnknown: even asked for its own type,
-            // OpenImageIO 2.4 goes through a 64 MB buffer per call), then
-            // converted as it would.
-            const std::size_t rows = std::size_t(y1 - y0), rowBytes = spec.scanline_bytes(true);
-            native.resize(rowBytes * rows);
-            raw.resize(rowValues * rows);
-            ok = in->read_scanlines(0, 0, spec.y + y0, spec.y + y1, spec.z, 0, spec.nchannels, OIIO::TypeUnknown,
-                                    native.data());
-            for (std::size_t r = 0; ok && r < rows; ++r)
-                ok = OIIO::convert_pixel_values(spec.format, native.data() + r * rowBytes, OIIO::TypeFloat,
-                                                raw.data() + r * rowValues, int(rowValues));
-        } else {  // channels of several types
-            raw.resize(rowValues * (y1 - y0));
-            ok = in->read_scanlines(0, 0, spec.y + y0, spec.y + y1, spec.z, 0, spec.nchannels, OIIO::TypeFloat, raw.data());
-        }
-        if (!ok) {
-            std::string msg = in->geterror();
-            if (msg.empty()) msg = OIIO::geterror();
-            throw Error(path, "rows " + std::to_string(y0) + "-" + std::to_string(y1 - 1) + ": " + firstLine(msg));
-        }
     }
 };
 
@@ -201,31 +116,31 @@ ProbeReader::ProbeReader(const std::string& path, const ProbeOptions& options) :
         if (options.faces.size() != 6) throw Error(path, "a cube needs six face files");
         for (const std::string& f : options.faces) {
             d.sources.emplace_back(f, options.maxPixels / 6);
-            const auto& spec = d.sources.back().spec;
-            const auto& first = d.sources.front().spec;
+            const auto& spec = d.sources.back().spec();
+            const auto& first = d.sources.front().spec();
             if (spec.width != spec.height) throw Error(f, "a cube face must be square");
-            if (spec.width != first.width || spec.nchannels != first.nchannels)
+            if (spec.width != first.width || spec.channels != first.channels)
                 throw Error(f, "faces differ in size or channels from " + options.faces.front());
         }
         d.header.layout = Layout::Faces;
     } else {
         d.sources.emplace_back(path, options.maxPixels);
     }
-    const OIIO::ImageSpec& spec = d.sources.front().spec;
+    const detail::ImageInfo& spec = d.sources.front().spec();
     d.sourceRows = spec.height;
-    d.header.format = d.sources.front().in->format_name();
+    d.header.format = spec.format;
     d.header.width = spec.width;
     d.header.height = spec.height * int(d.sources.size());
-    d.header.channels = spec.nchannels;
-    d.header.channelNames = spec.channelnames;
-    d.header.pixelType = spec.format.c_str();
-    d.header.compression = spec.get_string_attribute("compression");
+    d.header.channels = spec.channels;
+    d.header.channelNames = spec.channelNames;
+    d.header.pixelType = spec.pixelType;
+    d.header.compression = spec.compression;
     if (d.sources.size() == 1) {
         d.header.layout = options.layout ? *options.layout : detectLayout(d.header.width, d.header.height, path);
         if (d.header.layout == Layout::Faces) throw Error(path, "--layout faces needs --faces with six files");
     }
     checkLayout(d.header.layout, d.header.width, d.header.height, path);
-    d.header.colorspace = options.colorspace.empty() ? defaultColourSpace(d.header.format) : options.colorspace;
+    d.header.colorspace = options.colorspace.empty() ? defaultColourSpace(spec.floating, spec.colourSpace) : options.colorspace;
     try {
         d.colour = ColourConverter(d.header.colorspace, kWorkingSpace);
     } catch (const Error& e) {
@@ -237,12 +152,7 @@ ProbeReader::~ProbeReader() = default;
 const ProbeHeader& ProbeReader::header() const { return impl_->header; }
 const ProbeStats& ProbeReader::stats() const { return impl_->stats; }
 
-int ProbeReader::rowsPerBlock() const {
-    const auto& spec = impl_->sources.front().spec;
-    if (spec.tile_width > 0) return std::max(1, spec.tile_height);
-    if (impl_->header.format == "openexr") return std::max(16, exrLinesPerChunk(impl_->header.compression));
-    return 16;
-}
+int ProbeReader::rowsPerBlock() const { return impl_->sources.front().spec().rowsPerBlock; }
 
 void ProbeReader::readRows(int y0, int count, std::vector<float>& rgb) {
     Impl& d = *impl_;
@@ -255,7 +165,7 @@ void ProbeReader::readRows(int y0, int count, std::vector<float>& rgb) {
         const int rows = std::min(count - done, d.sourceRows - local);
         Source& src = d.sources[s];
         src.read(local, local + rows);
-        const int nch = src.spec.nchannels;
+        const int nch = src.spec().channels;
         for (int r = 0; r < rows; ++r)
             for (int x = 0; x < w; ++x) {
                 const float* px = &src.raw[(std::size_t(r) * w + x) * nch];

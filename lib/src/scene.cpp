@@ -15,10 +15,8 @@
 #include <map>
 #include <numbers>
 
-#include <OpenImageIO/filesystem.h>
-#include <OpenImageIO/imageio.h>
 
-#include "png_check.h"
+#include "image_source.h"
 #include "shbake/error.h"
 #include "tinygltf.h"
 
@@ -402,34 +400,26 @@ struct Builder {
             while (size_t k = std::fread(chunk, 1, sizeof chunk, f.get())) fileBytes.insert(fileBytes.end(), chunk, chunk + k);
             bytes = &fileBytes;
         }
-        if (looksLikePng(bytes->data(), bytes->size())) {
-            const PngCheck png = checkPng(bytes->data(), bytes->size(), kMaxTexturePixels);
-            if (png.tooLarge) {
-                why = "image size " + str(png.width) + "x" + str(png.height) + " is out of range";
-                return false;
-            }
-            if (!png.ok()) {
-                why = "cannot decode the image (" + png.error + ")";
-                return false;
-            }
-        }
-        OIIO::Filesystem::IOMemReader memory(bytes->data(), bytes->size());
-        auto in = OIIO::ImageInput::open(name, nullptr, &memory);
-        if (!in) {
-            why = "cannot decode the image (" + OIIO::geterror() + ")";
+        std::unique_ptr<detail::ImageSource> in;
+        std::vector<float> px;
+        try {
+            in = detail::openImage(name, bytes->data(), bytes->size(), kMaxTexturePixels);
+        } catch (const Error& e) {
+            why = "cannot decode the image (" + e.cause() + ")";
             return false;
         }
-        const OIIO::ImageSpec& spec = in->spec();
+        const detail::ImageInfo& spec = in->info();
         if (spec.width <= 0 || spec.height <= 0 || uint64_t(spec.width) * uint64_t(spec.height) > kMaxTexturePixels) {
             why = "image size " + str(spec.width) + "x" + str(spec.height) + " is out of range";
             return false;
         }
-        const int channels = std::min(spec.nchannels, 3);
-        std::vector<float> px(size_t(spec.width) * spec.height * channels);
-        if (!in->read_image(0, 0, 0, channels, OIIO::TypeFloat, px.data())) {
-            why = "cannot decode the image (" + in->geterror() + ")";
+        try {
+            in->readRows(0, spec.height, px);
+        } catch (const Error& e) {
+            why = "cannot decode the image (" + e.cause() + ")";
             return false;
         }
+        const int stride = spec.channels, channels = std::min(spec.channels, 3);
         out.width = spec.width, out.height = spec.height;
         out.rgb.resize(size_t(spec.width) * spec.height * 3);
         // glTF 2.0 §3.9.2: base colour textures are sRGB-encoded; undo the
@@ -438,7 +428,7 @@ struct Builder {
             return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
         };
         for (size_t i = 0; i < size_t(spec.width) * spec.height; ++i)
-            for (int c = 0; c < 3; ++c) out.rgb[3 * i + c] = linear(px[i * channels + std::min(c, channels - 1)]);
+            for (int c = 0; c < 3; ++c) out.rgb[3 * i + c] = linear(px[i * stride + std::min(c, channels - 1)]);
         return true;
     }
 };

@@ -34,8 +34,11 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
-// The colour space a file's pixels are in when the user does not say:
-// linear for EXR/HDR (floating point formats), sRGB for 8/16-bit images.
-std::string defaultColourSpace(const std::string& formatName);
+// The colour space a file's pixels are in when the user does not say: the
+// one the file declares when it is sRGB ("sRGB": a PNG's sRGB chunk, what
+// OpenImageIO reports for a JPEG) or linear ("Linear", "scene_linear",
+// "lin_srgb", "lin_rec709"); else linear Rec.709 for floating-point pixels
+// (OpenEXR, Radiance, float or half TIFF) and sRGB for 8- and 16-bit codes.
+std::string defaultColourSpace(bool floatingPoint, const std::string& declared = "");
 
 }  // namespace shbake

@@ -19,7 +19,7 @@ enum class NonFinite { Error, Zero };
 constexpr std::int64_t kDefaultMaxPixels = std::int64_t(1) << 30;
 
 struct ProbeOptions {
-    std::string colorspace;          // "" = by file format (colour.h)
+    std::string colorspace;          // "" = as the file says, else by pixel type (colour.h: defaultColourSpace)
     NonFinite nonfinite = NonFinite::Error;
     std::int64_t maxPixels = kDefaultMaxPixels;
     std::optional<Layout> layout;    // unset = detected from the aspect ratio
@@ -35,7 +35,7 @@ std::vector<std::string> facePaths(const std::string& patternOrList);
 // What the file says about itself, before any pixel is read.
 struct ProbeHeader {
     std::string path;
-    std::string format;       // OpenImageIO format name: "openexr", "hdr", "png", ...
+    std::string format;       // OpenImageIO's format names: "openexr", "hdr", "png", "jpeg", "tiff", ...
     int width = 0, height = 0;
     int channels = 0;         // channels in the file
     std::vector<std::string> channelNames;
