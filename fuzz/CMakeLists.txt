@@ -1,5 +1,6 @@
 # libFuzzer harnesses (issue 7) for the three readers of untrusted files:
-# the probe reader (OpenImageIO: EXR, HDR, PNG, JPEG), the glTF reader
+# the probe reader (EXR through OpenEXR, Radiance by shbake's reader, PNG
+# through libpng, JPEG and the rest through the OpenImageIO plugin), the glTF reader
 # (tinygltf + Draco, then the scene builder and the writer) and the SH JSON
 # reader. Built only with -DSHBAKE_FUZZ=ON and clang; scripts/fuzz.sh
 # configures, builds and runs them.
@@ -15,10 +16,10 @@ endif()
 # both. The numeric kernels stay uninstrumented: coverage counters and
 # comparison hooks in their inner loops made the suite's brute-force bakes
 # ~25x slower (irradiance --method exact: 0.44 s normal, 10.9 s).
-set(readers error layout probe png_check exr_check colour coefficients output gltf tinygltf_impl scene gltf_write)
+set(readers error layout probe image png_check exr_check exr_io hdr_io colour coefficients output gltf tinygltf_impl scene gltf_write)
 list(TRANSFORM readers PREPEND ${PROJECT_SOURCE_DIR}/lib/src/)
 list(TRANSFORM readers APPEND .cpp)
-set_property(SOURCE ${readers} DIRECTORY ${PROJECT_SOURCE_DIR}/lib
+set_property(SOURCE ${readers} ${PROJECT_SOURCE_DIR}/lib/src/oiio_plugin.cpp DIRECTORY ${PROJECT_SOURCE_DIR}/lib
              APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
 
 foreach(target probe gltf shjson)

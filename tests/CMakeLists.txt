@@ -23,7 +23,7 @@ add_dependencies(shbake_test_util shbake-cli shbake_launcher)
 
 # Unit tests mirror lib modules (tests/<module>_test.cpp); CLI tests drive the
 # installed-layout binary through tests/cli_test.cpp.
-set(SHBAKE_UNIT_TESTS sh rotation layout probe projection window irradiance coefficients matrix gltf output presets render scene sampling raytrace transfer report hardcases)
+set(SHBAKE_UNIT_TESTS sh rotation layout probe colour image projection window irradiance coefficients matrix gltf output presets render scene sampling raytrace transfer report hardcases)
 foreach(t ${SHBAKE_UNIT_TESTS})
   add_executable(${t}_test ${t}_test.cpp)
   target_link_libraries(${t}_test PRIVATE shbake_test_util TBB::tbb GTest::gtest_main)
@@ -36,6 +36,8 @@ foreach(t ${SHBAKE_UNIT_TESTS})
   add_test(NAME ${t} COMMAND ${t}_test)
   set_tests_properties(${t} PROPERTIES TIMEOUT 600)
 endforeach()
+# image_test also checks the library's private readers and writers directly.
+target_include_directories(image_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
 # The longest first when ctest has no timings of its own (a clean clone), so
 # that -j 2 does not end on one of them alone. Seconds under the sanitizers.
 set_tests_properties(report PROPERTIES COST 200)
@@ -71,6 +73,13 @@ add_test(NAME install_consumer
           -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer -DCXX=${CMAKE_CXX_COMPILER} "-DFLAGS=${SHBAKE_CONSUMER_FLAGS}"
           -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
+
+# What the binary loads at start-up: no OpenImageIO, no EGL/OpenGL (they are
+# plugins, lib/src/plugin.h).
+add_test(NAME startup_links
+  COMMAND ${CMAKE_COMMAND} -DBIN=$<TARGET_FILE:shbake-cli>
+          "-DPLUGINS=$<TARGET_FILE:shbake-oiio>;$<TARGET_FILE:shbake-render>"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/startup_check.cmake)
 
 # shbake prt end to end; every glTF it writes goes through the Khronos
 # validator (node + npm gltf-validator, tests/validate.mjs).

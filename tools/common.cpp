@@ -27,7 +27,7 @@ void Context::detail(const std::string& message) const {
 void addProbeOptions(CLI::App& cmd, ProbeOptions& options) {
     cmd.add_option("--colorspace", options.colorspace,
                    "Colour space of the probe's pixels, a name in the OCIO config ($OCIO or the bundled one). "
-                   "Default: lin_rec709 for EXR/HDR, srgb_texture for 8/16-bit images");
+                   "Default: as the file declares, else lin_rec709 for float/half pixels (EXR, HDR, TIFF), srgb_texture for 8/16-bit ones");
     cmd.add_option_function<std::string>(
            "--nonfinite", [&options](const std::string& v) { options.nonfinite = v == "zero" ? NonFinite::Zero : NonFinite::Error; },
            "What to do with NaN/Inf pixels: error (name the first one, exit 1) or zero (replace and count). Default: error")

@@ -64,15 +64,30 @@ public:
     }
 
     void readRows(int y0, int y1, std::vector<float>& out) override {
-        const std::size_t w = std::size_t(info_.width);
+        const std::size_t w = std::size_t(info_.width), rowBytes = w * 4;
         out.resize(w * 3 * (y1 - y0));
-        rgbe_.resize(w * 4);
-        for (; next_ < y1; ++next_) {
-            readScanline(next_);
-            if (next_ < y0) continue;
-            float* to = out.data() + w * 3 * (next_ - y0);
+        rgbe_.resize(rowBytes);  // not before: the caller checks the size first
+        // Rows come in file order. A file stored bottom up is read from its
+        // last rows first (probe.cpp turns it upright block by block): its
+        // RGBE bytes are then decoded whole on the first call.
+        const bool whole = info_.orientation == 3 || info_.orientation == 4;
+        if (whole && all_.empty()) {
+            all_.resize(rowBytes * info_.height);
+            for (; next_ < info_.height; ++next_) {
+                readScanline(next_);
+                std::copy(rgbe_.begin(), rgbe_.end(), all_.begin() + std::ptrdiff_t(rowBytes) * next_);
+            }
+        }
+        for (int y = whole ? y0 : next_; y < y1; ++y) {
+            const unsigned char* row = all_.data() + rowBytes * y;
+            if (!whole) {
+                readScanline(next_++);
+                if (y < y0) continue;
+                row = rgbe_.data();
+            }
+            float* to = out.data() + w * 3 * (y - y0);
             for (std::size_t x = 0; x < w; ++x) {
-                const unsigned char* p = &rgbe_[4 * x];
+                const unsigned char* p = row + 4 * x;
                 const float scale = p[3] ? float(std::ldexp(1.0, int(p[3]) - 136)) : 0.0f;  // exact: a power of 2
                 for (int c = 0; c < 3; ++c) to[3 * x + c] = float(p[c]) * scale;
             }
@@ -139,7 +154,8 @@ private:
     std::unique_ptr<std::FILE, int (*)(std::FILE*)> file_{nullptr, &std::fclose};
     std::size_t headerBytes_ = 0;
     int next_ = 0;  // the next stored scanline
-    std::vector<unsigned char> rgbe_, line_;
+    std::vector<unsigned char> rgbe_, line_;  // one scanline: RGBE interleaved, one component
+    std::vector<unsigned char> all_;          // every scanline, for a file stored bottom up
 };
 
 // Walter's float2rgbe: the exponent of the largest component, mantissas

@@ -25,6 +25,9 @@ public:
         config.attribute("oiio:UnassociatedAlpha", 1);  // alpha is ignored: never premultiply colour by it
         if (data) {
             memory_ = std::make_unique<OIIO::Filesystem::IOMemReader>(const_cast<unsigned char*>(data), size);
+            // With a config, OpenImageIO 2.4 finds the proxy only in it.
+            void* proxy = memory_.get();
+            config.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
             in_ = OIIO::ImageInput::open(path, &config, memory_.get());
         } else {
             in_ = OIIO::ImageInput::open(path, &config);

@@ -6,7 +6,7 @@ execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD} --prefix ${WORK}/pre
 if(rc)
   message(FATAL_ERROR "cmake --install failed")
 endif()
-foreach(f bin/shbake share/man/man1/shbake.1 share/man/man1/shbake-project.1 include/shbake/sh.h share/shbake/ocio/config.ocio)
+foreach(f bin/shbake lib/libshbake-oiio.so lib/libshbake-render.so share/man/man1/shbake.1 share/man/man1/shbake-project.1 include/shbake/sh.h share/shbake/ocio/config.ocio)
   if(NOT EXISTS ${WORK}/prefix/${f})
     message(FATAL_ERROR "not installed: ${f}")
   endif()
@@ -28,4 +28,18 @@ endif()
 execute_process(COMMAND ${WORK}/prefix/bin/shbake --version OUTPUT_VARIABLE out RESULT_VARIABLE rc)
 if(rc OR NOT out MATCHES "^shbake ")
   message(FATAL_ERROR "installed shbake --version printed '${out}'")
+endif()
+# The installed binary finds its plugins (beside the installed libshbake):
+# JPEG is written through libshbake-oiio.so, evaluate renders through
+# libshbake-render.so.
+execute_process(COMMAND ${WORK}/prefix/bin/shbake -q irradiance ${SOURCE}/samples/sky.exr --size 16x8 -o ${WORK}/irradiance.jpg
+                RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(rc OR NOT EXISTS ${WORK}/irradiance.jpg)
+  message(FATAL_ERROR "installed shbake could not write JPEG through its OpenImageIO plugin: ${err}")
+endif()
+execute_process(COMMAND ${WORK}/prefix/bin/shbake -q evaluate ${SOURCE}/samples/suzanne-draco.glb --light ${SOURCE}/samples/sky.exr
+                        --size 32x32 -o ${WORK}/render.exr
+                RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(rc OR NOT EXISTS ${WORK}/render.exr)
+  message(FATAL_ERROR "installed shbake could not render through its renderer plugin: ${err}")
 endif()
