@@ -150,9 +150,11 @@ void writeExr(const std::string& path, const std::string& tempPath, int w, int h
         static const char* names[4] = {"R", "G", "B", "A"};
         for (int c = 0; c < channels; ++c) header.channels().insert(names[c], Imf::Channel(Imf::FLOAT));
         for (const auto& [key, value] : metadata) {
-            // "DateTime" (TIFF's name, image.cpp) is OpenEXR's standard capDate.
+            // "DateTime" (TIFF's name, image.cpp) is OpenEXR's standard
+            // capDate, written empty when there is no time (as OpenImageIO
+            // wrote it: the same bytes as before).
             if (key == "DateTime") {
-                if (!value.empty()) Imf::addCapDate(header, value);
+                Imf::addCapDate(header, value);
             } else {
                 header.insert(key, Imf::StringAttribute(value));
             }
