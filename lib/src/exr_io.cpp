@@ -8,11 +8,13 @@
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
+#include <ImfIO.h>
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
 #include <ImfPartType.h>
 #include <ImfStandardAttributes.h>
 #include <ImfStringAttribute.h>
+#include <Iex.h>
 
 #include "exr_check.h"
 #include "image_source.h"
@@ -22,9 +24,15 @@ namespace shbake::detail {
 
 namespace {
 
-// OpenEXR's messages can span lines; keep the first, which says what failed.
-std::string firstLine(std::string s) {
+// OpenEXR's message without the path, which Error puts first already:
+// "Cannot read image file "P". Why" and "Error reading pixel data from
+// image file "P". Why" become "Why". Messages can span lines; the first
+// says what failed.
+std::string cause(std::string s, const std::string& path) {
     if (auto nl = s.find('\n'); nl != std::string::npos) s.resize(nl);
+    for (const char* lead : {"Cannot read image file \"", "Error reading pixel data from image file \""})
+        if (const std::string prefix = lead + path + "\". "; s.starts_with(prefix)) s.erase(0, prefix.size());
+    for (std::size_t at; (at = s.find('"' + path + '"')) != std::string::npos;) s.replace(at, path.size() + 2, "the file");
     return s.empty() ? "unreadable OpenEXR file" : s;
 }
 
@@ -67,22 +75,41 @@ int channelRank(const std::string& name) {
     return 4;
 }
 
+// The file as OpenEXR reads it: a read past its end says so in these words
+// (OpenEXR's own stream says "Early end of file: read 0 out of 1 requested
+// bytes"), and the path is not repeated inside the message.
+class FileStream final : public Imf::IStream {
+public:
+    FileStream(const std::string& path, std::FILE* f) : Imf::IStream(path.c_str()), f_(f) {}
+    bool read(char c[], int n) override {
+        if (std::fread(c, 1, std::size_t(n), f_) != std::size_t(n))
+            throw Iex::InputExc("Unexpected end of file (the file is shorter than its header and offsets say)");
+        return true;
+    }
+    std::uint64_t tellg() override { return std::uint64_t(ftello(f_)); }
+    void seekg(std::uint64_t pos) override { fseeko(f_, off_t(pos), SEEK_SET); }
+    void clear() override { std::clearerr(f_); }
+
+private:
+    std::FILE* f_;
+};
+
 class ExrSource final : public ImageSource {
 public:
     ExrSource(const std::string& path, std::int64_t maxPixels) : path_(path) {
-        {
-            const std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
-            if (!f) throw Error(path, "cannot open the file");
-            const ExrCheck check = checkExrHeader(f.get(), maxPixels);
-            if (check.tooLarge) tooManyPixels(path, check.width, check.height, maxPixels, check.tile ? "a tile size of " : "");
-            if (!check.ok()) throw Error(path, check.error);
-        }
+        file_.reset(std::fopen(path.c_str(), "rb"));
+        if (!file_) throw Error(path, "cannot open the file");
+        const ExrCheck check = checkExrHeader(file_.get(), maxPixels);
+        if (check.tooLarge) tooManyPixels(path, check.width, check.height, maxPixels, check.tile ? "a tile size of " : "");
+        if (!check.ok()) throw Error(path, check.error);
+        std::fseek(file_.get(), 0, SEEK_SET);
+        stream_ = std::make_unique<FileStream>(path, file_.get());
         try {
-            file_ = std::make_unique<Imf::InputFile>(path.c_str());
+            exr_ = std::make_unique<Imf::InputFile>(*stream_);
         } catch (const std::exception& e) {
-            throw Error(path, firstLine(e.what()));
+            throw Error(path, cause(e.what(), path));
         }
-        const Imf::Header& h = file_->header();
+        const Imf::Header& h = exr_->header();
         const Imath::Box2i dw = h.dataWindow();
         x0_ = dw.min.x, y0_ = dw.min.y;
         ImageInfo& i = info_;
@@ -123,16 +150,18 @@ public:
         for (int c = 0; c < nch; ++c)
             frame.insert(info_.channelNames[c], Imf::Slice(Imf::FLOAT, base + c * sizeof(float), xStride, yStride));
         try {
-            file_->setFrameBuffer(frame);
-            file_->readPixels(y0_ + y0, y0_ + y1 - 1);
+            exr_->setFrameBuffer(frame);
+            exr_->readPixels(y0_ + y0, y0_ + y1 - 1);
         } catch (const std::exception& e) {
-            throw Error(path_, "rows " + std::to_string(y0) + "-" + std::to_string(y1 - 1) + ": " + firstLine(e.what()));
+            throw Error(path_, "rows " + std::to_string(y0) + "-" + std::to_string(y1 - 1) + ": " + cause(e.what(), path_));
         }
     }
 
 private:
     std::string path_;
-    std::unique_ptr<Imf::InputFile> file_;
+    std::unique_ptr<std::FILE, int (*)(std::FILE*)> file_{nullptr, &std::fclose};
+    std::unique_ptr<FileStream> stream_;
+    std::unique_ptr<Imf::InputFile> exr_;  // destroyed first: it reads through stream_
     int x0_ = 0, y0_ = 0;
 };
 
@@ -168,7 +197,7 @@ void writeExr(const std::string& path, const std::string& tempPath, int w, int h
         file.setFrameBuffer(frame);
         file.writePixels(h);
     } catch (const std::exception& e) {
-        throw Error(path, "cannot write: " + firstLine(e.what()));
+        throw Error(path, "cannot write: " + cause(e.what(), tempPath));
     }
 }
 

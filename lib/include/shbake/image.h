@@ -1,7 +1,9 @@
 // Writing images: the format follows the extension. EXR stays scene-linear
-// (32-bit float, zip) and carries `metadata` as string attributes; HDR is
-// Radiance RGBE; PNG/JPEG go through the OCIO display transform (colour.h,
-// sRGB by default) and are quantised to 8 bits. Written atomically (output.h).
+// (32-bit float, zip; written through OpenEXR) and carries `metadata` as
+// string attributes; HDR is run-length Radiance RGBE (shbake's writer);
+// PNG/JPEG go through the OCIO display transform (colour.h, sRGB by default)
+// and are quantised to 8 bits, PNG through libpng with `metadata` as text
+// chunks, JPEG through the OpenImageIO plugin. Written atomically (output.h).
 #pragma once
 #include <string>
 #include <utility>
