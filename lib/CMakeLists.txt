@@ -72,8 +72,12 @@ target_link_options(shbake-render PRIVATE -Wl,--version-script=${CMAKE_CURRENT_S
 set_property(TARGET shbake-render APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/render_plugin.map)
 foreach(plugin shbake-oiio shbake-render)
   target_include_directories(${plugin} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-  # Every symbol resolved at load: a plugin that cannot work fails to load.
-  target_link_options(${plugin} PRIVATE -Wl,--no-undefined)
+  # Every symbol resolved when it is linked (not when it is loaded). Not
+  # under the sanitizers: clang leaves their runtime's symbols to the
+  # executable, so a shared object has them undefined.
+  if(NOT SHBAKE_SANITIZE)
+    target_link_options(${plugin} PRIVATE -Wl,--no-undefined)
+  endif()
 endforeach()
 
 install(TARGETS shbake EXPORT shbakeTargets

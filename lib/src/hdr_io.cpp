@@ -11,6 +11,7 @@
 // run checked against the row before it is written, the size checked
 // before anything is allocated.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -22,6 +23,17 @@
 namespace shbake::detail {
 
 namespace {
+
+// 2^(e−136) for each exponent byte e (0 for e = 0): exact powers of two,
+// computed once.
+const std::array<float, 256>& exponentScales() {
+    static const std::array<float, 256> scales = [] {
+        std::array<float, 256> s{};
+        for (int e = 1; e < 256; ++e) s[e] = float(std::ldexp(1.0, e - 136));
+        return s;
+    }();
+    return scales;
+}
 
 constexpr std::size_t kMaxHeaderBytes = 1 << 16;  // Radiance writes a few hundred; the limit only stops runaway text
 
@@ -86,10 +98,11 @@ public:
                 row = rgbe_.data();
             }
             float* to = out.data() + w * 3 * (y - y0);
+            const std::array<float, 256>& scales = exponentScales();
             for (std::size_t x = 0; x < w; ++x) {
                 const unsigned char* p = row + 4 * x;
-                const float scale = p[3] ? float(std::ldexp(1.0, int(p[3]) - 136)) : 0.0f;  // exact: a power of 2
-                for (int c = 0; c < 3; ++c) to[3 * x + c] = float(p[c]) * scale;
+                const float scale = scales[p[3]];
+                for (int c = 0; c < 3; ++c) to[3 * x + c] = float(p[c]) * scale;  // exact: 8 bits times a power of 2
             }
         }
     }
