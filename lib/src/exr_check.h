@@ -1,5 +1,5 @@
 // Private to the library: a walk over an OpenEXR file's header attributes
-// before OpenImageIO hands the file to OpenEXR.
+// before OpenEXR reads it (exr_io.cpp).
 //
 // OpenEXR 3.1 allocates while it reads a header, by what the file claims:
 // each attribute value at its stated size (2 GB for a 500-byte file), a
