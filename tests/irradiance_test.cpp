@@ -4,6 +4,7 @@
 #include <numbers>
 #include <random>
 
+#include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
@@ -134,4 +135,151 @@ TEST(ExactIrradiance, DeterministicAcrossThreadCounts) {
         b = exactIrradiance(t, normals);
     }
     EXPECT_EQ(a, b);  // each normal's sum runs in one fixed order
+}
+
+// ---------------------------------------------------------------------------
+// exactIrradiance's lat-long runs against the brute force, texel by texel.
+
+namespace {
+
+// The largest |fast − brute| over normals and colours, relative to the mean
+// of the brute force's values (the mean irradiance).
+double runsAgainstBruteForce(const ProbeTexels& t, const std::vector<Vec3>& normals) {
+    EXPECT_GT(t.rows, 0) << "not read as lat-long rows: the test would compare the brute force with itself";
+    const std::vector<RGB> fast = exactIrradiance(t, normals), brute = bruteForceIrradiance(t, normals);
+    double mean = 0, worst = 0;
+    for (const RGB& e : brute)
+        for (double v : e) mean += v;
+    mean /= 3.0 * brute.size();
+    for (std::size_t i = 0; i < normals.size(); ++i)
+        for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(fast[i][c] - brute[i][c]));
+    return mean > 0 ? worst / mean : worst;
+}
+
+// Normals on which the runs' ends fall exactly, or to rounding, on texels:
+// the axes, the poles, ±45° in longitude, and n ⟂ D_k for a spread of
+// texels k (n·D_k = 0 to rounding, so texel k sits on the run's end).
+std::vector<Vec3> boundaryNormals(const ProbeTexels& t) {
+    std::vector<Vec3> v(kAxes, kAxes + 6);
+    for (double s : {1.0, -1.0}) v.push_back({s, 0, s}), v.push_back({s, 0, -s}), v.push_back({s, s, 0}), v.push_back({0, s, s});
+    std::mt19937_64 rng(5);
+    std::normal_distribution<double> g;
+    const std::size_t step = std::max<std::size_t>(1, t.size() / 97);
+    for (std::size_t k = 0; k < t.size(); k += step) {
+        const Vec3 d{t.x[k], t.y[k], t.z[k]}, a{g(rng), g(rng), g(rng)};
+        v.push_back({d[1] * a[2] - d[2] * a[1], d[2] * a[0] - d[0] * a[2], d[0] * a[1] - d[1] * a[0]});
+    }
+    return v;
+}
+
+std::vector<Vec3> testNormals(const ProbeTexels& t) {
+    std::vector<Vec3> v = layoutDirections(Layout::LatLong, 32, 16), more = randomNormals(300), edge = boundaryNormals(t);
+    v.insert(v.end(), more.begin(), more.end());
+    v.insert(v.end(), edge.begin(), edge.end());
+    v.push_back({0, 0, 0});  // gives 0 both ways
+    return v;
+}
+
+// Same texels summed in another order: round-off, ~1e-14 of the mean here.
+constexpr double kRunsTolerance = 1e-10;
+
+}  // namespace
+
+class RunsOnSamples : public ::testing::TestWithParam<std::tuple<const char*, int>> {};
+
+TEST_P(RunsOnSamples, MatchTheBruteForce) {
+    const auto [name, downsample] = GetParam();
+    const ProbeTexels t = texelsOf(test::samplePath(name), downsample);
+    const double d = runsAgainstBruteForce(t, testNormals(t));
+    std::printf("%s downsample %d (%dx%d blocks): max |runs - brute| = %.3g of the mean\n", name, downsample, t.columns,
+                t.rows, d);
+    EXPECT_LE(d, kRunsTolerance);
+}
+
+// 512×256 samples; 3, 5 and 7 do not divide 512 (a narrower last block per row).
+INSTANTIATE_TEST_SUITE_P(SampleProbes, RunsOnSamples,
+                         ::testing::Combine(::testing::Values("studio.exr", "sky.exr"), ::testing::Values(1, 2, 3, 5, 7)));
+
+TEST(ExactIrradiance, RunsMatchTheBruteForceNextToASun) {
+    // One texel 1e6 times brighter than the rest: the prefix sums of its row
+    // jump by ~1e6 there, and a run ending just past it subtracts two large
+    // values (the compensated prefix sums keep the difference to ~1e-16 of them).
+    const int w = 256, h = 128, row = 37, col = 101;
+    const Vec3 sun = latlongDirection((col + 0.5) / w, (row + 0.5) / h);
+    const std::string dir = test::tempDir("irr-runs-sun");
+    const std::string path = test::writeLatLongExr(dir + "/sun.exr", w, h, [&](double x, double y, double z, float* rgb) {
+        const bool hit = std::abs(x - sun[0]) + std::abs(y - sun[1]) + std::abs(z - sun[2]) < 1e-9;
+        rgb[0] = hit ? 1e6f : float(1 + 0.5 * x);
+        rgb[1] = hit ? 2e6f : float(1 + 0.3 * y);
+        rgb[2] = hit ? 5e5f : float(1 - 0.2 * z);
+    });
+    const ProbeTexels t = texelsOf(path);
+    // Normals whose horizons pass through the sun texel and its neighbours
+    // (n ⟂ their D), and normals facing away from the sun: its row's sum is
+    // then a difference of prefix sums on either side of it.
+    std::vector<Vec3> normals = testNormals(t);
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> g;
+    for (int dc = -2; dc <= 2; ++dc)
+        for (int i = 0; i < 20; ++i) {
+            const Texel tx = texelGeometry(Layout::LatLong, col + dc, row, w, h);
+            const Vec3 a{g(rng), g(rng), g(rng)}, d = tx.vector;
+            normals.push_back({d[1] * a[2] - d[2] * a[1], d[2] * a[0] - d[0] * a[2], d[0] * a[1] - d[1] * a[0]});
+        }
+    for (int i = 0; i < 50; ++i) {
+        const Vec3 a{g(rng), g(rng), g(rng)};
+        normals.push_back({-sun[0] + 0.3 * a[0], -sun[1] + 0.3 * a[1], -sun[2] + 0.3 * a[2]});
+    }
+    const double d = runsAgainstBruteForce(t, normals);
+    std::printf("sun: max |runs - brute| = %.3g of the mean\n", d);
+    EXPECT_LE(d, kRunsTolerance);
+}
+
+TEST(ExactIrradiance, RunsMatchTheBruteForceOnTinyAndOddProbes) {
+    // 2×1 (one row, two texels), 6×3 and 14×7 (odd heights: an equator row
+    // with Y ≈ 0), merged into odd block counts (7 of 14), blocks that do not
+    // divide W (a narrower last block), and one block per row (no run at all).
+    const std::string dir = test::tempDir("irr-runs-tiny");
+    for (auto [w, h] : {std::pair{2, 1}, {6, 3}, {14, 7}, {10, 5}, {34, 17}}) {
+        const std::string path =
+            test::writeLatLongExr(dir + "/p" + std::to_string(w) + ".exr", w, h, [](double x, double y, double z, float* rgb) {
+                rgb[0] = float(2 + std::sin(7 * x + 3 * y));
+                rgb[1] = float(2 + std::cos(5 * z - 2 * x));
+                rgb[2] = float(1 + y * y);
+            });
+        for (int n : {1, 2, 3, 4, 7, 16}) {
+            const ProbeTexels t = texelsOf(path, n);
+            EXPECT_EQ(t.columns, (w + n - 1) / n);
+            EXPECT_EQ(t.uniform, w / n);
+            const double d = runsAgainstBruteForce(t, testNormals(t));
+            EXPECT_LE(d, kRunsTolerance) << w << "x" << h << " downsample " << n;
+        }
+    }
+}
+
+TEST(ExactIrradiance, RunsMatchTheBruteForceUnderRotation) {
+    // The CLI's --rotate turns the normals: every direction, not only the map's.
+    const ProbeTexels t = texelsOf(test::samplePath("studio.exr"));
+    std::vector<Vec3> normals = layoutDirections(Layout::LatLong, 64, 32);
+    const double c = std::cos(0.3), s = std::sin(0.3);
+    for (Vec3& n : normals) n = {c * n[0] + s * n[1], -s * n[0] + c * n[1], n[2]};
+    EXPECT_LE(runsAgainstBruteForce(t, normals), kRunsTolerance);
+}
+
+TEST(ExactIrradiance, OtherLayoutsTakeTheBruteForce) {
+    // A cube cross has no lat-long rows: exactIrradiance is the brute force itself.
+    const int n = 8;
+    const std::string dir = test::tempDir("irr-cross");
+    const std::string path = dir + "/cross.exr";
+    {
+        std::vector<float> img(std::size_t(4 * n) * 3 * n * 3, 0.0f);
+        for (std::size_t i = 0; i < img.size(); ++i) img[i] = float(1 + (i * 2654435761u % 97) / 97.0);
+        OIIO::ImageSpec spec(4 * n, 3 * n, 3, OIIO::TypeFloat);
+        auto out = OIIO::ImageOutput::create(path);
+        ASSERT_TRUE(out && out->open(path, spec) && out->write_image(OIIO::TypeFloat, img.data()) && out->close());
+    }
+    const ProbeTexels t = texelsOf(path);
+    EXPECT_EQ(t.rows, 0);
+    const std::vector<Vec3> normals = randomNormals(50);
+    EXPECT_EQ(exactIrradiance(t, normals), bruteForceIrradiance(t, normals));
 }

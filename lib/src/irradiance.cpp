@@ -1,6 +1,8 @@
 #include "shbake/irradiance.h"
 
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include <tbb/parallel_for.h>
 
@@ -38,10 +40,26 @@ ProbeTexels gatherTexels(ProbeReader& probe, int n) {
             t.r.push_back(a[3] / a[6]), t.g.push_back(a[4] / a[6]), t.b.push_back(a[5] / a[6]);
         }
     }
+    const int bh = (h.height + n - 1) / n;
+    if (h.layout == Layout::LatLong && t.size() == std::size_t(bw) * bh)
+        t.rows = bh, t.columns = bw, t.uniform = h.width / n, t.step = 2 * std::numbers::pi * n / h.width;
     return t;
 }
 
 namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// n/|n|, or 0 for a zero normal.
+Vec3 unitNormal(const Vec3& n) {
+    const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    if (!(len > 0)) return {0, 0, 0};
+    return {n[0] / len, n[1] / len, n[2] / len};
+}
+
+// n·D of one texel. The brute force and the lat-long runs both decide with
+// this one expression whether a texel faces n (> 0), so they keep the same texels.
+inline double facing(double nx, double ny, double nz, double x, double y, double z) { return nx * x + ny * y + nz * z; }
 
 // Σ_k max(0, n·D_k) L_k over one block of texels. Built twice (AVX2 and
 // baseline x86-64, chosen at run time by the CPU): the vectorised reduction
@@ -56,7 +74,8 @@ __attribute__((target_clones("avx2", "default"))) RGB blockIrradiance(const doub
     // The reduction may be vectorised (explicitly allowed here, not by -ffast-math).
 #pragma omp simd reduction(+ : r, g, b)
     for (std::size_t k = 0; k < count; ++k) {
-        const double c = std::max(0.0, nx * x[k] + ny * y[k] + nz * z[k]);
+        const double d = facing(nx, ny, nz, x[k], y[k], z[k]);
+        const double c = d > 0 ? d : 0.0;
         r += c * lr[k];
         g += c * lg[k];
         b += c * lb[k];
@@ -64,9 +83,183 @@ __attribute__((target_clones("avx2", "default"))) RGB blockIrradiance(const doub
     return {r, g, b};
 }
 
+// ---------------------------------------------------------------------------
+// Lat-long probes: one run of columns per row.
+//
+// A uniform block c of a row spans the longitudes [c·Δ, (c+1)·Δ) and the
+// colatitudes [θ0, θ1], so (layout.cpp's ∫ω dω) D_c = (−K cos φ_c, Y, −K sin φ_c)
+// with φ_c = (c+½)Δ, K = 2a sin(Δ/2) > 0 and Y the same for the whole row. For
+// a unit normal n = (ρ cos ψ, n_y, ρ sin ψ), n·D_c = −Kρ cos(φ_c − ψ) + n_y Y,
+// which is > 0 exactly when cos(φ_c − ψ) < t = n_y Y/(Kρ): the columns whose
+// centres lie in the arc (ψ + acos t, ψ + 2π − acos t), one run around the
+// circle. The prediction places the run; its ends are then moved texel by
+// texel until n·D (facing(), on the stored D) is > 0 at both ends and ≤ 0
+// just outside them, so only texels that rounding puts on the wrong side
+// of the horizon inside the run (|n·D| ~ 1e-16 |D|) can differ from the
+// brute force's set.
+
+// acos to 2e-8 rad (Abramowitz & Stegun 4.4.46) at a third of std::acos's
+// cost: it only says where to look for a run's ends, which are then checked.
+double roughAcos(double t) {
+    const double a = std::abs(t);
+    const double p =
+        ((((((-0.0012624911 * a + 0.0066700901) * a - 0.0170881256) * a + 0.0308918810) * a - 0.0501743046) * a +
+          0.0889789874) * a - 0.2145988016) * a + 1.5707963050;
+    const double r = std::sqrt(1 - a) * p;
+    return t < 0 ? kPi - r : r;
+}
+
+// Entry c (0 ≤ c ≤ U) of a row: the prefix sum P_c = Σ_{k<c} D_k ⊗ L_k (x·rgb,
+// y·rgb, z·rgb) and D_c (for c < U), side by side so that a run's end is one
+// look-up. The sums are compensated (Neumaier): P_c is the exact prefix sum
+// rounded once, so a difference of two keeps ~1e-16 of the larger even
+// next to a sun.
+struct RunEntry {
+    double p[9];
+    double d[3];
+};
+
+void buildRow(const ProbeTexels& t, std::size_t first, int uniform, RunEntry* e) {
+    double sum[9] = {}, comp[9] = {};
+    for (int c = 0; c <= uniform; ++c) {
+        for (int j = 0; j < 9; ++j) e[c].p[j] = sum[j] + comp[j];
+        if (c == uniform) break;
+        const std::size_t k = first + c;
+        const double d[3] = {t.x[k], t.y[k], t.z[k]}, l[3] = {t.r[k], t.g[k], t.b[k]};
+        for (int a = 0; a < 3; ++a) {
+            e[c].d[a] = d[a];
+            for (int i = 0; i < 3; ++i) {
+                const int j = a * 3 + i;
+                const double term = d[a] * l[i], next = sum[j] + term;
+                comp[j] += std::abs(sum[j]) >= std::abs(term) ? (sum[j] - next) + term : (term - next) + sum[j];
+                sum[j] = next;
+            }
+        }
+    }
+}
+
+// A unit normal as the runs use it.
+struct RunNormal {
+    double nx = 0, ny = 0, nz = 0;
+    double psi = 0;  // atan2(n_z, n_x) in [0, 2π)
+    double m = 0;    // n_y/ρ, ρ = |(n_x, n_z)| (±∞ at the poles)
+    bool zero = true;
+};
+
+// Σ max(0, n·D_k) L_k over one row's uniform blocks: the run [s, s+n) (mod U)
+// from its prefix sums.
+RGB rowIrradiance(const RunNormal& f, const RunEntry* e, int U, double step, double q) {
+    auto faces = [&](int c) { return facing(f.nx, f.ny, f.nz, e[c].d[0], e[c].d[1], e[c].d[2]) > 0; };
+    // The column whose centre is nearest longitude `angle` ∈ [0, 4π).
+    auto nearest = [&](double angle) {
+        if (angle >= 2 * kPi) angle -= 2 * kPi;
+        return std::clamp(int(std::lround(angle / step - 0.5)), 0, U - 1);
+    };
+    int s = 0, n = 0;
+    const double t = f.m * q;
+    if (t > -1 && t < 1) {
+        const double h = roughAcos(t);
+        double lo = f.psi + h;
+        if (lo >= 2 * kPi) lo -= 2 * kPi;
+        const double hi = lo + 2 * (kPi - h);  // the arc (lo, hi), hi < 4π
+        // Columns with centres in (lo, min(hi, 2π)), then (wrapping) in [0, hi − 2π).
+        const int c0 = int(std::floor(lo / step - 0.5)) + 1;
+        const int a1 = std::min(U, int(std::ceil(std::min(hi, 2 * kPi) / step - 0.5)));
+        const int nA = std::max(0, a1 - c0);
+        int nB = hi > 2 * kPi ? std::clamp(int(std::ceil((hi - 2 * kPi) / step - 0.5)), 0, U) : 0;
+        if (nA > 0) nB = std::min(nB, c0);
+        s = nA > 0 ? c0 : 0, n = std::min(U, nA + nB);
+    } else if (t >= 1) {
+        n = U;
+    }
+    // A predicted empty or full row is checked at the sinusoid's extreme.
+    if (n == 0) {
+        const int c = nearest(f.psi + kPi);
+        if (faces(c)) s = c, n = 1;
+    } else if (n == U) {
+        const int c = nearest(f.psi);
+        if (!faces(c)) s = (c + 1) % U, n = U - 1;
+    }
+    if (n > 0 && n < U) {
+        // The start: back while the texel before faces n, or on while it does not.
+        if (faces(s)) {
+            for (int b = (s + U - 1) % U; n < U && faces(b); b = (b + U - 1) % U) s = b, ++n;
+        } else {
+            while (n > 0 && !faces(s)) s = (s + 1) % U, --n;
+        }
+        // The end, likewise.
+        if (n > 0 && n < U) {
+            int last = (s + n - 1) % U;
+            if (faces(last)) {
+                for (int a = (last + 1) % U; n < U && faces(a); a = (a + 1) % U) ++n;
+            } else {
+                while (n > 0 && !faces(last)) last = (last + U - 1) % U, --n;
+            }
+        }
+    }
+    if (n == 0) return {0, 0, 0};
+    double sum[9];
+    const int end = s + n;
+    if (end <= U)
+        for (int j = 0; j < 9; ++j) sum[j] = e[end].p[j] - e[s].p[j];
+    else
+        for (int j = 0; j < 9; ++j) sum[j] = (e[U].p[j] - e[s].p[j]) + e[end - U].p[j];
+    return {f.nx * sum[0] + f.ny * sum[3] + f.nz * sum[6], f.nx * sum[1] + f.ny * sum[4] + f.nz * sum[7],
+            f.nx * sum[2] + f.ny * sum[5] + f.nz * sum[8]};
+}
+
+std::vector<RGB> latlongIrradiance(const ProbeTexels& t, const std::vector<Vec3>& normals) {
+    const int U = t.uniform;
+    std::vector<RunNormal> run(normals.size());
+    tbb::parallel_for(std::size_t(0), normals.size(), [&](std::size_t i) {
+        const Vec3 u = unitNormal(normals[i]);
+        if (u == Vec3{0, 0, 0}) return;
+        RunNormal& f = run[i];
+        f.nx = u[0], f.ny = u[1], f.nz = u[2], f.zero = false;
+        f.psi = std::atan2(u[2], u[0]);
+        if (f.psi < 0) f.psi += 2 * kPi;
+        f.m = u[1] / std::hypot(u[0], u[2]);
+    });
+    std::vector<RGB> out(normals.size(), RGB{0, 0, 0});
+    // Bands of rows whose tables (2 MiB) stay in cache while every normal
+    // reads them; each normal adds its rows in order, band after band.
+    const std::size_t rowEntries = std::size_t(U) + 1;
+    const int band = int(std::max<std::size_t>(1, (std::size_t(2) << 20) / (rowEntries * sizeof(RunEntry))));
+    std::vector<RunEntry> table(rowEntries * std::min(band, t.rows));
+    std::vector<double> q(std::min(band, t.rows));
+    constexpr std::size_t kNormals = 64;
+    for (int r0 = 0; r0 < t.rows; r0 += band) {
+        const int r1 = std::min(t.rows, r0 + band);
+        if (U > 0)
+            tbb::parallel_for(r0, r1, [&](int r) {
+                const std::size_t first = std::size_t(r) * t.columns;
+                buildRow(t, first, U, &table[(r - r0) * rowEntries]);
+                q[r - r0] = t.y[first] / std::hypot(t.x[first], t.z[first]);  // Y/K
+            });
+        tbb::parallel_for(std::size_t(0), (normals.size() + kNormals - 1) / kNormals, [&](std::size_t chunk) {
+            const std::size_t n0 = chunk * kNormals, n1 = std::min(normals.size(), n0 + kNormals);
+            for (int r = r0; r < r1; ++r) {
+                const RunEntry* e = &table[(r - r0) * rowEntries];
+                for (std::size_t i = n0; i < n1; ++i) {
+                    const RunNormal& f = run[i];
+                    if (f.zero) continue;
+                    RGB sum = U > 0 ? rowIrradiance(f, e, U, t.step, q[r - r0]) : RGB{0, 0, 0};
+                    // The narrower last block (downsample not dividing W), texel by texel.
+                    for (std::size_t k = std::size_t(r) * t.columns + U; k < std::size_t(r + 1) * t.columns; ++k) {
+                        const double d = facing(f.nx, f.ny, f.nz, t.x[k], t.y[k], t.z[k]);
+                        if (d > 0) sum[0] += d * t.r[k], sum[1] += d * t.g[k], sum[2] += d * t.b[k];
+                    }
+                    for (int c = 0; c < 3; ++c) out[i][c] += sum[c];
+                }
+            }
+        });
+    }
+    return out;
+}
+
 }  // namespace
 
-std::vector<RGB> exactIrradiance(const ProbeTexels& t, const std::vector<Vec3>& normals) {
+std::vector<RGB> bruteForceIrradiance(const ProbeTexels& t, const std::vector<Vec3>& normals) {
     std::vector<RGB> out(normals.size(), RGB{0, 0, 0});
     const double *x = t.x.data(), *y = t.y.data(), *z = t.z.data(), *lr = t.r.data(), *lg = t.g.data(), *lb = t.b.data();
     const std::size_t count = t.size();
@@ -77,11 +270,7 @@ std::vector<RGB> exactIrradiance(const ProbeTexels& t, const std::vector<Vec3>& 
     tbb::parallel_for(std::size_t(0), (normals.size() + kNormals - 1) / kNormals, [&](std::size_t chunk) {
         const std::size_t n0 = chunk * kNormals, n1 = std::min(normals.size(), n0 + kNormals);
         std::array<Vec3, kNormals> unit{};
-        for (std::size_t i = n0; i < n1; ++i) {
-            const Vec3& n = normals[i];
-            const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-            if (len > 0) unit[i - n0] = {n[0] / len, n[1] / len, n[2] / len};
-        }
+        for (std::size_t i = n0; i < n1; ++i) unit[i - n0] = unitNormal(normals[i]);
         for (std::size_t k0 = 0; k0 < count; k0 += kTexels) {
             const std::size_t k1 = std::min(count, k0 + kTexels);
             for (std::size_t i = n0; i < n1; ++i) {
@@ -92,6 +281,10 @@ std::vector<RGB> exactIrradiance(const ProbeTexels& t, const std::vector<Vec3>& 
         }
     });
     return out;
+}
+
+std::vector<RGB> exactIrradiance(const ProbeTexels& t, const std::vector<Vec3>& normals) {
+    return t.rows > 0 ? latlongIrradiance(t, normals) : bruteForceIrradiance(t, normals);
 }
 
 std::vector<RGB> shIrradiance(const SHCoefficients& sh, const std::vector<Vec3>& normals) {
