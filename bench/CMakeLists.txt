@@ -17,3 +17,10 @@ target_compile_definitions(bench_evaluate PRIVATE SHBAKE_BIN="$<TARGET_FILE:shba
   SHBAKE_SAMPLES="${PROJECT_SOURCE_DIR}/samples")
 add_dependencies(bench_evaluate shbake-cli)
 add_custom_target(bench-evaluate COMMAND bench_evaluate ${CMAKE_BINARY_DIR}/bench-data DEPENDS bench_evaluate USES_TERMINAL)
+
+# Exact irradiance (issue 14): `bench_irradiance DATA_DIR [BASELINE_SHBAKE]`.
+add_executable(bench_irradiance bench_irradiance.cpp)
+target_link_libraries(bench_irradiance PRIVATE shbake PkgConfig::OpenImageIO TBB::tbb)
+target_compile_definitions(bench_irradiance PRIVATE SHBAKE_BIN="$<TARGET_FILE:shbake-cli>"
+  SHBAKE_SAMPLES="${PROJECT_SOURCE_DIR}/samples")
+add_dependencies(bench_irradiance shbake-cli)

@@ -13,35 +13,57 @@ namespace shbake {
 ProbeTexels gatherTexels(ProbeReader& probe, int n) {
     const ProbeHeader& h = probe.header();
     n = std::max(1, n);
-    const int bw = (h.width + n - 1) / n;
+    const int bw = (h.width + n - 1) / n, bh = (h.height + n - 1) / n;
+    const bool latlong = h.layout == Layout::LatLong;
+    // A lat-long texel (c, r) is texel (0, r) turned by α_c = 2πc/W about +Y,
+    // (x, y, z) → (x cos α − z sin α, y, z cos α + x sin α): one sincos per
+    // column instead of texelGeometry's trigonometry per texel.
+    std::vector<double> cosA, sinA;
+    if (latlong)
+        for (int c = 0; c < h.width; ++c) {
+            const double a = 2 * std::numbers::pi * c / h.width;
+            cosA.push_back(std::cos(a)), sinA.push_back(std::sin(a));
+        }
     ProbeTexels t;
     std::vector<float> rgb;
-    // One row of blocks at a time: N image rows.
-    std::vector<std::array<double, 7>> acc(bw);  // Σ D (3), Σ LΔω (3), Σ Δω
-    for (int y0 = 0; y0 < h.height; y0 += n) {
-        const int rows = std::min(n, h.height - y0);
+    // Bands of block rows (~1M pixels), read in order, their blocks summed in
+    // parallel: each block by one thread, in a fixed order.
+    const int bandBlocks = std::max(1, int((std::size_t(1) << 20) / (std::size_t(h.width) * n)));
+    std::vector<std::array<double, 7>> acc;  // Σ D (3), Σ LΔω (3), Σ Δω
+    for (int b0 = 0; b0 < bh; b0 += bandBlocks) {
+        const int b1 = std::min(bh, b0 + bandBlocks), y0 = b0 * n, rows = std::min(h.height, b1 * n) - y0;
         probe.readRows(y0, rows, rgb);
-        for (auto& a : acc) a.fill(0);
-        for (int r = 0; r < rows; ++r)
-            for (int c = 0; c < h.width; ++c) {
-                const Texel tx = texelGeometry(h.layout, c, y0 + r, h.width, h.height);
-                if (tx.solidAngle == 0) continue;
-                auto& a = acc[c / n];
-                const float* px = &rgb[(std::size_t(r) * h.width + c) * 3];
-                for (int k = 0; k < 3; ++k) {
-                    a[k] += tx.vector[k];
-                    a[3 + k] += px[k] * tx.solidAngle;
+        acc.assign(std::size_t(b1 - b0) * bw, {});
+        tbb::parallel_for(b0, b1, [&](int b) {
+            std::array<double, 7>* row = &acc[std::size_t(b - b0) * bw];
+            for (int y = b * n; y < std::min(h.height, (b + 1) * n); ++y) {
+                const Texel first = latlong ? texelGeometry(h.layout, 0, y, h.width, h.height) : Texel{};
+                for (int c = 0; c < h.width; ++c) {
+                    Texel tx = first;
+                    if (latlong) {
+                        const Vec3& v = first.vector;
+                        tx.vector = {v[0] * cosA[c] - v[2] * sinA[c], v[1], v[2] * cosA[c] + v[0] * sinA[c]};
+                    } else {
+                        tx = texelGeometry(h.layout, c, y, h.width, h.height);
+                    }
+                    if (tx.solidAngle == 0) continue;
+                    auto& a = row[c / n];
+                    const float* px = &rgb[(std::size_t(y - y0) * h.width + c) * 3];
+                    for (int k = 0; k < 3; ++k) {
+                        a[k] += tx.vector[k];
+                        a[3 + k] += px[k] * tx.solidAngle;
+                    }
+                    a[6] += tx.solidAngle;
                 }
-                a[6] += tx.solidAngle;
             }
+        });
         for (const auto& a : acc) {
             if (a[6] == 0) continue;
             t.x.push_back(a[0]), t.y.push_back(a[1]), t.z.push_back(a[2]);
             t.r.push_back(a[3] / a[6]), t.g.push_back(a[4] / a[6]), t.b.push_back(a[5] / a[6]);
         }
     }
-    const int bh = (h.height + n - 1) / n;
-    if (h.layout == Layout::LatLong && t.size() == std::size_t(bw) * bh)
+    if (latlong && t.size() == std::size_t(bw) * bh)
         t.rows = bh, t.columns = bw, t.uniform = h.width / n, t.step = 2 * std::numbers::pi * n / h.width;
     return t;
 }
@@ -65,7 +87,7 @@ inline double facing(double nx, double ny, double nz, double x, double y, double
 // baseline x86-64, chosen at run time by the CPU): the vectorised reduction
 // runs in an order fixed by the build and the CPU, so a machine gives the
 // same bits on every run and for every thread count.
-__attribute__((target_clones("avx2", "default"))) RGB blockIrradiance(const double* x, const double* y,
+__attribute__((target_clones("avx2", "default"), no_sanitize("null"))) RGB blockIrradiance(const double* x, const double* y,
                                                                        const double* z, const double* lr,
                                                                        const double* lg, const double* lb,
                                                                        std::size_t count, double nx, double ny,
@@ -110,30 +132,30 @@ double roughAcos(double t) {
 }
 
 // Entry c (0 ≤ c ≤ U) of a row: the prefix sum P_c = Σ_{k<c} D_k ⊗ L_k (x·rgb,
-// y·rgb, z·rgb) and D_c (for c < U), side by side so that a run's end is one
-// look-up. The sums are compensated (Neumaier): P_c is the exact prefix sum
-// rounded once, so a difference of two keeps ~1e-16 of the larger even
-// next to a sun.
-struct RunEntry {
+// y·rgb, z·rgb) and the texels either side of it, D_{c−1} and D_c (cyclic
+// over the U uniform blocks), in two cache lines: a run's end is one look-up.
+// The sums are compensated (TwoSum, Knuth): P_c is the exact prefix sum
+// rounded about once, so a difference of two next to a sun keeps ~1e-16 of
+// the sun's term rather than ~1e-16 of the whole row's.
+struct alignas(64) RunEntry {
     double p[9];
-    double d[3];
+    double before[3], at[3];
 };
 
 void buildRow(const ProbeTexels& t, std::size_t first, int uniform, RunEntry* e) {
     double sum[9] = {}, comp[9] = {};
     for (int c = 0; c <= uniform; ++c) {
+        const std::size_t k = first + (c < uniform ? c : 0), prev = first + (c > 0 ? c - 1 : uniform - 1);
+        const double at[3] = {t.x[k], t.y[k], t.z[k]}, before[3] = {t.x[prev], t.y[prev], t.z[prev]};
+        for (int a = 0; a < 3; ++a) e[c].at[a] = at[a], e[c].before[a] = before[a];
         for (int j = 0; j < 9; ++j) e[c].p[j] = sum[j] + comp[j];
         if (c == uniform) break;
-        const std::size_t k = first + c;
-        const double d[3] = {t.x[k], t.y[k], t.z[k]}, l[3] = {t.r[k], t.g[k], t.b[k]};
-        for (int a = 0; a < 3; ++a) {
-            e[c].d[a] = d[a];
-            for (int i = 0; i < 3; ++i) {
-                const int j = a * 3 + i;
-                const double term = d[a] * l[i], next = sum[j] + term;
-                comp[j] += std::abs(sum[j]) >= std::abs(term) ? (sum[j] - next) + term : (term - next) + sum[j];
-                sum[j] = next;
-            }
+        const double term[9] = {at[0] * t.r[k], at[0] * t.g[k], at[0] * t.b[k], at[1] * t.r[k], at[1] * t.g[k],
+                                at[1] * t.b[k], at[2] * t.r[k], at[2] * t.g[k], at[2] * t.b[k]};
+        for (int j = 0; j < 9; ++j) {
+            const double next = sum[j] + term[j], back = next - sum[j];
+            comp[j] += (sum[j] - (next - back)) + (term[j] - back);
+            sum[j] = next;
         }
     }
 }
@@ -146,14 +168,21 @@ struct RunNormal {
     bool zero = true;
 };
 
-// Σ max(0, n·D_k) L_k over one row's uniform blocks: the run [s, s+n) (mod U)
-// from its prefix sums.
-RGB rowIrradiance(const RunNormal& f, const RunEntry* e, int U, double step, double q) {
-    auto faces = [&](int c) { return facing(f.nx, f.ny, f.nz, e[c].d[0], e[c].d[1], e[c].d[2]) > 0; };
-    // The column whose centre is nearest longitude `angle` ∈ [0, 4π).
+// ⌊v⌋ and ⌈v⌉ for |v| < 2³¹ without a libm call (x86-64's baseline has no roundsd).
+inline int floorInt(double v) {
+    const int i = int(v);
+    return i - (v < i);
+}
+inline int ceilInt(double v) { return -floorInt(-v); }
+
+// Σ max(0, n·D_k) L_k over one row's uniform blocks: the run of blocks
+// [s, s+n) (mod U), summed from its prefix sums.
+RGB rowIrradiance(const RunNormal& f, const RunEntry* e, int U, double invStep, double q) {
+    auto faces = [&](const double* d) { return facing(f.nx, f.ny, f.nz, d[0], d[1], d[2]) > 0; };
+    // The block whose centre is nearest longitude `angle` ∈ [0, 4π).
     auto nearest = [&](double angle) {
         if (angle >= 2 * kPi) angle -= 2 * kPi;
-        return std::clamp(int(std::lround(angle / step - 0.5)), 0, U - 1);
+        return std::clamp(floorInt(angle * invStep), 0, U - 1);
     };
     int s = 0, n = 0;
     const double t = f.m * q;
@@ -162,48 +191,50 @@ RGB rowIrradiance(const RunNormal& f, const RunEntry* e, int U, double step, dou
         double lo = f.psi + h;
         if (lo >= 2 * kPi) lo -= 2 * kPi;
         const double hi = lo + 2 * (kPi - h);  // the arc (lo, hi), hi < 4π
-        // Columns with centres in (lo, min(hi, 2π)), then (wrapping) in [0, hi − 2π).
-        const int c0 = int(std::floor(lo / step - 0.5)) + 1;
-        const int a1 = std::min(U, int(std::ceil(std::min(hi, 2 * kPi) / step - 0.5)));
+        // Blocks with centres in (lo, min(hi, 2π)), then (wrapping) in [0, hi − 2π).
+        const int c0 = floorInt(lo * invStep - 0.5) + 1;
+        const int a1 = std::min(U, ceilInt(std::min(hi, 2 * kPi) * invStep - 0.5));
         const int nA = std::max(0, a1 - c0);
-        int nB = hi > 2 * kPi ? std::clamp(int(std::ceil((hi - 2 * kPi) / step - 0.5)), 0, U) : 0;
+        int nB = hi > 2 * kPi ? std::clamp(ceilInt((hi - 2 * kPi) * invStep - 0.5), 0, U) : 0;
         if (nA > 0) nB = std::min(nB, c0);
         s = nA > 0 ? c0 : 0, n = std::min(U, nA + nB);
     } else if (t >= 1) {
         n = U;
     }
-    // A predicted empty or full row is checked at the sinusoid's extreme.
+    // A row predicted empty or full is checked at the sinusoid's extreme.
     if (n == 0) {
         const int c = nearest(f.psi + kPi);
-        if (faces(c)) s = c, n = 1;
+        if (faces(e[c].at)) s = c, n = 1;
     } else if (n == U) {
         const int c = nearest(f.psi);
-        if (!faces(c)) s = (c + 1) % U, n = U - 1;
+        if (!faces(e[c].at)) s = c + 1 == U ? 0 : c + 1, n = U - 1;
     }
+    // The run's end as an entry: D_{s+n−1} is e[end].before, D_{s+n} e[end].at.
+    int end = s + n > U ? s + n - U : s + n;
     if (n > 0 && n < U) {
-        // The start: back while the texel before faces n, or on while it does not.
-        if (faces(s)) {
-            for (int b = (s + U - 1) % U; n < U && faces(b); b = (b + U - 1) % U) s = b, ++n;
+        // The start: back while the block before it faces n, or on while it does not.
+        if (faces(e[s].at)) {
+            while (n < U && faces(e[s].before)) s = s == 0 ? U - 1 : s - 1, ++n;
         } else {
-            while (n > 0 && !faces(s)) s = (s + 1) % U, --n;
+            while (n > 0 && !faces(e[s].at)) s = s + 1 == U ? 0 : s + 1, --n;
         }
-        // The end, likewise.
+        // The end, likewise (entry U's `at` is block 0, entry 1's `before` too).
         if (n > 0 && n < U) {
-            int last = (s + n - 1) % U;
-            if (faces(last)) {
-                for (int a = (last + 1) % U; n < U && faces(a); a = (a + 1) % U) ++n;
+            if (faces(e[end].before)) {
+                while (n < U && faces(e[end].at)) end = end == U ? 1 : end + 1, ++n;
             } else {
-                while (n > 0 && !faces(last)) last = (last + U - 1) % U, --n;
+                while (n > 0 && !faces(e[end].before)) end = end == 1 ? U : end - 1, --n;
             }
         }
     }
     if (n == 0) return {0, 0, 0};
     double sum[9];
-    const int end = s + n;
-    if (end <= U)
+    if (n < U && end > s)
         for (int j = 0; j < 9; ++j) sum[j] = e[end].p[j] - e[s].p[j];
+    else if (n < U)
+        for (int j = 0; j < 9; ++j) sum[j] = (e[U].p[j] - e[s].p[j]) + e[end].p[j];
     else
-        for (int j = 0; j < 9; ++j) sum[j] = (e[U].p[j] - e[s].p[j]) + e[end - U].p[j];
+        for (int j = 0; j < 9; ++j) sum[j] = e[U].p[j];
     return {f.nx * sum[0] + f.ny * sum[3] + f.nz * sum[6], f.nx * sum[1] + f.ny * sum[4] + f.nz * sum[7],
             f.nx * sum[2] + f.ny * sum[5] + f.nz * sum[8]};
 }
@@ -243,7 +274,7 @@ std::vector<RGB> latlongIrradiance(const ProbeTexels& t, const std::vector<Vec3>
                 for (std::size_t i = n0; i < n1; ++i) {
                     const RunNormal& f = run[i];
                     if (f.zero) continue;
-                    RGB sum = U > 0 ? rowIrradiance(f, e, U, t.step, q[r - r0]) : RGB{0, 0, 0};
+                    RGB sum = U > 0 ? rowIrradiance(f, e, U, 1 / t.step, q[r - r0]) : RGB{0, 0, 0};
                     // The narrower last block (downsample not dividing W), texel by texel.
                     for (std::size_t k = std::size_t(r) * t.columns + U; k < std::size_t(r + 1) * t.columns; ++k) {
                         const double d = facing(f.nx, f.ny, f.nz, t.x[k], t.y[k], t.z[k]);
