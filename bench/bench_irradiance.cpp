@@ -13,12 +13,14 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -44,15 +46,23 @@ double median(std::vector<double> v) {
     return v[v.size() / 2];
 }
 
+// Wall seconds of f(); the process's CPU seconds (all threads) go to *cpu.
+// On a shared machine the wall time includes waiting for a core.
 template <class F>
-double timeIt(F&& f) {
+double timeIt(F&& f, double* cpu = nullptr) {
     const auto t0 = Clock::now();
+    const std::clock_t c0 = std::clock();
     f();
+    if (cpu) *cpu = double(std::clock() - c0) / CLOCKS_PER_SEC;
     return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// Wall seconds of a program run to completion, its output discarded.
-double runProgram(const std::string& program, const std::vector<std::string>& args) {
+struct Run {
+    double wall = 0, cpu = 0;  // seconds; cpu = user + system of the child
+};
+
+// A program run to completion, its output discarded.
+Run runProgram(const std::string& program, const std::vector<std::string>& args) {
     std::fflush(stdout);
     const auto t0 = Clock::now();
     const pid_t pid = fork();
@@ -66,9 +76,11 @@ double runProgram(const std::string& program, const std::vector<std::string>& ar
         _exit(127);
     }
     int status = 0;
-    waitpid(pid, &status, 0);
+    rusage usage{};
+    wait4(pid, &status, 0, &usage);
     if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) std::fprintf(stderr, "%s failed\n", program.c_str());
-    return std::chrono::duration<double>(Clock::now() - t0).count();
+    auto seconds = [](const timeval& t) { return double(t.tv_sec) + 1e-6 * double(t.tv_usec); };
+    return {std::chrono::duration<double>(Clock::now() - t0).count(), seconds(usage.ru_utime) + seconds(usage.ru_stime)};
 }
 
 // Largest |a − b| over normals and colours relative to the mean of b.
@@ -82,14 +94,16 @@ double difference(const std::vector<RGB>& a, const std::vector<RGB>& b) {
 void inLibrary(const std::string& probePath, int mapW, int mapH, std::size_t bruteNormals, int reps) {
     const std::vector<Vec3> normals = layoutDirections(Layout::LatLong, mapW, mapH);
     ProbeTexels texels;
-    std::vector<double> gather, runs;
+    std::vector<double> gather, runs, gatherCpu(reps), runsCpu(reps);
     for (int i = 0; i < reps; ++i)
-        gather.push_back(timeIt([&] {
-            ProbeReader probe(probePath, {});
-            texels = gatherTexels(probe);
-        }));
+        gather.push_back(timeIt(
+            [&] {
+                ProbeReader probe(probePath, {});
+                texels = gatherTexels(probe);
+            },
+            &gatherCpu[i]));
     std::vector<RGB> fast;
-    for (int i = 0; i < reps; ++i) runs.push_back(timeIt([&] { fast = exactIrradiance(texels, normals); }));
+    for (int i = 0; i < reps; ++i) runs.push_back(timeIt([&] { fast = exactIrradiance(texels, normals); }, &runsCpu[i]));
     // The brute force on every step-th normal (all of them when it is 1).
     const std::size_t step = std::max<std::size_t>(1, normals.size() / bruteNormals);
     std::vector<Vec3> some;
@@ -101,9 +115,9 @@ void inLibrary(const std::string& probePath, int mapW, int mapH, std::size_t bru
         bruteTimes.push_back(timeIt([&] { brute = bruteForceIrradiance(texels, some); }));
     const double bruteAll = median(bruteTimes) * double(normals.size()) / double(some.size());
     std::printf("%s (%zu texels) -> %dx%d normals, median of %d:\n", probePath.c_str(), texels.size(), mapW, mapH, reps);
-    std::printf("  gatherTexels          %8.4f s\n", median(gather));
-    std::printf("  exactIrradiance (runs) %8.4f s\n", median(runs));
-    std::printf("  bruteForceIrradiance  %8.4f s%s  (runs %.0fx faster)\n", bruteAll,
+    std::printf("  gatherTexels (read + texel vectors) %8.4f s wall, %8.4f s CPU\n", median(gather), median(gatherCpu));
+    std::printf("  exactIrradiance (runs)               %8.4f s wall, %8.4f s CPU\n", median(runs), median(runsCpu));
+    std::printf("  bruteForceIrradiance                 %8.4f s wall%s  (runs %.0fx faster)\n", bruteAll,
                 step == 1 ? "" : (" (extrapolated from " + std::to_string(some.size()) + " normals)").c_str(),
                 bruteAll / median(runs));
     std::printf("  max |runs - brute| = %.3g of the mean irradiance\n", difference(fastSome, brute));
@@ -129,18 +143,25 @@ int main(int argc, char** argv) {
         largeArgs{"irradiance", large, "--method", "exact", "--size", "512x256", "-o", out}, version{"--version"};
     std::vector<std::string> programs{SHBAKE_BIN};
     if (!baseline.empty()) programs.push_back(baseline);
-    std::vector<std::vector<double>> start(programs.size()), smallRun(programs.size()), largeRun(1);
+    std::vector<std::vector<Run>> start(programs.size()), smallRun(programs.size()), largeRun(1);
     for (int i = 0; i < reps; ++i)
         for (std::size_t p = 0; p < programs.size(); ++p) {
             start[p].push_back(runProgram(programs[p], version));
             smallRun[p].push_back(runProgram(programs[p], smallArgs));
         }
     for (int i = 0; i < reps; ++i) largeRun[0].push_back(runProgram(programs[0], largeArgs));
+    auto medians = [](const std::vector<Run>& runs) {
+        std::vector<double> wall, cpu;
+        for (const Run& r : runs) wall.push_back(r.wall), cpu.push_back(r.cpu);
+        char text[64];
+        std::snprintf(text, sizeof text, "%.3f s wall (%.3f s CPU)", median(wall), median(cpu));
+        return std::string(text);
+    };
     std::printf("whole process, median of %d (interleaved):\n", reps);
     for (std::size_t p = 0; p < programs.size(); ++p)
-        std::printf("  %s: --version %.3f s; irradiance --method exact --size 64x32 from 1024x512: %.3f s\n",
-                    programs[p].c_str(), median(start[p]), median(smallRun[p]));
-    std::printf("  %s: irradiance --method exact --size 512x256 from 4096x2048: %.3f s\n", programs[0].c_str(),
-                median(largeRun[0]));
+        std::printf("  %s:\n    --version %s\n    irradiance --method exact --size 64x32 from 1024x512: %s\n",
+                    programs[p].c_str(), medians(start[p]).c_str(), medians(smallRun[p]).c_str());
+    std::printf("  %s:\n    irradiance --method exact --size 512x256 from 4096x2048: %s\n", programs[0].c_str(),
+                medians(largeRun[0]).c_str());
     return 0;
 }

@@ -33,7 +33,8 @@ struct ProbeTexels {
 
 // Reads the whole probe. `downsample` N > 1 merges N×N blocks of texels
 // into one (summed D, solid-angle-weighted mean L): faster, exact for a
-// constant probe, and the same as N = 1 for N = 1.
+// constant probe, and the same as N = 1 for N = 1. A lat-long row's D are
+// its first texel's turned about +Y, equal to texelGeometry's to rounding.
 ProbeTexels gatherTexels(ProbeReader& probe, int downsample = 1);
 
 // Exact E for each normal (need not be unit; a zero normal gives 0). Texels
@@ -43,7 +44,7 @@ ProbeTexels gatherTexels(ProbeReader& probe, int downsample = 1);
 // two look-ups in its prefix sums of D_k ⊗ L_k, with the run's ends found
 // from the sinusoid and then checked texel by texel (n·D_k computed as the
 // brute force computes it), so the same texels are summed. The result equals
-// bruteForceIrradiance to rounding (~1e-13 of the mean E). Other layouts
+// bruteForceIrradiance to rounding (~1e-14 of the mean E). Other layouts
 // take the brute force. Either way each normal's sum runs in a fixed order:
 // the same bits for every thread count.
 std::vector<RGB> exactIrradiance(const ProbeTexels& texels, const std::vector<Vec3>& normals);
