@@ -283,3 +283,26 @@ TEST(ExactIrradiance, OtherLayoutsTakeTheBruteForce) {
     const std::vector<Vec3> normals = randomNormals(50);
     EXPECT_EQ(exactIrradiance(t, normals), bruteForceIrradiance(t, normals));
 }
+
+TEST(ExactIrradiance, GatheredLatLongVectorsAreTexelGeometrys) {
+    // gatherTexels turns each row's first texel (and block) about +Y instead
+    // of integrating every texel: the same D as texelGeometry's sums, to rounding.
+    const std::string path = test::samplePath("sky.exr");
+    const int w = 512, h = 256;
+    for (int n : {1, 3}) {
+        const ProbeTexels t = texelsOf(path, n);
+        const int bw = (w + n - 1) / n;
+        double worst = 0;
+        for (int br = 0; br < t.rows; ++br)
+            for (int bc = 0; bc < bw; ++bc) {
+                Vec3 sum{0, 0, 0};
+                for (int r = br * n; r < std::min(h, (br + 1) * n); ++r)
+                    for (int c = bc * n; c < std::min(w, (bc + 1) * n); ++c)
+                        for (int k = 0; k < 3; ++k) sum[k] += texelGeometry(Layout::LatLong, c, r, w, h).vector[k];
+                const std::size_t i = std::size_t(br) * bw + bc;
+                const double d = std::hypot(t.x[i] - sum[0], t.y[i] - sum[1], t.z[i] - sum[2]);
+                worst = std::max(worst, d / std::hypot(sum[0], sum[1], sum[2]));
+            }
+        EXPECT_LT(worst, 1e-13) << "downsample " << n;  // a few roundings of the rotation and the sums
+    }
+}
