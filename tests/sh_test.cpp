@@ -1,5 +1,6 @@
 #include "shbake/sh.h"
 
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -134,4 +135,70 @@ TEST(SH, ClampedCosineProjectionReferenceValues) {
     EXPECT_NEAR(zonal(2), 0.495416, 5e-7);
     EXPECT_NEAR(zonal(4), -0.110778, 5e-7);
     EXPECT_NEAR(zonal(6), 0.049927, 5e-7);
+}
+
+namespace {
+
+// An independent oracle: the textbook form N_lm P_l^m(cos θ) {1, √2 cos mφ,
+// √2 sin mφ} with libstdc++'s std::assoc_legendre (no Condon–Shortley phase,
+// like shbake's basis), the factorials in long double and φ = atan2(y, x).
+double oracleY(int l, int m, double x, double y, double z) {
+    const int am = std::abs(m);
+    long double ratio = 1;  // (l−|m|)! / (l+|m|)!
+    for (int k = l - am + 1; k <= l + am; ++k) ratio /= k;
+    const double n = double(std::sqrt((2 * l + 1) / (4 * std::numbers::pi_v<long double>) * ratio));
+    const double p = n * std::assoc_legendre(unsigned(l), unsigned(am), z), phi = std::atan2(y, x);
+    if (m == 0) return p;
+    return std::numbers::sqrt2 * p * (m > 0 ? std::cos(am * phi) : std::sin(am * phi));
+}
+
+std::vector<std::array<double, 3>> randomUnitDirections(int count, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> g;
+    std::vector<std::array<double, 3>> d(count);
+    for (auto& v : d) {
+        v = {g(rng), g(rng), g(rng)};
+        const double len = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        for (double& c : v) c /= len;
+    }
+    return d;
+}
+
+}  // namespace
+
+TEST(SH, MatchesAssocLegendreOracleOnRandomDirections) {
+    // lmax 0..8 take the unrolled path, 9..12 the general one: both against
+    // the oracle. 1e-13 absolute (|Y| ≤ 1.3 at l ≤ 12): the oracle's own
+    // rounding (assoc_legendre's recurrence, cos/sin of mφ) is ~1e-15, the
+    // recurrence's error grows ~l·ε.
+    const auto dirs = randomUnitDirections(300, 3);
+    for (int lmax = 0; lmax <= 12; ++lmax)
+        for (const auto& d : dirs) {
+            const auto v = evalSH(lmax, d[0], d[1], d[2]);
+            for (int l = 0; l <= lmax; ++l)
+                for (int m = -l; m <= l; ++m)
+                    ASSERT_NEAR(v[shIndex(l, m)], oracleY(l, m, d[0], d[1], d[2]), 1e-13)
+                        << "lmax " << lmax << " l " << l << " m " << m << " d " << d[0] << "," << d[1] << "," << d[2];
+        }
+}
+
+TEST(SH, UnitBatchIsEvalSHForAnyCount) {
+    for (int lmax : {0, 1, 2, 4, 7, 8, 9, 12}) {
+        const int n = shCount(lmax);
+        for (int count : {1, 7, 8, 9, 17, 256}) {
+            const auto dirs = randomUnitDirections(count, 100 + count);
+            std::vector<double> x(count), y(count), z(count), batch(std::size_t(count) * n), one(n);
+            for (int k = 0; k < count; ++k) x[k] = dirs[k][0], y[k] = dirs[k][1], z[k] = dirs[k][2];
+            evalSHUnit(lmax, std::size_t(count), x.data(), y.data(), z.data(), batch.data());
+            for (int k = 0; k < count; ++k) {
+                // Blocks and padding change nothing: a batch of one is the same, bit for bit.
+                evalSHUnit(lmax, 1, &x[k], &y[k], &z[k], one.data());
+                for (int i = 0; i < n; ++i) ASSERT_EQ(batch[std::size_t(k) * n + i], one[i]) << lmax << " " << count << " " << k << " " << i;
+                // evalSH normalises the (already unit) direction again: a few
+                // ulp of direction, times |∇Y| ≤ l² max|Y| ≈ 200 at l = 12.
+                const auto v = evalSH(lmax, x[k], y[k], z[k]);
+                for (int i = 0; i < n; ++i) ASSERT_NEAR(batch[std::size_t(k) * n + i], v[i], 1e-13) << lmax << " " << k << " " << i;
+            }
+        }
+    }
 }

@@ -5,8 +5,11 @@
 //  - written as polynomials in the world-frame direction (x, y, z), +Z being
 //    the polar axis of the Legendre factor (Y10 = 0.488603 z);
 //  - index i = l(l+1) + m, so band l occupies [l², (l+1)²).
-// Evaluation uses recurrences in double (no factorials), stable to lmax 30+.
+// Evaluation uses recurrences in double (no factorials, no trigonometry; the
+// recurrence constants are tabulated once), stable to lmax 30+; lmax ≤ 8 is
+// unrolled at compile time.
 #pragma once
+#include <cstddef>
 #include <span>
 #include <vector>
 
@@ -23,6 +26,14 @@ constexpr int shCount(int lmax) { return (lmax + 1) * (lmax + 1); }
 // Y00 for i = 0 and 0 for every other index.
 void evalSH(int lmax, double x, double y, double z, std::span<double> out);
 std::vector<double> evalSH(int lmax, double x, double y, double z);
+
+// The basis for `count` directions at once, for unit directions only (no
+// normalisation, no zero-vector case): Y_i(x[k], y[k], z[k]) written to
+// out[k * shCount(lmax) + i]. The arithmetic per direction is evalSH's after
+// its normalisation, so the values are evalSH's bit for bit wherever that
+// normalisation leaves the direction unchanged, and within its rounding
+// (≤ 1e-14) otherwise. lmax ≤ 8 runs 8 directions per vectorised block.
+void evalSHUnit(int lmax, std::size_t count, const double* x, const double* y, const double* z, double* out);
 
 // The Legendre factors of the basis with the azimuthal part divided out:
 // Q_l^m(z) for 0 ≤ m ≤ l ≤ lmax, stored at legendreIndex(l, m), such that
