@@ -100,3 +100,54 @@ TEST(Sampling, OrthonormalBasis) {
         EXPECT_NEAR(dot(c, n), 1, 1e-12);
     }
 }
+
+// The points as the first implementation (one point a call, dimension 1 by
+// its direction-number loop, commit 9efe36c) printed them, exactly (%a):
+// bakes keep their values whatever the sample code's speed-ups.
+TEST(Sampling, PointsKeepTheirValues) {
+    struct Pinned {
+        int sequence, seedIndex;
+        std::uint32_t j;
+        double u, v;
+    };
+    const Pinned pinned[] = {
+        {0, 0, 0, 0x1.8e7d295p-2, 0x1.d1cebf9ap-1},       {0, 0, 1, 0x1.3bf33e62p-1, 0x1.52301f2p-3},
+        {0, 0, 255, 0x1.5737d8ep-3, 0x1.46285af8p-1},     {0, 0, 100000, 0x1.7f91228p-4, 0x1.da4aff84p-1},
+        {0, 1, 0, 0x1.83aa0e8p-1, 0x1.74f7ca42p-1},       {0, 1, 1, 0x1.ce08f5b8p-2, 0x1.2eaa4058p-2},
+        {0, 1, 255, 0x1.d94d1518p-3, 0x1.2133e528p-3},    {0, 1, 100000, 0x1.78e081ecp-1, 0x1.b35f19d4p-1},
+        {0, 2, 0, 0x1.40f07d2ep-1, 0x1.5dad71d4p-1},      {0, 2, 1, 0x1.56bac418p-2, 0x1.6169526p-2},
+        {0, 2, 255, 0x1.ad7a25e8p-2, 0x1.e09ae4fp-3},     {0, 2, 100000, 0x1.54b8b46cp-1, 0x1.baa5d09cp-2},
+        {1, 0, 0, 0x1.41a71f96p-1, 0x1.560ac214p-2},      {1, 0, 1, 0x1.9b6fdabep-1, 0x1.e51eeb52p-1},
+        {1, 0, 255, 0x1.e1deb954p-1, 0x1.c36917b8p-3},    {1, 0, 100000, 0x1.25c970ap-2, 0x1.bedbe1fp-3},
+        {1, 1, 0, 0x1.999472e8p-1, 0x1.5d8ea022p-1},      {1, 1, 1, 0x1.b772bec8p-1, 0x1.b4e2e568p-3},
+        {1, 1, 255, 0x1.c2c5a72p-4, 0x1.16c128ccp-1},     {1, 1, 100000, 0x1.a05975bap-1, 0x1.9fbce164p-2},
+        {1, 2, 0, 0x1.ee558a58p-3, 0x1.f101de78p-2},      {1, 2, 1, 0x1.b2a9b58p-5, 0x1.682e703p-2},
+        {1, 2, 255, 0x1.28b5cf6p-5, 0x1.b64cf9ccp-1},     {1, 2, 100000, 0x1.ffa47208p-3, 0x1.42228378p-3},
+    };
+    for (const Pinned& p : pinned) {
+        const auto got = samplePoint2D(Sequence(p.sequence), hashSeed(7, std::uint64_t(p.seedIndex)), p.j);
+        EXPECT_EQ(got[0], p.u) << p.sequence << " " << p.seedIndex << " " << p.j;
+        EXPECT_EQ(got[1], p.v) << p.sequence << " " << p.seedIndex << " " << p.j;
+    }
+}
+
+// The batches are the per-point functions, bit for bit, from any first index.
+TEST(Sampling, BatchesArePerPointValues) {
+    for (Sequence s : {Sequence::Sobol, Sequence::Random})
+        for (std::uint32_t first : {0u, 1u, 255u, 4294967000u})
+            for (std::uint64_t seed : {std::uint64_t(0), std::uint64_t(99), hashSeed(3, 4)}) {
+                const std::uint32_t count = 200;
+                std::vector<double> u(count), v(count), x(count), y(count), z(count);
+                samplePoints2D(s, seed, first, count, u.data(), v.data());
+                cosineHemisphereSamples(s, seed, first, count, x.data(), y.data(), z.data());
+                for (std::uint32_t k = 0; k < count; ++k) {
+                    const auto p = samplePoint2D(s, seed, first + k);
+                    const auto d = squareToCosineHemisphere(p[0], p[1]);
+                    ASSERT_EQ(u[k], p[0]) << first << " " << k;
+                    ASSERT_EQ(v[k], p[1]) << first << " " << k;
+                    ASSERT_EQ(x[k], d[0]) << first << " " << k;
+                    ASSERT_EQ(y[k], d[1]) << first << " " << k;
+                    ASSERT_EQ(z[k], d[2]) << first << " " << k;
+                }
+            }
+}

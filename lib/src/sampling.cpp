@@ -37,9 +37,9 @@ std::uint32_t nestedUniformScramble(std::uint32_t x, std::uint32_t seed) {
 }
 
 // The first two Sobol dimensions as 32-bit fixed point: dimension 0 is the
-// van der Corput sequence (bit reversal), dimension 1 has direction numbers
+// van der Corput sequence (bit reversal, folded into samplePoints2D),
+// dimension 1 has direction numbers
 // v_k = v_{k-1} ^ (v_{k-1} >> 1) from v_0 = 2^31 (primitive polynomial x + 1).
-std::uint32_t sobol0(std::uint32_t i) { return reverseBits(i); }
 std::uint32_t sobol1(std::uint32_t i) {
     std::uint32_t r = 0;
     for (std::uint32_t v = 1u << 31; i; i >>= 1, v ^= v >> 1)
@@ -47,17 +47,33 @@ std::uint32_t sobol1(std::uint32_t i) {
     return r;
 }
 
+// reverseBits(sobol1(i)) for the bits of each byte of i: dimension 1 is
+// linear over GF(2) in the bits of i, so four look-ups XORed give it.
+struct Sobol1Table {
+    std::uint32_t byte[4][256];
+    Sobol1Table() {
+        for (int b = 0; b < 4; ++b)
+            for (std::uint32_t i = 0; i < 256; ++i) byte[b][i] = reverseBits(sobol1(i << (8 * b)));
+    }
+};
+std::uint32_t reversedSobol1(std::uint32_t i) {
+    static const Sobol1Table t;
+    return t.byte[0][i & 255] ^ t.byte[1][(i >> 8) & 255] ^ t.byte[2][(i >> 16) & 255] ^ t.byte[3][i >> 24];
+}
+
 // PCG32 (O'Neill 2014), XSH RR output, stream 0, advanced to step j by the
 // jump-ahead of Brown (1994) so any point is a pure function of (seed, j).
-std::uint32_t pcgAt(std::uint64_t seed, std::uint64_t j) {
-    constexpr std::uint64_t mult = 6364136223846793005ull, inc = 1442695040888963407ull;
-    std::uint64_t accMult = 1, accPlus = 0, curMult = mult, curPlus = inc;
+constexpr std::uint64_t kPcgMult = 6364136223846793005ull, kPcgInc = 1442695040888963407ull;
+std::uint64_t pcgState(std::uint64_t seed, std::uint64_t j) {
+    std::uint64_t accMult = 1, accPlus = 0, curMult = kPcgMult, curPlus = kPcgInc;
     for (std::uint64_t delta = j; delta; delta >>= 1) {
         if (delta & 1) accMult *= curMult, accPlus = accPlus * curMult + curPlus;
         curPlus = (curMult + 1) * curPlus;
         curMult *= curMult;
     }
-    const std::uint64_t state = accMult * (seed + inc) + accPlus;
+    return accMult * (seed + kPcgInc) + accPlus;
+}
+std::uint32_t pcgOutput(std::uint64_t state) {
     const std::uint32_t xorshifted = std::uint32_t(((state >> 18u) ^ state) >> 27u);
     const std::uint32_t rot = std::uint32_t(state >> 59u);
     return (xorshifted >> rot) | (xorshifted << ((32 - rot) & 31));
@@ -70,15 +86,43 @@ constexpr double kInv2To32 = 1.0 / 4294967296.0;
 std::uint64_t hashSeed(std::uint64_t seed, std::uint64_t index) { return splitmix(splitmix(seed) ^ index); }
 
 std::array<double, 2> samplePoint2D(Sequence sequence, std::uint64_t seed, std::uint32_t j) {
+    std::array<double, 2> p;
+    samplePoints2D(sequence, seed, j, 1, &p[0], &p[1]);
+    return p;
+}
+
+void samplePoints2D(Sequence sequence, std::uint64_t seed, std::uint32_t first, std::uint32_t count, double* u, double* v) {
     if (sequence == Sequence::Random) {
-        // Two draws per point: the generator's steps 2j and 2j+1.
-        return {pcgAt(seed, 2ull * j) * kInv2To32, pcgAt(seed, 2ull * j + 1) * kInv2To32};
+        // Two draws per point: the generator's steps 2j and 2j+1, stepped
+        // from the first point's state.
+        std::uint64_t state = pcgState(seed, 2ull * first);
+        for (std::uint32_t k = 0; k < count; ++k) {
+            u[k] = pcgOutput(state) * kInv2To32;
+            state = state * kPcgMult + kPcgInc;
+            v[k] = pcgOutput(state) * kInv2To32;
+            state = state * kPcgMult + kPcgInc;
+        }
+        return;
     }
+    // nestedUniformScramble(sobol0(i), ·) = reverseBits(laineKarras(i, ·)),
+    // sobol0 being the bit reversal; dimension 1 from its table, already
+    // bit-reversed. The per-seed scramble seeds are hashed once.
     const std::uint32_t s = std::uint32_t(seed) ^ std::uint32_t(seed >> 32);
-    const std::uint32_t index = nestedUniformScramble(j, s);
-    const std::uint32_t x = nestedUniformScramble(sobol0(index), std::uint32_t(hashSeed(seed, 1)));
-    const std::uint32_t y = nestedUniformScramble(sobol1(index), std::uint32_t(hashSeed(seed, 2)));
-    return {x * kInv2To32, y * kInv2To32};
+    const std::uint32_t sx = std::uint32_t(hashSeed(seed, 1)), sy = std::uint32_t(hashSeed(seed, 2));
+    for (std::uint32_t k = 0; k < count; ++k) {
+        const std::uint32_t index = nestedUniformScramble(first + k, s);
+        u[k] = reverseBits(laineKarras(index, sx)) * kInv2To32;
+        v[k] = reverseBits(laineKarras(reversedSobol1(index), sy)) * kInv2To32;
+    }
+}
+
+void cosineHemisphereSamples(Sequence sequence, std::uint64_t seed, std::uint32_t first, std::uint32_t count, double* x,
+                             double* y, double* z) {
+    samplePoints2D(sequence, seed, first, count, x, y);
+    for (std::uint32_t k = 0; k < count; ++k) {
+        const auto d = squareToCosineHemisphere(x[k], y[k]);
+        x[k] = d[0], y[k] = d[1], z[k] = d[2];
+    }
 }
 
 std::array<double, 2> squareToConcentricDisk(double u, double v) {

@@ -25,6 +25,10 @@ enum class Sequence {
 // index shuffle per seed (Burley, "Practical Hash-based Owen Scrambling",
 // JCGT 2020). For Random, points are independent across j.
 std::array<double, 2> samplePoint2D(Sequence sequence, std::uint64_t seed, std::uint32_t j);
+// Points first .. first+count−1 of the same sequence into (u[k], v[k]): the
+// values of samplePoint2D bit for bit, with the per-seed work done once
+// (first + count ≤ 2^32).
+void samplePoints2D(Sequence sequence, std::uint64_t seed, std::uint32_t first, std::uint32_t count, double* u, double* v);
 
 // Concentric map of the unit square onto the unit disk (Shirley & Chiu
 // 1997): area-preserving and low-distortion, so stratification survives.
@@ -33,6 +37,11 @@ std::array<double, 2> squareToConcentricDisk(double u, double v);
 // Cosine-weighted direction on the +z hemisphere (Malley's method on the
 // concentric disk): pdf(ω) = cos θ / π.
 std::array<double, 3> squareToCosineHemisphere(double u, double v);
+// squareToCosineHemisphere of samplePoints2D's points first .. first+count−1:
+// direction k in the local frame (+z the normal) into (x[k], y[k], z[k]),
+// bit for bit the per-point functions' values.
+void cosineHemisphereSamples(Sequence sequence, std::uint64_t seed, std::uint32_t first, std::uint32_t count, double* x,
+                             double* y, double* z);
 inline double cosineHemispherePdf(double cosTheta) { return cosTheta > 0 ? cosTheta * 0.31830988618379067 : 0.0; }
 
 // An orthonormal basis (t, b, n) around a unit n, continuous except on a
