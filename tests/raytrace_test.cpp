@@ -2,7 +2,9 @@
 // exclusion lists, and packets of fewer than 16 rays.
 #include "shbake/raytrace.h"
 
+#include <array>
 #include <cmath>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -91,4 +93,45 @@ TEST(RayTrace, EmptyMeshes) {
     RayTracer none(std::span<const TriangleMeshView>{});
     none.intersect(packet, {}, hit);
     EXPECT_FALSE(hit[0].hit);
+}
+
+// Rays given as a list: the same hits as packets, exclusion lists, and tnear
+// (hits nearer than tnear are skipped: the lower layer at t = 1 is passed
+// with tnear 1.5, not with tnear 0.5).
+TEST(RayTrace, RayListsExclusionAndTnear) {
+    TwoLayers s;
+    RayTracer tracer(s.views);
+    const float origin[3] = {-0.5f, -0.5f, 0};
+    const std::vector<std::array<float, 3>> dirs{{0, 0, 1}, {0, 0, -1}, {0.6f, 0, 0.8f}};
+    RayHit hit[3];
+    bool blocked[3];
+    tracer.intersect(origin, dirs, {}, hit);
+    tracer.occluded(origin, dirs, {}, blocked);
+    EXPECT_TRUE(hit[0].hit && blocked[0]);
+    EXPECT_EQ(hit[0].geometry, 0u);
+    EXPECT_NEAR(hit[0].t, 1.0, 1e-6);
+    EXPECT_FALSE(hit[1].hit || blocked[1]);
+    EXPECT_TRUE(hit[2].hit && blocked[2]);
+    EXPECT_NEAR(hit[2].t, 1.25, 1e-6);
+
+    const std::vector<std::uint32_t> lower{0};
+    tracer.intersect(origin, std::span(dirs).first(1), lower, hit);
+    ASSERT_TRUE(hit[0].hit);
+    EXPECT_EQ(hit[0].geometry, 1u);
+    EXPECT_NEAR(hit[0].t, 2.0, 1e-6);
+
+    tracer.intersect(origin, std::span(dirs).first(1), {}, hit, 1.5f);
+    ASSERT_TRUE(hit[0].hit);
+    EXPECT_EQ(hit[0].geometry, 1u);
+    EXPECT_NEAR(hit[0].t, 2.0, 1e-6);
+    tracer.intersect(origin, std::span(dirs).first(1), {}, hit, 0.5f);
+    ASSERT_TRUE(hit[0].hit);
+    EXPECT_EQ(hit[0].geometry, 0u);
+    tracer.occluded(origin, std::span(dirs).first(1), {}, blocked, 2.5f);
+    EXPECT_FALSE(blocked[0]);
+    tracer.occluded(origin, std::span(dirs).first(1), {}, blocked, 1.5f);
+    EXPECT_TRUE(blocked[0]);
+    const std::vector<std::uint32_t> both{0, 2};
+    tracer.occluded(origin, std::span(dirs).first(1), both, blocked);
+    EXPECT_FALSE(blocked[0]);
 }

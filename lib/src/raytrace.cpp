@@ -1,6 +1,7 @@
 #include "shbake/raytrace.h"
 
 #include <algorithm>
+#include <array>
 #include <cstring>
 #include <limits>
 
@@ -33,27 +34,28 @@ void excludeFilter(const RTCFilterFunctionNArguments* args) {
 
 void initContext(FilterContext& ctx, std::span<const std::uint32_t> excluded, const std::uint32_t* offsets) {
     rtcInitIntersectContext(&ctx.rtc);
-    ctx.rtc.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;  // a packet shares its origin
+    ctx.rtc.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;  // hemisphere rays: incoherent
     ctx.rtc.filter = excluded.empty() ? nullptr : &excludeFilter;
     ctx.excluded = excluded.data();
     ctx.count = excluded.size();
     ctx.offsets = offsets;
 }
 
-template <class Ray16>
-void fillRays(const RayPacket& p, Ray16& r, int valid[16]) {
-    for (int i = 0; i < RayPacket::kSize; ++i) {
-        valid[i] = i < p.count ? -1 : 0;
-        const int k = i < p.count ? i : 0;
-        r.org_x[i] = p.origin[0], r.org_y[i] = p.origin[1], r.org_z[i] = p.origin[2];
-        r.dir_x[i] = p.dir[k][0], r.dir_y[i] = p.dir[k][1], r.dir_z[i] = p.dir[k][2];
-        r.tnear[i] = 0.0f;
-        r.tfar[i] = std::numeric_limits<float>::infinity();
-        r.time[i] = 0.0f;
-        r.mask[i] = 0xFFFFFFFFu;
-        r.id[i] = unsigned(i);
-        r.flags[i] = 0;
-    }
+void fillRay(const float origin[3], const std::array<float, 3>& dir, float tnear, RTCRay& r) {
+    r.org_x = origin[0], r.org_y = origin[1], r.org_z = origin[2];
+    r.dir_x = dir[0], r.dir_y = dir[1], r.dir_z = dir[2];
+    r.tnear = tnear;
+    r.tfar = std::numeric_limits<float>::infinity();
+    r.time = 0.0f;
+    r.mask = 0xFFFFFFFFu;
+    r.id = 0;
+    r.flags = 0;
+}
+
+std::array<std::array<float, 3>, RayPacket::kSize> packetDirections(const RayPacket& p) {
+    std::array<std::array<float, 3>, RayPacket::kSize> d;
+    for (int i = 0; i < p.count; ++i) d[i] = {p.dir[i][0], p.dir[i][1], p.dir[i][2]};
+    return d;
 }
 
 }  // namespace
@@ -109,36 +111,45 @@ RayTracer::~RayTracer() = default;
 
 void* RayTracer::nativeScene() const { return impl_->scene; }
 
-void RayTracer::occluded(const RayPacket& rays, std::span<const std::uint32_t> excluded, bool out[RayPacket::kSize]) const {
+void RayTracer::occluded(const float origin[3], std::span<const std::array<float, 3>> dirs,
+                         std::span<const std::uint32_t> excluded, bool* out, float tnear) const {
     FilterContext ctx;
     initContext(ctx, excluded, offsets_.data());
-    alignas(64) RTCRay16 r;
-    alignas(64) int valid[16];
-    fillRays(rays, r, valid);
-    rtcOccluded16(valid, impl_->scene, &ctx.rtc, &r);
-    // An occluded ray has tfar set to -inf.
-    for (int i = 0; i < rays.count; ++i) out[i] = r.tfar[i] < 0;
+    for (std::size_t i = 0; i < dirs.size(); ++i) {
+        RTCRay r;
+        fillRay(origin, dirs[i], tnear, r);
+        rtcOccluded1(impl_->scene, &ctx.rtc, &r);
+        out[i] = r.tfar < 0;  // an occluded ray has tfar set to -inf
+    }
+}
+
+void RayTracer::intersect(const float origin[3], std::span<const std::array<float, 3>> dirs,
+                          std::span<const std::uint32_t> excluded, RayHit* out, float tnear) const {
+    FilterContext ctx;
+    initContext(ctx, excluded, offsets_.data());
+    for (std::size_t i = 0; i < dirs.size(); ++i) {
+        RTCRayHit rh;
+        fillRay(origin, dirs[i], tnear, rh.ray);
+        rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+        rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+        rtcIntersect1(impl_->scene, &ctx.rtc, &rh);
+        RayHit& h = out[i];
+        h.hit = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+        h.geometry = h.hit ? rh.hit.geomID : 0;
+        h.triangle = h.hit ? rh.hit.primID : 0;
+        h.u = rh.hit.u, h.v = rh.hit.v;
+        h.t = rh.ray.tfar;
+    }
+}
+
+void RayTracer::occluded(const RayPacket& rays, std::span<const std::uint32_t> excluded, bool out[RayPacket::kSize]) const {
+    const auto dirs = packetDirections(rays);
+    occluded(rays.origin, std::span(dirs.data(), std::size_t(rays.count)), excluded, out);
 }
 
 void RayTracer::intersect(const RayPacket& rays, std::span<const std::uint32_t> excluded, RayHit out[RayPacket::kSize]) const {
-    FilterContext ctx;
-    initContext(ctx, excluded, offsets_.data());
-    alignas(64) RTCRayHit16 rh;
-    alignas(64) int valid[16];
-    fillRays(rays, rh.ray, valid);
-    for (int i = 0; i < 16; ++i) {
-        rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-        rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
-    }
-    rtcIntersect16(valid, impl_->scene, &ctx.rtc, &rh);
-    for (int i = 0; i < rays.count; ++i) {
-        RayHit& h = out[i];
-        h.hit = rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
-        h.geometry = h.hit ? rh.hit.geomID[i] : 0;
-        h.triangle = h.hit ? rh.hit.primID[i] : 0;
-        h.u = rh.hit.u[i], h.v = rh.hit.v[i];
-        h.t = rh.ray.tfar[i];
-    }
+    const auto dirs = packetDirections(rays);
+    intersect(rays.origin, std::span(dirs.data(), std::size_t(rays.count)), excluded, out);
 }
 
 }  // namespace shbake

@@ -7,6 +7,7 @@
 // hits on them are ignored (the triangles around a ray's origin, so rays
 // from a vertex never hit the faces that meet there, at any scene scale).
 #pragma once
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -28,7 +29,8 @@ struct RayHit {
     float t = 0;                               // distance along the (unit) direction
 };
 
-// Up to 16 rays from one origin, with unit directions.
+// Up to 16 rays from one origin, with unit directions (traced one by one:
+// the packet only groups them).
 struct RayPacket {
     static constexpr int kSize = 16;
     float origin[3] = {0, 0, 0};
@@ -48,10 +50,18 @@ public:
     std::uint32_t triangleOffset(std::uint32_t geometry) const { return offsets_[geometry]; }
     std::uint32_t triangleCount() const { return offsets_.back(); }
 
-    // Whether each ray of the packet hits a triangle not in `excluded`
-    // (sorted ascending) at distance in (0, ∞).
+    // Whether each ray from `origin` along the unit dirs[i] hits a triangle
+    // not in `excluded` (sorted ascending; may be empty) at a distance beyond
+    // tnear (0: any hit in front of the origin), into out[i]. One
+    // rtcOccluded1 per ray: hemisphere rays are incoherent, and bench_prt
+    // measures 16-wide packets slower.
+    void occluded(const float origin[3], std::span<const std::array<float, 3>> dirs,
+                  std::span<const std::uint32_t> excluded, bool* out, float tnear = 0) const;
+    // The closest such hit of each ray (rtcIntersect1 per ray).
+    void intersect(const float origin[3], std::span<const std::array<float, 3>> dirs,
+                   std::span<const std::uint32_t> excluded, RayHit* out, float tnear = 0) const;
+    // The same for a packet's rays.
     void occluded(const RayPacket& rays, std::span<const std::uint32_t> excluded, bool out[RayPacket::kSize]) const;
-    // The closest such hit of each ray.
     void intersect(const RayPacket& rays, std::span<const std::uint32_t> excluded, RayHit out[RayPacket::kSize]) const;
 
     // The RTCScene, for benchmarks that call Embree directly.
