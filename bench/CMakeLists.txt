@@ -8,7 +8,9 @@ add_custom_target(bench COMMAND bench_project ${CMAKE_BINARY_DIR}/bench-data DEP
 
 # shbake prt's ray tracing against plain Embree calls on the same rays.
 add_executable(bench_prt bench_prt.cpp)
-target_link_libraries(bench_prt PRIVATE shbake embree TBB::tbb)
+target_link_libraries(bench_prt PRIVATE shbake embree TBB::tbb nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_prt PRIVATE SHBAKE_BIN="$<TARGET_FILE:shbake-cli>")
+add_dependencies(bench_prt shbake-cli)
 
 # shbake evaluate's frame rates (issue 5): `cmake --build build --target bench-evaluate`.
 add_executable(bench_evaluate bench_evaluate.cpp)

@@ -1,24 +1,47 @@
 // bench_prt: the speed of `shbake prt`'s ray tracing, not pass/fail.
-//  1. Shadowed bake (lmax 4, 256 rays) of a ~50K-vertex scene: time and
-//     rays/s.
-//  2. The same rays (same origins and directions, generated beforehand)
-//     traced by plain Embree calls, rtcOccluded1 and rtcOccluded16, in the
-//     same run and the same TBB loop shape: shbake's rays/s as a ratio to
-//     them (goal ≥ 0.8×). The plain calls skip shbake's exclusion filter and
-//     SH accumulation, which is what the ratio measures.
-//  3. Interreflection: the time per bounce (the bounce time over their number)
-//     relative to the shadowed pass (goal ≤ 1×).
-// Usage: bench_prt [vertices-scale]   (default 1: ~51K vertices)
+//  1. Plain Embree: the bake's rays (same vertices, the bake's cosine
+//     directions, generated beforehand) from each vertex pushed off along its
+//     normal by an epsilon, in a scene of default flags and build quality:
+//     rtcOccluded1, rtcOccluded16 and rtcOccluded1M, medians of 3. The
+//     reference rate of the goal. Also the tracer's own scene (robust,
+//     high-quality BVH): build times and rtcOccluded1 rates.
+//  2. The bake loop's primitives (issue 14): per ray (samplePoint2D,
+//     squareToCosineHemisphere, evalSH, 16-ray packets, as computeTransfer
+//     calls them) against per vertex (cosineHemisphereSamples, one ray list
+//     through RayTracer::occluded, evalSHUnit), same run, medians of 3, and
+//     the largest difference of their transfer coefficients.
+//  3. The shadowed bake (computeTransfer, lmax 4, 256 rays): trace-only
+//     rays/s and its ratio to plain rtcOccluded1 (goal >= 0.8x).
+//  4. The whole process: `shbake prt --transfer shadowed --lmax 4 --rays 256`
+//     on the scene written as a .glb (load, BVH, trace, write), wall time as
+//     rays/s and its ratio to plain rtcOccluded1, medians of 3; with a second
+//     shbake binary (a baseline build), both alternately in the same run.
+//  5. Interreflection: the time per bounce (the bounce time over their number)
+//     relative to the shadowed pass (goal <= 1x).
+// Usage: bench_prt [vertices-scale [baseline-shbake]]   (default 1: ~45K vertices)
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <memory>
 #include <numbers>
+#include <string>
+
+#include <unistd.h>
 
 #include <embree3/rtcore.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <nlohmann/json.hpp>
+
+#include "shbake/sh.h"
 #include "shbake/transfer.h"
 
 using namespace shbake;
@@ -72,11 +95,349 @@ ScenePrimitive plane(int n, double half) {
     return p;
 }
 
+
+double median(std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+}
+double medianOf3(const std::function<double()>& f) { return median({f(), f(), f()}); }
+
+// The scene as a .glb of its own (positions, normals, triangles, base
+// colours), for `shbake prt` to load.
+void writeGlb(const Scene& scene, const std::string& path) {
+    std::string bin;
+    auto put = [&](const void* data, std::size_t bytes) {
+        const std::size_t at = bin.size();
+        bin.append(static_cast<const char*>(data), bytes);
+        bin.resize((bin.size() + 3) / 4 * 4, '\0');
+        return at;
+    };
+    nlohmann::json j, views = nlohmann::json::array(), accessors = nlohmann::json::array();
+    nlohmann::json meshes = nlohmann::json::array(), nodes = nlohmann::json::array(), materials = nlohmann::json::array();
+    for (const ScenePrimitive& p : scene.primitives) {
+        float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+        for (const Float3& v : p.positions)
+            for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], v[c]), hi[c] = std::max(hi[c], v[c]);
+        const std::size_t a = accessors.size();
+        auto view = [&](const void* data, std::size_t bytes, int target) {
+            views.push_back({{"buffer", 0}, {"byteOffset", put(data, bytes)}, {"byteLength", bytes}, {"target", target}});
+            return views.size() - 1;
+        };
+        accessors.push_back({{"bufferView", view(p.positions.data(), p.positions.size() * 12, 34962)}, {"componentType", 5126},
+                             {"count", p.positions.size()}, {"type", "VEC3"}, {"min", lo}, {"max", hi}});
+        accessors.push_back({{"bufferView", view(p.normals.data(), p.normals.size() * 12, 34962)}, {"componentType", 5126},
+                             {"count", p.normals.size()}, {"type", "VEC3"}});
+        accessors.push_back({{"bufferView", view(p.triangles.data(), p.triangles.size() * 4, 34963)}, {"componentType", 5125},
+                             {"count", p.triangles.size()}, {"type", "SCALAR"}});
+        materials.push_back({{"pbrMetallicRoughness", {{"baseColorFactor", p.baseColorFactor}, {"metallicFactor", 0}}}});
+        meshes.push_back({{"primitives", {{{"attributes", {{"POSITION", a}, {"NORMAL", a + 1}}}, {"indices", a + 2},
+                                            {"material", materials.size() - 1}}}}});
+        nodes.push_back({{"name", p.nodeName}, {"mesh", meshes.size() - 1}});
+    }
+    nlohmann::json roots = nlohmann::json::array();
+    for (std::size_t n = 0; n < nodes.size(); ++n) roots.push_back(n);
+    j["asset"] = {{"version", "2.0"}};
+    j["scene"] = 0;
+    j["scenes"] = {{{"nodes", roots}}};
+    j["nodes"] = nodes, j["meshes"] = meshes, j["materials"] = materials;
+    j["accessors"] = accessors, j["bufferViews"] = views;
+    j["buffers"] = {{{"byteLength", bin.size()}}};
+    std::string js = j.dump();
+    js.resize((js.size() + 3) / 4 * 4, ' ');
+    std::ofstream f(path, std::ios::binary);
+    auto u32 = [&](std::uint32_t v) { f.write(reinterpret_cast<const char*>(&v), 4); };
+    u32(0x46546C67), u32(2), u32(std::uint32_t(12 + 8 + js.size() + 8 + bin.size()));
+    u32(std::uint32_t(js.size())), u32(0x4E4F534A), f.write(js.data(), std::streamsize(js.size()));
+    u32(std::uint32_t(bin.size())), u32(0x004E4942), f.write(bin.data(), std::streamsize(bin.size()));
+}
+
+// A scene of Embree's own, as a plain user would build it.
+struct PlainScene {
+    RTCDevice device;
+    RTCScene scene;
+    double buildSeconds;
+    PlainScene(std::span<const TriangleMeshView> views, RTCSceneFlags flags, RTCBuildQuality quality) {
+        device = rtcNewDevice(nullptr);
+        const double t0 = now();
+        scene = rtcNewScene(device);
+        rtcSetSceneFlags(scene, flags);
+        rtcSetSceneBuildQuality(scene, quality);
+        for (const TriangleMeshView& m : views) {
+            RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+            void* v = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 12, m.positions.size());
+            void* t = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 12, m.triangles.size() / 3);
+            std::memcpy(v, m.positions.data(), m.positions.size() * 12);
+            std::memcpy(t, m.triangles.data(), m.triangles.size() * 4);
+            rtcCommitGeometry(g);
+            rtcAttachGeometry(scene, g);
+            rtcReleaseGeometry(g);
+        }
+        rtcCommitScene(scene);
+        buildSeconds = now() - t0;
+    }
+    ~PlainScene() {
+        rtcReleaseScene(scene);
+        rtcReleaseDevice(device);
+    }
+};
+
+// The bake's rays, generated beforehand: origins (vertex + eps * normal)
+// and unit cosine-weighted directions of each vertex's seed.
+struct PlainRays {
+    std::vector<Float3> origins;
+    std::vector<std::array<float, 3>> dirs;  // S * N
+    std::size_t S = 0, N = 0;
+};
+PlainRays plainRays(const SampleSet& samples, const TransferSettings& s, double eps) {
+    PlainRays r;
+    r.S = samples.size(), r.N = std::size_t(s.rays);
+    r.origins.resize(r.S);
+    r.dirs.resize(r.S * r.N);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, r.S, 64), [&](const tbb::blocked_range<std::size_t>& range) {
+        std::vector<double> x(r.N), y(r.N), z(r.N);
+        for (std::size_t i = range.begin(); i < range.end(); ++i) {
+            const std::array<double, 3> n{samples.normals[i][0], samples.normals[i][1], samples.normals[i][2]};
+            for (int c = 0; c < 3; ++c) r.origins[i][c] = float(samples.positions[i][c] + eps * n[c]);
+            std::array<double, 3> t, b;
+            orthonormalBasis(n, t, b);
+            cosineHemisphereSamples(s.sequence, hashSeed(s.seed, i), 0, std::uint32_t(r.N), x.data(), y.data(), z.data());
+            for (std::size_t j = 0; j < r.N; ++j)
+                for (int c = 0; c < 3; ++c) r.dirs[i * r.N + j][c] = float(t[c] * x[j] + b[c] * y[j] + n[c] * z[j]);
+        }
+    });
+    return r;
+}
+
+enum class PlainCall { One, Sixteen, OneM };
+// Seconds to trace all rays with plain calls, and the hit count.
+std::pair<double, std::uint64_t> tracePlain(RTCScene rtc, const PlainRays& r, PlainCall call) {
+    std::atomic<std::uint64_t> hits{0};
+    const double start = now();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, r.S, 8), [&](const tbb::blocked_range<std::size_t>& range) {
+        RTCIntersectContext ctx;
+        rtcInitIntersectContext(&ctx);
+        ctx.flags = call == PlainCall::Sixteen ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+        std::uint64_t h = 0;
+        std::vector<RTCRay> stream(call == PlainCall::OneM ? r.N : 0);
+        for (std::size_t i = range.begin(); i < range.end(); ++i) {
+            const Float3& o = r.origins[i];
+            auto fill = [&](RTCRay& ray, std::size_t j) {
+                const auto& d = r.dirs[i * r.N + j];
+                ray.org_x = o[0], ray.org_y = o[1], ray.org_z = o[2];
+                ray.dir_x = d[0], ray.dir_y = d[1], ray.dir_z = d[2];
+                ray.tnear = 0, ray.tfar = INFINITY, ray.mask = 0xFFFFFFFFu, ray.time = 0, ray.id = 0, ray.flags = 0;
+            };
+            if (call == PlainCall::One) {
+                for (std::size_t j = 0; j < r.N; ++j) {
+                    RTCRay ray;
+                    fill(ray, j);
+                    rtcOccluded1(rtc, &ctx, &ray);
+                    h += ray.tfar < 0;
+                }
+            } else if (call == PlainCall::OneM) {
+                for (std::size_t j = 0; j < r.N; ++j) fill(stream[j], j);
+                rtcOccluded1M(rtc, &ctx, stream.data(), unsigned(r.N), sizeof(RTCRay));
+                for (const RTCRay& ray : stream) h += ray.tfar < 0;
+            } else {
+                for (std::size_t j0 = 0; j0 < r.N; j0 += 16) {
+                    alignas(64) RTCRay16 ray;
+                    alignas(64) int valid[16];
+                    for (int k = 0; k < 16; ++k) {
+                        const std::size_t j = std::min(j0 + k, r.N - 1);
+                        valid[k] = j0 + k < r.N ? -1 : 0;
+                        RTCRay one;
+                        fill(one, j);
+                        ray.org_x[k] = one.org_x, ray.org_y[k] = one.org_y, ray.org_z[k] = one.org_z;
+                        ray.dir_x[k] = one.dir_x, ray.dir_y[k] = one.dir_y, ray.dir_z[k] = one.dir_z;
+                        ray.tnear[k] = 0, ray.tfar[k] = INFINITY, ray.mask[k] = 0xFFFFFFFFu;
+                        ray.time[k] = 0, ray.id[k] = 0, ray.flags[k] = 0;
+                    }
+                    rtcOccluded16(valid, rtc, &ctx, &ray);
+                    for (int k = 0; k < 16; ++k) h += valid[k] && ray.tfar[k] < 0;
+                }
+            }
+        }
+        hits += h;
+    });
+    return {now() - start, hits.load()};
+}
+
+// Seconds for the same rays through RayTracer::occluded, one list per
+// vertex with the vertex's exclusion list.
+double traceTracerLists(const RayTracer& tracer, const PlainRays& r, const SampleSet& samples) {
+    const double start = now();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, r.S, 8), [&](const tbb::blocked_range<std::size_t>& range) {
+        std::unique_ptr<bool[]> blocked(new bool[r.N]);
+        for (std::size_t i = range.begin(); i < range.end(); ++i)
+            tracer.occluded(r.origins[i].data(), std::span(&r.dirs[i * r.N], r.N), samples.excludedOf(i), blocked.get());
+    });
+    return now() - start;
+}
+
+// Section 1; returns plain rtcOccluded1's median rays/s.
+double benchPlain(std::span<const TriangleMeshView> views, const RayTracer& tracer, const SampleSet& samples,
+                  const TransferSettings& s) {
+    const PlainRays rays = plainRays(samples, s, 1e-4);  // eps: 1e-4 of the unit sphere, ~0.5% of an edge
+    const double n = double(rays.S * rays.N);
+    PlainScene plain(views, RTC_SCENE_FLAG_NONE, RTC_BUILD_QUALITY_MEDIUM);
+    PlainScene high(views, RTC_SCENE_FLAG_NONE, RTC_BUILD_QUALITY_HIGH);
+    PlainScene robust(views, RTC_SCENE_FLAG_ROBUST, RTC_BUILD_QUALITY_MEDIUM);
+    std::printf("BVH build: default flags, medium quality %.3f s; high quality %.3f s; robust, medium %.3f s\n",
+                plain.buildSeconds, high.buildSeconds, robust.buildSeconds);
+    std::uint64_t hits = 0;
+    auto rate = [&](RTCScene rtc, PlainCall call) {
+        return medianOf3([&] {
+            const auto [t, h] = tracePlain(rtc, rays, call);
+            hits = h;
+            return n / t;
+        });
+    };
+    const double one = rate(plain.scene, PlainCall::One), sixteen = rate(plain.scene, PlainCall::Sixteen);
+    const double oneM = rate(plain.scene, PlainCall::OneM);
+    std::printf("plain, default scene, epsilon offset (%.1f%% hit): rtcOccluded1 %.2f, rtcOccluded16 %.2f, rtcOccluded1M "
+                "%.2f Mrays/s\n", 100.0 * double(hits) / n, one / 1e6, sixteen / 1e6, oneM / 1e6);
+    const double highOne = rate(high.scene, PlainCall::One), robustOne = rate(robust.scene, PlainCall::One);
+    const double tracerOne = rate(static_cast<RTCScene>(tracer.nativeScene()), PlainCall::One);
+    const double robustOneM = rate(robust.scene, PlainCall::OneM);
+    const double lists = medianOf3([&] { return n / traceTracerLists(tracer, rays, samples); });
+    std::printf("rtcOccluded1 on a high-quality BVH %.2f, a robust one %.2f (rtcOccluded1M %.2f), the tracer's (robust, "
+                "context filter flag) %.2f; RayTracer::occluded ray lists with exclusion %.2f Mrays/s\n",
+                highOne / 1e6, robustOne / 1e6, robustOneM / 1e6, tracerOne / 1e6, lists / 1e6);
+    return one;
+}
+
+// Section 2: the bake's shadowed loop as computeTransfer runs it (per ray),
+// and with the per-vertex primitives. Transfer coefficients (sum / N).
+struct LoopRun {
+    double seconds = 0;
+    std::vector<double> transfer;  // S * n
+};
+LoopRun perRayLoop(const RayTracer& tracer, const SampleSet& samples, const TransferSettings& s) {
+    const int n = shCount(s.lmax), N = s.rays;
+    LoopRun run;
+    run.transfer.assign(samples.size() * n, 0.0);
+    const double start = now();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, samples.size(), 8), [&](const tbb::blocked_range<std::size_t>& range) {
+        std::vector<double> y(n);
+        double dirs[RayPacket::kSize][3];
+        for (std::size_t v = range.begin(); v < range.end(); ++v) {
+            const std::uint64_t seed = hashSeed(s.seed, v);
+            const std::array<double, 3> nrm{samples.normals[v][0], samples.normals[v][1], samples.normals[v][2]};
+            std::array<double, 3> t, b;
+            orthonormalBasis(nrm, t, b);
+            RayPacket packet;
+            for (int c = 0; c < 3; ++c) packet.origin[c] = samples.origins[v][c];
+            double* out = &run.transfer[v * n];
+            for (int j0 = 0; j0 < N; j0 += RayPacket::kSize) {
+                packet.count = std::min(RayPacket::kSize, N - j0);
+                for (int k = 0; k < packet.count; ++k) {
+                    const auto u = samplePoint2D(s.sequence, seed, std::uint32_t(j0 + k));
+                    const auto l = squareToCosineHemisphere(u[0], u[1]);
+                    double d[3], len2 = 0;
+                    for (int c = 0; c < 3; ++c) d[c] = t[c] * l[0] + b[c] * l[1] + nrm[c] * l[2], len2 += d[c] * d[c];
+                    const double inv = 1 / std::sqrt(len2);
+                    for (int c = 0; c < 3; ++c) dirs[k][c] = d[c] * inv, packet.dir[k][c] = float(dirs[k][c]);
+                }
+                bool blocked[RayPacket::kSize];
+                tracer.occluded(packet, samples.excludedOf(v), blocked);
+                for (int k = 0; k < packet.count; ++k) {
+                    evalSH(s.lmax, dirs[k][0], dirs[k][1], dirs[k][2], y);
+                    if (!blocked[k])
+                        for (int i = 0; i < n; ++i) out[i] += y[i];
+                }
+            }
+            for (int i = 0; i < n; ++i) out[i] /= N;
+        }
+    });
+    run.seconds = now() - start;
+    return run;
+}
+LoopRun perVertexLoop(const RayTracer& tracer, const SampleSet& samples, const TransferSettings& s) {
+    const int n = shCount(s.lmax), N = s.rays;
+    LoopRun run;
+    run.transfer.assign(samples.size() * n, 0.0);
+    const double start = now();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, samples.size(), 8), [&](const tbb::blocked_range<std::size_t>& range) {
+        std::vector<double> lx(N), ly(N), lz(N), wx(N), wy(N), wz(N), y(std::size_t(N) * n);
+        std::vector<std::array<float, 3>> fdir(N);
+        std::unique_ptr<bool[]> blocked(new bool[N]);
+        for (std::size_t v = range.begin(); v < range.end(); ++v) {
+            const std::array<double, 3> nrm{samples.normals[v][0], samples.normals[v][1], samples.normals[v][2]};
+            std::array<double, 3> t, b;
+            orthonormalBasis(nrm, t, b);
+            cosineHemisphereSamples(s.sequence, hashSeed(s.seed, v), 0, std::uint32_t(N), lx.data(), ly.data(), lz.data());
+            for (int k = 0; k < N; ++k) {
+                double d[3], len2 = 0;
+                for (int c = 0; c < 3; ++c) d[c] = t[c] * lx[k] + b[c] * ly[k] + nrm[c] * lz[k], len2 += d[c] * d[c];
+                const double inv = 1 / std::sqrt(len2);
+                wx[k] = d[0] * inv, wy[k] = d[1] * inv, wz[k] = d[2] * inv;
+                fdir[k] = {float(wx[k]), float(wy[k]), float(wz[k])};
+            }
+            const float origin[3] = {samples.origins[v][0], samples.origins[v][1], samples.origins[v][2]};
+            tracer.occluded(origin, fdir, samples.excludedOf(v), blocked.get());
+            evalSHUnit(s.lmax, std::size_t(N), wx.data(), wy.data(), wz.data(), y.data());
+            double* out = &run.transfer[v * n];
+            for (int k = 0; k < N; ++k)
+                if (!blocked[k])
+                    for (int i = 0; i < n; ++i) out[i] += y[std::size_t(k) * n + i];
+            for (int i = 0; i < n; ++i) out[i] /= N;
+        }
+    });
+    run.seconds = now() - start;
+    return run;
+}
+void benchLoops(const RayTracer& tracer, const SampleSet& samples, const TransferSettings& s, double plainOne) {
+    const double rays = double(samples.size()) * s.rays;
+    LoopRun a, b;
+    std::vector<double> ta, tb;
+    for (int rep = 0; rep < 3; ++rep) {
+        a = perRayLoop(tracer, samples, s);
+        b = perVertexLoop(tracer, samples, s);
+        ta.push_back(a.seconds), tb.push_back(b.seconds);
+    }
+    double diff = 0;
+    for (std::size_t k = 0; k < a.transfer.size(); ++k) diff = std::max(diff, std::abs(a.transfer[k] - b.transfer[k]));
+    std::printf("bake loop, per ray %.2f Mrays/s (%.2fx plain rtcOccluded1); per vertex (batched primitives) %.2f Mrays/s "
+                "(%.2fx); largest transfer difference %.2g\n",
+                rays / median(ta) / 1e6, rays / median(ta) / plainOne, rays / median(tb) / 1e6, rays / median(tb) / plainOne,
+                diff);
+}
+
+// Section 4: `shbake prt` wall time, medians of 3 (alternating binaries).
+void benchWholeProcess(const Scene& scene, std::size_t vertices, double plainOne, const char* baseline) {
+    const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("bench_prt-" + std::to_string(::getpid()));
+    std::filesystem::create_directories(dir);
+    const std::string in = (dir / "scene.glb").string(), out = (dir / "out.glb").string();
+    writeGlb(scene, in);
+    std::vector<std::pair<std::string, std::string>> bins{{"shbake", SHBAKE_BIN}};
+    if (baseline) bins.push_back({"baseline", baseline});
+    std::vector<std::vector<double>> times(bins.size());
+    for (int rep = 0; rep < 3; ++rep)
+        for (std::size_t b = 0; b < bins.size(); ++b) {
+            const std::string cmd = "'" + bins[b].second + "' prt --transfer shadowed --lmax 4 --rays 256 -o '" + out + "' '" + in +
+                                    "' > /dev/null 2> '" + (dir / "stderr").string() + "'";
+            const double t0 = now();
+            if (std::system(cmd.c_str()) != 0) {
+                std::fprintf(stderr, "bench_prt: %s failed (its messages: %s)\n", cmd.c_str(), (dir / "stderr").c_str());
+                std::exit(1);
+            }
+            times[b].push_back(now() - t0);
+        }
+    const double rays = double(vertices) * 256;
+    for (std::size_t b = 0; b < bins.size(); ++b)
+        std::printf("whole process (%s prt --transfer shadowed --lmax 4 --rays 256): %.3f s, %.2f Mrays/s, %.2fx plain "
+                    "rtcOccluded1 (goal >= 0.8x)\n",
+                    bins[b].first.c_str(), median(times[b]), rays / median(times[b]) / 1e6, rays / median(times[b]) / plainOne);
+    std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+    std::setvbuf(stdout, nullptr, _IOLBF, 0);
     const double scale = argc > 1 ? std::atof(argv[1]) : 1.0;
-    const int stacks = int(150 * std::sqrt(scale)), slices = 2 * stacks;
+    const char* baseline = argc > 2 ? argv[2] : nullptr;
+    const int stacks = int(143 * std::sqrt(scale)), slices = 2 * stacks;
     Scene scene;
     scene.primitives.push_back(sphere(1.2, 1, stacks, slices));
     scene.primitives.back().baseColorFactor = {0.8f, 0.6f, 0.4f, 1};
@@ -95,86 +456,26 @@ int main(int argc, char** argv) {
     const std::vector<char> all(scene.primitives.size(), 1);
     const SampleSet samples = vertexSamples(scene, all, all, tracer, offset);
     const VertexHitShading shading(scene, offset);
-    std::printf("scene: %zu vertices, %zu triangles; BVH build %.3f s\n", vertices, triangles, build);
+    std::printf("scene: %zu vertices, %zu triangles; the tracer's BVH build %.3f s\n", vertices, triangles, build);
 
     TransferSettings s;
     s.mode = TransferMode::Shadowed;
     s.lmax = 4;
     s.rays = 256;
-    t0 = now();
-    const TransferResult shadowed = computeTransfer(tracer, samples, nullptr, s);
-    const double tShadowed = now() - t0;
-    const double shbakeRate = shadowed.rays / tShadowed;
-    std::printf("shadowed bake, lmax 4, 256 rays: %.3f s, %.2f Mrays/s (%.1f%% of rays hit)\n", tShadowed, shbakeRate / 1e6,
-                100.0 * shadowed.hits / shadowed.rays);
+    const double plainOne = benchPlain(views, tracer, samples, s);
+    benchLoops(tracer, samples, s, plainOne);
 
-    // The same rays for plain Embree: origins and directions generated first.
-    const std::size_t S = samples.size(), N = std::size_t(s.rays);
-    std::vector<float> dirs(S * N * 3);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, S, 64), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t i = r.begin(); i < r.end(); ++i) {
-            const std::uint64_t seed = hashSeed(s.seed, i);
-            const std::array<double, 3> n{samples.normals[i][0], samples.normals[i][1], samples.normals[i][2]};
-            std::array<double, 3> t, b;
-            orthonormalBasis(n, t, b);
-            for (std::size_t j = 0; j < N; ++j) {
-                const auto u = samplePoint2D(s.sequence, seed, std::uint32_t(j));
-                const auto l = squareToCosineHemisphere(u[0], u[1]);
-                for (int c = 0; c < 3; ++c) dirs[(i * N + j) * 3 + c] = float(t[c] * l[0] + b[c] * l[1] + n[c] * l[2]);
-            }
-        }
-    });
-    RTCScene rtc = static_cast<RTCScene>(tracer.nativeScene());
-    auto plain = [&](bool packets) {
-        std::atomic<std::uint64_t> hits{0};
+    TransferResult shadowed;
+    const double tShadowed = medianOf3([&] {
         const double start = now();
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, S, 8), [&](const tbb::blocked_range<std::size_t>& r) {
-            RTCIntersectContext ctx;
-            rtcInitIntersectContext(&ctx);
-            std::uint64_t h = 0;
-            for (std::size_t i = r.begin(); i < r.end(); ++i) {
-                const Float3& o = samples.origins[i];
-                if (!packets) {
-                    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
-                    for (std::size_t j = 0; j < N; ++j) {
-                        RTCRay ray{};
-                        ray.org_x = o[0], ray.org_y = o[1], ray.org_z = o[2];
-                        const float* d = &dirs[(i * N + j) * 3];
-                        ray.dir_x = d[0], ray.dir_y = d[1], ray.dir_z = d[2];
-                        ray.tnear = 0, ray.tfar = INFINITY, ray.mask = 0xFFFFFFFFu;
-                        rtcOccluded1(rtc, &ctx, &ray);
-                        h += ray.tfar < 0;
-                    }
-                    continue;
-                }
-                ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-                for (std::size_t j0 = 0; j0 < N; j0 += 16) {
-                    alignas(64) RTCRay16 ray;
-                    alignas(64) int valid[16];
-                    for (int k = 0; k < 16; ++k) {
-                        const std::size_t j = std::min(j0 + k, N - 1);
-                        valid[k] = j0 + k < N ? -1 : 0;
-                        const float* d = &dirs[(i * N + j) * 3];
-                        ray.org_x[k] = o[0], ray.org_y[k] = o[1], ray.org_z[k] = o[2];
-                        ray.dir_x[k] = d[0], ray.dir_y[k] = d[1], ray.dir_z[k] = d[2];
-                        ray.tnear[k] = 0, ray.tfar[k] = INFINITY, ray.mask[k] = 0xFFFFFFFFu;
-                        ray.time[k] = 0, ray.id[k] = 0, ray.flags[k] = 0;
-                    }
-                    rtcOccluded16(valid, rtc, &ctx, &ray);
-                    for (int k = 0; k < 16; ++k) h += valid[k] && ray.tfar[k] < 0;
-                }
-            }
-            hits += h;
-        });
-        return std::pair<double, std::uint64_t>(now() - start, hits.load());
-    };
-    const auto [t1, h1] = plain(false);
-    const auto [t16, h16] = plain(true);
-    const double rays = double(S * N);
-    std::printf("plain rtcOccluded1:  %.3f s, %.2f Mrays/s (%.1f%% hit, no exclusion)\n", t1, rays / t1 / 1e6, 100.0 * h1 / rays);
-    std::printf("plain rtcOccluded16: %.3f s, %.2f Mrays/s (%.1f%% hit, no exclusion)\n", t16, rays / t16 / 1e6, 100.0 * h16 / rays);
-    std::printf("shbake shadowed rays/s vs rtcOccluded1: %.2fx, vs rtcOccluded16: %.2fx (goal >= 0.8x)\n",
-                shbakeRate / (rays / t1), shbakeRate / (rays / t16));
+        shadowed = computeTransfer(tracer, samples, nullptr, s);
+        return now() - start;
+    });
+    const double shbakeRate = double(shadowed.rays) / tShadowed;
+    std::printf("shadowed bake (computeTransfer), lmax 4, 256 rays: %.3f s, %.2f Mrays/s (%.1f%% of rays hit), %.2fx plain "
+                "rtcOccluded1 (goal >= 0.8x)\n",
+                tShadowed, shbakeRate / 1e6, 100.0 * double(shadowed.hits) / double(shadowed.rays), shbakeRate / plainOne);
+    benchWholeProcess(scene, vertices, plainOne, baseline);
 
     // Interreflection: the hit pass (rays with closest hits and the
     // transport rows), then the bounces, timed inside computeTransfer.

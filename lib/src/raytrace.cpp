@@ -80,7 +80,11 @@ RayTracer::RayTracer(std::span<const TriangleMeshView> meshes) : impl_(std::make
     if (!impl_->device) throw Error("", "cannot start Embree (error " + std::to_string(int(rtcGetDeviceError(nullptr))) + ")");
     impl_->scene = rtcNewScene(impl_->device);
     rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
-    rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
+    // Robust traversal: without it rays through shared edges leak (the
+    // watertightness test: thousands of 288,400). Medium build quality: the
+    // high-quality BVH took 4x the build time for no faster tracing
+    // (bench_prt).
+    rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_MEDIUM);
     for (std::size_t g = 0; g < meshes.size(); ++g) {
         const TriangleMeshView& m = meshes[g];
         if (m.triangles.empty()) continue;
@@ -115,11 +119,13 @@ void RayTracer::occluded(const float origin[3], std::span<const std::array<float
                          std::span<const std::uint32_t> excluded, bool* out, float tnear) const {
     FilterContext ctx;
     initContext(ctx, excluded, offsets_.data());
-    for (std::size_t i = 0; i < dirs.size(); ++i) {
-        RTCRay r;
-        fillRay(origin, dirs[i], tnear, r);
-        rtcOccluded1(impl_->scene, &ctx.rtc, &r);
-        out[i] = r.tfar < 0;  // an occluded ray has tfar set to -inf
+    constexpr std::size_t kStream = 64;
+    RTCRay r[kStream];
+    for (std::size_t i0 = 0; i0 < dirs.size(); i0 += kStream) {
+        const std::size_t count = std::min(kStream, dirs.size() - i0);
+        for (std::size_t i = 0; i < count; ++i) fillRay(origin, dirs[i0 + i], tnear, r[i]);
+        rtcOccluded1M(impl_->scene, &ctx.rtc, r, unsigned(count), sizeof(RTCRay));
+        for (std::size_t i = 0; i < count; ++i) out[i0 + i] = r[i].tfar < 0;  // an occluded ray has tfar = -inf
     }
 }
 

@@ -1,5 +1,5 @@
 // Visibility and closest hits against a set of triangle meshes, through
-// Embree 3 (robust, watertight triangle tests; BVH built once, queried from
+// Embree 3 (robust traversal, watertight along shared edges; BVH built once, queried from
 // any number of threads).
 //
 // Geometry g of the tracer is meshes[g]; its triangle t has the global id
@@ -40,7 +40,7 @@ struct RayPacket {
 
 class RayTracer {
 public:
-    // Builds the BVH (Embree's high-quality builder). Throws Error("", ...)
+    // Builds the BVH (Embree's medium-quality builder, robust traversal). Throws Error("", ...)
     // when Embree cannot start.
     explicit RayTracer(std::span<const TriangleMeshView> meshes);
     ~RayTracer();
@@ -52,9 +52,9 @@ public:
 
     // Whether each ray from `origin` along the unit dirs[i] hits a triangle
     // not in `excluded` (sorted ascending; may be empty) at a distance beyond
-    // tnear (0: any hit in front of the origin), into out[i]. One
-    // rtcOccluded1 per ray: hemisphere rays are incoherent, and bench_prt
-    // measures 16-wide packets slower.
+    // tnear (0: any hit in front of the origin), into out[i]. Streams of
+    // single rays (rtcOccluded1M, incoherent): bench_prt measures 16-wide
+    // packets slower for hemisphere rays.
     void occluded(const float origin[3], std::span<const std::array<float, 3>> dirs,
                   std::span<const std::uint32_t> excluded, bool* out, float tnear = 0) const;
     // The closest such hit of each ray (rtcIntersect1 per ray).
