@@ -2,7 +2,9 @@
 //  1. Plain Embree: the bake's rays (same vertices, the bake's cosine
 //     directions, generated beforehand) from each vertex pushed off along its
 //     normal by an epsilon, in a scene of default flags and build quality:
-//     rtcOccluded1, rtcOccluded16 and rtcOccluded1M, medians of 3. The
+//     rtcOccluded1, rtcOccluded16 and rtcOccluded1M, medians of 3. Rates
+//     are rays per CPU second of the process (or of the shbake child):
+//     steady when other work shares the cores, unlike wall time. The
 //     reference rate of the goal. Also the tracer's own scene (robust,
 //     high-quality BVH): build times and rtcOccluded1 rates.
 //  2. The bake loop's primitives (issue 14): per ray (samplePoint2D,
@@ -33,6 +35,8 @@
 #include <numbers>
 #include <string>
 
+#include <sys/resource.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <embree3/rtcore.h>
@@ -49,6 +53,19 @@ using namespace shbake;
 namespace {
 
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+// CPU seconds of this process (all threads): the rates below are rays per
+// CPU second, steady on a shared machine where wall time is not; and of the
+// children waited for (the shbake runs).
+double cpuNow() {
+    timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+double childCpu() {
+    rusage u;
+    getrusage(RUSAGE_CHILDREN, &u);
+    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
 
 ScenePrimitive sphere(double cy, double r, int stacks, int slices) {
     ScenePrimitive p;
@@ -212,7 +229,7 @@ enum class PlainCall { One, Sixteen, OneM };
 // Seconds to trace all rays with plain calls, and the hit count.
 std::pair<double, std::uint64_t> tracePlain(RTCScene rtc, const PlainRays& r, PlainCall call) {
     std::atomic<std::uint64_t> hits{0};
-    const double start = now();
+    const double start = cpuNow();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, r.S, 8), [&](const tbb::blocked_range<std::size_t>& range) {
         RTCIntersectContext ctx;
         rtcInitIntersectContext(&ctx);
@@ -259,19 +276,19 @@ std::pair<double, std::uint64_t> tracePlain(RTCScene rtc, const PlainRays& r, Pl
         }
         hits += h;
     });
-    return {now() - start, hits.load()};
+    return {cpuNow() - start, hits.load()};
 }
 
 // Seconds for the same rays through RayTracer::occluded, one list per
 // vertex with the vertex's exclusion list.
 double traceTracerLists(const RayTracer& tracer, const PlainRays& r, const SampleSet& samples) {
-    const double start = now();
+    const double start = cpuNow();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, r.S, 8), [&](const tbb::blocked_range<std::size_t>& range) {
         std::unique_ptr<bool[]> blocked(new bool[r.N]);
         for (std::size_t i = range.begin(); i < range.end(); ++i)
             tracer.occluded(r.origins[i].data(), std::span(&r.dirs[i * r.N], r.N), samples.excludedOf(i), blocked.get());
     });
-    return now() - start;
+    return cpuNow() - start;
 }
 
 // Section 1; returns plain rtcOccluded1's median rays/s.
@@ -295,13 +312,13 @@ double benchPlain(std::span<const TriangleMeshView> views, const RayTracer& trac
     const double one = rate(plain.scene, PlainCall::One), sixteen = rate(plain.scene, PlainCall::Sixteen);
     const double oneM = rate(plain.scene, PlainCall::OneM);
     std::printf("plain, default scene, epsilon offset (%.1f%% hit): rtcOccluded1 %.2f, rtcOccluded16 %.2f, rtcOccluded1M "
-                "%.2f Mrays/s\n", 100.0 * double(hits) / n, one / 1e6, sixteen / 1e6, oneM / 1e6);
+                "%.2f Mrays/CPU-s\n", 100.0 * double(hits) / n, one / 1e6, sixteen / 1e6, oneM / 1e6);
     const double highOne = rate(high.scene, PlainCall::One), robustOne = rate(robust.scene, PlainCall::One);
     const double tracerOne = rate(static_cast<RTCScene>(tracer.nativeScene()), PlainCall::One);
     const double robustOneM = rate(robust.scene, PlainCall::OneM);
     const double lists = medianOf3([&] { return n / traceTracerLists(tracer, rays, samples); });
     std::printf("rtcOccluded1 on a high-quality BVH %.2f, a robust one %.2f (rtcOccluded1M %.2f), the tracer's (robust, "
-                "context filter flag) %.2f; RayTracer::occluded ray lists with exclusion %.2f Mrays/s\n",
+                "context filter flag) %.2f; RayTracer::occluded ray lists with exclusion %.2f Mrays/CPU-s\n",
                 highOne / 1e6, robustOne / 1e6, robustOneM / 1e6, tracerOne / 1e6, lists / 1e6);
     return one;
 }
@@ -316,7 +333,7 @@ LoopRun perRayLoop(const RayTracer& tracer, const SampleSet& samples, const Tran
     const int n = shCount(s.lmax), N = s.rays;
     LoopRun run;
     run.transfer.assign(samples.size() * n, 0.0);
-    const double start = now();
+    const double start = cpuNow();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, samples.size(), 8), [&](const tbb::blocked_range<std::size_t>& range) {
         std::vector<double> y(n);
         double dirs[RayPacket::kSize][3];
@@ -349,14 +366,14 @@ LoopRun perRayLoop(const RayTracer& tracer, const SampleSet& samples, const Tran
             for (int i = 0; i < n; ++i) out[i] /= N;
         }
     });
-    run.seconds = now() - start;
+    run.seconds = cpuNow() - start;
     return run;
 }
 LoopRun perVertexLoop(const RayTracer& tracer, const SampleSet& samples, const TransferSettings& s) {
     const int n = shCount(s.lmax), N = s.rays;
     LoopRun run;
     run.transfer.assign(samples.size() * n, 0.0);
-    const double start = now();
+    const double start = cpuNow();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, samples.size(), 8), [&](const tbb::blocked_range<std::size_t>& range) {
         std::vector<double> lx(N), ly(N), lz(N), wx(N), wy(N), wz(N), y(std::size_t(N) * n);
         std::vector<std::array<float, 3>> fdir(N);
@@ -383,7 +400,7 @@ LoopRun perVertexLoop(const RayTracer& tracer, const SampleSet& samples, const T
             for (int i = 0; i < n; ++i) out[i] /= N;
         }
     });
-    run.seconds = now() - start;
+    run.seconds = cpuNow() - start;
     return run;
 }
 void benchLoops(const RayTracer& tracer, const SampleSet& samples, const TransferSettings& s, double plainOne) {
@@ -397,8 +414,8 @@ void benchLoops(const RayTracer& tracer, const SampleSet& samples, const Transfe
     }
     double diff = 0;
     for (std::size_t k = 0; k < a.transfer.size(); ++k) diff = std::max(diff, std::abs(a.transfer[k] - b.transfer[k]));
-    std::printf("bake loop, per ray %.2f Mrays/s (%.2fx plain rtcOccluded1); per vertex (batched primitives) %.2f Mrays/s "
-                "(%.2fx); largest transfer difference %.2g\n",
+    std::printf("bake loop, per ray %.2f Mrays/CPU-s (%.2fx plain rtcOccluded1); per vertex (batched primitives) %.2f "
+                "Mrays/CPU-s (%.2fx); largest transfer difference %.2g\n",
                 rays / median(ta) / 1e6, rays / median(ta) / plainOne, rays / median(tb) / 1e6, rays / median(tb) / plainOne,
                 diff);
 }
@@ -411,23 +428,25 @@ void benchWholeProcess(const Scene& scene, std::size_t vertices, double plainOne
     writeGlb(scene, in);
     std::vector<std::pair<std::string, std::string>> bins{{"shbake", SHBAKE_BIN}};
     if (baseline) bins.push_back({"baseline", baseline});
-    std::vector<std::vector<double>> times(bins.size());
+    std::vector<std::vector<double>> times(bins.size()), cpu(bins.size());
     for (int rep = 0; rep < 3; ++rep)
         for (std::size_t b = 0; b < bins.size(); ++b) {
             const std::string cmd = "'" + bins[b].second + "' prt --transfer shadowed --lmax 4 --rays 256 -o '" + out + "' '" + in +
                                     "' > /dev/null 2> '" + (dir / "stderr").string() + "'";
-            const double t0 = now();
+            const double t0 = now(), c0 = childCpu();
             if (std::system(cmd.c_str()) != 0) {
                 std::fprintf(stderr, "bench_prt: %s failed (its messages: %s)\n", cmd.c_str(), (dir / "stderr").c_str());
                 std::exit(1);
             }
             times[b].push_back(now() - t0);
+            cpu[b].push_back(childCpu() - c0);
         }
     const double rays = double(vertices) * 256;
     for (std::size_t b = 0; b < bins.size(); ++b)
-        std::printf("whole process (%s prt --transfer shadowed --lmax 4 --rays 256): %.3f s, %.2f Mrays/s, %.2fx plain "
-                    "rtcOccluded1 (goal >= 0.8x)\n",
-                    bins[b].first.c_str(), median(times[b]), rays / median(times[b]) / 1e6, rays / median(times[b]) / plainOne);
+        std::printf("whole process (%s prt --transfer shadowed --lmax 4 --rays 256): %.3f s wall, %.3f CPU s: %.2f "
+                    "Mrays/CPU-s, %.2fx plain rtcOccluded1 (goal >= 0.8x)\n",
+                    bins[b].first.c_str(), median(times[b]), median(cpu[b]), rays / median(cpu[b]) / 1e6,
+                    rays / median(cpu[b]) / plainOne);
     std::filesystem::remove_all(dir);
 }
 
@@ -467,12 +486,12 @@ int main(int argc, char** argv) {
 
     TransferResult shadowed;
     const double tShadowed = medianOf3([&] {
-        const double start = now();
+        const double start = cpuNow();
         shadowed = computeTransfer(tracer, samples, nullptr, s);
-        return now() - start;
+        return cpuNow() - start;
     });
     const double shbakeRate = double(shadowed.rays) / tShadowed;
-    std::printf("shadowed bake (computeTransfer), lmax 4, 256 rays: %.3f s, %.2f Mrays/s (%.1f%% of rays hit), %.2fx plain "
+    std::printf("shadowed bake (computeTransfer), lmax 4, 256 rays: %.3f CPU s, %.2f Mrays/CPU-s (%.1f%% of rays hit), %.2fx plain "
                 "rtcOccluded1 (goal >= 0.8x)\n",
                 tShadowed, shbakeRate / 1e6, 100.0 * double(shadowed.hits) / double(shadowed.rays), shbakeRate / plainOne);
     benchWholeProcess(scene, vertices, plainOne, baseline);

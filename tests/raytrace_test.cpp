@@ -141,10 +141,10 @@ TEST(RayTrace, RayListsExclusionAndTnear) {
 // Watertightness: rays from inside a closed mesh aimed exactly at points on
 // its edges (where neighbouring triangles meet) never escape. A UV sphere of
 // 40 x 80 quads, rays from 5 interior points at 3 points of every edge. Fails
-// without RTC_SCENE_FLAG_ROBUST: 3,000-4,000 of the 288,400 rays escaped.
+// without RTC_SCENE_FLAG_ROBUST: 17,975 of the 280,400 rays escaped.
 // (Rays aimed exactly at a vertex are left out: even robust Embree lets
 // 56 of 16,010 through, its known limitation, embree/embree#387.)
-TEST(RayTrace, RaysAtEdgesAndVerticesOfAClosedMeshNeverEscape) {
+TEST(RayTrace, RaysAtTheEdgesOfAClosedMeshNeverEscape) {
     const int stacks = 40, slices = 80;
     std::vector<Float3> p;
     std::vector<std::uint32_t> t;

@@ -81,7 +81,7 @@ RayTracer::RayTracer(std::span<const TriangleMeshView> meshes) : impl_(std::make
     impl_->scene = rtcNewScene(impl_->device);
     rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
     // Robust traversal: without it rays through shared edges leak (the
-    // watertightness test: thousands of 288,400). Medium build quality: the
+    // watertightness test: 17,975 of 280,400). Medium build quality: the
     // high-quality BVH took 4x the build time for no faster tracing
     // (bench_prt).
     rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_MEDIUM);

@@ -179,7 +179,16 @@ std::vector<double> evalSH(int lmax, double x, double y, double z) {
 }
 
 void evalSHUnit(int lmax, std::size_t count, const double* x, const double* y, const double* z, double* out) {
-    if (withFixedLmax(lmax, [&](auto L) { evalMany<decltype(L)::value>(count, x, y, z, out); })) return;
+    // Blocks of 8 directions up to lmax 6; from 7 on the block's working set
+    // outgrows the registers and one direction at a time is faster
+    // (lmax 8: 126 against 147 ns a direction, one thread).
+    if (withFixedLmax(lmax, [&](auto L) {
+            if constexpr (decltype(L)::value <= 6)
+                evalMany<decltype(L)::value>(count, x, y, z, out);
+            else
+                for (std::size_t k = 0; k < count; ++k) evalOne(L, x[k], y[k], z[k], out + k * shCount(L));
+        }))
+        return;
     for (std::size_t k = 0; k < count; ++k) evalOne(lmax, x[k], y[k], z[k], out + k * shCount(lmax));
 }
 

@@ -32,7 +32,7 @@ std::vector<double> evalSH(int lmax, double x, double y, double z);
 // out[k * shCount(lmax) + i]. The arithmetic per direction is evalSH's after
 // its normalisation, so the values are evalSH's bit for bit wherever that
 // normalisation leaves the direction unchanged, and within its rounding
-// (≤ 1e-14) otherwise. lmax ≤ 8 runs 8 directions per vectorised block.
+// (≤ 1e-14) otherwise. lmax ≤ 6 runs 8 directions per vectorised block.
 void evalSHUnit(int lmax, std::size_t count, const double* x, const double* y, const double* z, double* out);
 
 // The Legendre factors of the basis with the azimuthal part divided out:
