@@ -6,9 +6,10 @@
 //     same run and the same TBB loop shape: shbake's rays/s as a ratio to
 //     them (goal ≥ 0.8×). The plain calls skip shbake's exclusion filter and
 //     SH accumulation, which is what the ratio measures.
-//  3. Interreflection: the time per bounce (the bounce time over their number)
-//     relative to the shadowed pass (goal ≤ 1×).
+//  3. Interreflection: the hit pass and the time each bounce adds, relative
+//     to the shadowed pass (goal ≤ 1× per bounce): interreflectionCost().
 // Usage: bench_prt [vertices-scale]   (default 1: ~51K vertices)
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -72,6 +73,45 @@ ScenePrimitive plane(int n, double half) {
     return p;
 }
 
+// Interreflection against the shadowed pass of the same run (issue 14 item
+// 3: each bounce at most the shadowed pass's time). Bakes with a bounce
+// limit of 0, 1, 2, 4 and 8: limit 0 is the hit pass (closest hits instead
+// of occlusion, no bounce), and the time a bounce adds is the difference of
+// successive limits over the bounces between them. Median of 3 runs each.
+void interreflectionCost(const Scene& scene, const RayTracer& tracer, const SampleSet& samples, TransferSettings s,
+                         double shadowedSeconds) {
+    const SceneHitShading shading(scene);
+    s.mode = TransferMode::Interreflected;
+    s.tolerance = 0;  // the limit alone stops the walk
+    std::printf("interreflected (max albedo %.2f), seconds as medians of 3; the shadowed pass above took %.3f s:\n",
+                shading.maxAlbedo(), shadowedSeconds);
+    double previous = 0;
+    int previousLimit = 0;
+    for (int limit : {0, 1, 2, 4, 8}) {
+        s.bounces = limit;
+        std::vector<double> times;
+        TransferResult r;
+        for (int k = 0; k < 3; ++k) {
+            r = computeTransfer(tracer, samples, &shading, s);
+            times.push_back(r.traceSeconds);
+        }
+        std::sort(times.begin(), times.end());
+        const double t = times[1];
+        std::printf("  limit %d: %.3f s (%.2fx the shadowed pass), %.2f bounce rays per sample ray", limit, t,
+                    t / shadowedSeconds, double(r.bounceRays) / double(r.rays));
+        if (limit > 0)
+            std::printf("; each bounce from %d to %d adds %.3f s = %.3fx the shadowed pass (goal <= 1x)", previousLimit,
+                        limit, (t - previous) / (limit - previousLimit), (t - previous) / (limit - previousLimit) / shadowedSeconds);
+        std::printf("\n");
+        if (limit == 8) {
+            std::printf("  energy added per bounce:");
+            for (double e : r.bounceEnergy) std::printf(" %.3g", e);
+            std::printf("\n");
+        }
+        previous = t, previousLimit = limit;
+    }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -93,8 +133,7 @@ int main(int argc, char** argv) {
     const double build = now() - t0;
     std::vector<std::int64_t> offset;
     const std::vector<char> all(scene.primitives.size(), 1);
-    const SampleSet samples = vertexSamples(scene, all, all, tracer, offset);
-    const VertexHitShading shading(scene, offset);
+    const SampleSet samples = vertexSamples(scene, all, offset);
     std::printf("scene: %zu vertices, %zu triangles; BVH build %.3f s\n", vertices, triangles, build);
 
     TransferSettings s;
@@ -176,19 +215,6 @@ int main(int argc, char** argv) {
     std::printf("shbake shadowed rays/s vs rtcOccluded1: %.2fx, vs rtcOccluded16: %.2fx (goal >= 0.8x)\n",
                 shbakeRate / (rays / t1), shbakeRate / (rays / t16));
 
-    // Interreflection: the hit pass (rays with closest hits and the
-    // transport rows), then the bounces, timed inside computeTransfer.
-    s.mode = TransferMode::Interreflected;
-    s.bounces = 8;
-    s.tolerance = 0;
-    const TransferResult inter = computeTransfer(tracer, samples, &shading, s);
-    const double perBounce = inter.bounceSeconds / double(inter.bounceEnergy.size());
-    std::printf("interreflected: hit pass %.3f s (%.2fx the shadowed pass); %zu bounces %.3f s: %.4f s per bounce, "
-                "%.3fx the shadowed pass (goal <= 1x)\n",
-                inter.traceSeconds, inter.traceSeconds / shadowed.traceSeconds, inter.bounceEnergy.size(),
-                inter.bounceSeconds, perBounce, perBounce / shadowed.traceSeconds);
-    std::printf("energy added per bounce:");
-    for (double e : inter.bounceEnergy) std::printf(" %.3g", e);
-    std::printf("\n");
+    interreflectionCost(scene, tracer, samples, s, shadowed.traceSeconds);
     return 0;
 }

@@ -645,7 +645,7 @@ TEST(HardMeshes, ZeroAndNonUnitNormalsAreRepairedAndNormalised) {
     std::vector<TriangleMeshView> views{{scene.primitives[0].positions, scene.primitives[0].triangles}};
     const RayTracer tracer(views);
     std::vector<std::int64_t> offset;
-    const SampleSet samples = vertexSamples(scene, {1}, {1}, tracer, offset);
+    const SampleSet samples = vertexSamples(scene, {1}, offset);
     const TransferResult closed = unshadowedTransfer(samples, 4);
     for (std::size_t v = 0; v < samples.size(); ++v) {
         double b = 0;

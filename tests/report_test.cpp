@@ -738,7 +738,7 @@ TEST(ReportMesh, RaysAutoMeetsTheToleranceAndHalfTheRaysDoNot) {
     for (const ScenePrimitive& p : scene.primitives) views.push_back({p.positions, p.triangles});
     const RayTracer tracer(views);
     std::vector<std::int64_t> offset;
-    const SampleSet samples = vertexSamples(scene, {1, 1}, {1, 1}, tracer, offset);
+    const SampleSet samples = vertexSamples(scene, {1, 1}, offset);
     TransferSettings settings;
     settings.mode = TransferMode::Shadowed;
     const double tolerance = 0.01;
@@ -791,7 +791,7 @@ TEST(ReportMesh, BakeStandardErrorIsDeterministicAndZeroForTheClosedForm) {
     for (const ScenePrimitive& p : scene.primitives) views.push_back({p.positions, p.triangles});
     const RayTracer tracer(views);
     std::vector<std::int64_t> offset;
-    const SampleSet samples = vertexSamples(scene, {1, 1}, {1, 1}, tracer, offset);
+    const SampleSet samples = vertexSamples(scene, {1, 1}, offset);
     TransferSettings settings;
     settings.rays = 64;
     const TransferResult baked = computeTransfer(tracer, samples, nullptr, settings);

@@ -89,7 +89,7 @@ struct Baked {
     std::unique_ptr<RayTracer> tracer;
     std::vector<std::int64_t> offset;
     SampleSet samples;
-    std::unique_ptr<VertexHitShading> shading;
+    std::unique_ptr<SceneHitShading> shading;
     TransferResult result;
 };
 
@@ -97,15 +97,10 @@ std::unique_ptr<Baked> bake(const Scene& scene, const TransferSettings& settings
     auto b = std::make_unique<Baked>();
     const std::size_t P = scene.primitives.size();
     if (receivers.empty()) receivers.assign(P, 1);
-    std::vector<char> blockers(P, 1), withSamples(P);
-    const bool bounces = settings.mode == TransferMode::Interreflected || settings.mode == TransferMode::Auto;
-    for (std::size_t p = 0; p < P; ++p) {
-        b->views.push_back({scene.primitives[p].positions, scene.primitives[p].triangles});
-        withSamples[p] = receivers[p] || bounces;
-    }
+    for (std::size_t p = 0; p < P; ++p) b->views.push_back({scene.primitives[p].positions, scene.primitives[p].triangles});
     b->tracer = std::make_unique<RayTracer>(b->views);
-    b->samples = vertexSamples(scene, withSamples, blockers, *b->tracer, b->offset);
-    b->shading = std::make_unique<VertexHitShading>(scene, b->offset);
+    b->samples = vertexSamples(scene, receivers, b->offset);
+    b->shading = std::make_unique<SceneHitShading>(scene);
     b->result = computeTransfer(*b->tracer, b->samples, b->shading.get(), settings);
     return b;
 }
@@ -329,6 +324,8 @@ TEST(Transfer, NoLightLeaksAtACrease) {
 //   direct:  T00 / Y00 ≈ F,
 //   total:   T00 / Y00 ≈ F / (1 − ρ (1 − F)),
 //   bounce b adds e_b with e_(b+1) / e_b → ρ (1 − F).
+// (Before the random walk this test also asked the last bounce to add less
+// than the tolerance: the stop rule is now the bound ρ^(K+1)/(1−ρ).)
 // The radiosity is not uniform (the floor under the opening is brightest), so
 // vertex means agree with these to about 10%; ratios of successive bounces,
 // dominated by the enclosure's first eigenvalue, within 10% after bounce 2.
@@ -383,9 +380,14 @@ TEST(Transfer, InterreflectionInABoxConvergesToTheGeometricSeries) {
     std::printf("\n");
     EXPECT_NEAR(d00 / F, 1.0, 0.1);
     EXPECT_NEAR(t00 / series, 1.0, 0.1);
-    ASSERT_GE(t.bounceEnergy.size(), 6u);
-    EXPECT_LT(t.bounceEnergy.back(), s.tolerance);
-    for (std::size_t k = 2; k + 1 < t.bounceEnergy.size(); ++k) {
+    // The stop rule: ρmax^(K+1) / (1 − ρmax) ≤ 1e-4 first at K = 14.
+    EXPECT_EQ(t.bounceLimit, 14);
+    EXPECT_LE(t.bounceBound, s.tolerance);
+    ASSERT_EQ(t.bounceEnergy.size(), 14u);
+    // Ratios up to bounce 5 only: about 300 of the 887,808 paths still
+    // escape at bounce 5 (direct ~9,300 × 0.49^4), a ~6% Monte Carlo error on
+    // e_5; deeper bounces are too few paths to test a ratio.
+    for (std::size_t k = 2; k < 5; ++k) {
         const double ratio = t.bounceEnergy[k] / t.bounceEnergy[k - 1];
         EXPECT_NEAR(ratio / (rho * (1 - F)), 1.0, 0.1) << "bounce " << k + 1;
     }

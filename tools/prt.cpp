@@ -90,13 +90,12 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
         ctx.warn(s.mesh + ": replaced " + std::to_string(scene.zeroNormals) + " zero or non-finite normals by computed ones");
 
     const std::size_t P = scene.primitives.size();
-    std::vector<char> receiver(P), blocker(P), withSamples(P);
+    std::vector<char> receiver(P), blocker(P);
     std::size_t receiverCount = 0;
     for (std::size_t p = 0; p < P; ++p) {
         const ScenePrimitive& prim = scene.primitives[p];
         receiver[p] = matchesAny(s.receivers, prim.nodeName) && !prim.positions.empty();
         blocker[p] = matchesAny(s.blockers, prim.nodeName);
-        withSamples[p] = receiver[p] || (bounces && blocker[p]);
         receiverCount += receiver[p];
     }
     if (receiverCount == 0) throw Error(s.mesh, "no triangle primitive of the default scene matches --receivers");
@@ -106,8 +105,8 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
         if (blocker[p]) views[p] = {scene.primitives[p].positions, scene.primitives[p].triangles};
     const RayTracer tracer(views);
     std::vector<std::int64_t> offset;
-    const SampleSet samples = vertexSamples(scene, withSamples, blocker, tracer, offset);
-    const VertexHitShading shading(scene, offset);
+    const SampleSet samples = vertexSamples(scene, receiver, offset);
+    const SceneHitShading shading(scene);
     ctx.detail(s.mesh + ": " + std::to_string(P) + " primitive instances, " + std::to_string(tracer.triangleCount()) +
                " blocking triangles, " + std::to_string(samples.size()) + " vertex samples");
 

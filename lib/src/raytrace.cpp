@@ -141,4 +141,29 @@ void RayTracer::intersect(const RayPacket& rays, std::span<const std::uint32_t> 
     }
 }
 
+RayHit RayTracer::intersect1(const float origin[3], const float dir[3], std::span<const std::uint32_t> excluded) const {
+    FilterContext ctx;
+    initContext(ctx, excluded, offsets_.data());
+    ctx.rtc.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    RTCRayHit rh;
+    rh.ray.org_x = origin[0], rh.ray.org_y = origin[1], rh.ray.org_z = origin[2];
+    rh.ray.dir_x = dir[0], rh.ray.dir_y = dir[1], rh.ray.dir_z = dir[2];
+    rh.ray.tnear = 0.0f;
+    rh.ray.tfar = std::numeric_limits<float>::infinity();
+    rh.ray.time = 0.0f;
+    rh.ray.mask = 0xFFFFFFFFu;
+    rh.ray.id = 0;
+    rh.ray.flags = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(impl_->scene, &ctx.rtc, &rh);
+    RayHit h;
+    h.hit = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+    h.geometry = h.hit ? rh.hit.geomID : 0;
+    h.triangle = h.hit ? rh.hit.primID : 0;
+    h.u = rh.hit.u, h.v = rh.hit.v;
+    h.t = rh.ray.tfar;
+    return h;
+}
+
 }  // namespace shbake

@@ -371,8 +371,8 @@ MeshErrorTable measureMesh(const Scene& scene, const SHCoefficients& lighting, c
     const RayTracer tracer(views);
     const RayTracer open(none);  // no blockers: V ≡ 1, the unshadowed integral by Monte Carlo
     std::vector<std::int64_t> offset;
-    const SampleSet samples = vertexSamples(scene, std::vector<char>(P, 1), std::vector<char>(P, 1), tracer, offset);
-    const VertexHitShading shading(scene, offset);
+    const SampleSet samples = vertexSamples(scene, std::vector<char>(P, 1), offset);
+    const SceneHitShading shading(scene);
 
     SHCoefficients light = lighting;
     light.rgb.resize(shCount(o.lmax));

@@ -220,6 +220,8 @@ struct Builder {
     const tinygltf::Model& model;
     Reader reader;
     Scene scene;
+    int defaultMaterial = 0;   // primitive instances without a material
+    int metallicTextures = 0;  // ... with a metallicRoughnessTexture that is not read
 
     [[noreturn]] void fail(const std::string& cause) const { throw Error(gm.path, cause); }
 
@@ -317,9 +319,17 @@ struct Builder {
 
         if (auto uv = prim.attributes.find("TEXCOORD_0"); uv != prim.attributes.end()) out.uv0 = texcoords(uv->second, where);
         out.material = prim.material;
-        if (prim.material >= 0) {
-            const tinygltf::PbrMetallicRoughness& pbr = model.materials[prim.material].pbrMetallicRoughness;
+        if (prim.material < 0) {
+            // glTF 2.0 §3.9.6: the default material is metallic 1, roughness 1.
+            out.metallicFactor = 1;
+            ++defaultMaterial;
+        } else {
+            const tinygltf::Material& material = model.materials[prim.material];
+            const tinygltf::PbrMetallicRoughness& pbr = material.pbrMetallicRoughness;
             for (int c = 0; c < 4 && c < int(pbr.baseColorFactor.size()); ++c) out.baseColorFactor[c] = float(pbr.baseColorFactor[c]);
+            out.metallicFactor = float(std::clamp(pbr.metallicFactor, 0.0, 1.0));
+            out.doubleSided = material.doubleSided;
+            if (pbr.metallicRoughnessTexture.index >= 0 && out.metallicFactor > 0) ++metallicTextures;
             const int texture = pbr.baseColorTexture.index;
             if (texture >= 0 && texture < int(model.textures.size())) {
                 out.baseColorTexture = texture;
@@ -452,7 +462,17 @@ Scene loadScene(const GltfDocument& doc, const SceneOptions& options) {
     b.scene.path = gm.path;
     try {
         for (const SceneNode& n : defaultSceneNodes(model)) b.node(n);
-        if (options.loadTextures) b.textures();
+        if (options.loadTextures) {
+            b.textures();
+            if (b.defaultMaterial > 0)
+                b.scene.warnings.push_back(gm.path + ": " + str(b.defaultMaterial) +
+                                           " primitive instance(s) have no material: glTF's default material is metallic, "
+                                           "so their diffuse albedo is 0 (they block light and reflect none)");
+            if (b.metallicTextures > 0)
+                b.scene.warnings.push_back(gm.path + ": " + str(b.metallicTextures) +
+                                           " primitive instance(s) have a metallicRoughnessTexture, which is not read: "
+                                           "the diffuse albedo uses metallicFactor alone");
+        }
     } catch (const Error&) {
         throw;
     } catch (const std::bad_alloc&) {
@@ -486,7 +506,9 @@ int wrap(int i, int n, int mode) {
 }  // namespace
 
 std::array<float, 3> albedoAt(const Scene& scene, const ScenePrimitive& prim, std::uint32_t triangle, float b1, float b2) {
-    std::array<float, 3> rho{prim.baseColorFactor[0], prim.baseColorFactor[1], prim.baseColorFactor[2]};
+    const float diffuse = 1 - std::clamp(prim.metallicFactor, 0.0f, 1.0f);
+    std::array<float, 3> rho{prim.baseColorFactor[0] * diffuse, prim.baseColorFactor[1] * diffuse,
+                             prim.baseColorFactor[2] * diffuse};
     if (prim.baseColorTexture < 0 || prim.baseColorTexture >= int(scene.textures.size())) return rho;
     const SceneTexture& tex = scene.textures[prim.baseColorTexture];
     const std::vector<Float2>& uv = prim.baseColorTexCoord == 0 ? prim.uv0 : prim.baseColorUv;
@@ -512,6 +534,20 @@ std::array<float, 3> albedoAt(const Scene& scene, const ScenePrimitive& prim, st
         }
     for (int k = 0; k < 3; ++k) rho[k] = float(rho[k] * c[k]);
     return rho;
+}
+
+float maxAlbedo(const Scene& scene, const ScenePrimitive& prim) {
+    const float diffuse = 1 - std::clamp(prim.metallicFactor, 0.0f, 1.0f);
+    float texel = 1;
+    const std::vector<Float2>& uv = prim.baseColorTexCoord == 0 ? prim.uv0 : prim.baseColorUv;
+    if (prim.baseColorTexture >= 0 && prim.baseColorTexture < int(scene.textures.size()) &&
+        !scene.textures[prim.baseColorTexture].rgb.empty() && !uv.empty()) {
+        const std::vector<float>& rgb = scene.textures[prim.baseColorTexture].rgb;
+        texel = *std::max_element(rgb.begin(), rgb.end());
+    }
+    float best = 0;
+    for (int k = 0; k < 3; ++k) best = std::max(best, float(prim.baseColorFactor[k] * diffuse * texel));
+    return best;
 }
 
 }  // namespace shbake

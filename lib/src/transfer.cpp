@@ -4,10 +4,8 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <cstring>
 #include <mutex>
 #include <numbers>
-#include <unordered_map>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -31,36 +29,21 @@ Vec3 normalized(const Vec3& v) {
     return l > 0 ? Vec3{v[0] / l, v[1] / l, v[2] / l} : Vec3{0, 0, 0};
 }
 
-// Exact positions as hash keys (bit patterns; -0 and +0 differ, which only
-// makes a few exclusions fall back on the origin offset).
-struct PositionKey {
-    std::uint32_t x, y, z;
-    bool operator==(const PositionKey&) const = default;
-};
-struct PositionHash {
-    std::size_t operator()(const PositionKey& k) const {
-        std::uint64_t h = k.x * 0x9E3779B97F4A7C15ull;
-        h ^= (h >> 29) + k.y * 0xBF58476D1CE4E5B9ull;
-        h ^= (h >> 31) + k.z * 0x94D049BB133111EBull;
-        return std::size_t(h ^ (h >> 32));
-    }
-};
-PositionKey keyOf(const Float3& p) {
-    PositionKey k;
-    std::memcpy(&k.x, &p[0], 4);
-    std::memcpy(&k.y, &p[1], 4);
-    std::memcpy(&k.z, &p[2], 4);
-    return k;
-}
-
 double determinantSign(const std::array<double, 16>& m) {
     const double det = m[0] * (m[5] * m[10] - m[9] * m[6]) - m[4] * (m[1] * m[10] - m[9] * m[2]) +
                        m[8] * (m[1] * m[6] - m[5] * m[2]);
     return det < 0 ? -1.0 : 1.0;
 }
 
-constexpr double kSameSurfaceCos = 0.70710678118654752;  // 45°
-constexpr double kOriginShift = 1e-3;                    // δ relative to the mean edge length
+constexpr double kOriginShift = 1e-3;  // δ relative to the mean edge length
+constexpr double kHitShift = 1e-5;     // a bounce origin's offset relative to the longest edge
+constexpr double kHitUlps = 32;        // ... and its floor, in ulps of the largest coordinate
+
+// The spacing of floats at |x|.
+double ulpAt(double x) {
+    const float f = float(std::abs(x));
+    return double(std::nextafter(f, INFINITY)) - double(f);
+}
 
 }  // namespace
 
@@ -74,54 +57,32 @@ const char* transferModeName(TransferMode mode) {
     return "?";
 }
 
-SampleSet vertexSamples(const Scene& scene, const std::vector<char>& withSamples, const std::vector<char>& blockers,
-                        const RayTracer& tracer, std::vector<std::int64_t>& offset) {
+SampleSet vertexSamples(const Scene& scene, const std::vector<char>& withSamples, std::vector<std::int64_t>& offset) {
     const std::size_t P = scene.primitives.size();
     offset.assign(P, -1);
     std::size_t total = 0;
-    for (std::size_t p = 0; p < P; ++p)
-        if (withSamples[p]) offset[p] = std::int64_t(total), total += scene.primitives[p].positions.size();
-
-    // Blocker triangles by corner position, with their front-face normals.
-    struct Corner {
-        std::uint32_t id;
-        Float3 normal;
-    };
-    std::unordered_map<PositionKey, std::vector<Corner>, PositionHash> corners;
     float maxCoord = 0;
     for (std::size_t p = 0; p < P; ++p) {
-        const ScenePrimitive& prim = scene.primitives[p];
-        for (const Float3& v : prim.positions)
+        if (withSamples[p]) offset[p] = std::int64_t(total), total += scene.primitives[p].positions.size();
+        for (const Float3& v : scene.primitives[p].positions)
             for (float c : v) maxCoord = std::max(maxCoord, std::abs(c));
-        if (!blockers[p]) continue;
-        const double sign = determinantSign(prim.world);
-        for (std::size_t t = 0; t < prim.triangles.size() / 3; ++t) {
-            const std::uint32_t* i = &prim.triangles[3 * t];
-            const Vec3 a = toVec3(prim.positions[i[0]]), b = toVec3(prim.positions[i[1]]), c = toVec3(prim.positions[i[2]]);
-            Vec3 n = normalized(cross(sub(b, a), sub(c, a)));
-            const Float3 nf{float(sign * n[0]), float(sign * n[1]), float(sign * n[2])};
-            const std::uint32_t id = tracer.triangleOffset(std::uint32_t(p)) + std::uint32_t(t);
-            for (int k = 0; k < 3; ++k) corners[keyOf(prim.positions[i[k]])].push_back({id, nf});
-        }
     }
     // The smallest shift that moves a float at the scene's largest coordinate.
-    const double ulpFloor = 4.0 * (double(std::nextafter(maxCoord, INFINITY)) - double(maxCoord));
+    const double ulpFloor = 4.0 * ulpAt(maxCoord);
 
     SampleSet s;
     s.positions.reserve(total);
     s.normals.reserve(total);
     s.origins.reserve(total);
-    s.excludedStart.reserve(total + 1);
+    s.excludedStart.assign(total + 1, 0);
     for (std::size_t p = 0; p < P; ++p) {
         if (!withSamples[p]) continue;
         const ScenePrimitive& prim = scene.primitives[p];
         const std::size_t V = prim.positions.size();
-        // Per vertex: the triangles using it, the sum of (centroid - vertex),
-        // and the sum and number of its edge lengths.
-        std::vector<std::uint32_t> start(V + 1, 0);
-        for (std::uint32_t i : prim.triangles) ++start[i + 1];
-        for (std::size_t v = 0; v < V; ++v) start[v + 1] += start[v];
-        std::vector<std::uint32_t> fill(start.begin(), start.end() - 1), incident(prim.triangles.size());
+        const double sign = determinantSign(prim.world);  // front faces turn clockwise under a mirror
+        // Per vertex: the number of its triangles, the sum of the unit
+        // directions to their centroids, and the sum of its edge lengths.
+        std::vector<std::uint32_t> degree(V, 0);
         std::vector<Vec3> toCentroid(V, Vec3{0, 0, 0});
         std::vector<double> edgeSum(V, 0.0);
         for (std::size_t t = 0; t < prim.triangles.size() / 3; ++t) {
@@ -130,34 +91,38 @@ SampleSet vertexSamples(const Scene& scene, const std::vector<char>& withSamples
             const Vec3 centroid{(q[0][0] + q[1][0] + q[2][0]) / 3, (q[0][1] + q[1][1] + q[2][1]) / 3,
                                 (q[0][2] + q[1][2] + q[2][2]) / 3};
             for (int k = 0; k < 3; ++k) {
-                incident[fill[i[k]]++] = std::uint32_t(t);
+                ++degree[i[k]];
                 const Vec3 d = normalized(sub(centroid, q[k]));
                 for (int c = 0; c < 3; ++c) toCentroid[i[k]][c] += d[c];
                 const Vec3 e1 = sub(q[(k + 1) % 3], q[k]), e2 = sub(q[(k + 2) % 3], q[k]);
                 edgeSum[i[k]] += 0.5 * (std::sqrt(dot(e1, e1)) + std::sqrt(dot(e2, e2)));
             }
         }
-        std::vector<std::uint32_t> ex;
+        // The shift direction m = n + c, c the mean of the tangential parts
+        // of the directions to the centroids (|c| ≤ 1, about 0 where the
+        // triangles surround the vertex evenly), must put the origin in
+        // front of every triangle of the vertex (m · n_F > 0); where it does
+        // not (a fold), m = n.
+        std::vector<Vec3> shift(V);
+        for (std::size_t v = 0; v < V; ++v) {
+            const Vec3 n = normalized(toVec3(prim.normals[v]));
+            const Vec3& d = toCentroid[v];
+            const double along = dot(d, n), k = degree[v] ? 1.0 / degree[v] : 0.0;
+            for (int c = 0; c < 3; ++c) shift[v][c] = n[c] + k * (d[c] - along * n[c]);
+        }
+        for (std::size_t t = 0; t < prim.triangles.size() / 3; ++t) {
+            const std::uint32_t* i = &prim.triangles[3 * t];
+            const Vec3 a = toVec3(prim.positions[i[0]]);
+            const Vec3 nf = cross(sub(toVec3(prim.positions[i[1]]), a), sub(toVec3(prim.positions[i[2]]), a));
+            for (int k = 0; k < 3; ++k)
+                if (!(dot(shift[i[k]], nf) * sign > 0)) shift[i[k]] = normalized(toVec3(prim.normals[i[k]]));
+        }
         for (std::size_t v = 0; v < V; ++v) {
             const Float3& pos = prim.positions[v];
             const Vec3 n = normalized(toVec3(prim.normals[v]));
-            ex.clear();
-            if (blockers[p])
-                for (std::uint32_t k = start[v]; k < start[v + 1]; ++k)
-                    ex.push_back(tracer.triangleOffset(std::uint32_t(p)) + incident[k]);
-            if (auto it = corners.find(keyOf(pos)); it != corners.end())
-                for (const Corner& c : it->second)
-                    if (dot(toVec3(c.normal), n) > kSameSurfaceCos) ex.push_back(c.id);
-            std::sort(ex.begin(), ex.end());
-            ex.erase(std::unique(ex.begin(), ex.end()), ex.end());
-            s.excluded.insert(s.excluded.end(), ex.begin(), ex.end());
-            s.excludedStart.push_back(s.excluded.size());
-
-            const std::uint32_t degree = start[v + 1] - start[v];
-            const double delta = degree ? std::max(kOriginShift * edgeSum[v] / degree, ulpFloor) : ulpFloor;
-            const Vec3 c = normalized(toCentroid[v]);
+            const double delta = degree[v] ? std::max(kOriginShift * edgeSum[v] / degree[v], ulpFloor) : ulpFloor;
             Float3 origin;
-            for (int k = 0; k < 3; ++k) origin[k] = float(pos[k] + delta * (c[k] + n[k]));
+            for (int k = 0; k < 3; ++k) origin[k] = float(pos[k] + delta * shift[v][k]);
             s.positions.push_back(pos);
             s.normals.push_back({float(n[0]), float(n[1]), float(n[2])});
             s.origins.push_back(origin);
@@ -166,22 +131,41 @@ SampleSet vertexSamples(const Scene& scene, const std::vector<char>& withSamples
     return s;
 }
 
-bool VertexHitShading::shade(const RayHit& hit, const float dir[3], HitTerm terms[4], int& count) const {
-    count = 0;
-    if (hit.geometry >= scene_.primitives.size() || offset_[hit.geometry] < 0) return false;
+SceneHitShading::SceneHitShading(const Scene& scene) : scene_(scene) {
+    sign_.reserve(scene.primitives.size());
+    for (const ScenePrimitive& prim : scene.primitives) {
+        sign_.push_back(determinantSign(prim.world));
+        maxAlbedo_ = std::max(maxAlbedo_, double(shbake::maxAlbedo(scene, prim)));
+    }
+}
+
+bool SceneHitShading::surface(const RayHit& hit, const float dir[3], HitSurface& out) const {
+    if (hit.geometry >= scene_.primitives.size()) return false;
     const ScenePrimitive& prim = scene_.primitives[hit.geometry];
     const std::uint32_t* i = &prim.triangles[3 * std::size_t(hit.triangle)];
-    const float w[3] = {1 - hit.u - hit.v, hit.u, hit.v};
-    // Front or back: the interpolated vertex normal against the ray.
-    double facing = 0;
-    for (int k = 0; k < 3; ++k)
-        for (int c = 0; c < 3; ++c) facing += w[k] * prim.normals[i[k]][c] * dir[c];
-    if (!(facing < 0)) return false;
-    const std::array<float, 3> rho = albedoAt(scene_, prim, hit.triangle, hit.u, hit.v);
-    if (rho[0] <= 0 && rho[1] <= 0 && rho[2] <= 0) return false;
-    for (int k = 0; k < 3; ++k)
-        terms[count++] = {std::uint32_t(offset_[hit.geometry] + i[k]),
-                          {std::max(rho[0], 0.0f) * w[k], std::max(rho[1], 0.0f) * w[k], std::max(rho[2], 0.0f) * w[k]}};
+    const Vec3 a = toVec3(prim.positions[i[0]]), b = toVec3(prim.positions[i[1]]), c = toVec3(prim.positions[i[2]]);
+    const Vec3 e1 = sub(b, a), e2 = sub(c, a), e3 = sub(c, b);
+    Vec3 n = normalized(cross(e1, e2));
+    for (double& x : n) x *= sign_[hit.geometry];
+    // Front or back: the winding's normal against the ray.
+    const double facing = n[0] * dir[0] + n[1] * dir[1] + n[2] * dir[2];
+    if (facing > 0 && prim.doubleSided) {
+        for (double& x : n) x = -x;
+    } else if (!(facing < 0)) {
+        return false;
+    }
+    out.albedo = albedoAt(scene_, prim, hit.triangle, hit.u, hit.v);
+    for (float& r : out.albedo) r = std::max(r, 0.0f);
+    if (out.albedo[0] <= 0 && out.albedo[1] <= 0 && out.albedo[2] <= 0) return false;
+    const double w0 = 1.0 - double(hit.u) - double(hit.v);
+    double largest = 0;
+    for (int k = 0; k < 3; ++k) {
+        out.position[k] = w0 * a[k] + double(hit.u) * b[k] + double(hit.v) * c[k];
+        largest = std::max({largest, std::abs(a[k]), std::abs(b[k]), std::abs(c[k])});
+    }
+    out.normal = n;
+    const double edge = std::sqrt(std::max({dot(e1, e1), dot(e2, e2), dot(e3, e3)}));
+    out.offset = std::max(kHitShift * edge, kHitUlps * ulpAt(largest));
     return true;
 }
 
@@ -211,16 +195,16 @@ namespace {
 
 // What tracing one sample's rays gives.
 struct Traced {
-    std::vector<double> direct;  // Σ_j Y(s_j) V(s_j)
-    double diff2 = 0, open2 = 0; // Σ_i (Σ Y V − Σ Y)², Σ_i (Σ Y)²: visibility's effect
-    std::uint32_t hits = 0;
-};
-
-// One row of the transport operator: (sample, RGB weight) pairs sorted by
-// sample. Light bounced into this sample = Σ weight ⊙ T(sample).
-struct Row {
-    std::vector<std::uint32_t> col;
-    std::vector<std::array<float, 3>> w;
+    std::vector<double> direct;   // Σ_j Y(s_j) V(s_j)
+    std::vector<double> bounced;  // Σ_j β Y(escape direction), per channel (3n), paths of ≥ 1 bounce
+    std::vector<double> energy;   // energy[b-1]: Σ_j Σ_c β_c Y_00 of the paths that escape after b bounces
+    double diff2 = 0, open2 = 0;  // Σ_i (Σ Y V − Σ Y)², Σ_i (Σ Y)²: visibility's effect
+    // Σ_j x_j² of each ray's T_00 contribution x_j: direct only, and per
+    // channel with the bounces.
+    double direct2 = 0;
+    std::array<double, 3> total2{0, 0, 0};
+    std::uint32_t hits = 0, reflections = 0;
+    std::uint64_t bounceRays = 0;
 };
 
 class Progress {
@@ -242,6 +226,23 @@ private:
     std::mutex mutex_;
 };
 
+// K of the stop rule: the fewest bounces whose bound ρ^(K+1) / (1 − ρ) on
+// the dropped transfer is at most `tolerance`, and at most `most`.
+int bounceLimit(int most, double tolerance, double rho) {
+    if (rho <= 0) return 0;
+    if (rho >= 1) return most;
+    int k = 0;
+    for (double bound = rho / (1 - rho); k < most && bound > tolerance; bound *= rho) ++k;
+    return k;
+}
+
+// The standard error of a mean of N values from their sum and sum of squares.
+double standardError(double sum, double sum2, int N) {
+    if (N < 2) return 0;
+    const double var = std::max(0.0, (sum2 - sum * sum / N) / (N - 1));
+    return std::sqrt(var / N);
+}
+
 }  // namespace
 
 TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples, const HitShading* shading,
@@ -258,25 +259,69 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
     const int n = shCount(lmax);
     const std::size_t S = samples.size();
     const int N = settings.rays;
+    const double rhoMax = wantBounces ? shading->maxAlbedo() : 0.0;
+    const int K = wantBounces ? bounceLimit(settings.bounces, settings.tolerance, rhoMax) : 0;
     std::vector<Traced> traced(S);
-    std::vector<Row> rows(wantBounces ? S : 0);
     Progress progress(settings.progress, std::uint64_t(S) * N);
     const auto traceStart = std::chrono::steady_clock::now();
 
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, S, 8), [&](const tbb::blocked_range<std::size_t>& range) {
         std::vector<double> y(n), open(n);
-        std::vector<HitTerm> terms;
         double dirs[RayPacket::kSize][3];
         for (std::size_t s = range.begin(); s < range.end(); ++s) {
             Traced& out = traced[s];
             out.direct.assign(n, 0.0);
+            if (wantBounces) out.bounced.assign(3 * std::size_t(n), 0.0);
             std::fill(open.begin(), open.end(), 0.0);
-            terms.clear();
             const std::uint64_t seed = hashSeed(settings.seed, s);
             const std::array<double, 3> nrm{samples.normals[s][0], samples.normals[s][1], samples.normals[s][2]};
             std::array<double, 3> t, b;
             orthonormalBasis(nrm, t, b);
             const std::span<const std::uint32_t> excluded = samples.excludedOf(s);
+
+            // The random walk of ray j from its first hit; returns the
+            // path's T_00 contribution per channel.
+            auto walk = [&](RayHit hit, const float firstDir[3], std::uint32_t j) {
+                std::array<double, 3> beta{1, 1, 1};
+                float dir[3] = {firstDir[0], firstDir[1], firstDir[2]};
+                for (int bounce = 1; bounce <= K; ++bounce) {
+                    HitSurface hs;
+                    if (!shading->surface(hit, dir, hs)) break;
+                    ++out.reflections;
+                    double q = 0;
+                    for (int c = 0; c < 3; ++c) beta[c] *= hs.albedo[c], q = std::max(q, beta[c]);
+                    if (q < 1) {
+                        // Russian roulette: survive with probability q.
+                        if (samplePoint2D(settings.sequence, hashSeed(seed, 2 * std::uint64_t(bounce) + 1), j)[0] >= q) break;
+                        for (double& x : beta) x /= q;
+                    }
+                    const auto u = samplePoint2D(settings.sequence, hashSeed(seed, 2 * std::uint64_t(bounce)), j);
+                    const auto l = squareToCosineHemisphere(u[0], u[1]);
+                    std::array<double, 3> bt, bb;
+                    orthonormalBasis(hs.normal, bt, bb);
+                    double d[3], len2 = 0;
+                    for (int c = 0; c < 3; ++c) d[c] = bt[c] * l[0] + bb[c] * l[1] + hs.normal[c] * l[2], len2 += d[c] * d[c];
+                    const double inv = 1 / std::sqrt(len2);
+                    float origin[3];
+                    for (int c = 0; c < 3; ++c) {
+                        d[c] *= inv;
+                        dir[c] = float(d[c]);
+                        origin[c] = float(hs.position[c] + hs.offset * hs.normal[c]);
+                    }
+                    const std::uint32_t leaving = tracer.triangleOffset(hit.geometry) + hit.triangle;
+                    ++out.bounceRays;
+                    hit = tracer.intersect1(origin, dir, std::span<const std::uint32_t>(&leaving, 1));
+                    if (hit.hit) continue;
+                    evalSH(lmax, d[0], d[1], d[2], y);
+                    for (int c = 0; c < 3; ++c)
+                        for (int i = 0; i < n; ++i) out.bounced[c * n + i] += beta[c] * y[i];
+                    if (out.energy.size() < std::size_t(bounce)) out.energy.resize(bounce, 0.0);
+                    out.energy[bounce - 1] += (beta[0] + beta[1] + beta[2]) * y[0];
+                    return std::array<double, 3>{beta[0] * y[0], beta[1] * y[0], beta[2] * y[0]};
+                }
+                return std::array<double, 3>{0, 0, 0};
+            };
+
             RayPacket packet;
             for (int c = 0; c < 3; ++c) packet.origin[c] = samples.origins[s][c];
             for (int j0 = 0; j0 < N; j0 += RayPacket::kSize) {
@@ -302,35 +347,20 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
                     for (int i = 0; i < n; ++i) open[i] += y[i];
                     if (!blocked[k]) {
                         for (int i = 0; i < n; ++i) out.direct[i] += y[i];
+                        out.direct2 += y[0] * y[0];
+                        for (double& x : out.total2) x += y[0] * y[0];
                         continue;
                     }
                     ++out.hits;
                     if (!wantBounces) continue;
-                    HitTerm h[4];
-                    int count = 0;
-                    if (shading->shade(hits[k], packet.dir[k], h, count)) terms.insert(terms.end(), h, h + count);
+                    const std::array<double, 3> x = walk(hits[k], packet.dir[k], std::uint32_t(j0 + k));
+                    for (int c = 0; c < 3; ++c) out.total2[c] += x[c] * x[c];
                 }
             }
             for (int i = 0; i < n; ++i) {
                 const double d = out.direct[i] - open[i];
                 out.diff2 += d * d;
                 out.open2 += open[i] * open[i];
-            }
-            if (wantBounces) {
-                // Merge terms per sample in a fixed order: the row is the same
-                // for any thread count.
-                std::stable_sort(terms.begin(), terms.end(),
-                                 [](const HitTerm& a, const HitTerm& b) { return a.sample < b.sample; });
-                Row& row = rows[s];
-                for (std::size_t a = 0; a < terms.size();) {
-                    std::array<double, 3> w{0, 0, 0};
-                    std::size_t e = a;
-                    for (; e < terms.size() && terms[e].sample == terms[a].sample; ++e)
-                        for (int c = 0; c < 3; ++c) w[c] += terms[e].weight[c];
-                    row.col.push_back(terms[a].sample);
-                    row.w.push_back({float(w[0] / N), float(w[1] / N), float(w[2] / N)});
-                    a = e;
-                }
             }
             progress.add(std::uint64_t(N));
         }
@@ -340,16 +370,41 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
     r.traceSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - traceStart).count();
     r.lmax = lmax;
     r.rays = std::uint64_t(S) * N;
+    r.maxAlbedo = rhoMax;
     double diff2 = 0, open2 = 0;
-    for (const Traced& t : traced) r.hits += t.hits, diff2 += t.diff2, open2 += t.open2;
+    std::uint64_t reflections = 0;
+    for (const Traced& t : traced)
+        r.hits += t.hits, r.bounceRays += t.bounceRays, reflections += t.reflections, diff2 += t.diff2, open2 += t.open2;
     r.visibilityChange = open2 > 0 ? std::sqrt(diff2 / open2) : 0.0;
 
     auto shadowedValues = [&] {
         r.channels = 1;
         r.values.resize(S * n);
-        for (std::size_t s = 0; s < S; ++s)
+        r.standardError00.resize(S);
+        for (std::size_t s = 0; s < S; ++s) {
             for (int i = 0; i < n; ++i) r.values[s * n + i] = float(traced[s].direct[i] / N);
+            r.standardError00[s] = float(standardError(traced[s].direct[0], traced[s].direct2, N));
+        }
+        r.bounceEnergy.clear();
+        r.bounceLimit = 0;
+        r.bounceBound = 0;
     };
+    if (!wantBounces) {
+        r.mode = TransferMode::Shadowed;
+        shadowedValues();
+        return r;
+    }
+
+    // Energies per bounce, summed over samples in their order.
+    double directEnergy = 0;
+    r.bounceEnergy.assign(K, 0.0);
+    for (const Traced& t : traced) {
+        directEnergy += 3 * t.direct[0] / N;
+        for (std::size_t b = 0; b < t.energy.size(); ++b) r.bounceEnergy[b] += t.energy[b] / N;
+    }
+    for (double& e : r.bounceEnergy) e = directEnergy > 0 ? e / directEnergy : 0.0;
+    r.bounceLimit = K;
+    r.bounceBound = rhoMax <= 0 ? 0.0 : rhoMax >= 1 ? INFINITY : std::pow(rhoMax, K + 1) / (1 - rhoMax);
 
     if (settings.mode == TransferMode::Auto) {
         char buf[200];
@@ -357,84 +412,40 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
             std::snprintf(buf, sizeof buf, "unshadowed: visibility changes the transfer by %.3g <= tolerance %.3g",
                           r.visibilityChange, settings.tolerance);
             TransferResult u = unshadowedTransfer(samples, lmax);
-            u.rays = r.rays, u.hits = r.hits, u.visibilityChange = r.visibilityChange, u.reason = buf;
+            u.rays = r.rays, u.hits = r.hits, u.bounceRays = r.bounceRays, u.visibilityChange = r.visibilityChange;
+            u.reason = buf;
             return u;
         }
-        bool anyLight = false;
-        for (const Row& row : rows) anyLight = anyLight || !row.col.empty();
-        if (!anyLight) {
+        const double first = r.bounceEnergy.empty() ? 0.0 : r.bounceEnergy[0];
+        if (reflections == 0) {
             std::snprintf(buf, sizeof buf,
                           "shadowed: visibility changes the transfer by %.3g, and no ray hits a surface that reflects light",
                           r.visibilityChange);
-            r.reason = buf;
+        } else if (first <= settings.tolerance) {
+            std::snprintf(buf, sizeof buf, "shadowed: the first bounce adds %.3g <= tolerance %.3g of the direct light",
+                          first, settings.tolerance);
+        } else {
+            std::snprintf(buf, sizeof buf, "interreflected: the first bounce adds %.3g > tolerance %.3g of the direct light",
+                          first, settings.tolerance);
+        }
+        r.reason = buf;
+        if (reflections == 0 || first <= settings.tolerance) {
             r.mode = TransferMode::Shadowed;
             shadowedValues();
             return r;
         }
     }
-    if (!wantBounces) {
-        r.mode = TransferMode::Shadowed;
-        shadowedValues();
-        return r;
-    }
 
-    // Interreflection: T^b = W T^(b-1), T = Σ_b T^b, in double.
-    const std::size_t stride = 3 * std::size_t(n);
-    std::vector<double> prev(S * stride), next(S * stride), total(S * stride);
-    double directEnergy = 0;
-    for (std::size_t s = 0; s < S; ++s) {
-        for (int c = 0; c < 3; ++c)
-            for (int i = 0; i < n; ++i) prev[s * stride + c * n + i] = traced[s].direct[i] / N;
-        directEnergy += 3 * traced[s].direct[0] / N;
-    }
-    total = prev;
-    std::vector<double> energy(S);
-    const auto bounceStart = std::chrono::steady_clock::now();
-    for (int bounce = 1; bounce <= settings.bounces; ++bounce) {
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, S, 64), [&](const tbb::blocked_range<std::size_t>& range) {
-            for (std::size_t s = range.begin(); s < range.end(); ++s) {
-                double* out = &next[s * stride];
-                std::fill(out, out + stride, 0.0);
-                const Row& row = rows[s];
-                for (std::size_t k = 0; k < row.col.size(); ++k) {
-                    const double* in = &prev[row.col[k] * stride];
-                    for (int c = 0; c < 3; ++c) {
-                        const double w = row.w[k][c];
-                        for (int i = 0; i < n; ++i) out[c * n + i] += w * in[c * n + i];
-                    }
-                }
-                energy[s] = out[0] + out[n] + out[2 * n];
-            }
-        });
-        double added = 0;
-        for (double e : energy) added += e;
-        const double fraction = directEnergy > 0 ? added / directEnergy : 0.0;
-        r.bounceEnergy.push_back(fraction);
-        for (std::size_t k = 0; k < total.size(); ++k) total[k] += next[k];
-        std::swap(prev, next);
-        if (fraction < settings.tolerance) break;
-    }
-    r.bounceSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - bounceStart).count();
-    if (settings.mode == TransferMode::Auto && !r.bounceEnergy.empty() && r.bounceEnergy[0] <= settings.tolerance) {
-        char buf[200];
-        std::snprintf(buf, sizeof buf, "shadowed: the first bounce adds %.3g <= tolerance %.3g of the direct light",
-                      r.bounceEnergy[0], settings.tolerance);
-        r.reason = buf;
-        r.mode = TransferMode::Shadowed;
-        r.bounceEnergy.clear();
-        shadowedValues();
-        return r;
-    }
-    if (settings.mode == TransferMode::Auto) {
-        char buf[200];
-        std::snprintf(buf, sizeof buf, "interreflected: the first bounce adds %.3g > tolerance %.3g of the direct light",
-                      r.bounceEnergy.empty() ? 0.0 : r.bounceEnergy[0], settings.tolerance);
-        r.reason = buf;
-    }
     r.mode = TransferMode::Interreflected;
     r.channels = 3;
-    r.values.resize(total.size());
-    for (std::size_t k = 0; k < total.size(); ++k) r.values[k] = float(total[k]);
+    r.values.resize(S * 3 * n);
+    r.standardError00.resize(S * 3);
+    for (std::size_t s = 0; s < S; ++s)
+        for (int c = 0; c < 3; ++c) {
+            const Traced& t = traced[s];
+            for (int i = 0; i < n; ++i) r.values[(s * 3 + c) * n + i] = float((t.direct[i] + t.bounced[c * n + i]) / N);
+            r.standardError00[s * 3 + c] = float(standardError(t.direct[0] + t.bounced[c * n], t.total2[c], N));
+        }
     return r;
 }
 
@@ -490,6 +501,24 @@ nlohmann::json transferConventions(const TransferResult& t, const TransferSettin
     j["maxBounces"] = settings.bounces;
     j["tolerance"] = settings.tolerance;
     if (!t.bounceEnergy.empty()) j["bounceEnergy"] = t.bounceEnergy;
+    j["rayOrigins"] = "vertex moved by 1e-3 of its mean edge length toward its triangles and along its normal; no triangle "
+                      "ignored";
+    if (t.mode == TransferMode::Interreflected) {
+        j["interreflection"] = "random walk from each hit: cosine-weighted directions about the hit triangle's geometric "
+                               "normal, throughput times the hit's diffuse albedo, Russian roulette with survival "
+                               "max(throughput), escaping directions projected on the basis; at most bounceLimit bounces";
+        j["bounceLimit"] = t.bounceLimit;
+        j["maxAlbedo"] = t.maxAlbedo;
+        // The most the bounce limit drops, as a fraction of an unoccluded sample's T_00 (null when unbounded).
+        j["bounceBound"] = std::isfinite(t.bounceBound) ? nlohmann::json(t.bounceBound) : nlohmann::json(nullptr);
+        j["hitFacing"] = "front face by the triangle's winding (counter-clockwise in the node frame, reversed under a "
+                         "negative-determinant transform); back faces of doubleSided materials reflect with the flipped "
+                         "normal, other back faces block and reflect nothing";
+        j["albedo"] = "diffuse: baseColorFactor x baseColorTexture (sRGB decoded, bilinear) x (1 - metallicFactor); "
+                      "metallicRoughnessTexture, the specular lobe and alpha are ignored";
+        j["defaultMaterial"] = "glTF's default material (baseColor 1, metallic 1): diffuse albedo 0, blocks light, reflects "
+                               "none";
+    }
     return j;
 }
 

@@ -53,6 +53,9 @@ public:
     void occluded(const RayPacket& rays, std::span<const std::uint32_t> excluded, bool out[RayPacket::kSize]) const;
     // The closest such hit of each ray.
     void intersect(const RayPacket& rays, std::span<const std::uint32_t> excluded, RayHit out[RayPacket::kSize]) const;
+    // The closest such hit of one ray with its own origin (the bounces of
+    // interreflection, whose rays share no origin).
+    RayHit intersect1(const float origin[3], const float dir[3], std::span<const std::uint32_t> excluded) const;
 
     // The RTCScene, for benchmarks that call Embree directly.
     void* nativeScene() const;

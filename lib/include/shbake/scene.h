@@ -29,8 +29,14 @@ struct ScenePrimitive {
     std::vector<Float2> uv0;                   // TEXCOORD_0, empty if absent
     std::vector<std::uint32_t> triangles;      // 3 vertex indices each, degenerate ones removed
     bool normalsComputed = false;              // the file had none: angle-weighted from the triangles
+    // The material, as glTF 2.0 gives it. The loader fills in glTF's default
+    // material (baseColorFactor 1, metallicFactor 1, single-sided) for a
+    // primitive without one; a primitive built in memory defaults to a white,
+    // non-metallic, single-sided diffuse surface.
     int material = -1;
     std::array<float, 4> baseColorFactor{1, 1, 1, 1};  // linear
+    float metallicFactor = 0;                  // metallicRoughnessTexture is not read (a warning says so)
+    bool doubleSided = false;                  // back faces reflect too, with the flipped normal
     int baseColorTexture = -1;                 // glTF texture index, -1 none
     int baseColorTexCoord = 0;                 // TEXCOORD_n the base colour texture uses
     std::vector<Float2> baseColorUv;           // that TEXCOORD_n when n != 0 (else use uv0)
@@ -48,7 +54,10 @@ struct SceneTexture {
 
 struct SceneOptions {
     // Decode the base colour textures the primitives use (OpenImageIO); a
-    // texture that cannot be decoded is a warning and counts as white.
+    // texture that cannot be decoded is a warning and counts as white. Also
+    // warn where a diffuse albedo is not what the file may mean: primitives
+    // with glTF's default material (metallic: diffuse albedo 0), and
+    // metallicRoughnessTextures (not read: metallicFactor alone is used).
     bool loadTextures = false;
 };
 
@@ -69,8 +78,14 @@ Scene loadScene(const std::string& path, const GltfOptions& options);
 Scene loadScene(const GltfDocument& doc, const SceneOptions& options = {});
 
 // The diffuse albedo ρ at barycentric (b1, b2) of triangle `triangle` of
-// `prim` (the point (1-b1-b2) v0 + b1 v1 + b2 v2): baseColorFactor times the
-// base colour texture, bilinearly filtered, in linear RGB. Alpha is ignored.
+// `prim` (the point (1-b1-b2) v0 + b1 v1 + b2 v2): glTF's diffuse colour,
+// baseColorFactor times the base colour texture (bilinearly filtered, linear
+// RGB) times (1 - metallicFactor) (glTF 2.0 Appendix B: a metal has no
+// diffuse part; its specular part is not a diffuse albedo). Alpha is ignored.
 std::array<float, 3> albedoAt(const Scene& scene, const ScenePrimitive& prim, std::uint32_t triangle, float b1, float b2);
+
+// An upper bound of every channel albedoAt() can return on `prim`
+// (its factors times its texture's largest texel value).
+float maxAlbedo(const Scene& scene, const ScenePrimitive& prim);
 
 }  // namespace shbake
