@@ -249,7 +249,10 @@ TEST(Scene, AlbedoFromFactorAndSrgbTexture) {
     d.gltf["images"] = {{{"uri", "tex.png"}}};
     d.gltf["samplers"] = {{{"wrapS", 33071}, {"wrapT", 33071}}};
     d.gltf["textures"] = {{{"source", 0}, {"sampler", 0}}};
-    d.gltf["materials"] = {{{"pbrMetallicRoughness", {{"baseColorFactor", {0.5, 1, 1, 1}}, {"baseColorTexture", {{"index", 0}}}}}}};
+    // metallicFactor 0: glTF's default, 1, would leave no diffuse colour
+    // (Scene.DiffuseAlbedoIsBaseColourTimesOneMinusMetallic).
+    d.gltf["materials"] = {{{"pbrMetallicRoughness",
+                             {{"baseColorFactor", {0.5, 1, 1, 1}}, {"metallicFactor", 0}, {"baseColorTexture", {{"index", 0}}}}}}};
     d.node({{"mesh", d.mesh({{{"attributes", {{"POSITION", pos}, {"TEXCOORD_0", uv}}}, {"material", 0}}})}});
     const std::string path = d.write(dir, "a");
     const Scene s = loadScene(GltfDocument(path, {}), {.loadTextures = true});
@@ -263,6 +266,54 @@ TEST(Scene, AlbedoFromFactorAndSrgbTexture) {
     // Without textures decoded, the factor alone.
     const Scene plain = loadScene(path, {});
     EXPECT_EQ(albedoAt(plain, plain.primitives[0], 0, 0.3f, 0.3f), (std::array<float, 3>{0.5f, 1, 1}));
+}
+
+// glTF 2.0 Appendix B: the diffuse colour is baseColor × (1 − metallic);
+// metallicFactor defaults to 1, and so does the default material of a
+// primitive without one (§3.9.6), which is single-sided. With textures
+// loaded (the bakes that need albedo), one warning line each for the
+// default material and for an unread metallicRoughnessTexture.
+TEST(Scene, DiffuseAlbedoIsBaseColourTimesOneMinusMetallic) {
+    Doc d;
+    const int pos = d.positions({0, 0, 0, 1, 0, 0, 0, 1, 0});
+    d.gltf["textures"] = {{{"source", 0}}};
+    d.gltf["images"] = {{{"uri", "missing.png"}}};
+    d.gltf["materials"] = {
+        {{"pbrMetallicRoughness", {{"baseColorFactor", {0.8, 0.4, 0.2, 1}}, {"metallicFactor", 0.25}}}, {"doubleSided", true}},
+        {{"pbrMetallicRoughness", {{"baseColorFactor", {0.8, 0.4, 0.2, 1}}}}},
+        {{"pbrMetallicRoughness", {{"metallicFactor", 0.5}, {"metallicRoughnessTexture", {{"index", 0}}}}}}};
+    const json attributes = {{"POSITION", pos}};
+    d.node({{"mesh", d.mesh({{{"attributes", attributes}, {"material", 0}},
+                             {{"attributes", attributes}, {"material", 1}},
+                             {{"attributes", attributes}, {"material", 2}},
+                             {{"attributes", attributes}}})}});
+    const std::string path = d.write(test::tempDir("scene-metallic"), "m");
+    const Scene s = loadScene(GltfDocument(path, {}), {.loadTextures = true});
+    ASSERT_EQ(s.primitives.size(), 4u);
+    const std::array<float, 3> partly = albedoAt(s, s.primitives[0], 0, 0.3f, 0.3f);
+    EXPECT_NEAR(partly[0], 0.6, 1e-6);
+    EXPECT_NEAR(partly[1], 0.3, 1e-6);
+    EXPECT_NEAR(partly[2], 0.15, 1e-6);
+    EXPECT_NEAR(maxAlbedo(s, s.primitives[0]), 0.6, 1e-6);
+    EXPECT_TRUE(s.primitives[0].doubleSided);
+    EXPECT_EQ(s.primitives[1].metallicFactor, 1.0f);  // the factor's default
+    EXPECT_EQ(albedoAt(s, s.primitives[1], 0, 0.3f, 0.3f), (std::array<float, 3>{0, 0, 0}));
+    EXPECT_NEAR(albedoAt(s, s.primitives[2], 0, 0.3f, 0.3f)[0], 0.5, 1e-6);  // metallicFactor alone
+    EXPECT_EQ(s.primitives[3].material, -1);
+    EXPECT_EQ(s.primitives[3].metallicFactor, 1.0f);
+    EXPECT_FALSE(s.primitives[3].doubleSided);
+    EXPECT_EQ(maxAlbedo(s, s.primitives[3]), 0.0f);
+    int defaults = 0, textures = 0;
+    for (const std::string& w : s.warnings) {
+        defaults += w.find("1 primitive instance(s) have no material: glTF's default material is metallic") != std::string::npos;
+        textures += w.find("1 primitive instance(s) have a metallicRoughnessTexture, which is not read") != std::string::npos;
+    }
+    EXPECT_EQ(defaults, 1);
+    EXPECT_EQ(textures, 1);
+    // Loaded without textures (shadowed bakes): the same albedo, no warning.
+    const Scene plain = loadScene(path, {});
+    EXPECT_TRUE(plain.warnings.empty()) << plain.warnings[0];
+    EXPECT_EQ(albedoAt(plain, plain.primitives[0], 0, 0.3f, 0.3f), partly);
 }
 
 TEST(Scene, NodeCycleIsAnError) {

@@ -6,8 +6,10 @@
 // memory; glTF reading has its own tests (scene_test.cpp).
 #include "shbake/transfer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <numbers>
 
@@ -435,4 +437,354 @@ TEST(Transfer, AttributePacking) {
     EXPECT_EQ(attrs[2].values[0], (std::array<float, 4>{108, 0, 0, 0}));
     EXPECT_EQ(attrs[3].values[0], (std::array<float, 4>{110, 111, 112, 113}));
     EXPECT_EQ(attrs[8].values[0], (std::array<float, 4>{128, 0, 0, 0}));
+}
+
+// ---------------------------------------------------------------------------
+// Interreflection as a random walk (issue 13): closed forms, and coarse
+// against dense tessellations of the same geometry.
+
+namespace {
+
+// A sphere of radius r about the origin facing inward (normals toward the
+// centre, triangles counter-clockwise seen from inside), without the cap
+// θ < alpha about +y (alpha = 0: closed).
+ScenePrimitive innerSphere(double r, int stacks, int slices, double alpha, const std::string& name = "shell") {
+    ScenePrimitive p = sphere(0, 0, 0, r, stacks, slices, name);
+    for (Float3& n : p.normals) n = {-n[0], -n[1], -n[2]};
+    std::vector<std::uint32_t> kept;
+    for (std::size_t t = 0; t < p.triangles.size(); t += 3) {
+        const std::uint32_t* i = &p.triangles[t];
+        bool inCap = false;
+        for (int k = 0; k < 3; ++k) inCap = inCap || std::acos(std::clamp(double(p.positions[i[k]][1]) / r, -1.0, 1.0)) < alpha - 1e-5;  // float positions
+        if (!inCap) kept.insert(kept.end(), {i[0], i[2], i[1]});
+    }
+    p.triangles = kept;
+    return p;
+}
+
+// A receiver that blocks nothing: a 1e-3 triangle whose vertex 0 is at
+// `at` with normal `n` (its other corners in the plane of n).
+ScenePrimitive probe(Float3 at, Float3 n, const std::string& name = "probe") {
+    ScenePrimitive p;
+    p.nodeName = name;
+    std::array<double, 3> t, b;
+    orthonormalBasis({n[0], n[1], n[2]}, t, b);
+    p.positions = {at, {float(at[0] + 1e-3 * t[0]), float(at[1] + 1e-3 * t[1]), float(at[2] + 1e-3 * t[2])},
+                   {float(at[0] + 1e-3 * b[0]), float(at[1] + 1e-3 * b[1]), float(at[2] + 1e-3 * b[2])}};
+    p.normals = {n, n, n};
+    p.triangles = {0, 1, 2};
+    return p;
+}
+
+struct Bake2 {
+    std::vector<TriangleMeshView> views;
+    std::unique_ptr<RayTracer> tracer;
+    std::vector<std::int64_t> offset;
+    SampleSet samples;
+    std::unique_ptr<SceneHitShading> shading;
+    TransferResult result;
+};
+
+// Like bake(), with blockers chosen (probes block nothing).
+std::unique_ptr<Bake2> bakeWith(const Scene& scene, const TransferSettings& settings, const std::vector<char>& receivers,
+                                const std::vector<char>& blockers) {
+    auto b = std::make_unique<Bake2>();
+    for (std::size_t p = 0; p < scene.primitives.size(); ++p) {
+        if (blockers[p]) b->views.push_back({scene.primitives[p].positions, scene.primitives[p].triangles});
+        else b->views.emplace_back();
+    }
+    b->tracer = std::make_unique<RayTracer>(b->views);
+    b->samples = vertexSamples(scene, receivers, b->offset);
+    b->shading = std::make_unique<SceneHitShading>(scene);
+    b->result = computeTransfer(*b->tracer, b->samples, b->shading.get(), settings);
+    return b;
+}
+
+TransferSettings interreflected(int rays, Sequence sequence = Sequence::Random, int lmax = 2) {
+    TransferSettings s = shadowed(rays, sequence, lmax);
+    s.mode = TransferMode::Interreflected;
+    return s;
+}
+
+void setAlbedo(ScenePrimitive& p, std::array<float, 3> rho) { p.baseColorFactor = {rho[0], rho[1], rho[2], 1}; }
+
+// The seed of the statistical comparisons: $SHBAKE_TEST_SEED (to run them
+// over many seeds by hand), 1 by default.
+std::uint64_t testSeed() {
+    const char* s = std::getenv("SHBAKE_TEST_SEED");
+    return s ? std::strtoull(s, nullptr, 10) : 1;
+}
+
+}  // namespace
+
+// Inside a closed, inward-facing sphere no ray escapes, whatever the
+// direction: every coefficient of shadowed and interreflected transfer is
+// exactly 0 under any lighting, at every vertex (concave ones included:
+// their neighbouring faces occlude), and every ray hits. (Ignoring the
+// vertex's own triangles, as before, let 0.66% of the sky through.)
+TEST(Interreflection, InsideAClosedSphereTransferIsExactlyZero) {
+    Scene scene;
+    scene.primitives.push_back(innerSphere(1.0, 24, 48, 0));
+    setAlbedo(scene.primitives[0], {0.9f, 0.7f, 0.5f});
+    for (TransferMode mode : {TransferMode::Shadowed, TransferMode::Interreflected}) {
+        TransferSettings s = interreflected(256, Sequence::Sobol, 4);
+        s.mode = mode;
+        const auto b = bake(scene, s);
+        const TransferResult& t = b->result;
+        EXPECT_EQ(t.hits, t.rays) << transferModeName(mode);
+        double largest = 0;
+        for (float v : t.values) largest = std::max(largest, double(std::abs(v)));
+        EXPECT_EQ(largest, 0.0) << transferModeName(mode);
+        if (mode == TransferMode::Interreflected) {
+            EXPECT_GT(t.bounceRays, t.rays);  // the walks did bounce
+        }
+    }
+}
+
+// A sphere of radius R with the cap θ < α cut away, facing inward, under a
+// uniform sky L ≡ 1. Every point x of an exact sphere sees any region of it
+// with the cosine-weighted fraction area / (4πR²) (the form factor from a
+// point of a sphere to any patch of it, dF = dA / (4πR²)), so x sees the
+// sky through the opening with F = A_cap / (4πR²) = (1 − cos α) / 2 and the
+// shell with 1 − F, the same everywhere. Hence uniform radiosity, exactly:
+// direct light F, and each bounce multiplies by q = ρ (1 − F):
+//   T_00 / Y00 = F (1 + q + … + q^K) = F (1 − q^(K+1)) / (1 − q)
+// with K bounces, and bounce b adds q^b of the direct light.
+// Tolerances: 4.5 standard errors of the mean over vertices (independent
+// directions, per-ray variance), plus 0.5% of the value for the faceting of
+// the 24 × 48 shell (its rim is a 48-gon 0.3% smaller in area than the
+// circle, and the facets lie inside the sphere by up to 1 − cos(π/48) =
+// 0.2% of R); bounce energies within 3% (about 4.5 standard errors).
+TEST(Interreflection, OpenSphereMatchesTheClosedFormFor1_2AndKBounces) {
+    // α on ring 8 of the 24 stacks: the rim is a ring of vertices.
+    const double alpha = kPi * 8 / 24, F = (1 - std::cos(alpha)) / 2, rho = 0.6, q = rho * (1 - F);
+    Scene scene;
+    scene.primitives.push_back(innerSphere(1.0, 24, 48, alpha));
+    setAlbedo(scene.primitives[0], {float(rho), float(rho), float(rho)});
+    for (int K : {0, 1, 2, 19}) {
+        TransferSettings s = interreflected(256);
+        s.bounces = K;
+        s.tolerance = 1e-4;  // ρ^(K+1) / (1 − ρ) ≤ 1e-4 first at K = 19
+        s.seed = testSeed();
+        const auto b = bake(scene, s);
+        const TransferResult& t = b->result;
+        ASSERT_EQ(t.bounceLimit, K);
+        const std::size_t S = b->samples.size();
+        double mean = 0, var = 0;
+        for (std::size_t k = 0; k < S; ++k) {
+            mean += t.values[(k * 3) * 9] / kY00;
+            var += std::pow(t.standardError00[k * 3] / kY00, 2);
+        }
+        mean /= S;
+        const double se = std::sqrt(var) / S, expected = F * (1 - std::pow(q, K + 1)) / (1 - q);
+        std::printf("open sphere, K = %d: T00/Y00 %.5f, closed form %.5f (%+.2f%%), standard error %.5f; bounces:", K, mean,
+                    expected, 100 * (mean / expected - 1), se);
+        for (double e : t.bounceEnergy) std::printf(" %.4f", e);
+        std::printf(" (q^b: %.4f %.4f ...)\n", q, q * q);
+        EXPECT_NEAR(mean, expected, 4.5 * se + 0.005 * expected) << "K " << K;
+        for (int bounce = 1; bounce <= std::min(K, 3); ++bounce)
+            EXPECT_NEAR(t.bounceEnergy[bounce - 1], std::pow(q, bounce), 0.03 * std::pow(q, bounce)) << "bounce " << bounce;
+    }
+}
+
+// Front and back by the triangle's winding; doubleSided. A unit square at
+// height 1 over a probe that points up at its centre, nothing else in the
+// scene. From the probe the square covers the cosine-weighted fraction
+// F = 4 · (1/2π) (X/√(1+X²) atan(X/√(1+X²)) · 2) with X = 1/2 (a point
+// under the corner of a parallel rectangle, the standard form factor),
+// and its underside sees only open sky below, so under L ≡ 1 it reflects
+// radiance ρ toward the probe:
+//   the probe sees its back (single-sided): T_00/Y00 = 1 − F, no bounce;
+//   double-sided, or its front (winding turned, or mirrored by the node):
+//   T_00/Y00 = 1 − F + ρ F, exactly one bounce.
+// Vertex normals that point the other way than the winding change nothing.
+// Tolerance 4.5 standard errors (independent directions).
+TEST(Interreflection, BackFacesBlockAndDoubleSidedOnesReflect) {
+    const double X = 0.5, F = 4 * (1 / (2 * kPi)) * 2 * X / std::sqrt(1 + X * X) * std::atan(X / std::sqrt(1 + X * X));
+    const std::array<float, 3> rho{0.8f, 0.5f, 0.2f};
+    enum Case { Back, DoubleSided, Front, Mirrored };
+    for (Case c : {Back, DoubleSided, Front, Mirrored}) {
+        Scene scene;
+        // Square over [-0.5, 0.5]² at y = 1: u = +x, v = +z, so u × v = −y: faces the probe.
+        ScenePrimitive sq = grid({-0.5, 1, -0.5}, {1, 0, 0}, {0, 0, 1}, 1, {}, "square");
+        if (c != Front)
+            for (std::size_t t = 0; t < sq.triangles.size(); t += 3) std::swap(sq.triangles[t + 1], sq.triangles[t + 2]);
+        for (Float3& n : sq.normals) n = {0, -1, 0};  // toward the probe in every case: not what decides
+        if (c == Mirrored) sq.world = {-1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};  // x → −x: the winding turns
+        sq.doubleSided = c == DoubleSided;
+        setAlbedo(sq, rho);
+        scene.primitives.push_back(sq);
+        scene.primitives.push_back(probe({0, 0, 0}, {0, 1, 0}));
+        TransferSettings s = interreflected(16384);
+        s.seed = testSeed();
+        const auto b = bakeWith(scene, s, {0, 1}, {1, 0});
+        const TransferResult& t = b->result;
+        for (int ch = 0; ch < 3; ++ch) {
+            const double got = t.values[ch * 9] / kY00, se = t.standardError00[ch] / kY00;
+            const double expected = c == Back ? 1 - F : 1 - F + rho[ch] * F;
+            EXPECT_NEAR(got, expected, 4.5 * se) << "case " << c << " channel " << ch;
+        }
+        ASSERT_EQ(t.bounceEnergy.size(), std::size_t(t.bounceLimit));
+        if (c == Back) EXPECT_EQ(t.bounceRays, 0u);
+        else EXPECT_GT(t.bounceEnergy[0], 0.0);
+        for (std::size_t k = 1; k < t.bounceEnergy.size(); ++k) EXPECT_EQ(t.bounceEnergy[k], 0.0) << "case " << c;
+    }
+}
+
+namespace {
+
+// Per (sample, channel) of two bakes of the same points: how many T_00
+// differ by at most 4.5 combined standard errors, and the relative
+// difference of their sums per channel (the bias).
+struct Agreement {
+    double within = 0;                     // fraction of values within 4.5 σ
+    std::array<double, 3> bias{0, 0, 0};   // Σ (a − b) / Σ b per channel
+    std::array<double, 3> biasSe{0, 0, 0}; // its standard error
+};
+Agreement agreement(const TransferResult& a, const std::vector<std::size_t>& sa, const TransferResult& b,
+                    const std::vector<std::size_t>& sb) {
+    Agreement g;
+    int within = 0;
+    std::array<double, 3> diff{0, 0, 0}, ref{0, 0, 0}, var{0, 0, 0};
+    const int n = shCount(a.lmax);
+    for (std::size_t k = 0; k < sa.size(); ++k)
+        for (int c = 0; c < 3; ++c) {
+            const double x = a.values[(sa[k] * 3 + c) * n], y = b.values[(sb[k] * 3 + c) * n];
+            const double v = std::pow(a.standardError00[sa[k] * 3 + c], 2) + std::pow(b.standardError00[sb[k] * 3 + c], 2);
+            within += std::abs(x - y) <= 4.5 * std::sqrt(v);
+            diff[c] += x - y, ref[c] += y, var[c] += v;
+        }
+    g.within = double(within) / (3.0 * sa.size());
+    for (int c = 0; c < 3; ++c) g.bias[c] = diff[c] / ref[c], g.biasSe[c] = std::sqrt(var[c]) / ref[c];
+    return g;
+}
+
+// The samples of `dense` at the positions of `coarse`'s samples (the
+// corners of a grid of n cells are vertices of the grid of k·n cells).
+std::vector<std::size_t> samePositions(const SampleSet& coarse, const SampleSet& dense) {
+    std::vector<std::size_t> out;
+    for (std::size_t s = 0; s < coarse.size(); ++s) {
+        std::size_t found = dense.size();
+        for (std::size_t d = 0; d < dense.size() && found == dense.size(); ++d)
+            if (dense.positions[d] == coarse.positions[s] && dense.normals[d] == coarse.normals[s]) found = d;
+        EXPECT_LT(found, dense.size()) << "sample " << s;
+        out.push_back(found);
+    }
+    return out;
+}
+
+// An axis-aligned box [lo, hi] as six outward grids of n × n cells.
+void box(Scene& scene, std::array<double, 3> lo, std::array<double, 3> hi, int n, std::array<float, 3> rho) {
+    const double dx = hi[0] - lo[0], dy = hi[1] - lo[1], dz = hi[2] - lo[2];
+    const std::array<double, 3> X{dx, 0, 0}, Y{0, dy, 0}, Z{0, 0, dz};
+    auto face = [&](std::array<double, 3> o, std::array<double, 3> u, std::array<double, 3> v) {
+        ScenePrimitive p = grid(o, u, v, n, {}, "box");
+        setAlbedo(p, rho);
+        scene.primitives.push_back(std::move(p));
+    };
+    face(lo, Z, Y);                             // x = lo, normal −x
+    face({hi[0], lo[1], lo[2]}, Y, Z);          // x = hi, +x
+    face(lo, X, Z);                             // y = lo, −y
+    face({lo[0], hi[1], lo[2]}, Z, X);          // y = hi, +y
+    face(lo, Y, X);                             // z = lo, −z
+    face({lo[0], lo[1], hi[2]}, X, Y);          // z = hi, +z
+}
+
+}  // namespace
+
+// A point on a large two-triangle floor beside a tall two-triangle wall,
+// under a uniform sky: the random walk's transfer is the same (in
+// expectation) whatever the tessellation, so it matches the same floor and
+// wall cut into 32 × 32 cells within Monte Carlo error (4.5 standard errors
+// of the difference, independent directions). The old method, which took
+// the wall's light from its four corners, could not.
+TEST(Interreflection, TwoTriangleFloorAndWallMatchTheirDenseTessellation) {
+    std::vector<TransferResult> results;
+    std::vector<SampleSet> samples;
+    for (int cells : {1, 32}) {
+        Scene scene;
+        scene.primitives.push_back(grid({-10, 0, -10}, {0, 0, 20}, {11, 0, 0}, cells, {}, "floor"));  // y = 0, +y; x ∈ [-10, 1]
+        scene.primitives.push_back(grid({1, 0, -10}, {0, 0, 20}, {0, 10, 0}, cells, {}, "wall"));     // x = 1, −x
+        setAlbedo(scene.primitives[0], {0.5f, 0.5f, 0.5f});
+        setAlbedo(scene.primitives[1], {0.8f, 0.4f, 0.2f});
+        for (Float3 at : {Float3{0.5f, 0, 0}, Float3{0, 0, 3}, Float3{-2, 0, -1}, Float3{-6, 0, 5}})
+            scene.primitives.push_back(probe(at, {0, 1, 0}));
+        TransferSettings s = interreflected(8192);
+        s.seed = testSeed() + cells;  // independent directions for the two bakes
+        const std::vector<char> receivers{0, 0, 1, 1, 1, 1}, blockers{1, 1, 0, 0, 0, 0};
+        auto b = bakeWith(scene, s, receivers, blockers);
+        results.push_back(std::move(b->result));
+        samples.push_back(std::move(b->samples));
+    }
+    for (std::size_t k = 0; k < samples[0].size(); k += 3) {  // vertex 0 of each probe
+        for (int c = 0; c < 3; ++c) {
+            const double a = results[0].values[(k * 3 + c) * 9], d = results[1].values[(k * 3 + c) * 9];
+            const double se = std::hypot(results[0].standardError00[k * 3 + c], results[1].standardError00[k * 3 + c]);
+            if (c == 0)
+                std::printf("floor point (%g, %g): two triangles %.5f, 32x32 cells %.5f Y00 (difference %.2f sigma)\n",
+                            samples[0].positions[k][0], samples[0].positions[k][2], a / kY00, d / kY00, (a - d) / se);
+            EXPECT_NEAR(a, d, 4.5 * se) << "probe " << k / 3 << " channel " << c;
+        }
+    }
+}
+
+// Scenes whose blockers are large triangles (a sphere on a two-triangle
+// floor; a box and a sphere in a corner of two-triangle walls) against the
+// same geometry with every large quad cut into 16 × 16 cells (the spheres
+// as they are): at every vertex of the coarse scene, T_00 of each channel.
+// The bias (the relative difference of the sums) is within 1%, and at
+// least 95% of the values are within 4.5 combined standard errors
+// (independent directions); with no bias about all of them are (a normal
+// deviate exceeds 4.5 σ with probability 7e-6). Ran with 20 seeds
+// (SHBAKE_TEST_SEED=1..20) without a failure.
+TEST(Interreflection, LargeBlockerTrianglesMatchADenseTessellation) {
+    for (int sceneIndex : {0, 1}) {
+        std::vector<TransferResult> results;
+        std::vector<SampleSet> samples;
+        for (int cells : {1, 16}) {
+            Scene scene;
+            if (sceneIndex == 0) {
+                scene.primitives.push_back(grid({-2, 0, -2}, {0, 0, 4}, {4, 0, 0}, cells, {}, "floor"));
+                setAlbedo(scene.primitives.back(), {0.8f, 0.6f, 0.4f});
+                scene.primitives.push_back(sphere(0, 0.5, 0, 0.5, 12, 24));
+                setAlbedo(scene.primitives.back(), {0.3f, 0.7f, 0.5f});
+            } else {
+                scene.primitives.push_back(grid({0, 0, 0}, {0, 0, 3}, {3, 0, 0}, cells, {}, "floor"));   // y = 0, +y
+                scene.primitives.push_back(grid({0, 0, 0}, {0, 2, 0}, {0, 0, 3}, cells, {}, "wallx"));   // x = 0, +x
+                scene.primitives.push_back(grid({0, 0, 0}, {3, 0, 0}, {0, 2, 0}, cells, {}, "wallz"));   // z = 0, +z
+                for (ScenePrimitive& p : scene.primitives) setAlbedo(p, {0.7f, 0.7f, 0.6f});
+                box(scene, {0, 0, 0}, {0.8, 0.8, 0.8}, cells, {0.9f, 0.3f, 0.2f});
+                scene.primitives.push_back(sphere(1.6, 0.4, 1.2, 0.4, 10, 20));
+                setAlbedo(scene.primitives.back(), {0.2f, 0.4f, 0.9f});
+            }
+            TransferSettings s = interreflected(1024);
+            s.seed = testSeed() * 2 + (cells > 1);
+            auto b = bake(scene, s);
+            results.push_back(std::move(b->result));
+            samples.push_back(std::move(b->samples));
+        }
+        std::vector<std::size_t> coarse(samples[0].size());
+        for (std::size_t k = 0; k < coarse.size(); ++k) coarse[k] = k;
+        const Agreement g = agreement(results[0], coarse, results[1], samePositions(samples[0], samples[1]));
+        std::printf("large blockers, scene %d, %zu vertices: %.1f%% within 4.5 sigma; bias R %+.3f%% G %+.3f%% B %+.3f%% "
+                    "(standard error %.3f%%)\n",
+                    sceneIndex, coarse.size(), 100 * g.within, 100 * g.bias[0], 100 * g.bias[1], 100 * g.bias[2],
+                    100 * g.biasSe[0]);
+        EXPECT_GE(g.within, 0.95) << "scene " << sceneIndex;
+        for (int c = 0; c < 3; ++c) EXPECT_LT(std::abs(g.bias[c]), 0.01) << "scene " << sceneIndex << " channel " << c;
+    }
+}
+
+// auto: a concave white bowl bounces light (interreflected); the convex
+// and black cases are above.
+TEST(Interreflection, AutoChoosesInterreflectedInAConcaveWhiteBowl) {
+    Scene scene;
+    scene.primitives.push_back(innerSphere(1.0, 12, 24, kPi / 3));
+    TransferSettings s = interreflected(64, Sequence::Sobol);
+    s.mode = TransferMode::Auto;
+    const auto b = bake(scene, s);
+    EXPECT_EQ(b->result.mode, TransferMode::Interreflected) << b->result.reason;
+    EXPECT_EQ(b->result.channels, 3);
+    EXPECT_EQ(b->result.bounceLimit, kDefaultBounces);  // albedo 1: only --bounces bounds the walk
+    EXPECT_FALSE(std::isfinite(b->result.bounceBound));
 }
