@@ -132,7 +132,7 @@ std::string writeBoxScene(const std::string& dir) {
           {{"bufferView", 4}, {"componentType", 5126}, {"count", 2}, {"type", "VEC3"}}}},
         {"images", {{{"uri", "albedo.png"}}}},
         {"textures", {{{"source", 0}}}},
-        {"materials", {{{"name", "painted"}, {"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}}},
+        {"materials", {{{"name", "painted"}, {"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}, {"metallicFactor", 0}}}}}},
         {"meshes", meshes},
         {"nodes",
          {{{"name", "ground"}, {"mesh", 0}},

@@ -143,6 +143,9 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
     const double traceSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
     if (bar) std::fputs("\r\033[K", stderr);
     if (!result.reason.empty()) ctx.note("auto: " + result.reason);
+    if (result.mode == TransferMode::Interreflected && result.maxAlbedo <= 0)
+        ctx.warn(s.mesh + ": no surface has a diffuse albedo (metallic materials, or glTF's default material): "
+                 "interreflection adds nothing");
     for (std::size_t b = 0; b < result.bounceEnergy.size(); ++b)
         ctx.note("bounce " + std::to_string(b + 1) + ": added energy " + fixed(100 * result.bounceEnergy[b], 4) +
                  "% of the direct light");
@@ -265,12 +268,13 @@ void registerPrt(CLI::App& app, Runner& run) {
                              std::to_string(kDefaultRays),
                          "N|auto");
     cmd->add_option("--bounces", s->bounces,
-                    "Most interreflection bounces (fewer when a bounce adds less than --tolerance). Default: " +
+                    "Most interreflection bounces (fewer when the albedo bound on what later bounces add meets --tolerance). "
+                    "Default: " +
                         std::to_string(kDefaultBounces))
         ->check(CLI::Range(0, 100000));
     cmd->add_option_function<std::string>(
            "--tolerance", [s](const std::string& v) { s->tolerance = parseFraction(v); },
-           "A fraction, 0.001 or 0.1%: stop bouncing when a bounce adds less than this of the direct light; "
+           "A fraction, 0.001 or 0.1%: the most transfer the bounce limit may drop (of an unoccluded vertex's T_00); "
            "--transfer auto's threshold; --rays auto's largest relative standard error; --lmax auto's largest share of "
            "the transfer's energy in the dropped bands. Default: 0.001")
         ->type_name("X")
