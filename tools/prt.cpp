@@ -77,13 +77,12 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
         ctx.warn(s.mesh + ": replaced " + std::to_string(scene.zeroNormals) + " zero or non-finite normals by computed ones");
 
     const std::size_t P = scene.primitives.size();
-    std::vector<char> receiver(P), blocker(P), withSamples(P);
+    std::vector<char> receiver(P), blocker(P);
     std::size_t receiverCount = 0;
     for (std::size_t p = 0; p < P; ++p) {
         const ScenePrimitive& prim = scene.primitives[p];
         receiver[p] = matchesAny(s.receivers, prim.nodeName) && !prim.positions.empty();
         blocker[p] = matchesAny(s.blockers, prim.nodeName);
-        withSamples[p] = receiver[p] || (bounces && blocker[p]);
         receiverCount += receiver[p];
     }
     if (receiverCount == 0) throw Error(s.mesh, "no triangle primitive of the default scene matches --receivers");
@@ -93,8 +92,8 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
         if (blocker[p]) views[p] = {scene.primitives[p].positions, scene.primitives[p].triangles};
     const RayTracer tracer(views);
     std::vector<std::int64_t> offset;
-    const SampleSet samples = vertexSamples(scene, withSamples, blocker, tracer, offset);
-    const VertexHitShading shading(scene, offset);
+    const SampleSet samples = vertexSamples(scene, receiver, offset);
+    const SceneHitShading shading(scene);
     ctx.detail(s.mesh + ": " + std::to_string(P) + " primitive instances, " + std::to_string(tracer.triangleCount()) +
                " blocking triangles, " + std::to_string(samples.size()) + " vertex samples");
 
@@ -131,6 +130,9 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
     const double traceSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
     if (bar) std::fputs("\r\033[K", stderr);
     if (!result.reason.empty()) ctx.note("auto: " + result.reason);
+    if (result.mode == TransferMode::Interreflected && result.maxAlbedo <= 0)
+        ctx.warn(s.mesh + ": no surface has a diffuse albedo (metallic materials, or glTF's default material): "
+                 "interreflection adds nothing");
     for (std::size_t b = 0; b < result.bounceEnergy.size(); ++b)
         ctx.note("bounce " + std::to_string(b + 1) + ": added energy " + fmt("%.4f", 100 * result.bounceEnergy[b]) +
                  "% of the direct light");
@@ -249,11 +251,12 @@ void registerPrt(CLI::App& app, Runner& run) {
                              std::to_string(kDefaultRays),
                          "N|auto");
     cmd->add_option("--bounces", s->bounces,
-                    "Most interreflection bounces (fewer when a bounce adds less than --tolerance). Default: " +
+                    "Most interreflection bounces (fewer when the albedo bound on what later bounces add meets --tolerance). "
+                    "Default: " +
                         std::to_string(kDefaultBounces))
         ->check(CLI::Range(0, 100000));
     addFractionOption(*cmd, "--tolerance", s->tolerance,
-                      "A fraction, 0.001 or 0.1%: stop bouncing when a bounce adds less than this of the direct light; "
+                      "A fraction, 0.001 or 0.1%: the most transfer the bounce limit may drop (of an unoccluded vertex's T_00); "
                       "--transfer auto's threshold; --rays auto's largest relative standard error; --lmax auto's largest share of "
                       "the transfer's energy in the dropped bands. Default: " + fmt("%g", s->tolerance));
     addFractionOption(*cmd, "--max-error", s->maxError,

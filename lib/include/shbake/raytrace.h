@@ -63,6 +63,9 @@ public:
     // The same for a packet's rays.
     void occluded(const RayPacket& rays, std::span<const std::uint32_t> excluded, bool out[RayPacket::kSize]) const;
     void intersect(const RayPacket& rays, std::span<const std::uint32_t> excluded, RayHit out[RayPacket::kSize]) const;
+    // The closest such hit of one ray with its own origin (the bounces of
+    // interreflection, whose rays share no origin).
+    RayHit intersect1(const float origin[3], const float dir[3], std::span<const std::uint32_t> excluded) const;
 
     // The RTCScene, for benchmarks that call Embree directly.
     void* nativeScene() const;
