@@ -458,6 +458,43 @@ TEST(Renderer, CpuBackgroundLookupMatchesTheShader) {
     }
 }
 
+// A lighting turned about +Y alone (a turntable's) moves the background in u
+// only: the CPU pipeline shifts each ray's (u, v), computed once per view in
+// double, instead of turning the ray and taking fastAtan2 per frame. Against
+// that general lookup (the same turn with a pitch of 1e-6°, 2e-8 rad, which
+// takes the general path), on the detailed probe above: fastAtan2's ~1e-5
+// rad is 4e-4 of a texel (0.025 rad in u and in v), times the ≤ 0.31 step
+// between neighbouring texels, ≤ 1.3e-4 per axis; 3e-4 bounds both (measured:
+// 1.8e-4 at level 0, 5e-5 between levels). The turn of the opposite sign (a
+// wrong β) differs by ≥ 0.1 (0.2 to 0.7 measured). Against the shader: as
+// above, 3e-3.
+TEST(Renderer, TurntableBackgroundEqualsTheGeneralLookup) {
+    Background bg;
+    bg.kind = Background::Kind::LatLong;
+    bg.width = 256, bg.height = 128;
+    for (int r = 0; r < bg.height; ++r)
+        for (int c = 0; c < bg.width; ++c)
+            for (int k = 0; k < 3; ++k)
+                bg.rgb.push_back(float(0.6 + 0.4 * std::sin(2 * kPi * c / 8 + k) * std::cos(2 * kPi * r / 8 - k)));
+    const Scene scene = sceneOf({sphere(8, 16, 0.3)});
+    for (int size : {64, 12}) {  // mip level 0, then about 1.7
+        Renderer r(RenderScene{scene, {}, {}}, RenderSettings{size, size, 1});
+        r.setLighting(testLighting(2));
+        r.setBackground(bg);
+        const Camera cam = frameBounds(scene.boundsMin, scene.boundsMax, 20, 10, 60, 3, 1);
+        for (double yaw : {0.0, 37.0, 181.5, -90.0}) {
+            const Image turned = r.render(cam, rotationY(yaw), Pipeline::Visibility);
+            const Image general = r.render(cam, rotationYawPitchRoll(yaw, 1e-6, 0), Pipeline::Visibility);
+            const Image shader = r.render(cam, rotationY(yaw), Pipeline::Forward);
+            EXPECT_LE(maxAbsDiff(turned, general), 3e-4) << size << "x" << size << ", yaw " << yaw;
+            EXPECT_LE(maxAbsDiff(turned, shader), 3e-3) << size << "x" << size << ", yaw " << yaw;
+            if (yaw != 0 && yaw != 180)
+                EXPECT_GE(maxAbsDiff(turned, r.render(cam, rotationYawPitchRoll(-yaw, 1e-6, 0), Pipeline::Visibility)), 0.1)
+                    << size << "x" << size << ", yaw " << yaw;
+        }
+    }
+}
+
 // A probe in another layout becomes a lat-long background: a horizontal
 // cross whose texels hold a smooth function of their direction (layout.h's
 // geometry) gives back that function at every lat-long texel's direction.

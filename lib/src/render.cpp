@@ -395,7 +395,6 @@ struct Renderer::Impl {
     bool cpuValid = false;
     Camera cpuCamera;
     GLuint extractBuffer = 0;
-    std::vector<float> backgroundPixels;  // the probe background of the CPU pipeline, image order
     Image cpuScratch;                     // draw()'s image in the CPU pipeline
 
     std::vector<float> radianceScratch;
@@ -926,13 +925,17 @@ struct Renderer::Impl {
             tbb::parallel_for(std::size_t(0), (nv + kVertexBlock - 1) / kVertexBlock, [&](std::size_t block) {
                 const std::size_t v0 = block * kVertexBlock, count = std::min(kVertexBlock, nv - v0);
                 float acc[3][kVertexBlock];
-                for (int c = 0; c < 3; ++c) {
+                for (int c = 0; c < 3; ++c)
                     for (std::size_t v = 0; v < count; ++v) acc[c][v] = 0.0f;
-                    const int ch = channels == 1 ? 0 : c;
-                    for (std::size_t i = 0; i < used; ++i) {
-                        const float l = L[c * used + i];
-                        const float* row = tt + (ch * n + i) * nv + v0;
-                        for (std::size_t v = 0; v < count; ++v) acc[c][v] += l * row[v];
+                for (std::size_t i = 0; i < used; ++i) {
+                    // Monochrome transfer: one row for the three channels, read once.
+                    const float* row[3];
+                    for (int c = 0; c < 3; ++c) row[c] = tt + ((channels == 1 ? 0 : c) * n + i) * nv + v0;
+                    const float l0 = L[i], l1 = L[used + i], l2 = L[2 * used + i];
+                    for (std::size_t v = 0; v < count; ++v) {
+                        acc[0][v] += l0 * row[0][v];
+                        acc[1][v] += l1 * row[1][v];
+                        acc[2][v] += l2 * row[2][v];
                     }
                 }
                 for (std::size_t v = 0; v < count; ++v)
@@ -1052,16 +1055,21 @@ struct Renderer::Impl {
 
     // The world direction of every pixel's ray (through its centre) that the
     // mesh does not wholly cover, as the background shader computes it; kept
-    // as three arrays (x, y, z) so that the per-frame loop vectorises.
-    std::vector<std::uint32_t> backgroundPixelList;  // image order
-    std::vector<float> rayX, rayY, rayZ;
+    // as three arrays (x, y, z) so that the per-frame loop vectorises. The
+    // pixels of image row y are entries [backgroundRowStart[y],
+    // backgroundRowStart[y + 1]), left to right.
+    // rayU, rayV: the same rays' lat-long coordinates (SPEC §2, in double),
+    // which a lighting turned about +Y alone only shifts in u.
+    std::vector<std::uint32_t> backgroundColumn, backgroundRowStart;
+    std::vector<float> rayX, rayY, rayZ, rayU, rayV;
     bool backgroundRaysReady = false;
     void backgroundDirections(const Mat4& viewProj) {
         const int w = settings.width, h = settings.height;
         const Mat4 inv = inverse(viewProj);
-        backgroundPixelList.clear();
-        rayX.clear(), rayY.clear(), rayZ.clear();
-        for (int y = 0; y < h; ++y)
+        backgroundColumn.clear();
+        backgroundRowStart.assign(1, 0);
+        rayX.clear(), rayY.clear(), rayZ.clear(), rayU.clear(), rayV.clear();
+        for (int y = 0; y < h; ++y) {
             for (int x = 0; x < w; ++x) {
                 const std::size_t p = std::size_t(y) * w + x;
                 if (coverage[p] >= 1.0f) continue;
@@ -1074,9 +1082,16 @@ struct Renderer::Impl {
                 double d[3], len = 0;
                 for (int i = 0; i < 3; ++i) d[i] = b[i] / b[3] - a[i] / a[3], len += d[i] * d[i];
                 len = std::sqrt(len);
-                backgroundPixelList.push_back(std::uint32_t(p));
-                rayX.push_back(float(d[0] / len)), rayY.push_back(float(d[1] / len)), rayZ.push_back(float(d[2] / len));
+                for (double& c : d) c /= len;
+                backgroundColumn.push_back(std::uint32_t(x));
+                rayX.push_back(float(d[0])), rayY.push_back(float(d[1])), rayZ.push_back(float(d[2]));
+                const double phi = std::atan2(-d[2], -d[0]) / (2 * kPi);
+                const float u = float(phi < 0 ? phi + 1 : phi);
+                rayU.push_back(u < 1.0f ? u : 0.0f);
+                rayV.push_back(float(std::acos(std::clamp(d[1], -1.0, 1.0)) / kPi));
             }
+            backgroundRowStart.push_back(std::uint32_t(backgroundColumn.size()));
+        }
         backgroundRaysReady = true;
     }
 
@@ -1095,9 +1110,10 @@ struct Renderer::Impl {
     // GL's bilinear filter on one mip level, in two steps so that the first
     // vectorises: texel coordinates and weights (texel centres at
     // (i + ½)/size, repeat in u, clamp in v), then the four fetches.
+    static constexpr std::size_t kBackgroundBlock = 256;  // rays looked up together
     struct Taps {
-        int x0[1024], x1[1024], y0[1024], y1[1024];
-        float wx[1024], wy[1024];
+        int x0[kBackgroundBlock], x1[kBackgroundBlock], y0[kBackgroundBlock], y1[kBackgroundBlock];
+        float wx[kBackgroundBlock], wy[kBackgroundBlock];
     };
     static void bilinearTaps(const LatLongLevel& L, const float* u, const float* v, std::size_t count, Taps& t) {
         const float w = float(L.w), h = float(L.h);
@@ -1117,57 +1133,97 @@ struct Renderer::Impl {
             t.y1[k] = y0 + 1 < 0 ? 0 : y0 + 1 > hmax ? hmax : y0 + 1;
         }
     }
-    static void bilinearFetch(const LatLongLevel& L, const Taps& t, std::size_t k, float weight, float out[4]) {
-        const std::size_t w = std::size_t(L.w);
-        const float* p00 = &L.rgba[(t.y0[k] * w + t.x0[k]) * 4];
-        const float* p10 = &L.rgba[(t.y0[k] * w + t.x1[k]) * 4];
-        const float* p01 = &L.rgba[(t.y1[k] * w + t.x0[k]) * 4];
-        const float* p11 = &L.rgba[(t.y1[k] * w + t.x1[k]) * 4];
-        const float wx = t.wx[k], wy = t.wy[k];
-        for (int c = 0; c < 3; ++c)
-            out[c] += weight * ((1 - wy) * ((1 - wx) * p00[c] + wx * p10[c]) + wy * ((1 - wx) * p01[c] + wx * p11[c]));
+    // One texel, and GL_LINEAR between four (the same products and sums per
+    // channel as the shader's filter, four channels at once).
+    using Float4 = float __attribute__((vector_size(16)));
+    static Float4 load4(const float* p) {
+        Float4 v;
+        std::memcpy(&v, p, sizeof v);
+        return v;
     }
-    // The probe along each listed ray turned back by R⁻¹, as the shader's
-    // textureLod does (between two mip levels when lod > 0).
-    void sampleBackground(const Mat3& rotation, double lod) {
-        constexpr std::size_t kBlock = 1024;
-        const std::size_t n = backgroundPixelList.size();
-        backgroundPixels.resize(std::size_t(settings.width) * settings.height * 4);
-        const int last = int(probeLevels.size()) - 1;
-        const int l0 = std::min(int(std::floor(lod)), last), l1 = std::min(l0 + 1, last);
-        const float f = lod > 0 ? float(lod - std::floor(lod)) : 0.0f;
-        float R[3][3];  // R⁻¹ = Rᵀ
+    static Float4 texel(const LatLongLevel& L, int x, int y) {
+        return load4(&L.rgba[(std::size_t(y) * std::size_t(L.w) + std::size_t(x)) * 4]);
+    }
+    static Float4 bilinear(const LatLongLevel& L, const Taps& t, std::size_t k) {
+        const float wx = t.wx[k], wy = t.wy[k];
+        return (1 - wy) * ((1 - wx) * texel(L, t.x0[k], t.y0[k]) + wx * texel(L, t.x1[k], t.y0[k])) +
+               wy * ((1 - wx) * texel(L, t.x0[k], t.y1[k]) + wx * texel(L, t.x1[k], t.y1[k]));
+    }
+    // The probe along the listed rays of image row y turned back by R⁻¹ (as
+    // the shader's textureLod does: between two mip levels when lod > 0),
+    // written to row[4x ... 4x + 3] for each listed column x.
+    //
+    // A lighting turned about +Y alone (a turntable's) has R⁻¹ = Ry(β), which
+    // keeps every ray's θ and takes β from its φ (R⁻¹ d(θ, φ) = d(θ, φ − β)):
+    // u = rayU − β/2π and v = rayV, with no rotation or arctangent per pixel.
+    // Otherwise the ray is turned and converted here (fastAtan2). The two
+    // differ by fastAtan2's error, ~1e-5 rad (render_test).
+    struct BackgroundLookup {
+        float invRotation[3][3];  // R⁻¹ = Rᵀ
+        bool aboutY;              // R⁻¹ = Ry(β)
+        float uShift;             // β/2π in [0, 1)
+        int level0, level1;
+        float between;  // weight of level1
+    };
+    BackgroundLookup backgroundLookup(const Mat3& rotation, double lod) const {
+        BackgroundLookup b;
         for (int i = 0; i < 3; ++i)
-            for (int j = 0; j < 3; ++j) R[i][j] = float(rotation[j][i]);
-        tbb::parallel_for(std::size_t(0), (n + kBlock - 1) / kBlock, [&](std::size_t block) {
-            const std::size_t k0 = block * kBlock, count = std::min(kBlock, n - k0);
-            float u[kBlock], v[kBlock];
-            const float *X = &rayX[k0], *Y = &rayY[k0], *Z = &rayZ[k0];
+            for (int j = 0; j < 3; ++j) b.invRotation[i][j] = float(rotation[j][i]);
+        // Ry(β) = [[cos β, 0, sin β], [0, 1, 0], [−sin β, 0, cos β]] (rotation.h)
+        b.aboutY = rotation[1][1] == 1 && rotation[0][1] == 0 && rotation[1][0] == 0 && rotation[1][2] == 0 &&
+                   rotation[2][1] == 0;
+        const double beta = std::atan2(rotation[2][0], rotation[0][0]) / (2 * kPi);  // R⁻¹[0][2] = R[2][0]
+        b.uShift = float(beta < 0 ? beta + 1 : beta);
+        if (!(b.uShift < 1.0f)) b.uShift = 0;
+        const int last = int(probeLevels.size()) - 1;
+        b.level0 = std::min(int(std::floor(lod)), last), b.level1 = std::min(b.level0 + 1, last);
+        b.between = lod > 0 ? float(lod - std::floor(lod)) : 0.0f;
+        return b;
+    }
+    void sampleBackgroundRow(const BackgroundLookup& b, int y, float* row) const {
+        const auto& R = b.invRotation;
+        const float f = b.between;
+        for (std::size_t k0 = backgroundRowStart[y], end = backgroundRowStart[y + 1]; k0 < end; k0 += kBackgroundBlock) {
+            const std::size_t count = std::min(kBackgroundBlock, end - k0);
+            float u[kBackgroundBlock], turnedV[kBackgroundBlock];
+            const float* v = turnedV;
+            if (b.aboutY) {
+                const float *U = &rayU[k0], shift = b.uShift;
 #pragma omp simd
-            for (std::size_t k = 0; k < count; ++k) {
-                // (Selects on values, no std::clamp or std::max: GCC turns
-                // them into blends and vectorises the loop.)
-                const float x = R[0][0] * X[k] + R[0][1] * Y[k] + R[0][2] * Z[k];
-                const float y = R[1][0] * X[k] + R[1][1] * Y[k] + R[1][2] * Z[k];
-                const float z = R[2][0] * X[k] + R[2][1] * Y[k] + R[2][2] * Z[k];
-                const float cy0 = y / std::sqrt(x * x + y * y + z * z);
-                const float cy = cy0 > 1.0f ? 1.0f : cy0 < -1.0f ? -1.0f : cy0;
-                const float s2 = 1.0f - cy * cy;
-                const float theta = fastAtan2(std::sqrt(s2 > 0.0f ? s2 : 0.0f), cy);
-                const float phi = fastAtan2(-z, -x) * 0.159154943f;
-                u[k] = phi < 0 ? phi + 1.0f : phi;
-                v[k] = theta * 0.318309886f;
+                for (std::size_t k = 0; k < count; ++k) {
+                    const float s = U[k] - shift;
+                    u[k] = s < 0 ? s + 1.0f : s;
+                }
+                v = &rayV[k0];
+            } else {
+                const float *X = &rayX[k0], *Y = &rayY[k0], *Z = &rayZ[k0];
+#pragma omp simd
+                for (std::size_t k = 0; k < count; ++k) {
+                    // (Selects on values, no std::clamp or std::max: GCC turns
+                    // them into blends and vectorises the loop.)
+                    const float x = R[0][0] * X[k] + R[0][1] * Y[k] + R[0][2] * Z[k];
+                    const float y = R[1][0] * X[k] + R[1][1] * Y[k] + R[1][2] * Z[k];
+                    const float z = R[2][0] * X[k] + R[2][1] * Y[k] + R[2][2] * Z[k];
+                    const float cy0 = y / std::sqrt(x * x + y * y + z * z);
+                    const float cy = cy0 > 1.0f ? 1.0f : cy0 < -1.0f ? -1.0f : cy0;
+                    const float s2 = 1.0f - cy * cy;
+                    const float theta = fastAtan2(std::sqrt(s2 > 0.0f ? s2 : 0.0f), cy);
+                    const float phi = fastAtan2(-z, -x) * 0.159154943f;
+                    u[k] = phi < 0 ? phi + 1.0f : phi;
+                    turnedV[k] = theta * 0.318309886f;
+                }
             }
             Taps t0, t1;
-            bilinearTaps(probeLevels[l0], u, v, count, t0);
-            if (f > 0) bilinearTaps(probeLevels[l1], u, v, count, t1);
+            bilinearTaps(probeLevels[b.level0], u, v, count, t0);
+            if (f > 0) bilinearTaps(probeLevels[b.level1], u, v, count, t1);
+            const LatLongLevel &L0 = probeLevels[b.level0], &L1 = probeLevels[b.level1];
             for (std::size_t k = 0; k < count; ++k) {
-                float* out = &backgroundPixels[std::size_t(backgroundPixelList[k0 + k]) * 4];
-                out[0] = out[1] = out[2] = 0, out[3] = 1;
-                bilinearFetch(probeLevels[l0], t0, k, 1 - f, out);
-                if (f > 0) bilinearFetch(probeLevels[l1], t1, k, f, out);
+                Float4 c = bilinear(L0, t0, k);
+                if (f > 0) c = (1 - f) * c + f * bilinear(L1, t1, k);
+                c[3] = 1;
+                std::memcpy(&row[std::size_t(backgroundColumn[k0 + k]) * 4], &c, sizeof c);
             }
-        });
+        }
     }
 
     // The visibility pipeline with the resolve on the CPU: writes `img`.
@@ -1197,7 +1253,7 @@ struct Renderer::Impl {
         t0 = Clock::now();
         const bool latlong = background.kind == Background::Kind::LatLong;
         if (latlong && !backgroundRaysReady) backgroundDirections(viewProj);
-        if (latlong) sampleBackground(rotation, backgroundLod(cam));
+        const BackgroundLookup lookup = latlong ? backgroundLookup(rotation, backgroundLod(cam)) : BackgroundLookup{};
         const float flat[4] = {float(background.colour[0]), float(background.colour[1]), float(background.colour[2]),
                                background.kind == Background::Kind::Transparent ? 0.0f : 1.0f};
         const float invPi = float(1 / kPi);
@@ -1205,20 +1261,26 @@ struct Renderer::Impl {
         img.rgba.resize(std::size_t(w) * h * 4);
         const float* t = radianceScratch.data();
         tbb::parallel_for(tbb::blocked_range<int>(0, h, 8), [&](const tbb::blocked_range<int>& range) {
-            for (int y = range.begin(); y < range.end(); ++y)
+            std::vector<float> bgRow(latlong ? std::size_t(w) * 4 : 0);  // this row's background, where needed
+            for (int y = range.begin(); y < range.end(); ++y) {
+                if (latlong) sampleBackgroundRow(lookup, y, bgRow.data());
                 for (int x = 0; x < w; ++x) {
                     const std::size_t p = std::size_t(y) * w + x;
                     const float rest = 1.0f - coverage[p];
-                    const float* bg = latlong && rest > 0 ? &backgroundPixels[p * 4] : flat;
-                    float out[4] = {rest * bg[0], rest * bg[1], rest * bg[2], rest * bg[3]};
+                    const float* bg = latlong && rest > 0 ? &bgRow[std::size_t(x) * 4] : flat;
+                    // Four channels at once, alpha last: the radiance's fourth
+                    // float and the albedo's are 0, so alpha is rest · bg alpha
+                    // + coverage.
+                    Float4 out = rest * load4(bg);
                     for (std::uint32_t k = pixelStart[p]; k < pixelStart[p + 1]; ++k) {
                         const Fragment& f = fragments[k];
-                        float c[3];
+                        Float4 c;
                         if (f.mode == 1) {
-                            const float *t0v = t + 4 * std::size_t(f.v0), *t1v = t + 4 * std::size_t(f.v1), *t2v = t + 4 * std::size_t(f.v2);
-                            for (int ch = 0; ch < 3; ++ch) c[ch] = f.a0 * t0v[ch] + f.a1 * t1v[ch] + f.a2 * t2v[ch];
+                            c = f.a0 * load4(t + 4 * std::size_t(f.v0)) + f.a1 * load4(t + 4 * std::size_t(f.v1)) +
+                                f.a2 * load4(t + 4 * std::size_t(f.v2));
                         } else {  // E = nᵀ M n, n = (x, y, z, 1)
                             const float nv[4] = {f.a0, f.a1, f.a2, 1.0f};
+                            c = Float4{0, 0, 0, 0};
                             for (int ch = 0; ch < 3; ++ch) {
                                 float e = 0;
                                 for (int i = 0; i < 4; ++i)
@@ -1226,11 +1288,12 @@ struct Renderer::Impl {
                                 c[ch] = e * invPi;
                             }
                         }
-                        out[0] += f.r * c[0], out[1] += f.g * c[1], out[2] += f.b * c[2];
+                        out += Float4{f.r, f.g, f.b, 0} * c;
                     }
                     out[3] += coverage[p];
-                    std::memcpy(&img.rgba[p * 4], out, sizeof out);
+                    std::memcpy(&img.rgba[p * 4], &out, sizeof out);
                 }
+            }
         });
         if (timing) timing->resolve += secondsSince(t0);
     }
