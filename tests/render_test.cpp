@@ -488,9 +488,10 @@ TEST(Renderer, TurntableBackgroundEqualsTheGeneralLookup) {
             const Image shader = r.render(cam, rotationY(yaw), Pipeline::Forward);
             EXPECT_LE(maxAbsDiff(turned, general), 3e-4) << size << "x" << size << ", yaw " << yaw;
             EXPECT_LE(maxAbsDiff(turned, shader), 3e-3) << size << "x" << size << ", yaw " << yaw;
-            if (yaw != 0 && yaw != 180)
-                EXPECT_GE(maxAbsDiff(turned, r.render(cam, rotationYawPitchRoll(-yaw, 1e-6, 0), Pipeline::Visibility)), 0.1)
-                    << size << "x" << size << ", yaw " << yaw;
+            if (yaw != 0) {
+                const Image opposite = r.render(cam, rotationYawPitchRoll(-yaw, 1e-6, 0), Pipeline::Visibility);
+                EXPECT_GE(maxAbsDiff(turned, opposite), 0.1) << size << "x" << size << ", yaw " << yaw;
+            }
         }
     }
 }

@@ -341,7 +341,7 @@ struct Renderer::Impl {
     struct Prim {
         GLint vertexBase = 0, vertexCount = 0;
         GLint triangleBase = 0, triangleCount = 0;
-        GLint transferBase = 0, coeffs = 0, channels = 0;
+        GLint coeffs = 0, channels = 0;  // PRT: shCount(lmax) and 1 or 3
         Shading shading = Shading::Matrix;
         std::array<float, 4> baseColor{1, 1, 1, 1};
         GLuint texture = 0;  // 0: none
@@ -352,18 +352,15 @@ struct Renderer::Impl {
     std::string scenePath;
     std::vector<Prim> prims;
     std::vector<int> samplesOffered;
-    std::vector<const PrimitiveTransfer*> transfers;  // per primitive, null without PRT
     std::int64_t totalVertices = 0;
-    int prtLmax = -1;  // highest transfer lmax among PRT primitives
 
     SHCoefficients lighting;  // radiance, unrotated
     Background background;
 
     GLuint vao = 0, positions = 0, normals = 0, uvs = 0, indices = 0;
-    GLuint transferBuffer = 0, lightBuffer = 0, radianceBuffer = 0;
+    GLuint radianceBuffer = 0;
     std::vector<GLuint> textures;
     GLuint probeTexture = 0;
-    GLint lightStride = 1;
     double probeLodBase = 0;  // log2(texels per radian) of the lat-long image
     struct LatLongLevel {
         int w, h;
@@ -430,7 +427,7 @@ struct Renderer::Impl {
         for (const gl::Program* p : {&forwardProgram, &visibilityProgram, &backgroundProgram, &resolveProgram, &extractProgram})
             glDeleteProgram(p->id);
         glDeleteBuffers(1, &extractBuffer);
-        const GLuint buffers[] = {positions, normals, uvs, indices, transferBuffer, lightBuffer, radianceBuffer};
+        const GLuint buffers[] = {positions, normals, uvs, indices, radianceBuffer};
         glDeleteBuffers(GLsizei(std::size(buffers)), buffers);
         glDeleteVertexArrays(1, &vao);
         glDeleteVertexArrays(1, &emptyVao);
@@ -487,13 +484,13 @@ struct Renderer::Impl {
         const Scene& scene = rs.scene;
         GLint maxBlock = 0;
         glGetIntegerv(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &maxBlock);
+        transposed.assign(scene.primitives.size(), {});
         if (!rs.transfer.empty() && rs.transfer.size() != scene.primitives.size())
             throw Error(scene.path, "transfer given for " + std::to_string(rs.transfer.size()) + " of " +
                                         std::to_string(scene.primitives.size()) + " primitives");
         std::vector<Float3> pos, nrm;
         std::vector<Float2> uv;
         std::vector<std::uint32_t> idx;
-        std::vector<float> transfer;
         for (std::size_t k = 0; k < scene.primitives.size(); ++k) {
             const ScenePrimitive& p = scene.primitives[k];
             const PrimitiveTransfer* t = rs.transfer.empty() ? nullptr : &rs.transfer[k];
@@ -527,17 +524,16 @@ struct Renderer::Impl {
                                             " has no transfer: bake it with shbake prt, or shade with the irradiance matrices");
             q.shading = settings.shading == Shading::Matrix || !hasTransfer ? Shading::Matrix : Shading::Prt;
             if (q.shading == Shading::Prt) {
-                q.transferBase = GLint(transfer.size());
                 q.coeffs = shCount(t->lmax);
                 q.channels = t->channels;
-                prtLmax = std::max(prtLmax, t->lmax);
-                if (double(transfer.size()) + t->coeffs.size() > double(maxBlock) / 4)
-                    throw Error(scene.path, "the transfer (" + std::to_string((transfer.size() + t->coeffs.size()) * 4 >> 20) +
-                                                " MiB) exceeds the driver's storage buffer limit of " +
-                                                std::to_string(maxBlock >> 20) + " MiB");
-                transfer.insert(transfer.end(), t->coeffs.begin(), t->coeffs.end());
+                // Coefficient-major, T[c][i][v] (vertexRadiance says why).
+                const std::size_t n = std::size_t(q.coeffs);
+                std::vector<float>& tt = transposed[k];
+                tt.resize(t->coeffs.size());
+                for (std::size_t v = 0; v < nv; ++v)
+                    for (int c = 0; c < t->channels; ++c)
+                        for (std::size_t i = 0; i < n; ++i) tt[(c * n + i) * nv + v] = t->coeffs[(v * t->channels + c) * n + i];
             }
-            transfers.push_back(q.shading == Shading::Prt ? t : nullptr);
             const std::vector<Float2>& texUv = p.baseColorTexCoord == 0 ? p.uv0 : p.baseColorUv;
             if (p.baseColorTexture >= 0 && p.baseColorTexture < int(scene.textures.size()) &&
                 !scene.textures[p.baseColorTexture].rgb.empty() && texUv.size() == nv)
@@ -556,10 +552,7 @@ struct Renderer::Impl {
         normals = makeBuffer(nrm);
         uvs = makeBuffer(uv);
         indices = makeBuffer(idx);
-        transferBuffer = makeBuffer(transfer);
         radianceBuffer = makeBuffer(std::vector<float>(std::size_t(totalVertices) * 4), GL_DYNAMIC_STORAGE_BIT);
-        lightStride = shCount(std::max(prtLmax, 0));
-        lightBuffer = makeBuffer(std::vector<float>(3 * std::size_t(lightStride)), GL_DYNAMIC_STORAGE_BIT);
 
         glCreateVertexArrays(1, &vao);
         glVertexArrayVertexBuffer(vao, 0, positions, 0, sizeof(Float3));
@@ -792,8 +785,6 @@ struct Renderer::Impl {
     }
 
     void bindBuffers() {
-        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, shaders::kTransferBinding, transferBuffer);
-        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, shaders::kLightBinding, lightBuffer);
         glBindBufferBase(GL_SHADER_STORAGE_BUFFER, shaders::kPositionBinding, positions);
         glBindBufferBase(GL_SHADER_STORAGE_BUFFER, shaders::kIndexBinding, indices);
         glBindBufferBase(GL_SHADER_STORAGE_BUFFER, shaders::kRadianceBinding, radianceBuffer);
@@ -801,7 +792,6 @@ struct Renderer::Impl {
 
     void drawPrimitives(const gl::Program& program, const Mat4& viewProj) {
         setMat4(program, shaders::kViewProj, viewProj);
-        setInt(program, shaders::kLightStride, lightStride);
         glUseProgram(program.id);
         glBindVertexArray(vao);
         glEnable(GL_DEPTH_TEST);
@@ -810,10 +800,6 @@ struct Renderer::Impl {
         for (const Prim& q : prims) {
             if (q.triangleCount == 0) continue;
             setInt(program, shaders::kMode, q.shading == Shading::Prt ? 1 : 2);
-            setInt(program, shaders::kTransferBase, q.transferBase);
-            setInt(program, shaders::kVertexBase, q.vertexBase);
-            setInt(program, shaders::kCoeffs, q.coeffs);
-            setInt(program, shaders::kChannels, q.channels);
             setInt(program, shaders::kTriangleBase, q.triangleBase);
             setVec4(program, shaders::kBaseColor, q.baseColor[0], q.baseColor[1], q.baseColor[2], q.baseColor[3]);
             setInt(program, shaders::kHasTexture, q.texture ? 1 : 0);
@@ -837,10 +823,7 @@ struct Renderer::Impl {
         const double aspect = double(settings.width) / settings.height;
         const Mat4 viewProj = multiply(projectionMatrix(cam, aspect), cam.view);
         const SHCoefficients sh = frameLighting(rotation, forwardProgram);
-        std::vector<float> L(3 * std::size_t(lightStride), 0.0f);
-        for (int c = 0; c < 3; ++c)
-            for (int i = 0; i < std::min(lightStride, shCount(sh.lmax)); ++i) L[c * lightStride + i] = float(sh.rgb[i][c]);
-        glNamedBufferSubData(lightBuffer, 0, GLsizeiptr(L.size() * sizeof(float)), L.data());
+        uploadVertexRadiance(sh);
         if (timing) timing->lighting += secondsSince(t0);
 
         t0 = Clock::now();
@@ -888,7 +871,11 @@ struct Renderer::Impl {
     }
 
     // Per-vertex radiance t_v = Σ_i L_i T_vi on the CPU, four floats per
-    // vertex. The transfer is transposed once (coefficient-major, T[c][i][v])
+    // vertex, for every pipeline (the OpenGL ones read it from a storage
+    // buffer): llvmpipe runs vertex shaders on the one thread that draws,
+    // where a loop over the coefficients of every vertex cost more than the
+    // rest of a forward frame. The transfer is transposed once, when the
+    // scene is uploaded (coefficient-major, T[c][i][v])
     // so that the sum runs over blocks of vertices with the coefficient
     // outermost: plain multiply-adds along contiguous floats, which the
     // compiler vectorises without reassociating anything. Each vertex's sum
@@ -898,22 +885,9 @@ struct Renderer::Impl {
 
     void vertexRadiance(const SHCoefficients& sh) {
         radianceScratch.resize(std::size_t(totalVertices) * 4);
-        if (transposed.empty()) {
-            transposed.resize(prims.size());
-            for (std::size_t k = 0; k < prims.size(); ++k) {
-                if (!transfers[k]) continue;
-                const PrimitiveTransfer& t = *transfers[k];
-                const std::size_t nv = std::size_t(prims[k].vertexCount), n = std::size_t(prims[k].coeffs);
-                std::vector<float>& tt = transposed[k];
-                tt.resize(t.coeffs.size());
-                for (std::size_t v = 0; v < nv; ++v)
-                    for (int c = 0; c < t.channels; ++c)
-                        for (std::size_t i = 0; i < n; ++i) tt[(c * n + i) * nv + v] = t.coeffs[(v * t.channels + c) * n + i];
-            }
-        }
         for (std::size_t k = 0; k < prims.size(); ++k) {
-            if (!transfers[k]) continue;
             const Prim& q = prims[k];
+            if (q.shading != Shading::Prt) continue;
             const std::size_t nv = std::size_t(q.vertexCount), n = std::size_t(q.coeffs);
             const std::size_t used = std::min<std::size_t>(n, shCount(sh.lmax));
             std::vector<float> L(3 * used);
@@ -944,6 +918,13 @@ struct Renderer::Impl {
         }
     }
 
+    // t_v of this frame into the radiance buffer (PRT primitives only).
+    void uploadVertexRadiance(const SHCoefficients& sh) {
+        if (std::none_of(prims.begin(), prims.end(), [](const Prim& q) { return q.shading == Shading::Prt; })) return;
+        vertexRadiance(sh);
+        glNamedBufferSubData(radianceBuffer, 0, GLsizeiptr(radianceScratch.size() * sizeof(float)), radianceScratch.data());
+    }
+
     void visibilityGl(const Camera& cam, const Mat3& rotation, FrameTiming* timing) {
         const double aspect = double(settings.width) / settings.height;
         const Mat4 viewProj = multiply(projectionMatrix(cam, aspect), cam.view);
@@ -954,9 +935,7 @@ struct Renderer::Impl {
         }
         t0 = Clock::now();
         const SHCoefficients sh = frameLighting(rotation, resolveProgram);
-        vertexRadiance(sh);
-        if (!radianceScratch.empty())
-            glNamedBufferSubData(radianceBuffer, 0, GLsizeiptr(radianceScratch.size() * sizeof(float)), radianceScratch.data());
+        uploadVertexRadiance(sh);
         if (timing) timing->lighting += secondsSince(t0);
 
         t0 = Clock::now();

@@ -9,11 +9,6 @@ namespace shbake::shaders {
 enum : int {
     kViewProj = 0,       // mat4, world → clip
     kMode = 1,           // int, 1 = PRT, 2 = irradiance matrix
-    kTransferBase = 2,   // int, first float of the primitive's transfer
-    kVertexBase = 3,     // int, first vertex of the primitive (global numbering)
-    kCoeffs = 4,         // int, shCount(lmax) of the primitive's transfer
-    kChannels = 5,       // int, 1 or 3
-    kLightStride = 6,    // int, floats per channel in the lighting buffer
     kBaseColor = 7,      // vec4, linear base colour factor
     kHasTexture = 8,     // int
     kM = 10,             // mat4[3], irradiance matrices R, G, B (10, 11, 12)
@@ -29,7 +24,7 @@ enum : int {
 };
 
 // Storage buffer bindings.
-enum : int { kTransferBinding = 0, kLightBinding = 1, kPositionBinding = 2, kIndexBinding = 3, kRadianceBinding = 4, kExtractBinding = 5 };
+enum : int { kPositionBinding = 2, kIndexBinding = 3, kRadianceBinding = 4, kExtractBinding = 5 };
 // Texture units.
 enum : int { kBaseColorUnit = 0, kProbeUnit = 1, kIdUnit = 2, kAttrUnit = 3, kAlbedoUnit = 4 };
 
@@ -55,18 +50,17 @@ vec3 safeNormalize(vec3 v) {
 }
 )";
 
-// Vertex stage of the forward and visibility passes; FORWARD adds the PRT sum.
+// Vertex stage of the forward and visibility passes; FORWARD passes on the
+// vertex's radiance t_c = Σ_i L_ci T_ci (Sloan et al. 2002, eq. 7 without the
+// albedo), which the CPU forms per frame (render.cpp, vertexRadiance) into
+// R[v], v the global vertex number.
 constexpr const char* kVertex = R"(
 layout(location = 0) in vec3 aPos;
 layout(location = 1) in vec3 aNormal;
 layout(location = 2) in vec2 aUv;
-layout(location = 2) uniform int uTransferBase;
-layout(location = 3) uniform int uVertexBase;
-layout(location = 4) uniform int uCoeffs;
-layout(location = 5) uniform int uChannels;
-layout(location = 6) uniform int uLightStride;
-layout(std430, binding = 0) readonly buffer TransferBuffer { float T[]; };
-layout(std430, binding = 1) readonly buffer LightBuffer { float L[]; };
+#ifdef FORWARD
+layout(std430, binding = 4) readonly buffer RadianceBuffer { vec4 R[]; };
+#endif
 out vec3 vNormal;
 out vec2 vUv;
 out vec3 vTransferred;
@@ -78,21 +72,7 @@ void main() {
     vUv = aUv;
     vec3 t = vec3(0.0);
 #ifdef FORWARD
-    // t_c = sum_i L_ci T_ci (Sloan et al. 2002, eq. 7 without the albedo):
-    // T[(v * channels + c) * coeffs + i], L[c * stride + i].
-    if (uMode == 1) {
-        int base = uTransferBase + (gl_VertexID - uVertexBase) * uCoeffs * uChannels;
-        if (uChannels == 1) {
-            for (int i = 0; i < uCoeffs; ++i)
-                t += T[base + i] * vec3(L[i], L[uLightStride + i], L[2 * uLightStride + i]);
-        } else {
-            for (int c = 0; c < 3; ++c) {
-                float s = 0.0;
-                for (int i = 0; i < uCoeffs; ++i) s += T[base + c * uCoeffs + i] * L[c * uLightStride + i];
-                t[c] = s;
-            }
-        }
-    }
+    if (uMode == 1) t = R[gl_VertexID].rgb;
 #endif
     vTransferred = t;
 }
