@@ -339,6 +339,27 @@ TEST(Evaluate, TenDegreeLightRotationFailsTheGoldenComparison) {
     }
 }
 
+// One name for the lighting's turn across commands: --rotate YAW,PITCH,ROLL
+// and --rotate-y DEG (as in project, matrix and irradiance) give the same
+// pixels as the older --light-rotate, and a turn changes them.
+TEST(Evaluate, RotateRotateYAndLightRotateAreOneTurn) {
+    const std::string dir = tempDir("evaluate_rotate-" + std::to_string(::getpid()));
+    const std::vector<std::string> common{"evaluate", bakedSuzanne(), "--light", sky(), "--size", "48x48", "--background", "probe"};
+    auto render = [&](const std::string& name, const std::vector<std::string>& turn) {
+        std::vector<std::string> args = common;
+        args.insert(args.end(), turn.begin(), turn.end());
+        args.insert(args.end(), {"-o", dir + "/" + name + ".exr"});
+        const Result r = run(args);
+        EXPECT_EQ(r.status, 0) << r;
+        return readImage(dir + "/" + name + ".exr").data;
+    };
+    const auto y = render("y", {"--rotate-y", "40"});
+    EXPECT_EQ(render("rotate", {"--rotate", "40,0,0"}), y);
+    EXPECT_EQ(render("light", {"--light-rotate", "40"}), y);
+    EXPECT_NE(render("none", {}), y);
+    EXPECT_EQ(render("full", {"--rotate", "40,25,-10"}), render("light_full", {"--light-rotate", "40,25,-10"}));
+}
+
 // ---------------------------------------------------------------------------
 // Determinism
 
@@ -609,6 +630,11 @@ TEST(Evaluate, BadInputsAndUsage) {
     expectError(run({"-q", "evaluate", suzanne(), "--light", sky(), "--size", "0x10", "-o", out}), 2, "--size");
     expectError(run({"-q", "evaluate", suzanne(), "--light", sky(), "--background", "blue", "-o", out}), 2, "--background");
     expectError(run({"-q", "evaluate", suzanne(), "--light", sky(), "--stats", dir + "/s.json", "-o", out}), 2, "--frames");
+    expectError(run({"-q", "evaluate", suzanne(), "--light", sky(), "--rotate", "10,0,0", "--rotate-y", "5", "-o", out}), 2,
+                "not both");
+    expectError(run({"-q", "evaluate", suzanne(), "--light", sky(), "--rotate-y", "5", "--light-rotate", "5", "-o", out}), 2,
+                "not two of them");
+    expectError(run({"-q", "evaluate", suzanne(), "--light", sky(), "--rotate", "10,0", "-o", out}), 2, "--rotate");
     // Absurd sizes are refused before any framebuffer is allocated.
     expectError(run({"-q", "evaluate", suzanne(), "--light", sky(), "--size", "16384x16384", "-o", out}), 1, "MiB of framebuffers");
     expectError(run({"-q", "evaluate", dir + "/missing.glb", "--light", sky(), "-o", out}), 1, "missing.glb");

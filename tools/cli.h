@@ -93,6 +93,10 @@ struct LightingSettings {
     double rotateY = 0;
 };
 void addLightingOptions(CLI::App& cmd, LightingSettings& settings, bool withLmax);
+// --rotate YAW,PITCH,ROLL and --rotate-y DEG, turning `what` ("the lighting").
+void addRotateOptions(CLI::App& cmd, std::vector<double>& rotate, double& rotateY, const std::string& what);
+// The rotation they give (a usage error for both).
+Rotation rotationOf(const std::vector<double>& rotate, double rotateY);
 
 struct Lighting {
     SHCoefficients sh;  // radiance L_lm, rotated and windowed

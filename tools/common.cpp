@@ -101,6 +101,38 @@ CLI::Option* addCountOrAutoOption(CLI::App& cmd, const std::string& name, int& v
         ->check([lo, hi](const std::string& v) { return parseCountOrAuto(v, lo, hi); });
 }
 
+void addRotateOptions(CLI::App& cmd, std::vector<double>& rotate, double& rotateY, const std::string& what) {
+    // One argument "YAW,PITCH,ROLL": CLI11's expected(3) counts arguments
+    // before splitting at the delimiter, so it swallowed the next one.
+    cmd.add_option_function<std::string>(
+           "--rotate",
+           [&rotate](const std::string& v) {
+               rotate.clear();
+               std::stringstream in(v);
+               for (std::string item; std::getline(in, item, ',');) rotate.push_back(std::stod(item));
+           },
+           "Turn " + what + " by YAW,PITCH,ROLL degrees: R = Rz(roll) Rx(pitch) Ry(yaw), right-handed. Default: 0,0,0")
+        ->type_name("YAW,PITCH,ROLL")
+        ->check([](const std::string& v) {
+            std::stringstream in(v);
+            int n = 0;
+            for (std::string item; std::getline(in, item, ','); ++n) {
+                double d;
+                const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), d);
+                if (ec != std::errc() || end != item.data() + item.size() || !std::isfinite(d))
+                    return std::string("not a number: '" + item + "'");
+            }
+            return n == 3 ? std::string() : std::string("takes YAW,PITCH,ROLL, three numbers");
+        });
+    cmd.add_option("--rotate-y", rotateY, "Turn " + what + " about +Y by DEG degrees (= --rotate DEG,0,0; +X goes to -Z). Default: 0");
+}
+
+Rotation rotationOf(const std::vector<double>& rotate, double rotateY) {
+    if (!rotate.empty() && rotateY != 0) throw UsageError("give --rotate or --rotate-y, not both");
+    if (!rotate.empty()) return {rotate[0], rotate[1], rotate[2]};
+    return {rotateY, 0, 0};
+}
+
 void addLightingOptions(CLI::App& cmd, LightingSettings& s, bool withLmax) {
     if (withLmax) {
         addCountOrAutoOption(cmd, "--lmax", s.lmax, s.lmaxAuto, 0, s.lmaxLimit,
@@ -115,29 +147,7 @@ void addLightingOptions(CLI::App& cmd, LightingSettings& s, bool withLmax) {
                    "writing nothing, when it exceeds this (0.02 or 2%). Default: no gate");
     cmd.add_option("--metric", s.metric, "Error measured by --tolerance and --max-error: mean, rms or max (luminance). Default: mean")
         ->check(CLI::IsMember({"mean", "rms", "max"}));
-    // One argument "YAW,PITCH,ROLL": CLI11's expected(3) counts arguments
-    // before splitting at the delimiter, so it swallowed the next one.
-    cmd.add_option_function<std::string>(
-           "--rotate",
-           [&s](const std::string& v) {
-               s.rotate.clear();
-               std::stringstream in(v);
-               for (std::string item; std::getline(in, item, ',');) s.rotate.push_back(std::stod(item));
-           },
-           "Turn the lighting by YAW,PITCH,ROLL degrees: R = Rz(roll) Rx(pitch) Ry(yaw), right-handed. Default: 0,0,0")
-        ->type_name("YAW,PITCH,ROLL")
-        ->check([](const std::string& v) {
-            std::stringstream in(v);
-            int n = 0;
-            for (std::string item; std::getline(in, item, ','); ++n) {
-                double d;
-                const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), d);
-                if (ec != std::errc() || end != item.data() + item.size() || !std::isfinite(d))
-                    return std::string("not a number: '" + item + "'");
-            }
-            return n == 3 ? std::string() : std::string("takes YAW,PITCH,ROLL, three numbers");
-        });
-    cmd.add_option("--rotate-y", s.rotateY, "Turn the lighting about +Y by DEG degrees (= --rotate DEG,0,0; +X goes to -Z). Default: 0");
+    addRotateOptions(cmd, s.rotate, s.rotateY, "the lighting");
     cmd.add_option("--window", s.window,
                    "Window against ringing: none, hann, lanczos, sloan[=LAMBDA] or auto (the mildest keeping irradiance >= 0). "
                    "Default: none")
@@ -171,11 +181,6 @@ void refusePresetWithFormat(const std::string& preset, const std::string& format
 
 namespace {
 
-Rotation rotationOf(const LightingSettings& s) {
-    if (!s.rotate.empty() && s.rotateY != 0) throw UsageError("give --rotate or --rotate-y, not both");
-    if (!s.rotate.empty()) return {s.rotate[0], s.rotate[1], s.rotate[2]};
-    return {s.rotateY, 0, 0};
-}
 
 std::string channelName(int c) { return c == 0 ? "R" : c == 1 ? "G" : "B"; }
 
@@ -184,7 +189,7 @@ std::string channelName(int c) { return c == 0 ? "R" : c == 1 ? "G" : "B"; }
 Lighting prepareLighting(const Context& ctx, const std::string& input, const ProbeOptions& probeOptions,
                          const LightingSettings& settings) {
     if (!input.empty() && !probeOptions.faces.empty()) throw UsageError("give either PROBE or --faces, not both");
-    const Rotation rotation = rotationOf(settings);
+    const Rotation rotation = rotationOf(settings.rotate, settings.rotateY);
     if ((settings.lmaxAuto || !settings.maxError.empty()) && isCoefficientFile(input))
         throw UsageError("--lmax auto and --max-error measure against the probe; give the probe, not an SH file");
     SHCoefficients raw;

@@ -31,24 +31,32 @@ constexpr int kDefaultSamples = 4;
 constexpr double kDefaultFov = 40;     // degrees, vertical
 constexpr double kDefaultPitch = 15;   // degrees, camera above the centre
 constexpr int kMinProbeLmax = 2;       // the matrix shader needs bands 0..2
+constexpr double kDefaultYaw = 0;      // degrees: looks from +Z toward -Z
+constexpr const char* kDefaultShading = "auto";
+constexpr const char* kDefaultWindow = "none";
+constexpr int kDefaultFrames = 0;      // one image
+constexpr const char* kDefaultTurn = "light";
+constexpr const char* kDefaultPipeline = "auto";
 
 // Field names mirror the flags.
 struct EvaluateSettings {
     std::string mesh;
     std::string light;
     std::string output;
-    std::string shading = "auto";
+    std::string shading = kDefaultShading;
     std::string camera;  // "" = framed from the bounding box
-    double yaw = 0, pitch = kDefaultPitch, fov = kDefaultFov, distance = 0;
+    double yaw = kDefaultYaw, pitch = kDefaultPitch, fov = kDefaultFov, distance = 0;
     std::string size;    // "" = kDefaultWidth x kDefaultHeight (or the glTF camera's aspect)
     int samples = kDefaultSamples;
     std::string background;  // "" = probe for a probe, transparent for an SH file
-    std::vector<double> lightRotate;
+    std::vector<double> rotate;       // --rotate YAW,PITCH,ROLL
+    double rotateY = 0;               // --rotate-y DEG
+    std::vector<double> lightRotate;  // --light-rotate YAW[,PITCH[,ROLL]], the older spelling
     int lmax = -1;       // -1 = the transfer's lmax, at least kMinProbeLmax
-    std::string window = "none";
-    int frames = 0;
-    std::string turn = "light";
-    std::string pipeline = "auto";
+    std::string window = kDefaultWindow;
+    int frames = kDefaultFrames;
+    std::string turn = kDefaultTurn;
+    std::string pipeline = kDefaultPipeline;
     std::string stats;
     GltfOptions gltfOptions;
     ProbeOptions probeOptions;
@@ -121,6 +129,14 @@ Background chooseBackground(const EvaluateSettings& s, const Context& ctx, const
     return bg;
 }
 
+// The lighting's turn before any turntable: --rotate, --rotate-y or
+// --light-rotate (missing angles are 0).
+Mat3 lightRotation(const EvaluateSettings& s) {
+    if (s.lightRotate.empty()) return rotationOf(s.rotate, s.rotateY).matrix();
+    const auto angle = [&](std::size_t i) { return i < s.lightRotate.size() ? s.lightRotate[i] : 0.0; };
+    return rotationYawPitchRoll(angle(0), angle(1), angle(2));
+}
+
 int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
     if (s.mesh.empty()) throw UsageError("a mesh is needed: shbake evaluate MESH --light PROBE -o IMAGE");
     if (s.light.empty() && s.probeOptions.faces.empty()) throw UsageError("a light is needed: --light PROBE|SH.json (or --faces)");
@@ -131,6 +147,8 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
     if (!timingOnly && s.frames == 0 && s.output.find('%') != std::string::npos && isFramePattern(s.output))
         throw UsageError("-o " + s.output + " is a frame pattern; add --frames N");
     if (s.lightRotate.size() > 3) throw UsageError("--light-rotate takes YAW[,PITCH[,ROLL]]");
+    if (!s.lightRotate.empty() && (!s.rotate.empty() || s.rotateY != 0))
+        throw UsageError("give --rotate, --rotate-y or --light-rotate, not two of them");
     if (!s.stats.empty() && s.frames == 0) throw UsageError("--stats times a turntable: add --frames N");
     if (!timingOnly) {
         std::string ext = std::filesystem::path(s.output).extension().string();
@@ -169,7 +187,7 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
     if (!s.size.empty()) std::tie(width, height) = parseSize(s.size);
     Camera camera = chooseCamera(s, rs, double(width) / height);
     if (s.size.empty() && camera.aspect > 0) height = std::clamp(int(std::lround(width / camera.aspect)), 1, 16384);
-    if (!s.camera.empty() && (s.yaw != 0 || s.pitch != kDefaultPitch || s.distance != 0 || s.fov != kDefaultFov))
+    if (!s.camera.empty() && (s.yaw != kDefaultYaw || s.pitch != kDefaultPitch || s.distance != 0 || s.fov != kDefaultFov))
         ctx.warn("--yaw, --pitch, --fov and --distance frame the bounding box; --camera " + s.camera + " ignores them");
 
     // The lighting: bands up to the transfer's lmax (PRT), at least 2 (matrices).
@@ -181,9 +199,7 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
     if (usesPrt && light.sh.lmax < transferLmax)
         ctx.warn((s.light.empty() ? probeName(s.light, s.probeOptions) : s.light) + ": lighting lmax " + std::to_string(light.sh.lmax) +
                  " is below the transfer's " + std::to_string(transferLmax) + "; the bands above count as zero");
-    const Mat3 baseRotation = rotationYawPitchRoll(s.lightRotate.size() > 0 ? s.lightRotate[0] : 0,
-                                                   s.lightRotate.size() > 1 ? s.lightRotate[1] : 0,
-                                                   s.lightRotate.size() > 2 ? s.lightRotate[2] : 0);
+    const Mat3 baseRotation = lightRotation(s);
 
     RenderSettings rset;
     rset.width = width, rset.height = height, rset.samples = s.samples, rset.shading = shading;
@@ -339,10 +355,11 @@ void registerEvaluate(CLI::App& app, Runner& run) {
                     "Output image: .exr (scene-linear float, premultiplied alpha) or .png (OCIO sRGB display). "
                     "With --frames a pattern such as out_%04d.png; omit it to time frames only");
     cmd->add_option("--shading", s->shading,
-                    "auto (PRT where there is transfer, else the irradiance matrices), prt or matrix. Default: auto")
+                    std::string("auto (PRT where there is transfer, else the irradiance matrices), prt or matrix. Default: ") +
+                        kDefaultShading)
         ->check(CLI::IsMember({"auto", "prt", "matrix"}));
     cmd->add_option("--camera", s->camera, "A glTF camera by name or by index in the file's cameras. Default: frame the bounding box");
-    cmd->add_option("--yaw", s->yaw, "Camera direction about +Y, degrees (0 looks from +Z toward -Z). Default: 0");
+    cmd->add_option("--yaw", s->yaw, "Camera direction about +Y, degrees (0 looks from +Z toward -Z). Default: " + fmt("%g", kDefaultYaw));
     cmd->add_option("--pitch", s->pitch, "Camera elevation, degrees (positive looks down). Default: " + fmt("%g", kDefaultPitch))
         ->check(CLI::Range(-90.0, 90.0));
     cmd->add_option("--fov", s->fov, "Vertical field of view, degrees. Default: " + fmt("%g", kDefaultFov))
@@ -360,16 +377,15 @@ void registerEvaluate(CLI::App& app, Runner& run) {
     cmd->add_option("--background", s->background,
                     "probe (the probe's own pixels), sh (the SH lighting), transparent (alpha 0) or R,G,B (linear). "
                     "Default: probe for a probe, transparent for an SH file");
-    cmd->add_option("--light-rotate", s->lightRotate,
-                    "Turn the lighting (and the probe background) by YAW[,PITCH,ROLL] degrees: R = Rz(roll) Rx(pitch) Ry(yaw). "
-                    "Default: 0")
+    addRotateOptions(*cmd, s->rotate, s->rotateY, "the lighting (and the probe background)");
+    cmd->add_option("--light-rotate", s->lightRotate, "The older spelling of --rotate, YAW[,PITCH[,ROLL]] (missing angles are 0)")
         ->expected(1, 3)
         ->delimiter(',');
     cmd->add_option("--lmax", s->lmax,
                     "Bands to project from a probe. Default: the transfer's lmax, at least " + std::to_string(kMinProbeLmax))
         ->check(CLI::Range(0, kMaxLmax));
     cmd->add_option("--window", s->window,
-                    "Window against ringing: none, hann, lanczos, sloan[=LAMBDA] or auto. Default: none")
+                    std::string("Window against ringing: none, hann, lanczos, sloan[=LAMBDA] or auto. Default: ") + kDefaultWindow)
         ->check([](const std::string& w) {
             try {
                 parseWindow(w);
@@ -380,14 +396,14 @@ void registerEvaluate(CLI::App& app, Runner& run) {
         });
     cmd->add_option("--frames", s->frames,
                     "Render a turntable of N frames, turning the light (or camera, --turn) by 360/N degrees each, and "
-                    "print the median frames per second. Default: 0 (one image)")
+                    "print the median frames per second. Default: " + std::to_string(kDefaultFrames) + " (one image)")
         ->check(CLI::Range(0, 1000000));
-    cmd->add_option("--turn", s->turn, "What the turntable turns: light or camera. Default: light")
+    cmd->add_option("--turn", s->turn, std::string("What the turntable turns: light or camera. Default: ") + kDefaultTurn)
         ->check(CLI::IsMember({"light", "camera"}));
     cmd->add_option("--pipeline", s->pipeline,
                     "auto (visibility for a light turntable, else forward), forward (draw and shade every triangle), "
                     "visibility (rasterise once per view, shade each frame on the CPU) or visibility-gl (the same, "
-                    "shaded by an OpenGL pass). Default: auto")
+                    "shaded by an OpenGL pass). Default: " + std::string(kDefaultPipeline))
         ->check(CLI::IsMember({"auto", "forward", "visibility", "visibility-gl"}));
     cmd->add_option("--stats", s->stats, "Write the turntable's timings as JSON to FILE");
     addGltfOptions(*cmd, s->gltfOptions);
