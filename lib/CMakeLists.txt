@@ -24,6 +24,8 @@ add_library(shbake SHARED
   src/transfer.cpp
   src/gltf_write.cpp
   src/render.cpp
+  src/render_background.cpp
+  src/render_camera.cpp
   src/render_gl.cpp
   src/render_gltf.cpp
 )
@@ -40,7 +42,7 @@ target_compile_options(shbake PRIVATE -fopenmp-simd)
 # The renderer's per-pixel loops call sqrt and select between computed
 # values; without errno to set and with floating-point exception flags never
 # read, GCC can vectorise them. No result changes (IEEE arithmetic either way).
-set_source_files_properties(src/render.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+set_source_files_properties(src/render.cpp src/render_background.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 # tinygltf is compiled here (not Debian's libtinygltf) so that Draco is enabled.
 set_source_files_properties(src/tinygltf_impl.cpp PROPERTIES COMPILE_OPTIONS "-w")
 target_include_directories(shbake PRIVATE /usr/include/stb)

@@ -11,6 +11,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "render_background.h"
 #include "render_gl.h"
 #include "render_shaders.h"
 #include "shbake/error.h"
@@ -25,33 +26,6 @@ constexpr double kMaxFramebufferBytes = 4.0 * (1 << 30);  // refuse larger frame
 
 using Clock = std::chrono::steady_clock;
 double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-
-// General 4×4 inverse by cofactors (double); a singular matrix throws.
-Mat4 inverse(const Mat4& m) {
-    double a[16], inv[16];
-    for (int i = 0; i < 16; ++i) a[i] = m[i / 4][i % 4];
-    inv[0] = a[5] * a[10] * a[15] - a[5] * a[11] * a[14] - a[9] * a[6] * a[15] + a[9] * a[7] * a[14] + a[13] * a[6] * a[11] - a[13] * a[7] * a[10];
-    inv[4] = -a[4] * a[10] * a[15] + a[4] * a[11] * a[14] + a[8] * a[6] * a[15] - a[8] * a[7] * a[14] - a[12] * a[6] * a[11] + a[12] * a[7] * a[10];
-    inv[8] = a[4] * a[9] * a[15] - a[4] * a[11] * a[13] - a[8] * a[5] * a[15] + a[8] * a[7] * a[13] + a[12] * a[5] * a[11] - a[12] * a[7] * a[9];
-    inv[12] = -a[4] * a[9] * a[14] + a[4] * a[10] * a[13] + a[8] * a[5] * a[14] - a[8] * a[6] * a[13] - a[12] * a[5] * a[10] + a[12] * a[6] * a[9];
-    inv[1] = -a[1] * a[10] * a[15] + a[1] * a[11] * a[14] + a[9] * a[2] * a[15] - a[9] * a[3] * a[14] - a[13] * a[2] * a[11] + a[13] * a[3] * a[10];
-    inv[5] = a[0] * a[10] * a[15] - a[0] * a[11] * a[14] - a[8] * a[2] * a[15] + a[8] * a[3] * a[14] + a[12] * a[2] * a[11] - a[12] * a[3] * a[10];
-    inv[9] = -a[0] * a[9] * a[15] + a[0] * a[11] * a[13] + a[8] * a[1] * a[15] - a[8] * a[3] * a[13] - a[12] * a[1] * a[11] + a[12] * a[3] * a[9];
-    inv[13] = a[0] * a[9] * a[14] - a[0] * a[10] * a[13] - a[8] * a[1] * a[14] + a[8] * a[2] * a[13] + a[12] * a[1] * a[10] - a[12] * a[2] * a[9];
-    inv[2] = a[1] * a[6] * a[15] - a[1] * a[7] * a[14] - a[5] * a[2] * a[15] + a[5] * a[3] * a[14] + a[13] * a[2] * a[7] - a[13] * a[3] * a[6];
-    inv[6] = -a[0] * a[6] * a[15] + a[0] * a[7] * a[14] + a[4] * a[2] * a[15] - a[4] * a[3] * a[14] - a[12] * a[2] * a[7] + a[12] * a[3] * a[6];
-    inv[10] = a[0] * a[5] * a[15] - a[0] * a[7] * a[13] - a[4] * a[1] * a[15] + a[4] * a[3] * a[13] + a[12] * a[1] * a[7] - a[12] * a[3] * a[5];
-    inv[14] = -a[0] * a[5] * a[14] + a[0] * a[6] * a[13] + a[4] * a[1] * a[14] - a[4] * a[2] * a[13] - a[12] * a[1] * a[6] + a[12] * a[2] * a[5];
-    inv[3] = -a[1] * a[6] * a[11] + a[1] * a[7] * a[10] + a[5] * a[2] * a[11] - a[5] * a[3] * a[10] - a[9] * a[2] * a[7] + a[9] * a[3] * a[6];
-    inv[7] = a[0] * a[6] * a[11] - a[0] * a[7] * a[10] - a[4] * a[2] * a[11] + a[4] * a[3] * a[10] + a[8] * a[2] * a[7] - a[8] * a[3] * a[6];
-    inv[11] = -a[0] * a[5] * a[11] + a[0] * a[7] * a[9] + a[4] * a[1] * a[11] - a[4] * a[3] * a[9] - a[8] * a[1] * a[7] + a[8] * a[3] * a[5];
-    inv[15] = a[0] * a[5] * a[10] - a[0] * a[6] * a[9] - a[4] * a[1] * a[10] + a[4] * a[2] * a[9] + a[8] * a[1] * a[6] - a[8] * a[2] * a[5];
-    const double det = a[0] * inv[0] + a[1] * inv[4] + a[2] * inv[8] + a[3] * inv[12];
-    if (!(std::abs(det) > 0) || !std::isfinite(det)) throw Error("", "singular camera matrix");
-    Mat4 r;
-    for (int i = 0; i < 16; ++i) r[i / 4][i % 4] = inv[i] / det;
-    return r;
-}
 
 // Row-major floats for glProgramUniformMatrix*fv(..., GL_TRUE, ...).
 std::array<float, 16> rowMajor(const Mat4& m) {
@@ -97,211 +71,6 @@ std::string primitiveName(const ScenePrimitive& p, std::size_t k) {
 }
 
 }  // namespace
-
-// ---------------------------------------------------------------------------
-// Cameras
-
-Camera frameBounds(const Float3& lo, const Float3& hi, double yawDeg, double pitchDeg, double fovDeg, double distance,
-                   double aspect) {
-    const double c[3] = {0.5 * (double(lo[0]) + hi[0]), 0.5 * (double(lo[1]) + hi[1]), 0.5 * (double(lo[2]) + hi[2])};
-    double r = 0.5 * std::sqrt(std::pow(double(hi[0]) - lo[0], 2) + std::pow(double(hi[1]) - lo[1], 2) +
-                               std::pow(double(hi[2]) - lo[2], 2));
-    if (!(r > 0) || !std::isfinite(r)) r = 1;
-    Camera cam;
-    cam.name = "framed";
-    cam.yfov = fovDeg * kPi / 180;
-    if (aspect <= 0) aspect = 1;
-    const double hfov = 2 * std::atan(aspect * std::tan(cam.yfov / 2));
-    const double fov = std::min(cam.yfov, hfov);
-    const double d = distance > 0 ? distance : r / std::sin(fov / 2);
-    // Camera-to-world rotation Ry(yaw) · Rx(−pitch): its third column is the
-    // direction from the centre to the eye.
-    const Mat3 rot = multiply(rotationY(yawDeg), rotationYawPitchRoll(0, -pitchDeg, 0));
-    Mat4 world = identityMat4();
-    for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) world[i][j] = rot[i][j];
-        world[i][3] = c[i] + d * rot[i][2];
-    }
-    cam.view = inverse(world);
-    cam.znear = std::max({d - 1.01 * r, 1e-3 * d, 1e-4 * r});
-    cam.zfar = d + 1.01 * r;
-    return cam;
-}
-
-Camera orbitCamera(const Camera& camera, const Float3& centre, double degrees) {
-    // world' = T(c) Ry(θ) T(−c) world, so view' = view · T(c) Ry(−θ) T(−c).
-    const Mat3 r = rotationY(-degrees);
-    Mat4 m = identityMat4();
-    for (int i = 0; i < 3; ++i) {
-        double t = centre[i];
-        for (int j = 0; j < 3; ++j) {
-            m[i][j] = r[i][j];
-            t -= r[i][j] * centre[j];
-        }
-        m[i][3] = t;
-    }
-    Camera out = camera;
-    out.view = multiply(camera.view, m);
-    return out;
-}
-
-Mat4 projectionMatrix(const Camera& cam, double aspect) {
-    if (!(aspect > 0)) aspect = 1;
-    const double n = cam.znear;
-    Mat4 p{};
-    if (cam.orthographic) {
-        const double f = cam.zfar > n ? cam.zfar : n + 1;
-        p[0][0] = 1 / (cam.ymag * aspect);
-        p[1][1] = 1 / cam.ymag;
-        p[2][2] = 2 / (n - f);
-        p[2][3] = (f + n) / (n - f);
-        p[3][3] = 1;
-        return p;
-    }
-    const double t = 1 / std::tan(cam.yfov / 2);
-    p[0][0] = t / aspect;
-    p[1][1] = t;
-    p[3][2] = -1;
-    if (cam.zfar > n) {
-        p[2][2] = (cam.zfar + n) / (n - cam.zfar);
-        p[2][3] = 2 * cam.zfar * n / (n - cam.zfar);
-    } else {  // infinite far plane (glTF 2.0 §3.10.3)
-        p[2][2] = -1;
-        p[2][3] = -2 * n;
-    }
-    return p;
-}
-
-// ---------------------------------------------------------------------------
-// CPU helpers
-
-Background shBackground(const SHCoefficients& sh, int width, int height) {
-    Background bg;
-    bg.kind = Background::Kind::LatLong;
-    bg.width = width, bg.height = height;
-    bg.rgb.resize(std::size_t(width) * height * 3);
-    tbb::parallel_for(0, height, [&](int r) {
-        std::vector<double> y(shCount(sh.lmax));
-        for (int c = 0; c < width; ++c) {
-            const double theta = kPi * (r + 0.5) / height, phi = 2 * kPi * (c + 0.5) / width;
-            evalSH(sh.lmax, -std::sin(theta) * std::cos(phi), std::cos(theta), -std::sin(theta) * std::sin(phi), y);
-            for (int ch = 0; ch < 3; ++ch) {
-                double v = 0;
-                for (std::size_t i = 0; i < y.size(); ++i) v += sh.rgb[i][ch] * y[i];
-                bg.rgb[(std::size_t(r) * width + c) * 3 + ch] = float(v);
-            }
-        }
-    });
-    return bg;
-}
-
-Background probeBackground(ProbeReader& probe, int maxWidth) {
-    const ProbeHeader& h = probe.header();
-    const int W = h.width, H = h.height;
-    Background bg;
-    bg.kind = Background::Kind::LatLong;
-    std::vector<float> rows;
-    if (h.layout == Layout::LatLong) {
-        bg.width = W, bg.height = H;
-        bg.rgb.resize(std::size_t(W) * H * 3);
-        const int block = std::max(1, probe.rowsPerBlock());
-        for (int y = 0; y < H; y += block) {
-            const int n = std::min(block, H - y);
-            probe.readRows(y, n, rows);
-            std::copy(rows.begin(), rows.begin() + std::ptrdiff_t(n) * W * 3, bg.rgb.begin() + std::ptrdiff_t(y) * W * 3);
-        }
-        while (bg.width > maxWidth && bg.width % 2 == 0 && bg.height % 2 == 0) {
-            const int w2 = bg.width / 2, h2 = bg.height / 2;
-            std::vector<float> half(std::size_t(w2) * h2 * 3);
-            for (int y = 0; y < h2; ++y)
-                for (int x = 0; x < w2; ++x)
-                    for (int c = 0; c < 3; ++c) {
-                        auto at = [&](int xx, int yy) { return bg.rgb[(std::size_t(yy) * bg.width + xx) * 3 + c]; };
-                        half[(std::size_t(y) * w2 + x) * 3 + c] =
-                            0.25f * (at(2 * x, 2 * y) + at(2 * x + 1, 2 * y) + at(2 * x, 2 * y + 1) + at(2 * x + 1, 2 * y + 1));
-                    }
-            bg.rgb.swap(half);
-            bg.width = w2, bg.height = h2;
-        }
-        return bg;
-    }
-    // Resampling. The lat-long texels are made about 1.5 times the largest
-    // probe texel's solid angle at the equator (π²/lh² for lw = 2 lh), so
-    // that each gets at least one probe texel except near the poles, where
-    // rows shrink.
-    double largest = 0;
-    for (int r = 0; r < H; ++r)
-        for (int c = 0; c < W; ++c) largest = std::max(largest, texelGeometry(h.layout, c, r, W, H).solidAngle);
-    const int lh = std::clamp(int(kPi / std::sqrt(1.5 * std::max(largest, 1e-12))), 8, maxWidth / 2);
-    const int lw = 2 * lh;
-    std::vector<double> sum(std::size_t(lw) * lh * 3, 0.0), weight(std::size_t(lw) * lh, 0.0);
-    const int block = std::max(1, probe.rowsPerBlock());
-    for (int y = 0; y < H; y += block) {
-        const int n = std::min(block, H - y);
-        probe.readRows(y, n, rows);
-        for (int r = 0; r < n; ++r)
-            for (int c = 0; c < W; ++c) {
-                const Texel t = texelGeometry(h.layout, c, y + r, W, H);
-                if (!(t.solidAngle > 0)) continue;
-                const Vec3& d = t.direction;
-                // Inverse of SPEC §2: θ = acos y, φ = atan2(−z, −x) in [0, 2π).
-                const double theta = std::acos(std::clamp(d[1], -1.0, 1.0));
-                double phi = std::atan2(-d[2], -d[0]);
-                if (phi < 0) phi += 2 * kPi;
-                const int lx = std::min(lw - 1, int(phi / (2 * kPi) * lw)), ly = std::min(lh - 1, int(theta / kPi * lh));
-                const std::size_t k = std::size_t(ly) * lw + lx;
-                for (int ch = 0; ch < 3; ++ch) sum[k * 3 + ch] += t.solidAngle * rows[(std::size_t(r) * W + c) * 3 + ch];
-                weight[k] += t.solidAngle;
-            }
-    }
-    // Holes: lat-long texels that no probe texel reaches (near the poles a
-    // row spans less solid angle than a probe texel). Each takes the nearest
-    // filled texel of its row (φ wraps around); a row with none takes the
-    // nearest filled row's texel in the same column. Near a pole that is a
-    // probe texel within a texel or two of it: the right direction.
-    std::vector<double> mean(std::size_t(lw) * lh * 3, 0.0);
-    std::vector<char> rowFilled(lh, 0);
-    for (int y = 0; y < lh; ++y) {
-        const std::size_t row = std::size_t(y) * lw;
-        int first = -1;
-        for (int x = 0; x < lw; ++x)
-            if (weight[row + x] > 0) {
-                first = x;
-                break;
-            }
-        if (first < 0) continue;
-        rowFilled[y] = 1;
-        // Distance (in texels, around the row) to the nearest filled texel,
-        // by one sweep each way starting from a filled texel.
-        std::vector<int> nearest(lw, -1), dist(lw, lw);
-        for (int dir : {1, -1}) {
-            int last = first, d = 0;
-            for (int i = 0; i < lw; ++i) {
-                const int x = ((first + dir * i) % lw + lw) % lw;
-                if (weight[row + x] > 0) last = x, d = 0;
-                if (d < dist[x]) dist[x] = d, nearest[x] = last;
-                ++d;
-            }
-        }
-        for (int x = 0; x < lw; ++x) {
-            const std::size_t k = row + nearest[x];
-            for (int c = 0; c < 3; ++c) mean[(row + x) * 3 + c] = sum[k * 3 + c] / weight[k];
-        }
-    }
-    for (int y = 0; y < lh; ++y) {
-        if (rowFilled[y]) continue;
-        int from = -1;
-        for (int d = 1; d < lh && from < 0; ++d) {
-            if (y - d >= 0 && rowFilled[y - d]) from = y - d;
-            else if (y + d < lh && rowFilled[y + d]) from = y + d;
-        }
-        if (from < 0) continue;  // an empty probe: black
-        std::copy_n(&mean[std::size_t(from) * lw * 3], std::size_t(lw) * 3, &mean[std::size_t(y) * lw * 3]);
-    }
-    bg.width = lw, bg.height = lh;
-    bg.rgb.assign(mean.begin(), mean.end());
-    return bg;
-}
 
 void unpremultiply(Image& image) {
     for (std::size_t i = 0; i + 3 < image.rgba.size(); i += 4) {
@@ -356,18 +125,13 @@ struct Renderer::Impl {
 
     SHCoefficients lighting;  // radiance, unrotated
     Background background;
+    detail::BackgroundSampler backgroundSampler;  // the lat-long background's mip chain and the CPU lookup
 
     GLuint vao = 0, positions = 0, normals = 0, uvs = 0, indices = 0;
     GLuint radianceBuffer = 0;
     std::vector<GLuint> textures;
     GLuint probeTexture = 0;
     double probeLodBase = 0;  // log2(texels per radian) of the lat-long image
-    struct LatLongLevel {
-        int w, h;
-        std::vector<float> rgba;
-    };
-    std::vector<LatLongLevel> probeLevels;  // the background's mip chain, level 0 first
-
     gl::Program forwardProgram, visibilityProgram, backgroundProgram, resolveProgram, extractProgram;
     GLuint emptyVao = 0;
     // Framebuffers: `out` is single-sampled (read back), `ms` multisampled
@@ -607,7 +371,7 @@ struct Renderer::Impl {
         forwardProgram = gl::program("forward", {{GL_VERTEX_SHADER, head + "#define FORWARD\n" + kCommon + kVertex},
                                                  {GL_FRAGMENT_SHADER, head + kCommon + kAlbedo + kForwardFragment}});
         backgroundProgram = gl::program("background", {{GL_VERTEX_SHADER, head + kFullScreenVertex},
-                                                       {GL_FRAGMENT_SHADER, head + kCommon + kBackground + kBackgroundFragment}});
+                                                       {GL_FRAGMENT_SHADER, head + kCommon + detail::kBackgroundShader + kBackgroundFragment}});
         for (const gl::Program* p : {&forwardProgram, &backgroundProgram})
             setVec2(*p, kViewport, float(settings.width), float(settings.height));
         gl::check("setting uniforms");
@@ -623,7 +387,7 @@ struct Renderer::Impl {
         visibilityProgram = gl::program("visibility", {{GL_VERTEX_SHADER, head + kCommon + kVertex},
                                                        {GL_FRAGMENT_SHADER, head + kCommon + kAlbedo + kVisibilityFragment}});
         resolveProgram = gl::program("resolve", {{GL_VERTEX_SHADER, head + kFullScreenVertex},
-                                                 {GL_FRAGMENT_SHADER, head + samples + kCommon + kBackground + kResolveFragment}});
+                                                 {GL_FRAGMENT_SHADER, head + samples + kCommon + detail::kBackgroundShader + kResolveFragment}});
         extractProgram = gl::program("extract", {{GL_COMPUTE_SHADER, head + samples + kExtractCompute}});
         for (const gl::Program* p : {&visibilityProgram, &resolveProgram, &extractProgram})
             setVec2(*p, kViewport, float(settings.width), float(settings.height));
@@ -711,29 +475,11 @@ struct Renderer::Impl {
         if (bg.width > maxSize || bg.height > maxSize)
             throw Error(kGl, "background image " + std::to_string(bg.width) + "x" + std::to_string(bg.height) +
                                  " is larger than the driver's " + std::to_string(maxSize) + " texels");
-        // The mip chain is made here (2×2 box filter; an odd last row or
-        // column folds into its neighbour's texel) and given to OpenGL level
-        // by level, so that the shaders and the CPU pipeline sample the same
-        // texels. RGBA: llvmpipe samples four-channel float textures faster.
-        probeLevels.clear();
-        probeLevels.push_back({bg.width, bg.height, std::vector<float>(std::size_t(bg.width) * bg.height * 4, 1.0f)});
-        for (std::size_t i = 0; i < std::size_t(bg.width) * bg.height; ++i)
-            for (int c = 0; c < 3; ++c) probeLevels[0].rgba[4 * i + c] = bg.rgb[3 * i + c];
-        while (probeLevels.back().w > 1 || probeLevels.back().h > 1) {
-            const LatLongLevel& f = probeLevels.back();
-            LatLongLevel c{std::max(1, f.w / 2), std::max(1, f.h / 2), {}};
-            c.rgba.assign(std::size_t(c.w) * c.h * 4, 0.0f);
-            std::vector<float> count(std::size_t(c.w) * c.h, 0.0f);
-            for (int y = 0; y < f.h; ++y)
-                for (int x = 0; x < f.w; ++x) {
-                    const std::size_t k = std::size_t(std::min(y / 2, c.h - 1)) * c.w + std::min(x / 2, c.w - 1);
-                    for (int ch = 0; ch < 4; ++ch) c.rgba[4 * k + ch] += f.rgba[(std::size_t(y) * f.w + x) * 4 + ch];
-                    count[k] += 1;
-                }
-            for (std::size_t k = 0; k < count.size(); ++k)
-                for (int ch = 0; ch < 4; ++ch) c.rgba[4 * k + ch] /= count[k];
-            probeLevels.push_back(std::move(c));
-        }
+        // The mip chain is made once (BackgroundSampler) and given to OpenGL
+        // level by level, so that the shaders and the CPU pipeline sample the
+        // same texels.
+        backgroundSampler.setImage(bg);
+        const auto& probeLevels = backgroundSampler.levels();
         glCreateTextures(GL_TEXTURE_2D, 1, &probeTexture);
         glTextureStorage2D(probeTexture, GLsizei(probeLevels.size()), GL_RGBA32F, bg.width, bg.height);
         glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
@@ -760,7 +506,7 @@ struct Renderer::Impl {
     // Uniforms of the background lookup for this camera and rotation, in the
     // background and resolve programs.
     void backgroundUniforms(const gl::Program& p, const Mat4& viewProj, const Camera& cam, const Mat3& rotation) {
-        setMat4(p, shaders::kInvViewProj, inverse(viewProj));
+        setMat4(p, shaders::kInvViewProj, detail::inverse(viewProj));
         setMat3(p, shaders::kInvLightRot, transpose(rotation));
         const int kind = background.kind == Background::Kind::Transparent ? 0 : background.kind == Background::Kind::Colour ? 1 : 2;
         setInt(p, shaders::kBgKind, kind);
@@ -1032,179 +778,6 @@ struct Renderer::Impl {
         }
     }
 
-    // The world direction of every pixel's ray (through its centre) that the
-    // mesh does not wholly cover, as the background shader computes it; kept
-    // as three arrays (x, y, z) so that the per-frame loop vectorises. The
-    // pixels of image row y are entries [backgroundRowStart[y],
-    // backgroundRowStart[y + 1]), left to right.
-    // rayU, rayV: the same rays' lat-long coordinates (SPEC §2, in double),
-    // which a lighting turned about +Y alone only shifts in u.
-    std::vector<std::uint32_t> backgroundColumn, backgroundRowStart;
-    std::vector<float> rayX, rayY, rayZ, rayU, rayV;
-    bool backgroundRaysReady = false;
-    void backgroundDirections(const Mat4& viewProj) {
-        const int w = settings.width, h = settings.height;
-        const Mat4 inv = inverse(viewProj);
-        backgroundColumn.clear();
-        backgroundRowStart.assign(1, 0);
-        rayX.clear(), rayY.clear(), rayZ.clear(), rayU.clear(), rayV.clear();
-        for (int y = 0; y < h; ++y) {
-            for (int x = 0; x < w; ++x) {
-                const std::size_t p = std::size_t(y) * w + x;
-                if (coverage[p] >= 1.0f) continue;
-                const double ndc[2] = {(x + 0.5) / w * 2 - 1, (h - 1 - y + 0.5) / h * 2 - 1};
-                double a[4], b[4];
-                for (int i = 0; i < 4; ++i) {
-                    a[i] = inv[i][0] * ndc[0] + inv[i][1] * ndc[1] - inv[i][2] + inv[i][3];
-                    b[i] = inv[i][0] * ndc[0] + inv[i][1] * ndc[1] + inv[i][3];
-                }
-                double d[3], len = 0;
-                for (int i = 0; i < 3; ++i) d[i] = b[i] / b[3] - a[i] / a[3], len += d[i] * d[i];
-                len = std::sqrt(len);
-                for (double& c : d) c /= len;
-                backgroundColumn.push_back(std::uint32_t(x));
-                rayX.push_back(float(d[0])), rayY.push_back(float(d[1])), rayZ.push_back(float(d[2]));
-                const double phi = std::atan2(-d[2], -d[0]) / (2 * kPi);
-                const float u = float(phi < 0 ? phi + 1 : phi);
-                rayU.push_back(u < 1.0f ? u : 0.0f);
-                rayV.push_back(float(std::acos(std::clamp(d[1], -1.0, 1.0)) / kPi));
-            }
-            backgroundRowStart.push_back(std::uint32_t(backgroundColumn.size()));
-        }
-        backgroundRaysReady = true;
-    }
-
-    // atan2 by Hastings' minimax odd polynomial for atan on [0, 1] and the
-    // octant reflections (error ~1e-5 rad, 1e-3 of a texel of a 512-wide
-    // probe), without branches so that the loops below vectorise.
-    static float fastAtan2(float y, float x) {
-        const float ax = std::fabs(x), ay = std::fabs(y);
-        const float hi = ax > ay ? ax : ay, lo = ax > ay ? ay : ax;
-        const float a = lo / (hi > 0 ? hi : 1.0f), s = a * a;
-        float r = ((((0.0208351f * s - 0.0851330f) * s + 0.1801410f) * s - 0.3302995f) * s + 0.9998660f) * a;
-        r = ay > ax ? 1.57079637f - r : r;
-        r = x < 0 ? 3.14159274f - r : r;
-        return y < 0 ? -r : r;
-    }
-    // GL's bilinear filter on one mip level, in two steps so that the first
-    // vectorises: texel coordinates and weights (texel centres at
-    // (i + ½)/size, repeat in u, clamp in v), then the four fetches.
-    static constexpr std::size_t kBackgroundBlock = 256;  // rays looked up together
-    struct Taps {
-        int x0[kBackgroundBlock], x1[kBackgroundBlock], y0[kBackgroundBlock], y1[kBackgroundBlock];
-        float wx[kBackgroundBlock], wy[kBackgroundBlock];
-    };
-    static void bilinearTaps(const LatLongLevel& L, const float* u, const float* v, std::size_t count, Taps& t) {
-        const float w = float(L.w), h = float(L.h);
-        const int wi = L.w, hmax = L.h - 1;
-#pragma omp simd
-        for (std::size_t k = 0; k < count; ++k) {
-            const float fx = u[k] * w - 0.5f, fy = v[k] * h - 0.5f;
-            // floor of values > −1 without a libm call (truncation, then one down for negatives)
-            const float tx = float(int(fx)), ty = float(int(fy));
-            const float flx = tx > fx ? tx - 1.0f : tx, fly = ty > fy ? ty - 1.0f : ty;
-            t.wx[k] = fx - flx, t.wy[k] = fy - fly;
-            const int x0 = int(flx), y0 = int(fly);
-            const int xw = x0 < 0 ? x0 + wi : x0 >= wi ? x0 - wi : x0;
-            t.x0[k] = xw;
-            t.x1[k] = xw + 1 == wi ? 0 : xw + 1;
-            t.y0[k] = y0 < 0 ? 0 : y0 > hmax ? hmax : y0;
-            t.y1[k] = y0 + 1 < 0 ? 0 : y0 + 1 > hmax ? hmax : y0 + 1;
-        }
-    }
-    // One texel, and GL_LINEAR between four (the same products and sums per
-    // channel as the shader's filter, four channels at once).
-    using Float4 = float __attribute__((vector_size(16)));
-    static Float4 load4(const float* p) {
-        Float4 v;
-        std::memcpy(&v, p, sizeof v);
-        return v;
-    }
-    static Float4 texel(const LatLongLevel& L, int x, int y) {
-        return load4(&L.rgba[(std::size_t(y) * std::size_t(L.w) + std::size_t(x)) * 4]);
-    }
-    static Float4 bilinear(const LatLongLevel& L, const Taps& t, std::size_t k) {
-        const float wx = t.wx[k], wy = t.wy[k];
-        return (1 - wy) * ((1 - wx) * texel(L, t.x0[k], t.y0[k]) + wx * texel(L, t.x1[k], t.y0[k])) +
-               wy * ((1 - wx) * texel(L, t.x0[k], t.y1[k]) + wx * texel(L, t.x1[k], t.y1[k]));
-    }
-    // The probe along the listed rays of image row y turned back by R⁻¹ (as
-    // the shader's textureLod does: between two mip levels when lod > 0),
-    // written to row[4x ... 4x + 3] for each listed column x.
-    //
-    // A lighting turned about +Y alone (a turntable's) has R⁻¹ = Ry(β), which
-    // keeps every ray's θ and takes β from its φ (R⁻¹ d(θ, φ) = d(θ, φ − β)):
-    // u = rayU − β/2π and v = rayV, with no rotation or arctangent per pixel.
-    // Otherwise the ray is turned and converted here (fastAtan2). The two
-    // differ by fastAtan2's error, ~1e-5 rad (render_test).
-    struct BackgroundLookup {
-        float invRotation[3][3];  // R⁻¹ = Rᵀ
-        bool aboutY;              // R⁻¹ = Ry(β)
-        float uShift;             // β/2π in [0, 1)
-        int level0, level1;
-        float between;  // weight of level1
-    };
-    BackgroundLookup backgroundLookup(const Mat3& rotation, double lod) const {
-        BackgroundLookup b;
-        for (int i = 0; i < 3; ++i)
-            for (int j = 0; j < 3; ++j) b.invRotation[i][j] = float(rotation[j][i]);
-        // Ry(β) = [[cos β, 0, sin β], [0, 1, 0], [−sin β, 0, cos β]] (rotation.h)
-        b.aboutY = rotation[1][1] == 1 && rotation[0][1] == 0 && rotation[1][0] == 0 && rotation[1][2] == 0 &&
-                   rotation[2][1] == 0;
-        const double beta = std::atan2(rotation[2][0], rotation[0][0]) / (2 * kPi);  // R⁻¹[0][2] = R[2][0]
-        b.uShift = float(beta < 0 ? beta + 1 : beta);
-        if (!(b.uShift < 1.0f)) b.uShift = 0;
-        const int last = int(probeLevels.size()) - 1;
-        b.level0 = std::min(int(std::floor(lod)), last), b.level1 = std::min(b.level0 + 1, last);
-        b.between = lod > 0 ? float(lod - std::floor(lod)) : 0.0f;
-        return b;
-    }
-    void sampleBackgroundRow(const BackgroundLookup& b, int y, float* row) const {
-        const auto& R = b.invRotation;
-        const float f = b.between;
-        for (std::size_t k0 = backgroundRowStart[y], end = backgroundRowStart[y + 1]; k0 < end; k0 += kBackgroundBlock) {
-            const std::size_t count = std::min(kBackgroundBlock, end - k0);
-            float u[kBackgroundBlock], turnedV[kBackgroundBlock];
-            const float* v = turnedV;
-            if (b.aboutY) {
-                const float *U = &rayU[k0], shift = b.uShift;
-#pragma omp simd
-                for (std::size_t k = 0; k < count; ++k) {
-                    const float s = U[k] - shift;
-                    u[k] = s < 0 ? s + 1.0f : s;
-                }
-                v = &rayV[k0];
-            } else {
-                const float *X = &rayX[k0], *Y = &rayY[k0], *Z = &rayZ[k0];
-#pragma omp simd
-                for (std::size_t k = 0; k < count; ++k) {
-                    // (Selects on values, no std::clamp or std::max: GCC turns
-                    // them into blends and vectorises the loop.)
-                    const float x = R[0][0] * X[k] + R[0][1] * Y[k] + R[0][2] * Z[k];
-                    const float y = R[1][0] * X[k] + R[1][1] * Y[k] + R[1][2] * Z[k];
-                    const float z = R[2][0] * X[k] + R[2][1] * Y[k] + R[2][2] * Z[k];
-                    const float cy0 = y / std::sqrt(x * x + y * y + z * z);
-                    const float cy = cy0 > 1.0f ? 1.0f : cy0 < -1.0f ? -1.0f : cy0;
-                    const float s2 = 1.0f - cy * cy;
-                    const float theta = fastAtan2(std::sqrt(s2 > 0.0f ? s2 : 0.0f), cy);
-                    const float phi = fastAtan2(-z, -x) * 0.159154943f;
-                    u[k] = phi < 0 ? phi + 1.0f : phi;
-                    turnedV[k] = theta * 0.318309886f;
-                }
-            }
-            Taps t0, t1;
-            bilinearTaps(probeLevels[b.level0], u, v, count, t0);
-            if (f > 0) bilinearTaps(probeLevels[b.level1], u, v, count, t1);
-            const LatLongLevel &L0 = probeLevels[b.level0], &L1 = probeLevels[b.level1];
-            for (std::size_t k = 0; k < count; ++k) {
-                Float4 c = bilinear(L0, t0, k);
-                if (f > 0) c = (1 - f) * c + f * bilinear(L1, t1, k);
-                c[3] = 1;
-                std::memcpy(&row[std::size_t(backgroundColumn[k0 + k]) * 4], &c, sizeof c);
-            }
-        }
-    }
-
     // The visibility pipeline with the resolve on the CPU: writes `img`.
     void visibilityCpu(const Camera& cam, const Mat3& rotation, FrameTiming* timing, Image& img) {
         const int w = settings.width, h = settings.height;
@@ -1215,7 +788,7 @@ struct Renderer::Impl {
         if (rasterised || !cpuValid) {
             extractVisibility();
             cpuValid = true;
-            backgroundRaysReady = false;  // for the new view
+            backgroundSampler.invalidateView();  // for the new view
             if (timing) timing->raster += secondsSince(t0);
         }
 
@@ -1231,8 +804,9 @@ struct Renderer::Impl {
 
         t0 = Clock::now();
         const bool latlong = background.kind == Background::Kind::LatLong;
-        if (latlong && !backgroundRaysReady) backgroundDirections(viewProj);
-        const BackgroundLookup lookup = latlong ? backgroundLookup(rotation, backgroundLod(cam)) : BackgroundLookup{};
+        if (latlong && !backgroundSampler.viewReady()) backgroundSampler.prepareView(viewProj, w, h, coverage);
+        const detail::BackgroundSampler::Lookup lookup =
+            latlong ? backgroundSampler.lookup(rotation, backgroundLod(cam)) : detail::BackgroundSampler::Lookup{};
         const float flat[4] = {float(background.colour[0]), float(background.colour[1]), float(background.colour[2]),
                                background.kind == Background::Kind::Transparent ? 0.0f : 1.0f};
         const float invPi = float(1 / kPi);
@@ -1242,7 +816,7 @@ struct Renderer::Impl {
         tbb::parallel_for(tbb::blocked_range<int>(0, h, 8), [&](const tbb::blocked_range<int>& range) {
             std::vector<float> bgRow(latlong ? std::size_t(w) * 4 : 0);  // this row's background, where needed
             for (int y = range.begin(); y < range.end(); ++y) {
-                if (latlong) sampleBackgroundRow(lookup, y, bgRow.data());
+                if (latlong) backgroundSampler.sampleRow(lookup, y, bgRow.data());
                 for (int x = 0; x < w; ++x) {
                     const std::size_t p = std::size_t(y) * w + x;
                     const float rest = 1.0f - coverage[p];
@@ -1250,16 +824,16 @@ struct Renderer::Impl {
                     // Four channels at once, alpha last: the radiance's fourth
                     // float and the albedo's are 0, so alpha is rest · bg alpha
                     // + coverage.
-                    Float4 out = rest * load4(bg);
+                    detail::Float4 out = rest * detail::load4(bg);
                     for (std::uint32_t k = pixelStart[p]; k < pixelStart[p + 1]; ++k) {
                         const Fragment& f = fragments[k];
-                        Float4 c;
+                        detail::Float4 c;
                         if (f.mode == 1) {
-                            c = f.a0 * load4(t + 4 * std::size_t(f.v0)) + f.a1 * load4(t + 4 * std::size_t(f.v1)) +
-                                f.a2 * load4(t + 4 * std::size_t(f.v2));
+                            c = f.a0 * detail::load4(t + 4 * std::size_t(f.v0)) + f.a1 * detail::load4(t + 4 * std::size_t(f.v1)) +
+                                f.a2 * detail::load4(t + 4 * std::size_t(f.v2));
                         } else {  // E = nᵀ M n, n = (x, y, z, 1)
                             const float nv[4] = {f.a0, f.a1, f.a2, 1.0f};
-                            c = Float4{0, 0, 0, 0};
+                            c = detail::Float4{0, 0, 0, 0};
                             for (int ch = 0; ch < 3; ++ch) {
                                 float e = 0;
                                 for (int i = 0; i < 4; ++i)
@@ -1267,7 +841,7 @@ struct Renderer::Impl {
                                 c[ch] = e * invPi;
                             }
                         }
-                        out += Float4{f.r, f.g, f.b, 0} * c;
+                        out += detail::Float4{f.r, f.g, f.b, 0} * c;
                     }
                     out[3] += coverage[p];
                     std::memcpy(&img.rgba[p * 4], &out, sizeof out);

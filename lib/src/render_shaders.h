@@ -147,30 +147,8 @@ void main() {
 }
 )";
 
-// The background seen through a pixel centre: the world direction of the
-// pixel's ray, turned back by R⁻¹ (the lighting turned by R is L(R⁻¹ω)),
-// looked up in the lat-long image with SPEC §2's mapping
-// d = (−sinθ cosφ, cosθ, −sinθ sinφ), u = φ/2π, v = θ/π.
-constexpr const char* kBackground = R"(
-layout(location = 15) uniform mat4 uInvViewProj;
-layout(location = 16) uniform mat3 uInvLightRot;
-layout(location = 17) uniform int uBgKind;
-layout(location = 18) uniform vec4 uBgColour;
-layout(location = 19) uniform float uBgLod;
-layout(binding = 1) uniform sampler2D uProbe;
-vec4 background(vec2 fragXY) {
-    if (uBgKind == 0) return vec4(0.0);
-    if (uBgKind == 1) return vec4(uBgColour.rgb, 1.0);
-    vec2 ndc = fragXY / uViewport * 2.0 - 1.0;
-    vec4 a = uInvViewProj * vec4(ndc, -1.0, 1.0);
-    vec4 b = uInvViewProj * vec4(ndc, 0.0, 1.0);
-    vec3 d = uInvLightRot * normalize(b.xyz / b.w - a.xyz / a.w);
-    float theta = acos(clamp(d.y, -1.0, 1.0));
-    float u = atan(-d.z, -d.x) / (2.0 * PI);
-    if (u < 0.0) u += 1.0;
-    return vec4(textureLod(uProbe, vec2(u, theta / PI), uBgLod).rgb, 1.0);
-}
-)";
+// The background lookup, vec4 background(vec2 fragXY), is
+// detail::kBackgroundShader (render_background.cpp), beside its C++ mirror.
 
 constexpr const char* kBackgroundFragment = R"(
 layout(location = 0) out vec4 oColour;

@@ -1,0 +1,118 @@
+// Cameras of render.h: framing the bounds, the turntable orbit, the OpenGL
+// projection; and the 4×4 inverse the renderer takes of view-projections.
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "render_background.h"
+#include "shbake/error.h"
+#include "shbake/render.h"
+
+namespace shbake {
+namespace {
+constexpr double kPi = std::numbers::pi;
+}  // namespace
+
+namespace detail {
+
+// General 4×4 inverse by cofactors (double); a singular matrix throws.
+Mat4 inverse(const Mat4& m) {
+    double a[16], inv[16];
+    for (int i = 0; i < 16; ++i) a[i] = m[i / 4][i % 4];
+    inv[0] = a[5] * a[10] * a[15] - a[5] * a[11] * a[14] - a[9] * a[6] * a[15] + a[9] * a[7] * a[14] + a[13] * a[6] * a[11] - a[13] * a[7] * a[10];
+    inv[4] = -a[4] * a[10] * a[15] + a[4] * a[11] * a[14] + a[8] * a[6] * a[15] - a[8] * a[7] * a[14] - a[12] * a[6] * a[11] + a[12] * a[7] * a[10];
+    inv[8] = a[4] * a[9] * a[15] - a[4] * a[11] * a[13] - a[8] * a[5] * a[15] + a[8] * a[7] * a[13] + a[12] * a[5] * a[11] - a[12] * a[7] * a[9];
+    inv[12] = -a[4] * a[9] * a[14] + a[4] * a[10] * a[13] + a[8] * a[5] * a[14] - a[8] * a[6] * a[13] - a[12] * a[5] * a[10] + a[12] * a[6] * a[9];
+    inv[1] = -a[1] * a[10] * a[15] + a[1] * a[11] * a[14] + a[9] * a[2] * a[15] - a[9] * a[3] * a[14] - a[13] * a[2] * a[11] + a[13] * a[3] * a[10];
+    inv[5] = a[0] * a[10] * a[15] - a[0] * a[11] * a[14] - a[8] * a[2] * a[15] + a[8] * a[3] * a[14] + a[12] * a[2] * a[11] - a[12] * a[3] * a[10];
+    inv[9] = -a[0] * a[9] * a[15] + a[0] * a[11] * a[13] + a[8] * a[1] * a[15] - a[8] * a[3] * a[13] - a[12] * a[1] * a[11] + a[12] * a[3] * a[9];
+    inv[13] = a[0] * a[9] * a[14] - a[0] * a[10] * a[13] - a[8] * a[1] * a[14] + a[8] * a[2] * a[13] + a[12] * a[1] * a[10] - a[12] * a[2] * a[9];
+    inv[2] = a[1] * a[6] * a[15] - a[1] * a[7] * a[14] - a[5] * a[2] * a[15] + a[5] * a[3] * a[14] + a[13] * a[2] * a[7] - a[13] * a[3] * a[6];
+    inv[6] = -a[0] * a[6] * a[15] + a[0] * a[7] * a[14] + a[4] * a[2] * a[15] - a[4] * a[3] * a[14] - a[12] * a[2] * a[7] + a[12] * a[3] * a[6];
+    inv[10] = a[0] * a[5] * a[15] - a[0] * a[7] * a[13] - a[4] * a[1] * a[15] + a[4] * a[3] * a[13] + a[12] * a[1] * a[7] - a[12] * a[3] * a[5];
+    inv[14] = -a[0] * a[5] * a[14] + a[0] * a[6] * a[13] + a[4] * a[1] * a[14] - a[4] * a[2] * a[13] - a[12] * a[1] * a[6] + a[12] * a[2] * a[5];
+    inv[3] = -a[1] * a[6] * a[11] + a[1] * a[7] * a[10] + a[5] * a[2] * a[11] - a[5] * a[3] * a[10] - a[9] * a[2] * a[7] + a[9] * a[3] * a[6];
+    inv[7] = a[0] * a[6] * a[11] - a[0] * a[7] * a[10] - a[4] * a[2] * a[11] + a[4] * a[3] * a[10] + a[8] * a[2] * a[7] - a[8] * a[3] * a[6];
+    inv[11] = -a[0] * a[5] * a[11] + a[0] * a[7] * a[9] + a[4] * a[1] * a[11] - a[4] * a[3] * a[9] - a[8] * a[1] * a[7] + a[8] * a[3] * a[5];
+    inv[15] = a[0] * a[5] * a[10] - a[0] * a[6] * a[9] - a[4] * a[1] * a[10] + a[4] * a[2] * a[9] + a[8] * a[1] * a[6] - a[8] * a[2] * a[5];
+    const double det = a[0] * inv[0] + a[1] * inv[4] + a[2] * inv[8] + a[3] * inv[12];
+    if (!(std::abs(det) > 0) || !std::isfinite(det)) throw Error("", "singular camera matrix");
+    Mat4 r;
+    for (int i = 0; i < 16; ++i) r[i / 4][i % 4] = inv[i] / det;
+    return r;
+}
+
+}  // namespace detail
+
+Camera frameBounds(const Float3& lo, const Float3& hi, double yawDeg, double pitchDeg, double fovDeg, double distance,
+                   double aspect) {
+    const double c[3] = {0.5 * (double(lo[0]) + hi[0]), 0.5 * (double(lo[1]) + hi[1]), 0.5 * (double(lo[2]) + hi[2])};
+    double r = 0.5 * std::sqrt(std::pow(double(hi[0]) - lo[0], 2) + std::pow(double(hi[1]) - lo[1], 2) +
+                               std::pow(double(hi[2]) - lo[2], 2));
+    if (!(r > 0) || !std::isfinite(r)) r = 1;
+    Camera cam;
+    cam.name = "framed";
+    cam.yfov = fovDeg * kPi / 180;
+    if (aspect <= 0) aspect = 1;
+    const double hfov = 2 * std::atan(aspect * std::tan(cam.yfov / 2));
+    const double fov = std::min(cam.yfov, hfov);
+    const double d = distance > 0 ? distance : r / std::sin(fov / 2);
+    // Camera-to-world rotation Ry(yaw) · Rx(−pitch): its third column is the
+    // direction from the centre to the eye.
+    const Mat3 rot = multiply(rotationY(yawDeg), rotationYawPitchRoll(0, -pitchDeg, 0));
+    Mat4 world = identityMat4();
+    for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) world[i][j] = rot[i][j];
+        world[i][3] = c[i] + d * rot[i][2];
+    }
+    cam.view = detail::inverse(world);
+    cam.znear = std::max({d - 1.01 * r, 1e-3 * d, 1e-4 * r});
+    cam.zfar = d + 1.01 * r;
+    return cam;
+}
+
+Camera orbitCamera(const Camera& camera, const Float3& centre, double degrees) {
+    // world' = T(c) Ry(θ) T(−c) world, so view' = view · T(c) Ry(−θ) T(−c).
+    const Mat3 r = rotationY(-degrees);
+    Mat4 m = identityMat4();
+    for (int i = 0; i < 3; ++i) {
+        double t = centre[i];
+        for (int j = 0; j < 3; ++j) {
+            m[i][j] = r[i][j];
+            t -= r[i][j] * centre[j];
+        }
+        m[i][3] = t;
+    }
+    Camera out = camera;
+    out.view = multiply(camera.view, m);
+    return out;
+}
+
+Mat4 projectionMatrix(const Camera& cam, double aspect) {
+    if (!(aspect > 0)) aspect = 1;
+    const double n = cam.znear;
+    Mat4 p{};
+    if (cam.orthographic) {
+        const double f = cam.zfar > n ? cam.zfar : n + 1;
+        p[0][0] = 1 / (cam.ymag * aspect);
+        p[1][1] = 1 / cam.ymag;
+        p[2][2] = 2 / (n - f);
+        p[2][3] = (f + n) / (n - f);
+        p[3][3] = 1;
+        return p;
+    }
+    const double t = 1 / std::tan(cam.yfov / 2);
+    p[0][0] = t / aspect;
+    p[1][1] = t;
+    p[3][2] = -1;
+    if (cam.zfar > n) {
+        p[2][2] = (cam.zfar + n) / (n - cam.zfar);
+        p[2][3] = 2 * cam.zfar * n / (n - cam.zfar);
+    } else {  // infinite far plane (glTF 2.0 §3.10.3)
+        p[2][2] = -1;
+        p[2][3] = -2 * n;
+    }
+    return p;
+}
+
+}  // namespace shbake
