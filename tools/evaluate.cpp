@@ -129,15 +129,8 @@ Background chooseBackground(const EvaluateSettings& s, const Context& ctx, const
     return bg;
 }
 
-// The lighting's turn before any turntable: --rotate, --rotate-y or
-// --light-rotate (missing angles are 0).
-Mat3 lightRotation(const EvaluateSettings& s) {
-    if (s.lightRotate.empty()) return rotationOf(s.rotate, s.rotateY).matrix();
-    const auto angle = [&](std::size_t i) { return i < s.lightRotate.size() ? s.lightRotate[i] : 0.0; };
-    return rotationYawPitchRoll(angle(0), angle(1), angle(2));
-}
-
-int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
+// Usage errors found from the options alone, before any file is read.
+void checkUsage(const EvaluateSettings& s) {
     if (s.mesh.empty()) throw UsageError("a mesh is needed: shbake evaluate MESH --light PROBE -o IMAGE");
     if (s.light.empty() && s.probeOptions.faces.empty()) throw UsageError("a light is needed: --light PROBE|SH.json (or --faces)");
     const bool timingOnly = s.output.empty();
@@ -156,14 +149,11 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
         if (ext != ".exr" && ext != ".png" && ext != ".jpg" && ext != ".jpeg" && ext != ".hdr")
             throw Error(s.output, "unknown image extension '" + ext + "' (.exr, .png, .jpg, .hdr)");
     }
-    const bool lightIsProbe = !isCoefficientFile(s.light);
-    if (!lightIsProbe && s.lmax >= 0) throw UsageError("--lmax applies to a probe; an SH file has its own lmax");
-    std::vector<std::string> inputs{s.mesh};
-    for (const std::string& f : lightIsProbe ? probeFiles(s.light, s.probeOptions) : std::vector<std::string>{s.light}) inputs.push_back(f);
-    if (!timingOnly) refuseOverwritingInputs(s.frames > 0 ? framePath(s.output, 0) : s.output, inputs);
-    const auto t0 = std::chrono::steady_clock::now();
+}
 
-    // The scene, its transfer and cameras.
+// The scene (world-space triangles, textures), its transfer and cameras;
+// warns about what loading skipped or repaired. `triangles` counts them.
+RenderScene loadRenderScene(const EvaluateSettings& s, const Context& ctx, std::size_t& triangles) {
     const GltfDocument doc(s.mesh, s.gltfOptions);
     RenderScene rs;
     rs.scene = loadScene(doc, {.loadTextures = true});
@@ -173,11 +163,55 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
     if (rs.scene.zeroNormals > 0)
         ctx.warn(s.mesh + ": replaced " + std::to_string(rs.scene.zeroNormals) + " zero or non-finite normals by computed ones");
     if (rs.scene.skippedPrimitives > 0) ctx.warn(s.mesh + ": skipped " + std::to_string(rs.scene.skippedPrimitives) + " point and line primitives");
-    std::size_t triangles = 0;
+    triangles = 0;
     for (const ScenePrimitive& p : rs.scene.primitives) triangles += p.triangles.size() / 3;
     if (triangles == 0) ctx.warn(s.mesh + ": no triangles to draw; the image is the background alone");
     rs.transfer = gltfTransfer(doc, rs.scene);
     rs.cameras = gltfCameras(doc);
+    return rs;
+}
+
+// "PRT (shadowed, lmax 4) on 1 primitive(s), irradiance matrices on 2
+// primitive(s)": what the renderer shades each primitive with.
+std::string shadingSummary(const Renderer& renderer, const RenderScene& rs, int transferLmax) {
+    int prtPrims = 0, matrixPrims = 0;
+    std::string modes;
+    for (std::size_t k = 0; k < rs.scene.primitives.size(); ++k) {
+        if (renderer.primitiveShading(k) == Shading::Prt) {
+            ++prtPrims;
+            const std::string m = rs.transfer[k].mode.empty() ? "transfer" : rs.transfer[k].mode;
+            if (modes.find(m) == std::string::npos) modes += (modes.empty() ? "" : "/") + m;
+        } else {
+            ++matrixPrims;
+        }
+    }
+    std::string shadingText;
+    if (prtPrims) shadingText += "PRT (" + modes + ", lmax " + std::to_string(transferLmax) + ") on " + std::to_string(prtPrims) + " primitive(s)";
+    if (matrixPrims) shadingText += std::string(prtPrims ? ", " : "") + "irradiance matrices on " + std::to_string(matrixPrims) + " primitive(s)";
+    if (shadingText.empty()) shadingText = "no primitives";
+    return shadingText;
+}
+
+// The lighting's turn before any turntable: --rotate, --rotate-y or
+// --light-rotate (missing angles are 0).
+Mat3 lightRotation(const EvaluateSettings& s) {
+    if (s.lightRotate.empty()) return rotationOf(s.rotate, s.rotateY).matrix();
+    const auto angle = [&](std::size_t i) { return i < s.lightRotate.size() ? s.lightRotate[i] : 0.0; };
+    return rotationYawPitchRoll(angle(0), angle(1), angle(2));
+}
+
+int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
+    checkUsage(s);
+    const bool timingOnly = s.output.empty();
+    const bool lightIsProbe = !isCoefficientFile(s.light);
+    if (!lightIsProbe && s.lmax >= 0) throw UsageError("--lmax applies to a probe; an SH file has its own lmax");
+    std::vector<std::string> inputs{s.mesh};
+    for (const std::string& f : lightIsProbe ? probeFiles(s.light, s.probeOptions) : std::vector<std::string>{s.light}) inputs.push_back(f);
+    if (!timingOnly) refuseOverwritingInputs(s.frames > 0 ? framePath(s.output, 0) : s.output, inputs);
+    const auto t0 = std::chrono::steady_clock::now();
+
+    std::size_t triangles = 0;
+    const RenderScene rs = loadRenderScene(s, ctx, triangles);
     int transferLmax = -1;
     for (const PrimitiveTransfer& t : rs.transfer) transferLmax = std::max(transferLmax, t.lmax);
     const Shading shading = s.shading == "prt" ? Shading::Prt : s.shading == "matrix" ? Shading::Matrix : Shading::Auto;
@@ -208,17 +242,6 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
     ctx.detail("OpenGL: " + renderer.rendererName());
     renderer.setLighting(light.sh);
     renderer.setBackground(chooseBackground(s, ctx, light.sh, lightIsProbe));
-    int prtPrims = 0, matrixPrims = 0;
-    std::string modes;
-    for (std::size_t k = 0; k < rs.scene.primitives.size(); ++k) {
-        if (renderer.primitiveShading(k) == Shading::Prt) {
-            ++prtPrims;
-            const std::string m = rs.transfer[k].mode.empty() ? "transfer" : rs.transfer[k].mode;
-            if (modes.find(m) == std::string::npos) modes += (modes.empty() ? "" : "/") + m;
-        } else {
-            ++matrixPrims;
-        }
-    }
     if (shading == Shading::Auto && transferLmax < 0)
         ctx.detail(s.mesh + ": no _PRT_ attributes; shading with the irradiance matrices (bake transfer with shbake prt)");
 
@@ -231,10 +254,7 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
                               : s.frames > 0 && !turnCamera   ? Pipeline::Visibility
                                                               : Pipeline::Forward;
 
-    std::string shadingText;
-    if (prtPrims) shadingText += "PRT (" + modes + ", lmax " + std::to_string(transferLmax) + ") on " + std::to_string(prtPrims) + " primitive(s)";
-    if (matrixPrims) shadingText += std::string(prtPrims ? ", " : "") + "irradiance matrices on " + std::to_string(matrixPrims) + " primitive(s)";
-    if (shadingText.empty()) shadingText = "no primitives";
+    const std::string shadingText = shadingSummary(renderer, rs, transferLmax);
 
     auto metadata = [&](int frame, const Mat3& rotation) {
         ImageMetadata m{

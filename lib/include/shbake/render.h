@@ -3,11 +3,13 @@
 // context and an offscreen framebuffer read back as scene-linear floats.
 //
 // Two shaders (SPEC §1, §2):
-//  - PRT (Sloan, Kautz & Snyder 2002): B = ρ Σ_i L_i T_i. The transfer T of
-//    every vertex is read from a shader storage buffer (any lmax, mono or
-//    RGB); the vertex shader forms t_c = Σ_i L_ci T_ci, the rasteriser
-//    interpolates it (the sum is linear in T, so this equals interpolating T
-//    and summing per pixel) and the fragment shader multiplies by ρ.
+//  - PRT (Sloan, Kautz & Snyder 2002): B = ρ Σ_i L_i T_i. Per frame the CPU
+//    forms every vertex's t_c = Σ_i L_ci T_ci (any lmax, mono or RGB
+//    transfer; threaded and vectorised, where llvmpipe would run the loop in
+//    its one vertex-shading thread) and the vertex shader reads it from a
+//    storage buffer; the rasteriser interpolates it (the sum is linear in T,
+//    so this equals interpolating T and summing per pixel) and the fragment
+//    shader multiplies by ρ.
 //  - Irradiance matrices (Ramamoorthi & Hanrahan 2001, eq. 12): per pixel
 //    E_c = nᵀ M_c n with n = (normalize(interpolated normal), 1), shaded
 //    E·ρ/π (a Lambertian surface's exit radiance).
@@ -24,7 +26,9 @@
 //    and compact it into one fragment per pixel and triangle; then per
 //    lighting change compute per-vertex radiance and every pixel's colour on
 //    the CPU with threads, the probe background included (its own atan2 and
-//    bilinear filter over the mip chain OpenGL samples). No OpenGL call runs
+//    bilinear filter over the mip chain OpenGL samples; for a lighting turned
+//    about +Y alone, each ray's lat-long coordinates from the view, shifted
+//    in u). No OpenGL call runs
 //    in such a frame. llvmpipe runs shaders as masked SIMD, paying for every
 //    branch of a resolve shader on every pixel, and fetches multisampled
 //    texels slowly; plain C++ over the compacted fragments avoids both;
