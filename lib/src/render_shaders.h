@@ -9,11 +9,6 @@ namespace shbake::shaders {
 enum : int {
     kViewProj = 0,       // mat4, world → clip
     kMode = 1,           // int, 1 = PRT, 2 = irradiance matrix
-    kTransferBase = 2,   // int, first float of the primitive's transfer
-    kVertexBase = 3,     // int, first vertex of the primitive (global numbering)
-    kCoeffs = 4,         // int, shCount(lmax) of the primitive's transfer
-    kChannels = 5,       // int, 1 or 3
-    kLightStride = 6,    // int, floats per channel in the lighting buffer
     kBaseColor = 7,      // vec4, linear base colour factor
     kHasTexture = 8,     // int
     kM = 10,             // mat4[3], irradiance matrices R, G, B (10, 11, 12)
@@ -29,7 +24,7 @@ enum : int {
 };
 
 // Storage buffer bindings.
-enum : int { kTransferBinding = 0, kLightBinding = 1, kPositionBinding = 2, kIndexBinding = 3, kRadianceBinding = 4, kExtractBinding = 5 };
+enum : int { kPositionBinding = 2, kIndexBinding = 3, kRadianceBinding = 4, kExtractBinding = 5 };
 // Texture units.
 enum : int { kBaseColorUnit = 0, kProbeUnit = 1, kIdUnit = 2, kAttrUnit = 3, kAlbedoUnit = 4 };
 
@@ -55,18 +50,17 @@ vec3 safeNormalize(vec3 v) {
 }
 )";
 
-// Vertex stage of the forward and visibility passes; FORWARD adds the PRT sum.
+// Vertex stage of the forward and visibility passes; FORWARD passes on the
+// vertex's radiance t_c = Σ_i L_ci T_ci (Sloan et al. 2002, eq. 7 without the
+// albedo), which the CPU forms per frame (render.cpp, vertexRadiance) into
+// R[v], v the global vertex number.
 constexpr const char* kVertex = R"(
 layout(location = 0) in vec3 aPos;
 layout(location = 1) in vec3 aNormal;
 layout(location = 2) in vec2 aUv;
-layout(location = 2) uniform int uTransferBase;
-layout(location = 3) uniform int uVertexBase;
-layout(location = 4) uniform int uCoeffs;
-layout(location = 5) uniform int uChannels;
-layout(location = 6) uniform int uLightStride;
-layout(std430, binding = 0) readonly buffer TransferBuffer { float T[]; };
-layout(std430, binding = 1) readonly buffer LightBuffer { float L[]; };
+#ifdef FORWARD
+layout(std430, binding = 4) readonly buffer RadianceBuffer { vec4 R[]; };
+#endif
 out vec3 vNormal;
 out vec2 vUv;
 out vec3 vTransferred;
@@ -78,21 +72,7 @@ void main() {
     vUv = aUv;
     vec3 t = vec3(0.0);
 #ifdef FORWARD
-    // t_c = sum_i L_ci T_ci (Sloan et al. 2002, eq. 7 without the albedo):
-    // T[(v * channels + c) * coeffs + i], L[c * stride + i].
-    if (uMode == 1) {
-        int base = uTransferBase + (gl_VertexID - uVertexBase) * uCoeffs * uChannels;
-        if (uChannels == 1) {
-            for (int i = 0; i < uCoeffs; ++i)
-                t += T[base + i] * vec3(L[i], L[uLightStride + i], L[2 * uLightStride + i]);
-        } else {
-            for (int c = 0; c < 3; ++c) {
-                float s = 0.0;
-                for (int i = 0; i < uCoeffs; ++i) s += T[base + c * uCoeffs + i] * L[c * uLightStride + i];
-                t[c] = s;
-            }
-        }
-    }
+    if (uMode == 1) t = R[gl_VertexID].rgb;
 #endif
     vTransferred = t;
 }
@@ -167,30 +147,8 @@ void main() {
 }
 )";
 
-// The background seen through a pixel centre: the world direction of the
-// pixel's ray, turned back by R⁻¹ (the lighting turned by R is L(R⁻¹ω)),
-// looked up in the lat-long image with SPEC §2's mapping
-// d = (−sinθ cosφ, cosθ, −sinθ sinφ), u = φ/2π, v = θ/π.
-constexpr const char* kBackground = R"(
-layout(location = 15) uniform mat4 uInvViewProj;
-layout(location = 16) uniform mat3 uInvLightRot;
-layout(location = 17) uniform int uBgKind;
-layout(location = 18) uniform vec4 uBgColour;
-layout(location = 19) uniform float uBgLod;
-layout(binding = 1) uniform sampler2D uProbe;
-vec4 background(vec2 fragXY) {
-    if (uBgKind == 0) return vec4(0.0);
-    if (uBgKind == 1) return vec4(uBgColour.rgb, 1.0);
-    vec2 ndc = fragXY / uViewport * 2.0 - 1.0;
-    vec4 a = uInvViewProj * vec4(ndc, -1.0, 1.0);
-    vec4 b = uInvViewProj * vec4(ndc, 0.0, 1.0);
-    vec3 d = uInvLightRot * normalize(b.xyz / b.w - a.xyz / a.w);
-    float theta = acos(clamp(d.y, -1.0, 1.0));
-    float u = atan(-d.z, -d.x) / (2.0 * PI);
-    if (u < 0.0) u += 1.0;
-    return vec4(textureLod(uProbe, vec2(u, theta / PI), uBgLod).rgb, 1.0);
-}
-)";
+// The background lookup, vec4 background(vec2 fragXY), is
+// detail::kBackgroundShader (render_background.cpp), beside its C++ mirror.
 
 constexpr const char* kBackgroundFragment = R"(
 layout(location = 0) out vec4 oColour;
