@@ -4,12 +4,12 @@
 #   -DPLANT=1 adds one (sh.cpp including transfer.h), to show the check fails.
 cmake_minimum_required(VERSION 3.25)
 set(stages core probe lighting mesh transfer render quality)
-set(core error math sh rotation sampling output)
-set(probe layout probe colour image exr_check png_check)
+set(core error math format plugin sh rotation sampling output)
+set(probe layout probe colour image image_source exr_check exr_io png_check hdr_io oiio_plugin)
 set(lighting projection window coefficients matrix irradiance presets)
 set(mesh gltf gltf_write scene tinygltf tinygltf_impl transfer_format)
 set(transfer raytrace transfer)
-set(render render render_gl render_gltf render_shaders)
+set(render render render_gl render_gltf render_shaders load_render)
 set(quality report quality svg)
 
 # Stage index of module `stem` (render_* belongs to render), or -1.

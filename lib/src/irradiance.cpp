@@ -370,7 +370,6 @@ std::vector<Vec3> layoutDirections(Layout layout, int w, int h) {
 }
 
 IrradianceError relativeError(const std::vector<RGB>& approx, const std::vector<RGB>& exact) {
-    auto luminance = [](const RGB& c) { return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]; };
     IrradianceError e;
     double sum = 0, sumSq = 0, diff = 0, diffSq = 0;
     for (std::size_t i = 0; i < exact.size(); ++i) {

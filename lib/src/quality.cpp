@@ -70,8 +70,6 @@ IrradianceReference exactReference(const ProbeOpener& open, const ReferenceOptio
 
 namespace {
 
-double luminance(const RGB& c) { return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]; }
-
 // relativeError()'s measure on channel c alone.
 IrradianceError channelError(const std::vector<RGB>& approx, const std::vector<RGB>& exact, int c) {
     IrradianceError e;
