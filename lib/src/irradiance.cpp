@@ -10,40 +10,20 @@
 
 namespace shbake {
 
-namespace {
-
-// The sine and cosine of α_c = 2π·c·n/W, the longitude of lat-long block
-// (or texel, n = 1) column c.
-std::vector<std::array<double, 2>> columnTurns(int columns, int n, int width) {
-    std::vector<std::array<double, 2>> cs(columns);
-    for (int c = 0; c < columns; ++c) {
-        const double a = 2 * std::numbers::pi * (double(c) * n) / width;
-        cs[c] = {std::cos(a), std::sin(a)};
-    }
-    return cs;
-}
-
-// D turned by α about +Y: (x, y, z) → (x cos α − z sin α, y, z cos α + x sin α).
-// The one expression that gives lat-long D's, so that the runs can rebuild
-// a stored D bit for bit from its row's first one.
-inline Vec3 turned(const Vec3& v, const std::array<double, 2>& cs) {
-    return {v[0] * cs[0] - v[2] * cs[1], v[1], v[2] * cs[0] + v[0] * cs[1]};
-}
-
-}  // namespace
-
 ProbeTexels gatherTexels(ProbeReader& probe, int n) {
     const ProbeHeader& h = probe.header();
     n = std::max(1, n);
     const int bw = (h.width + n - 1) / n, bh = (h.height + n - 1) / n;
     const bool latlong = h.layout == Layout::LatLong;
-    // A lat-long texel (c, r) is texel (0, r) turned by α_c = 2πc/W about +Y:
-    // one sincos per column instead of texelGeometry's trigonometry per texel.
-    // Likewise each uniform block of a row is its first block turned by
-    // 2πcN/W (equal to the sum of its texels to rounding).
-    using Turns = std::vector<std::array<double, 2>>;
-    const Turns texelTurns = latlong ? columnTurns(h.width, 1, h.width) : Turns{},
-                blockTurns = latlong ? columnTurns(h.width / n, n, h.width) : Turns{};
+    // A lat-long texel (c, r) is texel (0, r) turned by α_c = 2πc/W about +Y,
+    // (x, y, z) → (x cos α − z sin α, y, z cos α + x sin α): one sincos per
+    // column instead of texelGeometry's trigonometry per texel.
+    std::vector<double> cosA, sinA;
+    if (latlong)
+        for (int c = 0; c < h.width; ++c) {
+            const double a = 2 * std::numbers::pi * c / h.width;
+            cosA.push_back(std::cos(a)), sinA.push_back(std::sin(a));
+        }
     ProbeTexels t;
     std::vector<float> rgb;
     // Bands of block rows (~1M pixels), read in order, their blocks summed in
@@ -61,7 +41,8 @@ ProbeTexels gatherTexels(ProbeReader& probe, int n) {
                 for (int c = 0; c < h.width; ++c) {
                     Texel tx = first;
                     if (latlong) {
-                        tx.vector = turned(first.vector, texelTurns[c]);
+                        const Vec3& v = first.vector;
+                        tx.vector = {v[0] * cosA[c] - v[2] * sinA[c], v[1], v[2] * cosA[c] + v[0] * sinA[c]};
                     } else {
                         tx = texelGeometry(h.layout, c, y, h.width, h.height);
                     }
@@ -75,10 +56,6 @@ ProbeTexels gatherTexels(ProbeReader& probe, int n) {
                     a[6] += tx.solidAngle;
                 }
             }
-            for (std::size_t c = 1; c < blockTurns.size(); ++c) {
-                const Vec3 d = turned({row[0][0], row[0][1], row[0][2]}, blockTurns[c]);
-                for (int k = 0; k < 3; ++k) row[c][k] = d[k];
-            }
         });
         for (const auto& a : acc) {
             if (a[6] == 0) continue;
@@ -87,8 +64,7 @@ ProbeTexels gatherTexels(ProbeReader& probe, int n) {
         }
     }
     if (latlong && t.size() == std::size_t(bw) * bh)
-        t.rows = bh, t.columns = bw, t.uniform = h.width / n, t.step = 2 * std::numbers::pi * n / h.width,
-        t.downsample = n, t.width = h.width;
+        t.rows = bh, t.columns = bw, t.uniform = h.width / n, t.step = 2 * std::numbers::pi * n / h.width;
     return t;
 }
 
@@ -156,22 +132,24 @@ double roughAcos(double t) {
 }
 
 // Entry c (0 ≤ c ≤ U) of a row: the prefix sum P_c = Σ_{k<c} D_k ⊗ L_k (x·rgb,
-// y·rgb, z·rgb); a row of 4096 fits a core's L2 cache. The blocks' D are
-// rebuilt from the row's first, turned(D_0, α_c), as gatherTexels made them.
+// y·rgb, z·rgb) and the texels either side of it, D_{c−1} and D_c (cyclic
+// over the U uniform blocks), in two cache lines: a run's end is one look-up.
 // The sums are compensated (TwoSum, Knuth): P_c is the exact prefix sum
 // rounded about once, so a difference of two next to a sun keeps ~1e-16 of
 // the sun's term rather than ~1e-16 of the whole row's.
-struct RunEntry {
+struct alignas(64) RunEntry {
     double p[9];
+    double before[3], at[3];
 };
 
 void buildRow(const ProbeTexels& t, std::size_t first, int uniform, RunEntry* e) {
     double sum[9] = {}, comp[9] = {};
     for (int c = 0; c <= uniform; ++c) {
+        const std::size_t k = first + (c < uniform ? c : 0), prev = first + (c > 0 ? c - 1 : uniform - 1);
+        const double at[3] = {t.x[k], t.y[k], t.z[k]}, before[3] = {t.x[prev], t.y[prev], t.z[prev]};
+        for (int a = 0; a < 3; ++a) e[c].at[a] = at[a], e[c].before[a] = before[a];
         for (int j = 0; j < 9; ++j) e[c].p[j] = sum[j] + comp[j];
         if (c == uniform) break;
-        const std::size_t k = first + c;
-        const double at[3] = {t.x[k], t.y[k], t.z[k]};
         const double term[9] = {at[0] * t.r[k], at[0] * t.g[k], at[0] * t.b[k], at[1] * t.r[k], at[1] * t.g[k],
                                 at[1] * t.b[k], at[2] * t.r[k], at[2] * t.g[k], at[2] * t.b[k]};
         for (int j = 0; j < 9; ++j) {
@@ -199,12 +177,8 @@ inline int ceilInt(double v) { return -floorInt(-v); }
 
 // Σ max(0, n·D_k) L_k over one row's uniform blocks: the run of blocks
 // [s, s+n) (mod U), summed from its prefix sums.
-RGB rowIrradiance(const RunNormal& f, const RunEntry* e, const Vec3& d0, const std::array<double, 2>* turns, int U,
-                  double invStep, double q) {
-    auto faces = [&](int c) {
-        const Vec3 d = turned(d0, turns[c]);
-        return facing(f.nx, f.ny, f.nz, d[0], d[1], d[2]) > 0;
-    };
+RGB rowIrradiance(const RunNormal& f, const RunEntry* e, int U, double invStep, double q) {
+    auto faces = [&](const double* d) { return facing(f.nx, f.ny, f.nz, d[0], d[1], d[2]) > 0; };
     // The block whose centre is nearest longitude `angle` ∈ [0, 4π).
     auto nearest = [&](double angle) {
         if (angle >= 2 * kPi) angle -= 2 * kPi;
@@ -230,27 +204,26 @@ RGB rowIrradiance(const RunNormal& f, const RunEntry* e, const Vec3& d0, const s
     // A row predicted empty or full is checked at the sinusoid's extreme.
     if (n == 0) {
         const int c = nearest(f.psi + kPi);
-        if (faces(c)) s = c, n = 1;
+        if (faces(e[c].at)) s = c, n = 1;
     } else if (n == U) {
         const int c = nearest(f.psi);
-        if (!faces(c)) s = c + 1 == U ? 0 : c + 1, n = U - 1;
+        if (!faces(e[c].at)) s = c + 1 == U ? 0 : c + 1, n = U - 1;
     }
-    // The run's end: the entry after its last block, in [1, U].
+    // The run's end as an entry: D_{s+n−1} is e[end].before, D_{s+n} e[end].at.
     int end = s + n > U ? s + n - U : s + n;
-    auto wrap = [U](int c) { return c == U ? 0 : c; };
     if (n > 0 && n < U) {
         // The start: back while the block before it faces n, or on while it does not.
-        if (faces(s)) {
-            while (n < U && faces(s == 0 ? U - 1 : s - 1)) s = s == 0 ? U - 1 : s - 1, ++n;
+        if (faces(e[s].at)) {
+            while (n < U && faces(e[s].before)) s = s == 0 ? U - 1 : s - 1, ++n;
         } else {
-            while (n > 0 && !faces(s)) s = wrap(s + 1), --n;
+            while (n > 0 && !faces(e[s].at)) s = s + 1 == U ? 0 : s + 1, --n;
         }
-        // The end, likewise: its last block is end − 1, the next one end (mod U).
+        // The end, likewise (entry U's `at` is block 0, entry 1's `before` too).
         if (n > 0 && n < U) {
-            if (faces(end - 1)) {
-                while (n < U && faces(wrap(end))) end = end == U ? 1 : end + 1, ++n;
+            if (faces(e[end].before)) {
+                while (n < U && faces(e[end].at)) end = end == U ? 1 : end + 1, ++n;
             } else {
-                while (n > 0 && !faces(end - 1)) end = end == 1 ? U : end - 1, --n;
+                while (n > 0 && !faces(e[end].before)) end = end == 1 ? U : end - 1, --n;
             }
         }
     }
@@ -268,7 +241,6 @@ RGB rowIrradiance(const RunNormal& f, const RunEntry* e, const Vec3& d0, const s
 
 std::vector<RGB> latlongIrradiance(const ProbeTexels& t, const std::vector<Vec3>& normals) {
     const int U = t.uniform;
-    const std::vector<std::array<double, 2>> turns = columnTurns(U, t.downsample, t.width);
     std::vector<RunNormal> run(normals.size());
     tbb::parallel_for(std::size_t(0), normals.size(), [&](std::size_t i) {
         const Vec3 u = unitNormal(normals[i]);
@@ -280,7 +252,7 @@ std::vector<RGB> latlongIrradiance(const ProbeTexels& t, const std::vector<Vec3>
         f.m = u[1] / std::hypot(u[0], u[2]);
     });
     std::vector<RGB> out(normals.size(), RGB{0, 0, 0});
-    // Bands of rows whose tables (512 KiB) stay in cache while every normal
+    // Bands of rows whose tables (512 KiB, a core's L2) stay in cache while every normal
     // reads them; each normal adds its rows in order, band after band.
     const std::size_t rowEntries = std::size_t(U) + 1;
     const int band = int(std::max<std::size_t>(1, (std::size_t(1) << 19) / (rowEntries * sizeof(RunEntry))));
@@ -299,12 +271,10 @@ std::vector<RGB> latlongIrradiance(const ProbeTexels& t, const std::vector<Vec3>
             const std::size_t n0 = chunk * kNormals, n1 = std::min(normals.size(), n0 + kNormals);
             for (int r = r0; r < r1; ++r) {
                 const RunEntry* e = &table[(r - r0) * rowEntries];
-                const std::size_t first = std::size_t(r) * t.columns;
-                const Vec3 d0{t.x[first], t.y[first], t.z[first]};
                 for (std::size_t i = n0; i < n1; ++i) {
                     const RunNormal& f = run[i];
                     if (f.zero) continue;
-                    RGB sum = U > 0 ? rowIrradiance(f, e, d0, turns.data(), U, 1 / t.step, q[r - r0]) : RGB{0, 0, 0};
+                    RGB sum = U > 0 ? rowIrradiance(f, e, U, 1 / t.step, q[r - r0]) : RGB{0, 0, 0};
                     // The narrower last block (downsample not dividing W), texel by texel.
                     for (std::size_t k = std::size_t(r) * t.columns + U; k < std::size_t(r + 1) * t.columns; ++k) {
                         const double d = facing(f.nx, f.ny, f.nz, t.x[k], t.y[k], t.z[k]);

@@ -27,8 +27,7 @@ struct ProbeTexels {
     // `columns` blocks, row-major; the first `uniform` blocks of a row each
     // span the longitudes [c·step, (c+1)·step), step = 2π·downsample/W, and a
     // narrower last block follows them when downsample does not divide W.
-    // Uniform block c's D is block 0's turned by 2πc·downsample/W about +Y.
-    int rows = 0, columns = 0, uniform = 0, downsample = 1, width = 0;  // width: the probe's W
+    int rows = 0, columns = 0, uniform = 0;
     double step = 0;
 };
 
