@@ -47,7 +47,8 @@ int shbake::cli::run(int argc, char** argv) {
     Context ctx;
     app.add_flag("-q,--quiet", ctx.global.quiet, "Print errors only");
     app.add_flag("-v,--verbose", ctx.global.verbose, "Print details of the work on stderr");
-    app.add_option("--threads", ctx.global.threads, "Worker threads (results do not depend on it). Default: all cores")
+    app.add_option("--threads", ctx.global.threads,
+                   "Worker threads (results do not depend on it), 0 for all cores. Default: " + std::to_string(ctx.global.threads))
         ->check(CLI::NonNegativeNumber);
 
     Runner run;

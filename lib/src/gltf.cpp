@@ -493,6 +493,8 @@ private:
 
                 const int64_t indices = index(prim, "indices", accessors.size(), where);
                 const std::string indicesWhere = "accessors[" + str(indices) + "] (indices of " + where + ")";
+                if (indices >= 0 && !accessors[indices].contains("bufferView"))
+                    dracoIndexAccessors_.push_back({static_cast<int>(indices), static_cast<int>(view)});
                 const uint64_t indexCount = indices >= 0 ? number(accessors[indices], "count", indicesWhere) : 0;
                 if (const auto claims = dracoClaims(views_[view])) {
                     if (claims->vertices > options_.maxVertices)
@@ -564,6 +566,8 @@ private:
     // primitive in file order, the first to name a stream gets a new buffer
     // and bufferView for its indices, then one per attribute in name order;
     // a later primitive naming the same stream is left as tinygltf leaves it.
+    // The targets are those tinygltf's pass over the primitives leaves after
+    // its decode: ELEMENT_ARRAY_BUFFER for indices, ARRAY_BUFFER for attributes.
     void fillDracoAccessors() {
         std::set<int> filled;
         for (tinygltf::Mesh& m : model.meshes)
@@ -587,7 +591,7 @@ private:
                             const uint32_t v = mesh.face(f)[k].value();
                             std::memcpy(b.data.data() + (size_t(f.value()) * 3 + size_t(k)) * size, &v, size);  // little-endian
                         }
-                    appendView(std::move(b), 0, 0, TINYGLTF_TARGET_ARRAY_BUFFER);
+                    appendView(std::move(b), 0, 0, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
                     a.bufferView = int(model.bufferViews.size() - 1);
                     a.count = size_t(mesh.num_faces()) * 3;
                 }
@@ -605,8 +609,7 @@ private:
                     const size_t bytes = b.data.size() / std::max<size_t>(1, mesh.num_points());
                     for (draco::PointIndex i(0); i < mesh.num_points(); ++i, at += bytes)
                         std::memcpy(b.data.data() + at, pa->GetAddressOfMappedIndex(i), bytes);
-                    appendView(std::move(b), pa->byte_offset(), pa->byte_stride(),
-                               prim.indices >= 0 ? TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER : TINYGLTF_TARGET_ARRAY_BUFFER);
+                    appendView(std::move(b), pa->byte_offset(), pa->byte_stride(), TINYGLTF_TARGET_ARRAY_BUFFER);
                     a.bufferView = int(model.bufferViews.size() - 1);
                     a.count = size_t(mesh.num_points());
                 }
@@ -625,14 +628,43 @@ private:
     }
 
     void load() {
+        // Without its Draco decoder tinygltf refuses a primitive whose indices
+        // accessor has no bufferView, as Draco primitives come: it loads a copy
+        // of the JSON in which those accessors name their Draco stream's
+        // bufferView, and fillDracoAccessors() points them at the decoded
+        // indices and gives that bufferView back its own target.
+        std::string patched(text_);
+        Bytes patchedGlb;
+        if (!dracoIndexAccessors_.empty()) {
+            json copy = doc_;
+            for (const auto& [accessor, view] : dracoIndexAccessors_) copy["accessors"][size_t(accessor)]["bufferView"] = view;
+            patched = copy.dump();
+            if (glb) {
+                patched.resize((patched.size() + 3) / 4 * 4, ' ');
+                const size_t tail = 20 + text_.size();  // the BIN chunk, if any, as it is in the file
+                const uint32_t header[5] = {u32(0), 2, uint32_t(20 + patched.size() + (file_.size() - tail)), uint32_t(patched.size()),
+                                            kGlbJson};
+                patchedGlb.resize(sizeof header);
+                std::memcpy(patchedGlb.data(), header, sizeof header);
+                patchedGlb.insert(patchedGlb.end(), patched.begin(), patched.end());
+                patchedGlb.insert(patchedGlb.end(), file_.begin() + std::ptrdiff_t(tail), file_.end());
+            }
+        }
+        const Bytes& bytes = patchedGlb.empty() ? file_ : patchedGlb;
         tinygltf::TinyGLTF gltf;
         gltf.SetFsCallbacks({&cachedFileExists, &samePath, &readCachedFile, nullptr, &external_});
         gltf.SetImageLoader(&keepImageBytes, nullptr);
         std::string err, warn;
         const bool ok =
-            glb ? gltf.LoadBinaryFromMemory(&model, &err, &warn, file_.data(), static_cast<unsigned>(file_.size()), "")
-                : gltf.LoadASCIIFromString(&model, &err, &warn, text_.data(), static_cast<unsigned>(text_.size()), "");
+            glb ? gltf.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(), static_cast<unsigned>(bytes.size()), "")
+                : gltf.LoadASCIIFromString(&model, &err, &warn, patched.data(), static_cast<unsigned>(patched.size()), "");
         if (!ok) fail(err.empty() ? "tinygltf could not load the file" : oneLine(err));
+        const json& views = arrayOf(doc_, "bufferViews");
+        for (const auto& [accessor, view] : dracoIndexAccessors_) {
+            model.accessors[size_t(accessor)].bufferView = -1;  // as the file says, until filled
+            const json& target = member(views[size_t(view)], "target");
+            model.bufferViews[size_t(view)].target = target.is_number_integer() ? target.get<int>() : 0;
+        }
     }
 
     // Checks that `count` elements of `element` bytes from `offset` lie inside
@@ -825,6 +857,7 @@ private:
     Cache external_;                 // external buffers, keyed as tinygltf looks them up
     std::set<int> dracoViews_;       // bufferViews holding Draco streams
     std::map<int, std::unique_ptr<draco::Mesh>> decoded_;  // each stream, decoded once, by bufferView
+    std::vector<std::pair<int, int>> dracoIndexAccessors_;  // (indices accessor without bufferView, its Draco bufferView)
 };
 
 std::string attributeType(const tinygltf::Accessor& a) {

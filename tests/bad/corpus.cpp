@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 #include <OpenImageIO/imageio.h>
 
+#include "../fixtures.h"
 #include "shbake/coefficients.h"
 
 namespace fs = std::filesystem;
@@ -234,21 +235,10 @@ Gltf tetrahedron() {
     return g;
 }
 
-std::string base64(const Bytes& data) {
-    static const char* digits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string out;
-    for (std::size_t i = 0; i < data.size(); i += 3) {
-        const auto byte = [&](std::size_t k) { return k < data.size() ? std::uint32_t(std::uint8_t(data[k])) : 0u; };
-        const std::uint32_t v = byte(i) << 16 | byte(i + 1) << 8 | byte(i + 2);
-        for (std::size_t k = 0; k < 4; ++k) out += i + k <= data.size() ? digits[(v >> (18 - 6 * k)) & 63] : '=';
-    }
-    return out;
-}
-
 // The buffer inside the .gltf as a base64 data URI.
 Bytes embedded(Gltf g) {
     g.doc["buffers"][0]["byteLength"] = g.bin.size();
-    g.doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64(g.bin);
+    g.doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + fixtures::base64(g.bin);
     return g.doc.dump();
 }
 
@@ -856,7 +846,7 @@ const std::vector<Entry>& entries() {
                 t.doc["accessors"].push_back(
                     {{"bufferView", t.doc["bufferViews"].size() - 1}, {"componentType", 5126}, {"count", 4}, {"type", "VEC2"}});
                 t.doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = t.doc["accessors"].size() - 1;
-                t.doc["images"] = {{{"uri", "data:image/png;base64," + base64(g.png.substr(0, g.png.size() / 2))}}};
+                t.doc["images"] = {{{"uri", "data:image/png;base64," + fixtures::base64(g.png.substr(0, g.png.size() / 2))}}};
                 t.doc["textures"] = {{{"source", 0}}};
                 t.doc["materials"] = {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}};
                 t.doc["meshes"][0]["primitives"][0]["material"] = 0;
