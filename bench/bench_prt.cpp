@@ -11,6 +11,7 @@
 // Usage: bench_prt [vertices-scale]   (default 1: ~51K vertices)
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -77,39 +78,48 @@ ScenePrimitive plane(int n, double half) {
 // 3: each bounce at most the shadowed pass's time). Bakes with a bounce
 // limit of 0, 1, 2, 4 and 8: limit 0 is the hit pass (closest hits instead
 // of occlusion, no bounce), and the time a bounce adds is the difference of
-// successive limits over the bounces between them. Median of 3 runs each.
-void interreflectionCost(const Scene& scene, const RayTracer& tracer, const SampleSet& samples, TransferSettings s,
-                         double shadowedSeconds) {
+// successive limits over the bounces between them. Times are the process's
+// CPU seconds (all threads), medians of 3, the shadowed bake measured in the
+// same rounds: on a shared machine wall time mostly measures the others.
+void interreflectionCost(const Scene& scene, const RayTracer& tracer, const SampleSet& samples, TransferSettings s) {
     const SceneHitShading shading(scene);
-    s.mode = TransferMode::Interreflected;
-    s.tolerance = 0;  // the limit alone stops the walk
-    std::printf("interreflected (max albedo %.2f), seconds as medians of 3; the shadowed pass above took %.3f s:\n",
-                shading.maxAlbedo(), shadowedSeconds);
+    const std::vector<int> limits{-1, 0, 1, 2, 4, 8};  // -1: the shadowed bake
+    std::vector<std::vector<double>> cpu(limits.size());
+    std::vector<TransferResult> last(limits.size());
+    for (int round = 0; round < 3; ++round)
+        for (std::size_t k = 0; k < limits.size(); ++k) {
+            TransferSettings t = s;
+            t.mode = limits[k] < 0 ? TransferMode::Shadowed : TransferMode::Interreflected;
+            t.bounces = std::max(limits[k], 0);
+            t.tolerance = 0;  // the limit alone stops the walk
+            const std::clock_t c0 = std::clock();
+            last[k] = computeTransfer(tracer, samples, limits[k] < 0 ? nullptr : &shading, t);
+            cpu[k].push_back(double(std::clock() - c0) / CLOCKS_PER_SEC);
+        }
+    auto median = [](std::vector<double> v) {
+        std::sort(v.begin(), v.end());
+        return v[v.size() / 2];
+    };
+    const double shadowed = median(cpu[0]);
+    std::printf("interreflected (max albedo %.2f) against the shadowed bake, CPU seconds, medians of 3: shadowed %.3f s\n",
+                shading.maxAlbedo(), shadowed);
     double previous = 0;
-    int previousLimit = 0;
-    for (int limit : {0, 1, 2, 4, 8}) {
-        s.bounces = limit;
-        std::vector<double> times;
-        TransferResult r;
-        for (int k = 0; k < 3; ++k) {
-            r = computeTransfer(tracer, samples, &shading, s);
-            times.push_back(r.traceSeconds);
+    for (std::size_t k = 1; k < limits.size(); ++k) {
+        const double t = median(cpu[k]);
+        const TransferResult& r = last[k];
+        std::printf("  limit %d: %.3f s (%.2fx the shadowed bake), %.3f bounce rays per sample ray", limits[k], t,
+                    t / shadowed, double(r.bounceRays) / double(r.rays));
+        if (k > 1) {
+            const double each = (t - previous) / (limits[k] - limits[k - 1]);
+            std::printf("; each bounce %d..%d: %.3f s = %.3fx the shadowed bake (goal <= 1x)", limits[k - 1] + 1, limits[k],
+                        each, each / shadowed);
         }
-        std::sort(times.begin(), times.end());
-        const double t = times[1];
-        std::printf("  limit %d: %.3f s (%.2fx the shadowed pass), %.2f bounce rays per sample ray", limit, t,
-                    t / shadowedSeconds, double(r.bounceRays) / double(r.rays));
-        if (limit > 0)
-            std::printf("; each bounce from %d to %d adds %.3f s = %.3fx the shadowed pass (goal <= 1x)", previousLimit,
-                        limit, (t - previous) / (limit - previousLimit), (t - previous) / (limit - previousLimit) / shadowedSeconds);
         std::printf("\n");
-        if (limit == 8) {
-            std::printf("  energy added per bounce:");
-            for (double e : r.bounceEnergy) std::printf(" %.3g", e);
-            std::printf("\n");
-        }
-        previous = t, previousLimit = limit;
+        previous = t;
     }
+    std::printf("  energy added per bounce (limit 8):");
+    for (double e : last.back().bounceEnergy) std::printf(" %.3g", e);
+    std::printf("\n");
 }
 
 }  // namespace
@@ -215,6 +225,6 @@ int main(int argc, char** argv) {
     std::printf("shbake shadowed rays/s vs rtcOccluded1: %.2fx, vs rtcOccluded16: %.2fx (goal >= 0.8x)\n",
                 shbakeRate / (rays / t1), shbakeRate / (rays / t16));
 
-    interreflectionCost(scene, tracer, samples, s, shadowed.traceSeconds);
+    interreflectionCost(scene, tracer, samples, s);
     return 0;
 }
