@@ -270,9 +270,9 @@ TEST(Scene, AlbedoFromFactorAndSrgbTexture) {
 
 // glTF 2.0 Appendix B: the diffuse colour is baseColor × (1 − metallic);
 // metallicFactor defaults to 1, and so does the default material of a
-// primitive without one (§3.9.6), which is single-sided. With textures
-// loaded (the bakes that need albedo), one warning line each for the
-// default material and for an unread metallicRoughnessTexture.
+// primitive without one (§3.9.6), which is single-sided. With
+// warnMaterials (the bakes that use albedoAt), one warning line each for
+// the default material and for an unread metallicRoughnessTexture.
 TEST(Scene, DiffuseAlbedoIsBaseColourTimesOneMinusMetallic) {
     Doc d;
     const int pos = d.positions({0, 0, 0, 1, 0, 0, 0, 1, 0});
@@ -288,7 +288,7 @@ TEST(Scene, DiffuseAlbedoIsBaseColourTimesOneMinusMetallic) {
                              {{"attributes", attributes}, {"material", 2}},
                              {{"attributes", attributes}}})}});
     const std::string path = d.write(test::tempDir("scene-metallic"), "m");
-    const Scene s = loadScene(GltfDocument(path, {}), {.loadTextures = true});
+    const Scene s = loadScene(GltfDocument(path, {}), {.loadTextures = true, .warnMaterials = true});
     ASSERT_EQ(s.primitives.size(), 4u);
     const std::array<float, 3> partly = albedoAt(s, s.primitives[0], 0, 0.3f, 0.3f);
     EXPECT_NEAR(partly[0], 0.6, 1e-6);
@@ -310,8 +310,8 @@ TEST(Scene, DiffuseAlbedoIsBaseColourTimesOneMinusMetallic) {
     }
     EXPECT_EQ(defaults, 1);
     EXPECT_EQ(textures, 1);
-    // Loaded without textures (shadowed bakes): the same albedo, no warning.
-    const Scene plain = loadScene(path, {});
+    // Without warnMaterials (evaluate, shadowed bakes): the same albedo, no warning.
+    const Scene plain = loadScene(GltfDocument(path, {}), {.loadTextures = true});
     EXPECT_TRUE(plain.warnings.empty()) << plain.warnings[0];
     EXPECT_EQ(albedoAt(plain, plain.primitives[0], 0, 0.3f, 0.3f), partly);
 }

@@ -82,7 +82,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
 
     const GltfDocument doc(s.mesh, s.gltfOptions);
     const bool bounces = s.transfer == TransferMode::Interreflected || s.transfer == TransferMode::Auto;
-    const Scene scene = loadScene(doc, {.loadTextures = bounces});
+    const Scene scene = loadScene(doc, {.loadTextures = bounces, .warnMaterials = bounces});
     for (const std::string& w : scene.warnings) ctx.warn(w);
     if (scene.degenerateTriangles > 0)
         ctx.warn(s.mesh + ": skipped " + std::to_string(scene.degenerateTriangles) + " degenerate triangles");

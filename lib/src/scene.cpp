@@ -462,8 +462,8 @@ Scene loadScene(const GltfDocument& doc, const SceneOptions& options) {
     b.scene.path = gm.path;
     try {
         for (const SceneNode& n : defaultSceneNodes(model)) b.node(n);
-        if (options.loadTextures) {
-            b.textures();
+        if (options.loadTextures) b.textures();
+        if (options.warnMaterials) {
             if (b.defaultMaterial > 0)
                 b.scene.warnings.push_back(gm.path + ": " + str(b.defaultMaterial) +
                                            " primitive instance(s) have no material: glTF's default material is metallic, "

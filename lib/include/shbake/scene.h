@@ -54,11 +54,12 @@ struct SceneTexture {
 
 struct SceneOptions {
     // Decode the base colour textures the primitives use (OpenImageIO); a
-    // texture that cannot be decoded is a warning and counts as white. Also
-    // warn where a diffuse albedo is not what the file may mean: primitives
-    // with glTF's default material (metallic: diffuse albedo 0), and
-    // metallicRoughnessTextures (not read: metallicFactor alone is used).
+    // texture that cannot be decoded is a warning and counts as white.
     bool loadTextures = false;
+    // Warn where albedoAt() may not be what the file means: primitives with
+    // glTF's default material (metallic: diffuse albedo 0), and
+    // metallicRoughnessTextures (not read: metallicFactor alone is used).
+    bool warnMaterials = false;
 };
 
 struct Scene {
