@@ -522,8 +522,7 @@ int main(int argc, char** argv) {
     const double build = now() - t0;
     std::vector<std::int64_t> offset;
     const std::vector<char> all(scene.primitives.size(), 1);
-    const SampleSet samples = vertexSamples(scene, all, all, tracer, offset);
-    const VertexHitShading shading(scene, offset);
+    const SampleSet samples = vertexSamples(scene, all, offset);
     std::printf("scene: %zu vertices, %zu triangles; the tracer's BVH build %.3f s\n", vertices, triangles, build);
 
     TransferSettings s;
