@@ -60,22 +60,12 @@ bool hasExtension(const char* list, const char* name) {
 }
 
 // Every context of the process shares the one surfaceless EGLDisplay (EGL
-// returns the same handle for the same platform). It is initialised by the
-// first live context and terminated when the last one is destroyed:
-// eglTerminate releases the driver, and with it llvmpipe's rasteriser
-// threads, which must not outlive the renderer: a process whose exit finds
-// them still running races their stacks against LeakSanitizer's scan of
-// every thread at exit (under load: "Tracer caught signal 11"). While
-// another context lives the display stays initialised, since terminating it
-// would invalidate that context's resources.
+// returns the same handle for the same platform). It is initialised once and
+// never terminated: eglTerminate would invalidate the other live contexts'
+// resources, and unload llvmpipe only for the next Renderer to load it again
+// (and the driver's own allocations could then not be attributed by leak
+// checkers). The process's exit releases it.
 std::mutex displayMutex;
-int liveContexts = 0;  // under displayMutex
-
-// Undoes Context's eglInitialize: the last context terminates the display.
-void releaseDisplay(EGLDisplay display) {
-    std::lock_guard lock(displayMutex);
-    if (--liveContexts == 0) eglTerminate(display);
-}
 }  // namespace
 
 Context::Context(int threads) {
@@ -99,7 +89,6 @@ Context::Context(int threads) {
         throw Error(kWhere, "cannot initialise the EGL display (no usable Mesa driver: libgl1-mesa-dri?): " +
                                 eglErrorName(eglGetError()));
     display_ = display;
-    ++liveContexts;
     lock.unlock();
     try {
         if (!hasExtension(eglQueryString(display, EGL_EXTENSIONS), "EGL_KHR_surfaceless_context"))
@@ -135,21 +124,15 @@ Context::Context(int threads) {
         }
         check("creating the context");
     } catch (...) {
-        release();
+        eglMakeCurrent(display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+        if (context_) eglDestroyContext(display, context_);
         throw;
     }
 }
 
-Context::~Context() { release(); }
-
-// Not current, destroyed, the display terminated if no other context uses
-// it, and this thread's EGL state (its current API, error) freed.
-void Context::release() {
+Context::~Context() {
     eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
-    if (context_) eglDestroyContext(display_, context_);
-    context_ = nullptr;
-    releaseDisplay(display_);
-    eglReleaseThread();
+    eglDestroyContext(display_, context_);
 }
 
 std::string Context::renderer() const {

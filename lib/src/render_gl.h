@@ -18,9 +18,8 @@ namespace shbake::gl {
 // (llvmpipe even where a GPU exists: golden images need one rasteriser),
 // EGL_LOG_LEVEL=fatal (Mesa's own warnings would break the one-line errors),
 // and LP_NUM_THREADS=threads when threads > 0 (llvmpipe's rasteriser threads;
-// the context that initialises the display decides: the driver stays loaded
-// while any context lives). The last context destroyed terminates the
-// display, which stops those threads (render_gl.cpp says why).
+// the first context of the process decides: the display, and so the driver,
+// then stays initialised until the process exits).
 class Context {
 public:
     explicit Context(int threads);
@@ -30,7 +29,6 @@ public:
     std::string renderer() const;  // "GL_RENDERER, OpenGL GL_VERSION"
 
 private:
-    void release();
     void* display_ = nullptr;
     void* context_ = nullptr;
 };
