@@ -91,8 +91,10 @@ public:
             }
         }
         for (int y = whole ? y0 : next_; y < y1; ++y) {
-            const unsigned char* row = all_.data() + rowBytes * y;
-            if (!whole) {
+            const unsigned char* row;
+            if (whole) {
+                row = all_.data() + rowBytes * y;
+            } else {
                 readScanline(next_++);
                 if (y < y0) continue;
                 row = rgbe_.data();
