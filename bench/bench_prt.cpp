@@ -300,6 +300,10 @@ double benchPlain(std::span<const TriangleMeshView> views, const RayTracer& trac
     PlainScene plain(views, RTC_SCENE_FLAG_NONE, RTC_BUILD_QUALITY_MEDIUM);
     PlainScene high(views, RTC_SCENE_FLAG_NONE, RTC_BUILD_QUALITY_HIGH);
     PlainScene robust(views, RTC_SCENE_FLAG_ROBUST, RTC_BUILD_QUALITY_MEDIUM);
+    // The tracer's own flags and quality (raytrace.cpp), built here: the
+    // tracer does not hand out its Embree scene.
+    PlainScene tracerLike(views, RTCSceneFlags(RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION),
+                          RTC_BUILD_QUALITY_MEDIUM);
     std::printf("BVH build: default flags, medium quality %.3f s; high quality %.3f s; robust, medium %.3f s\n",
                 plain.buildSeconds, high.buildSeconds, robust.buildSeconds);
     std::uint64_t hits = 0;
@@ -315,7 +319,7 @@ double benchPlain(std::span<const TriangleMeshView> views, const RayTracer& trac
     std::printf("plain, default scene, epsilon offset (%.1f%% hit): rtcOccluded1 %.2f, rtcOccluded16 %.2f, rtcOccluded1M "
                 "%.2f Mrays/CPU-s\n", 100.0 * double(hits) / n, one / 1e6, sixteen / 1e6, oneM / 1e6);
     const double highOne = rate(high.scene, PlainCall::One), robustOne = rate(robust.scene, PlainCall::One);
-    const double tracerOne = rate(static_cast<RTCScene>(tracer.nativeScene()), PlainCall::One);
+    const double tracerOne = rate(tracerLike.scene, PlainCall::One);
     const double robustOneM = rate(robust.scene, PlainCall::OneM);
     const double lists = medianOf3([&] { return n / traceTracerLists(tracer, rays, samples); });
     std::printf("rtcOccluded1 on a high-quality BVH %.2f, a robust one %.2f (rtcOccluded1M %.2f), the tracer's (robust, "

@@ -589,7 +589,7 @@ TEST(Interreflection, BackFacesBlockAndDoubleSidedOnesReflect) {
         if (c != Front)
             for (std::size_t t = 0; t < sq.triangles.size(); t += 3) std::swap(sq.triangles[t + 1], sq.triangles[t + 2]);
         for (Float3& n : sq.normals) n = {0, -1, 0};  // toward the probe in every case: not what decides
-        if (c == Mirrored) sq.world = {-1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};  // x → −x: the winding turns
+        if (c == Mirrored) sq.world[0][0] = -1;  // x → −x: the winding turns
         sq.doubleSided = c == DoubleSided;
         setAlbedo(sq, rho);
         scene.primitives.push_back(sq);

@@ -113,7 +113,6 @@ RayTracer::RayTracer(std::span<const TriangleMeshView> meshes) : impl_(std::make
 
 RayTracer::~RayTracer() = default;
 
-void* RayTracer::nativeScene() const { return impl_->scene; }
 
 void RayTracer::occluded(const float origin[3], std::span<const std::array<float, 3>> dirs,
                          std::span<const std::uint32_t> excluded, bool* out, float tnear) const {

@@ -23,30 +23,14 @@
 namespace shbake {
 namespace {
 
-using ColumnMajor4 = std::array<double, 16>;
-using Vec3 = std::array<double, 3>;
-
 constexpr std::uint64_t kMaxTexturePixels = 1ull << 28;
 
 std::string str(std::int64_t v) { return std::to_string(v); }
 
-// The column-major form of a node's world matrix, as ScenePrimitive keeps it.
-ColumnMajor4 columnMajor(const Mat4& m) {
-    ColumnMajor4 out;
-    for (int c = 0; c < 4; ++c)
-        for (int r = 0; r < 4; ++r) out[c * 4 + r] = m[r][c];
-    return out;
-}
-
-Vec3 transformPoint(const ColumnMajor4& m, const Vec3& p) {
-    return {m[0] * p[0] + m[4] * p[1] + m[8] * p[2] + m[12], m[1] * p[0] + m[5] * p[1] + m[9] * p[2] + m[13],
-            m[2] * p[0] + m[6] * p[1] + m[10] * p[2] + m[14]};
-}
-
 // The cofactor matrix of the upper 3×3 (the inverse transpose times the
 // determinant): it maps normals, and keeps working for singular transforms.
-std::array<double, 9> normalMatrix(const ColumnMajor4& m, double& det) {
-    auto a = [&](int r, int c) { return m[c * 4 + r]; };
+std::array<double, 9> normalMatrix(const Mat4& m, double& det) {
+    auto a = [&](int r, int c) { return m[r][c]; };
     std::array<double, 9> n;  // row-major
     n[0] = a(1, 1) * a(2, 2) - a(1, 2) * a(2, 1);
     n[1] = a(1, 2) * a(2, 0) - a(1, 0) * a(2, 2);
@@ -79,14 +63,6 @@ std::string percentDecode(const std::string& s) {
     }
     return out;
 }
-
-Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-Vec3 cross(const Vec3& a, const Vec3& b) {
-    return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-double length(const Vec3& a) { return std::sqrt(dot(a, a)); }
-Vec3 toVec3(const Float3& f) { return {f[0], f[1], f[2]}; }
 
 // One component of an accessor as a float (normalized integers mapped to
 // [-1, 1] or [0, 1]).
@@ -223,7 +199,7 @@ struct Builder {
 
     [[noreturn]] void fail(const std::string& cause) const { throw Error(gm.path, cause); }
 
-    void primitive(int nodeIndex, const ColumnMajor4& world, int meshIndex, int primIndex) {
+    void primitive(int nodeIndex, const Mat4& world, int meshIndex, int primIndex) {
         const tinygltf::Node& node = model.nodes[nodeIndex];
         const tinygltf::Primitive& prim = model.meshes[meshIndex].primitives[primIndex];
         const std::string where = "meshes[" + str(meshIndex) + "].primitives[" + str(primIndex) + "]";
@@ -357,8 +333,7 @@ struct Builder {
     void node(const SceneNode& n) {
         const int mesh = model.nodes[n.node].mesh;
         if (mesh < 0) return;
-        const ColumnMajor4 world = columnMajor(n.world);
-        for (size_t p = 0; p < model.meshes[mesh].primitives.size(); ++p) primitive(n.node, world, mesh, int(p));
+        for (size_t p = 0; p < model.meshes[mesh].primitives.size(); ++p) primitive(n.node, n.world, mesh, int(p));
     }
 
     void textures() {

@@ -18,23 +18,8 @@ namespace shbake {
 
 namespace {
 
-using Vec3 = std::array<double, 3>;
-Vec3 toVec3(const Float3& f) { return {f[0], f[1], f[2]}; }
-Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-Vec3 cross(const Vec3& a, const Vec3& b) {
-    return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-Vec3 normalized(const Vec3& v) {
-    const double l = std::sqrt(dot(v, v));
-    return l > 0 ? Vec3{v[0] / l, v[1] / l, v[2] / l} : Vec3{0, 0, 0};
-}
-
-double determinantSign(const std::array<double, 16>& m) {
-    const double det = m[0] * (m[5] * m[10] - m[9] * m[6]) - m[4] * (m[1] * m[10] - m[9] * m[2]) +
-                       m[8] * (m[1] * m[6] - m[5] * m[2]);
-    return det < 0 ? -1.0 : 1.0;
-}
+// -1 where the node transform mirrors (front faces then turn clockwise).
+double determinantSign(const Mat4& world) { return linearDeterminant(world) < 0 ? -1.0 : 1.0; }
 
 constexpr double kOriginShift = 1e-3;  // δ relative to the mean edge length
 constexpr double kHitShift = 1e-5;     // a bounce origin's offset relative to the longest edge

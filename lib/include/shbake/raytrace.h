@@ -13,7 +13,7 @@
 #include <span>
 #include <vector>
 
-#include "shbake/scene.h"
+#include "shbake/math.h"
 
 namespace shbake {
 
@@ -66,9 +66,6 @@ public:
     // The closest such hit of one ray with its own origin (the bounces of
     // interreflection, whose rays share no origin).
     RayHit intersect1(const float origin[3], const float dir[3], std::span<const std::uint32_t> excluded) const;
-
-    // The RTCScene, for benchmarks that call Embree directly.
-    void* nativeScene() const;
 
 private:
     struct Impl;

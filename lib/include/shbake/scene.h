@@ -15,11 +15,9 @@
 #include <vector>
 
 #include "shbake/gltf.h"
+#include "shbake/math.h"
 
 namespace shbake {
-
-using Float3 = std::array<float, 3>;
-using Float2 = std::array<float, 2>;
 
 struct ScenePrimitive {
     int node = -1, mesh = -1, primitive = -1;  // indices in the glTF document
@@ -40,7 +38,7 @@ struct ScenePrimitive {
     int baseColorTexture = -1;                 // glTF texture index, -1 none
     int baseColorTexCoord = 0;                 // TEXCOORD_n the base colour texture uses
     std::vector<Float2> baseColorUv;           // that TEXCOORD_n when n != 0 (else use uv0)
-    std::array<double, 16> world{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};  // column-major, as glTF
+    Mat4 world = identityMat4();               // node → world (math.h: row-major, column vectors)
 };
 
 // A decoded base colour texture: linear RGB (the sRGB transfer function of
