@@ -27,7 +27,7 @@ void Context::detail(const std::string& message) const {
 void addProbeOptions(CLI::App& cmd, ProbeOptions& options) {
     cmd.add_option("--colorspace", options.colorspace,
                    "Colour space of the probe's pixels, a name in the OCIO config ($OCIO or the bundled one). "
-                   "Default: as the file declares, else lin_rec709 for float/half pixels (EXR, HDR, TIFF), srgb_texture for 8/16-bit ones");
+                   "Default: what the file declares (an sRGB or linear colour space), else lin_rec709 for float/half pixels (EXR, HDR, TIFF), srgb_texture for 8/16-bit ones");
     addEnumOption(cmd, "--nonfinite", options.nonfinite, {{"error", NonFinite::Error}, {"zero", NonFinite::Zero}},
                   "What to do with NaN/Inf pixels: error (name the first one, exit 1) or zero (replace and count)");
     std::map<std::string, std::optional<Layout>> layouts;
