@@ -351,10 +351,6 @@ TEST_P(ManPage, HelpCommandPrintsTheSameTextAsDashDashHelp) {
 // ("Default: 1%" and "Default: 1% (the 2001 paper's figure ...)").
 TEST_P(ManPage, DefaultsAreTheCodes) {
     const std::string cmd = GetParam();
-    // evaluate and its page are being changed on another branch (its
-    // --rotate aliases); its two differences (--background, --light-rotate)
-    // are left to that merge.
-    if (cmd == "evaluate") return;
     std::vector<std::string> args;
     if (!cmd.empty()) args.push_back(cmd);
     args.push_back("--help");
