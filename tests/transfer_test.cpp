@@ -16,6 +16,7 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include "fixtures.h"
 #include "shbake/sh.h"
 
 using namespace shbake;
@@ -26,31 +27,13 @@ constexpr double kPi = std::numbers::pi;
 constexpr double kY00 = 0.282094791773878;  // REFERENCE-VALUES.md
 
 ScenePrimitive sphere(double cx, double cy, double cz, double r, int stacks, int slices, const std::string& name = "sphere") {
+    fixtures::SphereMesh m = fixtures::uvSphere(cx, cy, cz, r, stacks, slices);
     ScenePrimitive p;
     p.nodeName = name;
     p.node = 0;
-    for (int i = 0; i <= stacks; ++i) {
-        const double theta = kPi * i / stacks;
-        const int ring = (i == 0 || i == stacks) ? 1 : slices;
-        for (int j = 0; j < ring; ++j) {
-            const double phi = 2 * kPi * j / slices;
-            const double n[3] = {std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi)};
-            p.positions.push_back({float(cx + r * n[0]), float(cy + r * n[1]), float(cz + r * n[2])});
-            p.normals.push_back({float(n[0]), float(n[1]), float(n[2])});
-        }
-    }
-    auto index = [&](int i, int j) -> std::uint32_t {
-        if (i == 0) return 0;
-        if (i == stacks) return std::uint32_t(1 + (stacks - 1) * slices);
-        return std::uint32_t(1 + (i - 1) * slices + (j % slices));
-    };
-    for (int i = 0; i < stacks; ++i)
-        for (int j = 0; j < slices; ++j) {
-            // Counter-clockwise seen from outside (y up, φ toward +z).
-            const std::uint32_t a = index(i, j), b = index(i, j + 1), c = index(i + 1, j), d = index(i + 1, j + 1);
-            if (i != 0) p.triangles.insert(p.triangles.end(), {a, b, c});
-            if (i != stacks - 1) p.triangles.insert(p.triangles.end(), {b, d, c});
-        }
+    p.positions = std::move(m.positions);
+    p.normals = std::move(m.normals);
+    p.triangles = std::move(m.triangles);
     return p;
 }
 
