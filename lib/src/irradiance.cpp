@@ -86,8 +86,15 @@ inline double facing(double nx, double ny, double nz, double x, double y, double
 // Σ_k max(0, n·D_k) L_k over one block of texels. Built twice (AVX2 and
 // baseline x86-64, chosen at run time by the CPU): the vectorised reduction
 // runs in an order fixed by the build and the CPU, so a machine gives the
-// same bits on every run and for every thread count.
-__attribute__((target_clones("avx2", "default"), no_sanitize("null"))) RGB blockIrradiance(const double* x, const double* y,
+// same bits on every run and for every thread count. Clang cannot combine
+// the clones with no_sanitize, which its sanitized build needs: UBSan's
+// null check on the pointers keeps the loop from vectorising.
+#ifdef __clang__
+#define SHBAKE_BLOCK_KERNEL __attribute__((no_sanitize("null")))
+#else
+#define SHBAKE_BLOCK_KERNEL __attribute__((target_clones("avx2", "default")))
+#endif
+SHBAKE_BLOCK_KERNEL RGB blockIrradiance(const double* x, const double* y,
                                                                        const double* z, const double* lr,
                                                                        const double* lg, const double* lb,
                                                                        std::size_t count, double nx, double ny,
