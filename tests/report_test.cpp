@@ -179,8 +179,8 @@ TEST(Report, ReferenceDownsampleIsTheSmallestWithinTheBudget) {
         o.maxTexels = budget;
         o.estimateError = false;
         const IrradianceReference ref = exactReference(probeOpener(path, {}), o);
-        const int n = ref.downsample;
-        auto texels = [&](int k) { return std::size_t((w + k - 1) / k) * std::size_t((w / 2 + k - 1) / k); };
+        const int n = ref.downsample, width = w;  // clang 14 lambdas cannot capture structured bindings
+        auto texels = [&](int k) { return std::size_t((width + k - 1) / k) * std::size_t((width / 2 + k - 1) / k); };
         EXPECT_EQ(ref.texels, texels(n)) << w << " " << budget;
         EXPECT_LE(texels(n), budget) << w << " " << budget;
         if (n > 1) {
