@@ -57,8 +57,13 @@ public:
         s_.data = data, s_.size = size;
         png_ = png_create_read_struct(PNG_LIBPNG_VER_STRING, &s_, onError, onWarning);
         info_png_ = png_ ? png_create_info_struct(png_) : nullptr;
-        if (!info_png_) throw Error(path, "out of memory");
+        // A throwing constructor runs no destructor: free libpng's state first.
+        if (!info_png_) {
+            png_destroy_read_struct(&png_, &info_png_, nullptr);
+            throw Error(path, "out of memory");
+        }
         if (!readHeader(maxPixels)) {
+            png_destroy_read_struct(&png_, &info_png_, nullptr);
             if (tooLarge_) tooManyPixels(path, width_, height_, maxPixels);
             fail("");
         }
