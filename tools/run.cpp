@@ -34,6 +34,13 @@ std::string oneLine(const char* message) {
 
 }  // namespace
 
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#include <sanitizer/lsan_interface.h>
+#define SHBAKE_LSAN 1
+#endif
+#endif
+
 int shbake::cli::run(int argc, char** argv) {
     std::setlocale(LC_ALL, "C");  // numbers are parsed and printed with '.', whatever the user's locale
     CLI::App app{"shbake: spherical-harmonic lighting and radiance transfer baking.\n"
@@ -106,23 +113,33 @@ int shbake::cli::run(int argc, char** argv) {
     std::unique_ptr<tbb::global_control> threads;
     if (ctx.global.threads > 0)
         threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, ctx.global.threads);
-    try {
-        return run(ctx);
-    } catch (const QualityGateFailure& e) {
-        std::fprintf(stderr, "shbake %s: %s\n", ctx.command.c_str(), oneLine(e.what()).c_str());
-        return kExitQualityGate;
-    } catch (const UsageError& e) {
-        std::fprintf(stderr, "shbake %s: %s (see shbake help %s)\n", ctx.command.c_str(), oneLine(e.what()).c_str(),
-                     ctx.command.c_str());
-        return kExitUsage;
-    } catch (const Error& e) {
-        std::fprintf(stderr, "shbake %s: error: %s\n", ctx.command.c_str(), oneLine(e.what()).c_str());
-        return kExitFailure;
-    } catch (const std::bad_alloc&) {
-        std::fprintf(stderr, "shbake %s: error: out of memory\n", ctx.command.c_str());
-        return kExitFailure;
-    } catch (const std::exception& e) {
-        std::fprintf(stderr, "shbake %s: error: %s\n", ctx.command.c_str(), oneLine(e.what()).c_str());
-        return kExitFailure;
-    }
+    const auto dispatch = [&]() -> int {
+        try {
+            return run(ctx);
+        } catch (const QualityGateFailure& e) {
+            std::fprintf(stderr, "shbake %s: %s\n", ctx.command.c_str(), oneLine(e.what()).c_str());
+            return kExitQualityGate;
+        } catch (const UsageError& e) {
+            std::fprintf(stderr, "shbake %s: %s (see shbake help %s)\n", ctx.command.c_str(), oneLine(e.what()).c_str(),
+                         ctx.command.c_str());
+            return kExitUsage;
+        } catch (const Error& e) {
+            std::fprintf(stderr, "shbake %s: error: %s\n", ctx.command.c_str(), oneLine(e.what()).c_str());
+            return kExitFailure;
+        } catch (const std::bad_alloc&) {
+            std::fprintf(stderr, "shbake %s: error: out of memory\n", ctx.command.c_str());
+            return kExitFailure;
+        } catch (const std::exception& e) {
+            std::fprintf(stderr, "shbake %s: error: %s\n", ctx.command.c_str(), oneLine(e.what()).c_str());
+            return kExitFailure;
+        }
+    };
+    const int status = dispatch();
+#ifdef SHBAKE_LSAN
+    // Leak-check now, while llvmpipe's rasteriser threads are idle: at exit
+    // they are being torn down, and LeakSanitizer's tracer, stopping them,
+    // crashed now and then under load (exit 87). The exit check is then skipped.
+    if (ctx.command == "evaluate") __lsan_do_leak_check();
+#endif
+    return status;
 }
