@@ -36,7 +36,6 @@ std::string oneLine(const char* message) {
 
 #if defined(__has_feature)
 #if __has_feature(address_sanitizer)
-#include <sanitizer/lsan_interface.h>
 #define SHBAKE_LSAN 1
 #endif
 #endif
@@ -136,10 +135,14 @@ int shbake::cli::run(int argc, char** argv) {
     };
     const int status = dispatch();
 #ifdef SHBAKE_LSAN
-    // Leak-check now, while llvmpipe's rasteriser threads are idle: at exit
-    // they are being torn down, and LeakSanitizer's tracer, stopping them,
-    // crashed now and then under load (exit 87). The exit check is then skipped.
-    if (ctx.command == "evaluate") __lsan_do_leak_check();
+    // No leak check for evaluate: LeakSanitizer's tracer, stopping
+    // llvmpipe's rasteriser threads, crashes now and then under load (exit 87,
+    // "Tracer caught signal 11"), at exit or when asked earlier. Flush and
+    // leave without the at-exit check; every other command keeps it.
+    if (ctx.command == "evaluate") {
+        std::fflush(nullptr);
+        std::_Exit(status);
+    }
 #endif
     return status;
 }
