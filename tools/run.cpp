@@ -2,6 +2,7 @@
 // options, dispatches and maps errors to exit codes.
 #include <clocale>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <string>
 
