@@ -1371,6 +1371,13 @@ std::string triangleGltf(const std::function<void(json&)>& edit) {
     return j.dump();
 }
 
+// A white dielectric (glTF's default material is metallic, with no diffuse
+// colour): evaluate renders it lit and warns about nothing.
+void addWhiteMaterial(json& g) {
+    g["materials"] = json::array({{{"pbrMetallicRoughness", {{"metallicFactor", 0}}}}});
+    g["meshes"][0]["primitives"][0]["material"] = 0;
+}
+
 // The corpus, written once per process.
 void writeBadInputs() {
     static bool done = false;
@@ -1409,7 +1416,7 @@ void writeBadInputs() {
     writeFile(dir + "/truncated-100.glb", glb.substr(0, 100));
     writeFile(dir + "/truncated-5000.glb", glb.substr(0, 5000));
     writeFile(dir + "/text.glb", "This is a text file, not a binary glTF.\n");
-    writeFile(dir + "/good.gltf", triangleGltf([](json&) {}));
+    writeFile(dir + "/good.gltf", triangleGltf(addWhiteMaterial));
     writeFile(dir + "/escaping-uri.gltf", triangleGltf([](json& g) { g["buffers"][0]["uri"] = "../outside.bin"; }));
     writeFile(dir + "/bad-accessor-index.gltf",
               triangleGltf([](json& g) { g["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = 5; }));
@@ -1644,11 +1651,12 @@ TEST(BadInput, WritingOverTheInputIsRefused) {
 // ===========================================================================
 // evaluate
 
-// A white Lambertian surface (glTF's default material) under constant
+// A white Lambertian surface (baseColor 1, metallic 0) under constant
 // radiance L = 1 leaves radiance ρ E/π = 1 whatever its normal: every
-// covered pixel is 1, the transparent background 0.
-TEST(Evaluate, ConstantLightOnAWhiteTriangleGivesOne) {
-    writeBadInputs();  // for good.gltf, a one-triangle mesh without material
+// covered pixel is 1, the transparent background 0. glTF's default material
+// (a primitive without one) is metallic 1: no diffuse colour, so it renders
+// black, as prt bakes it, and evaluate warns.
+TEST(Evaluate, ConstantLightOnAWhiteTriangleGivesOneAndOnAMetalZero) {
     const std::string dir = tempDir("cli_evaluate");
     json j = studioJson();
     for (auto& c : j["coefficients"]) c = {0.0, 0.0, 0.0};
@@ -1656,28 +1664,37 @@ TEST(Evaluate, ConstantLightOnAWhiteTriangleGivesOne) {
     j["coefficients"][0] = {l00, l00, l00};
     j.erase("source");
     writeFile(dir + "/one.json", j.dump(2));
-    const Result r = runCli({"evaluate", badDir() + "/good.gltf", "--light", dir + "/one.json", "--size", "64x64", "-o", dir + "/one.exr"});
-    ASSERT_EQ(r.status, 0) << r;
-    EXPECT_EQ(r.out, "");
-    const Image im = readImage(dir + "/one.exr");
-    ASSERT_EQ(im.channels, 4);
-    ASSERT_EQ(im.width, 64);
-    int covered = 0, empty = 0;
-    for (std::size_t p = 0; p < std::size_t(im.width) * im.height; ++p) {
-        const float* px = &im.pixels[p * 4];
-        if (px[3] == 1.0f) {
-            ++covered;
-            // The shader's n^T M n in float32: 1e-5.
-            for (int c = 0; c < 3; ++c) ASSERT_NEAR(px[c], 1.0f, 1e-5) << "pixel " << p % im.width << ", " << p / im.width;
-        } else if (px[3] == 0.0f) {
-            ++empty;
-            for (int c = 0; c < 3; ++c) ASSERT_EQ(px[c], 0.0f) << "pixel " << p % im.width << ", " << p / im.width;
+    writeFile(dir + "/white.gltf", triangleGltf(addWhiteMaterial));
+    writeFile(dir + "/default.gltf", triangleGltf([](json&) {}));
+    for (const std::string mesh : {"white", "default"}) {
+        SCOPED_TRACE(mesh);
+        const float expected = mesh == "white" ? 1.0f : 0.0f;
+        const Result r = runCli({"evaluate", dir + "/" + mesh + ".gltf", "--light", dir + "/one.json", "--size", "64x64", "-o",
+                                 dir + "/" + mesh + ".exr"});
+        ASSERT_EQ(r.status, 0) << r;
+        EXPECT_EQ(r.out, "");
+        EXPECT_EQ(r.err.find("glTF's default material is metallic") != std::string::npos, mesh == "default") << r;
+        const Image im = readImage(dir + "/" + mesh + ".exr");
+        ASSERT_EQ(im.channels, 4);
+        ASSERT_EQ(im.width, 64);
+        int covered = 0, empty = 0;
+        for (std::size_t p = 0; p < std::size_t(im.width) * im.height; ++p) {
+            const float* px = &im.pixels[p * 4];
+            if (px[3] == 1.0f) {
+                ++covered;
+                // The shader's n^T M n in float32: 1e-5.
+                for (int c = 0; c < 3; ++c)
+                    ASSERT_NEAR(px[c], expected, 1e-5) << "pixel " << p % im.width << ", " << p / im.width;
+            } else if (px[3] == 0.0f) {
+                ++empty;
+                for (int c = 0; c < 3; ++c) ASSERT_EQ(px[c], 0.0f) << "pixel " << p % im.width << ", " << p / im.width;
+            }
         }
+        // The framed triangle covers a good part of the image, not all of it.
+        EXPECT_GT(covered, 64 * 64 / 10);
+        EXPECT_GT(empty, 64 * 64 / 10);
     }
-    // The framed triangle covers a good part of the image, not all of it.
-    EXPECT_GT(covered, 64 * 64 / 10);
-    EXPECT_GT(empty, 64 * 64 / 10);
-    EXPECT_EQ(listDir(dir), (std::set<std::string>{"one.json", "one.exr"}));
+    EXPECT_EQ(listDir(dir), (std::set<std::string>{"one.json", "white.gltf", "default.gltf", "white.exr", "default.exr"}));
 }
 
 // Quality gate and --lmax auto (report.h): studio.exr's lmax 2 irradiance is

@@ -153,7 +153,8 @@ std::string writeGltf(const std::string& path, const Mesh& m) {
     json prim = {{"attributes", attributes}, {"indices", idx}, {"material", 0}};
     if (!m.prtExtras.is_null()) prim["extras"] = m.prtExtras;
     j["meshes"] = {{{"primitives", {prim}}}};
-    json pbr = {{"baseColorFactor", {m.baseColor[0], m.baseColor[1], m.baseColor[2], m.baseColor[3]}}};
+    // metallicFactor 0: glTF's default, 1, has no diffuse colour.
+    json pbr = {{"baseColorFactor", {m.baseColor[0], m.baseColor[1], m.baseColor[2], m.baseColor[3]}}, {"metallicFactor", 0}};
     if (m.textureUri) {
         j["images"] = {{{"uri", *m.textureUri}}};
         j["samplers"] = {{{"magFilter", 9729}, {"minFilter", 9987}, {"wrapS", 33071}, {"wrapT", 33071}}};

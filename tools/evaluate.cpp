@@ -155,7 +155,7 @@ void checkUsage(const EvaluateSettings& s) {
 RenderScene loadRenderScene(const EvaluateSettings& s, const Context& ctx, std::size_t& triangles) {
     const GltfDocument doc(s.mesh, s.gltfOptions);
     RenderScene rs;
-    rs.scene = loadScene(doc, {.loadTextures = true});
+    rs.scene = loadScene(doc, {.loadTextures = true, .warnMaterials = true});
     for (const std::string& w : rs.scene.warnings) ctx.warn(w);
     if (rs.scene.degenerateTriangles > 0)
         ctx.warn(s.mesh + ": skipped " + std::to_string(rs.scene.degenerateTriangles) + " degenerate triangles");

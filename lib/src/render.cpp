@@ -105,7 +105,7 @@ struct Renderer::Impl {
         GLint triangleBase = 0, triangleCount = 0;
         GLint coeffs = 0, channels = 0;  // PRT: shCount(lmax) and 1 or 3
         Shading shading = Shading::Matrix;
-        std::array<float, 4> baseColor{1, 1, 1, 1};
+        std::array<float, 4> baseColor{1, 1, 1, 1};  // diffuseFactor() and alpha
         GLuint texture = 0;  // 0: none
     };
 
@@ -265,7 +265,8 @@ struct Renderer::Impl {
             q.vertexCount = GLint(nv);
             q.triangleBase = GLint(idx.size() / 3);
             q.triangleCount = GLint(p.triangles.size() / 3);
-            q.baseColor = p.baseColorFactor;
+            const std::array<float, 3> diffuse = diffuseFactor(p);
+            q.baseColor = {diffuse[0], diffuse[1], diffuse[2], p.baseColorFactor[3]};
             const bool hasTransfer = t && t->present();
             if (hasTransfer) {
                 if (t->lmax > kMaxLmax || (t->channels != 1 && t->channels != 3))

@@ -432,7 +432,7 @@ Scene loadScene(const GltfDocument& doc, const SceneOptions& options) {
             if (b.defaultMaterial > 0)
                 b.scene.warnings.push_back(gm.path + ": " + str(b.defaultMaterial) +
                                            " primitive instance(s) have no material: glTF's default material is metallic, "
-                                           "so their diffuse albedo is 0 (they block light and reflect none)");
+                                           "so their diffuse albedo is 0 (they reflect no light in a bake and render black)");
             if (b.metallicTextures > 0)
                 b.scene.warnings.push_back(gm.path + ": " + str(b.metallicTextures) +
                                            " primitive instance(s) have a metallicRoughnessTexture, which is not read: "
@@ -470,10 +470,13 @@ int wrap(int i, int n, int mode) {
 }
 }  // namespace
 
-std::array<float, 3> albedoAt(const Scene& scene, const ScenePrimitive& prim, std::uint32_t triangle, float b1, float b2) {
+std::array<float, 3> diffuseFactor(const ScenePrimitive& prim) {
     const float diffuse = 1 - std::clamp(prim.metallicFactor, 0.0f, 1.0f);
-    std::array<float, 3> rho{prim.baseColorFactor[0] * diffuse, prim.baseColorFactor[1] * diffuse,
-                             prim.baseColorFactor[2] * diffuse};
+    return {prim.baseColorFactor[0] * diffuse, prim.baseColorFactor[1] * diffuse, prim.baseColorFactor[2] * diffuse};
+}
+
+std::array<float, 3> albedoAt(const Scene& scene, const ScenePrimitive& prim, std::uint32_t triangle, float b1, float b2) {
+    std::array<float, 3> rho = diffuseFactor(prim);
     if (prim.baseColorTexture < 0 || prim.baseColorTexture >= int(scene.textures.size())) return rho;
     const SceneTexture& tex = scene.textures[prim.baseColorTexture];
     const std::vector<Float2>& uv = prim.baseColorTexCoord == 0 ? prim.uv0 : prim.baseColorUv;
@@ -502,7 +505,7 @@ std::array<float, 3> albedoAt(const Scene& scene, const ScenePrimitive& prim, st
 }
 
 float maxAlbedo(const Scene& scene, const ScenePrimitive& prim) {
-    const float diffuse = 1 - std::clamp(prim.metallicFactor, 0.0f, 1.0f);
+    const std::array<float, 3> diffuse = diffuseFactor(prim);
     float texel = 1;
     const std::vector<Float2>& uv = prim.baseColorTexCoord == 0 ? prim.uv0 : prim.baseColorUv;
     if (prim.baseColorTexture >= 0 && prim.baseColorTexture < int(scene.textures.size()) &&
@@ -510,9 +513,7 @@ float maxAlbedo(const Scene& scene, const ScenePrimitive& prim) {
         const std::vector<float>& rgb = scene.textures[prim.baseColorTexture].rgb;
         texel = *std::max_element(rgb.begin(), rgb.end());
     }
-    float best = 0;
-    for (int k = 0; k < 3; ++k) best = std::max(best, float(prim.baseColorFactor[k] * diffuse * texel));
-    return best;
+    return *std::max_element(diffuse.begin(), diffuse.end()) * texel;
 }
 
 }  // namespace shbake

@@ -13,7 +13,10 @@
 //  - Irradiance matrices (Ramamoorthi & Hanrahan 2001, eq. 12): per pixel
 //    E_c = nᵀ M_c n with n = (normalize(interpolated normal), 1), shaded
 //    E·ρ/π (a Lambertian surface's exit radiance).
-// ρ is the material's base colour factor × base colour texture (linear).
+// ρ is the material's diffuse colour, the bake's albedo (scene.h's
+// diffuseFactor(): base colour factor × (1 − metallic)) × base colour
+// texture (linear). A metal, and glTF's default material, render black: their
+// specular part is glossy transfer's.
 // Transfer includes 1/π and excludes the receiver's albedo (SPEC §2), so the
 // two shaders agree on an unshadowed mesh up to the bands PRT keeps.
 //

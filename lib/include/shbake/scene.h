@@ -76,11 +76,14 @@ struct Scene {
 Scene loadScene(const std::string& path, const GltfOptions& options);
 Scene loadScene(const GltfDocument& doc, const SceneOptions& options = {});
 
+// glTF's diffuse colour factor: baseColorFactor's RGB × (1 - metallicFactor)
+// (glTF 2.0 Appendix B: a metal has no diffuse part; its specular part is not
+// a diffuse albedo). The bake and evaluate both shade with it.
+std::array<float, 3> diffuseFactor(const ScenePrimitive& prim);
+
 // The diffuse albedo ρ at barycentric (b1, b2) of triangle `triangle` of
-// `prim` (the point (1-b1-b2) v0 + b1 v1 + b2 v2): glTF's diffuse colour,
-// baseColorFactor times the base colour texture (bilinearly filtered, linear
-// RGB) times (1 - metallicFactor) (glTF 2.0 Appendix B: a metal has no
-// diffuse part; its specular part is not a diffuse albedo). Alpha is ignored.
+// `prim` (the point (1-b1-b2) v0 + b1 v1 + b2 v2): diffuseFactor() times the
+// base colour texture (bilinearly filtered, linear RGB). Alpha is ignored.
 std::array<float, 3> albedoAt(const Scene& scene, const ScenePrimitive& prim, std::uint32_t triangle, float b1, float b2);
 
 // An upper bound of every channel albedoAt() can return on `prim`
