@@ -15,6 +15,7 @@ add_dependencies(bench_prt shbake-cli)
 # shbake evaluate's frame rates (issue 5): `cmake --build build --target bench-evaluate`.
 add_executable(bench_evaluate bench_evaluate.cpp)
 target_link_libraries(bench_evaluate PRIVATE nlohmann_json::nlohmann_json)
+target_include_directories(bench_evaluate PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # fixtures.h
 target_compile_definitions(bench_evaluate PRIVATE SHBAKE_BIN="$<TARGET_FILE:shbake-cli>"
   SHBAKE_SAMPLES="${PROJECT_SOURCE_DIR}/samples")
 add_dependencies(bench_evaluate shbake-cli)

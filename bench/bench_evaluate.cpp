@@ -22,29 +22,14 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+#include "fixtures.h"
 
 namespace {
 
 using nlohmann::json;
 namespace fs = std::filesystem;
 
-std::string base64(const std::string& bytes) {
-    static const char* a = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string out;
-    std::size_t i = 0;
-    for (; i + 2 < bytes.size(); i += 3) {
-        const unsigned v = (unsigned char)bytes[i] << 16 | (unsigned char)bytes[i + 1] << 8 | (unsigned char)bytes[i + 2];
-        out += a[v >> 18], out += a[v >> 12 & 63], out += a[v >> 6 & 63], out += a[v & 63];
-    }
-    if (i + 1 == bytes.size()) {
-        const unsigned v = (unsigned char)bytes[i] << 16;
-        out += a[v >> 18], out += a[v >> 12 & 63], out += "==";
-    } else if (i + 2 == bytes.size()) {
-        const unsigned v = (unsigned char)bytes[i] << 16 | (unsigned char)bytes[i + 1] << 8;
-        out += a[v >> 18], out += a[v >> 12 & 63], out += a[v >> 6 & 63], out += '=';
-    }
-    return out;
-}
+using shbake::fixtures::base64;
 
 // A (n+1)² vertex grid wrapped on a sphere with radial ridges; no NORMAL (shbake
 // computes angle-weighted normals), so only positions and indices.

@@ -26,6 +26,7 @@
 
 #include "process.h"
 #include "test_util.h"
+#include "fixtures.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -88,23 +89,7 @@ Pixels readImage(const std::string& path) {
 // glTF files written here, independently of the library: one node per mesh,
 // data-URI buffers.
 
-std::string base64(const std::string& bytes) {
-    static const char* a = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string out;
-    std::size_t i = 0;
-    for (; i + 2 < bytes.size(); i += 3) {
-        const unsigned v = (unsigned char)bytes[i] << 16 | (unsigned char)bytes[i + 1] << 8 | (unsigned char)bytes[i + 2];
-        out += a[v >> 18], out += a[v >> 12 & 63], out += a[v >> 6 & 63], out += a[v & 63];
-    }
-    if (i + 1 == bytes.size()) {
-        const unsigned v = (unsigned char)bytes[i] << 16;
-        out += a[v >> 18], out += a[v >> 12 & 63], out += "==";
-    } else if (i + 2 == bytes.size()) {
-        const unsigned v = (unsigned char)bytes[i] << 16 | (unsigned char)bytes[i + 1] << 8;
-        out += a[v >> 18], out += a[v >> 12 & 63], out += a[v >> 6 & 63], out += '=';
-    }
-    return out;
-}
+using shbake::fixtures::base64;
 
 struct Mesh {
     std::vector<float> positions, normals, uvs;  // 3, 3, 2 per vertex

@@ -50,13 +50,14 @@ inline std::string base64Decode(std::string_view text) {
     return out;
 }
 
-// A W×H float EXR (or any file OpenImageIO writes by its extension) of
-// `channels` interleaved channels; `compression` "" keeps the writer's
-// default. Throws std::runtime_error when it cannot be written.
+// A W×H EXR (or any file OpenImageIO writes by its extension) of `channels`
+// interleaved float channels, stored as `stored` (float, or half);
+// `compression` "" keeps the writer's default. Throws std::runtime_error
+// when it cannot be written.
 inline void writeFloatImage(const std::string& path, int width, int height, int channels, const float* pixels,
-                            const std::string& compression = "zip") {
+                            const std::string& compression = "zip", OIIO::TypeDesc stored = OIIO::TypeFloat) {
     auto out = OIIO::ImageOutput::create(path);
-    OIIO::ImageSpec spec(width, height, channels, OIIO::TypeFloat);
+    OIIO::ImageSpec spec(width, height, channels, stored);
     if (!compression.empty()) spec.attribute("compression", compression);
     if (!out || !out->open(path, spec) || !out->write_image(OIIO::TypeFloat, pixels) || !out->close())
         throw std::runtime_error("cannot write " + path);

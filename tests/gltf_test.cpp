@@ -13,6 +13,7 @@
 
 #include "shbake/error.h"
 #include "test_util.h"
+#include "fixtures.h"
 
 using namespace shbake;
 using nlohmann::json;
@@ -35,15 +36,7 @@ void writeBytes(const std::string& path, const void* data, size_t size) {
 
 void writeText(const std::string& path, const std::string& text) { writeBytes(path, text.data(), text.size()); }
 
-std::string base64(const Bytes& data) {
-    static const char* digits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string out;
-    for (size_t i = 0; i < data.size(); i += 3) {
-        uint32_t v = data[i] << 16 | (i + 1 < data.size() ? data[i + 1] << 8 : 0) | (i + 2 < data.size() ? data[i + 2] : 0);
-        for (size_t k = 0; k < 4; ++k) out += i + k <= data.size() ? digits[(v >> (18 - 6 * k)) & 63] : '=';
-    }
-    return out;
-}
+using shbake::fixtures::base64;
 
 // A glTF document and the bytes of its one buffer.
 struct Doc {

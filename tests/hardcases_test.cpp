@@ -29,6 +29,7 @@
 #include "shbake/sh.h"
 #include "shbake/window.h"
 #include "test_util.h"
+#include "fixtures.h"
 
 using namespace shbake;
 
@@ -38,11 +39,7 @@ constexpr double kPi = std::numbers::pi;
 
 std::string writeExr(const std::string& path, int w, int h, const std::vector<float>& px,
                      OIIO::TypeDesc type = OIIO::TypeFloat, const char* compression = "zip") {
-    auto out = OIIO::ImageOutput::create(path);
-    OIIO::ImageSpec spec(w, h, 3, type);
-    spec.attribute("compression", compression);
-    if (!out || !out->open(path, spec) || !out->write_image(OIIO::TypeFloat, px.data()) || !out->close())
-        throw std::runtime_error("cannot write " + path);
+    shbake::fixtures::writeFloatImage(path, w, h, 3, px.data(), compression, type);
     return path;
 }
 
@@ -490,20 +487,7 @@ struct MeshPart {
     std::vector<std::uint32_t> indices;
 };
 
-std::string base64(const std::string& bytes) {
-    static const char* table = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string out;
-    for (std::size_t i = 0; i < bytes.size(); i += 3) {
-        const unsigned a = (unsigned char)bytes[i], b = i + 1 < bytes.size() ? (unsigned char)bytes[i + 1] : 0,
-                       c = i + 2 < bytes.size() ? (unsigned char)bytes[i + 2] : 0;
-        const unsigned v = a << 16 | b << 8 | c;
-        out += table[v >> 18 & 63];
-        out += table[v >> 12 & 63];
-        out += i + 1 < bytes.size() ? table[v >> 6 & 63] : '=';
-        out += i + 2 < bytes.size() ? table[v & 63] : '=';
-    }
-    return out;
-}
+using shbake::fixtures::base64;
 
 // One node (uniform `scale`) and one mesh per part, data-URI buffers.
 std::string writeGltf(const std::string& path, const std::vector<MeshPart>& parts, double scale = 1) {

@@ -4,13 +4,13 @@
 #include <numbers>
 #include <random>
 
-#include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
 #include "shbake/projection.h"
 #include "shbake/sh.h"
 #include "test_util.h"
+#include "fixtures.h"
 
 using namespace shbake;
 
@@ -274,9 +274,7 @@ TEST(ExactIrradiance, OtherLayoutsTakeTheBruteForce) {
     {
         std::vector<float> img(std::size_t(4 * n) * 3 * n * 3, 0.0f);
         for (std::size_t i = 0; i < img.size(); ++i) img[i] = float(1 + (i * 2654435761u % 97) / 97.0);
-        OIIO::ImageSpec spec(4 * n, 3 * n, 3, OIIO::TypeFloat);
-        auto out = OIIO::ImageOutput::create(path);
-        ASSERT_TRUE(out && out->open(path, spec) && out->write_image(OIIO::TypeFloat, img.data()) && out->close());
+        shbake::fixtures::writeFloatImage(path, 4 * n, 3 * n, 3, img.data());
     }
     const ProbeTexels t = texelsOf(path);
     EXPECT_EQ(t.rows, 0);

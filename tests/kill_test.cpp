@@ -35,6 +35,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include "process.h"
+#include "fixtures.h"
 
 namespace fs = std::filesystem;
 using shbake::test::readFile;
@@ -53,11 +54,7 @@ std::string writeProbe(const std::string& path, int w, int h) {
             for (int c = 0; c < 3; ++c)
                 px[(std::size_t(y) * w + x) * 3 + c] =
                     float(0.5 + 0.4 * std::cos(6.283185307 * x / w + c) * std::sin(3.14159265 * (y + 0.5) / h) + 0.3 * y / h);
-    auto out = OIIO::ImageOutput::create(path);
-    OIIO::ImageSpec spec(w, h, 3, OIIO::TypeFloat);
-    spec.attribute("compression", "zip");
-    if (!out || !out->open(path, spec) || !out->write_image(OIIO::TypeFloat, px.data()) || !out->close())
-        throw std::runtime_error("cannot write " + path);
+    shbake::fixtures::writeFloatImage(path, w, h, 3, px.data());
     return path;
 }
 

@@ -3,13 +3,13 @@
 #include <cmath>
 #include <numbers>
 
-#include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
 #include "shbake/error.h"
 #include "shbake/projection.h"
 #include "shbake/sh.h"
 #include "test_util.h"
+#include "fixtures.h"
 
 using namespace shbake;
 
@@ -31,9 +31,7 @@ void environment(double x, double y, double z, float* rgb) {
 }
 
 void writeImage(const std::string& path, int w, int h, const std::vector<float>& px) {
-    auto out = OIIO::ImageOutput::create(path);
-    OIIO::ImageSpec spec(w, h, 3, OIIO::TypeFloat);
-    ASSERT_TRUE(out && out->open(path, spec) && out->write_image(OIIO::TypeFloat, px.data()) && out->close());
+    shbake::fixtures::writeFloatImage(path, w, h, 3, px.data(), "");
 }
 
 // Renders the environment into `layout` at the texel directions of layout.h.

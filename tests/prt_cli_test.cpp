@@ -23,6 +23,7 @@
 #include "shbake/scene.h"
 #include "process.h"
 #include "test_util.h"
+#include "fixtures.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -48,15 +49,7 @@ void expectValid(const std::vector<std::string>& files) {
 
 const std::string kSuzanne = SHBAKE_SAMPLES "/suzanne-draco.glb";
 
-std::string base64(const std::vector<unsigned char>& data) {
-    static const char* digits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string out;
-    for (size_t i = 0; i < data.size(); i += 3) {
-        uint32_t v = data[i] << 16 | (i + 1 < data.size() ? data[i + 1] << 8 : 0) | (i + 2 < data.size() ? data[i + 2] : 0);
-        for (size_t k = 0; k < 4; ++k) out += i + k <= data.size() ? digits[(v >> (18 - 6 * k)) & 63] : '=';
-    }
-    return out;
-}
+using shbake::fixtures::base64;
 
 // A scene for instancing and selection: a ground quad (node "ground"), and
 // one box mesh drawn by two nodes ("box.a" over the ground, "box.b" beside

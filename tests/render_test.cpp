@@ -13,7 +13,6 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include <OpenImageIO/imageio.h>
 
 #include "shbake/error.h"
 #include "shbake/gltf.h"
@@ -25,6 +24,7 @@
 #include "shbake/scene.h"
 #include "shbake/sh.h"
 #include "test_util.h"
+#include "fixtures.h"
 
 namespace shbake {
 namespace {
@@ -516,11 +516,7 @@ TEST(Background, ResampledFromACubeCrossFollowsTheDirections) {
             }
         }
     const std::string path = test::tempDir("render_cross") + "/cross.exr";
-    {
-        auto out = OIIO::ImageOutput::create(path);
-        OIIO::ImageSpec spec(w, h, 3, OIIO::TypeFloat);
-        ASSERT_TRUE(out && out->open(path, spec) && out->write_image(OIIO::TypeFloat, px.data()) && out->close());
-    }
+    shbake::fixtures::writeFloatImage(path, w, h, 3, px.data(), "");
     ProbeReader probe(path, ProbeOptions{});
     const Background bg = probeBackground(probe);
     ASSERT_EQ(bg.kind, Background::Kind::LatLong);
@@ -641,23 +637,7 @@ TEST(Renderer, MissingNormalsAreAnError) {
 // ---------------------------------------------------------------------------
 // Reading transfer and cameras from glTF files written here
 
-std::string base64(const std::string& bytes) {
-    static const char* a = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string out;
-    std::size_t i = 0;
-    for (; i + 2 < bytes.size(); i += 3) {
-        const unsigned v = (unsigned char)bytes[i] << 16 | (unsigned char)bytes[i + 1] << 8 | (unsigned char)bytes[i + 2];
-        out += a[v >> 18], out += a[v >> 12 & 63], out += a[v >> 6 & 63], out += a[v & 63];
-    }
-    if (i + 1 == bytes.size()) {
-        const unsigned v = (unsigned char)bytes[i] << 16;
-        out += a[v >> 18], out += a[v >> 12 & 63], out += "==";
-    } else if (i + 2 == bytes.size()) {
-        const unsigned v = (unsigned char)bytes[i] << 16 | (unsigned char)bytes[i + 1] << 8;
-        out += a[v >> 18], out += a[v >> 12 & 63], out += a[v >> 6 & 63], out += '=';
-    }
-    return out;
-}
+using shbake::fixtures::base64;
 
 // One triangle with `attributes` _PRT_ attributes; component q of attribute a
 // at vertex v holds 1000 a + 10 v + q. `extras` go on the primitive,

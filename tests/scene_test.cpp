@@ -14,6 +14,7 @@
 
 #include "shbake/error.h"
 #include "test_util.h"
+#include "fixtures.h"
 
 using namespace shbake;
 using nlohmann::json;
@@ -22,15 +23,7 @@ namespace {
 
 using Bytes = std::vector<unsigned char>;
 
-std::string base64(const Bytes& data) {
-    static const char* digits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string out;
-    for (size_t i = 0; i < data.size(); i += 3) {
-        uint32_t v = data[i] << 16 | (i + 1 < data.size() ? data[i + 1] << 8 : 0) | (i + 2 < data.size() ? data[i + 2] : 0);
-        for (size_t k = 0; k < 4; ++k) out += i + k <= data.size() ? digits[(v >> (18 - 6 * k)) & 63] : '=';
-    }
-    return out;
-}
+using shbake::fixtures::base64;
 
 // A glTF document under construction, with one buffer.
 struct Doc {

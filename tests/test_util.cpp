@@ -4,10 +4,10 @@
 #include <stdexcept>
 #include <vector>
 
-#include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
 #include "shbake/probe.h"
+#include "fixtures.h"
 
 namespace shbake::test {
 
@@ -32,11 +32,7 @@ std::string writeLatLongExr(const std::string& path, int width, int height, cons
             const auto d = latlongDirection((c + 0.5) / width, (r + 0.5) / height);
             radiance(d[0], d[1], d[2], &px[(std::size_t(r) * width + c) * 3]);
         }
-    auto out = OIIO::ImageOutput::create(path);
-    OIIO::ImageSpec spec(width, height, 3, OIIO::TypeFloat);
-    spec.attribute("compression", "zip");
-    if (!out || !out->open(path, spec) || !out->write_image(OIIO::TypeFloat, px.data()) || !out->close())
-        throw std::runtime_error("cannot write test probe " + path);
+    fixtures::writeFloatImage(path, width, height, 3, px.data());
     return path;
 }
 
