@@ -1,7 +1,6 @@
 #include "shbake/matrix.h"
 
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <numbers>
 #include <sstream>
@@ -11,6 +10,7 @@
 #include "shbake/error.h"
 #include "shbake/output.h"
 #include "shbake/sh.h"
+#include "format.h"
 
 namespace shbake {
 
@@ -71,11 +71,7 @@ constexpr const char* kMeaning =
     "(right-handed, +Y up); E is irradiance (divide by pi for the exit radiance of a white Lambertian surface); "
     "Ramamoorthi & Hanrahan 2001 eq. 12; M is symmetric, so row- and column-major agree";
 
-std::string num(double v) {
-    char buf[40];
-    std::snprintf(buf, sizeof buf, "%.9g", v);
-    return buf;
-}
+std::string num(double v) { return formatNumber("%.9g", v); }
 
 std::string shaderMatrices(const IrradianceMatrices& m, const char* decl, const char* ctor) {
     std::ostringstream o;
@@ -127,9 +123,9 @@ std::string matrixToText(const IrradianceMatrices& m) {
     for (int ch = 0; ch < 3; ++ch) {
         o << names[ch] << "\n";
         for (const auto& row : m.rgb[ch]) {
-            char buf[128];
-            std::snprintf(buf, sizeof buf, "  %14.9g %14.9g %14.9g %14.9g\n", row[0], row[1], row[2], row[3]);
-            o << buf;
+            o << ' ';
+            for (double v : row) o << ' ' << formatNumber("%14.9g", v);
+            o << '\n';
         }
     }
     return o.str();

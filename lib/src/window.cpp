@@ -1,11 +1,11 @@
 #include "shbake/window.h"
 
 #include <cmath>
-#include <cstdio>
 #include <numbers>
 
 #include "shbake/error.h"
 #include "shbake/sh.h"
+#include "format.h"
 
 namespace shbake {
 
@@ -48,11 +48,7 @@ std::string windowName(const WindowSpec& spec) {
     case WindowSpec::Kind::None: return "none";
     case WindowSpec::Kind::Hann: return "hann";
     case WindowSpec::Kind::Lanczos: return "lanczos";
-    default: {
-        char buf[48];
-        std::snprintf(buf, sizeof buf, "sloan=%.6g", spec.lambda);
-        return buf;
-    }
+    default: return "sloan=" + formatNumber("%.6g", spec.lambda);
     }
 }
 
