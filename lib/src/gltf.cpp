@@ -142,30 +142,6 @@ std::string oneLine(const std::string& text) {
     return out;
 }
 
-// Percent-decodes a URI exactly as tinygltf does, except that tinygltf also
-// turns '+' into ' ': the buffer cache is keyed with plusIsSpace so that it
-// matches tinygltf's lookups, while files are opened without it.
-std::string percentDecode(const std::string& s, bool plusIsSpace) {
-    auto hex = [](char c) -> int {
-        if (c >= '0' && c <= '9') return c - '0';
-        if (c >= 'a' && c <= 'f') return c - 'a' + 10;
-        if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-        return 0;
-    };
-    std::string out;
-    for (size_t i = 0; i < s.size(); ++i) {
-        if (plusIsSpace && s[i] == '+') {
-            out += ' ';
-        } else if (s[i] == '%' && i + 2 < s.size()) {
-            out += static_cast<char>(hex(s[i + 1]) << 4 | hex(s[i + 2]));
-            i += 2;
-        } else {
-            out += s[i];
-        }
-    }
-    return out;
-}
-
 // Reads a whole file; returns the system's reason on failure.
 std::optional<std::string> readFile(const fs::path& path, Bytes& out) {
     std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
@@ -395,7 +371,7 @@ private:
                                 return std::isalnum(static_cast<unsigned char>(c)) || c == '+' || c == '-' || c == '.';
                             });
         if (scheme && !uri.starts_with("file:///")) fail(where + ": unsupported URI \"" + uri + "\"");
-        const fs::path p = fs::path(percentDecode(scheme ? uri.substr(7) : uri, false)).lexically_normal();
+        const fs::path p = fs::path(percentDecodeUri(scheme ? uri.substr(7) : uri)).lexically_normal();
         const bool outside = scheme || p.is_absolute() || (!p.empty() && *p.begin() == "..");
         if (outside && !options_.allowExternalUris)
             fail(where + ": URI \"" + uri + "\" leaves the input's folder (external URIs are not allowed)");
@@ -430,7 +406,7 @@ private:
                 continue;
             }
             const fs::path file = resolve(s, where);
-            auto [cached, added] = external_.try_emplace(percentDecode(s, true));
+            auto [cached, added] = external_.try_emplace(percentDecodeUri(s, true));  // keyed as tinygltf looks it up
             if (added) {
                 if (!fs::exists(file)) fail("missing buffer file " + file.string() + " (" + where + ")");
                 if (auto why = readFile(file, cached->second))
@@ -993,5 +969,27 @@ GltfDocument::GltfDocument(GltfDocument&&) noexcept = default;
 GltfDocument& GltfDocument::operator=(GltfDocument&&) noexcept = default;
 const std::string& GltfDocument::path() const { return model_->path; }
 bool GltfDocument::isGlb() const { return model_->glb; }
+
+std::string percentDecodeUri(const std::string& s, bool plusIsSpace) {
+    auto hex = [](char c) -> int {
+        if (c >= '0' && c <= '9') return c - '0';
+        if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+        if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+        return 0;
+    };
+    std::string out;
+    for (size_t i = 0; i < s.size(); ++i) {
+        if (plusIsSpace && s[i] == '+') {
+            out += ' ';
+        } else if (s[i] == '%' && i + 2 < s.size()) {
+            out += static_cast<char>(hex(s[i + 1]) << 4 | hex(s[i + 2]));
+            i += 2;
+        } else {
+            out += s[i];
+        }
+    }
+    return out;
+}
+
 
 }  // namespace shbake

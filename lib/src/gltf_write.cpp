@@ -43,25 +43,6 @@ std::string base64(const unsigned char* data, std::size_t size) {
     return out;
 }
 
-std::string percentDecode(const std::string& s) {
-    auto hex = [](char c) -> int {
-        if (c >= '0' && c <= '9') return c - '0';
-        if (c >= 'a' && c <= 'f') return c - 'a' + 10;
-        if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-        return 0;
-    };
-    std::string out;
-    for (std::size_t i = 0; i < s.size(); ++i) {
-        if (s[i] == '%' && i + 2 < s.size()) {
-            out += static_cast<char>(hex(s[i + 1]) << 4 | hex(s[i + 2]));
-            i += 2;
-        } else {
-            out += s[i];
-        }
-    }
-    return out;
-}
-
 std::string lower(std::string s) {
     std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return char(std::tolower(c)); });
     return s;
@@ -274,7 +255,7 @@ public:
                 // A GLB keeps data URIs as they are too: they are valid there.
                 continue;
             }
-            const std::string decoded = percentDecode(uri);
+            const std::string decoded = percentDecodeUri(uri);
             fs::path file(decoded.starts_with("file://") ? decoded.substr(7) : decoded);
             if (file.is_relative()) file = dir / file;
             Bytes data;

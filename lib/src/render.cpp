@@ -381,8 +381,9 @@ struct Renderer::Impl {
         visibilityProgram = gl::program("visibility", {{GL_VERTEX_SHADER, head + kCommon + kVertex},
                                                        {GL_FRAGMENT_SHADER, head + kCommon + kAlbedo + kVisibilityFragment}});
         resolveProgram = gl::program("resolve", {{GL_VERTEX_SHADER, head + kFullScreenVertex},
-                                                 {GL_FRAGMENT_SHADER, head + samples + kCommon + detail::kBackgroundShader + kResolveFragment}});
-        extractProgram = gl::program("extract", {{GL_COMPUTE_SHADER, head + samples + kExtractCompute}});
+                                                 {GL_FRAGMENT_SHADER, head + samples + kCommon + detail::kBackgroundShader +
+                                                                          kVisibilityInputs + kResolveFragment}});
+        extractProgram = gl::program("extract", {{GL_COMPUTE_SHADER, head + samples + kVisibilityInputs + kExtractCompute}});
         for (const gl::Program* p : {&visibilityProgram, &resolveProgram, &extractProgram})
             setVec2(*p, kViewport, float(settings.width), float(settings.height));
         gl::check("setting uniforms");

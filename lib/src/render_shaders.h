@@ -155,14 +155,10 @@ layout(location = 0) out vec4 oColour;
 void main() { oColour = background(gl_FragCoord.xy); }
 )";
 
-// The resolve of the visibility pipeline: every sample shaded from the
-// visibility buffer and the per-vertex radiance t_v of this frame, averaged
-// (what the forward pass's multisample resolve does). The samples one
-// fragment covered hold the same values (the forward pass shades once per
-// pixel and triangle too), so a sample equal to the previous one reuses its
-// colour, and the background is looked up once per pixel, when needed.
-constexpr const char* kResolveFragment = R"(
-layout(std430, binding = 4) readonly buffer RadianceBuffer { vec4 R[]; };
+// The visibility buffer as the resolve and the extraction read it (its ids,
+// attributes and albedo; multisampled when SAMPLES > 1): FETCH(t, p, s) is
+// sample s of pixel p.
+constexpr const char* kVisibilityInputs = R"(
 #if SAMPLES > 1
 layout(binding = 2) uniform usampler2DMS uId;
 layout(binding = 3) uniform sampler2DMS uAttr;
@@ -174,6 +170,16 @@ layout(binding = 3) uniform sampler2D uAttr;
 layout(binding = 4) uniform sampler2D uAlbedo;
 #define FETCH(t, p, s) texelFetch(t, p, 0)
 #endif
+)";
+
+// The resolve of the visibility pipeline: every sample shaded from the
+// visibility buffer and the per-vertex radiance t_v of this frame, averaged
+// (what the forward pass's multisample resolve does). The samples one
+// fragment covered hold the same values (the forward pass shades once per
+// pixel and triangle too), so a sample equal to the previous one reuses its
+// colour, and the background is looked up once per pixel, when needed.
+constexpr const char* kResolveFragment = R"(
+layout(std430, binding = 4) readonly buffer RadianceBuffer { vec4 R[]; };
 layout(location = 0) out vec4 oColour;
 void main() {
     ivec2 p = ivec2(gl_FragCoord.xy);
@@ -215,17 +221,6 @@ layout(location = 14) uniform vec2 uViewport;
 layout(location = 20) uniform int uFirstRow;
 layout(location = 21) uniform int uRows;
 layout(std430, binding = 5) writeonly buffer Extracted { uvec4 O[]; };
-#if SAMPLES > 1
-layout(binding = 2) uniform usampler2DMS uId;
-layout(binding = 3) uniform sampler2DMS uAttr;
-layout(binding = 4) uniform sampler2DMS uAlbedo;
-#define FETCH(t, p, s) texelFetch(t, p, s)
-#else
-layout(binding = 2) uniform usampler2D uId;
-layout(binding = 3) uniform sampler2D uAttr;
-layout(binding = 4) uniform sampler2D uAlbedo;
-#define FETCH(t, p, s) texelFetch(t, p, 0)
-#endif
 void main() {
     int w = int(uViewport.x);
     ivec2 p = ivec2(gl_GlobalInvocationID.x, int(gl_GlobalInvocationID.y) + uFirstRow);

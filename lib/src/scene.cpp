@@ -45,25 +45,6 @@ std::array<double, 9> normalMatrix(const Mat4& m, double& det) {
     return n;
 }
 
-std::string percentDecode(const std::string& s) {
-    auto hex = [](char c) -> int {
-        if (c >= '0' && c <= '9') return c - '0';
-        if (c >= 'a' && c <= 'f') return c - 'a' + 10;
-        if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-        return 0;
-    };
-    std::string out;
-    for (size_t i = 0; i < s.size(); ++i) {
-        if (s[i] == '%' && i + 2 < s.size()) {
-            out += static_cast<char>(hex(s[i + 1]) << 4 | hex(s[i + 2]));
-            i += 2;
-        } else {
-            out += s[i];
-        }
-    }
-    return out;
-}
-
 // One component of an accessor as a float (normalized integers mapped to
 // [-1, 1] or [0, 1]).
 double component(const unsigned char* p, int type, bool normalized) {
@@ -372,7 +353,7 @@ struct Builder {
                 why = "empty image";
                 return false;
             }
-            const std::string decoded = percentDecode(image.uri);
+            const std::string decoded = percentDecodeUri(image.uri);
             std::filesystem::path path(decoded.starts_with("file://") ? decoded.substr(7) : decoded);
             if (path.is_relative()) path = std::filesystem::path(gm.path).parent_path() / path;
             name = path.string();

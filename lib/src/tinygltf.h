@@ -47,6 +47,12 @@ struct GltfModel {
     std::set<int> dracoViews;
 };
 
+// A URI's percent-encoding undone (RFC 3986: "%20" is ' '; a '%' not followed
+// by two more characters stays). tinygltf also turns '+' into ' ' in the URIs
+// it looks up (plusIsSpace), which glTF's URIs do not mean: files are opened
+// without it.
+std::string percentDecodeUri(const std::string& uri, bool plusIsSpace = false);
+
 // Loads and checks `path`; every failure is an Error naming it.
 GltfModel loadGltfModel(const std::string& path, const GltfOptions& options);
 
