@@ -14,7 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "shbake/probe.h"
+#include "shbake/probe_stats.h"
 #include "shbake/rotation.h"
 
 namespace shbake {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "shbake/layout.h"
+#include "shbake/probe_stats.h"
 
 namespace shbake {
 
@@ -46,12 +47,6 @@ struct ProbeHeader {
 };
 
 // What reading the pixels found.
-struct ProbeStats {
-    std::int64_t negativeSamples = 0;    // channel values < 0 (kept)
-    std::int64_t negativePixels = 0;     // pixels with any channel < 0
-    std::int64_t nonfiniteReplaced = 0;  // NaN/Inf values set to 0 (NonFinite::Zero)
-};
-
 class ProbeReader {
 public:
     // Opens and checks the header; throws Error("path", cause) on an
