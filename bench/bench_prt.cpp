@@ -7,18 +7,15 @@
 //     steady when other work shares the cores, unlike wall time. The
 //     reference rate of the goal. Also the tracer's own scene (robust,
 //     high-quality BVH): build times and rtcOccluded1 rates.
-//  2. The bake loop's primitives (issue 14): per ray (samplePoint2D,
-//     squareToCosineHemisphere, evalSH, 16-ray packets, as computeTransfer
-//     calls them) against per vertex (cosineHemisphereSamples, one ray list
-//     through RayTracer::occluded, evalSHUnit), same run, medians of 3, and
-//     the largest difference of their transfer coefficients.
-//  3. The shadowed bake (computeTransfer, lmax 4, 256 rays): trace-only
-//     rays/s and its ratio to plain rtcOccluded1 (goal >= 0.8x).
-//  4. The whole process: `shbake prt --transfer shadowed --lmax 4 --rays 256`
-//     on the scene written as a .glb (load, BVH, trace, write), wall time as
-//     rays/s and its ratio to plain rtcOccluded1, medians of 3; with a second
-//     shbake binary (a baseline build), both alternately in the same run.
-//  5. Interreflection: the time per bounce (the bounce time over their number)
+//  2. The shadowed bake, the library's own computeTransfer (lmax 4, 256
+//     rays) on the tracer built above: trace-only rays per CPU second and
+//     its ratio to plain rtcOccluded1 (goal >= 0.8x).
+//  3. The whole process: `shbake prt --transfer shadowed --lmax 4 --rays 256`
+//     on the scene written as a .glb (load, BVH, trace, write), rays per CPU
+//     second of the child and its ratio to plain rtcOccluded1, medians of 3;
+//     with a second shbake binary (a baseline build), both alternately in
+//     the same run. A summary line puts 1-3 side by side.
+//  4. Interreflection: the time per bounce (the bounce time over their number)
 //     relative to the shadowed pass (goal <= 1x).
 // Usage: bench_prt [vertices-scale [baseline-shbake]]   (default 1: ~45K vertices)
 #include <algorithm>
@@ -328,105 +325,9 @@ double benchPlain(std::span<const TriangleMeshView> views, const RayTracer& trac
     return one;
 }
 
-// Section 2: the bake's shadowed loop as computeTransfer runs it (per ray),
-// and with the per-vertex primitives. Transfer coefficients (sum / N).
-struct LoopRun {
-    double seconds = 0;
-    std::vector<double> transfer;  // S * n
-};
-LoopRun perRayLoop(const RayTracer& tracer, const SampleSet& samples, const TransferSettings& s) {
-    const int n = shCount(s.lmax), N = s.rays;
-    LoopRun run;
-    run.transfer.assign(samples.size() * n, 0.0);
-    const double start = cpuNow();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, samples.size(), 8), [&](const tbb::blocked_range<std::size_t>& range) {
-        std::vector<double> y(n);
-        double dirs[RayPacket::kSize][3];
-        for (std::size_t v = range.begin(); v < range.end(); ++v) {
-            const std::uint64_t seed = hashSeed(s.seed, v);
-            const std::array<double, 3> nrm{samples.normals[v][0], samples.normals[v][1], samples.normals[v][2]};
-            std::array<double, 3> t, b;
-            orthonormalBasis(nrm, t, b);
-            RayPacket packet;
-            for (int c = 0; c < 3; ++c) packet.origin[c] = samples.origins[v][c];
-            double* out = &run.transfer[v * n];
-            for (int j0 = 0; j0 < N; j0 += RayPacket::kSize) {
-                packet.count = std::min(RayPacket::kSize, N - j0);
-                for (int k = 0; k < packet.count; ++k) {
-                    const auto u = samplePoint2D(s.sequence, seed, std::uint32_t(j0 + k));
-                    const auto l = squareToCosineHemisphere(u[0], u[1]);
-                    double d[3], len2 = 0;
-                    for (int c = 0; c < 3; ++c) d[c] = t[c] * l[0] + b[c] * l[1] + nrm[c] * l[2], len2 += d[c] * d[c];
-                    const double inv = 1 / std::sqrt(len2);
-                    for (int c = 0; c < 3; ++c) dirs[k][c] = d[c] * inv, packet.dir[k][c] = float(dirs[k][c]);
-                }
-                bool blocked[RayPacket::kSize];
-                tracer.occluded(packet, samples.excludedOf(v), blocked);
-                for (int k = 0; k < packet.count; ++k) {
-                    evalSH(s.lmax, dirs[k][0], dirs[k][1], dirs[k][2], y);
-                    if (!blocked[k])
-                        for (int i = 0; i < n; ++i) out[i] += y[i];
-                }
-            }
-            for (int i = 0; i < n; ++i) out[i] /= N;
-        }
-    });
-    run.seconds = cpuNow() - start;
-    return run;
-}
-LoopRun perVertexLoop(const RayTracer& tracer, const SampleSet& samples, const TransferSettings& s) {
-    const int n = shCount(s.lmax), N = s.rays;
-    LoopRun run;
-    run.transfer.assign(samples.size() * n, 0.0);
-    const double start = cpuNow();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, samples.size(), 8), [&](const tbb::blocked_range<std::size_t>& range) {
-        std::vector<double> lx(N), ly(N), lz(N), wx(N), wy(N), wz(N), y(std::size_t(N) * n);
-        std::vector<std::array<float, 3>> fdir(N);
-        std::unique_ptr<bool[]> blocked(new bool[N]);
-        for (std::size_t v = range.begin(); v < range.end(); ++v) {
-            const std::array<double, 3> nrm{samples.normals[v][0], samples.normals[v][1], samples.normals[v][2]};
-            std::array<double, 3> t, b;
-            orthonormalBasis(nrm, t, b);
-            cosineHemisphereSamples(s.sequence, hashSeed(s.seed, v), 0, std::uint32_t(N), lx.data(), ly.data(), lz.data());
-            for (int k = 0; k < N; ++k) {
-                double d[3], len2 = 0;
-                for (int c = 0; c < 3; ++c) d[c] = t[c] * lx[k] + b[c] * ly[k] + nrm[c] * lz[k], len2 += d[c] * d[c];
-                const double inv = 1 / std::sqrt(len2);
-                wx[k] = d[0] * inv, wy[k] = d[1] * inv, wz[k] = d[2] * inv;
-                fdir[k] = {float(wx[k]), float(wy[k]), float(wz[k])};
-            }
-            const float origin[3] = {samples.origins[v][0], samples.origins[v][1], samples.origins[v][2]};
-            tracer.occluded(origin, fdir, samples.excludedOf(v), blocked.get());
-            evalSHUnit(s.lmax, std::size_t(N), wx.data(), wy.data(), wz.data(), y.data());
-            double* out = &run.transfer[v * n];
-            for (int k = 0; k < N; ++k)
-                if (!blocked[k])
-                    for (int i = 0; i < n; ++i) out[i] += y[std::size_t(k) * n + i];
-            for (int i = 0; i < n; ++i) out[i] /= N;
-        }
-    });
-    run.seconds = cpuNow() - start;
-    return run;
-}
-void benchLoops(const RayTracer& tracer, const SampleSet& samples, const TransferSettings& s, double plainOne) {
-    const double rays = double(samples.size()) * s.rays;
-    LoopRun a, b;
-    std::vector<double> ta, tb;
-    for (int rep = 0; rep < 3; ++rep) {
-        a = perRayLoop(tracer, samples, s);
-        b = perVertexLoop(tracer, samples, s);
-        ta.push_back(a.seconds), tb.push_back(b.seconds);
-    }
-    double diff = 0;
-    for (std::size_t k = 0; k < a.transfer.size(); ++k) diff = std::max(diff, std::abs(a.transfer[k] - b.transfer[k]));
-    std::printf("bake loop, per ray %.2f Mrays/CPU-s (%.2fx plain rtcOccluded1); per vertex (batched primitives) %.2f "
-                "Mrays/CPU-s (%.2fx); largest transfer difference %.2g\n",
-                rays / median(ta) / 1e6, rays / median(ta) / plainOne, rays / median(tb) / 1e6, rays / median(tb) / plainOne,
-                diff);
-}
-
-// Section 4: `shbake prt` wall time, medians of 3 (alternating binaries).
-void benchWholeProcess(const Scene& scene, std::size_t vertices, double plainOne, const char* baseline) {
+// Section 3: `shbake prt`, medians of 3 (alternating binaries); returns
+// shbake's rays per CPU second.
+double benchWholeProcess(const Scene& scene, std::size_t vertices, double plainOne, const char* baseline) {
     const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("bench_prt-" + std::to_string(::getpid()));
     std::filesystem::create_directories(dir);
     const std::string in = (dir / "scene.glb").string(), out = (dir / "out.glb").string();
@@ -453,6 +354,7 @@ void benchWholeProcess(const Scene& scene, std::size_t vertices, double plainOne
                     bins[b].first.c_str(), median(times[b]), median(cpu[b]), rays / median(cpu[b]) / 1e6,
                     rays / median(cpu[b]) / plainOne);
     std::filesystem::remove_all(dir);
+    return rays / median(cpu[0]);
 }
 
 // Interreflection against the shadowed pass of the same run (issue 14 item
@@ -534,7 +436,6 @@ int main(int argc, char** argv) {
     s.lmax = 4;
     s.rays = 256;
     const double plainOne = benchPlain(views, tracer, samples, s);
-    benchLoops(tracer, samples, s, plainOne);
 
     TransferResult shadowed;
     const double tShadowed = medianOf3([&] {
@@ -546,7 +447,10 @@ int main(int argc, char** argv) {
     std::printf("shadowed bake (computeTransfer), lmax 4, 256 rays: %.3f CPU s, %.2f Mrays/CPU-s (%.1f%% of rays hit), %.2fx plain "
                 "rtcOccluded1 (goal >= 0.8x)\n",
                 tShadowed, shbakeRate / 1e6, 100.0 * double(shadowed.hits) / double(shadowed.rays), shbakeRate / plainOne);
-    benchWholeProcess(scene, vertices, plainOne, baseline);
+    const double wholeRate = benchWholeProcess(scene, vertices, plainOne, baseline);
+    std::printf("summary, Mrays/CPU-s: plain rtcOccluded1 %.2f; shbake trace-only (computeTransfer) %.2f = %.2fx; whole "
+                "process (shbake prt) %.2f = %.2fx (goal >= 0.8x)\n",
+                plainOne / 1e6, shbakeRate / 1e6, shbakeRate / plainOne, wholeRate / 1e6, wholeRate / plainOne);
 
     interreflectionCost(scene, tracer, samples, s);
     return 0;

@@ -151,3 +151,25 @@ TEST(Sampling, BatchesArePerPointValues) {
                 }
             }
 }
+
+// normalFrame: +z goes to the normalised n at any length and at the poles,
+// the frame is a rotation, and the twist turns it about n: R(τ) (1, 0, 0) =
+// R(0) (cos τ, sin τ, 0). 1e-15: a few roundings of unit-sized products.
+TEST(Sampling, NormalFrameTakesZToTheNormal) {
+    const std::vector<std::array<double, 3>> normals = {{0, 0, 1},      {0, 0, -1},       {1, 0, 0},  {0, -1, 0},
+                                                        {0.6, 0, -0.8}, {0.48, 0.6, 0.64}, {0, 1e-9, -1}, {3e-200, -4e-200, 0},
+                                                        {3e200, 4e200, -1e200}};
+    const double tau = 0.83;
+    for (const auto& n : normals) {
+        const double len = std::hypot(n[0], n[1], n[2]);
+        const Mat3 r = normalFrame(n, std::cos(tau), std::sin(tau)).matrix(), r0 = normalFrame(n, 1, 0).matrix();
+        for (int c = 0; c < 3; ++c) EXPECT_NEAR(r[c][2], n[c] / len, 1e-15) << c;
+        const Mat3 rtr = multiply(transpose(r), r);
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) EXPECT_NEAR(rtr[i][j], i == j ? 1.0 : 0.0, 1e-15);
+        const Vec3 turned = multiply(r0, Vec3{std::cos(tau), std::sin(tau), 0});
+        for (int c = 0; c < 3; ++c) EXPECT_NEAR(r[c][0], turned[c], 1e-15) << c;
+        // Right-handed: x × y = z.
+        EXPECT_NEAR(r[0][0] * r[1][1] - r[1][0] * r[0][1], r[2][2], 1e-15);
+    }
+}

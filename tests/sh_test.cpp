@@ -202,3 +202,72 @@ TEST(SH, UnitBatchIsEvalSHForAnyCount) {
         }
     }
 }
+
+namespace {
+EulerZYZ eulerOf(double alpha, double beta, double gamma) {
+    return {std::cos(alpha), std::sin(alpha), std::cos(beta), std::sin(beta), std::cos(gamma), std::sin(gamma)};
+}
+}  // namespace
+
+// Rz(α) Ry(β) Rz(γ) moves +z to (cos α sin β, sin α sin β, cos β) and is a
+// rotation (orthonormal, determinant +1); 1e-15: a few roundings of
+// products of cosines and sines.
+TEST(SH, EulerMatrixIsTheZYZRotation) {
+    const EulerZYZ e = eulerOf(0.7, 2.1, -1.3);
+    const Mat3 r = e.matrix();
+    EXPECT_NEAR(r[0][2], std::cos(0.7) * std::sin(2.1), 1e-15);
+    EXPECT_NEAR(r[1][2], std::sin(0.7) * std::sin(2.1), 1e-15);
+    EXPECT_NEAR(r[2][2], std::cos(2.1), 1e-15);
+    const Mat3 rtr = multiply(transpose(r), r);
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) EXPECT_NEAR(rtr[i][j], i == j ? 1.0 : 0.0, 1e-15);
+    const double det = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1]) - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0]) +
+                       r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
+    EXPECT_NEAR(det, 1.0, 1e-15);
+}
+
+// The definition, against evalSH of the rotated direction (an independent
+// path): D(R) Y(s) = Y(R s), for lmax 0..12, poles (β = 0, π), tiny β and
+// random angles. 1e-13 absolute (|Y| ≤ 1.3 at l ≤ 12): two (2l+1)-term
+// products with J (itself exact to ~1e-15) and three turns by cos/sin of mθ
+// (built by complex multiplication, ~m ulps).
+TEST(SH, EulerRotationIsTheBasisOfTheRotatedDirection) {
+    std::vector<EulerZYZ> rotations = {eulerOf(0, 0, 0), eulerOf(0.3, 0, 1.1), eulerOf(-2.0, std::numbers::pi, 0.4),
+                                       eulerOf(1.0, 1e-9, -0.5), eulerOf(0.5, std::numbers::pi / 2, 0.25)};
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> angle(-std::numbers::pi, std::numbers::pi);
+    for (int k = 0; k < 20; ++k) rotations.push_back(eulerOf(angle(rng), angle(rng), angle(rng)));
+    const auto dirs = randomUnitDirections(20, 5);
+    for (int lmax = 0; lmax <= 12; ++lmax) {
+        const SHEulerRotation rot(lmax);
+        std::vector<double> turned(shCount(lmax));
+        for (const EulerZYZ& e : rotations) {
+            const Mat3 r = e.matrix();
+            for (const auto& d : dirs) {
+                const std::vector<double> y = evalSH(lmax, d[0], d[1], d[2]);
+                rot.apply(e, y.data(), turned.data());
+                const Vec3 rd = multiply(r, Vec3{d[0], d[1], d[2]});
+                const std::vector<double> expected = evalSH(lmax, rd[0], rd[1], rd[2]);
+                for (int i = 0; i < shCount(lmax); ++i) ASSERT_NEAR(turned[i], expected[i], 1e-13) << "lmax " << lmax << " i " << i;
+            }
+        }
+    }
+}
+
+// Negative control: the test above tells the order of the three turns
+// apart. Swapping α and γ (R = Rz(γ) Ry(β) Rz(α), a different rotation for
+// α ≠ γ) misses Y(R s) by far more than its tolerance.
+TEST(SH, EulerRotationOrderMatters) {
+    const int lmax = 4;
+    const SHEulerRotation rot(lmax);
+    const EulerZYZ e = eulerOf(0.9, 1.2, -0.4), swapped = eulerOf(-0.4, 1.2, 0.9);
+    const Vec3 d{0.48, 0.6, 0.64};
+    const std::vector<double> y = evalSH(lmax, d[0], d[1], d[2]);
+    std::vector<double> turned(shCount(lmax));
+    rot.apply(swapped, y.data(), turned.data());
+    const Vec3 rd = multiply(e.matrix(), d);
+    const std::vector<double> expected = evalSH(lmax, rd[0], rd[1], rd[2]);
+    double worst = 0;
+    for (int i = 0; i < shCount(lmax); ++i) worst = std::max(worst, std::abs(turned[i] - expected[i]));
+    EXPECT_GT(worst, 0.1);
+}

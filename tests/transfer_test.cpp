@@ -11,7 +11,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 #include <numbers>
+#include <span>
 
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
@@ -259,6 +261,59 @@ TEST(Transfer, ScaleInvariance) {
     }
 }
 
+// The sums in each direction set's frame, turned by one SH rotation per
+// sample, against the direct sums over the same rays in the world frame:
+// T_i = (1/N) Σ_j V_j Y_i(R_s l_j), the directions from rayFrame() and the
+// set's sequence, visibility from the tracer with the same ray lists (300
+// rays: two passes of 256 and 44 directions for these 4,683 samples), the
+// basis from evalSH of each world direction. Tolerance: one float ulp below 1
+// (the stored T, |T| < 1) over the doubles' ~1e-14 rounding of the two ways.
+TEST(Transfer, RotatedSumsAreThePerRayWorldSums) {
+    const Scene scene = sphereOverPlane(1.0, 12);
+    for (Sequence seq : {Sequence::Sobol, Sequence::Random}) {
+        TransferSettings s = shadowed(300, seq, 6);
+        s.seed = 17;
+        const auto b = bake(scene, s);
+        const std::size_t S = b->samples.size();
+        ASSERT_EQ(S, 4683u);
+        const int n = shCount(6), N = s.rays;
+        std::vector<double> lx(N), ly(N), lz(N), y(n);
+        std::vector<std::array<float, 3>> dirs(N);
+        std::vector<Vec3> world(N);
+        std::unique_ptr<bool[]> blocked(new bool[N]);
+        double worst = 0;
+        std::size_t open = 0, shut = 0;
+        for (std::size_t k = 0; k < S; k += 7) {
+            const RayFrame f = rayFrame(s.seed, S, k, b->samples.normals[k]);
+            cosineHemisphereSamples(seq, directionSetSeed(s.seed, f.set), 0, std::uint32_t(N), lx.data(), ly.data(), lz.data());
+            const Mat3 r = f.frame.matrix();
+            for (int j = 0; j < N; ++j) {
+                world[j] = multiply(r, Vec3{lx[j], ly[j], lz[j]});
+                dirs[j] = toFloat3(world[j]);
+            }
+            const float* origin = b->samples.origins[k].data();
+            b->tracer->occluded(origin, std::span(dirs.data(), 256), {}, blocked.get());
+            b->tracer->occluded(origin, std::span(dirs.data() + 256, N - 256), {}, blocked.get() + 256);
+            std::vector<double> t(n, 0.0);
+            for (int j = 0; j < N; ++j) {
+                if (blocked[j]) {
+                    ++shut;
+                    continue;
+                }
+                ++open;
+                evalSH(6, world[j][0], world[j][1], world[j][2], y);
+                for (int i = 0; i < n; ++i) t[i] += y[i];
+            }
+            for (int i = 0; i < n; ++i)
+                worst = std::max(worst, std::abs(double(b->result.values[k * n + i]) - t[i] / N));
+        }
+        std::printf("%s: rotated against per-ray world sums, largest difference %.2e (%zu open, %zu blocked rays)\n",
+                    seq == Sequence::Sobol ? "sobol" : "random", worst, open, shut);
+        EXPECT_GT(shut, open / 20);  // the sphere shadows the plane and itself: visibility is tested
+        EXPECT_LT(worst, 6e-8);
+    }
+}
+
 // SPEC §4: bit-identical results for any thread count (fixed per-sample
 // sequences; no order-dependent reductions), for shadowed and
 // interreflected transfer.
@@ -344,7 +399,7 @@ TEST(Transfer, InterreflectionInABoxConvergesToTheGeometricSeries) {
             for (std::size_t t = 0; t < p.triangles.size(); t += 3) std::swap(p.triangles[t + 1], p.triangles[t + 2]);
         }
     }
-    TransferSettings s = shadowed(512, Sequence::Sobol, 2);
+    TransferSettings s = shadowed(2048, Sequence::Sobol, 2);
     s.mode = TransferMode::Interreflected;
     s.tolerance = 1e-4;
     auto b = bake(scene, s);
@@ -353,7 +408,7 @@ TEST(Transfer, InterreflectionInABoxConvergesToTheGeometricSeries) {
     ASSERT_EQ(t.channels, 3);
     const double F = 4 * a * a / (24 - 4 * a * a);
     // Direct transfer from the same rays (shadowed).
-    auto direct = bake(scene, shadowed(512, Sequence::Sobol, 2));
+    auto direct = bake(scene, shadowed(2048, Sequence::Sobol, 2));
     double d00 = 0, t00 = 0;
     const std::size_t S = b->samples.size();
     for (std::size_t k = 0; k < S; ++k) d00 += direct->result.values[k * 9] / kY00, t00 += t.values[k * 27] / kY00;
@@ -369,9 +424,11 @@ TEST(Transfer, InterreflectionInABoxConvergesToTheGeometricSeries) {
     EXPECT_EQ(t.bounceLimit, 14);
     EXPECT_LE(t.bounceBound, s.tolerance);
     ASSERT_EQ(t.bounceEnergy.size(), 14u);
-    // Ratios up to bounce 5 only: about 300 of the 887,808 paths still
-    // escape at bounce 5 (direct ~9,300 × 0.49^4), a ~6% Monte Carlo error on
-    // e_5; deeper bounces are too few paths to test a ratio.
+    // Ratios up to bounce 5 only: about 1,200 of the 3,551,232 paths still
+    // escape at bounce 5 (direct ~37,000 × 0.49^4), a ~3% Monte Carlo error
+    // on e_5; deeper bounces are too few paths to test a ratio. (With 512
+    // rays, ~6%, the bounce-5 ratio missed its 10% in 2 of 12 seeds under
+    // both the per-sample and the shared direction sets; with 2048, 0 of 10.)
     for (std::size_t k = 2; k < 5; ++k) {
         const double ratio = t.bounceEnergy[k] / t.bounceEnergy[k - 1];
         EXPECT_NEAR(ratio / (rho * (1 - F)), 1.0, 0.1) << "bounce " << k + 1;

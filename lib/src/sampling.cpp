@@ -1,5 +1,6 @@
 #include "shbake/sampling.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -151,6 +152,19 @@ void orthonormalBasis(const std::array<double, 3>& n, std::array<double, 3>& t, 
     const double c = n[0] * n[1] * a;
     t = {1 + sign * n[0] * n[0] * a, sign * c, -sign * n[0]};
     b = {c, sign + n[1] * n[1] * a, -n[1]};
+}
+
+EulerZYZ normalFrame(const std::array<double, 3>& n, double cosTwist, double sinTwist) {
+    // Scaled by the largest component first (no underflow or overflow when squared).
+    const double big = std::max({std::abs(n[0]), std::abs(n[1]), std::abs(n[2])});
+    const double x = n[0] / big, y = n[1] / big, z = n[2] / big;
+    const double len = std::sqrt(x * x + y * y + z * z), rho = std::hypot(x, y);
+    EulerZYZ e;
+    e.cosBeta = z / len;
+    e.sinBeta = rho / len;
+    if (rho > 0) e.cosAlpha = x / rho, e.sinAlpha = y / rho;
+    e.cosGamma = cosTwist, e.sinGamma = sinTwist;
+    return e;
 }
 
 }  // namespace shbake

@@ -3,7 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <string>
 #include <type_traits>
+
+#include "shbake/error.h"
+#include "shbake/rotation.h"
 
 namespace shbake {
 
@@ -202,6 +206,59 @@ double cosineLobe(int l) {
     for (int k = 1; k <= l / 2; ++k) ratio *= (2.0 * k - 1.0) / (2.0 * k);
     const double sign = (l / 2 - 1) % 2 == 0 ? 1.0 : -1.0;
     return 2.0 * pi * sign / ((l + 2.0) * (l - 1.0)) * ratio;
+}
+
+Mat3 EulerZYZ::matrix() const {
+    const Mat3 za{{{cosAlpha, -sinAlpha, 0}, {sinAlpha, cosAlpha, 0}, {0, 0, 1}}};
+    const Mat3 yb{{{cosBeta, 0, sinBeta}, {0, 1, 0}, {-sinBeta, 0, cosBeta}}};
+    const Mat3 zg{{{cosGamma, -sinGamma, 0}, {sinGamma, cosGamma, 0}, {0, 0, 1}}};
+    return multiply(za, multiply(yb, zg));
+}
+
+SHEulerRotation::SHEulerRotation(int lmax) : lmax_(lmax) {
+    if (lmax < 0 || lmax > kMaxLmax) throw Error("", "lmax " + std::to_string(lmax) + " is outside 0..64");
+    const SHRotation quarter(rotationYawPitchRoll(0, 90, 0), lmax);  // Rx(90°), its matrix exact
+    for (int l = 0; l <= lmax; ++l) j_.insert(j_.end(), quarter.band(l).begin(), quarter.band(l).end());
+}
+
+void SHEulerRotation::apply(const EulerZYZ& r, const double* in, double* out) const {
+    // cos mθ and sin mθ of the three angles by complex multiplication.
+    double ca[kMaxLmax + 1], sa[kMaxLmax + 1], cb[kMaxLmax + 1], sb[kMaxLmax + 1], cg[kMaxLmax + 1], sg[kMaxLmax + 1];
+    auto powers = [this](double c, double s, double* cm, double* sm) {
+        cm[0] = 1, sm[0] = 0;
+        for (int m = 1; m <= lmax_; ++m) cm[m] = cm[m - 1] * c - sm[m - 1] * s, sm[m] = sm[m - 1] * c + cm[m - 1] * s;
+    };
+    powers(r.cosAlpha, r.sinAlpha, ca, sa);
+    powers(r.cosBeta, r.sinBeta, cb, sb);
+    powers(r.cosGamma, r.sinGamma, cg, sg);
+    // Z(θ) on band l, in place: (Y_lm, Y_l−m) at positions l + m and l − m.
+    auto turn = [](int l, const double* cm, const double* sm, double* v) {
+        for (int m = 1; m <= l; ++m) {
+            const double a = v[l + m], b = v[l - m];
+            v[l + m] = cm[m] * a - sm[m] * b;
+            v[l - m] = sm[m] * a + cm[m] * b;
+        }
+    };
+    const double* J = j_.data();
+    for (int l = 0; l <= lmax_; ++l) {
+        const int n = 2 * l + 1;
+        const double* src = in + l * l;
+        double a[2 * kMaxLmax + 1], b[2 * kMaxLmax + 1];
+        for (int k = 0; k < n; ++k) a[k] = src[k];
+        turn(l, cg, sg, a);
+        for (int row = 0; row < n; ++row) {
+            double sum = 0;
+            for (int k = 0; k < n; ++k) sum += J[row * n + k] * a[k];
+            b[row] = sum;
+        }
+        turn(l, cb, sb, b);
+        for (int k = 0; k < n; ++k) a[k] = 0;
+        for (int row = 0; row < n; ++row)
+            for (int k = 0; k < n; ++k) a[k] += J[row * n + k] * b[row];
+        turn(l, ca, sa, a);
+        for (int k = 0; k < n; ++k) out[l * l + k] = a[k];
+        J += n * n;
+    }
 }
 
 }  // namespace shbake

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <mutex>
 #include <numbers>
 
@@ -24,6 +25,9 @@ double determinantSign(const Mat4& world) { return linearDeterminant(world) < 0 
 constexpr double kOriginShift = 1e-3;  // δ relative to the mean edge length
 constexpr double kHitShift = 1e-5;     // a bounce origin's offset relative to the longest edge
 constexpr double kHitUlps = 32;        // ... and its floor, in ulps of the largest coordinate
+// The directions of all of computeTransfer's sets tabulated at a time,
+// with their basis values (lmax 4: 3.3 MB, lmax 8: 10.6 MB).
+constexpr std::size_t kTableDirections = 16384;
 
 // The spacing of floats at |x|.
 double ulpAt(double x) {
@@ -41,6 +45,21 @@ const char* transferModeName(TransferMode mode) {
         case TransferMode::Auto: return "auto";
     }
     return "?";
+}
+
+std::size_t directionSetCount(std::size_t samples) {
+    return std::max<std::size_t>(1, std::min(kTransferDirectionSets, samples));
+}
+
+std::uint64_t directionSetSeed(std::uint64_t seed, std::size_t set) {
+    return hashSeed(hashSeed(seed, ~std::uint64_t(0)), set);
+}
+
+RayFrame rayFrame(std::uint64_t seed, std::size_t sampleCount, std::size_t s, const Float3& normal) {
+    const std::uint64_t own = hashSeed(seed, s);
+    const double tau = 2 * std::numbers::pi * double(hashSeed(own, 0) >> 11) * 0x1p-53;
+    return {std::size_t(hashSeed(own, 1) % directionSetCount(sampleCount)),
+            normalFrame({normal[0], normal[1], normal[2]}, std::cos(tau), std::sin(tau))};
 }
 
 SampleSet vertexSamples(const Scene& scene, const std::vector<char>& withSamples, std::vector<std::int64_t>& offset) {
@@ -251,106 +270,137 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
     Progress progress(settings.progress, std::uint64_t(S) * N);
     const auto traceStart = std::chrono::steady_clock::now();
 
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, S, 8), [&](const tbb::blocked_range<std::size_t>& range) {
-        std::vector<double> y(n), open(n);
-        double dirs[RayPacket::kSize][3];
-        for (std::size_t s = range.begin(); s < range.end(); ++s) {
-            Traced& out = traced[s];
-            out.direct.assign(n, 0.0);
-            if (wantBounces) out.bounced.assign(3 * std::size_t(n), 0.0);
-            std::fill(open.begin(), open.end(), 0.0);
-            const std::uint64_t seed = hashSeed(settings.seed, s);
-            const std::array<double, 3> nrm{samples.normals[s][0], samples.normals[s][1], samples.normals[s][2]};
-            std::array<double, 3> t, b;
-            orthonormalBasis(nrm, t, b);
-            const std::span<const std::uint32_t> excluded = samples.excludedOf(s);
+    // Ray j of sample s takes direction R_s l_j: l_j point j of one of P
+    // shared direction sets (the cosine-warped sequence seeded by set p's
+    // own seed), R_s the sample's frame, normalFrame(n_s) turned about n_s by
+    // its own angle τ_s. Σ_j V_j Y(R_s l_j) = D(R_s) Σ_j V_j Y(l_j): the sums
+    // run in the local frame over basis values computed once per set, and
+    // one SH rotation per sample takes them to the world frame. Sets and
+    // twists decorrelate the samples' errors (one set for all: the mean over
+    // an open sphere's vertices off by 1.2%, 4 standard errors). Directions
+    // and basis values are tabulated `chunk` directions of every set at a
+    // time, one pass over the samples per chunk.
+    const std::size_t P = directionSetCount(S);
+    const int chunk = int(std::clamp<std::size_t>(kTableDirections / P, 1, std::size_t(N)));
+    std::vector<double> lx(P * chunk), ly(P * chunk), lz(P * chunk), table(P * chunk * n), openLocal(P * n, 0.0), openNorm2(P);
+    const SHEulerRotation rotation(lmax);
 
-            // The random walk of ray j from its first hit; returns the
-            // path's T_00 contribution per channel.
-            auto walk = [&](RayHit hit, const float firstDir[3], std::uint32_t j) {
-                std::array<double, 3> beta{1, 1, 1};
-                float dir[3] = {firstDir[0], firstDir[1], firstDir[2]};
-                for (int bounce = 1; bounce <= K; ++bounce) {
-                    HitSurface hs;
-                    if (!shading->surface(hit, dir, hs)) break;
-                    ++out.reflections;
-                    double q = 0;
-                    for (int c = 0; c < 3; ++c) beta[c] *= hs.albedo[c], q = std::max(q, beta[c]);
-                    if (q < 1) {
-                        // Russian roulette: survive with probability q.
-                        if (samplePoint2D(settings.sequence, hashSeed(seed, 2 * std::uint64_t(bounce) + 1), j)[0] >= q) break;
-                        for (double& x : beta) x /= q;
-                    }
-                    const auto u = samplePoint2D(settings.sequence, hashSeed(seed, 2 * std::uint64_t(bounce)), j);
-                    const auto l = squareToCosineHemisphere(u[0], u[1]);
-                    std::array<double, 3> bt, bb;
-                    orthonormalBasis(hs.normal, bt, bb);
-                    double d[3], len2 = 0;
-                    for (int c = 0; c < 3; ++c) d[c] = bt[c] * l[0] + bb[c] * l[1] + hs.normal[c] * l[2], len2 += d[c] * d[c];
-                    const double inv = 1 / std::sqrt(len2);
-                    float origin[3];
-                    for (int c = 0; c < 3; ++c) {
-                        d[c] *= inv;
-                        dir[c] = float(d[c]);
-                        origin[c] = float(hs.position[c] + hs.offset * hs.normal[c]);
-                    }
-                    const std::uint32_t leaving = tracer.triangleOffset(hit.geometry) + hit.triangle;
-                    ++out.bounceRays;
-                    hit = tracer.intersect1(origin, dir, std::span<const std::uint32_t>(&leaving, 1));
-                    if (hit.hit) continue;
-                    evalSH(lmax, d[0], d[1], d[2], y);
+    for (int j0 = 0; j0 < N; j0 += chunk) {
+        const int count = std::min(chunk, N - j0);
+        const bool lastChunk = j0 + count == N;
+        tbb::parallel_for(std::size_t(0), P, [&](std::size_t p) {
+            const std::size_t at = p * chunk;
+            cosineHemisphereSamples(settings.sequence, directionSetSeed(settings.seed, p), std::uint32_t(j0), std::uint32_t(count),
+                                    &lx[at], &ly[at], &lz[at]);
+            double* y = &table[at * n];
+            evalSHUnit(lmax, std::size_t(count), &lx[at], &ly[at], &lz[at], y);
+            double* open = &openLocal[p * n];
+            for (int k = 0; k < count; ++k)
+                for (int i = 0; i < n; ++i) open[i] += y[std::size_t(k) * n + i];
+            openNorm2[p] = 0;
+            for (int i = 0; i < n; ++i) openNorm2[p] += open[i] * open[i];
+        });
+
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, S, 8), [&](const tbb::blocked_range<std::size_t>& range) {
+            std::vector<std::array<float, 3>> dirs(count);
+            std::unique_ptr<bool[]> blocked(new bool[count]);
+            std::vector<RayHit> hits(wantBounces ? count : 0);
+            std::vector<double> y(n), world(n);
+            for (std::size_t s = range.begin(); s < range.end(); ++s) {
+                Traced& out = traced[s];
+                if (j0 == 0) {
+                    out.direct.assign(n, 0.0);  // in the local frame until the last chunk
+                    if (wantBounces) out.bounced.assign(3 * std::size_t(n), 0.0);
+                }
+                const std::uint64_t seed = hashSeed(settings.seed, s);
+                const RayFrame rf = rayFrame(settings.seed, S, s, samples.normals[s]);
+                const std::size_t set = rf.set, at = set * chunk;
+                const EulerZYZ& frame = rf.frame;
+                const Mat3 R = frame.matrix();
+                for (int k = 0; k < count; ++k)
                     for (int c = 0; c < 3; ++c)
-                        for (int i = 0; i < n; ++i) out.bounced[c * n + i] += beta[c] * y[i];
-                    if (out.energy.size() < std::size_t(bounce)) out.energy.resize(bounce, 0.0);
-                    out.energy[bounce - 1] += (beta[0] + beta[1] + beta[2]) * y[0];
-                    return std::array<double, 3>{beta[0] * y[0], beta[1] * y[0], beta[2] * y[0]};
-                }
-                return std::array<double, 3>{0, 0, 0};
-            };
+                        dirs[k][c] = float(R[c][0] * lx[at + k] + R[c][1] * ly[at + k] + R[c][2] * lz[at + k]);
+                const std::span<const std::uint32_t> excluded = samples.excludedOf(s);
 
-            RayPacket packet;
-            for (int c = 0; c < 3; ++c) packet.origin[c] = samples.origins[s][c];
-            for (int j0 = 0; j0 < N; j0 += RayPacket::kSize) {
-                packet.count = std::min(RayPacket::kSize, N - j0);
-                for (int k = 0; k < packet.count; ++k) {
-                    const auto u = samplePoint2D(settings.sequence, seed, std::uint32_t(j0 + k));
-                    const auto l = squareToCosineHemisphere(u[0], u[1]);
-                    double d[3], len2 = 0;
-                    for (int c = 0; c < 3; ++c) d[c] = t[c] * l[0] + b[c] * l[1] + nrm[c] * l[2], len2 += d[c] * d[c];
-                    const double inv = 1 / std::sqrt(len2);
-                    for (int c = 0; c < 3; ++c) dirs[k][c] = d[c] * inv, packet.dir[k][c] = float(dirs[k][c]);
-                }
-                bool blocked[RayPacket::kSize];
-                RayHit hits[RayPacket::kSize];
+                // The random walk of ray j from its first hit; returns the
+                // path's T_00 contribution per channel.
+                auto walk = [&](RayHit hit, const float firstDir[3], std::uint32_t j) {
+                    std::array<double, 3> beta{1, 1, 1};
+                    float dir[3] = {firstDir[0], firstDir[1], firstDir[2]};
+                    for (int bounce = 1; bounce <= K; ++bounce) {
+                        HitSurface hs;
+                        if (!shading->surface(hit, dir, hs)) break;
+                        ++out.reflections;
+                        double q = 0;
+                        for (int c = 0; c < 3; ++c) beta[c] *= hs.albedo[c], q = std::max(q, beta[c]);
+                        if (q < 1) {
+                            // Russian roulette: survive with probability q.
+                            if (samplePoint2D(settings.sequence, hashSeed(seed, 2 * std::uint64_t(bounce) + 1), j)[0] >= q) break;
+                            for (double& x : beta) x /= q;
+                        }
+                        const auto u = samplePoint2D(settings.sequence, hashSeed(seed, 2 * std::uint64_t(bounce)), j);
+                        const auto l = squareToCosineHemisphere(u[0], u[1]);
+                        std::array<double, 3> bt, bb;
+                        orthonormalBasis(hs.normal, bt, bb);
+                        double d[3], len2 = 0;
+                        for (int c = 0; c < 3; ++c) d[c] = bt[c] * l[0] + bb[c] * l[1] + hs.normal[c] * l[2], len2 += d[c] * d[c];
+                        const double inv = 1 / std::sqrt(len2);
+                        float origin[3];
+                        for (int c = 0; c < 3; ++c) {
+                            d[c] *= inv;
+                            dir[c] = float(d[c]);
+                            origin[c] = float(hs.position[c] + hs.offset * hs.normal[c]);
+                        }
+                        const std::uint32_t leaving = tracer.triangleOffset(hit.geometry) + hit.triangle;
+                        ++out.bounceRays;
+                        hit = tracer.intersect1(origin, dir, std::span<const std::uint32_t>(&leaving, 1));
+                        if (hit.hit) continue;
+                        evalSH(lmax, d[0], d[1], d[2], y);
+                        for (int c = 0; c < 3; ++c)
+                            for (int i = 0; i < n; ++i) out.bounced[c * n + i] += beta[c] * y[i];
+                        if (out.energy.size() < std::size_t(bounce)) out.energy.resize(bounce, 0.0);
+                        out.energy[bounce - 1] += (beta[0] + beta[1] + beta[2]) * y[0];
+                        return std::array<double, 3>{beta[0] * y[0], beta[1] * y[0], beta[2] * y[0]};
+                    }
+                    return std::array<double, 3>{0, 0, 0};
+                };
+
+                const float* origin = samples.origins[s].data();
                 if (wantBounces) {
-                    tracer.intersect(packet, excluded, hits);
-                    for (int k = 0; k < packet.count; ++k) blocked[k] = hits[k].hit;
+                    tracer.intersect(origin, dirs, excluded, hits.data());
+                    for (int k = 0; k < count; ++k) blocked[k] = hits[k].hit;
                 } else {
-                    tracer.occluded(packet, excluded, blocked);
+                    tracer.occluded(origin, dirs, excluded, blocked.get());
                 }
-                for (int k = 0; k < packet.count; ++k) {
-                    evalSH(lmax, dirs[k][0], dirs[k][1], dirs[k][2], y);
-                    for (int i = 0; i < n; ++i) open[i] += y[i];
+                double* direct = out.direct.data();
+                for (int k = 0; k < count; ++k) {
+                    const double* yk = &table[(at + k) * n];
                     if (!blocked[k]) {
-                        for (int i = 0; i < n; ++i) out.direct[i] += y[i];
-                        out.direct2 += y[0] * y[0];
-                        for (double& x : out.total2) x += y[0] * y[0];
+                        for (int i = 0; i < n; ++i) direct[i] += yk[i];
+                        out.direct2 += yk[0] * yk[0];
+                        for (double& x : out.total2) x += yk[0] * yk[0];
                         continue;
                     }
                     ++out.hits;
                     if (!wantBounces) continue;
-                    const std::array<double, 3> x = walk(hits[k], packet.dir[k], std::uint32_t(j0 + k));
+                    const std::array<double, 3> x = walk(hits[k], dirs[k].data(), std::uint32_t(j0 + k));
                     for (int c = 0; c < 3; ++c) out.total2[c] += x[c] * x[c];
                 }
+                if (lastChunk) {
+                    // Visibility's effect in the local frame (rotations keep
+                    // each band's length), then T to the world frame.
+                    for (int i = 0; i < n; ++i) {
+                        const double d = direct[i] - openLocal[set * n + i];
+                        out.diff2 += d * d;
+                    }
+                    out.open2 = openNorm2[set];
+                    rotation.apply(frame, direct, world.data());
+                    std::copy(world.begin(), world.end(), out.direct.begin());
+                }
+                progress.add(std::uint64_t(count));
             }
-            for (int i = 0; i < n; ++i) {
-                const double d = out.direct[i] - open[i];
-                out.diff2 += d * d;
-                out.open2 += open[i] * open[i];
-            }
-            progress.add(std::uint64_t(N));
-        }
-    });
+        });
+    }
 
     TransferResult r;
     r.traceSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - traceStart).count();
@@ -449,7 +499,8 @@ nlohmann::json transferConventions(const TransferResult& t, const TransferSettin
     const bool rays = t.mode != TransferMode::Unshadowed || settings.mode == TransferMode::Auto;
     j["rays"] = rays ? settings.rays : 0;
     j["sequence"] = settings.sequence == Sequence::Sobol ? "sobol" : "random";
-    j["sampling"] = "cosine-weighted hemisphere, concentric map";
+    j["sampling"] = "cosine-weighted hemisphere, concentric map; one of min(64, samples) direction sets shared by the "
+                    "samples, in the sample's normal frame turned about the normal by its own random angle";
     j["seed"] = settings.seed;
     j["bounces"] = t.bounceEnergy.size();
     j["maxBounces"] = settings.bounces;

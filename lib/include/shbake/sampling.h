@@ -8,6 +8,8 @@
 #include <array>
 #include <cstdint>
 
+#include "shbake/sh.h"
+
 namespace shbake {
 
 // A 64-bit mix of a seed and an index (SplitMix64's finaliser applied to
@@ -48,5 +50,11 @@ inline double cosineHemispherePdf(double cosTheta) { return cosTheta > 0 ? cosTh
 // measure-zero set (Duff et al., "Building an Orthonormal Basis, Revisited",
 // JCGT 2017).
 void orthonormalBasis(const std::array<double, 3>& n, std::array<double, 3>& t, std::array<double, 3>& b);
+
+// A frame whose +z is the normal n (any length > 0), turned about n by the
+// twist angle τ given by (cos τ, sin τ): R = Rz(α) Ry(β) Rz(τ) with β the
+// polar angle of n and α its azimuth (α = 0 when n is ±z), so R·(0,0,1) is
+// n normalised and R·(cos φ, sin φ, 0) = Rz(α) Ry(β) (cos(φ+τ), sin(φ+τ), 0).
+EulerZYZ normalFrame(const std::array<double, 3>& n, double cosTwist, double sinTwist);
 
 }  // namespace shbake

@@ -13,6 +13,8 @@
 #include <span>
 #include <vector>
 
+#include "shbake/math.h"
+
 namespace shbake {
 
 constexpr int kMaxLmax = 64;  // hard limit of the recurrences' tables
@@ -48,5 +50,31 @@ void evalLegendreQ(int lmax, double z, std::span<double> out);
 // and for even l ≥ 2 Â_l = 2π (−1)^(l/2−1) / ((l+2)(l−1)) · l!/(2^l ((l/2)!)²),
 // evaluated with the ratio l!/(2^l ((l/2)!)²) by recurrence (no overflow).
 double cosineLobe(int l);
+
+// A rotation by its zyz Euler angles, given by their cosines and sines:
+// R = Rz(α) Ry(β) Rz(γ), right-handed, acting on column vectors.
+struct EulerZYZ {
+    double cosAlpha = 1, sinAlpha = 0, cosBeta = 1, sinBeta = 0, cosGamma = 1, sinGamma = 0;
+    Mat3 matrix() const;
+};
+
+// The SH rotation of an EulerZYZ for bands 0..lmax: out = D(R) in with
+// Y(R s) = D(R) Y(s) (rotation.h's D_l, band by band), as
+// D(R) = Z(α) Jᵀ Z(β) J Z(γ): Z(θ) the rotation about +Z, which turns each
+// pair (Y_lm, Y_l−m) by mθ, and J = D(Rx(90°)) (Ry(β) = Rx(90°)ᵀ Rz(β) Rx(90°)),
+// tabulated once by SHRotation. Per call 2 Σ_l (2l+1)² multiply-adds plus
+// 3 shCount(lmax): for lmax 4, 330 and 75. Orthogonal operations only, so
+// accurate to round-off (≤ 1e-14 per coefficient for |in| ≤ 1, sh_test).
+class SHEulerRotation {
+public:
+    explicit SHEulerRotation(int lmax);
+    int lmax() const { return lmax_; }
+    // in and out hold shCount(lmax) values; they must not overlap.
+    void apply(const EulerZYZ& r, const double* in, double* out) const;
+
+private:
+    int lmax_;
+    std::vector<double> j_;  // J's band blocks, row-major, band l at offset Σ_{k<l} (2k+1)²
+};
 
 }  // namespace shbake

@@ -40,6 +40,17 @@
 //    geometric normal by max(1e-5 × the triangle's longest edge, 32 ulps of
 //    its largest coordinate), and ignores the triangle it leaves (a flat
 //    triangle cannot be met again from its own side).
+//  - Directions: ray j of sample s leaves along R_s l_j. l_j is point j of
+//    direction set p_s, the cosine-weighted hemisphere (concentric map) of
+//    the 2-D sequence seeded by directionSetSeed(seed, p_s); there are
+//    P = min(64, samples) sets, shared by the samples. R_s = normalFrame(n_s)
+//    (sampling.h) turned about n_s by τ_s = 2π u_s: p_s is
+//    hashSeed(hashSeed(seed, s), 1) mod P, u_s the top 53 bits of
+//    hashSeed(hashSeed(seed, s), 0) as a fraction (rayFrame()). So each sample's N directions are a stratified
+//    cosine-weighted set about its normal, and samples' errors decorrelate
+//    through their sets and twists. Σ_j V_j Y(R_s l_j) = D(R_s) Σ_j V_j Y(l_j)
+//    (sh.h, SHEulerRotation): the basis is evaluated once per set, each
+//    sample's sums are rotated to the world frame once.
 //  - Determinism: ray j of sample s uses, at bounce b, point j of the 2-D
 //    sequences seeded by hashSeed(hashSeed(seed, s), 2b) (direction) and
 //    hashSeed(hashSeed(seed, s), 2b + 1) (roulette), and each sample's rays
@@ -180,6 +191,18 @@ struct TransferResult {
     double traceSeconds = 0;          // wall-clock seconds of the rays (for benchmarks)
     std::size_t sampleCount() const { return values.size() / (std::size_t(channels) * std::size_t((lmax + 1) * (lmax + 1))); }
 };
+
+// The ray directions of computeTransfer (header comment, Directions): the
+// number of direction sets for `samples` samples, set p's sequence seed,
+// and sample s's set and frame (normal: the sample's normal).
+constexpr std::size_t kTransferDirectionSets = 64;
+std::size_t directionSetCount(std::size_t samples);
+std::uint64_t directionSetSeed(std::uint64_t seed, std::size_t set);
+struct RayFrame {
+    std::size_t set = 0;
+    EulerZYZ frame;
+};
+RayFrame rayFrame(std::uint64_t seed, std::size_t sampleCount, std::size_t s, const Float3& normal);
 
 // The closed form (1/π) Â_l Y_lm(n): no rays.
 TransferResult unshadowedTransfer(const SampleSet& samples, int lmax);
