@@ -197,7 +197,8 @@ struct PlainScene {
 };
 
 // The bake's rays, generated beforehand: origins (vertex + eps * normal)
-// and unit cosine-weighted directions of each vertex's seed.
+// and the bake's unit directions (rayFrame and its direction set, as
+// computeTransfer traces them).
 struct PlainRays {
     std::vector<Float3> origins;
     std::vector<std::array<float, 3>> dirs;  // S * N
@@ -211,13 +212,13 @@ PlainRays plainRays(const SampleSet& samples, const TransferSettings& s, double 
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, r.S, 64), [&](const tbb::blocked_range<std::size_t>& range) {
         std::vector<double> x(r.N), y(r.N), z(r.N);
         for (std::size_t i = range.begin(); i < range.end(); ++i) {
-            const std::array<double, 3> n{samples.normals[i][0], samples.normals[i][1], samples.normals[i][2]};
-            for (int c = 0; c < 3; ++c) r.origins[i][c] = float(samples.positions[i][c] + eps * n[c]);
-            std::array<double, 3> t, b;
-            orthonormalBasis(n, t, b);
-            cosineHemisphereSamples(s.sequence, hashSeed(s.seed, i), 0, std::uint32_t(r.N), x.data(), y.data(), z.data());
+            for (int c = 0; c < 3; ++c) r.origins[i][c] = float(samples.positions[i][c] + eps * samples.normals[i][c]);
+            const RayFrame f = rayFrame(s.seed, r.S, i, samples.normals[i]);
+            const Mat3 m = f.frame.matrix();
+            cosineHemisphereSamples(s.sequence, directionSetSeed(s.seed, f.set), 0, std::uint32_t(r.N), x.data(), y.data(),
+                                    z.data());
             for (std::size_t j = 0; j < r.N; ++j)
-                for (int c = 0; c < 3; ++c) r.dirs[i * r.N + j][c] = float(t[c] * x[j] + b[c] * y[j] + n[c] * z[j]);
+                for (int c = 0; c < 3; ++c) r.dirs[i * r.N + j][c] = float(m[c][0] * x[j] + m[c][1] * y[j] + m[c][2] * z[j]);
         }
     });
     return r;

@@ -25,10 +25,13 @@ ProbeTexels gatherTexels(ProbeReader& probe, int n) {
             cosA.push_back(std::cos(a)), sinA.push_back(std::sin(a));
         }
     ProbeTexels t;
+    for (auto* v : {&t.x, &t.y, &t.z, &t.r, &t.g, &t.b}) v->reserve(std::size_t(bw) * bh);
     std::vector<float> rgb;
-    // Bands of block rows (~1M pixels), read in order, their blocks summed in
-    // parallel: each block by one thread, in a fixed order.
-    const int bandBlocks = std::max(1, int((std::size_t(1) << 20) / (std::size_t(h.width) * n)));
+    // Bands of block rows (~64K pixels: their pixels and sums stay in cache
+    // and are reused, rather than tens of MB touched once), read in order,
+    // their blocks summed in parallel: each block by one thread, in a fixed
+    // order.
+    const int bandBlocks = std::max(1, int((std::size_t(1) << 16) / (std::size_t(h.width) * n)));
     std::vector<std::array<double, 7>> acc;  // Σ D (3), Σ LΔω (3), Σ Δω
     for (int b0 = 0; b0 < bh; b0 += bandBlocks) {
         const int b1 = std::min(bh, b0 + bandBlocks), y0 = b0 * n, rows = std::min(h.height, b1 * n) - y0;
