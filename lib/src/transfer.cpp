@@ -372,13 +372,15 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
                 } else {
                     tracer.occluded(origin, dirs, excluded, blocked.get());
                 }
-                double* direct = out.direct.data();
+                // The open rays' sums in locals (no aliasing with `out`), in
+                // the order j.
+                double direct[shCount(kMaxTransferLmax)], direct2 = 0;
+                std::copy(out.direct.begin(), out.direct.end(), direct);
                 for (int k = 0; k < count; ++k) {
                     const double* yk = &table[(at + k) * n];
                     if (!blocked[k]) {
                         for (int i = 0; i < n; ++i) direct[i] += yk[i];
-                        out.direct2 += yk[0] * yk[0];
-                        for (double& x : out.total2) x += yk[0] * yk[0];
+                        direct2 += yk[0] * yk[0];
                         continue;
                     }
                     ++out.hits;
@@ -386,6 +388,11 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
                     const std::array<double, 3> x = walk(hits[k], dirs[k].data(), std::uint32_t(j0 + k));
                     for (int c = 0; c < 3; ++c) out.total2[c] += x[c] * x[c];
                 }
+                std::copy(direct, direct + n, out.direct.begin());
+                // Each open ray's y00² goes to the direct sum of squares and
+                // to every channel's.
+                out.direct2 += direct2;
+                for (double& x : out.total2) x += direct2;
                 if (lastChunk) {
                     // Visibility's effect in the local frame (rotations keep
                     // each band's length), then T to the world frame.
