@@ -8,7 +8,7 @@ set(core error math format plugin sh rotation sampling output)
 set(probe layout probe colour image image_source exr_check exr_io png_check hdr_io oiio_plugin)
 set(lighting projection window coefficients matrix irradiance presets)
 set(mesh gltf gltf_write scene tinygltf tinygltf_impl transfer_format)
-set(transfer raytrace transfer)
+set(transfer raytrace transfer brdf glossy_transfer)
 set(render render render_gl render_gltf render_shaders load_render)
 set(quality report quality svg)
 

@@ -29,6 +29,8 @@ add_library(shbake SHARED
   src/sampling.cpp
   src/raytrace.cpp
   src/transfer.cpp
+  src/brdf.cpp
+  src/glossy_transfer.cpp
   src/gltf_write.cpp
   src/transfer_format.cpp
   src/load_render.cpp

@@ -85,6 +85,32 @@ double linearDeterminant(const Mat4& m) {
            m[0][2] * (m[1][0] * m[2][1] - m[2][0] * m[1][1]);
 }
 
+void gaussLegendre(int n, std::vector<double>& xs, std::vector<double>& ws) {
+    xs.assign(std::max(0, n), 0.0);
+    ws.assign(std::max(0, n), 0.0);
+    auto legendre = [n](double x, double& p, double& dp) {
+        double p0 = 1, p1 = x;
+        for (int k = 2; k <= n; ++k) {
+            const double p2 = ((2.0 * k - 1) * x * p1 - (k - 1.0) * p0) / k;
+            p0 = p1, p1 = p2;
+        }
+        p = p1;
+        dp = n * (x * p1 - p0) / (x * x - 1);
+    };
+    for (int i = 0; i < n; ++i) {
+        double x = std::cos(std::numbers::pi * (i + 0.75) / (n + 0.5)), p, dp;
+        for (int it = 0; it < 100; ++it) {
+            legendre(x, p, dp);
+            const double dx = p / dp;
+            x -= dx;
+            if (std::abs(dx) < 1e-15) break;
+        }
+        legendre(x, p, dp);
+        xs[i] = x;
+        ws[i] = 2.0 / ((1 - x * x) * dp * dp);
+    }
+}
+
 std::vector<Vec3> fibonacciSphere(int count) {
     std::vector<Vec3> n(std::max(0, count));
     const double golden = std::numbers::pi * (3 - std::sqrt(5.0));

@@ -51,30 +51,8 @@ SHRotation::SHRotation(const Mat3& r, int lmax) : lmax_(lmax), bands_(lmax + 1) 
         return;
     }
     const int nz = lmax + 1, nphi = 2 * lmax + 1;
-    // Gauss–Legendre nodes and weights: Newton's method on P_nz, then the
-    // weight 2 / ((1 − x²) P'_nz(x)²) at the converged node.
-    std::vector<double> zs(nz), wz(nz);
-    auto legendre = [nz](double x, double& p, double& dp) {
-        double p0 = 1, p1 = x;
-        for (int k = 2; k <= nz; ++k) {
-            const double p2 = ((2.0 * k - 1) * x * p1 - (k - 1.0) * p0) / k;
-            p0 = p1, p1 = p2;
-        }
-        p = p1;
-        dp = nz * (x * p1 - p0) / (x * x - 1);
-    };
-    for (int i = 0; i < nz; ++i) {
-        double x = std::cos(std::numbers::pi * (i + 0.75) / (nz + 0.5)), p, dp;
-        for (int it = 0; it < 100; ++it) {
-            legendre(x, p, dp);
-            const double dx = p / dp;
-            x -= dx;
-            if (std::abs(dx) < 1e-15) break;
-        }
-        legendre(x, p, dp);
-        zs[i] = x;
-        wz[i] = 2.0 / ((1 - x * x) * dp * dp);
-    }
+    std::vector<double> zs, wz;
+    gaussLegendre(nz, zs, wz);
     std::vector<double> ys(shCount(lmax)), yr(shCount(lmax));
     for (int i = 0; i < nz; ++i) {
         const double st = std::sqrt(std::max(0.0, 1 - zs[i] * zs[i]));

@@ -302,6 +302,7 @@ struct Builder {
             const tinygltf::PbrMetallicRoughness& pbr = material.pbrMetallicRoughness;
             for (int c = 0; c < 4 && c < int(pbr.baseColorFactor.size()); ++c) out.baseColorFactor[c] = float(pbr.baseColorFactor[c]);
             out.metallicFactor = float(std::clamp(pbr.metallicFactor, 0.0, 1.0));
+            out.roughnessFactor = float(std::clamp(pbr.roughnessFactor, 0.0, 1.0));
             out.doubleSided = material.doubleSided;
             if (pbr.metallicRoughnessTexture.index >= 0 && out.metallicFactor > 0) ++metallicTextures;
             const int texture = pbr.baseColorTexture.index;

@@ -57,6 +57,11 @@ double linearDeterminant(const Mat4& m);
 // Rec.709 relative luminance Y of linear RGB.
 inline double luminance(const RGB& c) { return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]; }
 
+// The n-point Gauss–Legendre rule on [−1, 1] (exact for polynomials of
+// degree 2n − 1): nodes x (descending) and weights w, by Newton's method on
+// P_n and w = 2 / ((1 − x²) P'_n(x)²).
+void gaussLegendre(int n, std::vector<double>& x, std::vector<double>& w);
+
 // `count` unit vectors spread evenly over the sphere (the Fibonacci
 // lattice: z = 1 − (2i+1)/count, longitude advancing by the golden angle).
 std::vector<Vec3> fibonacciSphere(int count);

@@ -34,6 +34,7 @@ struct ScenePrimitive {
     int material = -1;
     std::array<float, 4> baseColorFactor{1, 1, 1, 1};  // linear
     float metallicFactor = 0;                  // metallicRoughnessTexture is not read (a warning says so)
+    float roughnessFactor = 1;                 // glTF's default; the glossy BRDF (brdf.h) reads it
     bool doubleSided = false;                  // back faces reflect too, with the flipped normal
     int baseColorTexture = -1;                 // glTF texture index, -1 none
     int baseColorTexCoord = 0;                 // TEXCOORD_n the base colour texture uses
