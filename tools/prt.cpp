@@ -20,6 +20,9 @@
 #include "shbake/scene.h"
 #include "shbake/sh.h"
 #include "shbake/transfer.h"
+#include "shbake/transfer_format.h"
+#include "shbake/brdf.h"
+#include "shbake/glossy_transfer.h"
 
 namespace shbake::cli {
 
@@ -42,6 +45,8 @@ struct PrtSettings {
     std::vector<std::string> receivers{"*"};
     std::vector<std::string> blockers{"*"};
     GltfOptions gltfOptions;
+    BrdfSpec brdf{BrdfModel::Lambert, 0};  // --brdf: lambert bakes diffuse transfer vectors
+    bool halfPrecision = false;            // --precision half: glossy matrices as binary16
 };
 
 bool matchesAny(const std::vector<std::string>& globs, const std::string& name) {
@@ -58,6 +63,84 @@ std::string joinedWords(const std::vector<std::string>& words) {
     return s;
 }
 
+// --brdf phong=S | material: a glossy transfer matrix per vertex
+// (glossy_transfer.h) in a buffer, the BRDF described in the metadata.
+int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& doc, const Scene& scene,
+                 const std::vector<char>& receiver, const RayTracer& tracer, const SampleSet& samples,
+                 const std::vector<std::int64_t>& offset, std::chrono::steady_clock::time_point t0) {
+    TransferSettings settings;
+    settings.mode = s.transfer;
+    settings.lmax = s.lmax;
+    settings.rays = s.rays;
+    settings.sequence = s.sequence;
+    settings.seed = s.seed;
+    const GlossyTransferResult result = computeGlossyTransfer(tracer, samples, settings);
+    const GlossyLayout layout{result.lmax, result.matrices.empty(), s.halfPrecision};
+    nlohmann::json conventions = glossyFormatMetadata(layout);
+    conventions["generator"] = std::string("shbake ") + version();
+    conventions["shbakeVersion"] = version();
+    conventions["mode"] = transferModeName(result.mode);
+    conventions["rays"] = result.mode == TransferMode::Unshadowed ? 0 : settings.rays;
+    conventions["sequence"] = settings.sequence == Sequence::Sobol ? "sobol" : "random";
+    conventions["sampling"] = "uniform hemisphere about the normal, concentric map lifted to the hemisphere";
+    conventions["seed"] = settings.seed;
+    conventions["rayOrigins"] = "vertex moved by 1e-3 of its mean edge length toward its triangles and along its normal; "
+                                "no triangle ignored";
+    std::vector<InstanceAttributes> added;
+    std::size_t vertices = 0;
+    std::uint64_t bytes = 0;
+    const int n = shCount(result.lmax);
+    for (std::size_t p = 0; p < scene.primitives.size(); ++p) {
+        if (!receiver[p]) continue;
+        const ScenePrimitive& prim = scene.primitives[p];
+        nlohmann::json brdf = {{"model", brdfName(s.brdf)}};
+        if (s.brdf.model == BrdfModel::Material) {
+            brdf["roughnessFactor"] = prim.roughnessFactor;
+            brdf["equation"] = "glTF 2.0 Appendix B: f = (1 - F) c_diff / pi + F D V, F = f0 + (1 - f0) s, s = (1 - |v.h|)^5, "
+                               "alpha = max(roughness^2, 0.001); lobes f_0 = (1 - s)/pi, w_0 = c_diff (1 - f0); "
+                               "f_1 = (1 - s) D V, w_1 = f0; f_2 = s D V, w_2 = 1";
+        } else {
+            brdf["equation"] = "normalised Phong about the mirror direction: f = (S+2)/(2 pi) max(0, r.w)^S, w_0 = base colour";
+        }
+        nlohmann::json lobes = nlohmann::json::array();
+        for (const BrdfLobe& lobe : brdfLobes(s.brdf, prim.roughnessFactor)) lobes.push_back(lobe.describe());
+        brdf["lobes"] = lobes;
+        brdf["viewFit"] = "least squares over the hemisphere of views, band-limited to lmax";
+        nlohmann::json c = conventions;
+        c["brdf"] = brdf;
+        InstanceAttributes a;
+        a.node = prim.node, a.mesh = prim.mesh, a.primitive = prim.primitive;
+        a.extras = {{"shbake", c}};
+        if (!layout.identity) {
+            AddedBuffer b;
+            b.member = kGlossyMatricesMember;
+            b.componentType = layout.componentType();
+            b.count = std::uint64_t(prim.positions.size()) * n * n;
+            b.bytes = encodeGlossyMatrices(layout, result.matrices, std::size_t(offset[p]), prim.positions.size());
+            bytes += b.bytes.size();
+            a.buffers.push_back(std::move(b));
+        }
+        vertices += prim.positions.size();
+        added.push_back(std::move(a));
+    }
+    nlohmann::json assetExtras = conventions;
+    assetExtras["source"] = std::filesystem::path(s.mesh).filename().string();
+    assetExtras["receivers"] = s.receivers;
+    assetExtras["blockers"] = s.blockers;
+    assetExtras["degenerateTriangles"] = scene.degenerateTriangles;
+    writeGltfWithAttributes(doc, added, {{"shbake", assetExtras}}, s.output);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::string summary = s.mesh + " -> " + s.output + ": glossy " + std::string(transferModeName(result.mode)) +
+                          " transfer (--brdf " + brdfName(s.brdf) + "), lmax " + std::to_string(result.lmax) + " (" +
+                          std::to_string(n) + "x" + std::to_string(n) + " matrices, " +
+                          (layout.identity ? std::string("identity, none stored") : std::to_string(bytes) + " bytes") + "), " +
+                          std::to_string(vertices) + " vertices in " + std::to_string(added.size()) + " primitive instances";
+    if (result.rays > 0)
+        summary += ", " + std::to_string(result.rays) + " rays (" +
+                   fmt("%.2f", result.rays / std::max(result.traceSeconds, 1e-9) / 1e6) + " Mrays/s)";
+    ctx.note(summary + ", " + formatSeconds(secs));
+    return kExitOk;
+}
 
 int runPrt(const PrtSettings& s, const Context& ctx) {
     if (s.mesh.empty()) throw UsageError("a mesh is needed: shbake prt MESH -o OUT");
@@ -86,6 +169,22 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
         receiverCount += receiver[p];
     }
     if (receiverCount == 0) throw Error(s.mesh, "no triangle primitive of the default scene matches --receivers");
+    const bool glossy = s.brdf.model != BrdfModel::Lambert;
+    if (glossy) {
+        if (s.transfer != TransferMode::Unshadowed && s.transfer != TransferMode::Shadowed)
+            throw UsageError("--brdf " + brdfName(s.brdf) + " bakes unshadowed or shadowed glossy transfer, not --transfer " +
+                             transferModeName(s.transfer));
+        if (s.lmaxAuto || s.raysAuto || s.maxError)
+            throw UsageError("--brdf " + brdfName(s.brdf) + " takes a number for --lmax and --rays, and no --max-error");
+        if (s.lmax > kMaxGlossyLmax) throw UsageError("--brdf glossy transfer: --lmax is at most " + std::to_string(kMaxGlossyLmax));
+        std::uint64_t count = 0;
+        for (std::size_t p = 0; p < P; ++p)
+            if (receiver[p]) count += scene.primitives[p].positions.size();
+        // Refused before the tracer and the matrices are allocated.
+        checkGlossyMemory(s.mesh, count, s.lmax, s.halfPrecision ? 2 : 4, physicalMemoryBytes());
+    } else if (s.halfPrecision) {
+        throw UsageError("--precision half applies to glossy matrices (--brdf phong=S or material) only");
+    }
 
     std::vector<TriangleMeshView> views(P);
     for (std::size_t p = 0; p < P; ++p)
@@ -96,6 +195,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
     const SceneHitShading shading(scene);
     ctx.detail(s.mesh + ": " + std::to_string(P) + " primitive instances, " + std::to_string(tracer.triangleCount()) +
                " blocking triangles, " + std::to_string(samples.size()) + " vertex samples");
+    if (glossy) return runGlossyPrt(s, ctx, doc, scene, receiver, tracer, samples, offset, t0);
 
     TransferSettings settings;
     settings.mode = s.transfer;
@@ -273,6 +373,28 @@ void registerPrt(CLI::App& app, Runner& run) {
                     "Nodes whose triangles occlude (and reflect) light: globs on node names. Default: " + joinedWords(s->blockers))
         ->take_all()
         ->expected(1, 1 << 20);
+    cmd->add_option_function<std::string>(
+           "--brdf",
+           [s](const std::string& text) {
+               try {
+                   s->brdf = parseBrdf(text);
+               } catch (const Error& e) {
+                   throw CLI::ValidationError("--brdf", e.cause());
+               }
+           },
+           "The receivers' BRDF: lambert (diffuse transfer vectors), phong=S (normalised Phong lobe about the mirror "
+           "direction, 0 <= S <= 10000) or material (the glTF material's metallic-roughness BRDF, Appendix B); the last "
+           "two bake a glossy transfer matrix per vertex, unshadowed or shadowed, lmax at most " +
+               std::to_string(kMaxGlossyLmax) + ". Default: lambert")
+        ->type_name("lambert|phong=S|material");
+    cmd->add_option_function<std::string>(
+           "--precision",
+           [s](const std::string& text) {
+               if (text != "float" && text != "half") throw CLI::ValidationError("--precision", "float or half, not " + text);
+               s->halfPrecision = text == "half";
+           },
+           "Glossy matrices stored as float (32-bit) or half (IEEE 754 binary16). Default: float")
+        ->type_name("float|half");
     addGltfOptions(*cmd, s->gltfOptions);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runPrt(*s, ctx); }; });
 }

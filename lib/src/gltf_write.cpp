@@ -259,6 +259,12 @@ public:
             jp["attributes"][attr.name] = accessor;
         }
         if (!a.extras.empty()) mergeObject(jp["extras"], a.extras);
+        for (const AddedBuffer& b : a.buffers) {
+            const int view = addView(b.bytes.data(), b.bytes.size(), 0, json::object());
+            const int accessor = int(out_["accessors"].size());
+            out_["accessors"].push_back({{"bufferView", view}, {"componentType", b.componentType}, {"count", b.count}, {"type", "SCALAR"}});
+            jp["extras"][kTransferExtrasKey][b.member]["accessor"] = accessor;
+        }
     }
 
     // External images into the output (bufferView or data URI).

@@ -1,6 +1,9 @@
 #include "shbake/transfer_format.h"
 
 #include <charconv>
+#include <cstring>
+
+#include <Imath/half.h>
 
 #include "shbake/error.h"
 #include "shbake/sh.h"
@@ -114,6 +117,103 @@ TransferLayout transferLayoutOf(const json& conventions, int attributes, const s
         throw Error(path, where + " has " + std::to_string(attributes) + " _PRT_ attributes; lmax " + std::to_string(layout.lmax) +
                             " with " + std::to_string(layout.channels) + " channel(s) needs " +
                             std::to_string(layout.attributeCount()));
+    return layout;
+}
+
+std::string transferEncoding(const json& conventions) {
+    const auto e = conventions.find("encoding");
+    return e != conventions.end() && e->is_string() ? e->get<std::string>() : "vertex-attributes";
+}
+
+json glossyFormatMetadata(const GlossyLayout& layout) {
+    json j;
+    const int n = layout.coefficients();
+    j["schema"] = kTransferSchema;
+    j["encoding"] = kGlossyMatrixEncoding;
+    j["quantity"] = "glossy transfer matrix M_p: maps the lighting's radiance coefficients L (world frame) to the "
+                    "coefficients of the transferred incident radiance L'_p = M_p L (world frame), "
+                    "(M_p)_ij = integral of Y_i Y_j V_p over the sphere, V_p = 1 below the horizon";
+    j["exitRadiance"] = "B(v) = integral of L(w) V_p(w) f(w, v) max(0, n.w) dw ~= sum_k w_k . y(v_local)^T B_k^T R_p M_p L; "
+                        "R_p: SH rotation world -> local frame (t, b, n) of the normal; B_k: lobe k of the BRDF as an SH "
+                        "matrix in the local frame (least-squares fit over the hemisphere of views); w_k: lobe weights";
+    j["bakedFactors"] = {"visibility V_p"};
+    j["rendererFactors"] = {"the BRDF f (its lobes B_k, the cosine max(0, n.w), Fresnel inside the lobes)",
+                            "lobe weights w_k (base colour, metallic, f0)", "the rotation R_p to the local frame"};
+    j["includesOneOverPi"] = false;
+    j["includesAlbedo"] = false;
+    j["includesFresnel"] = false;
+    j["includesCosine"] = false;
+    j["lmax"] = layout.lmax;
+    j["coefficients"] = n;
+    j["basis"] = "real orthonormal SH, polynomials in (x, y, z), polar axis +Z";
+    j["phase"] = "no Condon-Shortley phase";
+    j["indexing"] = "i = l*(l+1)+m";
+    j["frame"] = "glTF world: right-handed, +Y up";
+    j["channels"] = json{"mono"};
+    if (layout.identity) {
+        j[kGlossyMatricesMember] = "identity";
+    } else {
+        j["precision"] = layout.half ? "half" : "float";
+        j["layout"] = "SCALAR accessor extras.shbake.matrices.accessor, " +
+                      std::string(layout.half ? "UNSIGNED_SHORT holding IEEE 754 binary16 bits" : "FLOAT") +
+                      "; vertex-major, row-major " + std::to_string(n) + "x" + std::to_string(n) +
+                      ": element (v*" + std::to_string(n) + "+i)*" + std::to_string(n) + "+j = (M_v)_ij; one matrix for R, G and B";
+    }
+    return j;
+}
+
+std::vector<unsigned char> encodeGlossyMatrices(const GlossyLayout& layout, std::span<const float> matrices,
+                                                std::size_t first, std::size_t count) {
+    const std::size_t nn = std::size_t(layout.coefficients()) * layout.coefficients();
+    const float* src = matrices.data() + first * nn;
+    std::vector<unsigned char> out(count * nn * layout.bytesPerValue());
+    if (!layout.half) {
+        std::memcpy(out.data(), src, out.size());
+        return out;
+    }
+    for (std::size_t k = 0; k < count * nn; ++k) {
+        const unsigned short bits = Imath::half(src[k]).bits();
+        std::memcpy(&out[2 * k], &bits, 2);
+    }
+    return out;
+}
+
+void decodeGlossyMatrices(const GlossyLayout& layout, const unsigned char* bytes, std::size_t count, std::span<float> out) {
+    const std::size_t total = count * std::size_t(layout.coefficients()) * layout.coefficients();
+    if (!layout.half) {
+        std::memcpy(out.data(), bytes, total * sizeof(float));
+        return;
+    }
+    for (std::size_t k = 0; k < total; ++k) {
+        unsigned short bits;
+        std::memcpy(&bits, bytes + 2 * k, 2);
+        Imath::half h;
+        h.setBits(bits);
+        out[k] = float(h);
+    }
+}
+
+GlossyLayout glossyLayoutOf(const json& conventions, const std::string& path, const std::string& where) {
+    const int version = schemaVersion(conventions);
+    if (version > kTransferSchemaVersion)
+        throw Error(path, where + ": the transfer is in schema shbake-prt/" + std::to_string(version) +
+                              "; this shbake reads up to " + kTransferSchema);
+    if (transferEncoding(conventions) != kGlossyMatrixEncoding)
+        throw Error(path, where + ": the transfer's encoding is not " + kGlossyMatrixEncoding);
+    const auto lmaxJ = conventions.find("lmax");
+    if (lmaxJ == conventions.end() || !lmaxJ->is_number_integer() || lmaxJ->get<int>() < 0 || lmaxJ->get<int>() > kMaxLmax)
+        throw Error(path, where + ": the transfer conventions have no valid lmax");
+    GlossyLayout layout;
+    layout.lmax = lmaxJ->get<int>();
+    const auto m = conventions.find(kGlossyMatricesMember);
+    if (m == conventions.end()) throw Error(path, where + ": glossy transfer without \"matrices\"");
+    layout.identity = m->is_string() && *m == "identity";
+    if (!layout.identity && !(m->is_object() && m->contains("accessor") && (*m)["accessor"].is_number_integer()))
+        throw Error(path, where + ": \"matrices\" is neither \"identity\" nor {\"accessor\": index}");
+    const auto p = conventions.find("precision");
+    layout.half = p != conventions.end() && *p == "half";
+    if (p != conventions.end() && *p != "half" && *p != "float")
+        throw Error(path, where + ": glossy matrices' precision " + p->dump() + " is neither \"float\" nor \"half\"");
     return layout;
 }
 

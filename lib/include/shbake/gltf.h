@@ -60,6 +60,18 @@ struct AddedAttribute {
     std::vector<std::array<float, 4>> values;
 };
 
+// A block of numbers that is not a vertex attribute (glossy transfer
+// matrices): written as a bufferView of its own (no target, 4-byte aligned)
+// and a SCALAR accessor of `count` elements of `componentType` (a glTF
+// accessor component type), whose index is put in the primitive's
+// extras.shbake[member]["accessor"].
+struct AddedBuffer {
+    std::string member;
+    std::vector<unsigned char> bytes;
+    int componentType = 5126;
+    std::uint64_t count = 0;
+};
+
 // Attributes and extras for one instance of a primitive: mesh `mesh`,
 // primitive `primitive`, as drawn by node `node` of the default scene.
 // `extras` is merged into the primitive's extras object (its members replace
@@ -68,6 +80,7 @@ struct InstanceAttributes {
     int node = -1, mesh = -1, primitive = -1;
     std::vector<AddedAttribute> attributes;
     nlohmann::json extras = nlohmann::json::object();
+    std::vector<AddedBuffer> buffers;
 };
 
 // Writes a copy of `doc` to `path`, a .glb or a .gltf by its extension

@@ -14,7 +14,16 @@
 //    _PRT_0 … _PRT_{channels·k−1}, k = ⌈(lmax+1)²/4⌉ per channel; attribute
 //    c·k + j holds coefficients 4j … 4j+3 of channel c (R, G, B, or one
 //    monochrome channel), zero past the last coefficient.
-// Later encodings of the same schema (glossy matrices in buffers, clustered
+//  - "glossy-matrices" (glossyFormatMetadata()): per vertex a transfer
+//    matrix M_p (glossy_transfer.h), n × n with n = (lmax+1)², in one SCALAR
+//    accessor named by the member "matrices": {"accessor": index}: vertex-
+//    major, each matrix row-major, element ((v n) + i) n + j = (M_v)_ij,
+//    monochrome (one matrix applies to R, G and B alike); FLOAT (5126), or
+//    with "precision": "half" IEEE 754 binary16 bit patterns in an
+//    UNSIGNED_SHORT (5123) accessor. "matrices": "identity" (no accessor)
+//    for unshadowed transfer, where every M_p is I. The BRDF is described,
+//    not stored: member "brdf" (brdf.h) with its lobes.
+// Later encodings of the same schema (clustered
 // PCA, per-texel textures, volume grids) add `encoding` values and their
 // own members; TransferLayout grows with them.
 #pragma once
@@ -72,5 +81,33 @@ const nlohmann::json* findTransferConventions(const nlohmann::json& extras);
 // naming the primitive (`where`) when they disagree.
 TransferLayout transferLayoutOf(const nlohmann::json& conventions, int attributes, const std::string& path,
                                 const std::string& where);
+
+inline constexpr const char* kGlossyMatrixEncoding = "glossy-matrices";
+inline constexpr const char* kGlossyMatricesMember = "matrices";
+
+// How a primitive's glossy transfer matrices are stored.
+struct GlossyLayout {
+    int lmax = 0;
+    bool identity = false;  // unshadowed: M_p = I, nothing stored
+    bool half = false;      // binary16 in unsigned shorts, else float32
+    int coefficients() const { return (lmax + 1) * (lmax + 1); }
+    int componentType() const { return half ? 5123 : 5126; }
+    int bytesPerValue() const { return half ? 2 : 4; }
+};
+
+// The encoding member of a conventions object ("vertex-attributes" when absent).
+std::string transferEncoding(const nlohmann::json& conventions);
+// The format's part of the glossy metadata: schema, encoding, what the
+// numbers are, the exit-radiance equation, which factors are baked and
+// which the renderer applies, the basis, lmax and the storage layout.
+nlohmann::json glossyFormatMetadata(const GlossyLayout& layout);
+// The bytes of samples [first, first + count) of `matrices` (n² floats per
+// sample), little-endian float32 or binary16.
+std::vector<unsigned char> encodeGlossyMatrices(const GlossyLayout& layout, std::span<const float> matrices,
+                                                std::size_t first, std::size_t count);
+// The inverse: `count` matrices from `bytes` into out (count n² floats).
+void decodeGlossyMatrices(const GlossyLayout& layout, const unsigned char* bytes, std::size_t count, std::span<float> out);
+// The layout the conventions declare. Throws Error(path, …) naming `where`.
+GlossyLayout glossyLayoutOf(const nlohmann::json& conventions, const std::string& path, const std::string& where);
 
 }  // namespace shbake
