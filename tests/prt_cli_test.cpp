@@ -4,6 +4,7 @@
 // this file writes is checked with the Khronos glTF validator
 // (tests/validate.mjs, npm gltf-validator): 0 errors.
 #include <cmath>
+#include <cstring>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -20,6 +21,7 @@
 #include "shbake/gltf.h"
 #include "shbake/render.h"
 #include "shbake/sampling.h"
+#include "shbake/transfer_format.h"
 #include "shbake/scene.h"
 #include "process.h"
 #include "test_util.h"
@@ -609,6 +611,97 @@ TEST(PrtCli, WarnsAboutSkippedPrimitivesAndDegenerateTriangles) {
 // Every long option of `shbake prt --help` is documented with .Fl in
 // shbake-prt(1)'s OPTIONS, and the page has EXIT STATUS, CONVENTIONS and
 // EXAMPLES sections.
+// A GLB's JSON and BIN chunks (glTF 2.0 §4.4), for reading what prt wrote.
+struct Glb {
+    json doc;
+    std::string bin;
+};
+Glb readGlb(const std::string& path) {
+    const std::string bytes = readFile(path);
+    auto u32 = [&](std::size_t at) {
+        std::uint32_t v;
+        std::memcpy(&v, bytes.data() + at, 4);
+        return v;
+    };
+    Glb g;
+    const std::uint32_t jsonLength = u32(12);
+    g.doc = json::parse(bytes.substr(20, jsonLength));
+    if (20 + jsonLength + 8 <= bytes.size()) g.bin = bytes.substr(20 + jsonLength + 8, u32(20 + jsonLength));
+    return g;
+}
+
+// The bytes of accessor `index` (tightly packed, as prt writes them).
+std::string accessorBytes(const Glb& g, int index, std::size_t elementSize) {
+    const json& a = g.doc["accessors"][index];
+    const json& v = g.doc["bufferViews"][a["bufferView"].get<int>()];
+    return g.bin.substr(v["byteOffset"].get<std::size_t>() + a.value("byteOffset", std::size_t(0)),
+                        a["count"].get<std::size_t>() * elementSize);
+}
+
+// Issue 15, storage: --brdf material bakes an n×n matrix per vertex into a
+// SCALAR accessor that extras.shbake.matrices names (float32, or binary16
+// with --precision half), vertex-major and row-major; the metadata states
+// the equation and the factors; the validator reports 0 errors. The half
+// matrices are the float ones rounded: |Δ| ≤ 2^-11 |x| + 2^-24 (binary16's
+// half-ulp and its smallest subnormal step).
+TEST(PrtCli, GlossyMatricesInABufferValidateAndRoundTrip) {
+    const std::string dir = test::tempDir("prt-glossy");
+    const Result r = cli({"prt", kSuzanne, "-o", dir + "/g.glb", "--brdf", "material", "--lmax", "2", "--rays", "32"});
+    ASSERT_EQ(r.status, 0) << r;
+    EXPECT_NE(r.err.find("glossy shadowed transfer (--brdf material), lmax 2"), std::string::npos) << r;
+    EXPECT_NE(r.err.find("9x9 matrices, " + std::to_string(7503 * 81 * 4) + " bytes"), std::string::npos) << r;
+    ASSERT_EQ(cli({"-q", "prt", kSuzanne, "-o", dir + "/h.glb", "--brdf", "material", "--lmax", "2", "--rays", "32",
+                   "--precision", "half"}).status, 0);
+    ASSERT_EQ(cli({"-q", "prt", kSuzanne, "-o", dir + "/u.gltf", "--brdf", "phong=40", "--transfer", "unshadowed"}).status, 0);
+    const Glb g = readGlb(dir + "/g.glb"), h = readGlb(dir + "/h.glb");
+    const json& c = g.doc["meshes"][0]["primitives"][0]["extras"]["shbake"];
+    EXPECT_EQ(c["schema"], "shbake-prt/1");
+    EXPECT_EQ(c["encoding"], "glossy-matrices");
+    EXPECT_EQ(c["lmax"], 2);
+    EXPECT_EQ(c["precision"], "float");
+    EXPECT_EQ(c["includesAlbedo"], false);
+    EXPECT_EQ(c["includesFresnel"], false);
+    EXPECT_EQ(c["brdf"]["model"], "material");
+    EXPECT_EQ(c["brdf"]["lobes"].size(), 3u);
+    EXPECT_NE(c["exitRadiance"].get<std::string>().find("R_p M_p L"), std::string::npos);
+    const int ga = c["matrices"]["accessor"], ha = h.doc["meshes"][0]["primitives"][0]["extras"]["shbake"]["matrices"]["accessor"];
+    EXPECT_EQ(g.doc["accessors"][ga]["componentType"], 5126);
+    EXPECT_EQ(h.doc["accessors"][ha]["componentType"], 5123);
+    EXPECT_EQ(g.doc["accessors"][ga]["count"], 7503 * 81);
+    const std::string fb = accessorBytes(g, ga, 4), hb = accessorBytes(h, ha, 2);
+    std::vector<float> f(7503 * 81);
+    std::memcpy(f.data(), fb.data(), fb.size());
+    int diagonalOnes = 0;
+    for (std::size_t v = 0; v < 7503; ++v) {
+        for (int i = 0; i < 9; ++i)
+            for (int j = 0; j < i; ++j) ASSERT_EQ(f[v * 81 + i * 9 + j], f[v * 81 + j * 9 + i]) << "symmetric";
+        diagonalOnes += f[v * 81] == 1.0f;
+        ASSERT_LE(f[v * 81], 1.0f);  // M_00 = 1 - (blocked solid angle) / (4π)
+        ASSERT_GE(f[v * 81], 0.5f);  // at most the hemisphere is blocked
+    }
+    EXPECT_GT(diagonalOnes, 100);  // vertices that see the whole sky
+    EXPECT_LT(diagonalOnes, 7503);  // and vertices that do not
+    std::vector<float> hf(f.size());
+    GlossyLayout half{2, false, true};
+    decodeGlossyMatrices(half, reinterpret_cast<const unsigned char*>(hb.data()), 7503, hf);
+    for (std::size_t k = 0; k < f.size(); ++k) ASSERT_NEAR(hf[k], f[k], std::ldexp(std::abs(f[k]), -11) + std::ldexp(1.0, -24)) << k;
+    const json u = json::parse(readFile(dir + "/u.gltf"));
+    EXPECT_EQ(u["meshes"][0]["primitives"][0]["extras"]["shbake"]["matrices"], "identity");
+    expectValid({dir + "/g.glb", dir + "/h.glb", dir + "/u.gltf"});
+
+    // Bad usage: exit 2, nothing written.
+    for (const std::vector<std::string>& bad :
+         {std::vector<std::string>{"--brdf", "phong=-1"}, {"--brdf", "velvet"}, {"--precision", "half"},
+          {"--brdf", "material", "--transfer", "interreflected"}, {"--brdf", "material", "--rays", "auto"},
+          {"--brdf", "material", "--precision", "double"}}) {
+        std::vector<std::string> args{"prt", kSuzanne, "-o", dir + "/bad.glb"};
+        args.insert(args.end(), bad.begin(), bad.end());
+        const Result b = cli(args);
+        EXPECT_EQ(b.status, 2) << b;
+        EXPECT_FALSE(fs::exists(dir + "/bad.glb"));
+    }
+}
+
 TEST(PrtCli, ManPageListsEveryOption) {
     const Result help = cli({"prt", "--help"});
     ASSERT_EQ(help.status, 0) << help;
