@@ -59,6 +59,21 @@ $(OUT)/suzanne-prt-interreflected.glb: suzanne-draco.glb | $(OUT)
 $(OUT)/studio.sh4.json: studio.exr | $(OUT)
 	$(SHBAKE) -q project $< --lmax 4 -o $@
 
+# Glossy PRT (Sloan, Kautz & Snyder 2002, §6): a shadowed transfer matrix per
+# vertex under the glTF material's own BRDF, float and half precision, and a
+# Phong lobe (see shbake-prt(1), GLOSSY TRANSFER).
+.PHONY: glossy
+glossy: $(OUT)/suzanne-glossy.glb $(OUT)/suzanne-glossy-half.glb $(OUT)/suzanne-phong.glb
+
+$(OUT)/suzanne-glossy.glb: suzanne-draco.glb | $(OUT)
+	$(SHBAKE) -q prt $< --brdf material --transfer shadowed --lmax 4 --rays 256 -o $@
+
+$(OUT)/suzanne-glossy-half.glb: suzanne-draco.glb | $(OUT)
+	$(SHBAKE) -q prt $< --brdf material --precision half --lmax 4 --rays 256 -o $@
+
+$(OUT)/suzanne-phong.glb: suzanne-draco.glb | $(OUT)
+	$(SHBAKE) -q prt $< --brdf phong=32 --lmax 4 --rays 256 -o $@
+
 # Rendering through software OpenGL (shbake-evaluate(1)): the baked meshes
 # under both probes, PRT beside the 2001 paper's matrix shader, and a light
 # turntable from the coefficient file, with its frame rate in turntable.json.
