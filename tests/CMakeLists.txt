@@ -38,6 +38,8 @@ foreach(t ${SHBAKE_UNIT_TESTS})
 endforeach()
 # image_test also checks the library's private readers and writers directly.
 target_include_directories(image_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
+# render_test builds glossy transfer the renderer reads (lib/src/render_glossy.h).
+target_include_directories(render_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
 # The longest first when ctest has no timings of its own (a clean clone), so
 # that -j 2 does not end on one of them alone. Seconds under the sanitizers.
 set_tests_properties(report PROPERTIES COST 200)

@@ -21,6 +21,10 @@
 #include "shbake/probe.h"
 #include "shbake/matrix.h"
 #include "shbake/render.h"
+#include "render_glossy.h"
+#include "shbake/brdf.h"
+#include "shbake/glossy_transfer.h"
+#include "shbake/sampling.h"
 #include "shbake/rotation.h"
 #include "shbake/scene.h"
 #include "shbake/sh.h"
@@ -270,6 +274,82 @@ TEST(Renderer, PrtShaderRgbLmax3EqualsCpuSum) { expectPrtMatchesCpu(smoothRgb(sp
 // Any lmax: 81 coefficients per channel, more than any fixed attribute layout holds.
 TEST(Renderer, PrtShaderRgbLmax8EqualsCpuSum) { expectPrtMatchesCpu(smoothRgb(sphere(20, 40), 8), 8, 1); }
 // Lighting with fewer bands than the transfer: the missing ones count as zero.
+// Glossy transfer (render_glossy.h): a white rough metal sphere with
+// M_p = I, so A_p = R_p; the renderer forms B(v) per vertex toward the eye
+// and interpolates it. Expected: the same sum formed here from the library's
+// pieces (localFrameRotation, brdfMatrix, lobeExitRadiance) at the three
+// corners of the pixel's triangle, each toward the eye, interpolated with the
+// hit's barycentrics, from two cameras (the expected values depend on the
+// eye: a renderer ignoring the view fails at one of them).
+TEST(Renderer, GlossyTransferEqualsCpuExitRadianceTowardTheEye) {
+    Scene scene = sceneOf({sphere(20, 40)});
+    const int lmax = 4, n = shCount(lmax);
+    auto g = std::make_shared<GlossyPrimitive>();
+    const ScenePrimitive& p = scene.primitives[0];
+    g->lmax = lmax, g->vertices = p.positions.size(), g->positions = p.positions;
+    for (const Float3& nf : p.normals) {
+        const Vec3 nv = normalized(toVec3(nf));
+        std::array<double, 3> t, b;
+        orthonormalBasis(nv, t, b);
+        g->frames.push_back({toFloat3(t), toFloat3(b), toFloat3(nv)});
+        for (double x : localFrameRotation(nv, lmax)) g->local.push_back(float(x));
+    }
+    const BrdfSpec material = parseBrdf("material");
+    for (const BrdfLobe& lobe : brdfLobes(material, 0.5)) g->lobes.push_back(brdfMatrix(lobe, lmax));
+    g->weights = brdfLobeWeights(material, {1, 1, 1}, 1.0);
+    PrimitiveTransfer transfer;
+    transfer.lmax = lmax, transfer.channels = 3, transfer.mode = "glossy unshadowed", transfer.glossy = g;
+    RenderScene rs{scene, {transfer}, {}};
+    Renderer r(rs, RenderSettings{kW, kH, 1});
+    const SHCoefficients sh = testLighting(lmax);
+    r.setLighting(sh);
+    EXPECT_EQ(r.primitiveShading(0), Shading::Prt);
+    // B(v) at vertex v toward `eye`, per channel.
+    auto vertexB = [&](std::size_t v, const V3& eye) {
+        const std::vector<double> R = localFrameRotation(normalized(toVec3(p.normals[v])), lmax);
+        const auto& f = g->frames[v];
+        const V3 d = normalized(sub(eye, toV3(p.positions[v])));
+        Vec3 vl{dot(toV3(f[0]), d), dot(toV3(f[1]), d), std::max(dot(toV3(f[2]), d), 1e-3)};
+        vl = normalized(vl);
+        const std::vector<double> y = evalSH(lmax, vl[0], vl[1], vl[2]);
+        std::array<double, 3> out{0, 0, 0};
+        for (int c = 0; c < 3; ++c) {
+            std::vector<double> tl(n, 0.0);
+            for (int i = 0; i < n; ++i)
+                for (int j = 0; j < n; ++j) tl[i] += double(float(R[i * n + j])) * sh.rgb[j][c];
+            for (std::size_t k = 0; k < g->lobes.size(); ++k) out[c] += g->weights[k][c] * lobeExitRadiance(g->lobes[k], tl, y);
+        }
+        return out;
+    };
+    for (double yaw : {-50.0, 40.0}) {
+        const Camera cam = frameBounds(scene.boundsMin, scene.boundsMax, yaw, 25, 40, 0, double(kW) / kH);
+        V3 eye{};
+        for (int k = 0; k < 3; ++k) eye[k] = -(cam.view[0][k] * cam.view[0][3] + cam.view[1][k] * cam.view[1][3] + cam.view[2][k] * cam.view[2][3]);
+        const Image img = r.render(cam, identityMat3());
+        int checked = 0;
+        double worst = 0;
+        for (int y = 4; y < kH; y += 6)
+            for (int x = 3; x < kW; x += 5) {
+                const auto hit = castPixel(scene, cam, kW, kH, x, y);
+                if (!hit || hit->cosView < 0.3) continue;
+                std::array<double, 3> expected{0, 0, 0};
+                for (int k = 0; k < 3; ++k) {
+                    const double w = k == 0 ? hit->b0 : k == 1 ? hit->b1 : hit->b2;
+                    const auto b = vertexB(p.triangles[3 * hit->tri + k], eye);
+                    for (int c = 0; c < 3; ++c) expected[c] += w * b[c];
+                }
+                const float* px = pixel(img, x, y);
+                for (int c = 0; c < 3; ++c) {
+                    EXPECT_NEAR(px[c], expected[c], kShaderTolerance * std::abs(expected[c])) << "pixel " << x << "," << y << " yaw " << yaw;
+                    worst = std::max(worst, std::abs(px[c] - expected[c]) / std::abs(expected[c]));
+                }
+                ++checked;
+            }
+        EXPECT_GT(checked, 30);
+        recordWorst(worst);
+    }
+}
+
 TEST(Renderer, PrtShaderUsesOnlyTheLightingsBands) { expectPrtMatchesCpu(unshadowed(sphere(20, 40), 4), 2, 1); }
 
 

@@ -13,6 +13,7 @@
 
 #include "render_background.h"
 #include "render_gl.h"
+#include "render_glossy.h"
 #include "render_shaders.h"
 #include "shbake/error.h"
 #include "shbake/sh.h"
@@ -242,6 +243,7 @@ struct Renderer::Impl {
         GLint maxBlock = 0;
         glGetIntegerv(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &maxBlock);
         transposed.assign(scene.primitives.size(), {});
+        glossy.assign(scene.primitives.size(), nullptr);
         if (!rs.transfer.empty() && rs.transfer.size() != scene.primitives.size())
             throw Error(scene.path, "transfer given for " + std::to_string(rs.transfer.size()) + " of " +
                                         std::to_string(scene.primitives.size()) + " primitives");
@@ -271,7 +273,7 @@ struct Renderer::Impl {
                 if (t->lmax > kMaxLmax || (t->channels != 1 && t->channels != 3))
                     throw Error(scene.path, primitiveName(p, k) + ": transfer must have 1 or 3 channels and lmax <= " +
                                                 std::to_string(kMaxLmax));
-                if (t->coeffs.size() != nv * std::size_t(t->channels) * shCount(t->lmax))
+                if (!t->glossy && t->coeffs.size() != nv * std::size_t(t->channels) * shCount(t->lmax))
                     throw Error(scene.path, primitiveName(p, k) + ": transfer holds " + std::to_string(t->coeffs.size()) +
                                                 " values, " + std::to_string(nv) + " vertices need " +
                                                 std::to_string(nv * t->channels * shCount(t->lmax)));
@@ -280,7 +282,12 @@ struct Renderer::Impl {
                 throw Error(scene.path, primitiveName(p, k) +
                                             " has no transfer: bake it with shbake prt, or shade with the irradiance matrices");
             q.shading = settings.shading == Shading::Matrix || !hasTransfer ? Shading::Matrix : Shading::Prt;
-            if (q.shading == Shading::Prt) {
+            if (q.shading == Shading::Prt && t->glossy) {  // render_glossy.h: the whole exit radiance per vertex
+                q.coeffs = shCount(t->lmax);
+                q.channels = 3;
+                q.baseColor = {1, 1, 1, q.baseColor[3]};
+                glossy[k] = t->glossy;
+            } else if (q.shading == Shading::Prt) {
                 q.coeffs = shCount(t->lmax);
                 q.channels = t->channels;
                 // Coefficient-major, T[c][i][v] (vertexRadiance says why).
@@ -294,7 +301,7 @@ struct Renderer::Impl {
             const std::vector<Float2>& texUv = p.baseColorTexCoord == 0 ? p.uv0 : p.baseColorUv;
             if (p.baseColorTexture >= 0 && p.baseColorTexture < int(scene.textures.size()) &&
                 !scene.textures[p.baseColorTexture].rgb.empty() && texUv.size() == nv)
-                q.texture = GLuint(p.baseColorTexture) + 1;  // resolved to a GL name below
+                q.texture = glossy[k] ? 0 : GLuint(p.baseColorTexture) + 1;  // resolved to a GL name below
             pos.insert(pos.end(), p.positions.begin(), p.positions.end());
             nrm.insert(nrm.end(), p.normals.begin(), p.normals.end());
             if (q.texture) uv.insert(uv.end(), texUv.begin(), texUv.end());
@@ -621,12 +628,18 @@ struct Renderer::Impl {
     // has a fixed order (i = 0, 1, ...), whatever the threads.
     static constexpr std::size_t kVertexBlock = 512;
     std::vector<std::vector<float>> transposed;  // per primitive, PRT only
+    std::vector<std::shared_ptr<const GlossyPrimitive>> glossy;  // per primitive, glossy PRT only
+    std::array<double, 4> eye{0, 0, 1, 0};  // this frame's camera (cameraEye), for glossy transfer
 
     void vertexRadiance(const SHCoefficients& sh) {
         radianceScratch.resize(std::size_t(totalVertices) * 4);
         for (std::size_t k = 0; k < prims.size(); ++k) {
             const Prim& q = prims[k];
             if (q.shading != Shading::Prt) continue;
+            if (glossy[k]) {
+                glossyVertexRadiance(*glossy[k], sh, eye, &radianceScratch[std::size_t(q.vertexBase) * 4]);
+                continue;
+            }
             const std::size_t nv = std::size_t(q.vertexCount), n = std::size_t(q.coeffs);
             const std::size_t used = std::min<std::size_t>(n, shCount(sh.lmax));
             std::vector<float> L(3 * used);
@@ -846,6 +859,7 @@ struct Renderer::Impl {
 
     // One frame into `img` (read back from OpenGL unless the CPU made it).
     void frame(const Camera& cam, const Mat3& rotation, Pipeline pipeline, FrameTiming* timing, Image* img) {
+        eye = cameraEye(cam);
         if (pipeline == Pipeline::Visibility) {
             visibilityCpu(cam, rotation, timing, img ? *img : cpuScratch);
             return;

@@ -2,6 +2,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "render_glossy.h"
 #include "shbake/error.h"
 #include "shbake/render.h"
 #include "shbake/sh.h"
@@ -75,13 +76,21 @@ std::vector<PrimitiveTransfer> gltfTransfer(const GltfDocument& doc, const Scene
         const std::string where = "meshes[" + std::to_string(sp.mesh) + "].primitives[" + std::to_string(sp.primitive) + "]";
         int attributes = 0;
         while (prim.attributes.count(transferAttributeName(attributes))) ++attributes;
-        if (attributes == 0) continue;
         const json* conventions = nullptr;
         const json& meshes = at(gm.doc, "meshes");
         if (meshes.is_array() && sp.mesh < int(meshes.size())) {
             const json& prims = at(meshes[sp.mesh], "primitives");
             if (prims.is_array() && sp.primitive < int(prims.size())) conventions = findTransferConventions(at(prims[sp.primitive], "extras"));
         }
+        if (conventions && transferEncoding(*conventions) == kGlossyMatrixEncoding) {  // render_glossy.h
+            PrimitiveTransfer t;
+            t.glossy = gltfGlossyTransfer(gm, *conventions, sp, path, where);
+            t.lmax = t.glossy->lmax, t.channels = 3;
+            t.mode = at(*conventions, "mode").is_string() ? "glossy " + at(*conventions, "mode").get<std::string>() : "glossy";
+            out[k] = std::move(t);
+            continue;
+        }
+        if (attributes == 0) continue;
         if (!conventions) conventions = assetConventions;
         if (!conventions)
             throw Error(path, where + " has " + kTransferAttributePrefix + " attributes but no \"" + kTransferSchema +

@@ -58,11 +58,13 @@ namespace shbake {
 // vertex v, channel c < channels, i < shCount(lmax), stored at
 // (v · channels + c) · shCount(lmax) + i. They include 1/π and exclude the
 // receiver's albedo (SPEC §2). lmax < 0: the primitive has no transfer.
+struct GlossyPrimitive;  // glossy transfer (encoding glossy-matrices), the renderer's own (render_glossy.h)
 struct PrimitiveTransfer {
     int lmax = -1;
     int channels = 0;  // 1: monochrome (unshadowed, shadowed), 3: RGB (interreflected)
     std::vector<float> coeffs;
     std::string mode;  // as the file says: "shadowed", ... ("" when unknown)
+    std::shared_ptr<const GlossyPrimitive> glossy;  // set for glossy transfer (coeffs then empty)
     bool present() const { return lmax >= 0; }
 };
 
