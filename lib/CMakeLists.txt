@@ -55,7 +55,7 @@ target_include_directories(shbake PRIVATE /usr/include/stb)
 # by the startup test (tests/CMakeLists.txt).
 target_link_libraries(shbake
   PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE OpenEXR::OpenEXR PkgConfig::OpenColorIO PNG::PNG TBB::tbb draco::draco embree ${CMAKE_DL_LIBS})
+  PRIVATE OpenEXR::OpenEXR PkgConfig::OpenColorIO PNG::PNG TBB::tbb draco::draco meshoptimizer::meshoptimizer embree ${CMAKE_DL_LIBS})
 set_target_properties(shbake PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   OUTPUT_NAME shbake)
 

@@ -17,6 +17,11 @@
 //     accessors, as tinygltf's decoder would have, so each is decoded once.
 //  3. The Model is checked: accessors inside their bufferViews, index values
 //     below the vertex count, and Draco data that tinygltf left undecoded.
+// EXT_meshopt_compression is decoded in step 1, with libmeshoptimizer's
+// decoders, into the bufferViews' own buffers (most often a "fallback"
+// buffer without data), after every member of the extension has been
+// checked; tinygltf then reads those buffers, decoded, from step 1's cache.
+// A file that requires any extension shbake cannot read is refused, naming it.
 #include "shbake/gltf.h"
 #include "shbake/transfer_format.h"
 
@@ -35,10 +40,12 @@
 #include <new>
 #include <optional>
 #include <span>
+#include <set>
 #include <sstream>
 #include <string_view>
 
 #include <draco/compression/decode.h>
+#include <meshoptimizer.h>
 
 #include "shbake/error.h"
 #include "tinygltf.h"
@@ -54,6 +61,15 @@ using ByteSpan = std::span<const unsigned char>;
 static_assert(std::endian::native == std::endian::little, "GLB headers and indices are read in place");
 
 constexpr const char* kDraco = "KHR_draco_mesh_compression";
+constexpr const char* kMeshopt = "EXT_meshopt_compression";
+// The extensions a file may require: shbake reads these (KHR_mesh_quantization
+// in scene.cpp's attribute reader); any other required one is refused.
+constexpr const char* kReadableExtensions[] = {kDraco, "KHR_mesh_quantization", kMeshopt};
+// The most the meshopt codecs pack (libmeshoptimizer's formats, version 0):
+// vertex data 64:1 (a 2-bit header per 16 bytes of zeros), index data 12:1
+// (one byte per triangle of 4-byte indices), index sequences 4:1. A stream
+// that claims more decoded bytes is refused before anything is allocated.
+constexpr uint64_t kMeshoptMaxRatio = 64;
 constexpr uint32_t kGlbJson = 0x4E4F534A;  // "JSON"
 constexpr uint32_t kGlbBin = 0x004E4942;   // "BIN\0"
 
@@ -251,6 +267,10 @@ std::optional<DracoClaims> dracoClaims(ByteSpan s) {
     return c;
 }
 
+// An EXT_meshopt_compression fallback buffer: its bytes are what the
+// compressed bufferViews decode to.
+bool isMeshoptFallback(const json& buffer) { return member(member(member(buffer, "extensions"), kMeshopt), "fallback") == true; }
+
 // FsCallbacks serving tinygltf the external buffers resolved in step 1.
 using Cache = std::map<std::string, Bytes>;
 bool cachedFileExists(const std::string& key, void* cache) { return static_cast<Cache*>(cache)->count(key) > 0; }
@@ -295,7 +315,9 @@ public:
         else
             text_ = {reinterpret_cast<const char*>(file_.data()), file_.size()};
         parseJson();
+        checkRequiredExtensions();
         resolveBuffers();
+        decodeMeshopt();
         checkImageUris();
         checkBufferViews();
         checkDracoStreams();
@@ -411,6 +433,11 @@ private:
             const uint64_t length = number(b, "byteLength", where);
             if (length == 0) fail(where + ".byteLength is 0");
             const json& uri = member(b, "uri");
+            if (uri.is_null() && isMeshoptFallback(b)) {
+                fallback_.insert(i);
+                buffers_.emplace_back();  // decodeMeshopt() fills it
+                continue;
+            }
             if (uri.is_null()) {
                 if (!glb || i != 0) fail(where + " has no uri");
                 if (bin_.size() < length)
@@ -441,6 +468,151 @@ private:
                      str(length));
             buffers_.emplace_back(cached->second);
         }
+    }
+
+    void checkRequiredExtensions() const {
+        const json& required = member(doc_, "extensionsRequired");
+        if (required.is_null()) return;
+        if (!required.is_array()) fail("extensionsRequired is not an array");
+        std::string readable;
+        for (const char* e : kReadableExtensions) readable += (readable.empty() ? "" : ", ") + std::string(e);
+        for (const json& e : required) {
+            if (!e.is_string()) fail("extensionsRequired holds " + e.dump() + ", not an extension name");
+            const std::string& name = e.get_ref<const std::string&>();
+            if (std::none_of(std::begin(kReadableExtensions), std::end(kReadableExtensions),
+                             [&](const char* r) { return name == r; }))
+                fail("the file requires the extension " + name + ", which shbake cannot read (it reads " + readable + ")");
+        }
+    }
+
+    // One EXT_meshopt_compression bufferView, checked.
+    struct MeshoptStream {
+        size_t view = 0;
+        int64_t target = 0;             // the bufferView's buffer, which receives the decoded bytes
+        uint64_t offset = 0, length = 0;  // the bufferView's range in it
+        ByteSpan source;                // the compressed bytes
+        uint64_t count = 0, stride = 0;
+        std::string mode, filter;
+    };
+
+    MeshoptStream meshoptStream(size_t i, const json& v, const json& ext) const {
+        const std::string where = "bufferViews[" + str(i) + "]", ew = where + ".extensions." + kMeshopt;
+        if (!ext.is_object()) fail(ew + " is not an object");
+        MeshoptStream s;
+        s.view = i;
+        s.target = index(v, "buffer", buffers_.size(), where);
+        if (s.target < 0) fail(where + ".buffer is missing");
+        s.offset = number(v, "byteOffset", where, 0);
+        s.length = number(v, "byteLength", where);
+        const int64_t source = index(ext, "buffer", buffers_.size(), ew);
+        if (source < 0) fail(ew + ".buffer is missing");
+        if (fallback_.count(size_t(source)))
+            fail(ew + ".buffer is buffers[" + str(source) + "], a fallback buffer without data");
+        const uint64_t from = number(ext, "byteOffset", ew, 0), size = number(ext, "byteLength", ew);
+        const ByteSpan data = buffers_[size_t(source)];
+        if (from > data.size() || size > data.size() - from)
+            fail(ew + " (byteOffset " + str(from) + ", byteLength " + str(size) + ") runs past buffers[" + str(source) + "] (" +
+                 str(data.size()) + " bytes)");
+        s.source = data.subspan(from, size);
+        s.count = number(ext, "count", ew);
+        s.stride = number(ext, "byteStride", ew);
+        const json& mode = member(ext, "mode");
+        const json& filter = member(ext, "filter");
+        if (!mode.is_string()) fail(ew + ".mode is missing");
+        if (!filter.is_null() && !filter.is_string()) fail(ew + ".filter is not a string");
+        s.mode = mode.get<std::string>();
+        s.filter = filter.is_string() ? filter.get<std::string>() : "NONE";
+        const std::string stride = "byteStride " + str(s.stride);
+        if (s.mode == "ATTRIBUTES") {
+            if (s.stride == 0 || s.stride % 4 != 0 || s.stride > 256)
+                fail(ew + ": " + stride + " is not a multiple of 4 from 4 to 256 (mode ATTRIBUTES)");
+        } else if (s.mode == "TRIANGLES" || s.mode == "INDICES") {
+            if (s.stride != 2 && s.stride != 4) fail(ew + ": " + stride + " is not 2 or 4 (mode " + s.mode + ")");
+            if (s.mode == "TRIANGLES" && s.count % 3 != 0) fail(ew + ": count " + str(s.count) + " is not a multiple of 3 (mode TRIANGLES)");
+        } else {
+            fail(ew + ".mode " + mode.dump() + " is not ATTRIBUTES, TRIANGLES or INDICES");
+        }
+        if (s.filter != "NONE") {
+            if (s.mode != "ATTRIBUTES") fail(ew + ": filter " + s.filter + " needs mode ATTRIBUTES");
+            if (s.filter == "OCTAHEDRAL") {
+                if (s.stride != 4 && s.stride != 8) fail(ew + ": " + stride + " is not 4 or 8 (filter OCTAHEDRAL)");
+            } else if (s.filter == "QUATERNION") {
+                if (s.stride != 8) fail(ew + ": " + stride + " is not 8 (filter QUATERNION)");
+            } else if (s.filter != "EXPONENTIAL") {
+                fail(ew + ".filter " + filter.dump() + " is not NONE, OCTAHEDRAL, QUATERNION or EXPONENTIAL");
+            }
+        }
+        // count <= byteLength keeps the product from overflowing (stride <= 256).
+        if (s.count > s.length || s.count * s.stride != s.length)
+            fail(ew + ": count " + str(s.count) + " times " + stride + " is not the bufferView's byteLength (" + str(s.length) + ")");
+        if (s.mode == "ATTRIBUTES" && s.count > options_.maxVertices)
+            fail(ew + ": " + str(s.count) + " vertices, more than --max-vertices (" + str(options_.maxVertices) + ")");
+        if (s.length > kMeshoptMaxRatio * size)
+            fail(ew + ": " + str(s.length) + " bytes from " + str(size) + " compressed, more than the meshopt codecs' " +
+                 str(kMeshoptMaxRatio) + ":1");
+        const uint64_t capacity = fallback_.count(size_t(s.target))
+                                      ? number(arrayOf(doc_, "buffers")[size_t(s.target)], "byteLength", "")
+                                      : buffers_[size_t(s.target)].size();
+        if (s.offset > capacity || s.length > capacity - s.offset)
+            fail(where + " (byteOffset " + str(s.offset) + ", byteLength " + str(s.length) + ") runs past buffer " +
+                 str(s.target) + " (" + str(capacity) + " bytes)");
+        return s;
+    }
+
+    // Decodes every EXT_meshopt_compression bufferView into a copy of its
+    // buffer (zeros for a fallback buffer), once all are checked; the copies
+    // replace the buffers for everything after (tinygltf, the writer).
+    void decodeMeshopt() {
+        const json& views = arrayOf(doc_, "bufferViews");
+        std::vector<MeshoptStream> streams;
+        std::map<size_t, uint64_t> ends;  // decoded buffer -> the end of its last compressed bufferView
+        for (size_t i = 0; i < views.size(); ++i) {
+            const json& v = views[i];
+            if (!v.is_object()) continue;  // checkBufferViews refuses it
+            const json& ext = member(member(v, "extensions"), kMeshopt);
+            if (ext.is_null()) {
+                const json& b = member(v, "buffer");
+                if (b.is_number_unsigned() && fallback_.count(b.get<uint64_t>()))
+                    fail("bufferViews[" + str(i) + "] is not compressed but lies in buffers[" + b.dump() +
+                         "], an EXT_meshopt_compression fallback buffer without data");
+                continue;
+            }
+            streams.push_back(meshoptStream(i, v, ext));
+            uint64_t& end = ends[size_t(streams.back().target)];
+            end = std::max(end, streams.back().offset + streams.back().length);
+        }
+        for (size_t b : fallback_) {
+            const uint64_t length = number(arrayOf(doc_, "buffers")[b], "byteLength", "");
+            // Writers pad a buffer to 4 bytes at most; a larger one would be
+            // memory claimed for nothing.
+            if (length > ends[b] + 4)
+                fail("buffers[" + str(b) + "], an EXT_meshopt_compression fallback buffer, has byteLength " + str(length) +
+                     ", more than its compressed bufferViews decode to (" + str(ends[b]) + " bytes)");
+        }
+        for (const auto& [b, end] : ends) {
+            std::string key = "shbake-meshopt-decoded/" + str(b);
+            while (external_.count(key)) key += "_";  // never a file's own URI
+            Bytes& decoded = external_[key];
+            if (fallback_.count(b)) decoded.assign(number(arrayOf(doc_, "buffers")[b], "byteLength", ""), 0);
+            else decoded.assign(buffers_[b].begin(), buffers_[b].end());
+            meshoptKeys_[b] = key;
+        }
+        for (const MeshoptStream& s : streams) {
+            unsigned char* out = external_[meshoptKeys_.at(size_t(s.target))].data() + s.offset;
+            const unsigned char* in = s.source.data();
+            const size_t n = s.source.size();
+            const int rc = s.mode == "ATTRIBUTES" ? meshopt_decodeVertexBuffer(out, s.count, s.stride, in, n)
+                           : s.mode == "TRIANGLES" ? meshopt_decodeIndexBuffer(out, s.count, s.stride, in, n)
+                                                   : meshopt_decodeIndexSequence(out, s.count, s.stride, in, n);
+            if (rc != 0)
+                fail("bufferViews[" + str(s.view) + "]: corrupt EXT_meshopt_compression data, or a codec version libmeshoptimizer " +
+                     str(MESHOPTIMIZER_VERSION / 1000) + "." + str(MESHOPTIMIZER_VERSION % 1000 / 10) +
+                     " cannot decode (mode " + s.mode + ", header byte " + (n ? str(unsigned(in[0])) : "none") + ")");
+            if (s.filter == "OCTAHEDRAL") meshopt_decodeFilterOct(out, s.count, s.stride);
+            else if (s.filter == "QUATERNION") meshopt_decodeFilterQuat(out, s.count, s.stride);
+            else if (s.filter == "EXPONENTIAL") meshopt_decodeFilterExp(out, s.count, s.stride);
+        }
+        for (const auto& [b, key] : meshoptKeys_) buffers_[b] = external_[key];
     }
 
     // Images are not read here (OpenImageIO decodes them later), but their
@@ -634,11 +806,14 @@ private:
         // of the JSON in which those accessors name their Draco stream's
         // bufferView, and fillDracoAccessors() points them at the decoded
         // indices and gives that bufferView back its own target.
+        // Buffers holding decoded EXT_meshopt_compression data are read
+        // from step 1's cache, through a URI of their own.
         std::string patched(text_);
         Bytes patchedGlb;
-        if (!dracoIndexAccessors_.empty()) {
+        if (!dracoIndexAccessors_.empty() || !meshoptKeys_.empty()) {
             json copy = doc_;
             for (const auto& [accessor, view] : dracoIndexAccessors_) copy["accessors"][size_t(accessor)]["bufferView"] = view;
+            for (const auto& [buffer, key] : meshoptKeys_) copy["buffers"][buffer]["uri"] = key;
             patched = copy.dump();
             if (glb) {
                 patched.resize((patched.size() + 3) / 4 * 4, ' ');
@@ -857,6 +1032,8 @@ private:
     std::deque<Bytes> dataUris_;     // decoded data-URI buffers (stable addresses)
     Cache external_;                 // external buffers, keyed as tinygltf looks them up
     std::set<int> dracoViews_;       // bufferViews holding Draco streams
+    std::set<size_t> fallback_;      // EXT_meshopt_compression fallback buffers (no data of their own)
+    std::map<size_t, std::string> meshoptKeys_;  // buffer with decoded meshopt data -> its key in external_
     std::map<int, std::unique_ptr<draco::Mesh>> decoded_;  // each stream, decoded once, by bufferView
     std::vector<std::pair<int, int>> dracoIndexAccessors_;  // (indices accessor without bufferView, its Draco bufferView)
 };

@@ -27,6 +27,7 @@ using nlohmann::json;
 using Bytes = std::vector<unsigned char>;
 
 constexpr const char* kDraco = "KHR_draco_mesh_compression";
+constexpr const char* kMeshopt = "EXT_meshopt_compression";
 constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
 
 std::string str(std::int64_t v) { return std::to_string(v); }
@@ -122,6 +123,11 @@ public:
             const std::size_t offset = v.value("byteOffset", std::size_t(0)), length = v["byteLength"].get<std::size_t>();
             const Bytes& buffer = gm_.buffers[v["buffer"].get<std::size_t>()];
             v.erase("byteOffset");
+            // EXT_meshopt_compression views hold their decoded bytes (gltf.cpp).
+            if (v.contains("extensions") && v["extensions"].is_object()) {
+                v["extensions"].erase(kMeshopt);
+                if (v["extensions"].empty()) v.erase("extensions");
+            }
             remap[i] = addView(buffer.data() + offset, length, offset, std::move(v));
         }
         auto repoint = [&](json& o, const std::string& where) {
@@ -143,7 +149,8 @@ public:
             for (std::size_t k = 0; k < out_["images"].size(); ++k) repoint(out_["images"][k], "images[" + str(k) + "]");
     }
 
-    // Decoded Draco data into plain accessors; the extension removed.
+    // Decoded Draco data into plain accessors; the extension removed, and
+    // EXT_meshopt_compression's too (copyViews wrote its bufferViews decoded).
     void undraco() {
         const tinygltf::Model& model = gm_.model;
         for (std::size_t m = 0; m < model.meshes.size(); ++m)
@@ -161,7 +168,7 @@ public:
             if (!out_.contains(list) || !out_[list].is_array()) continue;
             json kept = json::array();
             for (const json& e : out_[list])
-                if (e != kDraco) kept.push_back(e);
+                if (e != kDraco && e != kMeshopt) kept.push_back(e);
             if (kept.empty()) out_.erase(list);
             else out_[list] = kept;
         }

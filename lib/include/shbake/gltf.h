@@ -1,5 +1,6 @@
 // glTF 2.0 input and output through tinygltf (compiled with
-// KHR_draco_mesh_compression).
+// KHR_draco_mesh_compression), EXT_meshopt_compression through
+// libmeshoptimizer's decoders.
 //
 // Reading (gltf.cpp) checks every buffer, bufferView, accessor, index and
 // Draco stream before anything uses them; writing (gltf_write.cpp) produces a
@@ -76,7 +77,8 @@ struct InstanceAttributes {
 //    animations, skins, cameras, extras and extensions), except that
 //    KHR_draco_mesh_compression primitives are written uncompressed, with the
 //    extension removed from them and from extensionsUsed/Required, and their
-//    compressed bufferViews dropped;
+//    compressed bufferViews dropped; EXT_meshopt_compression bufferViews
+//    are written decoded, the extension removed from them and the lists;
 //  - all buffers become one: the GLB's BIN chunk, or a base64 data URI in a
 //    .gltf; external images are embedded (a bufferView in a .glb, a data URI
 //    in a .gltf), so the output stands alone wherever it is written;
