@@ -4,7 +4,7 @@
 set -eu
 packages="cmake ninja-build g++ pkg-config make
   libopenimageio-dev openimageio-tools libopenexr-dev libopencolorio-dev libpng-dev
-  libtinygltf-dev libdraco-dev libstb-dev libembree-dev libtbb-dev
+  libtinygltf-dev libdraco-dev libmeshoptimizer-dev libstb-dev libembree-dev libtbb-dev
   libcli11-dev nlohmann-json3-dev libgtest-dev
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri
   mandoc clang libclang-rt-14-dev locales"
@@ -23,4 +23,11 @@ if [ -n "$missing" ]; then
 fi
 if ! npm ls -g gltf-validator >/dev/null 2>&1; then
   npm install -g --no-fund --no-audit gltf-validator
+fi
+# The engines' and optimisers' own code that the pipeline tests run (three,
+# gltfpack, glTF-Transform): pinned in tests/npm/package-lock.json, installed
+# into tests/npm/node_modules (nothing global). Only those tests use them.
+npm_dir="$(cd "$(dirname "$0")/.." && pwd)/tests/npm"
+if ! (cd "$npm_dir" && npm ls --omit=dev >/dev/null 2>&1); then
+  npm ci --prefix "$npm_dir" --no-fund --no-audit
 fi

@@ -165,6 +165,8 @@ RenderScene loadRenderScene(const EvaluateSettings& s, const Context& ctx, std::
     triangles = 0;
     for (const ScenePrimitive& p : rs.scene.primitives) triangles += p.triangles.size() / 3;
     if (triangles == 0) ctx.warn(s.mesh + ": no triangles to draw; the image is the background alone");
+    if (const std::vector<std::string> stale = staleTransferMetadata(doc); !stale.empty())
+        throw Error(s.mesh, "stale transfer metadata: " + stale.front() + " (bake again with shbake prt)");
     rs.transfer = gltfTransfer(doc, rs.scene);
     rs.cameras = gltfCameras(doc);
     return rs;

@@ -84,7 +84,7 @@ void printText(const ojson& j, const std::string& indent = "") {
     }
 }
 
-int runInfo(const InfoSettings& s, const Context&) {
+int runInfo(const InfoSettings& s, const Context& ctx) {
     const std::string ext = std::filesystem::path(s.file).extension().string();
     ojson j;
     if (isCoefficientFile(s.file)) j = coefficientInfo(s.file);
@@ -92,6 +92,7 @@ int runInfo(const InfoSettings& s, const Context&) {
         j["kind"] = "gltf";
         const nlohmann::json summary = gltfSummary(s.file, s.gltfOptions);  // outlives the loop
         for (auto& [k, v] : summary.items()) j[k] = v;
+        for (const auto& w : summary["warnings"]) ctx.warn(s.file + ": stale transfer metadata: " + w.get<std::string>());
     } else j = probeInfo(probeName(s.file, s.probeOptions), s.probeOptions);
     if (s.json) writeOutput("-", dumpJson(j));
     else printText(j);

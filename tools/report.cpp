@@ -128,6 +128,7 @@ int runReport(const ReportSettings& s, const Context& ctx) {
         const GltfDocument doc(s.mesh, s.gltfOptions);
         scene = loadScene(doc, {.loadTextures = true});
         for (const std::string& w : scene->warnings) ctx.warn(w);
+        for (const std::string& w : staleTransferMetadata(doc)) ctx.warn(s.mesh + ": stale transfer metadata: " + w);
         if (scene->primitives.empty()) throw Error(s.mesh, "no triangle primitive in the default scene to bake transfer at");
         if (scene->degenerateTriangles > 0)
             ctx.warn(s.mesh + ": skipped " + std::to_string(scene->degenerateTriangles) + " degenerate triangles");

@@ -1102,6 +1102,41 @@ GltfModel loadGltfModel(const std::string& path, const GltfOptions& options) {
     }
 }
 
+namespace {
+
+std::vector<std::string> staleTransfer(const GltfModel& gm) {
+    const tinygltf::Model& model = gm.model;
+    const json* asset = findTransferConventions(member(member(gm.doc, "asset"), "extras"));
+    std::vector<std::string> out;
+    bool anyTransfer = false;
+    for (size_t m = 0; m < model.meshes.size(); ++m)
+        for (size_t p = 0; p < model.meshes[m].primitives.size(); ++p) {
+            const tinygltf::Primitive& prim = model.meshes[m].primitives[p];
+            const json* own = findTransferConventions(member(arrayOf(arrayOf(gm.doc, "meshes")[m], "primitives")[p], "extras"));
+            std::vector<std::pair<std::string, uint64_t>> attributes;
+            for (const auto& [name, k] : prim.attributes) {
+                attributes.emplace_back(name, model.accessors[k].count);
+                anyTransfer |= transferAttributeIndex(name).has_value();
+            }
+            anyTransfer |= own != nullptr;
+            const auto position = prim.attributes.find("POSITION");
+            const uint64_t vertices = position != prim.attributes.end() ? model.accessors[position->second].count
+                                      : prim.attributes.empty()         ? 0
+                                                                        : model.accessors[prim.attributes.begin()->second].count;
+            for (const std::string& cause : transferMismatches(own ? own : asset, own != nullptr, attributes, vertices))
+                out.push_back("meshes[" + str(m) + "].primitives[" + str(p) + "]: " + cause);
+        }
+    if (asset && !anyTransfer)
+        out.push_back("asset.extras." + std::string(kTransferExtrasKey) + " describes a transfer bake (" +
+                      member(*asset, "attributes").dump() + ") but no primitive has its " + kTransferAttributePrefix +
+                      " attributes or metadata: they were dropped");
+    return out;
+}
+
+}  // namespace
+
+std::vector<std::string> staleTransferMetadata(const GltfDocument& doc) { return staleTransfer(doc.model()); }
+
 json gltfSummary(const std::string& path, const GltfOptions& options) {
     const GltfModel loaded = loadGltfModel(path, options);
     const tinygltf::Model& model = loaded.model;
@@ -1160,6 +1195,7 @@ json gltfSummary(const std::string& path, const GltfOptions& options) {
             {"animations", model.animations.size()},
             {"totals", {{"vertices", totalVertices}, {"triangles", totalTriangles}, {"primitives", totalPrimitives}}}};
     if (!bake.is_null()) out["shbake"] = bake;
+    out["warnings"] = staleTransfer(loaded);
     return out;
 }
 

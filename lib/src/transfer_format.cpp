@@ -1,6 +1,8 @@
 #include "shbake/transfer_format.h"
 
+#include <cctype>
 #include <charconv>
+#include <map>
 
 #include "shbake/error.h"
 #include "shbake/sh.h"
@@ -115,6 +117,59 @@ TransferLayout transferLayoutOf(const json& conventions, int attributes, const s
                             " with " + std::to_string(layout.channels) + " channel(s) needs " +
                             std::to_string(layout.attributeCount()));
     return layout;
+}
+
+std::vector<std::string> transferMismatches(const json* conventions, bool own,
+                                            const std::vector<std::pair<std::string, std::uint64_t>>& attributes,
+                                            std::uint64_t vertices) {
+    std::vector<std::string> out;
+    std::map<int, std::uint64_t> numbered;  // _PRT_<n> -> its count
+    std::vector<std::string> renamed;       // _prt_0, _Prt_1, ...: _PRT_ in another case
+    for (const auto& [name, count] : attributes) {
+        if (const std::optional<int> n = transferAttributeIndex(name)) {
+            numbered.emplace(*n, count);
+            continue;
+        }
+        std::string upper = name;
+        for (char& c : upper) c = char(std::toupper(static_cast<unsigned char>(c)));
+        if (transferAttributeIndex(upper)) renamed.push_back(name);
+    }
+    int consecutive = 0;
+    while (numbered.count(consecutive)) ++consecutive;
+    const std::string schema = kTransferSchema;
+    if (numbered.empty()) {
+        if (!renamed.empty())
+            out.push_back("the transfer attributes are named " + renamed.front() + (renamed.size() > 1 ? " ..." : "") +
+                          ", not " + kTransferAttributePrefix + "0 ...: renamed (glTF attribute names are case-sensitive)");
+        else if (own && conventions)
+            out.push_back("the transfer metadata (" + schema + ") lists " + conventions->value("attributes", json::array()).dump() +
+                          " but the primitive has no " + kTransferAttributePrefix + " attributes: they were dropped");
+        return out;
+    }
+    if (!conventions) {
+        out.push_back(std::string("has ") + kTransferAttributePrefix + " attributes but no \"" + schema +
+                      "\" conventions in its extras or the asset's");
+        return out;
+    }
+    if (consecutive != int(numbered.size()))
+        out.push_back(transferAttributeName(numbered.rbegin()->first) + " is there but " + transferAttributeName(consecutive) +
+                      " is not: attributes are missing or renamed");
+    try {
+        (void)transferLayoutOf(*conventions, consecutive, "", "the primitive");
+    } catch (const Error& e) {
+        out.push_back(e.cause());
+    }
+    if (const auto listed = conventions->find("attributes"); listed != conventions->end() && listed->is_array()) {
+        json present = json::array();
+        for (const auto& [n, count] : numbered) present.push_back(transferAttributeName(n));
+        if (*listed != present)
+            out.push_back("the transfer metadata lists " + listed->dump() + ", the primitive has " + present.dump());
+    }
+    for (const auto& [n, count] : numbered)
+        if (count != vertices)
+            out.push_back(transferAttributeName(n) + " has " + std::to_string(count) + " values for " + std::to_string(vertices) +
+                          " vertices");
+    return out;
 }
 
 }  // namespace shbake

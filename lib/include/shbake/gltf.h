@@ -54,6 +54,14 @@ private:
     std::unique_ptr<GltfModel> model_;
 };
 
+// Where the file's transfer metadata (transfer_format.h) and its _PRT_
+// attributes disagree, one cause a line, each naming the primitive
+// ("meshes[m].primitives[p]: ..."), or the asset's metadata describing a
+// bake that no primitive holds any more. Empty for a consistent bake and
+// for a file without one. `info` and `report` warn with these, `evaluate`
+// refuses the file.
+std::vector<std::string> staleTransferMetadata(const GltfDocument& doc);
+
 // A VEC4 FLOAT vertex attribute: one value per vertex of the primitive.
 // Application-specific names start with '_' (glTF 2.0 §3.7.2.1).
 struct AddedAttribute {

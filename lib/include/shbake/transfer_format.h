@@ -20,6 +20,8 @@
 #pragma once
 #include <array>
 #include <cstddef>
+#include <cstdint>
+#include <utility>
 #include <optional>
 #include <span>
 #include <string>
@@ -72,5 +74,18 @@ const nlohmann::json* findTransferConventions(const nlohmann::json& extras);
 // naming the primitive (`where`) when they disagree.
 TransferLayout transferLayoutOf(const nlohmann::json& conventions, int attributes, const std::string& path,
                                 const std::string& where);
+
+// What disagrees between one primitive's transfer metadata and its vertex
+// attributes, one cause a line ("" when they agree, or when it has neither):
+// `conventions` the metadata that applies to it (its extras' or else the
+// asset's, null when none), `own` whether they are its extras' own,
+// `attributes` its attribute names and their accessors' counts, `vertices`
+// its vertex count. Finds _PRT_ attributes that are missing (an optimiser
+// dropped them), renamed (another case: three.js lowercases), of the wrong
+// count for the lmax and channels, not the ones the metadata lists, with
+// the wrong number of values, or present without metadata.
+std::vector<std::string> transferMismatches(const nlohmann::json* conventions, bool own,
+                                            const std::vector<std::pair<std::string, std::uint64_t>>& attributes,
+                                            std::uint64_t vertices);
 
 }  // namespace shbake

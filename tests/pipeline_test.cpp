@@ -1,0 +1,247 @@
+// A bake in a web asset pipeline (issue 18), end to end through the CLI:
+//  - Stale.*: transfer metadata that no longer matches the _PRT_ attributes
+//    (dropped, renamed, of the wrong count, not the listed ones) makes `info`
+//    warn and `evaluate` refuse, naming the cause; a consistent bake does
+//    neither (the negative control).
+//  - Optimisers.*: the real optimisers from npm (tests/npm, installed by
+//    scripts/install-deps.sh): gltfpack -c and glTF-Transform's meshopt and
+//    optimize write EXT_meshopt_compression, which shbake reads; which of
+//    their outputs keep a bake is measured by evaluating the same view of
+//    the optimised and the original file.
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <OpenImageIO/imageio.h>
+
+#include "meshopt_fixture.h"
+#include "process.h"
+#include "test_util.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using shbake::test::RunResult;
+
+namespace {
+
+const std::string kSuzanne = SHBAKE_SAMPLES "/suzanne-draco.glb";
+const std::string kSky = SHBAKE_SAMPLES "/sky.exr";
+
+RunResult cli(const std::vector<std::string>& args) { return shbake::test::runShbake(args); }
+
+// An npm client (tests/npm/node_modules/.bin/NAME).
+RunResult npmTool(const std::string& name, const std::vector<std::string>& args) {
+    shbake::test::RunOptions options;
+    options.memoryCapMiB = 0;  // V8 reserves address space by the gigabyte
+    return shbake::test::runProgram(SHBAKE_NPM "/node_modules/.bin/" + name, args, options);
+}
+
+void expectValid(const std::string& file) {
+    shbake::test::RunOptions options;
+    options.memoryCapMiB = 0;
+    const RunResult r = shbake::test::runProgram("/usr/bin/env", {"node", SHBAKE_VALIDATE, file}, options);
+    EXPECT_EQ(r.status, 0) << "glTF validator:\n" << r;
+    EXPECT_NE(r.out.find(": 0 errors"), std::string::npos) << r.out;
+}
+
+struct Glb {
+    json doc;
+    std::string bin;
+};
+
+Glb readGlb(const std::string& path) {
+    const std::string b = shbake::test::readFile(path);
+    std::uint32_t n = 0;
+    std::memcpy(&n, b.data() + 12, 4);
+    Glb g{json::parse(b.substr(20, n)), ""};
+    if (b.size() > 28 + n) g.bin = b.substr(28 + n);
+    return g;
+}
+
+void writeGlb(const std::string& path, const Glb& g) { shbake::test::writeFile(path, shbake::fixtures::glbBytes(g.doc, g.bin)); }
+
+// The bake every test starts from: suzanne, shadowed, 16 rays, lmax 4.
+const std::string& baked() {
+    static const std::string path = [] {
+        const std::string p = shbake::test::tempDir("pipeline-bake") + "/baked.glb";
+        const RunResult r = cli({"-q", "prt", kSuzanne, "--rays", "16", "-o", p});
+        if (r.status != 0) throw std::runtime_error("prt failed: " + r.err);
+        return p;
+    }();
+    return path;
+}
+
+// Linear RGB pixels of an EXR.
+std::vector<float> readExr(const std::string& path) {
+    auto in = OIIO::ImageInput::open(path);
+    if (!in) throw std::runtime_error("cannot open " + path);
+    const OIIO::ImageSpec& spec = in->spec();
+    std::vector<float> px(std::size_t(spec.width) * spec.height * 3);
+    in->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, px.data());
+    return px;
+}
+
+// Evaluates `mesh` lit by the sky, from the default camera, 96x96.
+std::vector<float> render(const std::string& mesh, const std::string& out) {
+    const RunResult r = cli({"-q", "evaluate", mesh, "--light", kSky, "--size", "96x96", "-o", out});
+    if (r.status != 0) throw std::runtime_error("evaluate " + mesh + " failed: " + r.err);
+    return readExr(out);
+}
+
+// Mean |a - b| over the mean of |b|, over all channels.
+double relativeDifference(const std::vector<float>& a, const std::vector<float>& b) {
+    double diff = 0, ref = 0;
+    for (std::size_t i = 0; i < a.size() && i < b.size(); ++i) diff += std::abs(double(a[i]) - b[i]), ref += std::abs(double(b[i]));
+    return diff / ref;
+}
+
+// ---- stale metadata ---------------------------------------------------------
+
+struct StaleCase {
+    const char* what;
+    std::function<void(Glb&)> edit;
+    const char* cause;  // in info's warning and evaluate's error
+};
+
+TEST(Stale, InfoWarnsAndEvaluateRefuses) {
+    const std::string dir = shbake::test::tempDir("pipeline-stale");
+    auto renameAll = [](Glb& g, const std::string& from, const std::string& to) {
+        json& a = g.doc["meshes"][0]["primitives"][0]["attributes"];
+        for (int i = 0; i < 7; ++i) {
+            const std::string name = from + std::to_string(i);
+            a[to + std::to_string(i)] = a[name];
+            a.erase(name);
+        }
+    };
+    const std::vector<StaleCase> cases = {
+        {"attributes dropped, primitive extras kept",
+         [](Glb& g) {
+             json& a = g.doc["meshes"][0]["primitives"][0]["attributes"];
+             for (int i = 0; i < 7; ++i) a.erase("_PRT_" + std::to_string(i));
+         },
+         "has no _PRT_ attributes: they were dropped"},
+        {"attributes and primitive extras dropped (gltfpack)",
+         [](Glb& g) {
+             json& p = g.doc["meshes"][0]["primitives"][0];
+             for (int i = 0; i < 7; ++i) p["attributes"].erase("_PRT_" + std::to_string(i));
+             p.erase("extras");
+         },
+         "describes a transfer bake"},
+        {"renamed to lower case (three.js)", [&](Glb& g) { renameAll(g, "_PRT_", "_prt_"); }, "renamed"},
+        {"the last attribute dropped",
+         [](Glb& g) { g.doc["meshes"][0]["primitives"][0]["attributes"].erase("_PRT_6"); }, "needs 7"},
+        {"the first attribute dropped",
+         [](Glb& g) { g.doc["meshes"][0]["primitives"][0]["attributes"].erase("_PRT_0"); }, "_PRT_0 is not"},
+        {"metadata from another bake (lmax 2)",
+         [](Glb& g) { g.doc["meshes"][0]["primitives"][0]["extras"]["shbake"]["lmax"] = 2; }, "needs 3"},
+        {"metadata lists other names",
+         [](Glb& g) { g.doc["meshes"][0]["primitives"][0]["extras"]["shbake"]["attributes"][6] = "_PRT_7"; },
+         "the transfer metadata lists"},
+    };
+    for (const StaleCase& c : cases) {
+        Glb g = readGlb(baked());
+        c.edit(g);
+        const std::string path = dir + "/stale.glb";
+        writeGlb(path, g);
+        const RunResult info = cli({"info", path});
+        EXPECT_EQ(info.status, 0) << c.what << "\n" << info;
+        EXPECT_NE(info.err.find("warning: " + path + ": stale transfer metadata"), std::string::npos) << c.what << "\n" << info;
+        EXPECT_NE(info.err.find(c.cause), std::string::npos) << c.what << "\n" << info;
+        const RunResult json = cli({"info", "--json", path});
+        EXPECT_FALSE(nlohmann::json::parse(json.out)["warnings"].empty()) << c.what;
+        const std::string out = dir + "/render.exr";
+        const RunResult eval = cli({"evaluate", path, "--light", kSky, "--size", "16x16", "-o", out});
+        EXPECT_EQ(eval.status, 1) << c.what << "\n" << eval;
+        EXPECT_NE(eval.err.find("error: " + path + ": stale transfer metadata"), std::string::npos) << c.what << "\n" << eval;
+        EXPECT_NE(eval.err.find(c.cause), std::string::npos) << c.what << "\n" << eval;
+        EXPECT_FALSE(fs::exists(out)) << c.what;
+    }
+}
+
+// The negative control: the consistent bake has no warning, and evaluates.
+TEST(Stale, AConsistentBakeHasNoWarning) {
+    const RunResult info = cli({"info", "--json", baked()});
+    ASSERT_EQ(info.status, 0) << info;
+    EXPECT_EQ(info.err, "");
+    EXPECT_EQ(nlohmann::json::parse(info.out)["warnings"], nlohmann::json::array());
+    const std::string out = shbake::test::tempDir("pipeline-consistent") + "/render.exr";
+    const RunResult eval = cli({"evaluate", baked(), "--light", kSky, "--size", "16x16", "-o", out});
+    EXPECT_EQ(eval.status, 0) << eval;
+}
+
+// ---- real optimisers --------------------------------------------------------
+
+// glTF-Transform's meshopt command and its optimize command (which also
+// welds, reorders and compresses with meshopt) keep the _PRT_ attributes as
+// FLOAT: the optimised file renders as the original does, to within the
+// quantisation of positions (14 bits) and normals (8 bits) they apply.
+TEST(Optimisers, GltfTransformMeshoptAndOptimizeKeepABake) {
+    const std::string dir = shbake::test::tempDir("pipeline-gltf-transform");
+    const std::vector<float> reference = render(baked(), dir + "/reference.exr");
+    // The control: the mesh without its transfer (shaded by the irradiance
+    // matrices, no shadowing) is far from the bake by this measure.
+    const double unbaked = relativeDifference(render(kSuzanne, dir + "/unbaked.exr"), reference);
+    std::printf("without transfer: mean relative difference of the render %.5f\n", unbaked);
+    EXPECT_GT(unbaked, 0.05);
+    for (const std::vector<std::string>& command :
+         {std::vector<std::string>{"meshopt"}, std::vector<std::string>{"optimize", "--simplify", "false"}}) {
+        const std::string out = dir + "/" + command[0] + ".glb";
+        std::vector<std::string> args = command;
+        args.insert(args.begin() + 1, {baked(), out});
+        const RunResult r = npmTool("gltf-transform", args);
+        ASSERT_EQ(r.status, 0) << r;
+        const json summary = json::parse(cli({"info", "--json", out}).out);
+        EXPECT_NE(summary["extensionsRequired"].dump().find("EXT_meshopt_compression"), std::string::npos) << summary;
+        EXPECT_EQ(summary["warnings"], json::array()) << command[0];
+        const double d = relativeDifference(render(out, dir + "/" + command[0] + ".exr"), reference);
+        std::printf("gltf-transform %s: mean relative difference of the render %.5f\n", command[0].c_str(), d);
+        // Quantised positions and normals move shading by far less than 1%;
+        // a lost or garbled transfer changes it by tens of percent.
+        EXPECT_LT(d, 0.01) << command[0];
+    }
+}
+
+// gltfpack drops custom attributes (its "ignoring custom attribute"
+// warning), -kv too: what it leaves is stale, and shbake says so.
+TEST(Optimisers, GltfpackDropsABakeAndShbakeSaysSo) {
+    const std::string dir = shbake::test::tempDir("pipeline-gltfpack-stale");
+    const std::string out = dir + "/packed.glb";
+    const RunResult r = npmTool("gltfpack", {"-kv", "-i", baked(), "-o", out});
+    ASSERT_EQ(r.status, 0) << r;
+    EXPECT_NE((r.out + r.err).find("ignoring custom attribute _PRT_0"), std::string::npos) << r;
+    const RunResult info = cli({"info", out});
+    EXPECT_NE(info.err.find("stale transfer metadata"), std::string::npos) << info;
+    EXPECT_EQ(cli({"-q", "evaluate", out, "--light", kSky, "--size", "16x16", "-o", dir + "/r.exr"}).status, 1);
+}
+
+// Optimise first, then bake: gltfpack -c's output (EXT_meshopt_compression,
+// KHR_mesh_quantization) is baked, the bake validates with 0 errors and
+// renders as the bake of the unoptimised mesh does.
+TEST(Optimisers, BakingAGltfpackOutput) {
+    const std::string dir = shbake::test::tempDir("pipeline-gltfpack-bake");
+    // gltfpack reads no Draco: it is given shbake's bake (uncompressed),
+    // whose transfer it drops and prt bakes again.
+    const std::string packed = dir + "/packed.glb", bakedPacked = dir + "/baked-packed.glb";
+    ASSERT_EQ(npmTool("gltfpack", {"-c", "-i", baked(), "-o", packed}).status, 0);
+    // Unshadowed transfer (closed form, no rays) on both, so that what
+    // differs is the mesh alone: 16-ray shadowed bakes of re-indexed
+    // vertices differ by their Monte Carlo noise.
+    const std::string reference = dir + "/reference.glb";
+    ASSERT_EQ(cli({"-q", "prt", kSuzanne, "--transfer", "unshadowed", "-o", reference}).status, 0);
+    const RunResult bake = cli({"-q", "prt", packed, "--transfer", "unshadowed", "-o", bakedPacked});
+    ASSERT_EQ(bake.status, 0) << bake;
+    expectValid(bakedPacked);
+    const json summary = json::parse(cli({"info", "--json", bakedPacked}).out);
+    EXPECT_EQ(summary["warnings"], json::array());
+    EXPECT_EQ(summary["extensionsUsed"].dump().find("EXT_meshopt_compression"), std::string::npos) << summary;
+    const double d = relativeDifference(render(bakedPacked, dir + "/packed.exr"), render(reference, dir + "/reference.exr"));
+    std::printf("gltfpack -c, then prt: mean relative difference of the render %.5f\n", d);
+    // gltfpack's 14-bit positions and 8-bit normals move the shading by far
+    // less than 1%; a lost or garbled transfer by tens of percent.
+    EXPECT_LT(d, 0.01);
+}
+
+}  // namespace
