@@ -976,13 +976,6 @@ std::vector<double> numbersIn(const std::string& text) {
     return v;
 }
 
-std::string withoutCommentLines(const std::string& text, const std::string& prefix) {
-    std::string r;
-    for (const std::string& line : lines(text))
-        if (line.rfind(prefix, 0) != 0) r += line + "\n";
-    return r;
-}
-
 // Â_l k_i / π for i = 0..8 (the Filament pre-scaling).
 double filamentScale(int i) {
     const double pi = std::numbers::pi;
@@ -997,8 +990,7 @@ double filamentScale(int i) {
 TEST(Presets, ThreejsIsTheCoefficientsAsTheyAre) {
     const Result r = runCli({"project", "--preset", "threejs", studio()});
     ASSERT_EQ(r.status, 0) << r;
-    ASSERT_EQ(r.out.rfind("//", 0), 0u) << r.out;
-    const json a = parseJson(withoutCommentLines(r.out, "//"));
+    const json a = parseJson(r.out)["object"]["sh"];  // plain JSON: three's Object format
     ASSERT_EQ(a.size(), 27u);
     for (int i = 0; i < 9; ++i)
         for (int ch = 0; ch < 3; ++ch)

@@ -8,6 +8,9 @@
 //    optimize write EXT_meshopt_compression, which shbake reads; which of
 //    their outputs keep a bake is measured by evaluating the same view of
 //    the optimised and the original file.
+//  - Engines.*: engine code from npm reads shbake's presets as they are.
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -18,6 +21,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include "meshopt_fixture.h"
+#include "shbake/coefficients.h"
 #include "process.h"
 #include "test_util.h"
 
@@ -242,6 +246,61 @@ TEST(Optimisers, BakingAGltfpackOutput) {
     // gltfpack's 14-bit positions and 8-bit normals move the shading by far
     // less than 1%; a lost or garbled transfer by tens of percent.
     EXPECT_LT(d, 0.01);
+}
+
+// ---- engines -----------------------------------------------------------------
+
+// Runs tests/threejs_preset.mjs on `preset`: the irradiance three.js's own
+// LightProbe gives at `normals`.
+std::vector<std::array<double, 3>> threeIrradiance(const std::string& preset, const std::string& normals) {
+    shbake::test::RunOptions options;
+    options.memoryCapMiB = 0;
+    const RunResult r = shbake::test::runProgram(
+        "/usr/bin/env", {"node", SHBAKE_THREEJS_SCRIPT, SHBAKE_NPM "/node_modules/three", preset, normals}, options);
+    if (r.status != 0) throw std::runtime_error("threejs_preset.mjs: " + r.err);
+    return json::parse(r.out).get<std::vector<std::array<double, 3>>>();
+}
+
+// --preset threejs loads unchanged in three.js (ObjectLoader, fromArray) and
+// its getIrradianceAt gives shbake's irradiance; coefficients in a wrong
+// order (L1-1 and L11 swapped: y and x) fail the same comparison.
+TEST(Engines, ThreeJsLoadsThePresetUnchanged) {
+    const std::string dir = shbake::test::tempDir("pipeline-threejs");
+    const std::string coefficients = dir + "/sky.json", preset = dir + "/sky-three.json", normals = dir + "/normals.json";
+    ASSERT_EQ(cli({"-q", "project", kSky, "--lmax", "2", "-o", coefficients}).status, 0);
+    ASSERT_EQ(cli({"-q", "project", kSky, "--lmax", "2", "--preset", "threejs", "-o", preset}).status, 0);
+    json n = json::array();
+    for (int i = 0; i < 64; ++i) {  // a Fibonacci sphere
+        const double z = 1 - (2 * i + 1) / 64.0, r = std::sqrt(1 - z * z), phi = 2.399963229728653 * i;
+        n.push_back({r * std::cos(phi), r * std::sin(phi), z});
+    }
+    shbake::test::writeFile(normals, n.dump());
+    const shbake::SHCoefficients sh = shbake::readCoefficientsJson(coefficients);
+    auto worst = [&](const std::string& file) {
+        const auto e = threeIrradiance(file, normals);
+        double err = 0;
+        for (std::size_t i = 0; i < n.size(); ++i) {
+            const shbake::RGB want = shbake::irradianceAt(sh, n[i][0], n[i][1], n[i][2]);
+            for (int c = 0; c < 3; ++c) {
+                double scale = 0;
+                for (int k = 0; k < 9; ++k) scale += std::abs(sh.rgb[k][c]);
+                err = std::max(err, std::abs(e[i][c] - want[c]) / scale);
+            }
+        }
+        return err;
+    };
+    const double err = worst(preset);
+    std::printf("three.js LightProbe from --preset threejs: largest error %.3g of sum |L_i|\n", err);
+    // three.js rounds its constants to 6 decimals (error <= 1e-6 for the
+    // doubled ones) and JSON keeps every digit: |dE| <= 1e-6 sum |L_i|, 2e-6 a factor 2.
+    EXPECT_LT(err, 2e-6);
+    json swapped = json::parse(shbake::test::readFile(preset));
+    for (int c = 0; c < 3; ++c) std::swap(swapped["object"]["sh"][3 + c], swapped["object"]["sh"][9 + c]);
+    const std::string wrong = dir + "/sky-three-swapped.json";
+    shbake::test::writeFile(wrong, swapped.dump());
+    const double control = worst(wrong);
+    std::printf("the same with L1-1 and L11 swapped: %.3g\n", control);
+    EXPECT_GT(control, 1e-3);
 }
 
 }  // namespace

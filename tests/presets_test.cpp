@@ -459,12 +459,20 @@ TEST(Presets, BadInputThrows) {
 
 // --- The texts ------------------------------------------------------------
 
-TEST(PresetTexts, StartWithProvenanceExceptCmgen) {
+TEST(PresetTexts, StartWithProvenanceExceptCmgenAndThreeJs) {
     SHCoefficients sh = randomLighting(4);
     sh.window = "none";
     for (Preset p : kAll) {
         const auto ls = lines(presetText(p, sh));
         ASSERT_FALSE(ls.empty());
+        // threejs is plain JSON: its provenance is metadata.shbake.
+        if (p == Preset::ThreeJs) {
+            const std::string head = nlohmann::json::parse(presetText(p, sh))["metadata"]["shbake"].get<std::string>();
+            EXPECT_EQ(head.rfind("shbake ", 0), 0u) << head;
+            EXPECT_NE(head.find("--preset threejs"), std::string::npos) << head;
+            EXPECT_NE(head.find("window none"), std::string::npos) << head;
+            continue;
+        }
         // cmgen's nine lines must come first (IBL.cpp reads only them), its
         // provenance line right after.
         const std::string& head = p == Preset::Cmgen ? ls.at(9) : ls[0];
@@ -476,10 +484,16 @@ TEST(PresetTexts, StartWithProvenanceExceptCmgen) {
     }
 }
 
-TEST(PresetTexts, ThreeJsIsAJsonArrayAfterTheCommentLine) {
+// Plain JSON (issue 18: the comment line it had kept JSON.parse from it):
+// three.js's Object format, a LightProbe whose sh holds fromArray()'s 27
+// numbers. tests/pipeline_test.cpp loads it with three's own ObjectLoader.
+TEST(PresetTexts, ThreeJsIsThreesObjectJson) {
     const SHCoefficients sh = randomLighting(6);
-    const std::string text = presetText(Preset::ThreeJs, sh);
-    const auto j = nlohmann::json::parse(text.substr(text.find('\n') + 1));
+    const auto doc = nlohmann::json::parse(presetText(Preset::ThreeJs, sh));
+    EXPECT_EQ(doc["metadata"]["type"], "Object");
+    EXPECT_EQ(doc["object"]["type"], "LightProbe");
+    EXPECT_EQ(doc["object"]["intensity"], 1);
+    const auto& j = doc["object"]["sh"];
     ASSERT_TRUE(j.is_array());
     ASSERT_EQ(j.size(), 27u);
     const auto flat = presetArray(Preset::ThreeJs, sh);

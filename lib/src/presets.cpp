@@ -7,6 +7,8 @@
 #include <numbers>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "shbake/error.h"
 #include "shbake/sh.h"
 
@@ -91,8 +93,8 @@ std::string provenance(const char* commentMark, Preset p, const char* what, cons
 
 constexpr const char* kWhatThreeJs =
     "three.js SphericalHarmonics3 radiance coefficients L_lm (real orthonormal SH, no Condon-Shortley phase, "
-    "world +Y up right-handed = glTF), 9 RGB triples in l(l+1)+m order for fromArray(); delete this line to read "
-    "the rest as JSON";
+    "world +Y up right-handed = glTF), object.sh: 9 RGB triples in l(l+1)+m order for fromArray(); the whole "
+    "file is a LightProbe for THREE.ObjectLoader.parse()";
 constexpr const char* kWhatFilament =
     "Filament IndirectLight::Builder::irradiance(3, sh) coefficients: irradiance E_lm / pi pre-scaled by the SH "
     "basis constants (Condon-Shortley signs folded in, as cmgen --sh-shader), glTF world frame; sh[0] is the "
@@ -115,11 +117,19 @@ std::string shortest(double v) {
     return std::string(buf, r.ptr);
 }
 
+// three.js's JSON Object format (what Object3D.toJSON writes and
+// ObjectLoader reads): a LightProbe whose `sh` is fromArray()'s 27 numbers,
+// intensity 1, the provenance in metadata.shbake. Plain JSON: JSON.parse,
+// ObjectLoader.parse and `import ... with { type: "json" }` read it as it is.
 std::string threeJsText(const std::array<RGB, kCount>& t, const SHCoefficients& sh) {
-    std::string s = provenance("//", Preset::ThreeJs, kWhatThreeJs, sh) + "[\n";
+    std::string what = provenance("", Preset::ThreeJs, kWhatThreeJs, sh);
+    what = what.substr(1, what.size() - 2);  // without the comment mark's space and the newline
+    std::string s = "{\n  \"metadata\": {\"version\": 4.6, \"type\": \"Object\", \"generator\": \"shbake " +
+                    std::string(version()) + "\",\n    \"shbake\": " + nlohmann::json(what).dump() +
+                    "},\n  \"object\": {\"type\": \"LightProbe\", \"name\": \"shbake\", \"intensity\": 1, \"sh\": [\n";
     for (int i = 0; i < kCount; ++i)
-        s += "  " + shortest(t[i][0]) + ", " + shortest(t[i][1]) + ", " + shortest(t[i][2]) + (i + 1 < kCount ? ",\n" : "\n");
-    return s + "]\n";
+        s += "    " + shortest(t[i][0]) + ", " + shortest(t[i][1]) + ", " + shortest(t[i][2]) + (i + 1 < kCount ? ",\n" : "\n");
+    return s + "  ]}\n}\n";
 }
 
 std::string filamentText(const std::array<RGB, kCount>& f, const SHCoefficients& sh) {

@@ -164,13 +164,15 @@ std::vector<RGB> presetCoefficients(Preset preset, const SHCoefficients& sh);
 // prefilter (coeffs[9][3]); channel-major for unity (sh[c, i] at c·9 + i).
 std::vector<double> presetArray(Preset preset, const SHCoefficients& sh);
 
-// The file a user pastes into the engine: threejs a JSON array for
-// SphericalHarmonics3.fromArray() after one "//" comment line; filament a
+// The file a user pastes into the engine: threejs plain JSON, three.js's
+// Object format holding a LightProbe (THREE.ObjectLoader().parse(json)),
+// its object.sh the 27 numbers of SphericalHarmonics3.fromArray() and its
+// metadata.shbake the provenance line; filament a
 // C++ float3[9] for IndirectLight::Builder::irradiance(3, sh); cmgen the
 // nine sh.txt lines of `cmgen --sh-shader`, provenance after them; unity C#
 // statements filling a SphericalHarmonicsL2; prefilter prefilter.c's printed
-// report. All but cmgen start with a comment line naming shbake, the preset
-// and what the numbers are.
+// report. All but cmgen and threejs start with a comment line naming
+// shbake, the preset and what the numbers are.
 std::string presetText(Preset preset, const SHCoefficients& sh);
 
 }  // namespace shbake
