@@ -21,6 +21,7 @@ add_library(shbake SHARED
   src/image.cpp
   src/irradiance.cpp
   src/presets.cpp
+  src/sun.cpp
   src/format.cpp
   src/quality.cpp
   src/report.cpp

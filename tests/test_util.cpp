@@ -32,9 +32,14 @@ std::string writeLatLongExr(const std::string& path, int width, int height, cons
             const auto d = latlongDirection((c + 0.5) / width, (r + 0.5) / height);
             radiance(d[0], d[1], d[2], &px[(std::size_t(r) * width + c) * 3]);
         }
+    return writeExrPixels(path, width, height, px);
+}
+
+std::string writeExrPixels(const std::string& path, int width, int height, const std::vector<float>& px, bool half,
+                           const std::string& compression) {
     auto out = OIIO::ImageOutput::create(path);
-    OIIO::ImageSpec spec(width, height, 3, OIIO::TypeFloat);
-    spec.attribute("compression", "zip");
+    OIIO::ImageSpec spec(width, height, 3, half ? OIIO::TypeHalf : OIIO::TypeFloat);
+    spec.attribute("compression", compression);
     if (!out || !out->open(path, spec) || !out->write_image(OIIO::TypeFloat, px.data()) || !out->close())
         throw std::runtime_error("cannot write test probe " + path);
     return path;

@@ -2,6 +2,7 @@
 #pragma once
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace shbake::test {
 
@@ -12,6 +13,11 @@ std::string tempDir(const std::string& name);
 // pixel-centre direction d (SPEC §2 convention). Returns `path`.
 using RadianceFn = std::function<void(double x, double y, double z, float rgb[3])>;
 std::string writeLatLongExr(const std::string& path, int width, int height, const RadianceFn& radiance);
+
+// Writes W×H interleaved RGB floats as a 3-channel EXR (float or half, any
+// OpenEXR compression name: "zip", "dwab" is lossy). Returns `path`.
+std::string writeExrPixels(const std::string& path, int width, int height, const std::vector<float>& px, bool half = false,
+                           const std::string& compression = "zip");
 
 std::string samplePath(const std::string& name);
 

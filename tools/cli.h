@@ -161,8 +161,26 @@ struct LightingSettings {
     ErrorMetric metric = ErrorMetric::Mean;        // --metric
     std::string window = "none";  // a name parseWindow() takes
     RotationSettings rotation;
+    // --sun (sun.h): take compact sources out of the probe as directional
+    // lights. 0 = off; N = the N brightest; sunAuto = up to
+    // kDefaultAutoSources, each kept only if it lowers the error.
+    int sun = 0;
+    bool sunAuto = false;
+    bool sunRequested() const { return sunAuto || sun > 0; }
 };
 void addLightingOptions(CLI::App& cmd, LightingSettings& settings, bool withLmax);
+
+// --sun off|auto|N (sun.h; N from 1 to kMaxSources, a larger N is refused).
+// `what` says what the lights do in this command's output, for the help.
+void addSunOption(CLI::App& cmd, LightingSettings& settings, const std::string& what);
+// prepareLighting's --sun step: finds the sources in the probe and returns
+// `raw` (unwindowed radiance coefficients of that probe) with them taken
+// out, as many as --sun asks (auto: as chooseSources decides, against
+// `reference`), the lights appended and the choice in raw.sun. Notes what it
+// found and the error with and without; warns when fewer than N are found.
+SHCoefficients takeOutSources(const Context& ctx, const std::string& path, const ProbeOptions& probe,
+                              const LightingSettings& settings, const SHCoefficients& raw,
+                              const IrradianceReference* reference);
 
 struct Lighting {
     SHCoefficients sh;  // radiance L_lm, rotated and windowed

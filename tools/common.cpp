@@ -212,6 +212,8 @@ Lighting prepareLighting(const Context& ctx, const std::string& input, const Pro
     const Rotation rotation = rotationOf(settings.rotation);
     if ((settings.lmaxAuto || settings.maxError) && isCoefficientFile(input))
         throw UsageError("--lmax auto and --max-error measure against the probe; give the probe, not an SH file");
+    if (settings.sunRequested() && isCoefficientFile(input))
+        throw UsageError("--sun finds the sources in a probe; give the probe, not an SH file");
     SHCoefficients raw;
     if (isCoefficientFile(input)) {
         raw = readCoefficientsJson(input);
@@ -234,11 +236,13 @@ Lighting prepareLighting(const Context& ctx, const std::string& input, const Pro
     Windowed w;
     const ErrorMetric metric = settings.metric;
     std::optional<IrradianceReference> reference;
-    if (settings.lmaxAuto || settings.maxError) {
+    if (settings.lmaxAuto || settings.maxError || settings.sunAuto) {
         ReferenceOptions ro;
         ro.rotation = rotation.matrix();
         reference = exactReference(probeOpener(probeName(input, probeOptions), probeOptions), ro);
     }
+    if (settings.sunRequested())
+        raw = takeOutSources(ctx, probeName(input, probeOptions), probeOptions, settings, raw, reference ? &*reference : nullptr);
     if (settings.lmaxAuto) {
         const double tolerance = settings.tolerance;
         const LmaxChoice c = chooseLmax(raw, parseWindow(settings.window), *reference, tolerance, metric);

@@ -76,8 +76,9 @@ int runIrradiance(const IrradianceSettings& s, const Context& ctx) {
     }
     if (s.method == "exact") {
         if (isCoefficientFile(s.probe)) throw UsageError("--method exact integrates a probe, not an SH file");
-        if (s.lighting.window != "none" || s.lighting.lmax != LightingSettings{}.lmax || s.lighting.lmaxAuto || s.lighting.maxError)
-            throw UsageError("--lmax, --window and --max-error apply to --method sh");
+        if (s.lighting.window != "none" || s.lighting.lmax != LightingSettings{}.lmax || s.lighting.lmaxAuto || s.lighting.maxError ||
+            s.lighting.sunRequested())
+            throw UsageError("--lmax, --window, --sun and --max-error apply to --method sh");
         rotationOf(s.lighting.rotation);  // a usage error before the work
     }
     refuseOverwritingInputs(s.output, probeFiles(s.probe, s.probeOptions));
@@ -96,6 +97,11 @@ int runIrradiance(const IrradianceSettings& s, const Context& ctx) {
                 {"shbake:window", light.sh.window},
                 {"shbake:min_irradiance", fmt("%.9g", light.minE.value)}};
         if (!light.sh.lmaxAuto.is_null()) meta.push_back({"shbake:lmax_auto", light.sh.lmaxAuto.dump()});
+        if (!light.sh.sun.is_null()) meta.push_back({"shbake:sun", light.sh.sun.dump()});
+        if (!light.sh.lights.empty()) {
+            meta.push_back({"shbake:lights", lightsJson(light.sh.lights).dump()});
+            meta.push_back({"shbake:lights_conventions", kLightsConventions});
+        }
     } else {
         // The lighting turned by R has E'(n) = E(R⁻¹ n).
         const Mat3 r = rotationOf(s.lighting.rotation).matrix();
@@ -167,6 +173,7 @@ void registerIrradiance(CLI::App& app, Runner& run) {
                         std::to_string(s->downsample))
         ->check(CLI::Range(1, 4096));
     addLightingOptions(*cmd, s->lighting, true);
+    addSunOption(*cmd, s->lighting, "With --method sh, the map adds the lights' clamped-cosine irradiance to the residual's SH");
     addProbeOptions(*cmd, s->probeOptions);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runIrradiance(*s, ctx); }; });
 }

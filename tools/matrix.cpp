@@ -23,6 +23,7 @@ int runMatrix(const MatrixSettings& s, const Context& ctx) {
     const MatrixFormat format = s.format.empty() ? matrixFormatFromPath(s.output) : matrixFormatFromName(s.format);
     refuseOverwritingInputs(s.output, probeFiles(s.input, s.probeOptions));
     refusePresetWithFormat(s.preset, s.format);
+    if (!s.preset.empty() && s.lighting.sunRequested()) throw UsageError("--preset writes only SH; --sun needs shbake's own formats");
     checkOutputPath(s.output);
     const Lighting light = prepareLighting(ctx, s.input, s.probeOptions, s.lighting);
     const IrradianceMatrices m = irradianceMatrices(light.sh);
@@ -30,13 +31,14 @@ int runMatrix(const MatrixSettings& s, const Context& ctx) {
     if (!s.preset.empty()) text = presetText(presetFromName(s.preset), light.sh);
     else switch (format) {
     case MatrixFormat::Json: text = matrixToJson(m, light.sh); break;
-    case MatrixFormat::Glsl: text = matrixToGlsl(m); break;
-    case MatrixFormat::Hlsl: text = matrixToHlsl(m); break;
-    case MatrixFormat::Text: text = matrixToText(m); break;
+    case MatrixFormat::Glsl: text = matrixToGlsl(m) + lightsCode(light.sh.lights, LightsStyle::Glsl); break;
+    case MatrixFormat::Hlsl: text = matrixToHlsl(m) + lightsCode(light.sh.lights, LightsStyle::Hlsl); break;
+    case MatrixFormat::Text: text = matrixToText(m) + lightsCode(light.sh.lights, LightsStyle::Text); break;
     }
     writeOutput(s.output, text);
     ctx.note(probeName(s.input, s.probeOptions) + " -> " + (s.output == "-" ? std::string("stdout") : s.output) +
-             ": 3 irradiance matrices, window " + light.sh.window);
+             ": 3 irradiance matrices, window " + light.sh.window +
+             (light.sh.lights.empty() ? "" : ", " + std::to_string(light.sh.lights.size()) + " directional lights"));
     return kExitOk;
 }
 
@@ -52,6 +54,7 @@ void registerMatrix(CLI::App& app, Runner& run) {
     addPresetOption(*cmd, s->preset);
     s->lighting.lmaxLimit = 2;  // the 4x4 form holds bands 0..2
     addLightingOptions(*cmd, s->lighting, true);
+    addSunOption(*cmd, s->lighting, "The lights are written after the matrices (JSON \"lights\"; GLSL/HLSL constants)");
     addProbeOptions(*cmd, s->probeOptions);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runMatrix(*s, ctx); }; });
 }

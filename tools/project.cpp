@@ -24,6 +24,7 @@ int runProject(const ProjectSettings& s, const Context& ctx) {
     const CoeffFormat format = s.format.empty() ? coeffFormatFromPath(s.output) : coeffFormatFromName(s.format);
     refuseOverwritingInputs(s.output, probeFiles(s.probe, s.probeOptions));
     refusePresetWithFormat(s.preset, s.format);
+    if (!s.preset.empty() && s.lighting.sunRequested()) throw UsageError("--preset writes only SH; --sun needs shbake's own formats");
     checkOutputPath(s.output);
     if (isCoefficientFile(s.probe)) throw UsageError("project reads probes; " + s.probe + " is an SH coefficient file");
     const auto t0 = std::chrono::steady_clock::now();
@@ -40,7 +41,9 @@ int runProject(const ProjectSettings& s, const Context& ctx) {
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ctx.note(probeName(s.probe, s.probeOptions) + " -> " + (s.output == "-" ? std::string("stdout") : s.output) + ": lmax " +
              std::to_string(light.sh.lmax) + ", " + std::to_string(shCount(light.sh.lmax)) + " RGB coefficients, window " +
-             light.sh.window + ", " + formatSeconds(secs));
+             light.sh.window +
+             (light.sh.lights.empty() ? "" : ", " + std::to_string(light.sh.lights.size()) + " directional lights") + ", " +
+             formatSeconds(secs));
     return kExitOk;
 }
 
@@ -55,6 +58,7 @@ void registerProject(CLI::App& app, Runner& run) {
         ->check(CLI::IsMember({"json", "c", "glsl", "text"}));
     addPresetOption(*cmd, s->preset);
     addLightingOptions(*cmd, s->lighting, true);
+    addSunOption(*cmd, s->lighting, "The lights are written with the coefficients (JSON \"lights\"; C/GLSL constants)");
     addProbeOptions(*cmd, s->probeOptions);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runProject(*s, ctx); }; });
 }

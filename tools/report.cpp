@@ -35,6 +35,7 @@ struct ReportSettings {
     bool json = false;  // the JSON instead of the table on stdout
     std::string csv, svg;
     RotationSettings rotation;
+    std::string sun = ProbeReportOptions{}.sun;
     ProbeOptions probeOptions;
     // The mesh half (defaults: MeshReportOptions's).
     std::vector<TransferMode> transfer = MeshReportOptions{}.modes;
@@ -117,6 +118,7 @@ int runReport(const ReportSettings& s, const Context& ctx) {
     options.rotation = rotation;
     options.reference.normals = s.normals;
     options.reference.downsample = s.downsample;
+    options.sun = s.sun;
     std::optional<ReportTolerance> tolerance;
     const ErrorMetric metric = s.metric;
     if (s.tolerance) tolerance = ReportTolerance{*s.tolerance, metric};
@@ -147,8 +149,12 @@ int runReport(const ReportSettings& s, const Context& ctx) {
     if (s.downsample == 0 && ref.downsample > 1)
         ctx.note(name + ": the exact reference merges " + std::to_string(ref.downsample) + "x" + std::to_string(ref.downsample) +
                  " texels (automatic --downsample, at most " + std::to_string(kDefaultReferenceTexels) + " texels)");
+    if (s.sun != "off")
+        ctx.note(name + ": sun " + s.sun + ": " + std::to_string(table.sourcesFound) + " compact sources found" +
+                 (table.sourcesFound == 0 ? " (" + table.sunStopped + "); no sun rows" : ""));
     ctx.note(name + ": " + std::to_string(table.rows.size()) + " settings (lmax 0-" + std::to_string(s.lmaxMax) + " x " +
-             std::to_string(options.windows.size()) + " windows), " + formatSeconds(secs));
+             std::to_string(options.windows.size()) + " windows" + (table.sourcesFound > 0 ? " x sun off, " + s.sun : "") + "), " +
+             formatSeconds(secs));
 
     // The mesh half: bakes lit by the probe's coefficients at the transfer lmax.
     std::optional<MeshErrorTable> mesh;
@@ -220,6 +226,16 @@ void registerReport(CLI::App& app, Runner& run) {
     cmd->add_option("--csv", s->csv, "Also write the table as CSV to FILE (- for stdout, instead of the table)");
     cmd->add_option("--svg", s->svg, "Also write a log-log plot of error against time, one series per window, to FILE");
     addRotationOptions(*cmd, s->rotation);
+    addParsedOption<std::string>(
+        *cmd, "--sun", s->sun,
+        [](const std::string& v) {
+            if (v != "off" && v != "auto") parseInteger(v, 1, kMaxSources);
+            return v;
+        },
+        "Also measure every lmax and window with compact sources taken out as directional lights: auto (up to " +
+            std::to_string(kDefaultAutoSources) + ", the count with the least mean error) or N (the N brightest, 1 to " +
+            std::to_string(kMaxSources) + "); off measures SH alone. Default: " + s->sun,
+        "off|auto|N");
     addParsedOption<std::vector<TransferMode>>(
         *cmd, "--transfer", s->transfer, listOf<TransferMode>(parseMeasuredMode),
         "With a mesh: comma-separated transfer modes to measure: unshadowed, shadowed, interreflected. Default: " +

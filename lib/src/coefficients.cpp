@@ -35,6 +35,25 @@ nlohmann::ordered_json rotationJson(const Mat3& r) {
     return {{"matrix", rows}, {"meaning", "the probe was turned by this world-frame rotation (rows act on column vectors)"}};
 }
 
+const char* const kLightsConventions =
+    "directional lights extracted from the probe; the coefficients hold the residual (the probe with each source's texels "
+    "replaced by its surrounding sky level). direction: unit vector toward the light, world frame (after the rotation); "
+    "irradiance: RGB irradiance at normal incidence, integral of (L - sky) cos over the source (W m^-2 in the probe's units), "
+    "adding E(n) = irradiance * max(n.direction, 0); solid_angle: of the source (sr); radiance: its mean RGB radiance above "
+    "the sky; sky: the RGB radiance its texels were replaced by";
+
+nlohmann::ordered_json lightsJson(const std::vector<DirectionalLight>& lights) {
+    ojson a = ojson::array();
+    for (const DirectionalLight& l : lights)
+        a.push_back({{"type", "directional"},
+                     {"direction", {l.direction[0], l.direction[1], l.direction[2]}},
+                     {"irradiance", {l.irradiance[0], l.irradiance[1], l.irradiance[2]}},
+                     {"solid_angle", l.solidAngle},
+                     {"radiance", {l.radiance[0], l.radiance[1], l.radiance[2]}},
+                     {"sky", {l.sky[0], l.sky[1], l.sky[2]}}});
+    return a;
+}
+
 void rotateCoefficients(SHCoefficients& sh, const Mat3& r) {
     if (r == identityMat3()) return;
     std::vector<double> c(sh.rgb.size() * 3);
@@ -43,6 +62,7 @@ void rotateCoefficients(SHCoefficients& sh, const Mat3& r) {
     SHRotation(r, sh.lmax).apply(c, 3);
     for (std::size_t i = 0; i < sh.rgb.size(); ++i)
         for (int k = 0; k < 3; ++k) sh.rgb[i][k] = c[i * 3 + k];
+    for (DirectionalLight& light : sh.lights) light.direction = multiply(r, light.direction);
     sh.rotation = multiply(r, sh.rotation);
 }
 
@@ -56,6 +76,13 @@ RGB irradianceAt(const SHCoefficients& sh, double x, double y, double z) {
         for (int m = -l; m <= l; ++m) {
             const int i = shIndex(l, m);
             for (int c = 0; c < 3; ++c) e[c] += a * sh.rgb[i][c] * basis[i];
+        }
+    }
+    if (!sh.lights.empty()) {
+        const Vec3 n = normalized({x, y, z});
+        for (const DirectionalLight& light : sh.lights) {
+            const double cosine = std::max(0.0, dot(n, light.direction));
+            for (int c = 0; c < 3; ++c) e[c] += light.irradiance[c] * cosine;
         }
     }
     return e;
@@ -110,6 +137,41 @@ std::string num(double v, int digits = 9) {
 
 }  // namespace
 
+std::string lightsCode(const std::vector<DirectionalLight>& lights, LightsStyle style) {
+    if (lights.empty()) return "";
+    std::ostringstream o;
+    const std::string n = std::to_string(lights.size());
+    if (style == LightsStyle::Text) {
+        for (const DirectionalLight& l : lights)
+            o << "# light: direction " << num(l.direction[0]) << " " << num(l.direction[1]) << " " << num(l.direction[2])
+              << " irradiance " << num(l.irradiance[0]) << " " << num(l.irradiance[1]) << " " << num(l.irradiance[2])
+              << " solid_angle " << num(l.solidAngle) << "\n";
+        return o.str();
+    }
+    const char* comment = style == LightsStyle::Glsl || style == LightsStyle::Hlsl ? "//" : "/*";
+    const char* end = style == LightsStyle::C ? " */" : "";
+    o << comment << " Directional lights: unit direction toward each light (world frame) and its RGB irradiance at normal "
+      << "incidence; add irradiance * max(dot(n, direction), 0) to the SH irradiance." << end << "\n";
+    auto array = [&](const char* name, auto get) {
+        if (style == LightsStyle::Glsl) o << "const vec3 " << name << "[" << n << "] = vec3[" << n << "](";
+        else if (style == LightsStyle::Hlsl) o << "static const float3 " << name << "[" << n << "] = {";
+        else o << "static const float " << name << "[" << n << "][3] = {";
+        for (std::size_t i = 0; i < lights.size(); ++i) {
+            const Vec3 v = get(lights[i]);
+            const std::string x = num(v[0]), y = num(v[1]), z = num(v[2]);
+            o << (i ? ", " : "");
+            if (style == LightsStyle::Glsl) o << "vec3(" << x << ", " << y << ", " << z << ")";
+            else if (style == LightsStyle::Hlsl) o << "float3(" << x << ", " << y << ", " << z << ")";
+            else o << "{" << x << "f, " << y << "f, " << z << "f}";
+        }
+        o << (style == LightsStyle::Glsl ? ");\n" : "};\n");
+    };
+    if (style == LightsStyle::C) o << "#define SHBAKE_LIGHT_COUNT " << n << "\n";
+    else o << (style == LightsStyle::Glsl ? "const int" : "static const int") << " SHBAKE_LIGHT_COUNT = " << n << ";\n";
+    array("SHBAKE_LIGHT_DIRECTION", [](const DirectionalLight& l) { return l.direction; });
+    array("SHBAKE_LIGHT_IRRADIANCE", [](const DirectionalLight& l) { return Vec3(l.irradiance); });
+    return o.str();
+}
 
 std::string toJson(const SHCoefficients& sh, const MinIrradiance& minE) {
     ojson j;
@@ -127,6 +189,7 @@ std::string toJson(const SHCoefficients& sh, const MinIrradiance& minE) {
     j["window"] = sh.window;
     j["rotation"] = rotationJson(sh.rotation);
     if (!sh.lmaxAuto.is_null()) j["lmax_auto"] = sh.lmaxAuto;
+    if (!sh.sun.is_null()) j["sun"] = sh.sun;
     if (sh.source) {
         const SourceProbe& p = *sh.source;
         j["source"] = {{"path", p.path},
@@ -143,6 +206,10 @@ std::string toJson(const SHCoefficients& sh, const MinIrradiance& minE) {
     ojson coeffs = ojson::array();
     for (const RGB& c : sh.rgb) coeffs.push_back({c[0], c[1], c[2]});
     j["coefficients"] = std::move(coeffs);
+    if (!sh.lights.empty()) {
+        j["lights_conventions"] = kLightsConventions;
+        j["lights"] = lightsJson(sh.lights);
+    }
     return dumpJson(j);
 }
 
@@ -153,7 +220,7 @@ std::string toC(const SHCoefficients& sh) {
       << "\nstatic const float shbake_sh[SHBAKE_SH_COUNT][3] = {\n";
     for (std::size_t i = 0; i < sh.rgb.size(); ++i)
         o << "    {" << num(sh.rgb[i][0]) << "f, " << num(sh.rgb[i][1]) << "f, " << num(sh.rgb[i][2]) << "f},\n";
-    o << "};\n";
+    o << "};\n" << lightsCode(sh.lights, LightsStyle::C);
     return o.str();
 }
 
@@ -165,13 +232,14 @@ std::string toGlsl(const SHCoefficients& sh) {
     for (int i = 0; i < n; ++i)
         o << "    vec3(" << num(sh.rgb[i][0]) << ", " << num(sh.rgb[i][1]) << ", " << num(sh.rgb[i][2]) << ")"
           << (i + 1 < n ? ",\n" : ");\n");
+    o << lightsCode(sh.lights, LightsStyle::Glsl);
     return o.str();
 }
 
 std::string toText(const SHCoefficients& sh, const MinIrradiance& minE) {
     std::ostringstream o;
     o << "# " << describe(sh) << "\n# min irradiance " << num(minE.value) << " (" << channelName(minE.channel)
-      << ")\n# l m R G B\n";
+      << ")\n" << lightsCode(sh.lights, LightsStyle::Text) << "# l m R G B\n";
     for (int l = 0; l <= sh.lmax; ++l)
         for (int m = -l; m <= l; ++m) {
             const RGB& c = sh.rgb[shIndex(l, m)];
@@ -246,6 +314,41 @@ SHCoefficients parseCoefficientsJson(const std::string& text, const std::string&
             v[k] = c[k].get<double>();
         }
         sh.rgb.push_back(v);
+    }
+    if (auto ls = j.find("lights"); ls != j.end()) {
+        if (!ls->is_array()) throw Error(path, "\"lights\" must be an array");
+        auto triple = [&](const nlohmann::json& light, const char* key, std::size_t i, bool required) {
+            Vec3 v{0, 0, 0};
+            auto it = light.find(key);
+            if (it == light.end() && !required) return v;
+            if (it == light.end() || !it->is_array() || it->size() != 3)
+                throw Error(path, "light " + std::to_string(i) + ": \"" + key + "\" must be 3 numbers");
+            for (int k = 0; k < 3; ++k) {
+                if (!(*it)[k].is_number() || !std::isfinite((*it)[k].get<double>()))
+                    throw Error(path, "light " + std::to_string(i) + ": \"" + key + "\" has a non-finite or non-numeric value");
+                v[k] = (*it)[k].get<double>();
+            }
+            return v;
+        };
+        for (std::size_t i = 0; i < ls->size(); ++i) {
+            const auto& light = (*ls)[i];
+            if (!light.is_object()) throw Error(path, "light " + std::to_string(i) + " is not an object");
+            if (auto t = light.find("type"); t == light.end() || *t != "directional")
+                throw Error(path, "light " + std::to_string(i) + ": \"type\" must be \"directional\"");
+            DirectionalLight l;
+            l.direction = triple(light, "direction", i, true);
+            // 1e-5: a unit vector written to 6 digits passes; anything else is not a direction.
+            if (!(std::abs(length(l.direction) - 1) <= 1e-5))
+                throw Error(path, "light " + std::to_string(i) + ": \"direction\" is not a unit vector");
+            l.direction = normalized(l.direction);
+            const Vec3 e = triple(light, "irradiance", i, true);
+            l.irradiance = {e[0], e[1], e[2]};
+            const Vec3 r = triple(light, "radiance", i, false), k = triple(light, "sky", i, false);
+            l.radiance = {r[0], r[1], r[2]};
+            l.sky = {k[0], k[1], k[2]};
+            if (auto w = light.find("solid_angle"); w != light.end() && w->is_number()) l.solidAngle = w->get<double>();
+            sh.lights.push_back(l);
+        }
     }
     return sh;
 }

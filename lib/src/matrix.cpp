@@ -114,6 +114,12 @@ std::string matrixToJson(const IrradianceMatrices& m, const SHCoefficients& from
         for (const auto& row : m.rgb[ch]) rows.push_back({row[0], row[1], row[2], row[3]});
         j["matrices"][names[ch]] = std::move(rows);
     }
+    if (!from.sun.is_null()) j["sun"] = from.sun;
+    if (!from.lights.empty()) {
+        // E(n) = nᵀMn + the lights' clamped cosines (coefficients.h).
+        j["lights_conventions"] = kLightsConventions;
+        j["lights"] = lightsJson(from.lights);
+    }
     return dumpJson(j);
 }
 

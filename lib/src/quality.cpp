@@ -168,6 +168,63 @@ LmaxChoice chooseLmax(const SHCoefficients& radiance, const WindowSpec& window, 
     return choice;
 }
 
+SunChoice chooseSources(const SHCoefficients& radiance, const SourceSearch& search, const WindowSpec& window,
+                        const IrradianceReference& reference, ErrorMetric metric, std::optional<double> tolerance) {
+    if (radiance.quantity != Quantity::Radiance) throw Error("", "--sun needs radiance coefficients L_lm");
+    const std::size_t found = search.sources.size();
+    std::vector<SHCoefficients> residuals;
+    for (std::size_t k = 0; k <= found; ++k) residuals.push_back(removeSources(radiance, search, k));
+    SunChoice choice;
+    choice.lmax = radiance.lmax;
+    if (tolerance) {
+        std::optional<LmaxChoice> best;
+        for (const SHCoefficients& r : residuals) {
+            LmaxChoice c = chooseLmax(r, window, reference, *tolerance, metric);
+            const double e = metricValue(c.error.luminance, metric), be = best ? metricValue(best->error.luminance, metric) : 0;
+            if (!best || (c.met && !best->met) || (c.met == best->met && (c.lmax < best->lmax || (c.lmax == best->lmax && e < be))))
+                best = std::move(c);
+        }
+        choice.lmax = best->lmax;
+    }
+    double bestError = INFINITY;
+    for (std::size_t k = 0; k <= found; ++k) {
+        Windowed w = applyWindow(truncateCoefficients(residuals[k], choice.lmax), window);
+        const ShError e = shError(w.sh, reference);
+        const double v = metricValue(e.luminance, metric);
+        choice.tried.push_back(v);
+        if (k == 0) choice.without = e;
+        if (v < bestError) {
+            bestError = v;
+            choice.count = k;
+            choice.with = e;
+            choice.windowed = std::move(w);
+        }
+    }
+    if (tolerance) choice.met = bestError <= *tolerance;
+    return choice;
+}
+
+nlohmann::ordered_json sunJson(const std::string& mode, const SourceSearch& search, std::size_t used, const SunChoice* measured,
+                               ErrorMetric metric) {
+    nlohmann::ordered_json j;
+    j["mode"] = mode;
+    j["found"] = search.sources.size();
+    j["used"] = used;
+    if (measured) {
+        j["lmax"] = measured->lmax;
+        j["measure"] = std::string(errorMetricName(metric)) +
+                       " relative error of the irradiance (luminance: residual SH plus the lights) against the exact irradiance";
+        j["error_without"] = metricValue(measured->without.luminance, metric);
+        j["error_with"] = metricValue(measured->with.luminance, metric);
+        j["tried"] = measured->tried;
+    } else {
+        j["error_without"] = nullptr;
+        j["error_with"] = nullptr;
+    }
+    j["stopped"] = search.stopped;
+    return j;
+}
+
 GateResult checkMaxError(const SHCoefficients& sh, const IrradianceReference& reference, double maxError, ErrorMetric metric) {
     GateResult g;
     g.error = shError(sh, reference);

@@ -11,6 +11,7 @@
 #include "shbake/raytrace.h"
 #include "shbake/sampling.h"
 #include "shbake/sh.h"
+#include "shbake/sun.h"
 
 namespace shbake {
 
@@ -42,9 +43,9 @@ double median(std::vector<double> v) {
 // ---------------------------------------------------------------------------
 // The probe table
 
-const ProbeErrorRow* ProbeErrorTable::find(int lmax, const std::string& window) const {
+const ProbeErrorRow* ProbeErrorTable::find(int lmax, const std::string& window, const std::string& sun) const {
     for (const ProbeErrorRow& r : rows)
-        if (r.lmax == lmax && r.window == window) return &r;
+        if (r.lmax == lmax && r.window == window && r.sun == sun) return &r;
     return nullptr;
 }
 
@@ -65,6 +66,28 @@ ProbeErrorTable measureProbe(const ProbeOpener& open, const ProbeReportOptions& 
     table.repeats = repeats;
     table.rotation = o.rotation;
     table.windows = o.windows;
+    table.sun = o.sun;
+    const bool sunAuto = o.sun == "auto";
+    std::optional<SourceSearch> search;
+    if (o.sun != "off") {
+        SourceOptions so;
+        if (!sunAuto) {
+            char* end = nullptr;
+            const long n = std::strtol(o.sun.c_str(), &end, 10);
+            if (o.sun.empty() || *end != '\0' || n < 1 || n > kMaxSources)
+                throw Error("", "sun takes off, auto or a number from 1 to " + std::to_string(kMaxSources) + ", not '" + o.sun + "'");
+            so.count = int(n);
+        } else {
+            so.count = kDefaultAutoSources;
+        }
+        const auto t0 = std::chrono::steady_clock::now();
+        std::unique_ptr<ProbeReader> probe = open();
+        search = findCompactSources(*probe, so);
+        table.sunSeconds = secondsSince(t0);
+        table.sourcesFound = int(search->sources.size());
+        table.sunStopped = search->stopped;
+        if (search->sources.empty()) search.reset();
+    }
     for (int l = 0; l <= o.lmaxMax; ++l) {
         std::vector<double> times;
         SHCoefficients raw;
@@ -87,7 +110,28 @@ ProbeErrorTable measureProbe(const ProbeOpener& open, const ProbeReportOptions& 
             row.error = shError(windowed.sh, table.reference);
             row.minE = windowed.minE;
             row.nonNegative = windowed.nonNegative;
+            row.floats = lightingFloats(shCount(l), 0);
             table.rows.push_back(row);
+            if (!search) continue;
+            // The same lmax and window with sources taken out: auto keeps the
+            // count with the least error (ties: fewer), N takes all found.
+            const auto t1 = std::chrono::steady_clock::now();
+            const std::size_t found = search->sources.size();
+            ProbeErrorRow best;
+            for (std::size_t k = sunAuto ? 0 : found; k <= found; ++k) {
+                const Windowed ww = applyWindow(removeSources(raw, *search, k), specs[w]);
+                ProbeErrorRow r = row;
+                r.sun = o.sun;
+                r.lights = int(k);
+                r.applied = ww.sh.window;
+                r.error = shError(ww.sh, table.reference);
+                r.minE = ww.minE;
+                r.nonNegative = ww.nonNegative;
+                r.floats = lightingFloats(shCount(l), int(k));
+                if (k == (sunAuto ? 0 : found) || r.error.luminance.mean < best.error.luminance.mean) best = r;
+            }
+            best.windowSeconds = row.windowSeconds + table.sunSeconds + secondsSince(t1);
+            table.rows.push_back(best);
         }
     }
     return table;
@@ -96,7 +140,7 @@ ProbeErrorTable measureProbe(const ProbeOpener& open, const ProbeReportOptions& 
 const ProbeErrorRow* cheapestMeeting(const ProbeErrorTable& table, double tolerance, ErrorMetric metric) {
     const ProbeErrorRow* best = nullptr;
     auto better = [&](const ProbeErrorRow& a, const ProbeErrorRow& b) {  // a cheaper or better than b
-        if (a.lmax != b.lmax) return a.lmax < b.lmax;
+        if (a.floats != b.floats) return a.floats < b.floats;
         const bool an = a.minE.value >= 0, bn = b.minE.value >= 0;
         if (an != bn) return an;
         // A tie (sloan's λ → 0 is window none) keeps the window asked first.
@@ -278,10 +322,18 @@ std::string probeHeaderText(const ProbeErrorTable& t) {
     if (!t.rotation.isIdentity())
         s += format(", turned by yaw %g", t.rotation.yaw) + format(" pitch %g", t.rotation.pitch) + format(" roll %g", t.rotation.roll);
     s += "\n" + referenceText(t.reference);
+    if (t.sun != "off")
+        s += "sun " + t.sun + ": " + std::to_string(t.sourcesFound) + " compact sources found" +
+             (t.sunStopped.empty() ? "" : " (" + t.sunStopped + ")") +
+             (t.sourcesFound > 0 ? "; rows 'sun " + t.sun + "' take them out as directional lights (residual SH + lights" +
+                                       (t.sun == "auto" ? ", the count with the least mean error" : "") + ")"
+                                 : "; no sun rows") +
+             "\n";
+    s += "bytes: float32 storage, 3 floats per SH coefficient and 6 per light\n";
     s += "error: SH irradiance against the reference, relative, weighted by the exact value; mean, rms, max of "
          "luminance (Rec.709 Y); R G B: mean of each channel\n";
     s += "time: projection (median of " + std::to_string(t.repeats) +
-         ", reading included) + window; min E: lowest reconstructed irradiance (16384 normals)\n";
+         ", reading included) + window" + std::string(t.sun != "off" ? " (+ the source search and removal in sun rows)" : "") + "; min E: lowest reconstructed irradiance (16384 normals)\n";
     return s;
 }
 
@@ -290,12 +342,18 @@ std::string padded(std::string s, std::size_t width) {
     return s;
 }
 
+std::string probeRowKey(const ProbeErrorRow& r) {
+    return "lmax " + std::to_string(r.lmax) + " window " + r.window + (r.sun == "off" ? "" : " sun " + r.sun) + ":";
+}
+
 std::string probeRowText(const ProbeErrorRow& r, std::size_t keyWidth) {
-    std::string s = padded("lmax " + std::to_string(r.lmax) + " window " + r.window + ":", keyWidth);
+    std::string s = padded(probeRowKey(r), keyWidth);
     s += " mean " + percent(r.error.luminance.mean) + "  rms " + percent(r.error.luminance.rms) + "  max " +
          percent(r.error.luminance.max, 8);
     for (int c = 0; c < 3; ++c) s += std::string("  ") + channelLetter(c) + " " + percent(r.error.channel[c].mean);
     s += "  min E " + format("%11.4g", r.minE.value) + "  time " + milliseconds(r.seconds());
+    s += "  bytes " + format("%5.0f", r.bytes());
+    if (r.sun != "off") s += "  lights " + std::to_string(r.lights);
     if (r.applied != r.window) s += "  (" + r.applied + ")";
     if (r.minE.value < 0) s += "  ringing: E < 0";
     return s + "\n";
@@ -315,8 +373,7 @@ std::string reportText(const ProbeErrorTable* probe, const MeshErrorTable* mesh,
     if (probe) {
         s += probeHeaderText(*probe);
         std::size_t key = 0;
-        for (const ProbeErrorRow& r : probe->rows)
-            key = std::max(key, ("lmax " + std::to_string(r.lmax) + " window " + r.window + ":").size());
+        for (const ProbeErrorRow& r : probe->rows) key = std::max(key, probeRowKey(r).size());
         for (const ProbeErrorRow& r : probe->rows) s += probeRowText(r, key);
     }
     if (mesh) {
@@ -339,15 +396,18 @@ std::string reportText(const ProbeErrorTable* probe, const MeshErrorTable* mesh,
     if (tol && probe) {
         const char* m = errorMetricName(tol->metric);
         if (const ProbeErrorRow* c = cheapestMeeting(*probe, tol->value, tol->metric))
-            s += "cheapest: lmax " + std::to_string(c->lmax) + " window " + c->window + " (" + m + " " +
-                 shortPercent(metricValue(c->error.luminance, tol->metric)) + " <= " + shortPercent(tol->value) + ")\n";
+            s += "cheapest: lmax " + std::to_string(c->lmax) + " window " + c->window + (c->sun == "off" ? "" : " sun " + c->sun) +
+                 " (" + m + " " + shortPercent(metricValue(c->error.luminance, tol->metric)) + " <= " + shortPercent(tol->value) +
+                 "; " + std::to_string(c->bytes()) + " bytes" +
+                 (c->sun == "off" ? "" : ", " + std::to_string(c->lights) + " lights") + ")\n";
         else {
             const ProbeErrorRow* best = nullptr;
             for (const ProbeErrorRow& r : probe->rows)
                 if (!best || metricValue(r.error.luminance, tol->metric) < metricValue(best->error.luminance, tol->metric)) best = &r;
             s += std::string("cheapest: none meets ") + m + " " + shortPercent(tol->value);
             if (best)
-                s += " (best: lmax " + std::to_string(best->lmax) + " window " + best->window + ", " + m + " " +
+                s += " (best: lmax " + std::to_string(best->lmax) + " window " + best->window +
+                     (best->sun == "off" ? "" : " sun " + best->sun) + ", " + m + " " +
                      shortPercent(metricValue(best->error.luminance, tol->metric)) + ")";
             s += "\n";
         }
@@ -383,7 +443,7 @@ std::string reportCsv(const ProbeErrorTable* probe, const MeshErrorTable* mesh) 
     std::string s =
         "table,lmax,window,applied_window,mode,rays,seconds,project_seconds,window_seconds,mean,rms,max,"
         "mean_r,rms_r,max_r,mean_g,rms_g,max_g,mean_b,rms_b,max_b,min_e,min_e_channel,non_negative,standard_error,"
-        "reference_standard_error,total_mean,total_rms,total_max\n";
+        "reference_standard_error,total_mean,total_rms,total_max,sun,lights,floats,bytes\n";
     if (probe)
         for (const ProbeErrorRow& r : probe->rows) {
             s += "probe," + std::to_string(r.lmax) + "," + csvField(r.window) + "," + csvField(r.applied) + ",,," +
@@ -391,14 +451,15 @@ std::string reportCsv(const ProbeErrorTable* probe, const MeshErrorTable* mesh) 
                  g17(r.error.luminance.mean) + "," + g17(r.error.luminance.rms) + "," + g17(r.error.luminance.max);
             for (int c = 0; c < 3; ++c)
                 s += "," + g17(r.error.channel[c].mean) + "," + g17(r.error.channel[c].rms) + "," + g17(r.error.channel[c].max);
-            s += "," + g17(r.minE.value) + "," + channelLetter(r.minE.channel) + "," + (r.nonNegative ? "true" : "false") + ",,,,,\n";
+            s += "," + g17(r.minE.value) + "," + channelLetter(r.minE.channel) + "," + (r.nonNegative ? "true" : "false") + ",,,,,," +
+                 csvField(r.sun) + "," + std::to_string(r.lights) + "," + std::to_string(r.floats) + "," + std::to_string(r.bytes()) + "\n";
         }
     if (mesh)
         for (const MeshErrorRow& r : mesh->rows)
             s += "mesh," + std::to_string(mesh->lmax) + ",,," + csvField(r.mode) + "," + std::to_string(r.rays) + "," +
                  g17(r.seconds) + ",,," + g17(r.error.mean) + "," + g17(r.error.rms) + "," + g17(r.error.max) +
                  ",,,,,,,,,,,,," + g17(r.standardError) + "," + g17(r.referenceStandardError) + "," + g17(r.total.mean) + "," +
-                 g17(r.total.rms) + "," + g17(r.total.max) + "\n";
+                 g17(r.total.rms) + "," + g17(r.total.max) + ",,,,\n";
     return s;
 }
 
@@ -448,6 +509,13 @@ nlohmann::ordered_json reportJson(const ProbeErrorTable* probe, const MeshErrorT
         p["lmax_max"] = probe->lmaxMax;
         p["windows"] = probe->windows;
         p["repeats"] = probe->repeats;
+        p["sun"] = probe->sun;
+        if (probe->sun != "off") {
+            p["sources_found"] = probe->sourcesFound;
+            p["sun_stopped"] = probe->sunStopped;
+            p["sun_seconds"] = probe->sunSeconds;
+        }
+        p["bytes"] = "float32 storage: 3 floats per SH coefficient, 6 per directional light (direction, RGB irradiance)";
         p["quantity"] = "irradiance E(n) from radiance coefficients L_lm, E = sum A_l w_l L_lm Y_lm(n)";
         nlohmann::ordered_json rows = nlohmann::ordered_json::array();
         for (const ProbeErrorRow& r : probe->rows) {
@@ -467,6 +535,10 @@ nlohmann::ordered_json reportJson(const ProbeErrorTable* probe, const MeshErrorT
                                      {"channel", channelLetter(r.minE.channel)},
                                      {"normal", {r.minE.normal[0], r.minE.normal[1], r.minE.normal[2]}}};
             row["non_negative"] = r.nonNegative;
+            row["sun"] = r.sun;
+            row["lights"] = r.lights;
+            row["floats"] = r.floats;
+            row["bytes"] = r.bytes();
             rows.push_back(row);
         }
         p["rows"] = rows;
@@ -499,7 +571,9 @@ nlohmann::ordered_json reportJson(const ProbeErrorTable* probe, const MeshErrorT
         t["metric"] = errorMetricName(tol->metric);
         if (probe) {
             const ProbeErrorRow* c = cheapestMeeting(*probe, tol->value, tol->metric);
-            if (c) t["cheapest"] = {{"lmax", c->lmax}, {"window", c->window}, {"error", metricValue(c->error.luminance, tol->metric)}};
+            if (c)
+                t["cheapest"] = {{"lmax", c->lmax}, {"window", c->window}, {"sun", c->sun}, {"lights", c->lights},
+                                 {"bytes", c->bytes()}, {"error", metricValue(c->error.luminance, tol->metric)}};
             else t["cheapest"] = nullptr;
         }
         if (mesh) {
@@ -523,10 +597,25 @@ std::vector<Plot> reportPlots(const ProbeErrorTable* probe, const MeshErrorTable
         for (const std::string& w : probe->windows) {
             PlotSeries s{"window " + w, {}};
             for (const ProbeErrorRow& r : probe->rows)
-                if (r.window == w) s.points.push_back({r.seconds(), metricValue(r.error.luminance, metric), std::to_string(r.lmax)});
+                if (r.window == w && r.sun == "off") s.points.push_back({r.seconds(), metricValue(r.error.luminance, metric), std::to_string(r.lmax)});
             plot.series.push_back(s);
         }
         plots.push_back(plot);
+        if (probe->sourcesFound > 0) {
+            Plot bytes;
+            bytes.tolerance = tolerance;
+            bytes.xLabel = "bytes (float32)";
+            bytes.yLabel = plot.yLabel;
+            bytes.title = probe->probe + ": irradiance error against storage, with and without the sun (labels: lmax)";
+            for (const std::string& sun : {std::string("off"), probe->sun})
+                for (const std::string& w : probe->windows) {
+                    PlotSeries s{"window " + w + (sun == "off" ? "" : " sun " + sun), {}};
+                    for (const ProbeErrorRow& r : probe->rows)
+                        if (r.window == w && r.sun == sun) s.points.push_back({double(r.bytes()), metricValue(r.error.luminance, metric), std::to_string(r.lmax)});
+                    bytes.series.push_back(s);
+                }
+            plots.push_back(bytes);
+        }
     }
     if (mesh) {
         Plot plot;

@@ -37,21 +37,44 @@ struct MinIrradiance {
     std::array<double, 3> normal{0, 0, 1};
 };
 
+// A light taken out of a probe (sun.h): a directional light, given by the
+// unit direction toward the light in the world frame (turned with the
+// coefficients) and its RGB irradiance at normal incidence, ∫ L cos dω over
+// the source (W·m⁻² in the probe's units), so that it adds
+// E(n) = irradiance · max(n·direction, 0). What the source looked like in the
+// probe is kept for the record: its solid angle (sr), mean RGB radiance over
+// it (irradiance ≈ radiance · solidAngle), and the surrounding sky level
+// its texels were replaced by.
+struct DirectionalLight {
+    Vec3 direction{0, 1, 0};
+    RGB irradiance{0, 0, 0};
+    double solidAngle = 0;
+    RGB radiance{0, 0, 0};
+    RGB sky{0, 0, 0};
+};
+
 struct SHCoefficients {
     int lmax = 0;
     Quantity quantity = Quantity::Radiance;
     std::vector<RGB> rgb;             // shCount(lmax) entries
+    // Lights extracted from the probe (sun.h); the coefficients then hold the
+    // residual, the probe with those sources removed. Empty: the coefficients
+    // are the whole probe.
+    std::vector<DirectionalLight> lights;
     std::string window = "none";      // the window applied (none so far)
     Mat3 rotation = identityMat3();   // rotation applied to the probe (rotation.h)
+    nlohmann::ordered_json sun;       // how --sun chose the lights (quality.h's sunJson), null when it was off
     nlohmann::ordered_json lmaxAuto;  // how --lmax auto chose lmax (quality.h's lmaxAutoJson), null when it did not
     std::optional<SourceProbe> source;
 };
 
-// Turns the lighting by `r`, after any rotation already applied.
+// Turns the lighting (coefficients and lights) by `r`, after any rotation
+// already applied.
 void rotateCoefficients(SHCoefficients& sh, const Mat3& r);
 
 // E(n) per channel from radiance coefficients (E = Σ Â_l L_lm Y_lm(n)), or
-// from irradiance coefficients (E = Σ E_lm Y_lm(n)).
+// from irradiance coefficients (E = Σ E_lm Y_lm(n)), plus each light's
+// clamped cosine, irradiance · max(n̂·direction, 0).
 RGB irradianceAt(const SHCoefficients& sh, double x, double y, double z);
 
 // Minimum of irradianceAt over `samples` normals of a Fibonacci sphere.
@@ -67,6 +90,18 @@ std::string toJson(const SHCoefficients& sh, const MinIrradiance& minE);
 std::string toC(const SHCoefficients& sh);
 std::string toGlsl(const SHCoefficients& sh);
 std::string toText(const SHCoefficients& sh, const MinIrradiance& minE);
+
+// The "lights" array of the schemas (shbake-sh/1, shbake-matrix/1): one
+// object per light with direction, irradiance, solid_angle, radiance, sky;
+// and the text that states its conventions ("lights_conventions").
+nlohmann::ordered_json lightsJson(const std::vector<DirectionalLight>& lights);
+extern const char* const kLightsConventions;
+// The lights as constants of a shader or header: GLSL (vec3), HLSL (float3)
+// or C (float[3]) arrays SHBAKE_LIGHT_DIRECTION[N] and
+// SHBAKE_LIGHT_IRRADIANCE[N], with SHBAKE_LIGHT_COUNT; text: one comment
+// line per light. Empty when there are none.
+enum class LightsStyle { Glsl, Hlsl, C, Text };
+std::string lightsCode(const std::vector<DirectionalLight>& lights, LightsStyle style);
 
 // The "rotation" object of the schemas.
 nlohmann::ordered_json rotationJson(const Mat3& r);

@@ -30,6 +30,7 @@
 #include <array>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -41,6 +42,7 @@
 #include "shbake/probe.h"
 #include "shbake/raytrace.h"
 #include "shbake/rotation.h"
+#include "shbake/sun.h"
 #include "shbake/transfer.h"
 #include "shbake/window.h"
 
@@ -160,6 +162,38 @@ GateResult checkMaxError(const SHCoefficients& sh, const IrradianceReference& re
 // The closing line of a gate, idiff-style and greppable:
 // "max-error: mean 1.23% <= 2% (luminance, 2048 normals): PASS" or "... > ...: FAILURE".
 std::string gateLine(const GateResult& gate, const IrradianceReference& reference);
+
+// ---------------------------------------------------------------------------
+// --sun auto (issue 19): how many of the compact sources a search found to
+// take out of the probe as lights. Taking a source out is kept only when it
+// lowers the irradiance error (the residual's SH plus the lights' clamped
+// cosines, against the probe's exact irradiance) at the lmax used.
+
+struct SunChoice {
+    std::size_t count = 0;       // sources taken out, 0..search.sources.size()
+    int lmax = 0;                // the lmax the counts were compared at
+    bool met = true;             // with a tolerance (--lmax auto): the error at `lmax` meets it
+    ShError without, with;       // 0 sources taken out, and `count`, at `lmax`
+    std::vector<double> tried;   // the metric with 0, 1, … sources out, at `lmax`
+    Windowed windowed;           // residual + lights at `lmax`, windowed
+};
+
+// `radiance`: the probe's unwindowed radiance coefficients (any rotation) at
+// the largest lmax allowed. Without a tolerance, the counts are compared at
+// radiance.lmax; with one (--lmax auto), each count's smallest lmax meeting
+// it (chooseLmax) is found, the smallest of them is used (the count whose
+// lmax meets the tolerance with the least error), and the counts are
+// compared at it. Ties keep fewer sources.
+SunChoice chooseSources(const SHCoefficients& radiance, const SourceSearch& search, const WindowSpec& window,
+                        const IrradianceReference& reference, ErrorMetric metric = ErrorMetric::Mean,
+                        std::optional<double> lmaxAutoTolerance = std::nullopt);
+// What --sun records in the metadata (SH and matrix JSON "sun", irradiance
+// image attribute shbake:sun): {"mode": "auto"|"N", "found": n, "used": k,
+// "lmax": L, "measure": …, "error_without": e0, "error_with": ek,
+// "tried": [e0, e1, …], "stopped": why the search found fewer}; errors are
+// null when nothing was measured (--sun N without a reference).
+nlohmann::ordered_json sunJson(const std::string& mode, const SourceSearch& search, std::size_t used,
+                               const SunChoice* measured, ErrorMetric metric);
 
 // ---------------------------------------------------------------------------
 // --rays auto and --max-error for prt: the Monte Carlo error of a bake,

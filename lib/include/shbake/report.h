@@ -32,12 +32,27 @@ struct ProbeReportOptions {
     int repeats = kDefaultReportRepeats;  // projection timed this many times; the median is kept
     Rotation rotation;
     ReferenceOptions reference;           // its rotation is set from `rotation`
+    // Compact sources taken out as directional lights (sun.h), measured
+    // beside the plain rows: "off" (none), "auto" (each lmax × window row
+    // again, with the count of up to kDefaultAutoSources that gives the
+    // least error, as `project --sun auto --lmax L --window W` takes it), or
+    // a count N (the N brightest found). No rows are added when the search
+    // finds none (ProbeErrorTable::sunStopped says why).
+    std::string sun = "off";
 };
+
+// The storage of a lighting representation as float32: 3 floats per SH
+// coefficient, 6 per directional light (direction, RGB irradiance).
+constexpr int lightingFloats(int coefficients, int lights) { return 3 * coefficients + 6 * lights; }
 
 struct ProbeErrorRow {
     int lmax = 0;
     std::string window;            // as asked ("auto")
     std::string applied;           // as applied ("sloan=0.0123", "none")
+    std::string sun = "off";       // "off", or the --sun asked ("auto", "1")
+    int lights = 0;                // directional lights taken out (sun rows)
+    int floats = 0;                // lightingFloats(): what the row stores
+    int bytes() const { return 4 * floats; }
     double projectSeconds = 0;     // projectProbe at this lmax (median), reading included
     double windowSeconds = 0;      // applyWindow (the λ search of sloan/auto)
     ShError error;
@@ -53,16 +68,20 @@ struct ProbeErrorTable {
     int repeats = 0;
     Rotation rotation;
     std::vector<std::string> windows;
-    std::vector<ProbeErrorRow> rows;  // lmax-major, windows in the order asked
-    const ProbeErrorRow* find(int lmax, const std::string& window) const;
+    std::vector<ProbeErrorRow> rows;  // lmax-major, windows in the order asked, each window's sun row after its plain one
+    std::string sun = "off";       // as asked
+    int sourcesFound = 0;          // by the search (sun != off)
+    std::string sunStopped;        // why the search found fewer than it looked for
+    double sunSeconds = 0;         // the search (added to every sun row's windowSeconds)
+    const ProbeErrorRow* find(int lmax, const std::string& window, const std::string& sun = "off") const;
 };
 
 // Throws Error(path, ...) for an unreadable probe, Error("", ...) for a bad
-// window name or lmaxMax outside 0..kMaxLmax.
+// window name, sun or lmaxMax outside 0..kMaxLmax.
 ProbeErrorTable measureProbe(const ProbeOpener& open, const ProbeReportOptions& options = {});
 
-// The cheapest row meeting the tolerance: the smallest lmax (the fewest
-// coefficients to store and evaluate); at that lmax, windows keeping E ≥ 0
+// The cheapest row meeting the tolerance: the fewest bytes (the smallest
+// lmax, and at one lmax no lights before lights); at that size, windows keeping E ≥ 0
 // before those that ring, then the smallest error (within 1e-6 of itself a
 // tie, won by the window asked first). nullptr when none meets it.
 const ProbeErrorRow* cheapestMeeting(const ProbeErrorTable& table, double tolerance,
