@@ -22,6 +22,7 @@ add_library(shbake SHARED
   src/irradiance.cpp
   src/presets.cpp
   src/sun.cpp
+  src/basis.cpp
   src/format.cpp
   src/quality.cpp
   src/report.cpp

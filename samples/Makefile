@@ -99,7 +99,7 @@ $(DOCS):
 # report is complete. The table goes through a temporary file, so a failed
 # run leaves no partial table.
 $(DOCS)/%.txt $(DOCS)/%.svg $(DOCS)/%.csv: %.exr | $(DOCS)
-	$(SHBAKE) -q report $< --tolerance $(REPORT_TOLERANCE) --svg $(DOCS)/$*.svg --csv $(DOCS)/$*.csv \
+	$(SHBAKE) -q report $< --sun auto --tolerance $(REPORT_TOLERANCE) --svg $(DOCS)/$*.svg --csv $(DOCS)/$*.csv \
 	  > $(DOCS)/$*.txt.tmp || [ $$? -eq 3 ]
 	mv $(DOCS)/$*.txt.tmp $(DOCS)/$*.txt
 

@@ -228,6 +228,8 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
     lighting.lmax = s.lmax >= 0 ? s.lmax : shading == Shading::Matrix ? kMinProbeLmax : std::max(kMinProbeLmax, transferLmax);
     lighting.window = s.window;
     const Lighting light = prepareLighting(ctx, s.light, s.probeOptions, lighting);
+    if (!light.sh.lights.empty())
+        ctx.warn(s.light + ": its " + std::to_string(light.sh.lights.size()) + " directional lights are not rendered (only the SH)");
     const bool usesPrt = shading != Shading::Matrix && transferLmax >= 0;
     if (usesPrt && light.sh.lmax < transferLmax)
         ctx.warn((s.light.empty() ? probeName(s.light, s.probeOptions) : s.light) + ": lighting lmax " + std::to_string(light.sh.lmax) +

@@ -36,6 +36,7 @@ struct ReportSettings {
     std::string csv, svg;
     RotationSettings rotation;
     std::string sun = ProbeReportOptions{}.sun;
+    std::vector<std::string> bases = kDefaultReportBases;
     ProbeOptions probeOptions;
     // The mesh half (defaults: MeshReportOptions's).
     std::vector<TransferMode> transfer = MeshReportOptions{}.modes;
@@ -119,6 +120,7 @@ int runReport(const ReportSettings& s, const Context& ctx) {
     options.reference.normals = s.normals;
     options.reference.downsample = s.downsample;
     options.sun = s.sun;
+    options.bases = s.bases;
     std::optional<ReportTolerance> tolerance;
     const ErrorMetric metric = s.metric;
     if (s.tolerance) tolerance = ReportTolerance{*s.tolerance, metric};
@@ -236,6 +238,14 @@ void registerReport(CLI::App& app, Runner& run) {
             std::to_string(kDefaultAutoSources) + ", the count with the least mean error) or N (the N brightest, 1 to " +
             std::to_string(kMaxSources) + "); off measures SH alone. Default: " + s->sun,
         "off|auto|N");
+    addParsedOption<std::vector<std::string>>(
+        *cmd, "--bases", s->bases, listOf<std::string>([](const std::string& b) {
+            basisFromName(b);
+            return b;
+        }),
+        std::string("Comma-separated lighting representations to measure besides SH of every lmax (always measured): ") +
+            kLightingBasisList + ", one row each (and one with --sun). Default: " + windowList(s->bases),
+        "LIST");
     addParsedOption<std::vector<TransferMode>>(
         *cmd, "--transfer", s->transfer, listOf<TransferMode>(parseMeasuredMode),
         "With a mesh: comma-separated transfer modes to measure: unshadowed, shadowed, interreflected. Default: " +

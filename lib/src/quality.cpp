@@ -107,7 +107,10 @@ ShError shError(const SHCoefficients& sh, const IrradianceReference& reference) 
         for (int j = 0; j < 3; ++j)
             if (std::abs(sh.rotation[i][j] - reference.rotation[i][j]) > 1e-9)
                 throw Error("", "the coefficients and the irradiance reference are turned by different rotations");
-    const std::vector<RGB> approx = shIrradiance(sh, reference.normals);
+    return irradianceError(shIrradiance(sh, reference.normals), reference);
+}
+
+ShError irradianceError(const std::vector<RGB>& approx, const IrradianceReference& reference) {
     ShError e;
     e.luminance = luminanceError(approx, reference.exact);
     for (int c = 0; c < 3; ++c) e.channel[c] = channelError(approx, reference.exact, c);

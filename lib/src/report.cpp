@@ -45,9 +45,39 @@ double median(std::vector<double> v) {
 
 const ProbeErrorRow* ProbeErrorTable::find(int lmax, const std::string& window, const std::string& sun) const {
     for (const ProbeErrorRow& r : rows)
-        if (r.lmax == lmax && r.window == window && r.sun == sun) return &r;
+        if (r.basis == "sh" && r.lmax == lmax && r.window == window && r.sun == sun) return &r;
     return nullptr;
 }
+
+const ProbeErrorRow* ProbeErrorTable::findBasis(const std::string& basis, const std::string& sun) const {
+    for (const ProbeErrorRow& r : rows)
+        if (r.basis == basis && r.sun == sun) return &r;
+    return nullptr;
+}
+
+namespace {
+
+// A row of a basis other than sh: its error and lowest irradiance.
+ProbeErrorRow basisRow(const SHCoefficients& radiance, LightingBasis basis, const IrradianceReference& reference) {
+    ProbeErrorRow row;
+    const BasisLighting b = toBasis(radiance, basis);
+    row.basis = basisName(basis);
+    row.lmax = 1;
+    row.window = row.applied = "none";
+    row.error = irradianceError(basisIrradiance(b, reference.normals), reference);
+    const std::vector<Vec3> sphere = fibonacciSphere(16384);
+    const std::vector<RGB> e = basisIrradiance(b, sphere);
+    row.minE.value = INFINITY;
+    for (std::size_t i = 0; i < e.size(); ++i)
+        for (int c = 0; c < 3; ++c)
+            if (e[i][c] < row.minE.value) row.minE = {e[i][c], c, sphere[i]};
+    row.nonNegative = row.minE.value >= 0;
+    row.lights = int(radiance.lights.size());
+    row.floats = basisFloats(basis, 1) + 6 * row.lights;
+    return row;
+}
+
+}  // namespace
 
 ProbeErrorTable measureProbe(const ProbeOpener& open, const ProbeReportOptions& o) {
     if (o.lmaxMax < 0 || o.lmaxMax > kMaxLmax)
@@ -131,6 +161,40 @@ ProbeErrorTable measureProbe(const ProbeOpener& open, const ProbeReportOptions& 
                 if (k == (sunAuto ? 0 : found) || r.error.luminance.mean < best.error.luminance.mean) best = r;
             }
             best.windowSeconds = row.windowSeconds + table.sunSeconds + secondsSince(t1);
+            table.rows.push_back(best);
+        }
+    }
+    table.bases = o.bases;
+    std::vector<LightingBasis> others;
+    for (const std::string& b : o.bases)
+        if (basisFromName(b) != LightingBasis::Sh) others.push_back(basisFromName(b));
+    if (!others.empty()) {
+        // From the lmax 2 projection (ZH3's band 2), timed as the SH rows are.
+        std::vector<double> times;
+        SHCoefficients raw;
+        for (int k = 0; k < repeats; ++k) {
+            std::unique_ptr<ProbeReader> probe = open();
+            const auto t0 = std::chrono::steady_clock::now();
+            raw = projectProbe(*probe, {2, o.rotation});
+            times.push_back(secondsSince(t0));
+        }
+        for (LightingBasis b : others) {
+            auto t0 = std::chrono::steady_clock::now();
+            ProbeErrorRow row = basisRow(raw, b, table.reference);
+            row.projectSeconds = median(times);
+            row.windowSeconds = secondsSince(t0);
+            table.rows.push_back(row);
+            if (!search) continue;
+            t0 = std::chrono::steady_clock::now();
+            const std::size_t found = search->sources.size();
+            ProbeErrorRow best;
+            for (std::size_t k = sunAuto ? 0 : found; k <= found; ++k) {
+                ProbeErrorRow r = basisRow(removeSources(raw, *search, k), b, table.reference);
+                r.sun = o.sun;
+                if (k == (sunAuto ? 0 : found) || r.error.luminance.mean < best.error.luminance.mean) best = r;
+            }
+            best.projectSeconds = row.projectSeconds;
+            best.windowSeconds = table.sunSeconds + secondsSince(t0);
             table.rows.push_back(best);
         }
     }
@@ -343,7 +407,9 @@ std::string padded(std::string s, std::size_t width) {
 }
 
 std::string probeRowKey(const ProbeErrorRow& r) {
-    return "lmax " + std::to_string(r.lmax) + " window " + r.window + (r.sun == "off" ? "" : " sun " + r.sun) + ":";
+    const std::string sun = r.sun == "off" ? "" : " sun " + r.sun;
+    if (r.basis != "sh") return "basis " + r.basis + sun + ":";
+    return "lmax " + std::to_string(r.lmax) + " window " + r.window + sun + ":";
 }
 
 std::string probeRowText(const ProbeErrorRow& r, std::size_t keyWidth) {
@@ -396,8 +462,8 @@ std::string reportText(const ProbeErrorTable* probe, const MeshErrorTable* mesh,
     if (tol && probe) {
         const char* m = errorMetricName(tol->metric);
         if (const ProbeErrorRow* c = cheapestMeeting(*probe, tol->value, tol->metric))
-            s += "cheapest: lmax " + std::to_string(c->lmax) + " window " + c->window + (c->sun == "off" ? "" : " sun " + c->sun) +
-                 " (" + m + " " + shortPercent(metricValue(c->error.luminance, tol->metric)) + " <= " + shortPercent(tol->value) +
+            s += "cheapest: " + (c->basis == "sh" ? "lmax " + std::to_string(c->lmax) + " window " + c->window : "basis " + c->basis) +
+                 (c->sun == "off" ? "" : " sun " + c->sun) + " (" + m + " " + shortPercent(metricValue(c->error.luminance, tol->metric)) + " <= " + shortPercent(tol->value) +
                  "; " + std::to_string(c->bytes()) + " bytes" +
                  (c->sun == "off" ? "" : ", " + std::to_string(c->lights) + " lights") + ")\n";
         else {
@@ -406,7 +472,7 @@ std::string reportText(const ProbeErrorTable* probe, const MeshErrorTable* mesh,
                 if (!best || metricValue(r.error.luminance, tol->metric) < metricValue(best->error.luminance, tol->metric)) best = &r;
             s += std::string("cheapest: none meets ") + m + " " + shortPercent(tol->value);
             if (best)
-                s += " (best: lmax " + std::to_string(best->lmax) + " window " + best->window +
+                s += " (best: " + (best->basis == "sh" ? "lmax " + std::to_string(best->lmax) + " window " + best->window : "basis " + best->basis) +
                      (best->sun == "off" ? "" : " sun " + best->sun) + ", " + m + " " +
                      shortPercent(metricValue(best->error.luminance, tol->metric)) + ")";
             s += "\n";
@@ -443,7 +509,7 @@ std::string reportCsv(const ProbeErrorTable* probe, const MeshErrorTable* mesh) 
     std::string s =
         "table,lmax,window,applied_window,mode,rays,seconds,project_seconds,window_seconds,mean,rms,max,"
         "mean_r,rms_r,max_r,mean_g,rms_g,max_g,mean_b,rms_b,max_b,min_e,min_e_channel,non_negative,standard_error,"
-        "reference_standard_error,total_mean,total_rms,total_max,sun,lights,floats,bytes\n";
+        "reference_standard_error,total_mean,total_rms,total_max,sun,lights,floats,bytes,basis\n";
     if (probe)
         for (const ProbeErrorRow& r : probe->rows) {
             s += "probe," + std::to_string(r.lmax) + "," + csvField(r.window) + "," + csvField(r.applied) + ",,," +
@@ -452,14 +518,15 @@ std::string reportCsv(const ProbeErrorTable* probe, const MeshErrorTable* mesh) 
             for (int c = 0; c < 3; ++c)
                 s += "," + g17(r.error.channel[c].mean) + "," + g17(r.error.channel[c].rms) + "," + g17(r.error.channel[c].max);
             s += "," + g17(r.minE.value) + "," + channelLetter(r.minE.channel) + "," + (r.nonNegative ? "true" : "false") + ",,,,,," +
-                 csvField(r.sun) + "," + std::to_string(r.lights) + "," + std::to_string(r.floats) + "," + std::to_string(r.bytes()) + "\n";
+                 csvField(r.sun) + "," + std::to_string(r.lights) + "," + std::to_string(r.floats) + "," + std::to_string(r.bytes()) + "," +
+                 csvField(r.basis) + "\n";
         }
     if (mesh)
         for (const MeshErrorRow& r : mesh->rows)
             s += "mesh," + std::to_string(mesh->lmax) + ",,," + csvField(r.mode) + "," + std::to_string(r.rays) + "," +
                  g17(r.seconds) + ",,," + g17(r.error.mean) + "," + g17(r.error.rms) + "," + g17(r.error.max) +
                  ",,,,,,,,,,,,," + g17(r.standardError) + "," + g17(r.referenceStandardError) + "," + g17(r.total.mean) + "," +
-                 g17(r.total.rms) + "," + g17(r.total.max) + ",,,,\n";
+                 g17(r.total.rms) + "," + g17(r.total.max) + ",,,,,\n";
     return s;
 }
 
@@ -515,6 +582,7 @@ nlohmann::ordered_json reportJson(const ProbeErrorTable* probe, const MeshErrorT
             p["sun_stopped"] = probe->sunStopped;
             p["sun_seconds"] = probe->sunSeconds;
         }
+        p["bases"] = probe->bases;
         p["bytes"] = "float32 storage: 3 floats per SH coefficient, 6 per directional light (direction, RGB irradiance)";
         p["quantity"] = "irradiance E(n) from radiance coefficients L_lm, E = sum A_l w_l L_lm Y_lm(n)";
         nlohmann::ordered_json rows = nlohmann::ordered_json::array();
@@ -535,6 +603,7 @@ nlohmann::ordered_json reportJson(const ProbeErrorTable* probe, const MeshErrorT
                                      {"channel", channelLetter(r.minE.channel)},
                                      {"normal", {r.minE.normal[0], r.minE.normal[1], r.minE.normal[2]}}};
             row["non_negative"] = r.nonNegative;
+            row["basis"] = r.basis;
             row["sun"] = r.sun;
             row["lights"] = r.lights;
             row["floats"] = r.floats;
@@ -572,7 +641,7 @@ nlohmann::ordered_json reportJson(const ProbeErrorTable* probe, const MeshErrorT
         if (probe) {
             const ProbeErrorRow* c = cheapestMeeting(*probe, tol->value, tol->metric);
             if (c)
-                t["cheapest"] = {{"lmax", c->lmax}, {"window", c->window}, {"sun", c->sun}, {"lights", c->lights},
+                t["cheapest"] = {{"lmax", c->lmax}, {"window", c->window}, {"basis", c->basis}, {"sun", c->sun}, {"lights", c->lights},
                                  {"bytes", c->bytes()}, {"error", metricValue(c->error.luminance, tol->metric)}};
             else t["cheapest"] = nullptr;
         }
@@ -597,23 +666,32 @@ std::vector<Plot> reportPlots(const ProbeErrorTable* probe, const MeshErrorTable
         for (const std::string& w : probe->windows) {
             PlotSeries s{"window " + w, {}};
             for (const ProbeErrorRow& r : probe->rows)
-                if (r.window == w && r.sun == "off") s.points.push_back({r.seconds(), metricValue(r.error.luminance, metric), std::to_string(r.lmax)});
+                if (r.basis == "sh" && r.window == w && r.sun == "off") s.points.push_back({r.seconds(), metricValue(r.error.luminance, metric), std::to_string(r.lmax)});
             plot.series.push_back(s);
         }
         plots.push_back(plot);
-        if (probe->sourcesFound > 0) {
+        if (probe->sourcesFound > 0 || probe->rows.back().basis != "sh") {
             Plot bytes;
             bytes.tolerance = tolerance;
             bytes.xLabel = "bytes (float32)";
             bytes.yLabel = plot.yLabel;
-            bytes.title = probe->probe + ": irradiance error against storage, with and without the sun (labels: lmax)";
-            for (const std::string& sun : {std::string("off"), probe->sun})
+            bytes.title = probe->probe + ": irradiance error against storage, with and without the sun (labels: lmax, basis)";
+            std::vector<std::string> suns{"off"};
+            if (probe->sun != "off") suns.push_back(probe->sun);
+            for (const std::string& sun : suns)
                 for (const std::string& w : probe->windows) {
                     PlotSeries s{"window " + w + (sun == "off" ? "" : " sun " + sun), {}};
                     for (const ProbeErrorRow& r : probe->rows)
-                        if (r.window == w && r.sun == sun) s.points.push_back({double(r.bytes()), metricValue(r.error.luminance, metric), std::to_string(r.lmax)});
-                    bytes.series.push_back(s);
+                        if (r.basis == "sh" && r.window == w && r.sun == sun)
+                            s.points.push_back({double(r.bytes()), metricValue(r.error.luminance, metric), std::to_string(r.lmax)});
+                    if (!s.points.empty()) bytes.series.push_back(s);
                 }
+            for (const std::string& sun : suns) {
+                PlotSeries s{std::string("other bases") + (sun == "off" ? "" : " sun " + sun), {}};
+                for (const ProbeErrorRow& r : probe->rows)
+                    if (r.basis != "sh" && r.sun == sun) s.points.push_back({double(r.bytes()), metricValue(r.error.luminance, metric), r.basis});
+                if (!s.points.empty()) bytes.series.push_back(s);
+            }
             plots.push_back(bytes);
         }
     }

@@ -115,6 +115,8 @@ double relativeRmsDifference(const std::vector<RGB>& a, const std::vector<RGB>& 
 // different rotation than the reference (the two would not describe the
 // same lighting).
 ShError shError(const SHCoefficients& sh, const IrradianceReference& reference);
+// The same measure of any approximation `approx` at the reference's normals.
+ShError irradianceError(const std::vector<RGB>& approx, const IrradianceReference& reference);
 
 enum class ErrorMetric { Mean, Rms, Max };
 constexpr const char* kErrorMetricList = "mean, rms, max";

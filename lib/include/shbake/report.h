@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "shbake/basis.h"
 #include "shbake/quality.h"
 #include "shbake/rotation.h"
 #include "shbake/scene.h"
@@ -39,7 +40,13 @@ struct ProbeReportOptions {
     // a count N (the N brightest found). No rows are added when the search
     // finds none (ProbeErrorTable::sunStopped says why).
     std::string sun = "off";
+    // Representations besides full SH (basis.h names), each one row (and one
+    // sun row), built from the lmax 2 projection, no window: window "none",
+    // lmax 1 (what they keep of the SH). "sh" may be listed: the lmax ×
+    // window rows are always measured. The CLI asks for kDefaultReportBases.
+    std::vector<std::string> bases{"sh"};
 };
+inline const std::vector<std::string> kDefaultReportBases{"sh", "l1-geomerics", "zh3", "zh3-hallucinated"};
 
 // The storage of a lighting representation as float32: 3 floats per SH
 // coefficient, 6 per directional light (direction, RGB irradiance).
@@ -49,6 +56,7 @@ struct ProbeErrorRow {
     int lmax = 0;
     std::string window;            // as asked ("auto")
     std::string applied;           // as applied ("sloan=0.0123", "none")
+    std::string basis = "sh";      // basis.h's name
     std::string sun = "off";       // "off", or the --sun asked ("auto", "1")
     int lights = 0;                // directional lights taken out (sun rows)
     int floats = 0;                // lightingFloats(): what the row stores
@@ -73,7 +81,10 @@ struct ProbeErrorTable {
     int sourcesFound = 0;          // by the search (sun != off)
     std::string sunStopped;        // why the search found fewer than it looked for
     double sunSeconds = 0;         // the search (added to every sun row's windowSeconds)
+    std::vector<std::string> bases;  // as asked
     const ProbeErrorRow* find(int lmax, const std::string& window, const std::string& sun = "off") const;
+    // The row of a basis other than sh.
+    const ProbeErrorRow* findBasis(const std::string& basis, const std::string& sun = "off") const;
 };
 
 // Throws Error(path, ...) for an unreadable probe, Error("", ...) for a bad
