@@ -32,7 +32,12 @@ std::string writeLatLongExr(const std::string& path, int width, int height, cons
             const auto d = latlongDirection((c + 0.5) / width, (r + 0.5) / height);
             radiance(d[0], d[1], d[2], &px[(std::size_t(r) * width + c) * 3]);
         }
-    fixtures::writeFloatImage(path, width, height, 3, px.data());
+    return writeExrPixels(path, width, height, px);
+}
+
+std::string writeExrPixels(const std::string& path, int width, int height, const std::vector<float>& px, bool half,
+                           const std::string& compression) {
+    fixtures::writeFloatImage(path, width, height, 3, px.data(), compression, half ? OIIO::TypeHalf : OIIO::TypeFloat);
     return path;
 }
 
