@@ -217,6 +217,8 @@ GlossyLayout glossyLayoutOf(const json& conventions, const std::string& path, co
     if (p != conventions.end() && *p != "half" && *p != "float")
         throw Error(path, where + ": glossy matrices' precision " + p->dump() + " is neither \"float\" nor \"half\"");
     return layout;
+}
+
 std::vector<std::string> transferMismatches(const json* conventions, bool own,
                                             const std::vector<std::pair<std::string, std::uint64_t>>& attributes,
                                             std::uint64_t vertices) {
