@@ -298,16 +298,21 @@ std::vector<double> brdfMatrix(const BrdfLobe& lobe, int lmax) {
     return B;
 }
 
-double lobeExitRadiance(std::span<const double> B, std::span<const double> t, std::span<const double> yView) {
-    const std::size_t n = t.size();
-    double e = 0;
+void lobeViewIntegrals(std::span<const double> B, std::span<const double> yView, std::span<double> u) {
+    const std::size_t n = yView.size();
     for (std::size_t i = 0; i < n; ++i) {
-        if (t[i] == 0) continue;
         const double* row = &B[i * n];
         double r = 0;
         for (std::size_t j = 0; j < n; ++j) r += row[j] * yView[j];
-        e += t[i] * r;
+        u[i] = r;
     }
+}
+
+double lobeExitRadiance(std::span<const double> B, std::span<const double> t, std::span<const double> yView) {
+    std::vector<double> u(t.size());
+    lobeViewIntegrals(B, yView, u);
+    double e = 0;
+    for (std::size_t i = 0; i < t.size(); ++i) e += t[i] * u[i];
     return e;
 }
 

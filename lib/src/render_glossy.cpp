@@ -102,7 +102,7 @@ void glossyVertexRadiance(const GlossyPrimitive& g, const SHCoefficients& sh, co
     const int n = shCount(g.lmax), used = std::min(n, shCount(sh.lmax));
     const std::size_t nn = std::size_t(n) * n;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, g.vertices, 256), [&](const tbb::blocked_range<std::size_t>& r) {
-        std::vector<double> y(n), t(3 * std::size_t(n));
+        std::vector<double> y(n), t(3 * std::size_t(n)), u(n);
         for (std::size_t v = r.begin(); v < r.end(); ++v) {
             const float* A = &g.local[v * nn];
             for (int i = 0; i < n; ++i) {
@@ -120,9 +120,14 @@ void glossyVertexRadiance(const GlossyPrimitive& g, const SHCoefficients& sh, co
             vl = normalized(vl);
             evalSH(g.lmax, vl[0], vl[1], vl[2], y);
             double out[3] = {0, 0, 0};
-            for (std::size_t k = 0; k < g.lobes.size(); ++k)
-                for (int c = 0; c < 3; ++c)
-                    out[c] += g.weights[k][c] * lobeExitRadiance(g.lobes[k], std::span<const double>(&t[c * n], n), y);
+            for (std::size_t k = 0; k < g.lobes.size(); ++k) {
+                lobeViewIntegrals(g.lobes[k], y, u);
+                for (int c = 0; c < 3; ++c) {
+                    double e = 0;
+                    for (int i = 0; i < n; ++i) e += t[c * n + i] * u[i];
+                    out[c] += g.weights[k][c] * e;
+                }
+            }
             for (int c = 0; c < 3; ++c) dst[4 * v + c] = float(out[c]);
         }
     });

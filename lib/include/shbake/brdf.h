@@ -96,9 +96,12 @@ std::vector<double> lobeExitIntegrals(const BrdfLobe& lobe, int lmax, const Vec3
 // for t of band ≤ lmax.
 std::vector<double> brdfMatrix(const BrdfLobe& lobe, int lmax);
 
-// Σ_j (Σ_i t_i B[i n + j]) Y_j(v): a lobe's exit radiance toward the local
-// view v, for local-frame transferred radiance t (n values) and yView the
-// basis at v (n values); B from brdfMatrix().
+// u = B y(v), u_i = Σ_j B[i n + j] Y_j(v): the lobe's exit integrals at the
+// local view v as the fit gives them (yView: the basis at v, n values; B
+// from brdfMatrix()), into u (n values).
+void lobeViewIntegrals(std::span<const double> B, std::span<const double> yView, std::span<double> u);
+// Σ_i t_i u_i with u from lobeViewIntegrals: a lobe's exit radiance toward v
+// for local-frame transferred radiance t (n values).
 double lobeExitRadiance(std::span<const double> B, std::span<const double> t, std::span<const double> yView);
 
 }  // namespace shbake
