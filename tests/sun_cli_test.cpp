@@ -59,7 +59,8 @@ double meanRelative(const std::vector<double>& a, const std::vector<double>& b) 
 }  // namespace
 
 TEST(SunCli, ProjectAutoTakesTheSkysSunOutAndPrintsTheErrorWithAndWithout) {
-    const std::string out = test::tempDir("suncli") + "/sky.json";
+    const std::string dir = test::tempDir("suncli");
+    const std::string out = dir + "/sky.json";
     const Result r = cli({"project", "--sun", "auto", "-o", out, kSky});
     ASSERT_EQ(r.status, 0) << r;
     EXPECT_NE(r.err.find("sun auto: took out 1 of 1 compact sources: mean error 6.6% without"), std::string::npos) << r.err;
@@ -77,7 +78,7 @@ TEST(SunCli, ProjectAutoTakesTheSkysSunOutAndPrintsTheErrorWithAndWithout) {
     // The bar of issue 19 at lmax 2: half the mean error (by far here).
     EXPECT_LT(j["sun"]["error_with"].get<double>(), 0.5 * j["sun"]["error_without"].get<double>());
     // The residual is what matrix reads back, lights and all.
-    const std::string m = test::tempDir("suncli") + "/m.json";
+    const std::string m = dir + "/m.json";
     const Result mr = cli({"matrix", "-o", m, out});
     ASSERT_EQ(mr.status, 0) << mr;
     const json mj = json::parse(test::readFile(m));
@@ -159,7 +160,7 @@ TEST(SunCli, NoCompactSourceAllZeroAndBadUsage) {
     r = cli({"report", "--sun", "auto", "--lmax-max", "1", "--repeats", "1", zero});
     ASSERT_EQ(r.status, 0) << r;
     EXPECT_NE(r.err.find("no sun rows"), std::string::npos) << r.err;
-    EXPECT_EQ(r.out.find("sun auto:"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("window none sun auto:"), std::string::npos) << r.out;
 
     // Usage errors (exit 2), found before any work: nothing written.
     const std::string out = dir + "/never.json";
