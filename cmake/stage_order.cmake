@@ -5,7 +5,7 @@
 cmake_minimum_required(VERSION 3.25)
 set(stages core probe lighting mesh transfer render quality)
 set(core error math format plugin sh rotation sampling output)
-set(probe layout probe colour image image_source exr_check exr_io png_check hdr_io oiio_plugin)
+set(probe layout probe colour depfile image image_source exr_check exr_io png_check hdr_io oiio_plugin)
 set(lighting projection window coefficients matrix irradiance presets)
 set(mesh gltf gltf_write scene tinygltf tinygltf_impl transfer_format)
 set(transfer raytrace transfer)

@@ -32,4 +32,4 @@ endforeach()
 # Writes the seed corpora (fuzz/corpus/*) from scratch: run by hand when the
 # readers learn new input; the seeds are committed.
 add_executable(fuzz_make_seeds make_seeds.cpp)
-target_link_libraries(fuzz_make_seeds PRIVATE shbake PkgConfig::OpenImageIO draco::draco)
+target_link_libraries(fuzz_make_seeds PRIVATE shbake PkgConfig::OpenImageIO draco::draco meshoptimizer::meshoptimizer)

@@ -4,7 +4,8 @@
 // OpenEXR compression, tiles, RGBA and luminance-only images, HDR, 8- and
 // 16-bit PNG, JPEG, a cube cross; glTF with embedded and GLB buffers,
 // strips, sparse accessors, KHR_mesh_quantization, a texture, instancing,
-// and Draco meshes from both of Draco's mesh encoders. Small seeds keep
+// Draco meshes from both of Draco's mesh encoders and an EXT_meshopt_compression
+// mesh. Small seeds keep
 // libFuzzer's mutations dense.
 #include <cmath>
 #include <cstdio>
@@ -22,6 +23,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include "../tests/fixtures.h"
+#include "../tests/meshopt_fixture.h"
 #include "shbake/coefficients.h"
 
 namespace fs = std::filesystem;
@@ -293,6 +295,11 @@ int main(int argc, char** argv) {
         }
         save(gltf / "draco-edgebreaker.glb", dracoGlb(draco::MESH_EDGEBREAKER_ENCODING));
         save(gltf / "draco-sequential.glb", dracoGlb(draco::MESH_SEQUENTIAL_ENCODING));
+        {
+            // EXT_meshopt_compression, every mode and the octahedral filter, on a small sphere.
+            const shbake::fixtures::MeshoptGlb m = shbake::fixtures::meshoptSphere(3, 4);
+            save(gltf / "meshopt.glb", shbake::fixtures::glbBytes(m.doc, m.bin));
+        }
 
         save(sh / "sh-l0.json", shJson(0, shbake::Quantity::Radiance, false));
         save(sh / "sh-l2.json", shJson(2, shbake::Quantity::Radiance, false));

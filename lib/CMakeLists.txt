@@ -4,6 +4,7 @@ add_library(shbake SHARED
   src/math.cpp
   src/rotation.cpp
   src/colour.cpp
+  src/depfile.cpp
   src/layout.cpp
   src/probe.cpp
   src/png_check.cpp

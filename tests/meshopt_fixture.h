@@ -1,7 +1,7 @@
 // An EXT_meshopt_compression GLB built with libmeshoptimizer's encoders, for
 // the meshopt tests, the bad-input corpus and the glTF fuzzer's seeds: a
 // sphere whose positions (FLOAT, filter NONE), normals (BYTE normalised,
-// filter OCTAHEDRAL, KHR_mesh_quantization), one VEC4 FLOAT attribute _PRT_0
+// filter OCTAHEDRAL, KHR_mesh_quantization), one VEC4 FLOAT custom attribute _CUSTOM
 // and triangles (mode TRIANGLES) are compressed into buffers[0] (the BIN
 // chunk), decoding into buffers[1], a fallback buffer without data. A second
 // primitive draws the same vertices through indices of mode INDICES.
@@ -24,9 +24,9 @@ namespace shbake::fixtures {
 struct MeshoptGlb {
     nlohmann::json doc;
     std::string bin;  // buffers[0]: the compressed streams
-    // What was encoded: positions and transfer decode exactly, the
+    // What was encoded: positions and _CUSTOM decode exactly, the
     // normals to within the octahedral filter's 8 bits.
-    std::vector<float> positions, normals, transfer;  // 3, 3 and 4 per vertex
+    std::vector<float> positions, normals, custom;  // 3, 3 and 4 per vertex
     std::vector<std::uint16_t> triangles;
 };
 
@@ -56,7 +56,7 @@ inline MeshoptGlb meshoptSphere(int stacks = 6, int slices = 8) {
     for (std::size_t v = 0; v < n; ++v) {
         for (int c = 0; c < 3; ++c) normal4[4 * v + c] = s.normals[v][c];
         normal4[4 * v + 3] = 0;
-        for (int c = 0; c < 4; ++c) m.transfer.push_back(0.25f * float(c + 1) * (s.positions[v][1] + 2));
+        for (int c = 0; c < 4; ++c) m.custom.push_back(0.25f * float(c + 1) * (s.positions[v][1] + 2));
     }
     std::vector<std::int8_t> octahedral(4 * n);
     meshopt_encodeFilterOct(octahedral.data(), n, 4, 8, normal4.data());
@@ -86,7 +86,7 @@ inline MeshoptGlb meshoptSphere(int stacks = 6, int slices = 8) {
     const std::vector<float>& positions = m.positions;
     vertices(positions.data(), 12, nullptr);
     vertices(octahedral.data(), 4, "OCTAHEDRAL");
-    vertices(m.transfer.data(), 16, nullptr);
+    vertices(m.custom.data(), 16, nullptr);
     std::vector<unsigned char> packed(meshopt_encodeIndexBufferBound(m.triangles.size(), n));
     packed.resize(meshopt_encodeIndexBuffer(packed.data(), packed.size(), m.triangles.data(), m.triangles.size()));
     add(packed, m.triangles.size(), 2, "TRIANGLES", nullptr, 34963);
@@ -97,7 +97,7 @@ inline MeshoptGlb meshoptSphere(int stacks = 6, int slices = 8) {
     double lo[3] = {1e30, 1e30, 1e30}, hi[3] = {-1e30, -1e30, -1e30};
     for (std::size_t v = 0; v < n; ++v)
         for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], double(positions[3 * v + c])), hi[c] = std::max(hi[c], double(positions[3 * v + c]));
-    const json attributes = {{"POSITION", 0}, {"NORMAL", 1}, {"_PRT_0", 2}};
+    const json attributes = {{"POSITION", 0}, {"NORMAL", 1}, {"_CUSTOM", 2}};
     m.doc = {{"asset", {{"version", "2.0"}}},
              {"extensionsUsed", {"EXT_meshopt_compression", "KHR_mesh_quantization"}},
              {"extensionsRequired", {"EXT_meshopt_compression", "KHR_mesh_quantization"}},

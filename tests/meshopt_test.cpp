@@ -98,14 +98,14 @@ TEST(Meshopt, TheWriterWritesTheDecodedDataWithoutTheExtension) {
     EXPECT_EQ(j["extensionsRequired"], json({"KHR_mesh_quantization"}));
     EXPECT_EQ(j["buffers"].size(), 1u);
     for (const json& v : j["bufferViews"]) EXPECT_FALSE(v.contains("extensions")) << v;
-    const json& a = j["accessors"][j["meshes"][0]["primitives"][0]["attributes"]["_PRT_0"].get<int>()];
+    const json& a = j["accessors"][j["meshes"][0]["primitives"][0]["attributes"]["_CUSTOM"].get<int>()];
     const json& view = j["bufferViews"][a["bufferView"].get<int>()];
     const std::size_t stride = view.value("byteStride", 16), at = view.value("byteOffset", std::size_t(0));
-    ASSERT_EQ(a["count"].get<std::size_t>() * 4, m.transfer.size());
-    for (std::size_t v = 0; v < m.transfer.size() / 4; ++v) {
+    ASSERT_EQ(a["count"].get<std::size_t>() * 4, m.custom.size());
+    for (std::size_t v = 0; v < m.custom.size() / 4; ++v) {
         float f[4];
         std::memcpy(f, bin.data() + at + v * stride, 16);
-        for (int c = 0; c < 4; ++c) EXPECT_EQ(f[c], m.transfer[4 * v + c]) << "vertex " << v;
+        for (int c = 0; c < 4; ++c) EXPECT_EQ(f[c], m.custom[4 * v + c]) << "vertex " << v;
     }
 }
 

@@ -8,9 +8,12 @@
 //    optimize write EXT_meshopt_compression, which shbake reads; which of
 //    their outputs keep a bake is measured by evaluating the same view of
 //    the optimised and the original file.
+//  - Depfile.*: --depfile lists what a command read, and make rebuilds
+//    when a texture, a buffer or an OpenColorIO LUT changes.
 //  - Engines.*: engine code from npm reads shbake's presets as they are.
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -246,6 +249,122 @@ TEST(Optimisers, BakingAGltfpackOutput) {
     // gltfpack's 14-bit positions and 8-bit normals move the shading by far
     // less than 1%; a lost or garbled transfer by tens of percent.
     EXPECT_LT(d, 0.01);
+}
+
+// ---- depfiles ------------------------------------------------------------------
+
+// A textured quad in mesh.gltf whose buffer (mesh.bin) and base colour
+// texture (albedo.png) are files beside it.
+void writeTexturedQuad(const std::string& dir) {
+    const float data[] = {-1, -1, 0, 1, -1, 0, 1, 1, 0, -1, 1, 0,  // POSITION
+                          0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1,      // NORMAL
+                          0, 1, 1, 1, 1, 0, 0, 0};                 // TEXCOORD_0
+    const std::uint16_t indices[] = {0, 1, 2, 0, 2, 3};
+    std::string bin(reinterpret_cast<const char*>(data), sizeof data);
+    bin.append(reinterpret_cast<const char*>(indices), sizeof indices);
+    shbake::test::writeFile(dir + "/mesh.bin", bin);
+    const float texels[] = {0.8f, 0.2f, 0.2f, 0.2f, 0.8f, 0.2f, 0.2f, 0.2f, 0.8f, 0.8f, 0.8f, 0.8f};
+    shbake::fixtures::writeFloatImage(dir + "/albedo.png", 2, 2, 3, texels, "");
+    const json doc = {
+        {"asset", {{"version", "2.0"}}},
+        {"scene", 0},
+        {"scenes", {{{"nodes", {0}}}}},
+        {"nodes", {{{"mesh", 0}}}},
+        {"meshes", {{{"primitives", {{{"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}}}, {"indices", 3}, {"material", 0}}}}}}},
+        {"materials", {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}, {"metallicFactor", 0}}}}}},
+        {"textures", {{{"source", 0}}}},
+        {"images", {{{"uri", "albedo.png"}}}},
+        {"accessors", {{{"bufferView", 0}, {"componentType", 5126}, {"count", 4}, {"type", "VEC3"}, {"min", {-1, -1, 0}}, {"max", {1, 1, 0}}},
+                       {{"bufferView", 0}, {"byteOffset", 48}, {"componentType", 5126}, {"count", 4}, {"type", "VEC3"}},
+                       {{"bufferView", 0}, {"byteOffset", 96}, {"componentType", 5126}, {"count", 4}, {"type", "VEC2"}},
+                       {{"bufferView", 1}, {"componentType", 5123}, {"count", 6}, {"type", "SCALAR"}}}},
+        {"bufferViews", {{{"buffer", 0}, {"byteLength", 128}}, {{"buffer", 0}, {"byteOffset", 128}, {"byteLength", 12}}}},
+        {"buffers", {{{"uri", "mesh.bin"}, {"byteLength", bin.size()}}}}};
+    shbake::test::writeFile(dir + "/mesh.gltf", doc.dump(1));
+}
+
+RunResult make(const std::string& dir, const std::vector<std::string>& args = {}) {
+    std::vector<std::string> a{"-C", dir, std::string("SHBAKE=") + SHBAKE_BIN};
+    a.insert(a.end(), args.begin(), args.end());
+    return shbake::test::runProgram("/usr/bin/make", a);
+}
+
+// Every file of `dir` made two minutes old, then `file` one minute old: it
+// changed after the outputs were made, and before any rebuild of them.
+void touchAfterTheOutputs(const std::string& dir, const std::string& file) {
+    const auto now = fs::file_time_type::clock::now();
+    for (const auto& e : fs::directory_iterator(dir)) fs::last_write_time(e.path(), now - std::chrono::minutes(2));
+    fs::last_write_time(file, now - std::chrono::minutes(1));
+}
+
+// prt and evaluate list the glTF, its buffer and its texture (and
+// evaluate the probe and the OCIO config); a Makefile that includes the
+// depfile rebuilds when the texture changes, and not before.
+TEST(Depfile, MakeRebuildsWhenATextureChanges) {
+    const std::string dir = shbake::test::tempDir("pipeline-depfile");
+    writeTexturedQuad(dir);
+    fs::copy_file(kSky, dir + "/sky.exr");
+    shbake::test::writeFile(dir + "/Makefile",
+                            "all: baked.glb render.png\n"
+                            "baked.glb: mesh.gltf\n\t$(SHBAKE) -q prt mesh.gltf --transfer unshadowed -o $@ --depfile baked.d\n"
+                            "render.png: mesh.gltf\n\t$(SHBAKE) -q evaluate mesh.gltf --light sky.exr --size 16x16 -o $@ --depfile render.d\n"
+                            "-include baked.d render.d\n");
+    RunResult r = make(dir);
+    ASSERT_EQ(r.status, 0) << r;
+    const std::string baked = shbake::test::readFile(dir + "/baked.d"), render = shbake::test::readFile(dir + "/render.d");
+    for (const char* f : {"mesh.gltf", "mesh.bin", "albedo.png"}) {
+        EXPECT_NE(baked.find(f), std::string::npos) << f << " not in\n" << baked;
+        EXPECT_NE(render.find(f), std::string::npos) << f << " not in\n" << render;
+    }
+    EXPECT_EQ(baked.rfind("baked.glb:", 0), 0u) << baked;
+    EXPECT_NE(render.find("sky.exr"), std::string::npos) << render;
+    EXPECT_NE(render.find("config.ocio"), std::string::npos) << render;
+    EXPECT_EQ(make(dir, {"-q"}).status, 0) << "up to date after the build";
+    touchAfterTheOutputs(dir, dir + "/albedo.png");
+    EXPECT_EQ(make(dir, {"-q"}).status, 1) << "the texture changed: out of date";
+    const auto before = fs::last_write_time(dir + "/render.png");
+    r = make(dir);
+    ASSERT_EQ(r.status, 0) << r;
+    EXPECT_NE(r.out.find("evaluate"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("prt"), std::string::npos) << r.out;
+    EXPECT_NE(fs::last_write_time(dir + "/render.png"), before);
+    EXPECT_EQ(make(dir, {"-q"}).status, 0) << "up to date again";
+}
+
+// An OpenColorIO config whose colour space reads a LUT: project's depfile
+// lists the config and the LUT, and make rebuilds when the LUT changes.
+TEST(Depfile, ListsTheOcioConfigAndItsLuts) {
+    const std::string dir = shbake::test::tempDir("pipeline-depfile-ocio");
+    std::string config = shbake::test::readFile(SHBAKE_OCIO_CONFIG);
+    const std::size_t at = config.find("search_path: \"\"");
+    ASSERT_NE(at, std::string::npos);
+    config.replace(at, 15, "search_path: \".\"");
+    config += "\n  - !<ColorSpace>\n    name: lutted\n    family: Linear\n    encoding: scene-linear\n    isdata: false\n"
+              "    to_scene_reference: !<FileTransform> {src: half.spi1d, interpolation: linear}\n";
+    shbake::test::writeFile(dir + "/config.ocio", config);
+    shbake::test::writeFile(dir + "/half.spi1d", "Version 1\nFrom 0.0 1.0\nLength 2\nComponents 1\n{\n0.0\n0.5\n}\n");
+    fs::copy_file(kSky, dir + "/sky.exr");
+    shbake::test::writeFile(dir + "/Makefile",
+                            "sh.json: sky.exr\n\tOCIO=config.ocio $(SHBAKE) -q project sky.exr --colorspace lutted -o $@ --depfile sh.d\n"
+                            "-include sh.d\n");
+    ASSERT_EQ(make(dir).status, 0);
+    const std::string d = shbake::test::readFile(dir + "/sh.d");
+    EXPECT_EQ(d.rfind("sh.json:", 0), 0u) << d;
+    EXPECT_NE(d.find("config.ocio"), std::string::npos) << d;
+    EXPECT_NE(d.find("half.spi1d"), std::string::npos) << d;
+    EXPECT_EQ(make(dir, {"-q"}).status, 0);
+    touchAfterTheOutputs(dir, dir + "/half.spi1d");
+    EXPECT_EQ(make(dir, {"-q"}).status, 1) << "the LUT changed: out of date";
+}
+
+// A depfile needs a make target: with stdout as the output it is a usage
+// error, before any work and with nothing written.
+TEST(Depfile, NeedsAnOutputFile) {
+    const std::string dir = shbake::test::tempDir("pipeline-depfile-usage");
+    const RunResult r = cli({"project", kSky, "--depfile", dir + "/sh.d"});
+    EXPECT_EQ(r.status, 2) << r;
+    EXPECT_NE(r.err.find("--depfile needs an output file"), std::string::npos) << r;
+    EXPECT_FALSE(fs::exists(dir + "/sh.d"));
 }
 
 // ---- engines -----------------------------------------------------------------

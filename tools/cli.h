@@ -84,6 +84,15 @@ std::string probeName(const std::string& path, const ProbeOptions& options);
 // Every file a probe argument reads (PROBE, or the six faces).
 std::vector<std::string> probeFiles(const std::string& path, const ProbeOptions& options);
 
+// --depfile FILE: every command that writes a file. writeDepfile writes, once
+// the output is complete, "OUTPUT: INPUT ..." (Make and Ninja syntax) into
+// FILE: `inputs` and, when `colour` (the command converted colour spaces),
+// the OpenColorIO config and its LUTs. Nothing when `depfile` is empty.
+void addDepfileOption(CLI::App& cmd, std::string& depfile);
+// The usage check, before any work: a depfile needs an output file.
+void checkDepfile(const std::string& depfile, const std::string& output);
+void writeDepfile(const std::string& depfile, const std::string& output, std::vector<std::string> inputs, bool colour);
+
 // The one way an option takes a value: `parse` turns the text into the
 // value or throws Error("", cause). The option's check and its store both
 // call it, so they cannot disagree, and a bad value is a usage error that

@@ -6,7 +6,9 @@
 #include <filesystem>
 
 #include "cli.h"
+#include "shbake/depfile.h"
 #include "shbake/error.h"
+#include "shbake/output.h"
 #include "shbake/presets.h"
 #include "shbake/quality.h"
 #include "shbake/sh.h"
@@ -60,6 +62,25 @@ std::string probeName(const std::string& path, const ProbeOptions& options) {
 
 std::vector<std::string> probeFiles(const std::string& path, const ProbeOptions& options) {
     return options.faces.empty() ? std::vector<std::string>{path} : options.faces;
+}
+
+void addDepfileOption(CLI::App& cmd, std::string& depfile) {
+    cmd.add_option("--depfile", depfile,
+                   "Also write a Make/Ninja depfile: the output, then every file read (inputs, external buffers, "
+                   "textures, the OpenColorIO config and its LUTs)");
+}
+
+void checkDepfile(const std::string& depfile, const std::string& output) {
+    if (!depfile.empty() && (output.empty() || output == "-"))
+        throw UsageError("--depfile needs an output file (-o FILE), its make target");
+}
+
+void writeDepfile(const std::string& depfile, const std::string& output, std::vector<std::string> inputs, bool colour) {
+    if (depfile.empty()) return;
+    checkDepfile(depfile, output);
+    if (colour)
+        for (const std::string& f : ocioConfigFiles()) inputs.push_back(f);
+    writeOutput(depfile, depfileText(output, inputs));
 }
 
 CLI::Option* addCountOrAutoOption(CLI::App& cmd, const std::string& name, int& value, bool& isAuto, int lo, int hi,

@@ -59,6 +59,7 @@ struct EvaluateSettings {
     std::string stats;
     GltfOptions gltfOptions;
     ProbeOptions probeOptions;
+    std::string depfile;
 };
 
 std::pair<int, int> parseSize(const std::string& text) {
@@ -152,8 +153,9 @@ void checkUsage(const EvaluateSettings& s) {
 
 // The scene (world-space triangles, textures), its transfer and cameras;
 // warns about what loading skipped or repaired. `triangles` counts them.
-RenderScene loadRenderScene(const EvaluateSettings& s, const Context& ctx, std::size_t& triangles) {
+RenderScene loadRenderScene(const EvaluateSettings& s, const Context& ctx, std::size_t& triangles, std::vector<std::string>& files) {
     const GltfDocument doc(s.mesh, s.gltfOptions);
+    files = doc.files();
     RenderScene rs;
     rs.scene = loadScene(doc, {.loadTextures = true});
     for (const std::string& w : rs.scene.warnings) ctx.warn(w);
@@ -209,10 +211,14 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
     std::vector<std::string> inputs{s.mesh};
     for (const std::string& f : lightIsProbe ? probeFiles(s.light, s.probeOptions) : std::vector<std::string>{s.light}) inputs.push_back(f);
     if (!timingOnly) refuseOverwritingInputs(s.frames > 0 ? framePath(s.output, 0) : s.output, inputs);
+    const std::string target = timingOnly ? "" : s.frames > 0 ? framePath(s.output, 0) : s.output;
+    checkDepfile(s.depfile, target);
     const auto t0 = std::chrono::steady_clock::now();
 
     std::size_t triangles = 0;
-    const RenderScene rs = loadRenderScene(s, ctx, triangles);
+    std::vector<std::string> files;  // the mesh's, then the light's
+    const RenderScene rs = loadRenderScene(s, ctx, triangles, files);
+    files.insert(files.end(), inputs.begin() + 1, inputs.end());
     int transferLmax = -1;
     for (const PrimitiveTransfer& t : rs.transfer) transferLmax = std::max(transferLmax, t.lmax);
     const Shading shading = s.shading == "prt" ? Shading::Prt : s.shading == "matrix" ? Shading::Matrix : Shading::Auto;
@@ -296,6 +302,7 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
         FrameTiming timing;
         const Image img = renderer.render(camera, baseRotation, pipeline, &timing);
         write(s.output, img, -1, baseRotation);
+        writeDepfile(s.depfile, target, files, lightIsProbe);
         const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         ctx.note(s.mesh + " -> " + s.output + ": " + std::to_string(width) + "x" + std::to_string(height) + ", " +
                  std::to_string(s.samples) + " samples, " + shadingText + ", " + std::to_string(triangles) + " triangles, " +
@@ -317,6 +324,7 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
             const Image img = renderer.render(cam, rotation, pipeline, &t);
             write(framePath(s.output, k), img, k, rotation);
         }
+        if (k + 1 == s.frames) writeDepfile(s.depfile, target, files, lightIsProbe);  // its target: frame 0
         totals.push_back(t.total), lightingT.push_back(t.lighting), rasterT.push_back(t.raster);
         resolveT.push_back(t.resolve), readbackT.push_back(t.readback);
     }
@@ -429,6 +437,7 @@ void registerEvaluate(CLI::App& app, Runner& run) {
     cmd->add_option("--stats", s->stats, "Write the turntable's timings as JSON to FILE");
     addGltfOptions(*cmd, s->gltfOptions);
     addProbeOptions(*cmd, s->probeOptions);
+    addDepfileOption(*cmd, s->depfile);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runEvaluate(*s, ctx); }; });
 }
 

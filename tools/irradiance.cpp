@@ -46,6 +46,7 @@ struct IrradianceSettings {
     int downsample = 1;
     LightingSettings lighting;
     ProbeOptions probeOptions;
+    std::string depfile;
 };
 
 // Exact integration holds every texel (48 bytes each) in memory.
@@ -82,6 +83,7 @@ int runIrradiance(const IrradianceSettings& s, const Context& ctx) {
     }
     refuseOverwritingInputs(s.output, probeFiles(s.probe, s.probeOptions));
     checkOutputPath(s.output);
+    checkDepfile(s.depfile, s.output);
     const std::string name = probeName(s.probe, s.probeOptions);
     const auto t0 = std::chrono::steady_clock::now();
 
@@ -140,6 +142,7 @@ int runIrradiance(const IrradianceSettings& s, const Context& ctx) {
                                {"shbake:source", name},
                                {"shbake:version", version()}});
     writeImage(s.output, w, h, 3, pixels, meta);
+    writeDepfile(s.depfile, s.output, probeFiles(s.probe, s.probeOptions), true);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ctx.note(name + " -> " + s.output + ": " + std::to_string(w) + "x" + std::to_string(h) + " " + layoutName(layout) + " " +
              s.quantity + " map, method " + s.method + ", " + formatSeconds(secs));
@@ -168,6 +171,7 @@ void registerIrradiance(CLI::App& app, Runner& run) {
         ->check(CLI::Range(1, 4096));
     addLightingOptions(*cmd, s->lighting, true);
     addProbeOptions(*cmd, s->probeOptions);
+    addDepfileOption(*cmd, s->depfile);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runIrradiance(*s, ctx); }; });
 }
 

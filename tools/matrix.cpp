@@ -17,6 +17,7 @@ struct MatrixSettings {
     std::string preset;
     LightingSettings lighting;  // lmax stays 2: the matrices hold bands 0..2
     ProbeOptions probeOptions;
+    std::string depfile;
 };
 
 int runMatrix(const MatrixSettings& s, const Context& ctx) {
@@ -24,6 +25,7 @@ int runMatrix(const MatrixSettings& s, const Context& ctx) {
     refuseOverwritingInputs(s.output, probeFiles(s.input, s.probeOptions));
     refusePresetWithFormat(s.preset, s.format);
     checkOutputPath(s.output);
+    checkDepfile(s.depfile, s.output);
     const Lighting light = prepareLighting(ctx, s.input, s.probeOptions, s.lighting);
     const IrradianceMatrices m = irradianceMatrices(light.sh);
     std::string text;
@@ -35,6 +37,7 @@ int runMatrix(const MatrixSettings& s, const Context& ctx) {
     case MatrixFormat::Text: text = matrixToText(m); break;
     }
     writeOutput(s.output, text);
+    writeDepfile(s.depfile, s.output, probeFiles(s.input, s.probeOptions), true);
     ctx.note(probeName(s.input, s.probeOptions) + " -> " + (s.output == "-" ? std::string("stdout") : s.output) +
              ": 3 irradiance matrices, window " + light.sh.window);
     return kExitOk;
@@ -53,6 +56,7 @@ void registerMatrix(CLI::App& app, Runner& run) {
     s->lighting.lmaxLimit = 2;  // the 4x4 form holds bands 0..2
     addLightingOptions(*cmd, s->lighting, true);
     addProbeOptions(*cmd, s->probeOptions);
+    addDepfileOption(*cmd, s->depfile);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runMatrix(*s, ctx); }; });
 }
 

@@ -18,6 +18,7 @@ struct ProjectSettings {
     std::string preset;  // "" = shbake's own formats
     LightingSettings lighting;
     ProbeOptions probeOptions;
+    std::string depfile;
 };
 
 int runProject(const ProjectSettings& s, const Context& ctx) {
@@ -25,6 +26,7 @@ int runProject(const ProjectSettings& s, const Context& ctx) {
     refuseOverwritingInputs(s.output, probeFiles(s.probe, s.probeOptions));
     refusePresetWithFormat(s.preset, s.format);
     checkOutputPath(s.output);
+    checkDepfile(s.depfile, s.output);
     if (isCoefficientFile(s.probe)) throw UsageError("project reads probes; " + s.probe + " is an SH coefficient file");
     const auto t0 = std::chrono::steady_clock::now();
     const Lighting light = prepareLighting(ctx, s.probe, s.probeOptions, s.lighting);
@@ -37,6 +39,7 @@ int runProject(const ProjectSettings& s, const Context& ctx) {
     case CoeffFormat::Text: text = toText(light.sh, light.minE); break;
     }
     writeOutput(s.output, text);
+    writeDepfile(s.depfile, s.output, probeFiles(s.probe, s.probeOptions), true);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ctx.note(probeName(s.probe, s.probeOptions) + " -> " + (s.output == "-" ? std::string("stdout") : s.output) + ": lmax " +
              std::to_string(light.sh.lmax) + ", " + std::to_string(shCount(light.sh.lmax)) + " RGB coefficients, window " +
@@ -56,6 +59,7 @@ void registerProject(CLI::App& app, Runner& run) {
     addPresetOption(*cmd, s->preset);
     addLightingOptions(*cmd, s->lighting, true);
     addProbeOptions(*cmd, s->probeOptions);
+    addDepfileOption(*cmd, s->depfile);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runProject(*s, ctx); }; });
 }
 

@@ -42,6 +42,7 @@ struct PrtSettings {
     std::vector<std::string> receivers{"*"};
     std::vector<std::string> blockers{"*"};
     GltfOptions gltfOptions;
+    std::string depfile;
 };
 
 bool matchesAny(const std::vector<std::string>& globs, const std::string& name) {
@@ -65,6 +66,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
     const std::string ext = std::filesystem::path(s.output).extension().string();
     if (ext != ".glb" && ext != ".gltf") throw UsageError("the output must end in .glb or .gltf: " + s.output);
     refuseOverwritingInputs(s.output, {s.mesh});
+    checkDepfile(s.depfile, s.output);
     const auto t0 = std::chrono::steady_clock::now();
 
     const GltfDocument doc(s.mesh, s.gltfOptions);
@@ -211,6 +213,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
     assetExtras["blockers"] = s.blockers;
     assetExtras["degenerateTriangles"] = scene.degenerateTriangles;
     writeGltfWithAttributes(doc, added, {{"shbake", assetExtras}}, s.output);
+    writeDepfile(s.depfile, s.output, doc.files(), false);
 
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::string summary = s.mesh + " -> " + s.output + ": " + transferModeName(result.mode) + " transfer, lmax " +
@@ -274,6 +277,7 @@ void registerPrt(CLI::App& app, Runner& run) {
         ->take_all()
         ->expected(1, 1 << 20);
     addGltfOptions(*cmd, s->gltfOptions);
+    addDepfileOption(*cmd, s->depfile);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runPrt(*s, ctx); }; });
 }
 

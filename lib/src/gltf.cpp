@@ -299,6 +299,7 @@ class Loader {
 public:
     Loader(const std::string& path, const GltfOptions& options)
         : path_(path), options_(options), dir_(fs::path(path).parent_path()) {
+        files_.push_back(path);
         std::error_code ec;
         if (const auto size = fs::file_size(path, ec); !ec && size > UINT32_MAX)
             fail("larger than 4 GiB, which tinygltf cannot load");
@@ -337,6 +338,7 @@ public:
         out.doc = std::move(doc_);
         for (ByteSpan b : buffers_) out.buffers.emplace_back(b.begin(), b.end());
         out.dracoViews = dracoViews_;
+        out.files = files_;
     }
 
 private:
@@ -459,6 +461,7 @@ private:
             const fs::path file = resolve(s, where);
             auto [cached, added] = external_.try_emplace(percentDecode(s, true));
             if (added) {
+                files_.push_back(file.string());
                 if (!fs::exists(file)) fail("missing buffer file " + file.string() + " (" + where + ")");
                 if (auto why = readFile(file, cached->second))
                     fail("cannot read buffer file " + file.string() + ": " + *why);
@@ -617,12 +620,12 @@ private:
 
     // Images are not read here (OpenImageIO decodes them later), but their
     // URIs obey the same policy.
-    void checkImageUris() const {
+    void checkImageUris() {
         const json& images = arrayOf(doc_, "images");
         for (size_t i = 0; i < images.size(); ++i) {
             const json& uri = member(images[i], "uri");
             if (uri.is_string() && !uri.get_ref<const std::string&>().starts_with("data:"))
-                resolve(uri.get<std::string>(), "images[" + str(i) + "]");
+                files_.push_back(resolve(uri.get<std::string>(), "images[" + str(i) + "]").string());
         }
     }
 
@@ -1032,6 +1035,7 @@ private:
     std::deque<Bytes> dataUris_;     // decoded data-URI buffers (stable addresses)
     Cache external_;                 // external buffers, keyed as tinygltf looks them up
     std::set<int> dracoViews_;       // bufferViews holding Draco streams
+    std::vector<std::string> files_;  // the file, then external buffers and images, as read or named
     std::set<size_t> fallback_;      // EXT_meshopt_compression fallback buffers (no data of their own)
     std::map<size_t, std::string> meshoptKeys_;  // buffer with decoded meshopt data -> its key in external_
     std::map<int, std::unique_ptr<draco::Mesh>> decoded_;  // each stream, decoded once, by bufferView
@@ -1206,5 +1210,6 @@ GltfDocument::GltfDocument(GltfDocument&&) noexcept = default;
 GltfDocument& GltfDocument::operator=(GltfDocument&&) noexcept = default;
 const std::string& GltfDocument::path() const { return model_->path; }
 bool GltfDocument::isGlb() const { return model_->glb; }
+const std::vector<std::string>& GltfDocument::files() const { return model_->files; }
 
 }  // namespace shbake

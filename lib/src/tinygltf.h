@@ -45,6 +45,7 @@ struct GltfModel {
     nlohmann::json doc;
     std::vector<std::vector<unsigned char>> buffers;
     std::set<int> dracoViews;
+    std::vector<std::string> files;  // the file and every external buffer and image it names
 };
 
 // Loads and checks `path`; every failure is an Error naming it.

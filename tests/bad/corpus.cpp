@@ -20,6 +20,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include "../fixtures.h"
+#include "../meshopt_fixture.h"
 #include "shbake/coefficients.h"
 
 namespace fs = std::filesystem;
@@ -886,6 +887,46 @@ const std::vector<Entry>& entries() {
                  s.doc["accessors"][2]["count"] = 100;
                  return glb(s.doc, s.bin);
              });
+
+        // ---- glTF: EXT_meshopt_compression (tests/meshopt_fixture.h) --------
+        auto meshopt = [&](Case c, std::function<void(fixtures::MeshoptGlb&)> edit) {
+            c.kind = Kind::Gltf;
+            add(std::move(c), [edit](const Gen&, const std::string& path) {
+                fixtures::MeshoptGlb m = fixtures::meshoptSphere();
+                edit(m);
+                save(path, fixtures::glbBytes(m.doc, m.bin));
+            });
+        };
+        auto meshoptExt = [](fixtures::MeshoptGlb& m, int view) -> json& {
+            return m.doc["bufferViews"][view]["extensions"]["EXT_meshopt_compression"];
+        };
+        meshopt({"meshopt-sphere.glb", Kind::Gltf, E::Reads, {}, "a sphere compressed with EXT_meshopt_compression, every mode"},
+                [](fixtures::MeshoptGlb&) {});
+        meshopt({"meshopt-claims-256mib.glb", Kind::Gltf, E::Error, {"64:1"},
+                 "a meshopt vertex stream of 16 bytes claiming 2^20 vertices of 256 bytes"},
+                [meshoptExt](fixtures::MeshoptGlb& m) {
+                    json& e = meshoptExt(m, 2);
+                    e["byteLength"] = 16, e["count"] = 1 << 20, e["byteStride"] = 256;
+                    m.doc["bufferViews"][2]["byteLength"] = std::uint64_t(1) << 28;
+                    m.doc["bufferViews"][2]["byteStride"] = 252;
+                });
+        meshopt({"meshopt-fallback-huge.glb", Kind::Gltf, E::Error, {"more than its compressed bufferViews decode to"},
+                 "the fallback buffer claims 2^40 bytes"},
+                [](fixtures::MeshoptGlb& m) { m.doc["buffers"][1]["byteLength"] = std::uint64_t(1) << 40; });
+        meshopt({"meshopt-corrupt.glb", Kind::Gltf, E::Error, {"corrupt EXT_meshopt_compression data"},
+                 "the position stream's header byte says codec version 1"},
+                [meshoptExt](fixtures::MeshoptGlb& m) { m.bin[meshoptExt(m, 0)["byteOffset"].get<std::size_t>()] = char(0xa1); });
+        meshopt({"meshopt-truncated.glb", Kind::Gltf, E::Error, {"corrupt EXT_meshopt_compression data"},
+                 "the triangle stream cut to 8 bytes"},
+                [meshoptExt](fixtures::MeshoptGlb& m) { meshoptExt(m, 3)["byteLength"] = 8; });
+        meshopt({"meshopt-bad-mode.glb", Kind::Gltf, E::Error, {"mode"}, "mode \"LINES\""},
+                [meshoptExt](fixtures::MeshoptGlb& m) { meshoptExt(m, 0)["mode"] = "LINES"; });
+        meshopt({"meshopt-plain-view-in-fallback.glb", Kind::Gltf, E::Error, {"fallback buffer without data"},
+                 "an uncompressed bufferView in the fallback buffer"},
+                [](fixtures::MeshoptGlb& m) { m.doc["bufferViews"][2].erase("extensions"); });
+        meshopt({"gltf-requires-basisu.glb", Kind::Gltf, E::Error, {"requires the extension KHR_texture_basisu"},
+                 "extensionsRequired names KHR_texture_basisu, which shbake cannot read"},
+                [](fixtures::MeshoptGlb& m) { m.doc["extensionsRequired"].push_back("KHR_texture_basisu"); });
         return v;
     }();
     return all;

@@ -48,6 +48,8 @@ public:
     GltfDocument& operator=(GltfDocument&&) noexcept;
     const std::string& path() const;
     bool isGlb() const;
+    // The file and every external buffer and image file it names (--depfile).
+    const std::vector<std::string>& files() const;
     const GltfModel& model() const { return *model_; }
 
 private:
