@@ -133,6 +133,12 @@ TEST(Meshopt, EveryMemberIsChecked) {
         {"source past its buffer", [](fixtures::MeshoptGlb& m) { ext(m, 2)["byteOffset"] = m.bin.size(); }, {"runs past buffers[0]"}},
         {"source is the fallback", [](fixtures::MeshoptGlb& m) { ext(m, 2)["buffer"] = 1; }, {"fallback buffer without data"}},
         {"source buffer missing", [](fixtures::MeshoptGlb& m) { ext(m, 2)["buffer"] = 7; }, {"buffer", "not a valid index"}},
+        {"zero vertices",
+         [](fixtures::MeshoptGlb& m) {
+             ext(m, 0)["count"] = 0;
+             m.doc["bufferViews"][0]["byteLength"] = 0;
+         },
+         {"bufferViews[0].byteLength is 0"}},
         {"not an object", [](fixtures::MeshoptGlb& m) { ext(m, 2) = 3; }, {"EXT_meshopt_compression is not an object"}},
         {"view past the fallback", [](fixtures::MeshoptGlb& m) { m.doc["buffers"][1]["byteLength"] = 64; }, {"runs past buffer 1"}},
         {"fallback claims more", [](fixtures::MeshoptGlb& m) { m.doc["buffers"][1]["byteLength"] = std::uint64_t(1) << 40; },

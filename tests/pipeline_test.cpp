@@ -211,6 +211,20 @@ TEST(Optimisers, GltfTransformMeshoptAndOptimizeKeepABake) {
     }
 }
 
+// glTF-Transform's quantize turns the _PRT_ attributes into normalised
+// SHORT without a scale shbake knows of: evaluate refuses them (VEC4 FLOAT
+// only) rather than render a guess; the README says so.
+TEST(Optimisers, GltfTransformQuantizeIsRefused) {
+    const std::string dir = shbake::test::tempDir("pipeline-quantize");
+    const std::string out = dir + "/quantized.glb";
+    ASSERT_EQ(npmTool("gltf-transform", {"quantize", baked(), out}).status, 0);
+    const RunResult info = cli({"info", out});
+    EXPECT_NE(info.out.find("_PRT_0: VEC4 SHORT normalized"), std::string::npos) << info;
+    const RunResult eval = cli({"evaluate", out, "--light", kSky, "--size", "16x16", "-o", dir + "/r.exr"});
+    EXPECT_EQ(eval.status, 1) << eval;
+    EXPECT_NE(eval.err.find("must be VEC4 FLOAT"), std::string::npos) << eval;
+}
+
 // gltfpack drops custom attributes (its "ignoring custom attribute"
 // warning), -kv too: what it leaves is stale, and shbake says so.
 TEST(Optimisers, GltfpackDropsABakeAndShbakeSaysSo) {

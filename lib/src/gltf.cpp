@@ -507,6 +507,7 @@ private:
         if (s.target < 0) fail(where + ".buffer is missing");
         s.offset = number(v, "byteOffset", where, 0);
         s.length = number(v, "byteLength", where);
+        if (s.length == 0) fail(where + ".byteLength is 0");
         const int64_t source = index(ext, "buffer", buffers_.size(), ew);
         if (source < 0) fail(ew + ".buffer is missing");
         if (fallback_.count(size_t(source)))
