@@ -110,13 +110,15 @@ target_compile_definitions(pipeline_test PRIVATE
   SHBAKE_VALIDATE="${CMAKE_CURRENT_SOURCE_DIR}/validate.mjs"
   SHBAKE_NPM="${CMAKE_CURRENT_SOURCE_DIR}/npm"
   SHBAKE_THREEJS_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/threejs_preset.mjs"
+  SHBAKE_OCIO_CONFIG="${PROJECT_SOURCE_DIR}/share/ocio/config.ocio"
   SHBAKE_BIN="$<TARGET_FILE:shbake-cli>"
   SHBAKE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
 add_dependencies(pipeline_test shbake-cli)
 add_test(NAME pipeline_stale COMMAND pipeline_test --gtest_filter=Stale.*)
 add_test(NAME pipeline_optimisers COMMAND pipeline_test --gtest_filter=Optimisers.*)
 add_test(NAME pipeline_engines COMMAND pipeline_test --gtest_filter=Engines.*)
-set_tests_properties(pipeline_stale pipeline_optimisers pipeline_engines PROPERTIES TIMEOUT 600)
+add_test(NAME pipeline_depfile COMMAND pipeline_test --gtest_filter=Depfile.*)
+set_tests_properties(pipeline_stale pipeline_optimisers pipeline_engines pipeline_depfile PROPERTIES TIMEOUT 600)
 
 # --sun end to end (issue 19): project, matrix, irradiance, report.
 add_executable(sun_cli_test sun_cli_test.cpp)
@@ -160,7 +162,7 @@ add_custom_target(golden COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/golden/regenerate.s
 # holds the corpus generator; make_bad_corpus writes the corpus once per
 # ctest run (a fixture).
 add_library(shbake_reliability STATIC bad/corpus.cpp)
-target_link_libraries(shbake_reliability PUBLIC shbake_test_util)
+target_link_libraries(shbake_reliability PUBLIC shbake_test_util meshoptimizer::meshoptimizer)
 add_executable(make_bad_corpus bad/make_bad_corpus.cpp)
 target_link_libraries(make_bad_corpus PRIVATE shbake_reliability)
 set(SHBAKE_BAD_CORPUS ${CMAKE_CURRENT_BINARY_DIR}/bad-corpus/corpus)

@@ -17,6 +17,7 @@ struct MatrixSettings {
     std::string preset;
     LightingSettings lighting;  // lmax stays 2: the matrices hold bands 0..2
     ProbeOptions probeOptions;
+    std::string depfile;
 };
 
 int runMatrix(const MatrixSettings& s, const Context& ctx) {
@@ -25,6 +26,7 @@ int runMatrix(const MatrixSettings& s, const Context& ctx) {
     refusePresetWithFormat(s.preset, s.format);
     if (!s.preset.empty() && s.lighting.sunRequested()) throw UsageError("--preset writes only SH; --sun needs shbake's own formats");
     checkOutputPath(s.output);
+    checkDepfile(s.depfile, s.output);
     const Lighting light = prepareLighting(ctx, s.input, s.probeOptions, s.lighting);
     const IrradianceMatrices m = irradianceMatrices(light.sh);
     std::string text;
@@ -36,6 +38,7 @@ int runMatrix(const MatrixSettings& s, const Context& ctx) {
     case MatrixFormat::Text: text = matrixToText(m) + lightsCode(light.sh.lights, LightsStyle::Text); break;
     }
     writeOutput(s.output, text);
+    writeDepfile(s.depfile, s.output, probeFiles(s.input, s.probeOptions), true);
     ctx.note(probeName(s.input, s.probeOptions) + " -> " + (s.output == "-" ? std::string("stdout") : s.output) +
              ": 3 irradiance matrices, window " + light.sh.window +
              (light.sh.lights.empty() ? "" : ", " + std::to_string(light.sh.lights.size()) + " directional lights"));
@@ -56,6 +59,7 @@ void registerMatrix(CLI::App& app, Runner& run) {
     addLightingOptions(*cmd, s->lighting, true);
     addSunOption(*cmd, s->lighting, "The lights are written after the matrices (JSON \"lights\"; GLSL/HLSL constants)");
     addProbeOptions(*cmd, s->probeOptions);
+    addDepfileOption(*cmd, s->depfile);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runMatrix(*s, ctx); }; });
 }
 

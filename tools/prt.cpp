@@ -47,6 +47,7 @@ struct PrtSettings {
     GltfOptions gltfOptions;
     BrdfSpec brdf{BrdfModel::Lambert, 0};  // --brdf: lambert bakes diffuse transfer vectors
     bool halfPrecision = false;            // --precision half: glossy matrices as binary16
+    std::string depfile;
 };
 
 bool matchesAny(const std::vector<std::string>& globs, const std::string& name) {
@@ -148,6 +149,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
     const std::string ext = std::filesystem::path(s.output).extension().string();
     if (ext != ".glb" && ext != ".gltf") throw UsageError("the output must end in .glb or .gltf: " + s.output);
     refuseOverwritingInputs(s.output, {s.mesh});
+    checkDepfile(s.depfile, s.output);
     const auto t0 = std::chrono::steady_clock::now();
 
     const GltfDocument doc(s.mesh, s.gltfOptions);
@@ -311,6 +313,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
     assetExtras["blockers"] = s.blockers;
     assetExtras["degenerateTriangles"] = scene.degenerateTriangles;
     writeGltfWithAttributes(doc, added, {{"shbake", assetExtras}}, s.output);
+    writeDepfile(s.depfile, s.output, doc.files(), false);
 
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::string summary = s.mesh + " -> " + s.output + ": " + transferModeName(result.mode) + " transfer, lmax " +
@@ -396,6 +399,7 @@ void registerPrt(CLI::App& app, Runner& run) {
            "Glossy matrices stored as float (32-bit) or half (IEEE 754 binary16). Default: float")
         ->type_name("float|half");
     addGltfOptions(*cmd, s->gltfOptions);
+    addDepfileOption(*cmd, s->depfile);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runPrt(*s, ctx); }; });
 }
 
