@@ -14,7 +14,6 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
-#include "fixtures.h"
 #include "shbake/error.h"
 #include "shbake/probe.h"
 #include "shbake/projection.h"
@@ -28,32 +27,8 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-ScenePrimitive sphere(double cx, double cy, double cz, double r, int stacks, int slices) {
-    fixtures::SphereMesh m = fixtures::uvSphere(cx, cy, cz, r, stacks, slices);
-    ScenePrimitive p;
-    p.nodeName = "sphere";
-    p.positions = std::move(m.positions);
-    p.normals = std::move(m.normals);
-    p.triangles = std::move(m.triangles);
-    return p;
-}
-
-// The plane y = 0 over [-h, h]², normal +y, n × n cells.
-ScenePrimitive plane(double h, int n) {
-    ScenePrimitive p;
-    p.nodeName = "plane";
-    for (int i = 0; i <= n; ++i)
-        for (int j = 0; j <= n; ++j) {
-            p.positions.push_back({float(-h + 2 * h * j / n), 0.0f, float(-h + 2 * h * i / n)});
-            p.normals.push_back({0, 1, 0});
-        }
-    for (int i = 0; i < n; ++i)
-        for (int j = 0; j < n; ++j) {
-            const std::uint32_t a = i * (n + 1) + j, b = a + 1, c = a + (n + 1), d = c + 1;
-            p.triangles.insert(p.triangles.end(), {a, c, b, b, c, d});
-        }
-    return p;
-}
+using test::plane;
+using test::sphere;
 
 struct Bake {
     std::vector<TriangleMeshView> views;

@@ -4,6 +4,8 @@
 #include <string>
 #include <vector>
 
+#include "shbake/scene.h"
+
 namespace shbake::test {
 
 // A fresh, empty folder under the build tree, private to the running test.
@@ -36,5 +38,12 @@ constexpr bool underAddressSanitizer() {
     return false;
 #endif
 }
+
+// In-memory scene primitives for transfer tests: a UV sphere of radius r
+// about c (fixtures::uvSphere: outward normals, counter-clockwise from
+// outside), and the plane y = 0 over [-h, h]² in n×n cells, normal +y,
+// counter-clockwise seen from +y.
+ScenePrimitive sphere(double cx, double cy, double cz, double r, int stacks, int slices);
+ScenePrimitive plane(double h, int n);
 
 }  // namespace shbake::test

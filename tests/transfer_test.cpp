@@ -18,7 +18,7 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
-#include "fixtures.h"
+#include "test_util.h"
 #include "shbake/sh.h"
 
 using namespace shbake;
@@ -29,13 +29,9 @@ constexpr double kPi = std::numbers::pi;
 constexpr double kY00 = 0.282094791773878;  // REFERENCE-VALUES.md
 
 ScenePrimitive sphere(double cx, double cy, double cz, double r, int stacks, int slices, const std::string& name = "sphere") {
-    fixtures::SphereMesh m = fixtures::uvSphere(cx, cy, cz, r, stacks, slices);
-    ScenePrimitive p;
+    ScenePrimitive p = test::sphere(cx, cy, cz, r, stacks, slices);
     p.nodeName = name;
     p.node = 0;
-    p.positions = std::move(m.positions);
-    p.normals = std::move(m.normals);
-    p.triangles = std::move(m.triangles);
     return p;
 }
 

@@ -66,6 +66,19 @@ std::string joinedWords(const std::vector<std::string>& words) {
 
 // --brdf phong=S | material: a glossy transfer matrix per vertex
 // (glossy_transfer.h) in a buffer, the BRDF described in the metadata.
+// Writes the baked glTF (the asset's extras: the conventions, where the bake
+// came from and what it traced) and the depfile.
+void writeBake(const PrtSettings& s, const GltfDocument& doc, const Scene& scene, const std::vector<InstanceAttributes>& added,
+               const nlohmann::json& conventions) {
+    nlohmann::json assetExtras = conventions;
+    assetExtras["source"] = std::filesystem::path(s.mesh).filename().string();
+    assetExtras["receivers"] = s.receivers;
+    assetExtras["blockers"] = s.blockers;
+    assetExtras["degenerateTriangles"] = scene.degenerateTriangles;
+    writeGltfWithAttributes(doc, added, {{"shbake", assetExtras}}, s.output);
+    writeDepfile(s.depfile, s.output, doc.files(), false);
+}
+
 int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& doc, const Scene& scene,
                  const std::vector<char>& receiver, const RayTracer& tracer, const SampleSet& samples,
                  const std::vector<std::int64_t>& offset, std::chrono::steady_clock::time_point t0) {
@@ -124,12 +137,7 @@ int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& d
         vertices += prim.positions.size();
         added.push_back(std::move(a));
     }
-    nlohmann::json assetExtras = conventions;
-    assetExtras["source"] = std::filesystem::path(s.mesh).filename().string();
-    assetExtras["receivers"] = s.receivers;
-    assetExtras["blockers"] = s.blockers;
-    assetExtras["degenerateTriangles"] = scene.degenerateTriangles;
-    writeGltfWithAttributes(doc, added, {{"shbake", assetExtras}}, s.output);
+    writeBake(s, doc, scene, added, conventions);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::string summary = s.mesh + " -> " + s.output + ": glossy " + std::string(transferModeName(result.mode)) +
                           " transfer (--brdf " + brdfName(s.brdf) + "), lmax " + std::to_string(result.lmax) + " (" +
@@ -307,13 +315,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
         vertices += prim.positions.size();
         added.push_back(std::move(a));
     }
-    nlohmann::json assetExtras = conventions;
-    assetExtras["source"] = std::filesystem::path(s.mesh).filename().string();
-    assetExtras["receivers"] = s.receivers;
-    assetExtras["blockers"] = s.blockers;
-    assetExtras["degenerateTriangles"] = scene.degenerateTriangles;
-    writeGltfWithAttributes(doc, added, {{"shbake", assetExtras}}, s.output);
-    writeDepfile(s.depfile, s.output, doc.files(), false);
+    writeBake(s, doc, scene, added, conventions);
 
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::string summary = s.mesh + " -> " + s.output + ": " + transferModeName(result.mode) + " transfer, lmax " +
