@@ -51,7 +51,8 @@ target_compile_options(shbake PRIVATE -fopenmp-simd)
 # The renderer's per-pixel loops call sqrt and select between computed
 # values; without errno to set and with floating-point exception flags never
 # read, GCC can vectorise them. No result changes (IEEE arithmetic either way).
-set_source_files_properties(src/render.cpp src/render_background.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+set_source_files_properties(src/render.cpp src/render_background.cpp src/render_radiance.cpp src/render_resolve.cpp
+  src/render_pipelines.cpp src/render_upload.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 # tinygltf's implementation is compiled here (tinygltf_impl.cpp), its warnings off.
 set_source_files_properties(src/tinygltf_impl.cpp PROPERTIES COMPILE_OPTIONS "-w")
 target_include_directories(shbake PRIVATE /usr/include/stb)

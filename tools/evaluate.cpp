@@ -203,175 +203,231 @@ Mat3 lightRotation(const EvaluateSettings& s) {
     return rotationYawPitchRoll(angle(0), angle(1), angle(2));
 }
 
-int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
-    checkUsage(s);
-    const bool timingOnly = s.output.empty();
-    const bool lightIsProbe = !isCoefficientFile(s.light);
-    if (!lightIsProbe && s.lmax >= 0) throw UsageError("--lmax applies to a probe; an SH file has its own lmax");
-    std::vector<std::string> inputs{s.mesh};
-    for (const std::string& f : lightIsProbe ? probeFiles(s.light, s.probeOptions) : std::vector<std::string>{s.light}) inputs.push_back(f);
-    if (!timingOnly) refuseOverwritingInputs(s.frames > 0 ? framePath(s.output, 0) : s.output, inputs);
-    const std::string target = timingOnly ? "" : s.frames > 0 ? framePath(s.output, 0) : s.output;
-    checkDepfile(s.depfile, target);
-    const auto t0 = std::chrono::steady_clock::now();
-
+// What one run renders, prepared from the settings: the scene and its
+// transfer, the image size and camera, the lighting, the pipeline.
+struct Evaluation {
+    bool lightIsProbe = true;
+    bool timingOnly = false;        // no -o: frames are drawn and timed, not read back
+    std::string target;             // the depfile's target: the image, or frame 0
+    std::vector<std::string> files; // every file read (the depfile's prerequisites)
+    RenderScene rs;
     std::size_t triangles = 0;
-    std::vector<std::string> files;  // the mesh's, then the light's
-    const RenderScene rs = loadRenderScene(s, ctx, triangles, files);
-    files.insert(files.end(), inputs.begin() + 1, inputs.end());
-    int transferLmax = -1;
-    for (const PrimitiveTransfer& t : rs.transfer) transferLmax = std::max(transferLmax, t.lmax);
-    const Shading shading = s.shading == "prt" ? Shading::Prt : s.shading == "matrix" ? Shading::Matrix : Shading::Auto;
-
-    // Image size: --size, else 512 wide at a glTF camera's aspect ratio.
+    int transferLmax = -1;          // -1: no primitive has transfer
+    Shading shading = Shading::Auto;
     int width = kDefaultWidth, height = kDefaultHeight;
-    if (!s.size.empty()) std::tie(width, height) = parseSize(s.size);
-    Camera camera = chooseCamera(s, rs, double(width) / height);
-    if (s.size.empty() && camera.aspect > 0) height = std::clamp(int(std::lround(width / camera.aspect)), 1, 16384);
+    Camera camera;
+    Lighting light;
+    Mat3 baseRotation;
+    Pipeline pipeline = Pipeline::Forward;
+    std::chrono::steady_clock::time_point start;
+};
+
+// The usage checks that need the inputs' names; the outputs refused before
+// anything is read.
+void checkInputs(const EvaluateSettings& s, Evaluation& e) {
+    e.timingOnly = s.output.empty();
+    e.lightIsProbe = !isCoefficientFile(s.light);
+    if (!e.lightIsProbe && s.lmax >= 0) throw UsageError("--lmax applies to a probe; an SH file has its own lmax");
+    std::vector<std::string> inputs{s.mesh};
+    for (const std::string& f : e.lightIsProbe ? probeFiles(s.light, s.probeOptions) : std::vector<std::string>{s.light})
+        inputs.push_back(f);
+    e.target = e.timingOnly ? "" : s.frames > 0 ? framePath(s.output, 0) : s.output;
+    if (!e.timingOnly) refuseOverwritingInputs(e.target, inputs);
+    checkDepfile(s.depfile, e.target);
+    e.files.assign(inputs.begin() + 1, inputs.end());  // the light's; the mesh's go first (prepare)
+}
+
+// Image size: --size, else 512 wide at a glTF camera's aspect ratio.
+void frameView(const EvaluateSettings& s, const Context& ctx, Evaluation& e) {
+    if (!s.size.empty()) std::tie(e.width, e.height) = parseSize(s.size);
+    e.camera = chooseCamera(s, e.rs, double(e.width) / e.height);
+    if (s.size.empty() && e.camera.aspect > 0) e.height = std::clamp(int(std::lround(e.width / e.camera.aspect)), 1, 16384);
     if (!s.camera.empty() && (s.yaw != kDefaultYaw || s.pitch != kDefaultPitch || s.distance != 0 || s.fov != kDefaultFov))
         ctx.warn("--yaw, --pitch, --fov and --distance frame the bounding box; --camera " + s.camera + " ignores them");
+}
 
-    // The lighting: bands up to the transfer's lmax (PRT), at least 2 (matrices).
+// The lighting: bands up to the transfer's lmax (PRT), at least 2 (matrices).
+void loadLight(const EvaluateSettings& s, const Context& ctx, Evaluation& e) {
     LightingSettings lighting;
-    lighting.lmax = s.lmax >= 0 ? s.lmax : shading == Shading::Matrix ? kMinProbeLmax : std::max(kMinProbeLmax, transferLmax);
+    lighting.lmax = s.lmax >= 0                        ? s.lmax
+                    : e.shading == Shading::Matrix     ? kMinProbeLmax
+                                                       : std::max(kMinProbeLmax, e.transferLmax);
     lighting.window = s.window;
-    const Lighting light = prepareLighting(ctx, s.light, s.probeOptions, lighting);
-    if (!light.sh.lights.empty())
-        ctx.warn(s.light + ": its " + std::to_string(light.sh.lights.size()) + " directional lights are not rendered (only the SH)");
-    const bool usesPrt = shading != Shading::Matrix && transferLmax >= 0;
-    if (usesPrt && light.sh.lmax < transferLmax)
-        ctx.warn((s.light.empty() ? probeName(s.light, s.probeOptions) : s.light) + ": lighting lmax " + std::to_string(light.sh.lmax) +
-                 " is below the transfer's " + std::to_string(transferLmax) + "; the bands above count as zero");
-    const Mat3 baseRotation = lightRotation(s);
+    e.light = prepareLighting(ctx, s.light, s.probeOptions, lighting);
+    if (!e.light.sh.lights.empty())
+        ctx.warn(s.light + ": its " + std::to_string(e.light.sh.lights.size()) + " directional lights are not rendered (only the SH)");
+    const bool usesPrt = e.shading != Shading::Matrix && e.transferLmax >= 0;
+    if (usesPrt && e.light.sh.lmax < e.transferLmax)
+        ctx.warn((s.light.empty() ? probeName(s.light, s.probeOptions) : s.light) + ": lighting lmax " +
+                 std::to_string(e.light.sh.lmax) + " is below the transfer's " + std::to_string(e.transferLmax) +
+                 "; the bands above count as zero");
+    e.baseRotation = lightRotation(s);
+}
 
-    RenderSettings rset;
-    rset.width = width, rset.height = height, rset.samples = s.samples, rset.shading = shading;
-    rset.threads = ctx.global.threads;
-    Renderer renderer(rs, rset);
-    ctx.detail("OpenGL: " + renderer.rendererName());
-    renderer.setLighting(light.sh);
-    renderer.setBackground(chooseBackground(s, ctx, light.sh, lightIsProbe));
-    if (shading == Shading::Auto && transferLmax < 0)
-        ctx.detail(s.mesh + ": no _PRT_ attributes; shading with the irradiance matrices (bake transfer with shbake prt)");
+Pipeline choosePipeline(const EvaluateSettings& s) {
+    if (s.pipeline == "forward") return Pipeline::Forward;
+    if (s.pipeline == "visibility") return Pipeline::Visibility;
+    if (s.pipeline == "visibility-gl") return Pipeline::VisibilityGl;
+    return s.frames > 0 && s.turn != "camera" ? Pipeline::Visibility : Pipeline::Forward;
+}
 
-    const Float3 centre{0.5f * (rs.scene.boundsMin[0] + rs.scene.boundsMax[0]), 0.5f * (rs.scene.boundsMin[1] + rs.scene.boundsMax[1]),
-                        0.5f * (rs.scene.boundsMin[2] + rs.scene.boundsMax[2])};
+const char* pipelineName(Pipeline p) {
+    return p == Pipeline::Forward ? "forward" : p == Pipeline::Visibility ? "visibility" : "visibility-gl";
+}
+
+Evaluation prepare(const EvaluateSettings& s, const Context& ctx) {
+    checkUsage(s);
+    Evaluation e;
+    checkInputs(s, e);
+    e.start = std::chrono::steady_clock::now();
+    std::vector<std::string> meshFiles;
+    e.rs = loadRenderScene(s, ctx, e.triangles, meshFiles);
+    e.files.insert(e.files.begin(), meshFiles.begin(), meshFiles.end());
+    for (const PrimitiveTransfer& t : e.rs.transfer) e.transferLmax = std::max(e.transferLmax, t.lmax);
+    e.shading = s.shading == "prt" ? Shading::Prt : s.shading == "matrix" ? Shading::Matrix : Shading::Auto;
+    frameView(s, ctx, e);
+    loadLight(s, ctx, e);
+    e.pipeline = choosePipeline(s);
+    return e;
+}
+
+ImageMetadata frameMetadata(const EvaluateSettings& s, const Evaluation& e, const std::string& shadingText, int frame,
+                            const Mat3& rotation) {
+    ImageMetadata m{
+        {"shbake:content", "exit radiance of the mesh: PRT B = albedo * sum_i L_i T_i, or albedo * E(n) / pi with E = n^T M n"},
+        {"shbake:colorspace", "lin_rec709 (scene-linear) in EXR; PNG through the OCIO display transform"},
+        {"shbake:alpha", "coverage; EXR premultiplied, PNG straight"},
+        {"shbake:frame", "glTF world: right-handed, +Y up"},
+        {"shbake:mesh", std::filesystem::path(s.mesh).filename().string()},
+        {"shbake:light", std::filesystem::path(s.light.empty() ? probeName(s.light, s.probeOptions) : s.light).filename().string()},
+        {"shbake:lighting_lmax", std::to_string(e.light.sh.lmax)},
+        {"shbake:window", e.light.sh.window},
+        {"shbake:shading", shadingText},
+        {"shbake:camera", e.camera.name},
+        {"shbake:samples", std::to_string(s.samples)},
+    };
+    std::string rot;
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) rot += (rot.empty() ? "" : " ") + fmt("%.9g", rotation[i][j]);
+    m.push_back({"shbake:light_rotation", rot});
+    if (frame >= 0) m.push_back({"shbake:frame_index", std::to_string(frame)});
+    return m;
+}
+
+void writeFrame(const std::string& path, Image img, const ImageMetadata& metadata) {
+    std::string ext = std::filesystem::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    if (ext == ".hdr") {  // Radiance HDR has no alpha: the premultiplied colour alone
+        std::vector<float> rgb(std::size_t(img.width) * img.height * 3);
+        for (std::size_t i = 0; i < rgb.size() / 3; ++i)
+            for (int c = 0; c < 3; ++c) rgb[3 * i + c] = img.rgba[4 * i + c];
+        writeImage(path, img.width, img.height, 3, rgb, metadata);
+        return;
+    }
+    if (ext != ".exr") unpremultiply(img);  // PNG/JPEG store straight alpha
+    writeImage(path, img.width, img.height, 4, img.rgba, metadata);
+}
+
+// Per-stage times of a turntable's frames.
+struct FrameTimes {
+    std::vector<double> total, lighting, raster, resolve, readback;
+};
+
+// A turntable: frame k turns the light (or the camera) by 360° k / N about
+// +Y. Writing files is not timed.
+FrameTimes renderTurntable(const EvaluateSettings& s, const Evaluation& e, Renderer& renderer, const std::string& shadingText) {
+    const Float3 centre{0.5f * (e.rs.scene.boundsMin[0] + e.rs.scene.boundsMax[0]),
+                        0.5f * (e.rs.scene.boundsMin[1] + e.rs.scene.boundsMax[1]),
+                        0.5f * (e.rs.scene.boundsMin[2] + e.rs.scene.boundsMax[2])};
     const bool turnCamera = s.turn == "camera";
-    const Pipeline pipeline = s.pipeline == "forward"         ? Pipeline::Forward
-                              : s.pipeline == "visibility"    ? Pipeline::Visibility
-                              : s.pipeline == "visibility-gl" ? Pipeline::VisibilityGl
-                              : s.frames > 0 && !turnCamera   ? Pipeline::Visibility
-                                                              : Pipeline::Forward;
-
-    const std::string shadingText = shadingSummary(renderer, rs, transferLmax);
-
-    auto metadata = [&](int frame, const Mat3& rotation) {
-        ImageMetadata m{
-            {"shbake:content", "exit radiance of the mesh: PRT B = albedo * sum_i L_i T_i, or albedo * E(n) / pi with E = n^T M n"},
-            {"shbake:colorspace", "lin_rec709 (scene-linear) in EXR; PNG through the OCIO display transform"},
-            {"shbake:alpha", "coverage; EXR premultiplied, PNG straight"},
-            {"shbake:frame", "glTF world: right-handed, +Y up"},
-            {"shbake:mesh", std::filesystem::path(s.mesh).filename().string()},
-            {"shbake:light", std::filesystem::path(s.light.empty() ? probeName(s.light, s.probeOptions) : s.light).filename().string()},
-            {"shbake:lighting_lmax", std::to_string(light.sh.lmax)},
-            {"shbake:window", light.sh.window},
-            {"shbake:shading", shadingText},
-            {"shbake:camera", camera.name},
-            {"shbake:samples", std::to_string(s.samples)},
-        };
-        std::string rot;
-        for (int i = 0; i < 3; ++i)
-            for (int j = 0; j < 3; ++j) rot += (rot.empty() ? "" : " ") + fmt("%.9g", rotation[i][j]);
-        m.push_back({"shbake:light_rotation", rot});
-        if (frame >= 0) m.push_back({"shbake:frame_index", std::to_string(frame)});
-        return m;
-    };
-    auto write = [&](const std::string& path, Image img, int frame, const Mat3& rotation) {
-        std::string ext = std::filesystem::path(path).extension().string();
-        std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-        if (ext == ".hdr") {  // Radiance HDR has no alpha: the premultiplied colour alone
-            std::vector<float> rgb(std::size_t(img.width) * img.height * 3);
-            for (std::size_t i = 0; i < rgb.size() / 3; ++i)
-                for (int c = 0; c < 3; ++c) rgb[3 * i + c] = img.rgba[4 * i + c];
-            writeImage(path, img.width, img.height, 3, rgb, metadata(frame, rotation));
-            return;
+    FrameTimes times;
+    for (int k = 0; k < s.frames; ++k) {
+        const double angle = 360.0 * k / s.frames;
+        const Mat3 rotation = turnCamera ? e.baseRotation : multiply(rotationY(angle), e.baseRotation);
+        const Camera cam = turnCamera ? orbitCamera(e.camera, centre, angle) : e.camera;
+        FrameTiming t;
+        if (e.timingOnly) {
+            renderer.draw(cam, rotation, e.pipeline, &t);
+        } else {
+            const Image img = renderer.render(cam, rotation, e.pipeline, &t);
+            writeFrame(framePath(s.output, k), img, frameMetadata(s, e, shadingText, k, rotation));
         }
-        if (ext != ".exr") unpremultiply(img);  // PNG/JPEG store straight alpha
-        writeImage(path, img.width, img.height, 4, img.rgba, metadata(frame, rotation));
-    };
+        if (k + 1 == s.frames) writeDepfile(s.depfile, e.target, e.files, e.lightIsProbe);  // its target: frame 0
+        times.total.push_back(t.total), times.lighting.push_back(t.lighting), times.raster.push_back(t.raster);
+        times.resolve.push_back(t.resolve), times.readback.push_back(t.readback);
+    }
+    return times;
+}
+
+// --stats: the turntable's rates as JSON (schema shbake-evaluate-stats/1).
+void writeStats(const EvaluateSettings& s, const Context& ctx, const Evaluation& e, const Renderer& renderer,
+                const std::string& shadingText, const FrameTimes& times) {
+    const double med = median(times.total);
+    // The first frame pays for the visibility pass: steady frames are the rest.
+    const std::vector<double> steady(times.total.begin() + (times.total.size() > 1 ? 1 : 0), times.total.end());
+    nlohmann::ordered_json j;
+    j["schema"] = "shbake-evaluate-stats/1";
+    j["generator"] = std::string("shbake ") + version();
+    j["mesh"] = s.mesh;
+    j["light"] = s.light.empty() ? probeName(s.light, s.probeOptions) : s.light;
+    j["renderer"] = renderer.rendererName();
+    j["threads"] = ctx.global.threads;
+    j["width"] = e.width, j["height"] = e.height, j["samples"] = s.samples;
+    j["triangles"] = e.triangles;
+    std::size_t vertices = 0;
+    for (const ScenePrimitive& p : e.rs.scene.primitives) vertices += p.positions.size();
+    j["vertices"] = vertices;
+    j["shading"] = shadingText;
+    j["transfer_lmax"] = e.transferLmax;
+    j["turn"] = s.turn == "camera" ? "camera" : "light";
+    j["pipeline"] = pipelineName(e.pipeline);
+    j["frames"] = s.frames;
+    j["readback"] = !e.timingOnly;
+    j["fps_median"] = med > 0 ? 1 / med : 0;
+    j["frame_ms_median"] = med * 1e3;
+    j["frame_ms_median_after_first"] = median(steady) * 1e3;
+    j["first_frame_ms"] = times.total.front() * 1e3;
+    j["stage_ms_median"] = {{"lighting", median(times.lighting) * 1e3},
+                            {"raster", median(times.raster) * 1e3},
+                            {"resolve", median(times.resolve) * 1e3},
+                            {"readback_or_finish", median(times.readback) * 1e3}};
+    j["frame_ms"] = nlohmann::ordered_json::array();
+    for (double t : times.total) j["frame_ms"].push_back(t * 1e3);
+    writeOutput(s.stats, dumpJson(j) + "\n");
+}
+
+int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
+    const Evaluation e = prepare(s, ctx);
+    RenderSettings rset;
+    rset.width = e.width, rset.height = e.height, rset.samples = s.samples, rset.shading = e.shading;
+    rset.threads = ctx.global.threads;
+    Renderer renderer(e.rs, rset);
+    ctx.detail("OpenGL: " + renderer.rendererName());
+    renderer.setLighting(e.light.sh);
+    renderer.setBackground(chooseBackground(s, ctx, e.light.sh, e.lightIsProbe));
+    if (e.shading == Shading::Auto && e.transferLmax < 0)
+        ctx.detail(s.mesh + ": no _PRT_ attributes; shading with the irradiance matrices (bake transfer with shbake prt)");
+    const std::string shadingText = shadingSummary(renderer, e.rs, e.transferLmax);
 
     if (s.frames == 0) {
         FrameTiming timing;
-        const Image img = renderer.render(camera, baseRotation, pipeline, &timing);
-        write(s.output, img, -1, baseRotation);
-        writeDepfile(s.depfile, target, files, lightIsProbe);
-        const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        ctx.note(s.mesh + " -> " + s.output + ": " + std::to_string(width) + "x" + std::to_string(height) + ", " +
-                 std::to_string(s.samples) + " samples, " + shadingText + ", " + std::to_string(triangles) + " triangles, " +
+        const Image img = renderer.render(e.camera, e.baseRotation, e.pipeline, &timing);
+        writeFrame(s.output, img, frameMetadata(s, e, shadingText, -1, e.baseRotation));
+        writeDepfile(s.depfile, e.target, e.files, e.lightIsProbe);
+        const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - e.start).count();
+        ctx.note(s.mesh + " -> " + s.output + ": " + std::to_string(e.width) + "x" + std::to_string(e.height) + ", " +
+                 std::to_string(s.samples) + " samples, " + shadingText + ", " + std::to_string(e.triangles) + " triangles, " +
                  formatSeconds(secs) + " (render " + formatSeconds(timing.total) + ")");
         return kExitOk;
     }
-
-    // A turntable: frame k turns the light (or the camera) by 360° k / N
-    // about +Y. Writing files is not timed.
-    std::vector<double> totals, lightingT, rasterT, resolveT, readbackT;
-    for (int k = 0; k < s.frames; ++k) {
-        const double angle = 360.0 * k / s.frames;
-        const Mat3 rotation = turnCamera ? baseRotation : multiply(rotationY(angle), baseRotation);
-        const Camera cam = turnCamera ? orbitCamera(camera, centre, angle) : camera;
-        FrameTiming t;
-        if (timingOnly) {
-            renderer.draw(cam, rotation, pipeline, &t);
-        } else {
-            const Image img = renderer.render(cam, rotation, pipeline, &t);
-            write(framePath(s.output, k), img, k, rotation);
-        }
-        if (k + 1 == s.frames) writeDepfile(s.depfile, target, files, lightIsProbe);  // its target: frame 0
-        totals.push_back(t.total), lightingT.push_back(t.lighting), rasterT.push_back(t.raster);
-        resolveT.push_back(t.resolve), readbackT.push_back(t.readback);
-    }
-    const double med = median(totals), fps = med > 0 ? 1 / med : 0;
-    // The first frame pays for the visibility pass: steady frames are the rest.
-    std::vector<double> steady(totals.begin() + (totals.size() > 1 ? 1 : 0), totals.end());
-    const double medSteady = median(steady);
-    const std::string pipeName = pipeline == Pipeline::Forward      ? "forward"
-                                 : pipeline == Pipeline::Visibility ? "visibility"
-                                                                    : "visibility-gl";
-    ctx.note(s.mesh + ": " + std::to_string(s.frames) + " frames " + std::to_string(width) + "x" + std::to_string(height) + ", " +
-             std::to_string(s.samples) + " samples, " + (turnCamera ? "camera" : "light") + " turn, " + pipeName + " pipeline, " +
-             shadingText + ": " + fmt("%.1f", fps) + " fps (median frame " + fmt("%.2f", med * 1e3) + " ms; first frame " +
-             fmt("%.2f", totals.front() * 1e3) + " ms" + (timingOnly ? "; no readback" : "; readback included, file writing not") + ")");
-    if (!s.stats.empty()) {
-        nlohmann::ordered_json j;
-        j["schema"] = "shbake-evaluate-stats/1";
-        j["generator"] = std::string("shbake ") + version();
-        j["mesh"] = s.mesh;
-        j["light"] = s.light.empty() ? probeName(s.light, s.probeOptions) : s.light;
-        j["renderer"] = renderer.rendererName();
-        j["threads"] = ctx.global.threads;
-        j["width"] = width, j["height"] = height, j["samples"] = s.samples;
-        j["triangles"] = triangles;
-        std::size_t vertices = 0;
-        for (const ScenePrimitive& p : rs.scene.primitives) vertices += p.positions.size();
-        j["vertices"] = vertices;
-        j["shading"] = shadingText;
-        j["transfer_lmax"] = transferLmax;
-        j["turn"] = turnCamera ? "camera" : "light";
-        j["pipeline"] = pipeName;
-        j["frames"] = s.frames;
-        j["readback"] = !timingOnly;
-        j["fps_median"] = fps;
-        j["frame_ms_median"] = med * 1e3;
-        j["frame_ms_median_after_first"] = medSteady * 1e3;
-        j["first_frame_ms"] = totals.front() * 1e3;
-        j["stage_ms_median"] = {{"lighting", median(lightingT) * 1e3},
-                                {"raster", median(rasterT) * 1e3},
-                                {"resolve", median(resolveT) * 1e3},
-                                {"readback_or_finish", median(readbackT) * 1e3}};
-        j["frame_ms"] = nlohmann::ordered_json::array();
-        for (double t : totals) j["frame_ms"].push_back(t * 1e3);
-        writeOutput(s.stats, dumpJson(j) + "\n");
-    }
+    const FrameTimes times = renderTurntable(s, e, renderer, shadingText);
+    const double med = median(times.total), fps = med > 0 ? 1 / med : 0;
+    ctx.note(s.mesh + ": " + std::to_string(s.frames) + " frames " + std::to_string(e.width) + "x" + std::to_string(e.height) +
+             ", " + std::to_string(s.samples) + " samples, " + (s.turn == "camera" ? "camera" : "light") + " turn, " +
+             pipelineName(e.pipeline) + " pipeline, " + shadingText + ": " + fmt("%.1f", fps) + " fps (median frame " +
+             fmt("%.2f", med * 1e3) + " ms; first frame " + fmt("%.2f", times.total.front() * 1e3) + " ms" +
+             (e.timingOnly ? "; no readback" : "; readback included, file writing not") + ")");
+    if (!s.stats.empty()) writeStats(s, ctx, e, renderer, shadingText, times);
     return kExitOk;
 }
 

@@ -151,63 +151,79 @@ int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& d
     return kExitOk;
 }
 
-int runPrt(const PrtSettings& s, const Context& ctx) {
+// The usage checks that need no file.
+void checkPrtUsage(const PrtSettings& s) {
     if (s.mesh.empty()) throw UsageError("a mesh is needed: shbake prt MESH -o OUT");
     if (s.output.empty()) throw UsageError("an output is needed: -o OUT.glb or -o OUT.gltf");
     const std::string ext = std::filesystem::path(s.output).extension().string();
     if (ext != ".glb" && ext != ".gltf") throw UsageError("the output must end in .glb or .gltf: " + s.output);
     refuseOverwritingInputs(s.output, {s.mesh});
     checkDepfile(s.depfile, s.output);
-    const auto t0 = std::chrono::steady_clock::now();
+}
 
-    const GltfDocument doc(s.mesh, s.gltfOptions);
-    const bool bounces = s.transfer == TransferMode::Interreflected || s.transfer == TransferMode::Auto;
-    const Scene scene = loadScene(doc, {.loadTextures = bounces, .warnMaterials = bounces});
-    for (const std::string& w : scene.warnings) ctx.warn(w);
-    if (scene.degenerateTriangles > 0)
-        ctx.warn(s.mesh + ": skipped " + std::to_string(scene.degenerateTriangles) + " degenerate triangles");
-    if (scene.zeroNormals > 0)
-        ctx.warn(s.mesh + ": replaced " + std::to_string(scene.zeroNormals) + " zero or non-finite normals by computed ones");
+// The mesh read, its scene in the world frame, and which primitives receive
+// transfer (--receivers) and block rays (--blockers).
+struct PrtScene {
+    GltfDocument doc;
+    Scene scene;
+    std::vector<char> receiver, blocker;
 
-    const std::size_t P = scene.primitives.size();
-    std::vector<char> receiver(P), blocker(P);
-    std::size_t receiverCount = 0;
-    for (std::size_t p = 0; p < P; ++p) {
-        const ScenePrimitive& prim = scene.primitives[p];
-        receiver[p] = matchesAny(s.receivers, prim.nodeName) && !prim.positions.empty();
-        blocker[p] = matchesAny(s.blockers, prim.nodeName);
-        receiverCount += receiver[p];
+    PrtScene(const PrtSettings& s, const Context& ctx) : doc(s.mesh, s.gltfOptions) {
+        const bool bounces = s.transfer == TransferMode::Interreflected || s.transfer == TransferMode::Auto;
+        scene = loadScene(doc, {.loadTextures = bounces, .warnMaterials = bounces});
+        for (const std::string& w : scene.warnings) ctx.warn(w);
+        if (scene.degenerateTriangles > 0)
+            ctx.warn(s.mesh + ": skipped " + std::to_string(scene.degenerateTriangles) + " degenerate triangles");
+        if (scene.zeroNormals > 0)
+            ctx.warn(s.mesh + ": replaced " + std::to_string(scene.zeroNormals) + " zero or non-finite normals by computed ones");
+        const std::size_t P = scene.primitives.size();
+        receiver.assign(P, 0), blocker.assign(P, 0);
+        std::size_t receiverCount = 0;
+        for (std::size_t p = 0; p < P; ++p) {
+            const ScenePrimitive& prim = scene.primitives[p];
+            receiver[p] = matchesAny(s.receivers, prim.nodeName) && !prim.positions.empty();
+            blocker[p] = matchesAny(s.blockers, prim.nodeName);
+            receiverCount += receiver[p];
+        }
+        if (receiverCount == 0) throw Error(s.mesh, "no triangle primitive of the default scene matches --receivers");
     }
-    if (receiverCount == 0) throw Error(s.mesh, "no triangle primitive of the default scene matches --receivers");
-    const bool glossy = s.brdf.model != BrdfModel::Lambert;
-    if (glossy) {
-        if (s.transfer != TransferMode::Unshadowed && s.transfer != TransferMode::Shadowed)
-            throw UsageError("--brdf " + brdfName(s.brdf) + " bakes unshadowed or shadowed glossy transfer, not --transfer " +
-                             transferModeName(s.transfer));
-        if (s.lmaxAuto || s.raysAuto || s.maxError)
-            throw UsageError("--brdf " + brdfName(s.brdf) + " takes a number for --lmax and --rays, and no --max-error");
-        if (s.lmax > kMaxGlossyLmax) throw UsageError("--brdf glossy transfer: --lmax is at most " + std::to_string(kMaxGlossyLmax));
-        std::uint64_t count = 0;
-        for (std::size_t p = 0; p < P; ++p)
-            if (receiver[p]) count += scene.primitives[p].positions.size();
-        // Refused before the tracer and the matrices are allocated.
-        checkGlossyMemory(s.mesh, count, s.lmax, s.halfPrecision ? 2 : 4, physicalMemoryBytes());
-    } else if (s.halfPrecision) {
-        throw UsageError("--precision half applies to glossy matrices (--brdf phong=S or material) only");
+};
+
+// Glossy bakes' limits, checked before the tracer and the matrices are
+// allocated; --precision half only for them.
+void checkGlossyUsage(const PrtSettings& s, const PrtScene& ps) {
+    if (s.brdf.model == BrdfModel::Lambert) {
+        if (s.halfPrecision) throw UsageError("--precision half applies to glossy matrices (--brdf phong=S or material) only");
+        return;
     }
+    if (s.transfer != TransferMode::Unshadowed && s.transfer != TransferMode::Shadowed)
+        throw UsageError("--brdf " + brdfName(s.brdf) + " bakes unshadowed or shadowed glossy transfer, not --transfer " +
+                         transferModeName(s.transfer));
+    if (s.lmaxAuto || s.raysAuto || s.maxError)
+        throw UsageError("--brdf " + brdfName(s.brdf) + " takes a number for --lmax and --rays, and no --max-error");
+    if (s.lmax > kMaxGlossyLmax) throw UsageError("--brdf glossy transfer: --lmax is at most " + std::to_string(kMaxGlossyLmax));
+    std::uint64_t count = 0;
+    for (std::size_t p = 0; p < ps.scene.primitives.size(); ++p)
+        if (ps.receiver[p]) count += ps.scene.primitives[p].positions.size();
+    checkGlossyMemory(s.mesh, count, s.lmax, s.halfPrecision ? 2 : 4, physicalMemoryBytes());
+}
 
-    std::vector<TriangleMeshView> views(P);
-    for (std::size_t p = 0; p < P; ++p)
-        if (blocker[p]) views[p] = {scene.primitives[p].positions, scene.primitives[p].triangles};
-    const RayTracer tracer(views);
-    std::vector<std::int64_t> offset;
-    const SampleSet samples = vertexSamples(scene, receiver, offset);
-    const SceneHitShading shading(scene);
-    ctx.detail(s.mesh + ": " + std::to_string(P) + " primitive instances, " + std::to_string(tracer.triangleCount()) +
-               " blocking triangles, " + std::to_string(samples.size()) + " vertex samples");
-    if (glossy) return runGlossyPrt(s, ctx, doc, scene, receiver, tracer, samples, offset, t0);
-
+// A diffuse bake and what its auto choices and gate found.
+struct DiffuseBake {
     TransferSettings settings;
+    TransferResult result, replicate;  // replicate: of --rays auto's chosen bake (empty otherwise)
+    RaysChoice raysChoice;
+    TransferLmaxChoice lmaxChoice;
+    std::optional<double> standardError;  // of what is written, when known
+    std::uint64_t raysTraced = 0;
+    double traceSeconds = 0;
+};
+
+// The trace, with --rays auto's search; notes what auto chose and each bounce.
+DiffuseBake traceDiffuse(const PrtSettings& s, const Context& ctx, const RayTracer& tracer, const SampleSet& samples,
+                         const SceneHitShading& shading) {
+    DiffuseBake bake;
+    TransferSettings& settings = bake.settings;
     settings.mode = s.transfer;
     // --lmax auto bakes once at the largest lmax and truncates: each
     // coefficient is its own integral over the same directions.
@@ -224,21 +240,20 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
             std::fflush(stderr);
         };
     const auto t1 = std::chrono::steady_clock::now();
-    TransferResult result, replicate;  // replicate: of --rays auto's chosen bake (empty otherwise)
-    std::uint64_t raysTraced = 0;
-    RaysChoice raysChoice;
+    RaysChoice& raysChoice = bake.raysChoice;
     if (s.raysAuto) {
         raysChoice = chooseRays(tracer, samples, &shading, settings, s.tolerance, kDefaultRaysAutoMax);
-        result = std::move(raysChoice.result);
-        replicate = std::move(raysChoice.replicate);
+        bake.result = std::move(raysChoice.result);
+        bake.replicate = std::move(raysChoice.replicate);
         settings.rays = std::max(raysChoice.rays, 1);  // 0 for unshadowed, which takes none
-        for (const auto& [n, e] : raysChoice.tried) raysTraced += 2 * std::uint64_t(n) * samples.size();
+        for (const auto& [n, e] : raysChoice.tried) bake.raysTraced += 2 * std::uint64_t(n) * samples.size();
     } else {
-        result = computeTransfer(tracer, samples, &shading, settings);
-        raysTraced = result.rays;
+        bake.result = computeTransfer(tracer, samples, &shading, settings);
+        bake.raysTraced = bake.result.rays;
     }
-    const double traceSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    bake.traceSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
     if (bar) std::fputs("\r\033[K", stderr);
+    const TransferResult& result = bake.result;
     if (!result.reason.empty()) ctx.note("auto: " + result.reason);
     if (result.mode == TransferMode::Interreflected && result.maxAlbedo <= 0)
         ctx.warn(s.mesh + ": no surface has a diffuse albedo (metallic materials, or glTF's default material): "
@@ -260,54 +275,73 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
                           " meets --tolerance, using " + std::to_string(raysChoice.rays));
         }
     }
+    return bake;
+}
 
-    TransferLmaxChoice lmaxChoice;
-    if (s.lmaxAuto) {
-        lmaxChoice = chooseTransferLmax(result, s.tolerance);
-        result = truncateTransfer(result, lmaxChoice.lmax);
-        if (!replicate.values.empty()) replicate = truncateTransfer(replicate, lmaxChoice.lmax);
-        settings.lmax = lmaxChoice.lmax;
-        std::string tried;
-        for (std::size_t l = 0; l < lmaxChoice.tried.size(); ++l)
-            tried += (tried.empty() ? "" : ", ") + std::to_string(l) + ": " + percent(lmaxChoice.tried[l]);
-        ctx.note("lmax auto: lmax " + std::to_string(lmaxChoice.lmax) + ", truncation error " + percent(lmaxChoice.error) +
-                 " <= " + percent(s.tolerance) + " (the transfer energy of bands above it; tried lmax " + tried + ")");
-    }
+// --lmax auto: the bake truncated to the smallest lmax within --tolerance.
+void chooseLmax(const PrtSettings& s, const Context& ctx, DiffuseBake& bake) {
+    if (!s.lmaxAuto) return;
+    TransferLmaxChoice& choice = bake.lmaxChoice;
+    choice = chooseTransferLmax(bake.result, s.tolerance);
+    bake.result = truncateTransfer(bake.result, choice.lmax);
+    if (!bake.replicate.values.empty()) bake.replicate = truncateTransfer(bake.replicate, choice.lmax);
+    bake.settings.lmax = choice.lmax;
+    std::string tried;
+    for (std::size_t l = 0; l < choice.tried.size(); ++l)
+        tried += (tried.empty() ? "" : ", ") + std::to_string(l) + ": " + percent(choice.tried[l]);
+    ctx.note("lmax auto: lmax " + std::to_string(choice.lmax) + ", truncation error " + percent(choice.error) + " <= " +
+             percent(s.tolerance) + " (the transfer energy of bands above it; tried lmax " + tried + ")");
+}
 
-    // The Monte Carlo standard error of what is written: from --rays auto's
-    // replicate, or (for --max-error) one replicate bake at the settings used.
-    std::optional<double> standardError;
-    if (result.mode == TransferMode::Unshadowed) standardError = 0.0;
-    else if (s.raysAuto) standardError = transferStandardError(result, replicate);
-    else if (s.maxError) standardError = bakeStandardError(tracer, samples, &shading, settings, result);
-    if (s.maxError) {
-        const double maxError = *s.maxError;
-        const bool passed = *standardError <= maxError;
-        const std::string line = "max-error: standard error " + percent(*standardError) + (passed ? " <= " : " > ") +
-                                 percent(maxError) + " (relative RMS of the transfer, " +
-                                 (result.mode == TransferMode::Unshadowed
-                                      ? std::string("closed form, no Monte Carlo error")
-                                      : "from a replicate bake with an independent seed") +
-                                 "): " + (passed ? "PASS" : "FAILURE");
-        if (!passed) throw QualityGateFailure(line);
-        ctx.note(line);
-    }
+// The Monte Carlo standard error of what is written: from --rays auto's
+// replicate, or (for --max-error) one replicate bake at the settings used;
+// --max-error's gate (QualityGateFailure when it fails).
+void gateError(const PrtSettings& s, const Context& ctx, const RayTracer& tracer, const SampleSet& samples,
+               const SceneHitShading& shading, DiffuseBake& bake) {
+    const TransferResult& result = bake.result;
+    if (result.mode == TransferMode::Unshadowed) bake.standardError = 0.0;
+    else if (s.raysAuto) bake.standardError = transferStandardError(result, bake.replicate);
+    else if (s.maxError) bake.standardError = bakeStandardError(tracer, samples, &shading, bake.settings, result);
+    if (!s.maxError) return;
+    const double maxError = *s.maxError;
+    const bool passed = *bake.standardError <= maxError;
+    const std::string line = "max-error: standard error " + percent(*bake.standardError) + (passed ? " <= " : " > ") +
+                             percent(maxError) + " (relative RMS of the transfer, " +
+                             (result.mode == TransferMode::Unshadowed ? std::string("closed form, no Monte Carlo error")
+                                                                      : "from a replicate bake with an independent seed") +
+                             "): " + (passed ? "PASS" : "FAILURE");
+    if (!passed) throw QualityGateFailure(line);
+    ctx.note(line);
+}
 
-    nlohmann::json conventions = transferConventions(result, settings);
+// The bake's metadata: the transfer's conventions and what auto chose.
+nlohmann::json diffuseConventions(const PrtSettings& s, const DiffuseBake& bake) {
+    nlohmann::json conventions = transferConventions(bake.result, bake.settings);
     if (s.raysAuto) {
         conventions["rays_auto"] = true;
         nlohmann::json tried = nlohmann::json::array();
-        for (const auto& [n, e] : raysChoice.tried) tried.push_back({{"rays", n}, {"standard_error", e}});
+        for (const auto& [n, e] : bake.raysChoice.tried) tried.push_back({{"rays", n}, {"standard_error", e}});
         conventions["rays_tried"] = tried;
     }
-    if (standardError) conventions["standard_error"] = *standardError;
-    if (s.lmaxAuto) conventions["lmax_auto"] = lmaxAutoJson(lmaxChoice, s.tolerance);
+    if (bake.standardError) conventions["standard_error"] = *bake.standardError;
+    if (s.lmaxAuto) conventions["lmax_auto"] = lmaxAutoJson(bake.lmaxChoice, s.tolerance);
     if (s.maxError) conventions["max_error"] = *s.maxError;
+    return conventions;
+}
+
+int runDiffusePrt(const PrtSettings& s, const Context& ctx, const PrtScene& ps, const RayTracer& tracer, const SampleSet& samples,
+                  const std::vector<std::int64_t>& offset, std::chrono::steady_clock::time_point t0) {
+    const SceneHitShading shading(ps.scene);
+    DiffuseBake bake = traceDiffuse(s, ctx, tracer, samples, shading);
+    chooseLmax(s, ctx, bake);
+    gateError(s, ctx, tracer, samples, shading, bake);
+    const nlohmann::json conventions = diffuseConventions(s, bake);
+    const TransferResult& result = bake.result;
     std::vector<InstanceAttributes> added;
     std::size_t vertices = 0;
-    for (std::size_t p = 0; p < P; ++p) {
-        if (!receiver[p]) continue;
-        const ScenePrimitive& prim = scene.primitives[p];
+    for (std::size_t p = 0; p < ps.scene.primitives.size(); ++p) {
+        if (!ps.receiver[p]) continue;
+        const ScenePrimitive& prim = ps.scene.primitives[p];
         InstanceAttributes a;
         a.node = prim.node, a.mesh = prim.mesh, a.primitive = prim.primitive;
         a.attributes = transferAttributes(result, std::size_t(offset[p]), prim.positions.size());
@@ -315,7 +349,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
         vertices += prim.positions.size();
         added.push_back(std::move(a));
     }
-    writeBake(s, doc, scene, added, conventions);
+    writeBake(s, ps.doc, ps.scene, added, conventions);
 
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::string summary = s.mesh + " -> " + s.output + ": " + transferModeName(result.mode) + " transfer, lmax " +
@@ -323,11 +357,31 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
                           " values per vertex), " + std::to_string(vertices) + " vertices in " +
                           std::to_string(added.size()) + " primitive instances";
     if (result.rays > 0)
-        summary += ", " + std::to_string(result.rays) + " rays (" + fmt("%.2f", raysTraced / std::max(traceSeconds, 1e-9) / 1e6) +
-                   " Mrays/s)";
+        summary += ", " + std::to_string(result.rays) + " rays (" +
+                   fmt("%.2f", bake.raysTraced / std::max(bake.traceSeconds, 1e-9) / 1e6) + " Mrays/s)";
     if (result.mode == TransferMode::Interreflected) summary += ", " + std::to_string(result.bounceEnergy.size()) + " bounces";
     ctx.note(summary + ", " + formatSeconds(secs));
     return kExitOk;
+}
+
+int runPrt(const PrtSettings& s, const Context& ctx) {
+    checkPrtUsage(s);
+    const auto t0 = std::chrono::steady_clock::now();
+    const PrtScene ps(s, ctx);
+    checkGlossyUsage(s, ps);
+
+    const std::size_t P = ps.scene.primitives.size();
+    std::vector<TriangleMeshView> views(P);
+    for (std::size_t p = 0; p < P; ++p)
+        if (ps.blocker[p]) views[p] = {ps.scene.primitives[p].positions, ps.scene.primitives[p].triangles};
+    const RayTracer tracer(views);
+    std::vector<std::int64_t> offset;
+    const SampleSet samples = vertexSamples(ps.scene, ps.receiver, offset);
+    ctx.detail(s.mesh + ": " + std::to_string(P) + " primitive instances, " + std::to_string(tracer.triangleCount()) +
+               " blocking triangles, " + std::to_string(samples.size()) + " vertex samples");
+    if (s.brdf.model != BrdfModel::Lambert)
+        return runGlossyPrt(s, ctx, ps.doc, ps.scene, ps.receiver, tracer, samples, offset, t0);
+    return runDiffusePrt(s, ctx, ps, tracer, samples, offset, t0);
 }
 
 }  // namespace

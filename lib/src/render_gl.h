@@ -1,5 +1,5 @@
 // Private to the library: the EGL context and the small OpenGL helpers the
-// renderer (render.cpp) is written with. OpenGL 4.5 core functions come from
+// renderer (render_impl.h) is written with. OpenGL 4.5 core functions come from
 // GLVND's libOpenGL, which exports every core entry point, so no loader.
 #pragma once
 #define GL_GLEXT_PROTOTYPES 1

@@ -1,4 +1,4 @@
-// Private to the library: the GLSL 4.30 shaders of render.cpp. Uniforms have
+// Private to the library: the GLSL 4.30 shaders of the renderer (render_impl.h). Uniforms have
 // explicit locations (shared by the C++ side through the constants below),
 // storage buffers explicit bindings.
 #pragma once
@@ -52,7 +52,7 @@ vec3 safeNormalize(vec3 v) {
 
 // Vertex stage of the forward and visibility passes; FORWARD passes on the
 // vertex's radiance t_c = Σ_i L_ci T_ci (Sloan et al. 2002, eq. 7 without the
-// albedo), which the CPU forms per frame (render.cpp, vertexRadiance) into
+// albedo), which the CPU forms per frame (render_radiance.cpp, vertexRadiance) into
 // R[v], v the global vertex number.
 constexpr const char* kVertex = R"(
 layout(location = 0) in vec3 aPos;
@@ -172,66 +172,8 @@ layout(binding = 4) uniform sampler2D uAlbedo;
 #endif
 )";
 
-// The resolve of the visibility pipeline: every sample shaded from the
-// visibility buffer and the per-vertex radiance t_v of this frame, averaged
-// (what the forward pass's multisample resolve does). The samples one
-// fragment covered hold the same values (the forward pass shades once per
-// pixel and triangle too), so a sample equal to the previous one reuses its
-// colour, and the background is looked up once per pixel, when needed.
-constexpr const char* kResolveFragment = R"(
-layout(std430, binding = 4) readonly buffer RadianceBuffer { vec4 R[]; };
-layout(location = 0) out vec4 oColour;
-void main() {
-    ivec2 p = ivec2(gl_FragCoord.xy);
-    vec4 sum = vec4(0.0), bg = vec4(0.0), last = vec4(0.0);
-    bool haveBg = false;
-    uvec4 lastId = uvec4(0u);
-    for (int s = 0; s < SAMPLES; ++s) {
-        uvec4 id = FETCH(uId, p, s);
-        if (id.x == 0u) {
-            if (!haveBg) bg = background(gl_FragCoord.xy);
-            haveBg = true;
-            sum += bg;
-        } else if (id == lastId) {
-            sum += last;
-        } else {
-            vec4 attr = FETCH(uAttr, p, s);
-            vec3 a = FETCH(uAlbedo, p, s).rgb;
-            vec3 c;
-            if (id.x == 1u)
-                c = a * (attr.x * R[id.y].rgb + attr.y * R[id.z].rgb + attr.z * R[id.w].rgb);
-            else
-                c = a * irradiance(attr.xyz) / PI;
-            last = vec4(c, 1.0);
-            lastId = id;
-            sum += last;
-        }
-    }
-    oColour = sum / float(SAMPLES);
-}
-)";
-
-// Copies the visibility buffer, a band of rows at a time, into a storage
-// buffer the CPU reads: per sample three uvec4 (the ids, the attribute bits,
-// the albedo bits), pixel-major, samples in order. (A multisampled texture
-// cannot be read back directly.)
-constexpr const char* kExtractCompute = R"(
-layout(local_size_x = 8, local_size_y = 8) in;
-layout(location = 14) uniform vec2 uViewport;
-layout(location = 20) uniform int uFirstRow;
-layout(location = 21) uniform int uRows;
-layout(std430, binding = 5) writeonly buffer Extracted { uvec4 O[]; };
-void main() {
-    int w = int(uViewport.x);
-    ivec2 p = ivec2(gl_GlobalInvocationID.x, int(gl_GlobalInvocationID.y) + uFirstRow);
-    if (p.x >= w || int(gl_GlobalInvocationID.y) >= uRows) return;
-    for (int s = 0; s < SAMPLES; ++s) {
-        uint k = 3u * uint((int(gl_GlobalInvocationID.y) * w + p.x) * SAMPLES + s);
-        O[k] = FETCH(uId, p, s);
-        O[k + 1u] = floatBitsToUint(FETCH(uAttr, p, s));
-        O[k + 2u] = floatBitsToUint(FETCH(uAlbedo, p, s));
-    }
-}
-)";
+// The resolve and the extraction of the visibility pipeline are
+// detail::kResolveShader and detail::kExtractShader (render_resolve.cpp),
+// beside their C++ mirror.
 
 }  // namespace shbake::shaders
