@@ -72,7 +72,7 @@ if(SHBAKE_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 
-# Programs linking libshbake load its plugins (lib/src/plugin.h) at run
+# Programs linking libshbake load its plugins (lib/src/core/plugin.h) at run
 # time: building one builds them (they link libshbake, so libshbake itself
 # cannot depend on them).
 foreach(target shbake_commands shbake_test_util bench_project bench_prt fuzz_probe fuzz_gltf fuzz_shjson fuzz_make_seeds)

@@ -24,7 +24,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "shbake/irradiance.h"
+#include "shbake/lighting/irradiance.h"
 
 using namespace shbake;
 using Clock = std::chrono::steady_clock;

@@ -17,8 +17,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "shbake/probe.h"
-#include "shbake/projection.h"
+#include "shbake/probe/probe.h"
+#include "shbake/lighting/projection.h"
 
 using namespace shbake;
 using Clock = std::chrono::steady_clock;

@@ -43,8 +43,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "shbake/sh.h"
-#include "shbake/transfer.h"
+#include "shbake/core/sh.h"
+#include "shbake/transfer/transfer.h"
 
 using namespace shbake;
 

@@ -16,10 +16,11 @@ endif()
 # both. The numeric kernels stay uninstrumented: coverage counters and
 # comparison hooks in their inner loops made the suite's brute-force bakes
 # ~25x slower (irradiance --method exact: 0.44 s normal, 10.9 s).
-set(readers error layout probe image png_check exr_check exr_io hdr_io colour coefficients output gltf tinygltf_impl scene gltf_write)
+set(readers core/error probe/layout probe/probe probe/image probe/png_check probe/exr_check probe/exr_io probe/hdr_io probe/colour
+  lighting/coefficients core/output mesh/gltf mesh/tinygltf_impl mesh/scene mesh/gltf_write)
 list(TRANSFORM readers PREPEND ${PROJECT_SOURCE_DIR}/lib/src/)
 list(TRANSFORM readers APPEND .cpp)
-set_property(SOURCE ${readers} ${PROJECT_SOURCE_DIR}/lib/src/oiio_plugin.cpp DIRECTORY ${PROJECT_SOURCE_DIR}/lib
+set_property(SOURCE ${readers} ${PROJECT_SOURCE_DIR}/lib/src/probe/oiio_plugin.cpp DIRECTORY ${PROJECT_SOURCE_DIR}/lib
              APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
 
 foreach(target probe gltf shjson)

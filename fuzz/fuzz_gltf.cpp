@@ -8,9 +8,9 @@
 #include <cstring>
 
 #include "fuzz_common.h"
-#include "shbake/error.h"
-#include "shbake/gltf.h"
-#include "shbake/scene.h"
+#include "shbake/core/error.h"
+#include "shbake/mesh/gltf.h"
+#include "shbake/mesh/scene.h"
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
     shbake::fuzz::quietOpenImageIO();

@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "fuzz_common.h"
-#include "shbake/error.h"
-#include "shbake/probe.h"
+#include "shbake/core/error.h"
+#include "shbake/probe/probe.h"
 
 namespace {
 

@@ -4,8 +4,8 @@
 // output format). Every failure must be a shbake::Error.
 #include <string>
 
-#include "shbake/coefficients.h"
-#include "shbake/error.h"
+#include "shbake/lighting/coefficients.h"
+#include "shbake/core/error.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::string text(reinterpret_cast<const char*>(data), size);

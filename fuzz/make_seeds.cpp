@@ -24,7 +24,7 @@
 
 #include "../tests/fixtures.h"
 #include "../tests/meshopt_fixture.h"
-#include "shbake/coefficients.h"
+#include "shbake/lighting/coefficients.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;

@@ -1,42 +1,42 @@
 add_library(shbake SHARED
-  src/error.cpp
-  src/sh.cpp
-  src/math.cpp
-  src/rotation.cpp
-  src/colour.cpp
-  src/depfile.cpp
-  src/layout.cpp
-  src/probe.cpp
-  src/png_check.cpp
-  src/exr_check.cpp
-  src/exr_io.cpp
-  src/hdr_io.cpp
-  src/plugin.cpp
-  src/projection.cpp
-  src/coefficients.cpp
-  src/matrix.cpp
-  src/gltf.cpp
-  src/tinygltf_impl.cpp
-  src/output.cpp
-  src/window.cpp
-  src/image.cpp
-  src/irradiance.cpp
-  src/presets.cpp
-  src/sun.cpp
-  src/basis.cpp
-  src/format.cpp
-  src/quality.cpp
-  src/report.cpp
-  src/svg.cpp
-  src/scene.cpp
-  src/sampling.cpp
-  src/raytrace.cpp
-  src/transfer.cpp
-  src/brdf.cpp
-  src/glossy_transfer.cpp
-  src/gltf_write.cpp
-  src/transfer_format.cpp
-  src/load_render.cpp
+  src/core/error.cpp
+  src/core/sh.cpp
+  src/core/math.cpp
+  src/core/rotation.cpp
+  src/probe/colour.cpp
+  src/probe/depfile.cpp
+  src/probe/layout.cpp
+  src/probe/probe.cpp
+  src/probe/png_check.cpp
+  src/probe/exr_check.cpp
+  src/probe/exr_io.cpp
+  src/probe/hdr_io.cpp
+  src/core/plugin.cpp
+  src/lighting/projection.cpp
+  src/lighting/coefficients.cpp
+  src/lighting/matrix.cpp
+  src/mesh/gltf.cpp
+  src/mesh/tinygltf_impl.cpp
+  src/core/output.cpp
+  src/lighting/window.cpp
+  src/probe/image.cpp
+  src/lighting/irradiance.cpp
+  src/lighting/presets.cpp
+  src/lighting/sun.cpp
+  src/lighting/basis.cpp
+  src/core/format.cpp
+  src/quality/quality.cpp
+  src/quality/report.cpp
+  src/quality/svg.cpp
+  src/mesh/scene.cpp
+  src/core/sampling.cpp
+  src/transfer/raytrace.cpp
+  src/transfer/transfer.cpp
+  src/transfer/brdf.cpp
+  src/transfer/glossy_transfer.cpp
+  src/mesh/gltf_write.cpp
+  src/mesh/transfer_format.cpp
+  src/render/load_render.cpp
 )
 add_library(shbake::shbake ALIAS shbake)
 target_include_directories(shbake PUBLIC
@@ -51,11 +51,12 @@ target_compile_options(shbake PRIVATE -fopenmp-simd)
 # The renderer's per-pixel loops call sqrt and select between computed
 # values; without errno to set and with floating-point exception flags never
 # read, GCC can vectorise them. No result changes (IEEE arithmetic either way).
-set_source_files_properties(src/render.cpp src/render_background.cpp src/render_radiance.cpp src/render_resolve.cpp
-  src/render_pipelines.cpp src/render_upload.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+set_source_files_properties(src/render/render.cpp src/render/render_background.cpp src/render/render_radiance.cpp
+  src/render/render_resolve.cpp src/render/render_pipelines.cpp src/render/render_upload.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 # tinygltf's implementation is compiled here (tinygltf_impl.cpp), its warnings off.
-set_source_files_properties(src/tinygltf_impl.cpp PROPERTIES COMPILE_OPTIONS "-w")
-target_include_directories(shbake PRIVATE /usr/include/stb)
+set_source_files_properties(src/mesh/tinygltf_impl.cpp PROPERTIES COMPILE_OPTIONS "-w")
+# Private headers by stage: #include "core/format.h".
+target_include_directories(shbake PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src /usr/include/stb)
 # What every command may need is linked; OpenImageIO and EGL/OpenGL are not
 # (plugins below). Nothing here may link them: `ldd libshbake.so` is checked
 # by the startup test (tests/CMakeLists.txt).
@@ -65,22 +66,22 @@ target_link_libraries(shbake
 set_target_properties(shbake PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   OUTPUT_NAME shbake)
 
-# Plugins (src/plugin.h), loaded by libshbake from its own folder when a
+# Plugins (src/core/plugin.h), loaded by libshbake from its own folder when a
 # command first needs them. Debian's OpenImageIO alone pulls in ~260
 # libraries (0.3 s and 100 MB at every start when linked).
 #  - libshbake-oiio.so: OpenImageIO, for image formats without a reader or
-#    writer of shbake's own (src/image_source.h);
-add_library(shbake-oiio MODULE src/oiio_plugin.cpp)
+#    writer of shbake's own (src/probe/image_source.h);
+add_library(shbake-oiio MODULE src/probe/oiio_plugin.cpp)
 target_link_libraries(shbake-oiio PRIVATE shbake PkgConfig::OpenImageIO)
-#  - libshbake-render.so: the renderer (every src/render*.cpp) with EGL and
-#    OpenGL, for `evaluate`; libshbake's forwarders (src/load_render.cpp)
-#    load it. It exports its entry point only (src/render_plugin.map).
-file(GLOB shbake_render_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/render*.cpp)
+#  - libshbake-render.so: the renderer (every src/render/render*.cpp) with EGL and
+#    OpenGL, for `evaluate`; libshbake's forwarders (src/render/load_render.cpp)
+#    load it. It exports its entry point only (src/render/render_plugin.map).
+file(GLOB shbake_render_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/render/render*.cpp)
 add_library(shbake-render MODULE ${shbake_render_sources})
 target_link_libraries(shbake-render PRIVATE shbake TBB::tbb OpenGL::OpenGL OpenGL::EGL)
 target_compile_options(shbake-render PRIVATE -fopenmp-simd)
-target_link_options(shbake-render PRIVATE -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/src/render_plugin.map)
-set_property(TARGET shbake-render APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/render_plugin.map)
+target_link_options(shbake-render PRIVATE -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/src/render/render_plugin.map)
+set_property(TARGET shbake-render APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/render/render_plugin.map)
 foreach(plugin shbake-oiio shbake-render)
   target_include_directories(${plugin} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   # Every symbol resolved when it is linked (not when it is loaded). Not

@@ -40,7 +40,7 @@ endforeach()
 target_link_libraries(meshopt_test PRIVATE meshoptimizer::meshoptimizer)
 # image_test also checks the library's private readers and writers directly.
 target_include_directories(image_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
-# render_test builds glossy transfer the renderer reads (lib/src/render_glossy.h).
+# render_test builds glossy transfer the renderer reads (lib/src/render/render_glossy.h).
 target_include_directories(render_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
 # The longest first when ctest has no timings of its own (a clean clone), so
 # that -j 2 does not end on one of them alone. Seconds under the sanitizers.
@@ -79,7 +79,7 @@ add_test(NAME install_consumer
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
 
 # What the binary loads at start-up: no OpenImageIO, no EGL/OpenGL (they are
-# plugins, lib/src/plugin.h).
+# plugins, lib/src/core/plugin.h).
 add_test(NAME startup_links
   COMMAND ${CMAKE_COMMAND} -DBIN=$<TARGET_FILE:shbake-cli>
           "-DPLUGINS=$<TARGET_FILE:shbake-oiio>;$<TARGET_FILE:shbake-render>"
@@ -193,4 +193,4 @@ add_test(NAME stage_order COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} 
 add_test(NAME stage_order_planted COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -DPLANT=1
   -P ${PROJECT_SOURCE_DIR}/cmake/stage_order.cmake)
 set_tests_properties(stage_order_planted PROPERTIES
-  PASS_REGULAR_EXPRESSION "sh\\.cpp \\(core\\) includes transfer\\.h of a later stage \\(transfer\\)")
+  PASS_REGULAR_EXPRESSION "sh\\.cpp \\(core\\) includes transfer/transfer\\.h of a later stage \\(transfer\\)")

@@ -8,9 +8,9 @@
 
 #include <gtest/gtest.h>
 
-#include "shbake/basis.h"
-#include "shbake/error.h"
-#include "shbake/sh.h"
+#include "shbake/lighting/basis.h"
+#include "shbake/core/error.h"
+#include "shbake/core/sh.h"
 
 using namespace shbake;
 

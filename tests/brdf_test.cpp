@@ -2,7 +2,7 @@
 // normal incidence, Lambert's SH matrix), reciprocity, white-furnace bounds,
 // the lobe quadrature against an independent brute-force integration, and
 // the least-squares view fit against the exit integrals it fits.
-#include "shbake/brdf.h"
+#include "shbake/transfer/brdf.h"
 
 #include <cmath>
 #include <cstdio>
@@ -11,8 +11,8 @@
 
 #include <gtest/gtest.h>
 
-#include "shbake/error.h"
-#include "shbake/sh.h"
+#include "shbake/core/error.h"
+#include "shbake/core/sh.h"
 
 using namespace shbake;
 

@@ -24,7 +24,7 @@
 #include <nlohmann/json.hpp>
 #include <OpenImageIO/imageio.h>
 
-#include "shbake/error.h"
+#include "shbake/core/error.h"
 #include "fixtures.h"
 #include "process.h"
 #include "test_util.h"

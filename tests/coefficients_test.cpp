@@ -1,4 +1,4 @@
-#include "shbake/coefficients.h"
+#include "shbake/lighting/coefficients.h"
 
 #include <cmath>
 #include <fstream>
@@ -7,8 +7,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "shbake/error.h"
-#include "shbake/sh.h"
+#include "shbake/core/error.h"
+#include "shbake/core/sh.h"
 #include "test_util.h"
 
 using namespace shbake;

@@ -1,4 +1,4 @@
-// Tests of lib/src/colour.cpp: conversions through OpenColorIO with the
+// Tests of lib/src/probe/colour.cpp: conversions through OpenColorIO with the
 // bundled config (share/ocio/config.ocio) against the closed forms of the
 // transforms it names, and the choice of a file's default colour space.
 #include <cmath>
@@ -9,9 +9,9 @@
 #include <gtest/gtest.h>
 #include <OpenImageIO/imageio.h>
 
-#include "shbake/colour.h"
-#include "shbake/error.h"
-#include "shbake/probe.h"
+#include "shbake/probe/colour.h"
+#include "shbake/core/error.h"
+#include "shbake/probe/probe.h"
 #include "test_util.h"
 
 using namespace shbake;

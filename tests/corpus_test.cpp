@@ -29,8 +29,8 @@
 
 #include "bad/corpus.h"
 #include "process.h"
-#include "shbake/error.h"
-#include "shbake/gltf.h"
+#include "shbake/core/error.h"
+#include "shbake/mesh/gltf.h"
 
 namespace fs = std::filesystem;
 using namespace shbake::corpus;

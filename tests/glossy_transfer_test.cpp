@@ -3,7 +3,7 @@
 // the world → local SH rotation against the basis, thread invariance, the
 // memory refusal, and the exit radiance of a white rough metal sphere against
 // an independent numerical integration of B(v) (issue 15, item 5).
-#include "shbake/glossy_transfer.h"
+#include "shbake/transfer/glossy_transfer.h"
 
 #include <algorithm>
 #include <cmath>
@@ -14,11 +14,11 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
-#include "shbake/error.h"
-#include "shbake/probe.h"
-#include "shbake/projection.h"
-#include "shbake/sh.h"
-#include "shbake/window.h"
+#include "shbake/core/error.h"
+#include "shbake/probe/probe.h"
+#include "shbake/lighting/projection.h"
+#include "shbake/core/sh.h"
+#include "shbake/lighting/window.h"
 #include "test_util.h"
 
 using namespace shbake;

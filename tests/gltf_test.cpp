@@ -1,7 +1,7 @@
 // glTF loading and `info` summaries: real Draco input, generated meshes in
 // every buffer layout, and hostile files that must each be one shbake::Error
 // naming the file. Test files are generated in tempDir rather than committed.
-#include "shbake/gltf.h"
+#include "shbake/mesh/gltf.h"
 
 #include <cstring>
 #include <filesystem>
@@ -11,7 +11,7 @@
 
 #include <gtest/gtest.h>
 
-#include "shbake/error.h"
+#include "shbake/core/error.h"
 #include "test_util.h"
 #include "fixtures.h"
 

@@ -19,15 +19,15 @@
 #include <gtest/gtest.h>
 #include <OpenImageIO/imageio.h>
 
-#include "shbake/irradiance.h"
-#include "shbake/layout.h"
-#include "shbake/projection.h"
-#include "shbake/raytrace.h"
-#include "shbake/report.h"
-#include "shbake/scene.h"
-#include "shbake/transfer.h"
-#include "shbake/sh.h"
-#include "shbake/window.h"
+#include "shbake/lighting/irradiance.h"
+#include "shbake/probe/layout.h"
+#include "shbake/lighting/projection.h"
+#include "shbake/transfer/raytrace.h"
+#include "shbake/quality/report.h"
+#include "shbake/mesh/scene.h"
+#include "shbake/transfer/transfer.h"
+#include "shbake/core/sh.h"
+#include "shbake/lighting/window.h"
 #include "test_util.h"
 #include "fixtures.h"
 

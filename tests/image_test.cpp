@@ -1,4 +1,4 @@
-// Tests of lib/src/image.cpp and the readers and writers it chooses between
+// Tests of lib/src/probe/image.cpp and the readers and writers it chooses between
 // (image_source.h: OpenEXR through OpenEXR, Radiance RGBE by shbake's own
 // code, PNG through libpng, other formats through the OpenImageIO plugin).
 // OpenImageIO, linked into this test, is the independent reader and writer
@@ -13,10 +13,10 @@
 #include <gtest/gtest.h>
 #include <OpenImageIO/imageio.h>
 
-#include "image_source.h"
-#include "shbake/colour.h"
-#include "shbake/error.h"
-#include "shbake/image.h"
+#include "probe/image_source.h"
+#include "shbake/probe/colour.h"
+#include "shbake/core/error.h"
+#include "shbake/probe/image.h"
 #include "test_util.h"
 
 using namespace shbake;

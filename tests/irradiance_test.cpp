@@ -1,4 +1,4 @@
-#include "shbake/irradiance.h"
+#include "shbake/lighting/irradiance.h"
 
 #include <cmath>
 #include <numbers>
@@ -7,8 +7,8 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
-#include "shbake/projection.h"
-#include "shbake/sh.h"
+#include "shbake/lighting/projection.h"
+#include "shbake/core/sh.h"
 #include "test_util.h"
 #include "fixtures.h"
 

@@ -1,6 +1,6 @@
 // The basic types: the 4×4 convention (row-major, column vectors), inverse,
 // glTF's column-major matrices, luminance and the Fibonacci sphere.
-#include "shbake/math.h"
+#include "shbake/core/math.h"
 
 #include <gtest/gtest.h>
 

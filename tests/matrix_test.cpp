@@ -1,4 +1,4 @@
-#include "shbake/matrix.h"
+#include "shbake/lighting/matrix.h"
 
 #include <cmath>
 #include <numbers>
@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "shbake/sh.h"
+#include "shbake/core/sh.h"
 
 using namespace shbake;
 

@@ -16,9 +16,9 @@
 #include <gtest/gtest.h>
 
 #include "meshopt_fixture.h"
-#include "shbake/error.h"
-#include "shbake/gltf.h"
-#include "shbake/scene.h"
+#include "shbake/core/error.h"
+#include "shbake/mesh/gltf.h"
+#include "shbake/mesh/scene.h"
 #include "test_util.h"
 
 using namespace shbake;

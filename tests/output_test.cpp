@@ -1,4 +1,4 @@
-#include "shbake/output.h"
+#include "shbake/core/output.h"
 
 #include <clocale>
 #include <cstdio>
@@ -11,9 +11,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "shbake/coefficients.h"
-#include "shbake/error.h"
-#include "shbake/svg.h"
+#include "shbake/lighting/coefficients.h"
+#include "shbake/core/error.h"
+#include "shbake/quality/svg.h"
 #include "test_util.h"
 
 using namespace shbake;

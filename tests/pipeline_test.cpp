@@ -24,7 +24,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include "meshopt_fixture.h"
-#include "shbake/coefficients.h"
+#include "shbake/lighting/coefficients.h"
 #include "process.h"
 #include "test_util.h"
 

@@ -2,7 +2,7 @@
 // here from that engine's own source (cited at each function), so a preset
 // passes only if the engine, reading the numbers its own way, sees the
 // irradiance shbake computes.
-#include "shbake/presets.h"
+#include "shbake/lighting/presets.h"
 
 #include <array>
 #include <cmath>
@@ -17,10 +17,10 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "shbake/error.h"
-#include "shbake/layout.h"
-#include "shbake/rotation.h"
-#include "shbake/sh.h"
+#include "shbake/core/error.h"
+#include "shbake/probe/layout.h"
+#include "shbake/core/rotation.h"
+#include "shbake/core/sh.h"
 
 using namespace shbake;
 

@@ -1,5 +1,5 @@
-// Tests of lib/src/probe.cpp (lat-long geometry, reading probes) and of the
-// colour conversion it applies (lib/src/colour.cpp, share/ocio/config.ocio).
+// Tests of lib/src/probe/probe.cpp (lat-long geometry, reading probes) and of the
+// colour conversion it applies (lib/src/probe/colour.cpp, share/ocio/config.ocio).
 //
 // Every test image is written at test time with OpenImageIO (no binaries are
 // committed); the two sample probes in samples/ are checked against an
@@ -23,9 +23,9 @@
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
-#include "shbake/colour.h"
-#include "shbake/error.h"
-#include "shbake/probe.h"
+#include "shbake/probe/colour.h"
+#include "shbake/core/error.h"
+#include "shbake/probe/probe.h"
 #include "test_util.h"
 
 // ---------------------------------------------------------------------------

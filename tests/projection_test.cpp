@@ -1,4 +1,4 @@
-#include "shbake/projection.h"
+#include "shbake/lighting/projection.h"
 
 #include <cmath>
 #include <numbers>
@@ -9,7 +9,7 @@
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
-#include "shbake/sh.h"
+#include "shbake/core/sh.h"
 #include "test_util.h"
 
 using namespace shbake;

@@ -18,11 +18,11 @@
 #include <nlohmann/json.hpp>
 #include <OpenImageIO/imageio.h>
 
-#include "shbake/gltf.h"
-#include "shbake/render.h"
-#include "shbake/sampling.h"
-#include "shbake/transfer_format.h"
-#include "shbake/scene.h"
+#include "shbake/mesh/gltf.h"
+#include "shbake/render/render.h"
+#include "shbake/core/sampling.h"
+#include "shbake/mesh/transfer_format.h"
+#include "shbake/mesh/scene.h"
 #include "process.h"
 #include "test_util.h"
 #include "fixtures.h"

@@ -1,6 +1,6 @@
 // The Embree wrapper: hits and misses, barycentrics, global triangle ids,
 // exclusion lists, and packets of fewer than 16 rays.
-#include "shbake/raytrace.h"
+#include "shbake/transfer/raytrace.h"
 
 #include <array>
 #include <cmath>

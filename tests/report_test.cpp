@@ -2,7 +2,7 @@
 // forms, the choice of the smallest lmax meeting a tolerance (--lmax auto)
 // and the gate (--max-error), each checked both ways, the report's tables
 // and formats, and svg.h's plots.
-#include "shbake/report.h"
+#include "shbake/quality/report.h"
 
 #include <cmath>
 #include <cstdlib>
@@ -16,9 +16,9 @@
 #include <gtest/gtest.h>
 #include <OpenImageIO/imageio.h>
 
-#include "shbake/error.h"
-#include "shbake/projection.h"
-#include "shbake/sh.h"
+#include "shbake/core/error.h"
+#include "shbake/lighting/projection.h"
+#include "shbake/core/sh.h"
 #include "fixtures.h"
 #include "process.h"
 #include "test_util.h"

@@ -1,12 +1,12 @@
-#include "shbake/rotation.h"
+#include "shbake/core/rotation.h"
 
 #include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
 
-#include "shbake/projection.h"
-#include "shbake/sh.h"
+#include "shbake/lighting/projection.h"
+#include "shbake/core/sh.h"
 #include "test_util.h"
 
 using namespace shbake;

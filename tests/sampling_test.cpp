@@ -1,6 +1,6 @@
 // Sample sequences and hemisphere warps: stratification, determinism, the
 // cosine-weighted density, and the orthonormal basis.
-#include "shbake/sampling.h"
+#include "shbake/core/sampling.h"
 
 #include <cmath>
 #include <set>

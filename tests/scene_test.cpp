@@ -2,7 +2,7 @@
 // transforms and instancing, strips and fans, KHR_mesh_quantization,
 // angle-weighted normals, degenerate triangles, skipped points and lines,
 // base colour textures. Files are generated here (embedded buffers).
-#include "shbake/scene.h"
+#include "shbake/mesh/scene.h"
 
 #include <cmath>
 #include <cstring>
@@ -12,7 +12,7 @@
 #include <gtest/gtest.h>
 #include <OpenImageIO/imageio.h>
 
-#include "shbake/error.h"
+#include "shbake/core/error.h"
 #include "test_util.h"
 #include "fixtures.h"
 

@@ -1,4 +1,4 @@
-#include "shbake/sh.h"
+#include "shbake/core/sh.h"
 
 #include <array>
 #include <cmath>

@@ -1,6 +1,6 @@
 # Start-up (issue 14): what the shbake binary loads before it runs a command.
 # OpenImageIO (~260 libraries) and EGL/OpenGL are plugins loaded when a
-# command needs them (lib/src/plugin.h); neither may reach the binary's
+# command needs them (lib/src/core/plugin.h); neither may reach the binary's
 # start-up closure again, through libshbake or anything else. Run by ctest
 # (startup_links) with BIN, the shbake binary, and PLUGINS, the plugin files.
 execute_process(COMMAND ldd ${BIN} OUTPUT_VARIABLE closure RESULT_VARIABLE rc)

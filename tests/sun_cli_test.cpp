@@ -12,7 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <OpenImageIO/imageio.h>
 
-#include "shbake/math.h"
+#include "shbake/core/math.h"
 #include "process.h"
 #include "test_util.h"
 

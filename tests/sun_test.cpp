@@ -13,15 +13,15 @@
 
 #include <gtest/gtest.h>
 
-#include "shbake/coefficients.h"
-#include "shbake/error.h"
-#include "shbake/layout.h"
-#include "shbake/projection.h"
-#include "shbake/quality.h"
-#include "shbake/report.h"
-#include "shbake/sh.h"
-#include "shbake/sun.h"
-#include "shbake/window.h"
+#include "shbake/lighting/coefficients.h"
+#include "shbake/core/error.h"
+#include "shbake/probe/layout.h"
+#include "shbake/lighting/projection.h"
+#include "shbake/quality/quality.h"
+#include "shbake/quality/report.h"
+#include "shbake/core/sh.h"
+#include "shbake/lighting/sun.h"
+#include "shbake/lighting/window.h"
 #include "test_util.h"
 
 using namespace shbake;

@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "shbake/probe.h"
+#include "shbake/probe/probe.h"
 #include "fixtures.h"
 
 namespace shbake::test {

@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "shbake/scene.h"
+#include "shbake/mesh/scene.h"
 
 namespace shbake::test {
 

@@ -1,10 +1,10 @@
 // The transfer format (transfer_format.h): names, packing, metadata and the
 // reader's checks, with no scene and no rays.
-#include "shbake/transfer_format.h"
+#include "shbake/mesh/transfer_format.h"
 
 #include <gtest/gtest.h>
 
-#include "shbake/error.h"
+#include "shbake/core/error.h"
 
 namespace shbake {
 namespace {

@@ -4,7 +4,7 @@
 // scale and thread invariance, and interreflection in a closed box against
 // the geometric series of a uniform-radiosity enclosure. Scenes are built in
 // memory; glTF reading has its own tests (scene_test.cpp).
-#include "shbake/transfer.h"
+#include "shbake/transfer/transfer.h"
 
 #include <algorithm>
 #include <cmath>
@@ -19,7 +19,7 @@
 #include <tbb/global_control.h>
 
 #include "test_util.h"
-#include "shbake/sh.h"
+#include "shbake/core/sh.h"
 
 using namespace shbake;
 

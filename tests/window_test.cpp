@@ -1,13 +1,13 @@
-#include "shbake/window.h"
+#include "shbake/lighting/window.h"
 
 #include <cmath>
 #include <numbers>
 
 #include <gtest/gtest.h>
 
-#include "shbake/error.h"
-#include "shbake/projection.h"
-#include "shbake/sh.h"
+#include "shbake/core/error.h"
+#include "shbake/lighting/projection.h"
+#include "shbake/core/sh.h"
 #include "test_util.h"
 
 using namespace shbake;

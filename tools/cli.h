@@ -10,14 +10,14 @@
 
 #include <CLI/CLI.hpp>
 
-#include "shbake/coefficients.h"
-#include "shbake/error.h"
-#include "shbake/gltf.h"
-#include "shbake/probe.h"
-#include "shbake/projection.h"
-#include "shbake/quality.h"
-#include "shbake/rotation.h"
-#include "shbake/sh.h"
+#include "shbake/lighting/coefficients.h"
+#include "shbake/core/error.h"
+#include "shbake/mesh/gltf.h"
+#include "shbake/probe/probe.h"
+#include "shbake/lighting/projection.h"
+#include "shbake/quality/quality.h"
+#include "shbake/core/rotation.h"
+#include "shbake/core/sh.h"
 
 namespace shbake::cli {
 

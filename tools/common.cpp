@@ -6,13 +6,13 @@
 #include <filesystem>
 
 #include "cli.h"
-#include "shbake/depfile.h"
-#include "shbake/error.h"
-#include "shbake/output.h"
-#include "shbake/presets.h"
-#include "shbake/quality.h"
-#include "shbake/sh.h"
-#include "shbake/window.h"
+#include "shbake/probe/depfile.h"
+#include "shbake/core/error.h"
+#include "shbake/core/output.h"
+#include "shbake/lighting/presets.h"
+#include "shbake/quality/quality.h"
+#include "shbake/core/sh.h"
+#include "shbake/lighting/window.h"
 
 namespace shbake::cli {
 

@@ -12,14 +12,14 @@
 #include <regex>
 
 #include "cli.h"
-#include "shbake/error.h"
-#include "shbake/gltf.h"
-#include "shbake/image.h"
-#include "shbake/output.h"
-#include "shbake/render.h"
-#include "shbake/scene.h"
-#include "shbake/sh.h"
-#include "shbake/window.h"
+#include "shbake/core/error.h"
+#include "shbake/mesh/gltf.h"
+#include "shbake/probe/image.h"
+#include "shbake/core/output.h"
+#include "shbake/render/render.h"
+#include "shbake/mesh/scene.h"
+#include "shbake/core/sh.h"
+#include "shbake/lighting/window.h"
 
 namespace shbake::cli {
 

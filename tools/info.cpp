@@ -6,10 +6,10 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.h"
-#include "shbake/coefficients.h"
-#include "shbake/gltf.h"
-#include "shbake/output.h"
-#include "shbake/sh.h"
+#include "shbake/lighting/coefficients.h"
+#include "shbake/mesh/gltf.h"
+#include "shbake/core/output.h"
+#include "shbake/core/sh.h"
 
 namespace shbake::cli {
 

@@ -4,10 +4,10 @@
 #include <cstdio>
 
 #include "cli.h"
-#include "shbake/error.h"
-#include "shbake/image.h"
-#include "shbake/irradiance.h"
-#include "shbake/output.h"
+#include "shbake/core/error.h"
+#include "shbake/probe/image.h"
+#include "shbake/lighting/irradiance.h"
+#include "shbake/core/output.h"
 
 namespace shbake::cli {
 

@@ -1,10 +1,10 @@
 // shbake matrix PROBE|SH.json: the 4x4 irradiance matrices of Ramamoorthi &
 // Hanrahan 2001, one per colour channel.
 #include "cli.h"
-#include "shbake/error.h"
-#include "shbake/matrix.h"
-#include "shbake/output.h"
-#include "shbake/presets.h"
+#include "shbake/core/error.h"
+#include "shbake/lighting/matrix.h"
+#include "shbake/core/output.h"
+#include "shbake/lighting/presets.h"
 
 namespace shbake::cli {
 

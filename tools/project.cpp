@@ -2,10 +2,10 @@
 #include <chrono>
 
 #include "cli.h"
-#include "shbake/coefficients.h"
-#include "shbake/output.h"
-#include "shbake/presets.h"
-#include "shbake/sh.h"
+#include "shbake/lighting/coefficients.h"
+#include "shbake/core/output.h"
+#include "shbake/lighting/presets.h"
+#include "shbake/core/sh.h"
 
 namespace shbake::cli {
 

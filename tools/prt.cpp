@@ -12,17 +12,17 @@
 #include <unistd.h>
 
 #include "cli.h"
-#include "shbake/error.h"
-#include "shbake/gltf.h"
-#include "shbake/output.h"
-#include "shbake/raytrace.h"
-#include "shbake/quality.h"
-#include "shbake/scene.h"
-#include "shbake/sh.h"
-#include "shbake/transfer.h"
-#include "shbake/transfer_format.h"
-#include "shbake/brdf.h"
-#include "shbake/glossy_transfer.h"
+#include "shbake/core/error.h"
+#include "shbake/mesh/gltf.h"
+#include "shbake/core/output.h"
+#include "shbake/transfer/raytrace.h"
+#include "shbake/quality/quality.h"
+#include "shbake/mesh/scene.h"
+#include "shbake/core/sh.h"
+#include "shbake/transfer/transfer.h"
+#include "shbake/mesh/transfer_format.h"
+#include "shbake/transfer/brdf.h"
+#include "shbake/transfer/glossy_transfer.h"
 
 namespace shbake::cli {
 
@@ -64,8 +64,21 @@ std::string joinedWords(const std::vector<std::string>& words) {
     return s;
 }
 
-// --brdf phong=S | material: a glossy transfer matrix per vertex
-// (glossy_transfer.h) in a buffer, the BRDF described in the metadata.
+// The bake's settings, as the flags give them.
+TransferSettings transferSettings(const PrtSettings& s) {
+    TransferSettings t;
+    t.mode = s.transfer;
+    // --lmax auto bakes once at the largest lmax and truncates: each
+    // coefficient is its own integral over the same directions.
+    t.lmax = s.lmaxAuto ? kMaxTransferLmax : s.lmax;
+    t.rays = s.rays;
+    t.sequence = s.sequence;
+    t.seed = s.seed;
+    t.bounces = s.bounces;
+    t.tolerance = s.tolerance;
+    return t;
+}
+
 // Writes the baked glTF (the asset's extras: the conventions, where the bake
 // came from and what it traced) and the depfile.
 void writeBake(const PrtSettings& s, const GltfDocument& doc, const Scene& scene, const std::vector<InstanceAttributes>& added,
@@ -79,15 +92,12 @@ void writeBake(const PrtSettings& s, const GltfDocument& doc, const Scene& scene
     writeDepfile(s.depfile, s.output, doc.files(), false);
 }
 
+// --brdf phong=S | material: a glossy transfer matrix per vertex
+// (glossy_transfer.h) in a buffer, the BRDF described in the metadata.
 int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& doc, const Scene& scene,
                  const std::vector<char>& receiver, const RayTracer& tracer, const SampleSet& samples,
                  const std::vector<std::int64_t>& offset, std::chrono::steady_clock::time_point t0) {
-    TransferSettings settings;
-    settings.mode = s.transfer;
-    settings.lmax = s.lmax;
-    settings.rays = s.rays;
-    settings.sequence = s.sequence;
-    settings.seed = s.seed;
+    const TransferSettings settings = transferSettings(s);
     const GlossyTransferResult result = computeGlossyTransfer(tracer, samples, settings);
     const GlossyLayout layout{result.lmax, result.matrices.empty(), s.halfPrecision};
     nlohmann::json conventions = glossyFormatMetadata(layout);
@@ -224,15 +234,7 @@ DiffuseBake traceDiffuse(const PrtSettings& s, const Context& ctx, const RayTrac
                          const SceneHitShading& shading) {
     DiffuseBake bake;
     TransferSettings& settings = bake.settings;
-    settings.mode = s.transfer;
-    // --lmax auto bakes once at the largest lmax and truncates: each
-    // coefficient is its own integral over the same directions.
-    settings.lmax = s.lmaxAuto ? kMaxTransferLmax : s.lmax;
-    settings.rays = s.rays;
-    settings.sequence = s.sequence;
-    settings.seed = s.seed;
-    settings.bounces = s.bounces;
-    settings.tolerance = s.tolerance;
+    settings = transferSettings(s);
     const bool bar = !ctx.global.quiet && ::isatty(2);
     if (bar)
         settings.progress = [&ctx](double f) {

@@ -9,13 +9,13 @@
 #include <sstream>
 
 #include "cli.h"
-#include "shbake/error.h"
-#include "shbake/gltf.h"
-#include "shbake/output.h"
-#include "shbake/projection.h"
-#include "shbake/report.h"
-#include "shbake/sh.h"
-#include "shbake/window.h"
+#include "shbake/core/error.h"
+#include "shbake/mesh/gltf.h"
+#include "shbake/core/output.h"
+#include "shbake/lighting/projection.h"
+#include "shbake/quality/report.h"
+#include "shbake/core/sh.h"
+#include "shbake/lighting/window.h"
 
 namespace shbake::cli {
 

@@ -9,7 +9,7 @@
 #include <tbb/global_control.h>
 
 #include "cli.h"
-#include "shbake/error.h"
+#include "shbake/core/error.h"
 
 using namespace shbake;
 using namespace shbake::cli;

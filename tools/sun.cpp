@@ -3,10 +3,10 @@
 #include <cstdio>
 
 #include "cli.h"
-#include "shbake/error.h"
-#include "shbake/quality.h"
-#include "shbake/sun.h"
-#include "shbake/window.h"
+#include "shbake/core/error.h"
+#include "shbake/quality/quality.h"
+#include "shbake/lighting/sun.h"
+#include "shbake/lighting/window.h"
 
 namespace shbake::cli {
 

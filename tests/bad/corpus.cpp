@@ -21,7 +21,7 @@
 
 #include "../fixtures.h"
 #include "../meshopt_fixture.h"
-#include "shbake/coefficients.h"
+#include "shbake/lighting/coefficients.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;

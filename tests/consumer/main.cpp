@@ -1,8 +1,8 @@
 // Prints Â_2 and Y00 through the installed library: 0.785398 0.282095.
 #include <cstdio>
 
-#include <shbake/error.h>
-#include <shbake/sh.h>
+#include <shbake/core/error.h>
+#include <shbake/core/sh.h>
 
 int main() {
     const auto y = shbake::evalSH(2, 0, 0, 1);

@@ -6,7 +6,7 @@ execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD} --prefix ${WORK}/pre
 if(rc)
   message(FATAL_ERROR "cmake --install failed")
 endif()
-foreach(f bin/shbake lib/libshbake-oiio.so lib/libshbake-render.so share/man/man1/shbake.1 share/man/man1/shbake-project.1 include/shbake/sh.h share/shbake/ocio/config.ocio)
+foreach(f bin/shbake lib/libshbake-oiio.so lib/libshbake-render.so share/man/man1/shbake.1 share/man/man1/shbake-project.1 include/shbake/core/sh.h share/shbake/ocio/config.ocio)
   if(NOT EXISTS ${WORK}/prefix/${f})
     message(FATAL_ERROR "not installed: ${f}")
   endif()

@@ -1,0 +1,67 @@
+// Lighting representations cheaper than full SH (issue 19), each built from
+// a probe's radiance coefficients L_lm and evaluated as irradiance E(n)
+// (plus the clamped cosine of any extracted lights, coefficients.h):
+//
+//  sh                 E = Σ_{l≤lmax} Â_l L_lm Y_lm(n): 3 (lmax+1)² floats.
+//  l1-geomerics       Geomerics' non-linear reconstruction from L1 (Hazel,
+//                     "Reconstructing diffuse lighting from SH", CEDEC 2015),
+//                     per channel: with the linear L1 irradiance
+//                     E0 + E1·n (E0 = π Y00 L00, E1 = (2π/3)(0.488603)
+//                     (L11, L1−1, L10)), r = min(|E1| / (2 E0), 1),
+//                     q = (1 + Ê1·n)/2, p = 1 + 2r, a = (1 − r)/(1 + r):
+//                     E = E0 (a + (1 − a)(p + 1) q^p). Its mean over the
+//                     sphere is E0 (q is uniform on [0, 1]), it is ≥ 0 when
+//                     E0 ≥ 0, and r = 1 is the irradiance of a delta light
+//                     seen as q³. 12 floats (L00 and L1 per channel).
+//  zh3                Roughton, Sloan, Silvennoinen, Iwanicki & Shirley,
+//                     "ZH3: Quadratic Zonal Harmonics" (I3D 2024): L1 plus,
+//                     per channel, one band-2 zonal coefficient along a
+//                     shared axis a, the direction of the luminance L1
+//                     vector (L11, L1−1, L10) (no Condon–Shortley phase):
+//                     z_c = √(4π/5) Σ_m L_2m,c Y_2m(a), the least-squares fit
+//                     of band 2 by z Y20(a·ω) (addition theorem), so
+//                     E = E_L1(n) + Â_2 z_c Y20(a·n). The axis is not
+//                     stored (it is the L1's): 15 floats.
+//  zh3-hallucinated   zh3 with z_c guessed from L1 (the paper's curve fit,
+//                     §3.4.3): with t = |L1_c·a| / L00_c,
+//                     z_c = L00_c (0.08 t + 0.6 t²). 12 floats.
+// A probe whose luminance L1 is zero has no axis: zh3 uses +Z (band 2 is
+// then fitted along it); zh3-hallucinated adds nothing (t = 0).
+#pragma once
+#include <string>
+#include <vector>
+
+#include "shbake/lighting/coefficients.h"
+
+namespace shbake {
+
+enum class LightingBasis { Sh, L1Geomerics, Zh3, Zh3Hallucinated };
+constexpr const char* kLightingBasisList = "sh, l1-geomerics, zh3, zh3-hallucinated";
+const char* basisName(LightingBasis);
+// A name of kLightingBasisList; throws Error("", ...) otherwise.
+LightingBasis basisFromName(const std::string& name);
+
+// float32 values the representation stores (colour channels included),
+// not counting lights: sh 3 (lmax+1)², l1-geomerics 12, zh3 15,
+// zh3-hallucinated 12.
+int basisFloats(LightingBasis basis, int lmax);
+
+// A representation of the lighting: the coefficients it keeps (`sh`:
+// radiance, lmax 1 for the non-SH bases, with the lights), and for zh3 the
+// axis and the zonal coefficient of each channel.
+struct BasisLighting {
+    LightingBasis basis = LightingBasis::Sh;
+    SHCoefficients sh;
+    Vec3 axis{0, 0, 1};
+    RGB zonal{0, 0, 0};
+};
+
+// From radiance coefficients (lmax ≥ 1; zh3 needs lmax ≥ 2; sh keeps them
+// as they are). Throws Error("", ...) otherwise.
+BasisLighting toBasis(const SHCoefficients& radiance, LightingBasis basis);
+
+// E(n) of the representation at each normal (unit or zero; zero gives 0),
+// lights included.
+std::vector<RGB> basisIrradiance(const BasisLighting& lighting, const std::vector<Vec3>& normals);
+
+}  // namespace shbake

@@ -1,0 +1,94 @@
+// The triangles of a glTF scene in the world frame, as `prt` and `evaluate`
+// need them: every node of the default scene (or scene 0) with its world
+// transform, one ScenePrimitive per (node, primitive) instance, so a mesh
+// used by several nodes appears once per node (its transfer differs).
+//
+// Vertex i of a ScenePrimitive is vertex i of the glTF primitive (the same
+// count and order as its accessors), so per-vertex results can be written
+// back into the primitive. Strips and fans become triangle lists; triangles
+// follow glTF's winding (counter-clockwise front faces in the node's frame).
+#pragma once
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "shbake/mesh/gltf.h"
+#include "shbake/core/math.h"
+
+namespace shbake {
+
+struct ScenePrimitive {
+    int node = -1, mesh = -1, primitive = -1;  // indices in the glTF document
+    std::string nodeName;
+    std::vector<Float3> positions;             // world space
+    std::vector<Float3> normals;               // world space, unit length
+    std::vector<Float2> uv0;                   // TEXCOORD_0, empty if absent
+    std::vector<std::uint32_t> triangles;      // 3 vertex indices each, degenerate ones removed
+    bool normalsComputed = false;              // the file had none: angle-weighted from the triangles
+    // The material, as glTF 2.0 gives it. The loader fills in glTF's default
+    // material (baseColorFactor 1, metallicFactor 1, single-sided) for a
+    // primitive without one; a primitive built in memory defaults to a white,
+    // non-metallic, single-sided diffuse surface.
+    int material = -1;
+    std::array<float, 4> baseColorFactor{1, 1, 1, 1};  // linear
+    float metallicFactor = 0;                  // metallicRoughnessTexture is not read (a warning says so)
+    float roughnessFactor = 1;                 // glTF's default; the glossy BRDF (brdf.h) reads it
+    bool doubleSided = false;                  // back faces reflect too, with the flipped normal
+    int baseColorTexture = -1;                 // glTF texture index, -1 none
+    int baseColorTexCoord = 0;                 // TEXCOORD_n the base colour texture uses
+    std::vector<Float2> baseColorUv;           // that TEXCOORD_n when n != 0 (else use uv0)
+    Mat4 world = identityMat4();               // node → world (math.h: row-major, column vectors)
+};
+
+// A decoded base colour texture: linear RGB (the sRGB transfer function of
+// glTF's baseColorTexture undone), rows from the top of the image (glTF's
+// UV origin), with its sampler's wrap modes (GL enums).
+struct SceneTexture {
+    int width = 0, height = 0;
+    std::vector<float> rgb;  // width * height * 3
+    int wrapS = 10497, wrapT = 10497;  // REPEAT
+};
+
+struct SceneOptions {
+    // Decode the base colour textures the primitives use (OpenImageIO); a
+    // texture that cannot be decoded is a warning and counts as white.
+    bool loadTextures = false;
+    // Warn where albedoAt() may not be what the file means: primitives with
+    // glTF's default material (metallic: diffuse albedo 0), and
+    // metallicRoughnessTextures (not read: metallicFactor alone is used).
+    bool warnMaterials = false;
+};
+
+struct Scene {
+    std::string path;
+    std::vector<ScenePrimitive> primitives;
+    std::int64_t degenerateTriangles = 0;  // skipped (zero area or repeated index)
+    std::int64_t zeroNormals = 0;          // zero or non-finite NORMAL values replaced by computed ones
+    int skippedPrimitives = 0;             // points and lines
+    Float3 boundsMin{0, 0, 0}, boundsMax{0, 0, 0};
+    std::vector<SceneTexture> textures;    // by glTF texture index, with SceneOptions::loadTextures
+    std::vector<std::string> warnings;     // for the CLI to print, one line each
+};
+
+// Loads the default scene of a .gltf/.glb (Draco and KHR_mesh_quantization
+// decoded, strips and fans turned into triangles). Throws Error(path, cause).
+Scene loadScene(const std::string& path, const GltfOptions& options);
+Scene loadScene(const GltfDocument& doc, const SceneOptions& options = {});
+
+// glTF's diffuse colour factor: baseColorFactor's RGB × (1 - metallicFactor)
+// (glTF 2.0 Appendix B: a metal has no diffuse part; its specular part is not
+// a diffuse albedo). The bake and evaluate both shade with it.
+std::array<float, 3> diffuseFactor(const ScenePrimitive& prim);
+
+// The diffuse albedo ρ at barycentric (b1, b2) of triangle `triangle` of
+// `prim` (the point (1-b1-b2) v0 + b1 v1 + b2 v2): diffuseFactor() times the
+// base colour texture (bilinearly filtered, linear RGB). Alpha is ignored.
+std::array<float, 3> albedoAt(const Scene& scene, const ScenePrimitive& prim, std::uint32_t triangle, float b1, float b2);
+
+// An upper bound of every channel albedoAt() can return on `prim`
+// (its factors times its texture's largest texel value).
+float maxAlbedo(const Scene& scene, const ScenePrimitive& prim);
+
+}  // namespace shbake

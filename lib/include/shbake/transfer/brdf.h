@@ -1,0 +1,107 @@
+// BRDFs for glossy transfer (Sloan, Kautz & Snyder 2002, §6 "Arbitrary
+// BRDF"), and each BRDF as an SH matrix in the local frame.
+//
+// Every function works in the local shading frame: +z is the surface normal
+// n, wi the unit direction toward the light, wo the unit direction toward
+// the viewer; a BRDF value is in 1/sr and is 0 unless both lie above the
+// surface (z > 0).
+//
+// A BRDF is a sum of scalar lobes with per-channel weights,
+// f(wi, wo) = Σ_k w_k f_k(wi, wo): the lobes depend on the BRDF's shape
+// (roughness, exponent), the weights on the colours only, so a renderer
+// applies the (possibly textured) base colour per pixel:
+//  - `lambert`: f_0 = 1/π, w_0 = ρ (the base colour × (1 − metallic)).
+//  - `phong=S`: the normalised Phong lobe about the mirror direction,
+//    f_0 = (S+2)/(2π) · max(0, r·wi)^S with r = (−wo_x, −wo_y, wo_z) the
+//    reflection of wo about n; w_0 = the base colour. Its directional albedo
+//    ∫ f_0 max(0, n·wi) dwi is 1 at normal incidence, less elsewhere.
+//  - `material`: glTF 2.0's metallic-roughness BRDF (specification,
+//    Appendix B "BRDF Implementation"):
+//        f = (1 − F) c_diff / π + F D V,   F = f0 + (1 − f0) (1 − |wo·h|)^5,
+//    c_diff = baseColor (1 − metallic), f0 = 0.04 (1 − metallic) +
+//    baseColor · metallic, h the half vector, D the GGX/Trowbridge–Reitz
+//    distribution with α = roughness², V the height-correlated Smith
+//    visibility (G / (4 |n·wi| |n·wo|)). With s = (1 − |wo·h|)^5 it is three
+//    lobes: f_0 = (1 − s)/π, w_0 = c_diff (1 − f0); f_1 = (1 − s) D V,
+//    w_1 = f0; f_2 = s D V, w_2 = 1. α is floored at kMinAlpha (a mirror is a
+//    delta no band-limited basis holds).
+#pragma once
+#include <array>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "shbake/core/math.h"
+
+namespace shbake {
+
+// GGX/Trowbridge–Reitz: D(h) = α² χ⁺(n·h) / (π ((n·h)² (α² − 1) + 1)²);
+// ∫ D(h) (n·h) dh = 1 over the hemisphere.
+double ggxD(double alpha, double cosH);
+// Height-correlated Smith visibility V = G₂ / (4 |n·wi| |n·wo|) =
+// 0.5 / (cosI √(cosO² (1 − α²) + α²) + cosO √(cosI² (1 − α²) + α²)) for
+// cosI, cosO > 0, else 0 (glTF 2.0 Appendix B).
+double smithVisibility(double alpha, double cosI, double cosO);
+// Schlick's Fresnel weight (1 − |cosVH|)^5: F = f0 + (1 − f0) · weight.
+double schlickWeight(double cosVH);
+
+constexpr double kMinAlpha = 1e-3;
+
+enum class BrdfModel { Lambert, Phong, Material };
+struct BrdfSpec {
+    BrdfModel model = BrdfModel::Material;
+    double exponent = 0;  // Phong's S
+};
+// "lambert", "phong=S" (0 ≤ S ≤ kMaxPhongExponent) or "material". Throws
+// Error("", cause) for anything else.
+BrdfSpec parseBrdf(std::string_view text);
+std::string brdfName(const BrdfSpec& spec);  // the text parseBrdf reads
+constexpr double kMaxPhongExponent = 10000;
+
+enum class LobeShape { Diffuse, Phong, Ggx };
+enum class LobeFresnel { None, OneMinusSchlick, Schlick };  // × 1, × (1 − s), × s
+struct BrdfLobe {
+    LobeShape shape = LobeShape::Diffuse;
+    LobeFresnel fresnel = LobeFresnel::None;
+    double exponent = 0;  // Phong
+    double alpha = 0;     // GGX
+    double eval(const Vec3& wi, const Vec3& wo) const;  // f_k(wi, wo)
+    std::string describe() const;  // the lobe's equation, for metadata
+};
+
+// The lobes of a BRDF (header comment); `roughness` is the glTF
+// roughnessFactor (material only).
+std::vector<BrdfLobe> brdfLobes(const BrdfSpec& spec, double roughness);
+// The lobes' weights w_k (RGB) for a base colour and metallic factor.
+std::vector<RGB> brdfLobeWeights(const BrdfSpec& spec, const RGB& baseColor, double metallic);
+// f(wi, wo) = Σ_k w_k f_k(wi, wo), per channel.
+RGB brdfValue(const BrdfSpec& spec, const RGB& baseColor, double metallic, double roughness, const Vec3& wi,
+              const Vec3& wo);
+
+// The lobe's exit integrals g_i(wo) = ∫ Y_i(ω) f_k(ω, wo) max(0, ω_z) dω
+// (i < shCount(lmax), local frame) at one view, by a deterministic
+// quadrature that follows the lobe (uniform in cos θ for Diffuse, about
+// the mirror direction for Phong, GGX-distributed half vectors for Ggx):
+// 128 × 128 nodes. g_0 / Y_00 is the lobe's directional albedo.
+std::vector<double> lobeExitIntegrals(const BrdfLobe& lobe, int lmax, const Vec3& wo);
+
+// The lobe as an SH matrix in the local frame, row-major n × n
+// (n = shCount(lmax)): g_i(v) ≈ Σ_j B[i n + j] Y_j(v), the view dependence
+// band-limited to lmax by a least-squares fit over the hemisphere of views
+// (uniform measure; 48 Gauss–Legendre nodes in cos θ_v × 2 lmax + 2 in φ_v,
+// the lobe's isotropy giving each φ_v from φ_v = 0). Then for transferred
+// radiance t (local-frame SH), the exit radiance of the lobe toward v is
+// Σ_i t_i g_i(v) ≈ Σ_j (Σ_i t_i B[i n + j]) Y_j(v), exact in the lighting
+// for t of band ≤ lmax.
+std::vector<double> brdfMatrix(const BrdfLobe& lobe, int lmax);
+
+// u = B y(v), u_i = Σ_j B[i n + j] Y_j(v): the lobe's exit integrals at the
+// local view v as the fit gives them (yView: the basis at v, n values; B
+// from brdfMatrix()), into u (n values).
+void lobeViewIntegrals(std::span<const double> B, std::span<const double> yView, std::span<double> u);
+// Σ_i t_i u_i with u from lobeViewIntegrals: a lobe's exit radiance toward v
+// for local-frame transferred radiance t (n values).
+double lobeExitRadiance(std::span<const double> B, std::span<const double> t, std::span<const double> yView);
+
+}  // namespace shbake

@@ -1,0 +1,71 @@
+// Glossy radiance transfer (Sloan, Kautz & Snyder 2002, §6): a transfer
+// matrix M_p per sample that maps the source lighting's SH coefficients L
+// (radiance L_lm of `shbake project`, world frame, sh.h basis) to the SH
+// coefficients of the transferred incident radiance at p, also in the world
+// frame: L'_p = M_p L, L'_p(ω) ≈ L(ω) V_p(ω). The BRDF is not in M_p: the
+// renderer applies it (brdf.h) as an SH matrix in the local frame, so the
+// exit radiance toward v is
+//     B(v) = ∫ L(ω) V_p(ω) f(ω, v) max(0, n·ω) dω
+//          ≈ Σ_k w_k · y(v_local)ᵀ B_kᵀ R_p M_p L,
+// R_p the SH rotation from the world frame to the sample's local frame
+// (+z the normal), B_k the lobe matrices of brdfMatrix() and w_k the lobe
+// weights (brdfLobeWeights(): the base colour, metallic, Fresnel's f0).
+//
+// (M_p)_ij = ∫ Y_i(ω) Y_j(ω) V_p(ω) dω over the sphere, with V_p = 1 below
+// the horizon (n·ω ≤ 0): those directions are removed by the cosine of the
+// exit integral whatever V is, and with V = 1 there an unoccluded sample has
+// M_p = I exactly, so band-limiting M adds no error on a convex mesh
+// (shadowed = unshadowed) and ringing from the horizon's step is avoided.
+//  - Unshadowed: M_p = I for every sample (no rays, nothing stored).
+//  - Shadowed: M_p = I − (2π/N) Σ_{j blocked} Y(ω_j) Y(ω_j)ᵀ, ω_j the N
+//    ray directions, uniform over the hemisphere about n (pdf 1/(2π): the
+//    concentric map lifted to the hemisphere), the rays the diffuse bake's:
+//    same origins and excluded triangles (SampleSet), same sequence of points
+//    (point j of the 2-D sequence seeded by hashSeed(seed, s)). M_p is
+//    symmetric; each sample's rays are summed in the order j, so results do
+//    not depend on the thread count.
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "shbake/transfer/brdf.h"
+#include "shbake/transfer/raytrace.h"
+#include "shbake/transfer/transfer.h"
+
+namespace shbake {
+
+constexpr int kMaxGlossyLmax = kMaxTransferLmax;
+
+struct GlossyTransferResult {
+    TransferMode mode = TransferMode::Unshadowed;
+    int lmax = 0;
+    // matrices[(s n + i) n + j] = (M_s)_ij, n = shCount(lmax); empty when
+    // every M_s is the identity (unshadowed).
+    std::vector<float> matrices;
+    std::uint64_t rays = 0, hits = 0;
+    double traceSeconds = 0;
+    std::size_t coefficients() const { return std::size_t((lmax + 1) * (lmax + 1)); }
+};
+
+// Bytes of `samples` n × n matrices of `bytesPerValue` each.
+std::uint64_t glossyMatrixBytes(std::uint64_t samples, int lmax, int bytesPerValue);
+// Throws Error(path, …) with the bytes needed when they exceed `available`
+// (physicalMemoryBytes() by default): called before anything is allocated.
+void checkGlossyMemory(const std::string& path, std::uint64_t samples, int lmax, int bytesPerValue,
+                       std::uint64_t available);
+std::uint64_t physicalMemoryBytes();
+
+// Unshadowed or shadowed glossy transfer (settings.mode; lmax, rays,
+// sequence, seed as for diffuse transfer). Throws Error("", …) on a bad
+// setting or when the matrices would not fit in physical memory.
+GlossyTransferResult computeGlossyTransfer(const RayTracer& tracer, const SampleSet& samples,
+                                           const TransferSettings& settings);
+
+// The world → local SH rotation R_p of a sample with unit normal n: the
+// local frame is (t, b, n) of orthonormalBasis(n) (sampling.h), and the
+// matrix is row-major n × n, block diagonal by band.
+std::vector<double> localFrameRotation(const Vec3& normal, int lmax);
+
+}  // namespace shbake

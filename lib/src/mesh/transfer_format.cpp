@@ -1,0 +1,275 @@
+#include "shbake/mesh/transfer_format.h"
+
+#include <cctype>
+#include <charconv>
+#include <cstring>
+#include <map>
+
+#include <Imath/half.h>
+
+#include "shbake/core/error.h"
+#include "shbake/core/sh.h"
+
+namespace shbake {
+
+using nlohmann::json;
+
+std::string transferAttributeName(int index) { return kTransferAttributePrefix + std::to_string(index); }
+
+std::optional<int> transferAttributeIndex(std::string_view name) {
+    const std::string_view prefix = kTransferAttributePrefix;
+    if (!name.starts_with(prefix)) return std::nullopt;
+    const std::string_view digits = name.substr(prefix.size());
+    // Decimal digits only, no sign, no leading zero but "0" itself.
+    if (digits.empty() || digits.size() > 9 || (digits.size() > 1 && digits[0] == '0')) return std::nullopt;
+    int index = 0;
+    const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), index);
+    if (ec != std::errc() || end != digits.data() + digits.size() || digits[0] == '-' || digits[0] == '+') return std::nullopt;
+    return index;
+}
+
+std::vector<AddedAttribute> encodeTransferAttributes(const TransferLayout& layout, std::span<const float> values,
+                                                     std::size_t first, std::size_t count) {
+    const int n = layout.coefficients(), k = layout.attributesPerChannel();
+    std::vector<AddedAttribute> out(std::size_t(layout.attributeCount()));
+    for (int c = 0; c < layout.channels; ++c)
+        for (int j = 0; j < k; ++j) {
+            AddedAttribute& a = out[std::size_t(c) * k + j];
+            a.name = transferAttributeName(c * k + j);
+            a.values.resize(count);
+            for (std::size_t v = 0; v < count; ++v)
+                for (int e = 0; e < 4; ++e) {
+                    const int i = 4 * j + e;
+                    a.values[v][e] = i < n ? values[((first + v) * layout.channels + c) * n + i] : 0.0f;
+                }
+        }
+    return out;
+}
+
+void decodeTransferAttribute(const TransferLayout& layout, int attribute, std::size_t vertex, const float v[4],
+                             std::span<float> values) {
+    const int n = layout.coefficients(), k = layout.attributesPerChannel();
+    const int channel = attribute / k, j = attribute % k;
+    for (int q = 0; q < 4 && 4 * j + q < n; ++q) values[(vertex * layout.channels + channel) * n + 4 * j + q] = v[q];
+}
+
+json transferFormatMetadata(const TransferLayout& layout) {
+    json j;
+    const int k = layout.attributesPerChannel();
+    j["schema"] = kTransferSchema;
+    j["quantity"] = "diffuse radiance transfer T_i: exit radiance B = albedo * sum_i L_i T_i, L_i radiance coefficients";
+    j["lmax"] = layout.lmax;
+    j["coefficients"] = layout.coefficients();
+    j["basis"] = "real orthonormal SH, polynomials in (x, y, z), polar axis +Z";
+    j["phase"] = "no Condon-Shortley phase";
+    j["indexing"] = "i = l*(l+1)+m";
+    j["frame"] = "glTF world: right-handed, +Y up";
+    j["includesOneOverPi"] = true;
+    j["includesAlbedo"] = false;
+    j["channels"] = layout.channels == 3 ? json{"R", "G", "B"} : json{"mono"};
+    json names = json::array();
+    for (int a = 0; a < layout.attributeCount(); ++a) names.push_back(transferAttributeName(a));
+    j["attributes"] = names;
+    j["packing"] = "VEC4 FLOAT; attribute _PRT_(c*" + std::to_string(k) +
+                   "+j) holds coefficients 4j..4j+3 of channel c, zero past the last coefficient";
+    return j;
+}
+
+namespace {
+// The N of "shbake-prt/N", 0 for any other string.
+int schemaVersion(const json& conventions) {
+    const json::const_iterator it = conventions.find("schema");
+    if (it == conventions.end() || !it->is_string()) return 0;
+    const std::string& s = it->get_ref<const std::string&>();
+    const std::string_view prefix = "shbake-prt/";
+    if (!s.starts_with(prefix)) return 0;
+    int version = 0;
+    const auto [end, ec] = std::from_chars(s.data() + prefix.size(), s.data() + s.size(), version);
+    return ec == std::errc() && end == s.data() + s.size() && version > 0 ? version : 0;
+}
+}  // namespace
+
+const json* findTransferConventions(const json& extras) {
+    if (!extras.is_object()) return nullptr;
+    if (auto it = extras.find(kTransferExtrasKey); it != extras.end() && it->is_object() && schemaVersion(*it) > 0)
+        return &*it;
+    return schemaVersion(extras) > 0 ? &extras : nullptr;
+}
+
+TransferLayout transferLayoutOf(const json& conventions, int attributes, const std::string& path,
+                                const std::string& where) {
+    const int version = schemaVersion(conventions);
+    if (version > kTransferSchemaVersion)
+        throw Error(path, where + ": the transfer is in schema shbake-prt/" + std::to_string(version) +
+                              "; this shbake reads up to " + kTransferSchema);
+    if (const auto e = conventions.find("encoding"); e != conventions.end() && *e != "vertex-attributes")
+        throw Error(path, where + ": the transfer's encoding " + e->dump() + " is not one this shbake reads (vertex-attributes)");
+    const auto lmaxJ = conventions.find("lmax");
+    if (lmaxJ == conventions.end() || !lmaxJ->is_number_integer() || lmaxJ->get<int>() < 0 || lmaxJ->get<int>() > kMaxLmax)
+        throw Error(path, where + ": the transfer conventions have no valid lmax");
+    const auto channelsJ = conventions.find("channels");
+    TransferLayout layout;
+    layout.lmax = lmaxJ->get<int>();
+    layout.channels = channelsJ == conventions.end() ? 0
+                      : channelsJ->is_array()        ? int(channelsJ->size())
+                      : channelsJ->is_number_integer() ? channelsJ->get<int>()
+                                                       : 0;
+    if (layout.channels != 1 && layout.channels != 3) throw Error(path, where + ": the transfer conventions name 1 or 3 channels");
+    if (attributes != layout.attributeCount())
+        throw Error(path, where + " has " + std::to_string(attributes) + " _PRT_ attributes; lmax " + std::to_string(layout.lmax) +
+                            " with " + std::to_string(layout.channels) + " channel(s) needs " +
+                            std::to_string(layout.attributeCount()));
+    return layout;
+}
+
+std::string transferEncoding(const json& conventions) {
+    const auto e = conventions.find("encoding");
+    return e != conventions.end() && e->is_string() ? e->get<std::string>() : "vertex-attributes";
+}
+
+json glossyFormatMetadata(const GlossyLayout& layout) {
+    json j;
+    const int n = layout.coefficients();
+    j["schema"] = kTransferSchema;
+    j["encoding"] = kGlossyMatrixEncoding;
+    j["quantity"] = "glossy transfer matrix M_p: maps the lighting's radiance coefficients L (world frame) to the "
+                    "coefficients of the transferred incident radiance L'_p = M_p L (world frame), "
+                    "(M_p)_ij = integral of Y_i Y_j V_p over the sphere, V_p = 1 below the horizon";
+    j["exitRadiance"] = "B(v) = integral of L(w) V_p(w) f(w, v) max(0, n.w) dw ~= sum_k w_k . y(v_local)^T B_k^T R_p M_p L; "
+                        "R_p: SH rotation world -> local frame (t, b, n) of the normal; B_k: lobe k of the BRDF as an SH "
+                        "matrix in the local frame (least-squares fit over the hemisphere of views); w_k: lobe weights";
+    j["bakedFactors"] = {"visibility V_p"};
+    j["rendererFactors"] = {"the BRDF f (its lobes B_k, the cosine max(0, n.w), Fresnel inside the lobes)",
+                            "lobe weights w_k (base colour, metallic, f0)", "the rotation R_p to the local frame"};
+    j["includesOneOverPi"] = false;
+    j["includesAlbedo"] = false;
+    j["includesFresnel"] = false;
+    j["includesCosine"] = false;
+    j["lmax"] = layout.lmax;
+    j["coefficients"] = n;
+    j["basis"] = "real orthonormal SH, polynomials in (x, y, z), polar axis +Z";
+    j["phase"] = "no Condon-Shortley phase";
+    j["indexing"] = "i = l*(l+1)+m";
+    j["frame"] = "glTF world: right-handed, +Y up";
+    j["channels"] = json{"mono"};
+    if (layout.identity) {
+        j[kGlossyMatricesMember] = "identity";
+    } else {
+        j["precision"] = layout.half ? "half" : "float";
+        j["layout"] = "SCALAR accessor extras.shbake.matrices.accessor, " +
+                      std::string(layout.half ? "UNSIGNED_SHORT holding IEEE 754 binary16 bits" : "FLOAT") +
+                      "; vertex-major, row-major " + std::to_string(n) + "x" + std::to_string(n) +
+                      ": element (v*" + std::to_string(n) + "+i)*" + std::to_string(n) + "+j = (M_v)_ij; one matrix for R, G and B";
+    }
+    return j;
+}
+
+std::vector<unsigned char> encodeGlossyMatrices(const GlossyLayout& layout, std::span<const float> matrices,
+                                                std::size_t first, std::size_t count) {
+    const std::size_t nn = std::size_t(layout.coefficients()) * layout.coefficients();
+    const float* src = matrices.data() + first * nn;
+    std::vector<unsigned char> out(count * nn * layout.bytesPerValue());
+    if (!layout.half) {
+        std::memcpy(out.data(), src, out.size());
+        return out;
+    }
+    for (std::size_t k = 0; k < count * nn; ++k) {
+        const unsigned short bits = Imath::half(src[k]).bits();
+        std::memcpy(&out[2 * k], &bits, 2);
+    }
+    return out;
+}
+
+void decodeGlossyMatrices(const GlossyLayout& layout, const unsigned char* bytes, std::size_t count, std::span<float> out) {
+    const std::size_t total = count * std::size_t(layout.coefficients()) * layout.coefficients();
+    if (!layout.half) {
+        std::memcpy(out.data(), bytes, total * sizeof(float));
+        return;
+    }
+    for (std::size_t k = 0; k < total; ++k) {
+        unsigned short bits;
+        std::memcpy(&bits, bytes + 2 * k, 2);
+        Imath::half h;
+        h.setBits(bits);
+        out[k] = float(h);
+    }
+}
+
+GlossyLayout glossyLayoutOf(const json& conventions, const std::string& path, const std::string& where) {
+    const int version = schemaVersion(conventions);
+    if (version > kTransferSchemaVersion)
+        throw Error(path, where + ": the transfer is in schema shbake-prt/" + std::to_string(version) +
+                              "; this shbake reads up to " + kTransferSchema);
+    if (transferEncoding(conventions) != kGlossyMatrixEncoding)
+        throw Error(path, where + ": the transfer's encoding is not " + kGlossyMatrixEncoding);
+    const auto lmaxJ = conventions.find("lmax");
+    if (lmaxJ == conventions.end() || !lmaxJ->is_number_integer() || lmaxJ->get<int>() < 0 || lmaxJ->get<int>() > kMaxLmax)
+        throw Error(path, where + ": the transfer conventions have no valid lmax");
+    GlossyLayout layout;
+    layout.lmax = lmaxJ->get<int>();
+    const auto m = conventions.find(kGlossyMatricesMember);
+    if (m == conventions.end()) throw Error(path, where + ": glossy transfer without \"matrices\"");
+    layout.identity = m->is_string() && *m == "identity";
+    if (!layout.identity && !(m->is_object() && m->contains("accessor") && (*m)["accessor"].is_number_integer()))
+        throw Error(path, where + ": \"matrices\" is neither \"identity\" nor {\"accessor\": index}");
+    const auto p = conventions.find("precision");
+    layout.half = p != conventions.end() && *p == "half";
+    if (p != conventions.end() && *p != "half" && *p != "float")
+        throw Error(path, where + ": glossy matrices' precision " + p->dump() + " is neither \"float\" nor \"half\"");
+    return layout;
+}
+
+std::vector<std::string> transferMismatches(const json* conventions, bool own,
+                                            const std::vector<std::pair<std::string, std::uint64_t>>& attributes,
+                                            std::uint64_t vertices) {
+    std::vector<std::string> out;
+    std::map<int, std::uint64_t> numbered;  // _PRT_<n> -> its count
+    std::vector<std::string> renamed;       // _prt_0, _Prt_1, ...: _PRT_ in another case
+    for (const auto& [name, count] : attributes) {
+        if (const std::optional<int> n = transferAttributeIndex(name)) {
+            numbered.emplace(*n, count);
+            continue;
+        }
+        std::string upper = name;
+        for (char& c : upper) c = char(std::toupper(static_cast<unsigned char>(c)));
+        if (transferAttributeIndex(upper)) renamed.push_back(name);
+    }
+    int consecutive = 0;
+    while (numbered.count(consecutive)) ++consecutive;
+    const std::string schema = kTransferSchema;
+    if (numbered.empty()) {
+        if (!renamed.empty())
+            out.push_back("the transfer attributes are named " + renamed.front() + (renamed.size() > 1 ? " ..." : "") +
+                          ", not " + kTransferAttributePrefix + "0 ...: renamed (glTF attribute names are case-sensitive)");
+        else if (own && conventions)
+            out.push_back("the transfer metadata (" + schema + ") lists " + conventions->value("attributes", json::array()).dump() +
+                          " but the primitive has no " + kTransferAttributePrefix + " attributes: they were dropped");
+        return out;
+    }
+    if (!conventions) {
+        out.push_back(std::string("has ") + kTransferAttributePrefix + " attributes but no \"" + schema +
+                      "\" conventions in its extras or the asset's");
+        return out;
+    }
+    if (consecutive != int(numbered.size()))
+        out.push_back(transferAttributeName(numbered.rbegin()->first) + " is there but " + transferAttributeName(consecutive) +
+                      " is not: attributes are missing or renamed");
+    try {
+        (void)transferLayoutOf(*conventions, consecutive, "", "the primitive");
+    } catch (const Error& e) {
+        out.push_back(e.cause());
+    }
+    if (const auto listed = conventions->find("attributes"); listed != conventions->end() && listed->is_array()) {
+        json present = json::array();
+        for (const auto& [n, count] : numbered) present.push_back(transferAttributeName(n));
+        if (*listed != present)
+            out.push_back("the transfer metadata lists " + listed->dump() + ", the primitive has " + present.dump());
+    }
+    for (const auto& [n, count] : numbered)
+        if (count != vertices)
+            out.push_back(transferAttributeName(n) + " has " + std::to_string(count) + " values for " + std::to_string(vertices) +
+                          " vertices");
+    return out;
+}
+
+}  // namespace shbake
