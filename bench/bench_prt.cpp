@@ -18,6 +18,7 @@
 //  4. Interreflection: the time per bounce (the bounce time over their number)
 //     relative to the shadowed pass (goal <= 1x).
 // Usage: bench_prt [vertices-scale [baseline-shbake]]   (default 1: ~45K vertices)
+//        bench_prt bounces [vertices-scale]              (part 4 alone)
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -410,6 +411,9 @@ void interreflectionCost(const Scene& scene, const RayTracer& tracer, const Samp
 
 int main(int argc, char** argv) {
     std::setvbuf(stdout, nullptr, _IOLBF, 0);
+    // `bench_prt bounces [vertices-scale]`: part 4 alone.
+    const bool bouncesOnly = argc > 1 && std::strcmp(argv[1], "bounces") == 0;
+    if (bouncesOnly) --argc, ++argv;
     const double scale = argc > 1 ? std::atof(argv[1]) : 1.0;
     const char* baseline = argc > 2 ? argv[2] : nullptr;
     const int stacks = int(143 * std::sqrt(scale)), slices = 2 * stacks;
@@ -436,6 +440,10 @@ int main(int argc, char** argv) {
     s.mode = TransferMode::Shadowed;
     s.lmax = 4;
     s.rays = 256;
+    if (bouncesOnly) {
+        interreflectionCost(scene, tracer, samples, s);
+        return 0;
+    }
     const double plainOne = benchPlain(views, tracer, samples, s);
 
     TransferResult shadowed;

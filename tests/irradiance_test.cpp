@@ -230,6 +230,22 @@ TEST(ExactIrradiance, RunsMatchTheBruteForceNextToASun) {
         const Vec3 a{g(rng), g(rng), g(rng)};
         normals.push_back({-sun[0] + 0.3 * a[0], -sun[1] + 0.3 * a[1], -sun[2] + 0.3 * a[2]});
     }
+    // Horizons that pass the sun texel's centre at 1e-9 … 3e-7 rad, either
+    // side: closer than the run prediction's ~2e-8 rad error, so only the
+    // check of the ends (not the sinusoid alone) keeps the brute force's
+    // decision there (the sun's term, ~1e-6 of the mean per 1e-8 rad, is far
+    // above the tolerance).
+    const Texel st = texelGeometry(Layout::LatLong, col, row, w, h);
+    const double len = std::hypot(st.vector[0], st.vector[1], st.vector[2]);
+    for (int i = 0; i < 10; ++i) {
+        const Vec3 a{g(rng), g(rng), g(rng)}, d = st.vector;
+        const Vec3 p{d[1] * a[2] - d[2] * a[1], d[2] * a[0] - d[0] * a[2], d[0] * a[1] - d[1] * a[0]};
+        const double plen = std::hypot(p[0], p[1], p[2]);
+        for (double eps : {1e-9, 3e-9, 1e-8, 2e-8, 3e-8, 1e-7, 3e-7})
+            for (double sign : {1.0, -1.0})
+                normals.push_back({p[0] / plen + sign * eps * d[0] / len, p[1] / plen + sign * eps * d[1] / len,
+                                   p[2] / plen + sign * eps * d[2] / len});
+    }
     const double d = runsAgainstBruteForce(t, normals);
     std::printf("sun: max |runs - brute| = %.3g of the mean\n", d);
     EXPECT_LE(d, kRunsTolerance);
@@ -280,6 +296,20 @@ TEST(ExactIrradiance, OtherLayoutsTakeTheBruteForce) {
     EXPECT_EQ(t.rows, 0);
     const std::vector<Vec3> normals = randomNormals(50);
     EXPECT_EQ(exactIrradiance(t, normals), bruteForceIrradiance(t, normals));
+}
+
+TEST(ExactIrradiance, ReadingBandByBandGivesTheSameBits) {
+    // exactIrradiance(probe, …) never holds the whole probe's texels, but sums
+    // the same rows in the same order as exactIrradiance(gatherTexels(…), …).
+    const std::vector<Vec3> normals = randomNormals(200);
+    for (int n : {1, 3}) {
+        ProbeReader a(test::samplePath("studio.exr"), {}), b(test::samplePath("studio.exr"), {});
+        std::size_t count = 0;
+        const std::vector<RGB> streamed = exactIrradiance(a, n, normals, &count);
+        const ProbeTexels t = gatherTexels(b, n);
+        EXPECT_EQ(count, t.size()) << "downsample " << n;
+        EXPECT_EQ(streamed, exactIrradiance(t, normals)) << "downsample " << n;
+    }
 }
 
 TEST(ExactIrradiance, GatheredLatLongVectorsAreTexelGeometrys) {

@@ -110,7 +110,6 @@ int runIrradiance(const IrradianceSettings& s, const Context& ctx) {
         std::vector<Vec3> turned(normals.size());
         for (std::size_t i = 0; i < normals.size(); ++i)
             for (int k = 0; k < 3; ++k) turned[i][k] = r[0][k] * normals[i][0] + r[1][k] * normals[i][1] + r[2][k] * normals[i][2];
-        ProbeTexels texels;
         {
             ProbeReader probe(name, s.probeOptions);
             const std::size_t texelCount = std::size_t(probe.header().width) * probe.header().height /
@@ -118,9 +117,8 @@ int runIrradiance(const IrradianceSettings& s, const Context& ctx) {
             if (texelCount > kMaxExactTexels)
                 throw Error(name, "too many texels for --method exact (" + std::to_string(texelCount) + "); use --downsample " +
                                       std::to_string(int(std::ceil(std::sqrt(double(texelCount) / kMaxExactTexels))) * s.downsample));
-            texels = gatherTexels(probe, s.downsample);
+            e = exactIrradiance(probe, s.downsample, turned);
         }
-        e = exactIrradiance(texels, turned);
         meta = {{"shbake:method", "exact"}, {"shbake:downsample", std::to_string(s.downsample)}};
         if (s.downsample > 1) {
             // What the downsampling costs: full resolution on up to 256 of the normals.
@@ -130,7 +128,7 @@ int runIrradiance(const IrradianceSettings& s, const Context& ctx) {
             for (std::size_t i = 0; i < turned.size(); i += step)
                 if (normals[i] != Vec3{0, 0, 0}) few.push_back(turned[i]), approx.push_back(e[i]);
             ProbeReader probe(name, s.probeOptions);
-            const IrradianceError err = relativeError(approx, exactIrradiance(gatherTexels(probe, 1), few));
+            const IrradianceError err = relativeError(approx, exactIrradiance(probe, 1, few));
             ctx.note("--downsample " + std::to_string(s.downsample) + " costs " + fmt("%.3g%%", 100 * err.mean) + " mean, " +
                      fmt("%.3g%%", 100 * err.max) + " max relative error (luminance, " + std::to_string(few.size()) +
                      " normals against full resolution)");

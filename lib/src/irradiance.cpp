@@ -6,52 +6,57 @@
 
 #include <tbb/parallel_for.h>
 
+#include "shbake/error.h"
 #include "shbake/sh.h"
 
 namespace shbake {
 
-ProbeTexels gatherTexels(ProbeReader& probe, int n) {
-    const ProbeHeader& h = probe.header();
-    n = std::max(1, n);
-    const int bw = (h.width + n - 1) / n, bh = (h.height + n - 1) / n;
-    const bool latlong = h.layout == Layout::LatLong;
-    // A lat-long texel (c, r) is texel (0, r) turned by α_c = 2πc/W about +Y,
-    // (x, y, z) → (x cos α − z sin α, y, z cos α + x sin α): one sincos per
-    // column instead of texelGeometry's trigonometry per texel.
-    std::vector<double> cosA, sinA;
-    if (latlong)
-        for (int c = 0; c < h.width; ++c) {
-            const double a = 2 * std::numbers::pi * c / h.width;
-            cosA.push_back(std::cos(a)), sinA.push_back(std::sin(a));
-        }
-    ProbeTexels t;
-    for (auto* v : {&t.x, &t.y, &t.z, &t.r, &t.g, &t.b}) v->reserve(std::size_t(bw) * bh);
-    std::vector<float> rgb;
-    // Bands of block rows (~64K pixels: their pixels and sums stay in cache
-    // and are reused, rather than tens of MB touched once), read in order,
-    // their blocks summed in parallel: each block by one thread, in a fixed
-    // order.
-    const int bandBlocks = std::max(1, int((std::size_t(1) << 16) / (std::size_t(h.width) * n)));
-    std::vector<std::array<double, 7>> acc;  // Σ D (3), Σ LΔω (3), Σ Δω
-    for (int b0 = 0; b0 < bh; b0 += bandBlocks) {
-        const int b1 = std::min(bh, b0 + bandBlocks), y0 = b0 * n, rows = std::min(h.height, b1 * n) - y0;
-        probe.readRows(y0, rows, rgb);
-        acc.assign(std::size_t(b1 - b0) * bw, {});
+namespace {
+
+// Reads a probe a band of block rows at a time (~16K pixels: their pixels and
+// sums stay in cache and are reused, rather than tens of MB touched once), in
+// order, each band's blocks summed in parallel: each block by one thread, in
+// a fixed order.
+class TexelBands {
+public:
+    TexelBands(ProbeReader& probe, int n) : probe_(probe), h_(probe.header()), n_(std::max(1, n)) {
+        bw_ = (h_.width + n_ - 1) / n_, bh_ = (h_.height + n_ - 1) / n_;
+        latlong_ = h_.layout == Layout::LatLong;
+        // A lat-long texel (c, r) is texel (0, r) turned by α_c = 2πc/W about +Y,
+        // (x, y, z) → (x cos α − z sin α, y, z cos α + x sin α): one sincos per
+        // column instead of texelGeometry's trigonometry per texel.
+        if (latlong_)
+            for (int c = 0; c < h_.width; ++c) {
+                const double a = 2 * std::numbers::pi * c / h_.width;
+                cosA_.push_back(std::cos(a)), sinA_.push_back(std::sin(a));
+            }
+        bandBlocks_ = std::max(1, int((std::size_t(1) << 14) / (std::size_t(h_.width) * n_)));
+    }
+    std::size_t blocks() const { return std::size_t(bw_) * bh_; }
+
+    // Appends the next band's texels to t; false when every band has been read.
+    // A lat-long band of complete rows is described in t's row fields.
+    bool next(ProbeTexels& t) {
+        if (b0_ >= bh_) return false;
+        const int b0 = b0_, b1 = std::min(bh_, b0 + bandBlocks_), y0 = b0 * n_, rows = std::min(h_.height, b1 * n_) - y0;
+        b0_ = b1;
+        probe_.readRows(y0, rows, rgb_);
+        acc_.assign(std::size_t(b1 - b0) * bw_, {});
         tbb::parallel_for(b0, b1, [&](int b) {
-            std::array<double, 7>* row = &acc[std::size_t(b - b0) * bw];
-            for (int y = b * n; y < std::min(h.height, (b + 1) * n); ++y) {
-                const Texel first = latlong ? texelGeometry(h.layout, 0, y, h.width, h.height) : Texel{};
-                for (int c = 0; c < h.width; ++c) {
+            std::array<double, 7>* row = &acc_[std::size_t(b - b0) * bw_];
+            for (int y = b * n_; y < std::min(h_.height, (b + 1) * n_); ++y) {
+                const Texel first = latlong_ ? texelGeometry(h_.layout, 0, y, h_.width, h_.height) : Texel{};
+                for (int c = 0; c < h_.width; ++c) {
                     Texel tx = first;
-                    if (latlong) {
+                    if (latlong_) {
                         const Vec3& v = first.vector;
-                        tx.vector = {v[0] * cosA[c] - v[2] * sinA[c], v[1], v[2] * cosA[c] + v[0] * sinA[c]};
+                        tx.vector = {v[0] * cosA_[c] - v[2] * sinA_[c], v[1], v[2] * cosA_[c] + v[0] * sinA_[c]};
                     } else {
-                        tx = texelGeometry(h.layout, c, y, h.width, h.height);
+                        tx = texelGeometry(h_.layout, c, y, h_.width, h_.height);
                     }
                     if (tx.solidAngle == 0) continue;
-                    auto& a = row[c / n];
-                    const float* px = &rgb[(std::size_t(y - y0) * h.width + c) * 3];
+                    auto& a = row[c / n_];
+                    const float* px = &rgb_[(std::size_t(y - y0) * h_.width + c) * 3];
                     for (int k = 0; k < 3; ++k) {
                         a[k] += tx.vector[k];
                         a[3 + k] += px[k] * tx.solidAngle;
@@ -60,14 +65,37 @@ ProbeTexels gatherTexels(ProbeReader& probe, int n) {
                 }
             }
         });
-        for (const auto& a : acc) {
+        const std::size_t before = t.size();
+        for (const auto& a : acc_) {
             if (a[6] == 0) continue;
             t.x.push_back(a[0]), t.y.push_back(a[1]), t.z.push_back(a[2]);
             t.r.push_back(a[3] / a[6]), t.g.push_back(a[4] / a[6]), t.b.push_back(a[5] / a[6]);
         }
+        if (latlong_ && t.size() - before == std::size_t(b1 - b0) * bw_ && (before == 0 || t.rows > 0))
+            t.rows += b1 - b0, t.columns = bw_, t.uniform = h_.width / n_, t.step = 2 * std::numbers::pi * n_ / h_.width;
+        else
+            t.rows = 0;
+        return true;
     }
-    if (latlong && t.size() == std::size_t(bw) * bh)
-        t.rows = bh, t.columns = bw, t.uniform = h.width / n, t.step = 2 * std::numbers::pi * n / h.width;
+
+private:
+    ProbeReader& probe_;
+    const ProbeHeader& h_;
+    int n_, bw_, bh_, bandBlocks_, b0_ = 0;
+    bool latlong_;
+    std::vector<double> cosA_, sinA_;
+    std::vector<float> rgb_;
+    std::vector<std::array<double, 7>> acc_;  // Σ D (3), Σ LΔω (3), Σ Δω
+};
+
+}  // namespace
+
+ProbeTexels gatherTexels(ProbeReader& probe, int n) {
+    TexelBands bands(probe, n);
+    ProbeTexels t;
+    for (auto* v : {&t.x, &t.y, &t.z, &t.r, &t.g, &t.b}) v->reserve(bands.blocks());
+    while (bands.next(t)) {
+    }
     return t;
 }
 
@@ -123,15 +151,27 @@ SHBAKE_BLOCK_KERNEL RGB blockIrradiance(const double* x, const double* y,
 // with φ_c = (c+½)Δ, K = 2a sin(Δ/2) > 0 and Y the same for the whole row. For
 // a unit normal n = (ρ cos ψ, n_y, ρ sin ψ), n·D_c = −Kρ cos(φ_c − ψ) + n_y Y,
 // which is > 0 exactly when cos(φ_c − ψ) < t = n_y Y/(Kρ): the columns whose
-// centres lie in the arc (ψ + acos t, ψ + 2π − acos t), one run around the
-// circle. The prediction places the run; its ends are then moved texel by
-// texel until n·D (facing(), on the stored D) is > 0 at both ends and ≤ 0
-// just outside them, so only texels that rounding puts on the wrong side
-// of the horizon inside the run (|n·D| ~ 1e-16 |D|) can differ from the
-// brute force's set.
+// centres lie in the arc (ψ + h, ψ + 2π − h), h = acos t, one run around the
+// circle.
+//
+// Where that arc's ends are at least kMargin (radians) from every column
+// centre and the horizon is not nearly tangent to the row (|t| ≤ 1 − kTangent),
+// the prediction decides every texel as facing() on the stored D does, and
+// the run is taken as predicted: the prediction's angle errs by at most
+// ~2.1e-8 rad (roughAcos 2e-8; t's rounding, at most ~1e-15, amplified by
+// 1/sin h ≤ 1/√(2·kTangent) ≈ 700; ψ and the scaling to columns ~1e-15), so
+// the nearest centre is ≥ 7.9e-8 rad from the true end, where
+// |n·D| ≥ Kρ (sin h · 7.9e-8 − (7.9e-8)²/2) ≥ 1e-10 Kρ, while facing()'s
+// rounding and the stored D's (turned by rounded sines, summed over blocks)
+// are below ~1e-14 Kρ (|n_y Y| < Kρ when |t| < 1). Otherwise (about one row
+// in 4000) the run's ends are moved texel by texel until n·D (facing(), on
+// the stored D) is > 0 at both ends and ≤ 0 just outside them. Either way
+// only texels that rounding puts on the wrong side of the horizon
+// (|n·D| ~ 1e-16 |D|) can differ from the brute force's set.
+constexpr double kMargin = 1e-7, kTangent = 1e-6;
 
 // acos to 2e-8 rad (Abramowitz & Stegun 4.4.46) at a third of std::acos's
-// cost: it only says where to look for a run's ends, which are then checked.
+// cost: it only says where a run's ends are, to within kMargin.
 double roughAcos(double t) {
     const double a = std::abs(t);
     const double p =
@@ -141,28 +181,23 @@ double roughAcos(double t) {
     return t < 0 ? kPi - r : r;
 }
 
-// Entry c (0 ≤ c ≤ U) of a row: the prefix sum P_c = Σ_{k<c} D_k ⊗ L_k (x·rgb,
-// y·rgb, z·rgb) and the texels either side of it, D_{c−1} and D_c (cyclic
-// over the U uniform blocks), in two cache lines: a run's end is one look-up.
-// The sums are compensated (TwoSum, Knuth): P_c is the exact prefix sum
-// rounded about once, so a difference of two next to a sun keeps ~1e-16 of
-// the sun's term rather than ~1e-16 of the whole row's.
-struct alignas(64) RunEntry {
-    double p[9];
-    double before[3], at[3];
-};
+// Entry c (0 ≤ c ≤ U) of a row's table: the prefix sum P_c = Σ_{k<c} D_k ⊗ L_k
+// (x·rgb, y·rgb, z·rgb), 9 doubles. The sums are compensated (TwoSum, Knuth):
+// P_c is the exact prefix sum rounded about once, so a difference of two
+// next to a sun keeps ~1e-16 of the sun's term rather than ~1e-16 of the
+// whole row's.
+constexpr int kEntry = 9;
 
-void buildRow(const ProbeTexels& t, std::size_t first, int uniform, RunEntry* e) {
-    double sum[9] = {}, comp[9] = {};
-    for (int c = 0; c <= uniform; ++c) {
-        const std::size_t k = first + (c < uniform ? c : 0), prev = first + (c > 0 ? c - 1 : uniform - 1);
-        const double at[3] = {t.x[k], t.y[k], t.z[k]}, before[3] = {t.x[prev], t.y[prev], t.z[prev]};
-        for (int a = 0; a < 3; ++a) e[c].at[a] = at[a], e[c].before[a] = before[a];
-        for (int j = 0; j < 9; ++j) e[c].p[j] = sum[j] + comp[j];
+void buildRow(const ProbeTexels& t, std::size_t first, int uniform, double* p) {
+    double sum[kEntry] = {}, comp[kEntry] = {};
+    for (int c = 0;; ++c) {
+        for (int j = 0; j < kEntry; ++j) p[std::size_t(c) * kEntry + j] = sum[j] + comp[j];
         if (c == uniform) break;
-        const double term[9] = {at[0] * t.r[k], at[0] * t.g[k], at[0] * t.b[k], at[1] * t.r[k], at[1] * t.g[k],
-                                at[1] * t.b[k], at[2] * t.r[k], at[2] * t.g[k], at[2] * t.b[k]};
-        for (int j = 0; j < 9; ++j) {
+        const std::size_t k = first + c;
+        const double term[kEntry] = {t.x[k] * t.r[k], t.x[k] * t.g[k], t.x[k] * t.b[k],
+                                     t.y[k] * t.r[k], t.y[k] * t.g[k], t.y[k] * t.b[k],
+                                     t.z[k] * t.r[k], t.z[k] * t.g[k], t.z[k] * t.b[k]};
+        for (int j = 0; j < kEntry; ++j) {
             const double next = sum[j] + term[j], back = next - sum[j];
             comp[j] += (sum[j] - (next - back)) + (term[j] - back);
             sum[j] = next;
@@ -178,125 +213,176 @@ struct RunNormal {
     bool zero = true;
 };
 
-// ⌊v⌋ and ⌈v⌉ for |v| < 2³¹ without a libm call (x86-64's baseline has no roundsd).
+// ⌊v⌋ for |v| < 2³¹ without a libm call (x86-64's baseline has no roundsd).
 inline int floorInt(double v) {
     const int i = int(v);
     return i - (v < i);
 }
-inline int ceilInt(double v) { return -floorInt(-v); }
 
-// Σ max(0, n·D_k) L_k over one row's uniform blocks: the run of blocks
-// [s, s+n) (mod U), summed from its prefix sums.
-RGB rowIrradiance(const RunNormal& f, const RunEntry* e, int U, double invStep, double q) {
-    auto faces = [&](const double* d) { return facing(f.nx, f.ny, f.nz, d[0], d[1], d[2]) > 0; };
+// One row as the runs read it: its table, its texels' D (for the checks)
+// and Y/K.
+struct RunRow {
+    const double* p;           // (U + 1) entries
+    const double *x, *y, *z;   // D of the row's uniform blocks
+    int U;
+    double invStep, q;
+};
+
+// Moves the run [s, s+n) (mod U) until it holds exactly the blocks that
+// face n by facing(): the path of the rows that the prediction cannot decide.
+void checkRun(const RunNormal& f, const RunRow& w, int& s, int& n) {
+    const int U = w.U;
+    auto faces = [&](int c) {
+        c = c < 0 ? c + U : c >= U ? c - U : c;
+        return facing(f.nx, f.ny, f.nz, w.x[c], w.y[c], w.z[c]) > 0;
+    };
     // The block whose centre is nearest longitude `angle` ∈ [0, 4π).
     auto nearest = [&](double angle) {
         if (angle >= 2 * kPi) angle -= 2 * kPi;
-        return std::clamp(floorInt(angle * invStep), 0, U - 1);
+        return std::clamp(floorInt(angle * w.invStep), 0, U - 1);
     };
+    // A row predicted empty or full is checked at the sinusoid's extreme.
+    if (n == 0) {
+        const int c = nearest(f.psi + kPi);
+        if (faces(c)) s = c, n = 1;
+    } else if (n == U) {
+        const int c = nearest(f.psi);
+        if (!faces(c)) s = c + 1 == U ? 0 : c + 1, n = U - 1;
+    }
+    if (n == 0 || n == U) return;
+    // The start: back while the block before it faces n, or on while it does not.
+    if (faces(s)) {
+        while (n < U && faces(s - 1)) s = s == 0 ? U - 1 : s - 1, ++n;
+    } else {
+        while (n > 0 && !faces(s)) s = s + 1 == U ? 0 : s + 1, --n;
+    }
+    if (n == 0 || n == U) return;
+    // The end (block s + n, exclusive), likewise.
+    if (faces(s + n - 1)) {
+        while (n < U && faces(s + n)) ++n;
+    } else {
+        while (n > 0 && !faces(s + n - 1)) --n;
+    }
+}
+
+// Σ max(0, n·D_k) L_k over one row's uniform blocks: the run of blocks
+// [s, s+n) (mod U), summed from its prefix sums.
+RGB rowIrradiance(const RunNormal& f, const RunRow& w) {
+    const int U = w.U;
     int s = 0, n = 0;
-    const double t = f.m * q;
+    bool decided;
+    const double t = f.m * w.q;
     if (t > -1 && t < 1) {
         const double h = roughAcos(t);
         double lo = f.psi + h;
         if (lo >= 2 * kPi) lo -= 2 * kPi;
-        const double hi = lo + 2 * (kPi - h);  // the arc (lo, hi), hi < 4π
-        // Blocks with centres in (lo, min(hi, 2π)), then (wrapping) in [0, hi − 2π).
-        const int c0 = floorInt(lo * invStep - 0.5) + 1;
-        const int a1 = std::min(U, ceilInt(std::min(hi, 2 * kPi) * invStep - 0.5));
-        const int nA = std::max(0, a1 - c0);
-        int nB = hi > 2 * kPi ? std::clamp(ceilInt((hi - 2 * kPi) * invStep - 0.5), 0, U) : 0;
-        if (nA > 0) nB = std::min(nB, c0);
-        s = nA > 0 ? c0 : 0, n = std::min(U, nA + nB);
-    } else if (t >= 1) {
-        n = U;
+        // In column units (block c's centre at c, the circle `period` = 2π/Δ
+        // around: U, or more when a narrower last block follows the uniform
+        // ones), the run holds the blocks with x_lo < c < x_hi, then (wrapping)
+        // those with c < x_hi − period.
+        const double period = 2 * kPi * w.invStep;
+        const double xlo = lo * w.invStep - 0.5, xhi = xlo + 2 * (kPi - h) * w.invStep;
+        const double xw = xhi - period;
+        const int a = floorInt(xlo), b = floorInt(xhi);
+        const int nA = std::max(0, std::min(b, U - 1) - a);
+        int nB = xhi >= period - 0.5 ? std::clamp(floorInt(xw) + 1, 0, U) : 0;
+        if (nA > 0) nB = std::min(nB, a + 1);
+        s = nA > 0 ? a + 1 : 0, n = std::min(U, nA + nB);
+        // An end x ∈ [−½, period − ½) is clear of every centre by `margin`
+        // columns: beyond U − ½ the nearest centres (U − 1 and 0) are ½ away.
+        const double margin = kMargin * w.invStep;
+        auto clear = [&](double x) {
+            if (x >= U - 0.5) return true;
+            const double f = x - floorInt(x);
+            return f >= margin && f <= 1 - margin;
+        };
+        decided = std::abs(t) <= 1 - kTangent && clear(xlo) && clear(xhi >= period - 0.5 ? xw : xhi);
+    } else {
+        n = t >= 1 ? U : 0;
+        // Beyond the tangent the extreme block's |n·D| ≥ 1e-9 Kρ, far above rounding.
+        decided = std::abs(t) > 1 + 1e-9;
     }
-    // A row predicted empty or full is checked at the sinusoid's extreme.
-    if (n == 0) {
-        const int c = nearest(f.psi + kPi);
-        if (faces(e[c].at)) s = c, n = 1;
-    } else if (n == U) {
-        const int c = nearest(f.psi);
-        if (!faces(e[c].at)) s = c + 1 == U ? 0 : c + 1, n = U - 1;
-    }
-    // The run's end as an entry: D_{s+n−1} is e[end].before, D_{s+n} e[end].at.
-    int end = s + n > U ? s + n - U : s + n;
-    if (n > 0 && n < U) {
-        // The start: back while the block before it faces n, or on while it does not.
-        if (faces(e[s].at)) {
-            while (n < U && faces(e[s].before)) s = s == 0 ? U - 1 : s - 1, ++n;
-        } else {
-            while (n > 0 && !faces(e[s].at)) s = s + 1 == U ? 0 : s + 1, --n;
-        }
-        // The end, likewise (entry U's `at` is block 0, entry 1's `before` too).
-        if (n > 0 && n < U) {
-            if (faces(e[end].before)) {
-                while (n < U && faces(e[end].at)) end = end == U ? 1 : end + 1, ++n;
-            } else {
-                while (n > 0 && !faces(e[end].before)) end = end == 1 ? U : end - 1, --n;
-            }
-        }
-    }
+    if (!decided) checkRun(f, w, s, n);
     if (n == 0) return {0, 0, 0};
-    double sum[9];
-    if (n < U && end > s)
-        for (int j = 0; j < 9; ++j) sum[j] = e[end].p[j] - e[s].p[j];
-    else if (n < U)
-        for (int j = 0; j < 9; ++j) sum[j] = (e[U].p[j] - e[s].p[j]) + e[end].p[j];
-    else
-        for (int j = 0; j < 9; ++j) sum[j] = e[U].p[j];
+    const double* p = w.p;
+    const double* ps = p + std::size_t(s) * kEntry;
+    double sum[kEntry];
+    const int e = s + n;
+    if (n == U) {
+        for (int j = 0; j < kEntry; ++j) sum[j] = p[std::size_t(U) * kEntry + j];
+    } else if (e <= U) {
+        const double* pe = p + std::size_t(e) * kEntry;
+        for (int j = 0; j < kEntry; ++j) sum[j] = pe[j] - ps[j];
+    } else {
+        const double *pu = p + std::size_t(U) * kEntry, *pe = p + std::size_t(e - U) * kEntry;
+        for (int j = 0; j < kEntry; ++j) sum[j] = (pu[j] - ps[j]) + pe[j];
+    }
     return {f.nx * sum[0] + f.ny * sum[3] + f.nz * sum[6], f.nx * sum[1] + f.ny * sum[4] + f.nz * sum[7],
             f.nx * sum[2] + f.ny * sum[5] + f.nz * sum[8]};
 }
 
-std::vector<RGB> latlongIrradiance(const ProbeTexels& t, const std::vector<Vec3>& normals) {
-    const int U = t.uniform;
-    std::vector<RunNormal> run(normals.size());
-    tbb::parallel_for(std::size_t(0), normals.size(), [&](std::size_t i) {
-        const Vec3 u = unitNormal(normals[i]);
-        if (u == Vec3{0, 0, 0}) return;
-        RunNormal& f = run[i];
-        f.nx = u[0], f.ny = u[1], f.nz = u[2], f.zero = false;
-        f.psi = std::atan2(u[2], u[0]);
-        if (f.psi < 0) f.psi += 2 * kPi;
-        f.m = u[1] / std::hypot(u[0], u[2]);
-    });
-    std::vector<RGB> out(normals.size(), RGB{0, 0, 0});
-    // Bands of rows whose tables (512 KiB, a core's L2) stay in cache while every normal
-    // reads them; each normal adds its rows in order, band after band.
-    const std::size_t rowEntries = std::size_t(U) + 1;
-    const int band = int(std::max<std::size_t>(1, (std::size_t(1) << 19) / (rowEntries * sizeof(RunEntry))));
-    std::vector<RunEntry> table(rowEntries * std::min(band, t.rows));
-    std::vector<double> q(std::min(band, t.rows));
-    constexpr std::size_t kNormals = 64;
-    for (int r0 = 0; r0 < t.rows; r0 += band) {
-        const int r1 = std::min(t.rows, r0 + band);
-        if (U > 0)
-            tbb::parallel_for(r0, r1, [&](int r) {
-                const std::size_t first = std::size_t(r) * t.columns;
-                buildRow(t, first, U, &table[(r - r0) * rowEntries]);
-                q[r - r0] = t.y[first] / std::hypot(t.x[first], t.z[first]);  // Y/K
-            });
-        tbb::parallel_for(std::size_t(0), (normals.size() + kNormals - 1) / kNormals, [&](std::size_t chunk) {
-            const std::size_t n0 = chunk * kNormals, n1 = std::min(normals.size(), n0 + kNormals);
-            for (int r = r0; r < r1; ++r) {
-                const RunEntry* e = &table[(r - r0) * rowEntries];
-                for (std::size_t i = n0; i < n1; ++i) {
-                    const RunNormal& f = run[i];
-                    if (f.zero) continue;
-                    RGB sum = U > 0 ? rowIrradiance(f, e, U, 1 / t.step, q[r - r0]) : RGB{0, 0, 0};
-                    // The narrower last block (downsample not dividing W), texel by texel.
-                    for (std::size_t k = std::size_t(r) * t.columns + U; k < std::size_t(r + 1) * t.columns; ++k) {
-                        const double d = facing(f.nx, f.ny, f.nz, t.x[k], t.y[k], t.z[k]);
-                        if (d > 0) sum[0] += d * t.r[k], sum[1] += d * t.g[k], sum[2] += d * t.b[k];
-                    }
-                    for (int c = 0; c < 3; ++c) out[i][c] += sum[c];
-                }
-            }
+// The runs' sums of lat-long rows, added row after row to each normal's.
+class RunKernel {
+public:
+    explicit RunKernel(const std::vector<Vec3>& normals) : run_(normals.size()), out_(normals.size(), RGB{0, 0, 0}) {
+        tbb::parallel_for(std::size_t(0), normals.size(), [&](std::size_t i) {
+            const Vec3 u = unitNormal(normals[i]);
+            if (u == Vec3{0, 0, 0}) return;
+            RunNormal& f = run_[i];
+            f.nx = u[0], f.ny = u[1], f.nz = u[2], f.zero = false;
+            f.psi = std::atan2(u[2], u[0]);
+            if (f.psi < 0) f.psi += 2 * kPi;
+            f.m = u[1] / std::hypot(u[0], u[2]);
         });
     }
-    return out;
-}
+
+    // Adds the rows of t (t.rows complete lat-long rows) to every normal's sum.
+    void add(const ProbeTexels& t) {
+        const int U = t.uniform;
+        // Bands of rows whose tables (≤ 512 KiB, a core's L2) stay in cache while
+        // every normal reads them; each normal adds its rows in order, band after band.
+        const std::size_t rowDoubles = (std::size_t(U) + 1) * kEntry;
+        const int band = int(std::max<std::size_t>(1, (std::size_t(1) << 19) / (rowDoubles * sizeof(double))));
+        table_.resize(rowDoubles * std::min(band, t.rows));
+        rows_.resize(std::min(band, t.rows));
+        constexpr std::size_t kNormals = 64;
+        for (int r0 = 0; r0 < t.rows; r0 += band) {
+            const int r1 = std::min(t.rows, r0 + band);
+            tbb::parallel_for(r0, r1, [&](int r) {
+                const std::size_t first = std::size_t(r) * t.columns;
+                double* p = &table_[(r - r0) * rowDoubles];
+                if (U > 0) buildRow(t, first, U, p);
+                rows_[r - r0] = {p, &t.x[first], &t.y[first], &t.z[first], U, 1 / t.step,
+                                 t.y[first] / std::hypot(t.x[first], t.z[first])};  // q = Y/K
+            });
+            tbb::parallel_for(std::size_t(0), (out_.size() + kNormals - 1) / kNormals, [&](std::size_t chunk) {
+                const std::size_t n0 = chunk * kNormals, n1 = std::min(out_.size(), n0 + kNormals);
+                for (int r = r0; r < r1; ++r) {
+                    const RunRow& w = rows_[r - r0];
+                    for (std::size_t i = n0; i < n1; ++i) {
+                        const RunNormal& f = run_[i];
+                        if (f.zero) continue;
+                        RGB sum = U > 0 ? rowIrradiance(f, w) : RGB{0, 0, 0};
+                        // The narrower last block (downsample not dividing W), texel by texel.
+                        for (std::size_t k = std::size_t(r) * t.columns + U; k < std::size_t(r + 1) * t.columns; ++k) {
+                            const double d = facing(f.nx, f.ny, f.nz, t.x[k], t.y[k], t.z[k]);
+                            if (d > 0) sum[0] += d * t.r[k], sum[1] += d * t.g[k], sum[2] += d * t.b[k];
+                        }
+                        for (int c = 0; c < 3; ++c) out_[i][c] += sum[c];
+                    }
+                }
+            });
+        }
+    }
+
+    std::vector<RGB> result() && { return std::move(out_); }
+
+private:
+    std::vector<RunNormal> run_;
+    std::vector<RGB> out_;
+    std::vector<double> table_;
+    std::vector<RunRow> rows_;
+};
 
 }  // namespace
 
@@ -325,7 +411,35 @@ std::vector<RGB> bruteForceIrradiance(const ProbeTexels& t, const std::vector<Ve
 }
 
 std::vector<RGB> exactIrradiance(const ProbeTexels& t, const std::vector<Vec3>& normals) {
-    return t.rows > 0 ? latlongIrradiance(t, normals) : bruteForceIrradiance(t, normals);
+    if (t.rows == 0) return bruteForceIrradiance(t, normals);
+    RunKernel kernel(normals);
+    kernel.add(t);
+    return std::move(kernel).result();
+}
+
+std::vector<RGB> exactIrradiance(ProbeReader& probe, int downsample, const std::vector<Vec3>& normals,
+                                 std::size_t* texelCount) {
+    if (probe.header().layout != Layout::LatLong) {
+        const ProbeTexels t = gatherTexels(probe, downsample);
+        if (texelCount) *texelCount = t.size();
+        return exactIrradiance(t, normals);
+    }
+    // Band by band: the same rows, the same tables and the same order of
+    // additions as exactIrradiance(gatherTexels(probe, downsample), normals).
+    TexelBands bands(probe, downsample);
+    RunKernel kernel(normals);
+    ProbeTexels band;
+    std::size_t count = 0;
+    for (;;) {
+        for (auto* v : {&band.x, &band.y, &band.z, &band.r, &band.g, &band.b}) v->clear();
+        band.rows = 0;
+        if (!bands.next(band)) break;
+        if (band.rows == 0) throw Error(probe.header().path, "a lat-long band without complete rows");
+        kernel.add(band);
+        count += band.size();
+    }
+    if (texelCount) *texelCount = count;
+    return std::move(kernel).result();
 }
 
 std::vector<RGB> shIrradiance(const SHCoefficients& sh, const std::vector<Vec3>& normals) {

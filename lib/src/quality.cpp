@@ -50,14 +50,12 @@ IrradianceReference exactReference(const ProbeOpener& open, const ReferenceOptio
         std::unique_ptr<ProbeReader> probe = open();
         ref.header = probe->header();
         ref.downsample = o.downsample > 0 ? o.downsample : referenceDownsample(ref.header.width, ref.header.height, o.maxTexels);
-        const ProbeTexels texels = gatherTexels(*probe, ref.downsample);
+        ref.exact = exactIrradiance(*probe, ref.downsample, turned, &ref.texels);
         ref.stats = probe->stats();
-        ref.texels = texels.size();
-        ref.exact = exactIrradiance(texels, turned);
     }
     if (o.estimateError) {
         std::unique_ptr<ProbeReader> probe = open();
-        const std::vector<RGB> coarse = exactIrradiance(gatherTexels(*probe, 2 * ref.downsample), turned);
+        const std::vector<RGB> coarse = exactIrradiance(*probe, 2 * ref.downsample, turned);
         ref.selfError = relativeError(coarse, ref.exact);
         ref.errorEstimated = true;
     }

@@ -42,12 +42,19 @@ ProbeTexels gatherTexels(ProbeReader& probe, int downsample = 1);
 // On a lat-long probe, n·D_k along a row is A cos(φ_k − ψ) + B, so the texels
 // with n·D_k > 0 are one run of columns (wrapping at the seam): the row costs
 // two look-ups in its prefix sums of D_k ⊗ L_k, with the run's ends found
-// from the sinusoid and then checked texel by texel (n·D_k computed as the
-// brute force computes it), so the same texels are summed. The result equals
-// bruteForceIrradiance to rounding (~1e-14 of the mean E). Other layouts
-// take the brute force. Either way each normal's sum runs in a fixed order:
-// the same bits for every thread count.
+// from the sinusoid: where an end lies within 1e-7 rad of a texel centre (or
+// the horizon nearly touches the row) they are checked texel by texel (n·D_k
+// computed as the brute force computes it), so the same texels are summed.
+// The result equals bruteForceIrradiance to rounding (~1e-14 of the mean E).
+// Other layouts take the brute force. Either way each normal's sum runs in a
+// fixed order: the same bits for every thread count.
 std::vector<RGB> exactIrradiance(const ProbeTexels& texels, const std::vector<Vec3>& normals);
+// The same, bit for bit, as exactIrradiance(gatherTexels(probe, downsample),
+// normals), reading a lat-long probe a band of rows at a time (its texels
+// are never all held: memory O(band + normals)); the number of texels
+// (blocks) summed goes to *texels.
+std::vector<RGB> exactIrradiance(ProbeReader& probe, int downsample, const std::vector<Vec3>& normals,
+                                 std::size_t* texels = nullptr);
 // The same sum texel by texel, O(texels) per normal (vectorised).
 std::vector<RGB> bruteForceIrradiance(const ProbeTexels& texels, const std::vector<Vec3>& normals);
 // E from coefficients (radiance or irradiance, as they say) for each normal.
