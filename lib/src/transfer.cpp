@@ -7,6 +7,7 @@
 #include <memory>
 #include <mutex>
 #include <numbers>
+#include <optional>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -137,21 +138,34 @@ SampleSet vertexSamples(const Scene& scene, const std::vector<char>& withSamples
 }
 
 SceneHitShading::SceneHitShading(const Scene& scene) : scene_(scene) {
-    sign_.reserve(scene.primitives.size());
-    for (const ScenePrimitive& prim : scene.primitives) {
-        sign_.push_back(determinantSign(prim.world));
+    triangles_.resize(scene.primitives.size());
+    for (std::size_t p = 0; p < scene.primitives.size(); ++p) {
+        const ScenePrimitive& prim = scene.primitives[p];
         maxAlbedo_ = std::max(maxAlbedo_, double(shbake::maxAlbedo(scene, prim)));
+        // Per triangle, once: the unit winding normal (turned where the node
+        // transform mirrors) and the offset of the rays that leave it.
+        const double sign = determinantSign(prim.world);
+        std::vector<TriangleShading>& tris = triangles_[p];
+        tris.resize(prim.triangles.size() / 3);
+        for (std::size_t t = 0; t < tris.size(); ++t) {
+            const std::uint32_t* i = &prim.triangles[3 * t];
+            const Vec3 a = toVec3(prim.positions[i[0]]), b = toVec3(prim.positions[i[1]]), c = toVec3(prim.positions[i[2]]);
+            const Vec3 e1 = sub(b, a), e2 = sub(c, a), e3 = sub(c, b);
+            Vec3 n = normalized(cross(e1, e2));
+            for (double& x : n) x *= sign;
+            double largest = 0;
+            for (int k = 0; k < 3; ++k) largest = std::max({largest, std::abs(a[k]), std::abs(b[k]), std::abs(c[k])});
+            const double edge = std::sqrt(std::max({dot(e1, e1), dot(e2, e2), dot(e3, e3)}));
+            tris[t] = {n, std::max(kHitShift * edge, kHitUlps * ulpAt(largest))};
+        }
     }
 }
 
 bool SceneHitShading::surface(const RayHit& hit, const float dir[3], HitSurface& out) const {
     if (hit.geometry >= scene_.primitives.size()) return false;
     const ScenePrimitive& prim = scene_.primitives[hit.geometry];
-    const std::uint32_t* i = &prim.triangles[3 * std::size_t(hit.triangle)];
-    const Vec3 a = toVec3(prim.positions[i[0]]), b = toVec3(prim.positions[i[1]]), c = toVec3(prim.positions[i[2]]);
-    const Vec3 e1 = sub(b, a), e2 = sub(c, a), e3 = sub(c, b);
-    Vec3 n = normalized(cross(e1, e2));
-    for (double& x : n) x *= sign_[hit.geometry];
+    const TriangleShading& tri = triangles_[hit.geometry][hit.triangle];
+    Vec3 n = tri.normal;
     // Front or back: the winding's normal against the ray.
     const double facing = n[0] * dir[0] + n[1] * dir[1] + n[2] * dir[2];
     if (facing > 0 && prim.doubleSided) {
@@ -162,15 +176,12 @@ bool SceneHitShading::surface(const RayHit& hit, const float dir[3], HitSurface&
     out.albedo = albedoAt(scene_, prim, hit.triangle, hit.u, hit.v);
     for (float& r : out.albedo) r = std::max(r, 0.0f);
     if (out.albedo[0] <= 0 && out.albedo[1] <= 0 && out.albedo[2] <= 0) return false;
+    const std::uint32_t* i = &prim.triangles[3 * std::size_t(hit.triangle)];
+    const Vec3 a = toVec3(prim.positions[i[0]]), b = toVec3(prim.positions[i[1]]), c = toVec3(prim.positions[i[2]]);
     const double w0 = 1.0 - double(hit.u) - double(hit.v);
-    double largest = 0;
-    for (int k = 0; k < 3; ++k) {
-        out.position[k] = w0 * a[k] + double(hit.u) * b[k] + double(hit.v) * c[k];
-        largest = std::max({largest, std::abs(a[k]), std::abs(b[k]), std::abs(c[k])});
-    }
+    for (int k = 0; k < 3; ++k) out.position[k] = w0 * a[k] + double(hit.u) * b[k] + double(hit.v) * c[k];
     out.normal = n;
-    const double edge = std::sqrt(std::max({dot(e1, e1), dot(e2, e2), dot(e3, e3)}));
-    out.offset = std::max(kHitShift * edge, kHitUlps * ulpAt(largest));
+    out.offset = tri.offset;
     return true;
 }
 
@@ -248,50 +259,39 @@ double standardError(double sum, double sum2, int N) {
     return std::sqrt(var / N);
 }
 
-}  // namespace
-
-TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples, const HitShading* shading,
-                               const TransferSettings& settings) {
+void checkSettings(const TransferSettings& settings, const HitShading* shading) {
     const int lmax = settings.lmax;
     if (lmax < 0 || lmax > kMaxTransferLmax) throw Error("", "lmax " + std::to_string(lmax) + " is outside 0..8");
     if (settings.rays < 1) throw Error("", "the number of rays must be at least 1");
     if (settings.bounces < 0) throw Error("", "the number of bounces must not be negative");
     if (!(settings.tolerance >= 0)) throw Error("", "the tolerance must not be negative");
-    if (settings.mode == TransferMode::Unshadowed) return unshadowedTransfer(samples, lmax);
     const bool wantBounces = settings.mode == TransferMode::Interreflected || settings.mode == TransferMode::Auto;
     if (wantBounces && !shading) throw Error("", "interreflection needs a hit shading");
+}
 
-    const int n = shCount(lmax);
-    const std::size_t S = samples.size();
-    const int N = settings.rays;
-    const double rhoMax = wantBounces ? shading->maxAlbedo() : 0.0;
-    const int K = wantBounces ? bounceLimit(settings.bounces, settings.tolerance, rhoMax) : 0;
-    std::vector<Traced> traced(S);
-    Progress progress(settings.progress, std::uint64_t(S) * N);
-    const auto traceStart = std::chrono::steady_clock::now();
+// Ray j of sample s takes direction R_s l_j: l_j point j of one of P
+// shared direction sets (the cosine-warped sequence seeded by set p's
+// own seed), R_s the sample's frame, normalFrame(n_s) turned about n_s by
+// its own angle τ_s. Σ_j V_j Y(R_s l_j) = D(R_s) Σ_j V_j Y(l_j): the sums
+// run in the local frame over basis values computed once per set, and
+// one SH rotation per sample takes them to the world frame. Sets and
+// twists decorrelate the samples' errors (one set for all: the mean over
+// an open sphere's vertices off by 1.2%, 4 standard errors). Directions
+// and basis values are tabulated `chunk` directions of every set at a
+// time, one pass over the samples per chunk.
+struct DirectionTables {
+    DirectionTables(std::size_t sets, int chunk, int n)
+        : P(sets), chunk(chunk), n(n), lx(P * chunk), ly(P * chunk), lz(P * chunk), table(P * chunk * n),
+          openLocal(P * n, 0.0), openNorm2(P) {}
 
-    // Ray j of sample s takes direction R_s l_j: l_j point j of one of P
-    // shared direction sets (the cosine-warped sequence seeded by set p's
-    // own seed), R_s the sample's frame, normalFrame(n_s) turned about n_s by
-    // its own angle τ_s. Σ_j V_j Y(R_s l_j) = D(R_s) Σ_j V_j Y(l_j): the sums
-    // run in the local frame over basis values computed once per set, and
-    // one SH rotation per sample takes them to the world frame. Sets and
-    // twists decorrelate the samples' errors (one set for all: the mean over
-    // an open sphere's vertices off by 1.2%, 4 standard errors). Directions
-    // and basis values are tabulated `chunk` directions of every set at a
-    // time, one pass over the samples per chunk.
-    const std::size_t P = directionSetCount(S);
-    const int chunk = int(std::clamp<std::size_t>(kTableDirections / P, 1, std::size_t(N)));
-    std::vector<double> lx(P * chunk), ly(P * chunk), lz(P * chunk), table(P * chunk * n), openLocal(P * n, 0.0), openNorm2(P);
-    const SHEulerRotation rotation(lmax);
-
-    for (int j0 = 0; j0 < N; j0 += chunk) {
-        const int count = std::min(chunk, N - j0);
-        const bool lastChunk = j0 + count == N;
+    // Directions j0 … j0 + count − 1 of every set, their basis values, and
+    // the sets' open sums so far.
+    void tabulate(const TransferSettings& settings, int j0, int count) {
+        const int lmax = settings.lmax;
         tbb::parallel_for(std::size_t(0), P, [&](std::size_t p) {
             const std::size_t at = p * chunk;
-            cosineHemisphereSamples(settings.sequence, directionSetSeed(settings.seed, p), std::uint32_t(j0), std::uint32_t(count),
-                                    &lx[at], &ly[at], &lz[at]);
+            cosineHemisphereSamples(settings.sequence, directionSetSeed(settings.seed, p), std::uint32_t(j0),
+                                    std::uint32_t(count), &lx[at], &ly[at], &lz[at]);
             double* y = &table[at * n];
             evalSHUnit(lmax, std::size_t(count), &lx[at], &ly[at], &lz[at], y);
             double* open = &openLocal[p * n];
@@ -300,12 +300,99 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
             openNorm2[p] = 0;
             for (int i = 0; i < n; ++i) openNorm2[p] += open[i] * open[i];
         });
+    }
+
+    std::size_t P;
+    int chunk, n;
+    std::vector<double> lx, ly, lz;  // directions, `chunk` per set, in the local frame
+    std::vector<double> table;       // their basis values, n per direction
+    std::vector<double> openLocal;   // per set: Σ_j Y(l_j) over the directions so far
+    std::vector<double> openNorm2;   // per set: |openLocal|²
+};
+
+// The random walk of a blocked ray from its first hit (interreflection):
+// Russian roulette on the throughput β, cosine-weighted reflections, and at
+// the escape β Y(direction) added to the sample's bounced sums.
+class PathWalker {
+public:
+    PathWalker(const RayTracer& tracer, const HitShading& shading, const TransferSettings& settings, int K)
+        : tracer_(tracer), shading_(shading), settings_(settings), K_(K), n_(shCount(settings.lmax)), y_(n_) {}
+
+    // Ray j of the sample with seed `seed`; returns the path's T_00
+    // contribution per channel.
+    std::array<double, 3> walk(RayHit hit, const float firstDir[3], std::uint32_t j, std::uint64_t seed, Traced& out) {
+        std::array<double, 3> beta{1, 1, 1};
+        float dir[3] = {firstDir[0], firstDir[1], firstDir[2]};
+        for (int bounce = 1; bounce <= K_; ++bounce) {
+            HitSurface hs;
+            if (!shading_.surface(hit, dir, hs)) break;
+            ++out.reflections;
+            double q = 0;
+            for (int c = 0; c < 3; ++c) beta[c] *= hs.albedo[c], q = std::max(q, beta[c]);
+            if (q < 1) {
+                // Russian roulette: survive with probability q.
+                if (samplePoint2D(settings_.sequence, hashSeed(seed, 2 * std::uint64_t(bounce) + 1), j)[0] >= q) break;
+                for (double& x : beta) x /= q;
+            }
+            const auto u = samplePoint2D(settings_.sequence, hashSeed(seed, 2 * std::uint64_t(bounce)), j);
+            const auto l = squareToCosineHemisphere(u[0], u[1]);
+            std::array<double, 3> bt, bb;
+            orthonormalBasis(hs.normal, bt, bb);
+            double d[3], len2 = 0;
+            for (int c = 0; c < 3; ++c) d[c] = bt[c] * l[0] + bb[c] * l[1] + hs.normal[c] * l[2], len2 += d[c] * d[c];
+            const double inv = 1 / std::sqrt(len2);
+            float origin[3];
+            for (int c = 0; c < 3; ++c) {
+                d[c] *= inv;
+                dir[c] = float(d[c]);
+                origin[c] = float(hs.position[c] + hs.offset * hs.normal[c]);
+            }
+            const std::uint32_t leaving = tracer_.triangleOffset(hit.geometry) + hit.triangle;
+            ++out.bounceRays;
+            hit = tracer_.intersect1(origin, dir, std::span<const std::uint32_t>(&leaving, 1));
+            if (hit.hit) continue;
+            evalSH(settings_.lmax, d[0], d[1], d[2], y_);
+            for (int c = 0; c < 3; ++c)
+                for (int i = 0; i < n_; ++i) out.bounced[c * n_ + i] += beta[c] * y_[i];
+            if (out.energy.size() < std::size_t(bounce)) out.energy.resize(bounce, 0.0);
+            out.energy[bounce - 1] += (beta[0] + beta[1] + beta[2]) * y_[0];
+            return {beta[0] * y_[0], beta[1] * y_[0], beta[2] * y_[0]};
+        }
+        return {0, 0, 0};
+    }
+
+private:
+    const RayTracer& tracer_;
+    const HitShading& shading_;
+    const TransferSettings& settings_;
+    int K_, n_;
+    std::vector<double> y_;
+};
+
+// The trace pass: every sample's rays, chunk after chunk of directions, into
+// traced[s] (direct sums in the world frame after the last chunk).
+void tracePass(const RayTracer& tracer, const SampleSet& samples, const HitShading* shading,
+               const TransferSettings& settings, bool wantBounces, int K, std::vector<Traced>& traced) {
+    const int lmax = settings.lmax, n = shCount(lmax), N = settings.rays;
+    const std::size_t S = samples.size();
+    Progress progress(settings.progress, std::uint64_t(S) * N);
+    const std::size_t P = directionSetCount(S);
+    DirectionTables tables(P, int(std::clamp<std::size_t>(kTableDirections / P, 1, std::size_t(N))), n);
+    const int chunk = tables.chunk;
+    const SHEulerRotation rotation(lmax);
+
+    for (int j0 = 0; j0 < N; j0 += chunk) {
+        const int count = std::min(chunk, N - j0);
+        const bool lastChunk = j0 + count == N;
+        tables.tabulate(settings, j0, count);
 
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, S, 8), [&](const tbb::blocked_range<std::size_t>& range) {
             std::vector<std::array<float, 3>> dirs(count);
             std::unique_ptr<bool[]> blocked(new bool[count]);
             std::vector<RayHit> hits(wantBounces ? count : 0);
-            std::vector<double> y(n), world(n);
+            std::vector<double> world(n);
+            std::optional<PathWalker> walker;
+            if (wantBounces) walker.emplace(tracer, *shading, settings, K);
             for (std::size_t s = range.begin(); s < range.end(); ++s) {
                 Traced& out = traced[s];
                 if (j0 == 0) {
@@ -319,51 +406,8 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
                 const Mat3 R = frame.matrix();
                 for (int k = 0; k < count; ++k)
                     for (int c = 0; c < 3; ++c)
-                        dirs[k][c] = float(R[c][0] * lx[at + k] + R[c][1] * ly[at + k] + R[c][2] * lz[at + k]);
+                        dirs[k][c] = float(R[c][0] * tables.lx[at + k] + R[c][1] * tables.ly[at + k] + R[c][2] * tables.lz[at + k]);
                 const std::span<const std::uint32_t> excluded = samples.excludedOf(s);
-
-                // The random walk of ray j from its first hit; returns the
-                // path's T_00 contribution per channel.
-                auto walk = [&](RayHit hit, const float firstDir[3], std::uint32_t j) {
-                    std::array<double, 3> beta{1, 1, 1};
-                    float dir[3] = {firstDir[0], firstDir[1], firstDir[2]};
-                    for (int bounce = 1; bounce <= K; ++bounce) {
-                        HitSurface hs;
-                        if (!shading->surface(hit, dir, hs)) break;
-                        ++out.reflections;
-                        double q = 0;
-                        for (int c = 0; c < 3; ++c) beta[c] *= hs.albedo[c], q = std::max(q, beta[c]);
-                        if (q < 1) {
-                            // Russian roulette: survive with probability q.
-                            if (samplePoint2D(settings.sequence, hashSeed(seed, 2 * std::uint64_t(bounce) + 1), j)[0] >= q) break;
-                            for (double& x : beta) x /= q;
-                        }
-                        const auto u = samplePoint2D(settings.sequence, hashSeed(seed, 2 * std::uint64_t(bounce)), j);
-                        const auto l = squareToCosineHemisphere(u[0], u[1]);
-                        std::array<double, 3> bt, bb;
-                        orthonormalBasis(hs.normal, bt, bb);
-                        double d[3], len2 = 0;
-                        for (int c = 0; c < 3; ++c) d[c] = bt[c] * l[0] + bb[c] * l[1] + hs.normal[c] * l[2], len2 += d[c] * d[c];
-                        const double inv = 1 / std::sqrt(len2);
-                        float origin[3];
-                        for (int c = 0; c < 3; ++c) {
-                            d[c] *= inv;
-                            dir[c] = float(d[c]);
-                            origin[c] = float(hs.position[c] + hs.offset * hs.normal[c]);
-                        }
-                        const std::uint32_t leaving = tracer.triangleOffset(hit.geometry) + hit.triangle;
-                        ++out.bounceRays;
-                        hit = tracer.intersect1(origin, dir, std::span<const std::uint32_t>(&leaving, 1));
-                        if (hit.hit) continue;
-                        evalSH(lmax, d[0], d[1], d[2], y);
-                        for (int c = 0; c < 3; ++c)
-                            for (int i = 0; i < n; ++i) out.bounced[c * n + i] += beta[c] * y[i];
-                        if (out.energy.size() < std::size_t(bounce)) out.energy.resize(bounce, 0.0);
-                        out.energy[bounce - 1] += (beta[0] + beta[1] + beta[2]) * y[0];
-                        return std::array<double, 3>{beta[0] * y[0], beta[1] * y[0], beta[2] * y[0]};
-                    }
-                    return std::array<double, 3>{0, 0, 0};
-                };
 
                 const float* origin = samples.origins[s].data();
                 if (wantBounces) {
@@ -377,7 +421,7 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
                 double direct[shCount(kMaxTransferLmax)], direct2 = 0;
                 std::copy(out.direct.begin(), out.direct.end(), direct);
                 for (int k = 0; k < count; ++k) {
-                    const double* yk = &table[(at + k) * n];
+                    const double* yk = &tables.table[(at + k) * n];
                     if (!blocked[k]) {
                         for (int i = 0; i < n; ++i) direct[i] += yk[i];
                         direct2 += yk[0] * yk[0];
@@ -385,7 +429,7 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
                     }
                     ++out.hits;
                     if (!wantBounces) continue;
-                    const std::array<double, 3> x = walk(hits[k], dirs[k].data(), std::uint32_t(j0 + k));
+                    const std::array<double, 3> x = walker->walk(hits[k], dirs[k].data(), std::uint32_t(j0 + k), seed, out);
                     for (int c = 0; c < 3; ++c) out.total2[c] += x[c] * x[c];
                 }
                 std::copy(direct, direct + n, out.direct.begin());
@@ -397,10 +441,10 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
                     // Visibility's effect in the local frame (rotations keep
                     // each band's length), then T to the world frame.
                     for (int i = 0; i < n; ++i) {
-                        const double d = direct[i] - openLocal[set * n + i];
+                        const double d = direct[i] - tables.openLocal[set * n + i];
                         out.diff2 += d * d;
                     }
-                    out.open2 = openNorm2[set];
+                    out.open2 = tables.openNorm2[set];
                     rotation.apply(frame, direct, world.data());
                     std::copy(world.begin(), world.end(), out.direct.begin());
                 }
@@ -408,6 +452,98 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
             }
         });
     }
+}
+
+// The shadowed transfer (mono) from the direct sums.
+void shadowedValues(const std::vector<Traced>& traced, int N, TransferResult& r) {
+    const int n = shCount(r.lmax);
+    const std::size_t S = traced.size();
+    r.mode = TransferMode::Shadowed;
+    r.channels = 1;
+    r.values.resize(S * n);
+    r.standardError00.resize(S);
+    for (std::size_t s = 0; s < S; ++s) {
+        for (int i = 0; i < n; ++i) r.values[s * n + i] = float(traced[s].direct[i] / N);
+        r.standardError00[s] = float(standardError(traced[s].direct[0], traced[s].direct2, N));
+    }
+    r.bounceEnergy.clear();
+    r.bounceLimit = 0;
+    r.bounceBound = 0;
+}
+
+// The interreflected transfer (RGB): direct plus bounced sums.
+void interreflectedValues(const std::vector<Traced>& traced, int N, TransferResult& r) {
+    const int n = shCount(r.lmax);
+    const std::size_t S = traced.size();
+    r.mode = TransferMode::Interreflected;
+    r.channels = 3;
+    r.values.resize(S * 3 * n);
+    r.standardError00.resize(S * 3);
+    for (std::size_t s = 0; s < S; ++s)
+        for (int c = 0; c < 3; ++c) {
+            const Traced& t = traced[s];
+            for (int i = 0; i < n; ++i) r.values[(s * 3 + c) * n + i] = float((t.direct[i] + t.bounced[c * n + i]) / N);
+            r.standardError00[s * 3 + c] = float(standardError(t.direct[0] + t.bounced[c * n], t.total2[c], N));
+        }
+}
+
+// Energies per bounce relative to the direct light's, summed over samples in
+// their order, and the stop rule's bound.
+void bounceEnergies(const std::vector<Traced>& traced, int N, int K, double rhoMax, TransferResult& r) {
+    double directEnergy = 0;
+    r.bounceEnergy.assign(K, 0.0);
+    for (const Traced& t : traced) {
+        directEnergy += 3 * t.direct[0] / N;
+        for (std::size_t b = 0; b < t.energy.size(); ++b) r.bounceEnergy[b] += t.energy[b] / N;
+    }
+    for (double& e : r.bounceEnergy) e = directEnergy > 0 ? e / directEnergy : 0.0;
+    r.bounceLimit = K;
+    r.bounceBound = rhoMax <= 0 ? 0.0 : rhoMax >= 1 ? INFINITY : std::pow(rhoMax, K + 1) / (1 - rhoMax);
+}
+
+// --transfer auto: the cheapest mode whose result differs by more than the
+// tolerance from the next cheaper one, with the reason in r.reason.
+enum class AutoChoice { Unshadowed, Shadowed, Interreflected };
+AutoChoice autoChoice(TransferResult& r, std::uint64_t reflections, double tolerance) {
+    char buf[200];
+    if (r.visibilityChange <= tolerance) {
+        std::snprintf(buf, sizeof buf, "unshadowed: visibility changes the transfer by %.3g <= tolerance %.3g",
+                      r.visibilityChange, tolerance);
+        r.reason = buf;
+        return AutoChoice::Unshadowed;
+    }
+    const double first = r.bounceEnergy.empty() ? 0.0 : r.bounceEnergy[0];
+    if (reflections == 0) {
+        std::snprintf(buf, sizeof buf,
+                      "shadowed: visibility changes the transfer by %.3g, and no ray hits a surface that reflects light",
+                      r.visibilityChange);
+    } else if (first <= tolerance) {
+        std::snprintf(buf, sizeof buf, "shadowed: the first bounce adds %.3g <= tolerance %.3g of the direct light", first,
+                      tolerance);
+    } else {
+        std::snprintf(buf, sizeof buf, "interreflected: the first bounce adds %.3g > tolerance %.3g of the direct light",
+                      first, tolerance);
+    }
+    r.reason = buf;
+    return reflections == 0 || first <= tolerance ? AutoChoice::Shadowed : AutoChoice::Interreflected;
+}
+
+}  // namespace
+
+TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples, const HitShading* shading,
+                               const TransferSettings& settings) {
+    checkSettings(settings, shading);
+    const int lmax = settings.lmax;
+    if (settings.mode == TransferMode::Unshadowed) return unshadowedTransfer(samples, lmax);
+    const bool wantBounces = settings.mode == TransferMode::Interreflected || settings.mode == TransferMode::Auto;
+    const std::size_t S = samples.size();
+    const int N = settings.rays;
+    const double rhoMax = wantBounces ? shading->maxAlbedo() : 0.0;
+    const int K = wantBounces ? bounceLimit(settings.bounces, settings.tolerance, rhoMax) : 0;
+
+    std::vector<Traced> traced(S);
+    const auto traceStart = std::chrono::steady_clock::now();
+    tracePass(tracer, samples, shading, settings, wantBounces, K, traced);
 
     TransferResult r;
     r.traceSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - traceStart).count();
@@ -419,76 +555,24 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
     for (const Traced& t : traced)
         r.hits += t.hits, r.bounceRays += t.bounceRays, reflections += t.reflections, diff2 += t.diff2, open2 += t.open2;
     r.visibilityChange = open2 > 0 ? std::sqrt(diff2 / open2) : 0.0;
-
-    auto shadowedValues = [&] {
-        r.channels = 1;
-        r.values.resize(S * n);
-        r.standardError00.resize(S);
-        for (std::size_t s = 0; s < S; ++s) {
-            for (int i = 0; i < n; ++i) r.values[s * n + i] = float(traced[s].direct[i] / N);
-            r.standardError00[s] = float(standardError(traced[s].direct[0], traced[s].direct2, N));
-        }
-        r.bounceEnergy.clear();
-        r.bounceLimit = 0;
-        r.bounceBound = 0;
-    };
     if (!wantBounces) {
-        r.mode = TransferMode::Shadowed;
-        shadowedValues();
+        shadowedValues(traced, N, r);
         return r;
     }
-
-    // Energies per bounce, summed over samples in their order.
-    double directEnergy = 0;
-    r.bounceEnergy.assign(K, 0.0);
-    for (const Traced& t : traced) {
-        directEnergy += 3 * t.direct[0] / N;
-        for (std::size_t b = 0; b < t.energy.size(); ++b) r.bounceEnergy[b] += t.energy[b] / N;
-    }
-    for (double& e : r.bounceEnergy) e = directEnergy > 0 ? e / directEnergy : 0.0;
-    r.bounceLimit = K;
-    r.bounceBound = rhoMax <= 0 ? 0.0 : rhoMax >= 1 ? INFINITY : std::pow(rhoMax, K + 1) / (1 - rhoMax);
-
+    bounceEnergies(traced, N, K, rhoMax, r);
     if (settings.mode == TransferMode::Auto) {
-        char buf[200];
-        if (r.visibilityChange <= settings.tolerance) {
-            std::snprintf(buf, sizeof buf, "unshadowed: visibility changes the transfer by %.3g <= tolerance %.3g",
-                          r.visibilityChange, settings.tolerance);
-            TransferResult u = unshadowedTransfer(samples, lmax);
-            u.rays = r.rays, u.hits = r.hits, u.bounceRays = r.bounceRays, u.visibilityChange = r.visibilityChange;
-            u.reason = buf;
-            return u;
-        }
-        const double first = r.bounceEnergy.empty() ? 0.0 : r.bounceEnergy[0];
-        if (reflections == 0) {
-            std::snprintf(buf, sizeof buf,
-                          "shadowed: visibility changes the transfer by %.3g, and no ray hits a surface that reflects light",
-                          r.visibilityChange);
-        } else if (first <= settings.tolerance) {
-            std::snprintf(buf, sizeof buf, "shadowed: the first bounce adds %.3g <= tolerance %.3g of the direct light",
-                          first, settings.tolerance);
-        } else {
-            std::snprintf(buf, sizeof buf, "interreflected: the first bounce adds %.3g > tolerance %.3g of the direct light",
-                          first, settings.tolerance);
-        }
-        r.reason = buf;
-        if (reflections == 0 || first <= settings.tolerance) {
-            r.mode = TransferMode::Shadowed;
-            shadowedValues();
-            return r;
+        switch (autoChoice(r, reflections, settings.tolerance)) {
+            case AutoChoice::Unshadowed: {
+                TransferResult u = unshadowedTransfer(samples, lmax);
+                u.rays = r.rays, u.hits = r.hits, u.bounceRays = r.bounceRays, u.visibilityChange = r.visibilityChange;
+                u.reason = r.reason;
+                return u;
+            }
+            case AutoChoice::Shadowed: shadowedValues(traced, N, r); return r;
+            case AutoChoice::Interreflected: break;
         }
     }
-
-    r.mode = TransferMode::Interreflected;
-    r.channels = 3;
-    r.values.resize(S * 3 * n);
-    r.standardError00.resize(S * 3);
-    for (std::size_t s = 0; s < S; ++s)
-        for (int c = 0; c < 3; ++c) {
-            const Traced& t = traced[s];
-            for (int i = 0; i < n; ++i) r.values[(s * 3 + c) * n + i] = float((t.direct[i] + t.bounced[c * n + i]) / N);
-            r.standardError00[s * 3 + c] = float(standardError(t.direct[0] + t.bounced[c * n], t.total2[c], N));
-        }
+    interreflectedValues(traced, N, r);
     return r;
 }
 

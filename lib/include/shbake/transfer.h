@@ -135,8 +135,12 @@ public:
     double maxAlbedo() const override { return maxAlbedo_; }
 
 private:
+    struct TriangleShading {
+        std::array<double, 3> normal;  // unit, from the winding and the node transform's mirroring
+        double offset;                 // HitSurface::offset of its hits
+    };
     const Scene& scene_;
-    std::vector<double> sign_;  // per primitive: -1 where the node transform mirrors
+    std::vector<std::vector<TriangleShading>> triangles_;  // per primitive, per triangle
     double maxAlbedo_ = 0;
 };
 
