@@ -1,7 +1,8 @@
 // Exact irradiance benchmarks (issue 14, item 1). Prints medians of repeated runs:
 //  1. in the library, a 1024x512 probe against the 64x32 map's 2048 normals:
-//     gatherTexels, exactIrradiance (lat-long runs) and bruteForceIrradiance,
-//     with the largest difference of the two sums;
+//     gatherTexels, exactIrradiance (lat-long runs), exactIrradiance(probe)
+//     (read band by band into the runs, as the CLI does) and
+//     bruteForceIrradiance, with the largest difference of the two sums;
 //  2. the same for a 4096x2048 probe and a 512x256 map (131072 normals); the
 //     brute force on 512 of the normals only, its whole time extrapolated;
 //  3. `shbake irradiance --method exact` end to end for both cases, and
@@ -102,8 +103,17 @@ void inLibrary(const std::string& probePath, int mapW, int mapH, std::size_t bru
                 texels = gatherTexels(probe);
             },
             &gatherCpu[i]));
-    std::vector<RGB> fast;
+    std::vector<RGB> fast, streamed;
     for (int i = 0; i < reps; ++i) runs.push_back(timeIt([&] { fast = exactIrradiance(texels, normals); }, &runsCpu[i]));
+    // What the CLI calls: the probe read band by band into the runs.
+    std::vector<double> bands, bandsCpu(reps);
+    for (int i = 0; i < reps; ++i)
+        bands.push_back(timeIt(
+            [&] {
+                ProbeReader probe(probePath, {});
+                streamed = exactIrradiance(probe, 1, normals);
+            },
+            &bandsCpu[i]));
     // The brute force on every step-th normal (all of them when it is 1).
     const std::size_t step = std::max<std::size_t>(1, normals.size() / bruteNormals);
     std::vector<Vec3> some;
@@ -117,6 +127,8 @@ void inLibrary(const std::string& probePath, int mapW, int mapH, std::size_t bru
     std::printf("%s (%zu texels) -> %dx%d normals, median of %d:\n", probePath.c_str(), texels.size(), mapW, mapH, reps);
     std::printf("  gatherTexels (read + texel vectors) %8.4f s wall, %8.4f s CPU\n", median(gather), median(gatherCpu));
     std::printf("  exactIrradiance (runs)               %8.4f s wall, %8.4f s CPU\n", median(runs), median(runsCpu));
+    std::printf("  exactIrradiance(probe) band by band  %8.4f s wall, %8.4f s CPU (read + runs; %s the texels' result)\n",
+                median(bands), median(bandsCpu), streamed == fast ? "bit for bit" : "NOT");
     std::printf("  bruteForceIrradiance                 %8.4f s wall%s  (runs %.0fx faster)\n", bruteAll,
                 step == 1 ? "" : (" (extrapolated from " + std::to_string(some.size()) + " normals)").c_str(),
                 bruteAll / median(runs));
