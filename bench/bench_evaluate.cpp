@@ -9,7 +9,7 @@
 // Sloan et al. 2002 report 125 fps for 50K vertices (lmax 4, GeForce 4).
 // The mesh is generated here (a sphere with ridges, which shadow each other),
 // baked once with `shbake prt` and kept in DATA_DIR.
-// Usage: bench_evaluate DATA_DIR [FRAMES]
+// Usage: bench_evaluate DATA_DIR [FRAMES]  (BENCH_SHADING=prt|matrix|glossy: one kind of run)
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -32,8 +32,9 @@ namespace fs = std::filesystem;
 using shbake::fixtures::base64;
 
 // A (n+1)² vertex grid wrapped on a sphere with radial ridges; no NORMAL (shbake
-// computes angle-weighted normals), so only positions and indices.
-void writeMesh(const std::string& path, int n) {
+// computes angle-weighted normals), so only positions and indices; with
+// `material`, the primitive's glTF material.
+void writeMesh(const std::string& path, int n, const json& material = nullptr) {
     std::vector<float> pos;
     for (int i = 0; i <= n; ++i)
         for (int j = 0; j <= n; ++j) {
@@ -70,6 +71,10 @@ void writeMesh(const std::string& path, int n) {
         {"scenes", {{{"nodes", {0}}}}},
         {"scene", 0},
     };
+    if (!material.is_null()) {
+        j["materials"] = {material};
+        j["meshes"][0]["primitives"][0]["material"] = 0;
+    }
     std::ofstream(path) << j.dump();
 }
 
@@ -97,6 +102,14 @@ int main(int argc, char** argv) {
         std::printf("baking %s (shadowed, lmax 4, 64 rays per vertex)...\n", baked.c_str());
         if (sh(bin + " -q prt " + mesh + " --transfer shadowed --lmax 4 --rays 64 -o " + baked) != 0) return 1;
     }
+    // Glossy (issue 15): the same mesh as a rough metal, lmax 4 shadowed matrices.
+    const std::string glossyMesh = dir + "/ridged-sphere-metal.gltf", glossyBaked = dir + "/ridged-sphere-glossy.glb";
+    if (!fs::exists(glossyBaked)) {
+        writeMesh(glossyMesh, 224, {{"pbrMetallicRoughness", {{"metallicFactor", 1.0}, {"roughnessFactor", 0.5}}}});
+        std::printf("baking %s (glossy shadowed, --brdf material, lmax 4, 64 rays per vertex)...\n", glossyBaked.c_str());
+        if (sh(bin + " -q prt " + glossyMesh + " --brdf material --transfer shadowed --lmax 4 --rays 64 -o " + glossyBaked) != 0)
+            return 1;
+    }
     std::printf("shbake evaluate, %s, 512x512, --threads %s, %d frames; Sloan et al. 2002: 125 fps for 50K vertices\n\n",
                 baked.c_str(), threads.c_str(), frames);
     // fps from the median frame; "fps p10" from the 10th-percentile frame,
@@ -116,13 +129,18 @@ int main(int argc, char** argv) {
         {"matrix", "light", "visibility", 1, "transparent"}, {"matrix", "light", "visibility", 4, "probe"},
         {"matrix", "light", "forward", 1, "transparent"},    {"matrix", "camera", "forward", 1, "transparent"},
         {"prt", "camera", "visibility", 1, "transparent"},   {"prt", "camera", "visibility", 4, "probe"},
+        {"glossy", "light", "visibility", 1, "transparent"}, {"glossy", "light", "forward", 1, "transparent"},
+        {"glossy", "camera", "forward", 1, "transparent"},   {"glossy", "camera", "visibility", 1, "transparent"},
     };
+    const char* only = std::getenv("BENCH_SHADING");  // e.g. BENCH_SHADING=glossy: only those runs
     for (const Run& r : runs) {
+        if (only && std::string(only) != r.shading) continue;
         const std::string stats = dir + "/stats.json";
         fs::remove(stats);
         std::ostringstream cmd;
-        cmd << bin << " -q --threads " << threads << " evaluate " << baked << " --light " << samples << "/sky.exr --size 512x512"
-            << " --shading " << r.shading << " --turn " << r.turn << " --pipeline " << r.pipeline << " --samples " << r.samples
+        const bool glossy = std::string(r.shading) == "glossy";  // PRT shading of the glossy bake
+        cmd << bin << " -q --threads " << threads << " evaluate " << (glossy ? glossyBaked : baked) << " --light " << samples << "/sky.exr --size 512x512"
+            << " --shading " << (glossy ? "prt" : r.shading) << " --turn " << r.turn << " --pipeline " << r.pipeline << " --samples " << r.samples
             << " --background " << r.background << " --frames " << frames << " --stats " << stats;
         if (sh(cmd.str()) != 0 || !fs::exists(stats)) {
             std::printf("%s: failed\n", cmd.str().c_str());

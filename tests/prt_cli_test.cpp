@@ -681,6 +681,14 @@ TEST(PrtCli, GlossyMatricesInABufferValidateAndRoundTrip) {
     const json u = json::parse(readFile(dir + "/u.gltf"));
     EXPECT_EQ(u["meshes"][0]["primitives"][0]["extras"]["shbake"]["matrices"], "identity");
     expectValid({dir + "/g.glb", dir + "/h.glb", dir + "/u.gltf"});
+    // The bakes render, and `info` finds nothing stale (glossy primitives have no _PRT_ attributes).
+    for (const char* baked : {"/g.glb", "/u.gltf"}) {
+        const Result e = cli({"-q", "evaluate", dir + baked, "--light", test::samplePath("sky.exr"), "--size", "24x24", "-o", dir + "/e.exr"});
+        EXPECT_EQ(e.status, 0) << e;
+        const Result i = cli({"info", dir + baked, "--json"});
+        ASSERT_EQ(i.status, 0) << i;
+        EXPECT_EQ(json::parse(i.out)["warnings"], json::array()) << i.out;
+    }
 
     // Bad usage: exit 2, nothing written.
     for (const std::vector<std::string>& bad :

@@ -241,7 +241,7 @@ std::vector<std::string> transferMismatches(const json* conventions, bool own,
         if (!renamed.empty())
             out.push_back("the transfer attributes are named " + renamed.front() + (renamed.size() > 1 ? " ..." : "") +
                           ", not " + kTransferAttributePrefix + "0 ...: renamed (glTF attribute names are case-sensitive)");
-        else if (own && conventions)
+        else if (own && conventions && transferEncoding(*conventions) != kGlossyMatrixEncoding)  // glossy: no attributes
             out.push_back("the transfer metadata (" + schema + ") lists " + conventions->value("attributes", json::array()).dump() +
                           " but the primitive has no " + kTransferAttributePrefix + " attributes: they were dropped");
         return out;
