@@ -40,8 +40,10 @@ endforeach()
 target_link_libraries(meshopt_test PRIVATE meshoptimizer::meshoptimizer)
 # image_test also checks the library's private readers and writers directly.
 target_include_directories(image_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
-# render_test builds glossy transfer the renderer reads (lib/src/render_glossy.h).
+# render_test builds glossy transfer the renderer reads (lib/src/render_glossy.h,
+# compiled in: the render plugin exports its entry point only).
 target_include_directories(render_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
+target_sources(render_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src/render_glossy.cpp)
 # The longest first when ctest has no timings of its own (a clean clone), so
 # that -j 2 does not end on one of them alone. Seconds under the sanitizers.
 set_tests_properties(report PROPERTIES COST 200)

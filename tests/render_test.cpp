@@ -284,19 +284,12 @@ TEST(Renderer, PrtShaderRgbLmax8EqualsCpuSum) { expectPrtMatchesCpu(smoothRgb(sp
 TEST(Renderer, GlossyTransferEqualsCpuExitRadianceTowardTheEye) {
     Scene scene = sceneOf({sphere(20, 40)});
     const int lmax = 4, n = shCount(lmax);
-    auto g = std::make_shared<GlossyPrimitive>();
     const ScenePrimitive& p = scene.primitives[0];
-    g->lmax = lmax, g->vertices = p.positions.size(), g->positions = p.positions;
-    for (const Float3& nf : p.normals) {
-        const Vec3 nv = normalized(toVec3(nf));
-        std::array<double, 3> t, b;
-        orthonormalBasis(nv, t, b);
-        g->frames.push_back({toFloat3(t), toFloat3(b), toFloat3(nv)});
-        for (double x : localFrameRotation(nv, lmax)) g->local.push_back(float(x));
-    }
     const BrdfSpec material = parseBrdf("material");
-    for (const BrdfLobe& lobe : brdfLobes(material, 0.5)) g->lobes.push_back(brdfMatrix(lobe, lmax));
-    g->weights = brdfLobeWeights(material, {1, 1, 1}, 1.0);
+    std::vector<std::vector<double>> lobes;
+    for (const BrdfLobe& lobe : brdfLobes(material, 0.5)) lobes.push_back(brdfMatrix(lobe, lmax));
+    const std::vector<RGB> weights = brdfLobeWeights(material, {1, 1, 1}, 1.0);
+    const auto g = makeGlossyPrimitive(lmax, p.positions, p.normals, {}, lobes, weights, "material");
     PrimitiveTransfer transfer;
     transfer.lmax = lmax, transfer.channels = 3, transfer.mode = "glossy unshadowed", transfer.glossy = g;
     RenderScene rs{scene, {transfer}, {}};
@@ -307,9 +300,12 @@ TEST(Renderer, GlossyTransferEqualsCpuExitRadianceTowardTheEye) {
     // B(v) at vertex v toward `eye`, per channel.
     auto vertexB = [&](std::size_t v, const V3& eye) {
         const std::vector<double> R = localFrameRotation(normalized(toVec3(p.normals[v])), lmax);
-        const auto& f = g->frames[v];
+        const Vec3 nv = normalized(toVec3(p.normals[v]));
+        std::array<double, 3> ft, fb;
+        orthonormalBasis(nv, ft, fb);
+        const std::array<Vec3, 3> f{Vec3{ft[0], ft[1], ft[2]}, Vec3{fb[0], fb[1], fb[2]}, nv};
         const V3 d = normalized(sub(eye, toV3(p.positions[v])));
-        Vec3 vl{dot(toV3(f[0]), d), dot(toV3(f[1]), d), std::max(dot(toV3(f[2]), d), 1e-3)};
+        Vec3 vl{dot(f[0], d), dot(f[1], d), std::max(dot(f[2], d), 1e-3)};
         vl = normalized(vl);
         const std::vector<double> y = evalSH(lmax, vl[0], vl[1], vl[2]);
         std::array<double, 3> out{0, 0, 0};
@@ -317,7 +313,7 @@ TEST(Renderer, GlossyTransferEqualsCpuExitRadianceTowardTheEye) {
             std::vector<double> tl(n, 0.0);
             for (int i = 0; i < n; ++i)
                 for (int j = 0; j < n; ++j) tl[i] += double(float(R[i * n + j])) * sh.rgb[j][c];
-            for (std::size_t k = 0; k < g->lobes.size(); ++k) out[c] += g->weights[k][c] * lobeExitRadiance(g->lobes[k], tl, y);
+            for (std::size_t k = 0; k < lobes.size(); ++k) out[c] += weights[k][c] * lobeExitRadiance(lobes[k], tl, y);
         }
         return out;
     };

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <span>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -50,28 +52,6 @@ std::shared_ptr<const GlossyPrimitive> gltfGlossyTransfer(const GltfModel& gm, c
         for (float x : M)
             if (!std::isfinite(x)) throw Error(path, aw + " holds a non-finite value");
     }
-    // A_p = R_p M_p.
-    g->local.resize(nv * nn);
-    g->positions = sp.positions;
-    g->frames.resize(nv);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 64), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t v = r.begin(); v < r.end(); ++v) {
-            const Vec3 nrm = normalized(toVec3(sp.normals[v]));
-            std::array<double, 3> t, b;
-            orthonormalBasis(nrm, t, b);
-            g->frames[v] = {toFloat3(t), toFloat3(b), toFloat3(nrm)};
-            const std::vector<double> R = localFrameRotation(nrm, layout.lmax);
-            float* A = &g->local[v * nn];
-            for (int i = 0; i < n; ++i)
-                for (int j = 0; j < n; ++j) {
-                    double s = 0;
-                    if (M.empty()) s = R[i * n + j];
-                    else
-                        for (int q = 0; q < n; ++q) s += R[i * n + q] * M[v * nn + q * n + j];
-                    A[i * n + j] = float(s);
-                }
-        }
-    });
     const auto brdfJ = conventions.find("brdf");
     if (brdfJ == conventions.end() || !brdfJ->is_object() || !brdfJ->contains("model") || !(*brdfJ)["model"].is_string())
         throw Error(path, where + ": glossy transfer without a \"brdf\" model");
@@ -84,9 +64,60 @@ std::shared_ptr<const GlossyPrimitive> gltfGlossyTransfer(const GltfModel& gm, c
     const double roughness = brdfJ->contains("roughnessFactor") && (*brdfJ)["roughnessFactor"].is_number()
                                  ? (*brdfJ)["roughnessFactor"].get<double>()
                                  : sp.roughnessFactor;
-    g->brdf = brdfName(spec);
-    for (const BrdfLobe& lobe : brdfLobes(spec, roughness)) g->lobes.push_back(brdfMatrix(lobe, layout.lmax));
-    g->weights = brdfLobeWeights(spec, {sp.baseColorFactor[0], sp.baseColorFactor[1], sp.baseColorFactor[2]}, sp.metallicFactor);
+    std::vector<std::vector<double>> lobes;
+    for (const BrdfLobe& lobe : brdfLobes(spec, roughness)) lobes.push_back(brdfMatrix(lobe, layout.lmax));
+    return makeGlossyPrimitive(layout.lmax, sp.positions, sp.normals, M, lobes,
+                               brdfLobeWeights(spec, {sp.baseColorFactor[0], sp.baseColorFactor[1], sp.baseColorFactor[2]},
+                                               sp.metallicFactor),
+                               brdfName(spec));
+}
+
+std::shared_ptr<const GlossyPrimitive> makeGlossyPrimitive(int lmax, const std::vector<Float3>& positions,
+                                                           const std::vector<Float3>& normals, const std::vector<float>& M,
+                                                           const std::vector<std::vector<double>>& lobes,
+                                                           const std::vector<RGB>& weights, const std::string& brdf) {
+    const int n = shCount(lmax);
+    const std::size_t nv = positions.size(), nn = std::size_t(n) * n, K = kGlossyBlock;
+    auto g = std::make_shared<GlossyPrimitive>();
+    g->lmax = lmax;
+    g->vertices = nv;
+    g->positions = positions;
+    g->brdf = brdf;
+    g->frames.resize(nv);
+    if (lmax < 0 || lmax > kMaxGlossyLmax) throw Error("", "glossy transfer of lmax " + std::to_string(lmax) + ": at most " +
+                                                          std::to_string(kMaxGlossyLmax));
+    // A_p = R_p M_p, transposed and coefficient-major within each block.
+    g->local.assign((nv + K - 1) / K * nn * K, 0.0f);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, K), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t v = r.begin(); v < r.end(); ++v) {
+            const Vec3 nrm = normalized(toVec3(normals[v]));
+            std::array<double, 3> t, b;
+            orthonormalBasis(nrm, t, b);
+            g->frames[v] = {toFloat3(t), toFloat3(b), toFloat3(nrm)};
+            const std::vector<double> R = localFrameRotation(nrm, lmax);
+            float* A = &g->local[v / K * nn * K + v % K];
+            for (int i = 0; i < n; ++i)
+                for (int j = 0; j < n; ++j) {
+                    double s = 0;
+                    if (M.empty()) s = R[i * n + j];
+                    else
+                        for (int q = 0; q < n; ++q) s += R[i * n + q] * M[v * nn + q * n + j];
+                    A[(j * n + i) * K] = float(s);
+                }
+        }
+    });
+    // S_c = Σ_k w_k[c] B_k, its nonzero entries.
+    std::vector<std::array<double, 3>> S(nn, {0, 0, 0});
+    double largest = 0;
+    for (std::size_t k = 0; k < lobes.size(); ++k)
+        for (std::size_t e = 0; e < nn; ++e)
+            for (int c = 0; c < 3; ++c) {
+                S[e][c] += weights[k][c] * lobes[k][e];
+                largest = std::max(largest, std::abs(S[e][c]));
+            }
+    for (std::size_t e = 0; e < nn; ++e)
+        if (std::max({std::abs(S[e][0]), std::abs(S[e][1]), std::abs(S[e][2])}) > 1e-12 * largest)
+            g->lobe.push_back({int(e / n), int(e % n), {float(S[e][0]), float(S[e][1]), float(S[e][2])}});
     return g;
 }
 
@@ -98,37 +129,106 @@ std::array<double, 4> cameraEye(const Camera& camera) {
     return e;
 }
 
+namespace {
+
+// Four floats in one SSE register (GCC/Clang vector extension): the lanes
+// are vertices of a block (two quads), so each lane's sums keep their order.
+using F4 = float __attribute__((vector_size(16)));
+struct F8 {  // a block's eight lanes
+    F4 lo{}, hi{};
+};
+constexpr std::size_t kLanes = 4;
+static_assert(kGlossyBlock == 2 * kLanes);
+
+void load8(F8& v, const float* p) {
+    std::memcpy(&v.lo, p, sizeof v.lo);
+    std::memcpy(&v.hi, p + kLanes, sizeof v.hi);
+}
+void store8(float* p, const F8& v) {
+    std::memcpy(p, &v.lo, sizeof v.lo);
+    std::memcpy(p + kLanes, &v.hi, sizeof v.hi);
+}
+// acc += a · b, lane by lane.
+void madd(F8& acc, const F8& a, const F8& b) {
+    acc.lo += a.lo * b.lo;
+    acc.hi += a.hi * b.hi;
+}
+void madd(F8& acc, const F8& a, float b) {
+    acc.lo += a.lo * b;
+    acc.hi += a.hi * b;
+}
+
+// z_c of one block toward `eye` into z[(c n + j) K + q].
+void blockView(const GlossyPrimitive& g, std::size_t block, const std::array<double, 4>& eye, std::span<double> yv, float* z) {
+    const int n = shCount(g.lmax);
+    const std::size_t nn = std::size_t(n) * n, K = kGlossyBlock, v0 = block * K, count = std::min(K, g.vertices - v0);
+    // y(v_local) toward the eye (zero past the last vertex), the block's directions at once.
+    std::array<double, kGlossyBlock> x{}, yy{}, zz{};
+    for (std::size_t q = 0; q < count; ++q) {
+        const Float3& p = g.positions[v0 + q];
+        Vec3 d = eye[3] == 0 ? Vec3{eye[0], eye[1], eye[2]} : Vec3{eye[0] - p[0], eye[1] - p[1], eye[2] - p[2]};
+        d = normalized(d);
+        const auto& f = g.frames[v0 + q];
+        Vec3 vl{dot(toVec3(f[0]), d), dot(toVec3(f[1]), d), dot(toVec3(f[2]), d)};
+        vl[2] = std::max(vl[2], 1e-3);  // silhouettes: just above the horizon
+        vl = normalized(vl);
+        x[q] = vl[0], yy[q] = vl[1], zz[q] = vl[2];
+    }
+    evalSHUnit(g.lmax, count, x.data(), yy.data(), zz.data(), yv.data());
+    std::array<float, shCount(kMaxGlossyLmax) * kGlossyBlock> y{};
+    for (std::size_t q = 0; q < count; ++q)
+        for (int j = 0; j < n; ++j) y[std::size_t(j) * K + q] = float(yv[q * n + j]);
+    // u_c = S_c y.
+    std::array<F8, 3 * shCount(kMaxGlossyLmax)> u{};
+    for (const GlossyLobeEntry& e : g.lobe) {
+        F8 yj;
+        load8(yj, &y[std::size_t(e.j) * K]);
+        for (int c = 0; c < 3; ++c) madd(u[std::size_t(c) * n + e.i], yj, e.value[c]);
+    }
+    // z_c = A_pᵀ u_c, A_pᵀ read once for the three channels.
+    const float* At = &g.local[block * nn * K];
+    for (int j = 0; j < n; ++j) {
+        F8 acc[3] = {};
+        for (int i = 0; i < n; ++i) {
+            F8 a;
+            load8(a, At + (std::size_t(j) * n + i) * K);
+            for (int c = 0; c < 3; ++c) madd(acc[c], a, u[std::size_t(c) * n + i]);
+        }
+        for (int c = 0; c < 3; ++c) store8(z + (std::size_t(c) * n + j) * K, acc[c]);
+    }
+}
+
+}  // namespace
+
 void glossyVertexRadiance(const GlossyPrimitive& g, const SHCoefficients& sh, const std::array<double, 4>& eye, float* dst) {
     const int n = shCount(g.lmax), used = std::min(n, shCount(sh.lmax));
-    const std::size_t nn = std::size_t(n) * n;
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, g.vertices, 256), [&](const tbb::blocked_range<std::size_t>& r) {
-        std::vector<double> y(n), t(3 * std::size_t(n)), u(n);
-        for (std::size_t v = r.begin(); v < r.end(); ++v) {
-            const float* A = &g.local[v * nn];
-            for (int i = 0; i < n; ++i) {
-                double s[3] = {0, 0, 0};
-                for (int j = 0; j < used; ++j)
-                    for (int c = 0; c < 3; ++c) s[c] += double(A[i * n + j]) * sh.rgb[j][c];
-                for (int c = 0; c < 3; ++c) t[c * n + i] = s[c];
-            }
-            const Float3& p = g.positions[v];
-            Vec3 d = eye[3] == 0 ? Vec3{eye[0], eye[1], eye[2]} : Vec3{eye[0] - p[0], eye[1] - p[1], eye[2] - p[2]};
-            d = normalized(d);
-            const auto& f = g.frames[v];
-            Vec3 vl{dot(toVec3(f[0]), d), dot(toVec3(f[1]), d), dot(toVec3(f[2]), d)};
-            vl[2] = std::max(vl[2], 1e-3);  // silhouettes: just above the horizon
-            vl = normalized(vl);
-            evalSH(g.lmax, vl[0], vl[1], vl[2], y);
-            double out[3] = {0, 0, 0};
-            for (std::size_t k = 0; k < g.lobes.size(); ++k) {
-                lobeViewIntegrals(g.lobes[k], y, u);
-                for (int c = 0; c < 3; ++c) {
-                    double e = 0;
-                    for (int i = 0; i < n; ++i) e += t[c * n + i] * u[i];
-                    out[c] += g.weights[k][c] * e;
+    const std::size_t K = kGlossyBlock, blocks = (g.vertices + K - 1) / K, perBlock = 3 * std::size_t(n) * K;
+    std::lock_guard<std::mutex> lock(g.viewMutex);
+    if (g.view.size() != blocks * perBlock || g.viewEye != eye) {
+        g.view.resize(blocks * perBlock);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 16), [&](const tbb::blocked_range<std::size_t>& r) {
+            std::vector<double> yv(kGlossyBlock * std::size_t(n));  // y(v_local), direction-major
+            for (std::size_t b = r.begin(); b < r.end(); ++b) blockView(g, b, eye, yv, &g.view[b * perBlock]);
+        });
+        g.viewEye = eye;
+    }
+    std::vector<float> L(3 * std::size_t(n), 0.0f);
+    for (int j = 0; j < used; ++j)
+        for (int c = 0; c < 3; ++c) L[c * n + j] = float(sh.rgb[j][c]);
+    // B_c = z_cᵀ L_c.
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 64), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t b = r.begin(); b < r.end(); ++b) {
+            const float* z = &g.view[b * perBlock];
+            F8 out[3] = {};
+            for (int c = 0; c < 3; ++c)
+                for (int j = 0; j < used; ++j) {
+                    F8 zj;
+                    load8(zj, z + (std::size_t(c) * n + j) * K);
+                    madd(out[c], zj, L[c * n + j]);
                 }
-            }
-            for (int c = 0; c < 3; ++c) dst[4 * v + c] = float(out[c]);
+            const std::size_t v0 = b * K, count = std::min(K, g.vertices - v0);
+            for (std::size_t q = 0; q < count; ++q)
+                for (int c = 0; c < 3; ++c) dst[4 * (v0 + q) + c] = q < kLanes ? out[c].lo[q] : out[c].hi[q - kLanes];
         }
     });
 }

@@ -1,17 +1,28 @@
 // Glossy transfer in `evaluate` (issue 15): what the renderer keeps of a
 // primitive's glossy transfer, and its exit radiance per vertex and frame.
 //
-// Per vertex (on the CPU, like diffuse transfer's t_v): t_local = A_p L with
-// A_p = R_p M_p (the world → local SH rotation folded into the baked matrix
-// once, at load), then B(v) = Σ_k w_k · t_localᵀ (B_k y(v_local)) toward the
-// camera, v_local the unit direction from the vertex to the eye in the
-// vertex's frame (t, b, n) (clamped just above the horizon at silhouettes).
+// Per vertex (on the CPU, like diffuse transfer's t_v), with A_p = R_p M_p
+// (the world → local SH rotation folded into the baked matrix once, at
+// load) and v_local the unit direction from the vertex to the eye in the
+// vertex's frame (t, b, n) (clamped just above the horizon at silhouettes):
+//     B_c(v) = Σ_k w_k[c] · (A_p L_c)ᵀ B_k y(v_local) = z_cᵀ L_c,
+//     z_c = A_pᵀ S_c y(v_local),  S_c = Σ_k w_k[c] B_k,
+// z_c the view-dependent transfer vector (3 n floats): computed when the eye
+// moves, so a light turn costs what diffuse RGB transfer costs (3 n
+// multiply-adds a vertex) and a camera turn n² + 3 n² + ... a vertex (A_p
+// read once for the three channels). S_c keeps the nonzero entries only: an
+// isotropic lobe couples equal m alone (85 of the 625 entries at lmax 4);
+// entries below 1e-12 of the largest are the fit's round-off and dropped.
+// The loops run over blocks of kGlossyBlock vertices along contiguous floats
+// (a vertex per vector lane; vectorised without reassociating anything):
+// each vertex's sums have a fixed order whatever the threads.
 // The lobe weights w_k come from the material's factors (base colour,
 // metallic): the base colour texture is not applied to glossy primitives,
 // whose per-vertex radiance is the whole exit radiance (the shader's albedo
 // is set to 1 for them).
 #pragma once
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -26,16 +37,37 @@ namespace shbake {
 
 struct GltfModel;
 
+constexpr std::size_t kGlossyBlock = 8;
+
+struct GlossyLobeEntry {
+    int i, j;
+    float value[3];  // S_c,ij per channel
+};
+
 struct GlossyPrimitive {
     int lmax = 0;
     std::size_t vertices = 0;
-    std::vector<float> local;               // A_p, vertex-major, row-major n × n
-    std::vector<Float3> positions;          // world
+    // (A_p)_ij of vertex p = b kGlossyBlock + q at local[(b n² + j n + i) kGlossyBlock + q]
+    // (A_pᵀ, coefficient-major within its block); the last block zero-padded.
+    std::vector<float> local;
+    std::vector<Float3> positions;              // world
     std::vector<std::array<Float3, 3>> frames;  // (t, b, n) per vertex
-    std::vector<std::vector<double>> lobes;  // B_k, row-major n × n
-    std::vector<RGB> weights;                // w_k
-    std::string brdf;                        // brdfName()
+    std::vector<GlossyLobeEntry> lobe;          // S_c's nonzero entries, row-major order
+    std::string brdf;                           // brdfName()
+    // z_c of the last eye, at view[(b 3 n + c n + j) kGlossyBlock + q]
+    // (glossyVertexRadiance's cache; the mutex lets renderers share the primitive).
+    mutable std::mutex viewMutex;
+    mutable std::vector<float> view;
+    mutable std::array<double, 4> viewEye{};
 };
+
+// A glossy primitive from its vertices (world positions and normals), its
+// baked matrices M_p (vertex-major, row-major n × n; empty for M_p = I), and
+// the BRDF's lobe matrices B_k (brdfMatrix()) with their weights w_k.
+std::shared_ptr<const GlossyPrimitive> makeGlossyPrimitive(int lmax, const std::vector<Float3>& positions,
+                                                           const std::vector<Float3>& normals, const std::vector<float>& M,
+                                                           const std::vector<std::vector<double>>& lobes,
+                                                           const std::vector<RGB>& weights, const std::string& brdf);
 
 // The glossy transfer of scene primitive `sp` from its conventions (encoding
 // glossy-matrices). Throws Error(path, …) naming `where` on a malformed one.
@@ -47,7 +79,8 @@ std::shared_ptr<const GlossyPrimitive> gltfGlossyTransfer(const GltfModel& gm, c
 // the unit direction toward it (w = 0).
 std::array<double, 4> cameraEye(const Camera& camera);
 
-// B(v) of every vertex toward `eye` under lighting `sh` into dst[4 v + c].
+// B(v) of every vertex toward `eye` under lighting `sh` into dst[4 v + c]
+// (z_c recomputed when `eye` is not the last call's).
 void glossyVertexRadiance(const GlossyPrimitive& g, const SHCoefficients& sh, const std::array<double, 4>& eye, float* dst);
 
 }  // namespace shbake
