@@ -26,6 +26,7 @@ add_library(shbake SHARED
   src/basis.cpp
   src/format.cpp
   src/quality.cpp
+  src/glossy_quality.cpp
   src/report.cpp
   src/svg.cpp
   src/scene.cpp

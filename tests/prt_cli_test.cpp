@@ -693,7 +693,7 @@ TEST(PrtCli, GlossyMatricesInABufferValidateAndRoundTrip) {
     // Bad usage: exit 2, nothing written.
     for (const std::vector<std::string>& bad :
          {std::vector<std::string>{"--brdf", "phong=-1"}, {"--brdf", "velvet"}, {"--precision", "half"},
-          {"--brdf", "material", "--transfer", "interreflected"}, {"--brdf", "material", "--rays", "auto"},
+          {"--brdf", "material", "--transfer", "interreflected"}, {"--brdf", "material", "--lmax", "auto"},
           {"--brdf", "material", "--precision", "double"}}) {
         std::vector<std::string> args{"prt", kSuzanne, "-o", dir + "/bad.glb"};
         args.insert(args.end(), bad.begin(), bad.end());
@@ -701,6 +701,37 @@ TEST(PrtCli, GlossyMatricesInABufferValidateAndRoundTrip) {
         EXPECT_EQ(b.status, 2) << b;
         EXPECT_FALSE(fs::exists(dir + "/bad.glb"));
     }
+}
+
+// Glossy bakes take --transfer auto, --rays auto and --max-error
+// (glossy_quality.h): what they chose goes in the metadata as for diffuse
+// bakes; a failed gate exits 3 and writes nothing.
+TEST(PrtCli, GlossyAutoChoicesAndQualityGate) {
+    const std::string dir = test::tempDir("prt-glossy-auto");
+    Result r = cli({"prt", kSuzanne, "-o", dir + "/a.glb", "--brdf", "phong=20", "--lmax", "1", "--transfer", "auto", "--rays", "auto",
+                    "--tolerance", "0.05", "--max-error", "0.06"});
+    ASSERT_EQ(r.status, 0) << r;
+    EXPECT_NE(r.err.find("auto: shadowed: shadowing changes the matrices by"), std::string::npos) << r;
+    EXPECT_NE(r.err.find("max-error: standard error"), std::string::npos) << r;
+    const json c = readGlb(dir + "/a.glb").doc["meshes"][0]["primitives"][0]["extras"]["shbake"];
+    EXPECT_EQ(c["mode"], "shadowed");
+    EXPECT_EQ(c["autoReason"].get<std::string>().rfind("shadowed: ", 0), 0u) << c.dump();
+    EXPECT_EQ(c["rays_auto"], true);
+    const json& tried = c["rays_tried"];
+    ASSERT_GE(tried.size(), 1u);
+    EXPECT_EQ(c["rays"], tried.back()["rays"]);
+    EXPECT_LE(c["standard_error"].get<double>(), 0.05);
+    EXPECT_EQ(c["standard_error"], tried.back()["standard_error"]);
+    EXPECT_EQ(c["max_error"], 0.06);
+    // A tolerance above the shadowing change: unshadowed, nothing stored.
+    r = cli({"-q", "prt", kSuzanne, "-o", dir + "/u.glb", "--brdf", "phong=20", "--lmax", "1", "--transfer", "auto", "--rays", "16",
+             "--tolerance", "0.9"});
+    ASSERT_EQ(r.status, 0) << r;
+    EXPECT_EQ(readGlb(dir + "/u.glb").doc["meshes"][0]["primitives"][0]["extras"]["shbake"]["matrices"], "identity");
+    r = cli({"prt", kSuzanne, "-o", dir + "/f.glb", "--brdf", "phong=20", "--lmax", "1", "--rays", "16", "--max-error", "0.001"});
+    EXPECT_EQ(r.status, 3) << r;
+    EXPECT_NE(r.err.find("FAILURE"), std::string::npos) << r;
+    EXPECT_FALSE(fs::exists(dir + "/f.glb"));
 }
 
 TEST(PrtCli, ManPageListsEveryOption) {

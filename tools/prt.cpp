@@ -22,6 +22,7 @@
 #include "shbake/transfer.h"
 #include "shbake/transfer_format.h"
 #include "shbake/brdf.h"
+#include "shbake/glossy_quality.h"
 #include "shbake/glossy_transfer.h"
 
 namespace shbake::cli {
@@ -88,13 +89,45 @@ int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& d
     settings.rays = s.rays;
     settings.sequence = s.sequence;
     settings.seed = s.seed;
-    const GlossyTransferResult result = computeGlossyTransfer(tracer, samples, settings);
+    // --transfer auto, --rays auto, --max-error: glossy_quality.h.
+    GlossyBake bake = bakeGlossy(tracer, samples, settings, s.raysAuto, s.maxError.has_value(), s.tolerance, kDefaultRaysAutoMax);
+    const GlossyTransferResult& result = bake.result;
+    if (!bake.reason.empty()) ctx.note("auto: " + bake.reason);
+    if (s.raysAuto && !bake.raysTried.empty()) {
+        std::string tried;
+        for (const auto& [n, e] : bake.raysTried) tried += (tried.empty() ? "" : ", ") + std::to_string(n) + ": " + percent(e);
+        const std::string line = "rays auto: " + std::to_string(bake.raysTried.back().first) + " rays, standard error " +
+                                 percent(*bake.standardError) + (bake.raysMet ? " <= " : " > ") + percent(s.tolerance) +
+                                 " (tried " + tried + ")";
+        if (bake.raysMet) ctx.note(line);
+        else ctx.warn(line + "; no ray count up to " + std::to_string(kDefaultRaysAutoMax) + " meets --tolerance");
+    }
+    if (s.maxError) {
+        const bool passed = *bake.standardError <= *s.maxError;
+        const std::string line = "max-error: standard error " + percent(*bake.standardError) + (passed ? " <= " : " > ") +
+                                 percent(*s.maxError) + " (relative RMS of the glossy matrices, " +
+                                 (result.mode == TransferMode::Unshadowed ? std::string("closed form, no Monte Carlo error")
+                                                                          : "from a replicate bake with an independent seed") +
+                                 "): " + (passed ? "PASS" : "FAILURE");
+        if (!passed) throw QualityGateFailure(line);
+        ctx.note(line);
+    }
     const GlossyLayout layout{result.lmax, result.matrices.empty(), s.halfPrecision};
     nlohmann::json conventions = glossyFormatMetadata(layout);
     conventions["generator"] = std::string("shbake ") + version();
     conventions["shbakeVersion"] = version();
     conventions["mode"] = transferModeName(result.mode);
-    conventions["rays"] = result.mode == TransferMode::Unshadowed ? 0 : settings.rays;
+    const int rays = s.raysAuto && !bake.raysTried.empty() ? bake.raysTried.back().first : settings.rays;
+    conventions["rays"] = result.mode == TransferMode::Unshadowed ? 0 : rays;
+    if (!bake.reason.empty()) conventions["autoReason"] = bake.reason;
+    if (s.raysAuto) {
+        conventions["rays_auto"] = true;
+        nlohmann::json tried = nlohmann::json::array();
+        for (const auto& [n, e] : bake.raysTried) tried.push_back({{"rays", n}, {"standard_error", e}});
+        conventions["rays_tried"] = tried;
+    }
+    if (bake.standardError) conventions["standard_error"] = *bake.standardError;
+    if (s.maxError) conventions["max_error"] = *s.maxError;
     conventions["sequence"] = settings.sequence == Sequence::Sobol ? "sobol" : "random";
     conventions["sampling"] = "uniform hemisphere about the normal, concentric map lifted to the hemisphere";
     conventions["seed"] = settings.seed;
@@ -144,8 +177,8 @@ int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& d
                           std::to_string(n) + "x" + std::to_string(n) + " matrices, " +
                           (layout.identity ? std::string("identity, none stored") : std::to_string(bytes) + " bytes") + "), " +
                           std::to_string(vertices) + " vertices in " + std::to_string(added.size()) + " primitive instances";
-    if (result.rays > 0)
-        summary += ", " + std::to_string(result.rays) + " rays (" +
+    if (bake.raysTraced > 0)
+        summary += ", " + std::to_string(bake.raysTraced) + " rays (" +
                    fmt("%.2f", result.rays / std::max(result.traceSeconds, 1e-9) / 1e6) + " Mrays/s)";
     ctx.note(summary + ", " + formatSeconds(secs));
     return kExitOk;
@@ -196,16 +229,17 @@ void checkGlossyUsage(const PrtSettings& s, const PrtScene& ps) {
         if (s.halfPrecision) throw UsageError("--precision half applies to glossy matrices (--brdf phong=S or material) only");
         return;
     }
-    if (s.transfer != TransferMode::Unshadowed && s.transfer != TransferMode::Shadowed)
-        throw UsageError("--brdf " + brdfName(s.brdf) + " bakes unshadowed or shadowed glossy transfer, not --transfer " +
+    if (s.transfer == TransferMode::Interreflected)
+        throw UsageError("--brdf " + brdfName(s.brdf) + " bakes unshadowed, shadowed or auto glossy transfer, not --transfer " +
                          transferModeName(s.transfer));
-    if (s.lmaxAuto || s.raysAuto || s.maxError)
-        throw UsageError("--brdf " + brdfName(s.brdf) + " takes a number for --lmax and --rays, and no --max-error");
+    if (s.lmaxAuto) throw UsageError("--brdf " + brdfName(s.brdf) + " takes a number for --lmax, not auto");
     if (s.lmax > kMaxGlossyLmax) throw UsageError("--brdf glossy transfer: --lmax is at most " + std::to_string(kMaxGlossyLmax));
     std::uint64_t count = 0;
     for (std::size_t p = 0; p < ps.scene.primitives.size(); ++p)
         if (ps.receiver[p]) count += ps.scene.primitives[p].positions.size();
-    checkGlossyMemory(s.mesh, count, s.lmax, s.halfPrecision ? 2 : 4, physicalMemoryBytes());
+    // The float matrices, a replicate's when the standard error is measured, and the encoded buffer.
+    const bool replicate = s.raysAuto || s.maxError;
+    checkGlossyMemory(s.mesh, count, s.lmax, 4 + (replicate ? 4 : 0) + (s.halfPrecision ? 2 : 4), physicalMemoryBytes());
 }
 
 // A diffuse bake and what its auto choices and gate found.
@@ -443,7 +477,8 @@ void registerPrt(CLI::App& app, Runner& run) {
            },
            "The receivers' BRDF: lambert (diffuse transfer vectors), phong=S (normalised Phong lobe about the mirror "
            "direction, 0 <= S <= 10000) or material (the glTF material's metallic-roughness BRDF, Appendix B); the last "
-           "two bake a glossy transfer matrix per vertex, unshadowed or shadowed, lmax at most " +
+           "two bake a glossy transfer matrix per vertex, unshadowed, shadowed or auto (--rays auto and --max-error apply), lmax at "
+           "most " +
                std::to_string(kMaxGlossyLmax) + ". Default: lambert")
         ->type_name("lambert|phong=S|material");
     cmd->add_option_function<std::string>(

@@ -264,17 +264,18 @@ TransferResult replicateBake(const RayTracer& tracer, const SampleSet& samples, 
 
 }  // namespace
 
-double transferStandardError(const TransferResult& a, const TransferResult& b) {
-    if (a.values.size() != b.values.size()) throw Error("", "replicate bakes of different sizes");
+double transferStandardError(const TransferResult& a, const TransferResult& b) { return replicateStandardError(a.values, b.values); }
+
+double replicateStandardError(const std::vector<float>& a, const std::vector<float>& b) {
+    if (a.size() != b.size()) throw Error("", "replicate bakes of different sizes");
     double d2 = 0, a2 = 0;
-    for (std::size_t i = 0; i < a.values.size(); ++i) {
-        const double d = (double(a.values[i]) - b.values[i]) / std::sqrt(2.0);
-        d2 += d * d, a2 += double(a.values[i]) * a.values[i];
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        const double d = (double(a[i]) - b[i]) / std::sqrt(2.0);
+        d2 += d * d, a2 += double(a[i]) * a[i];
     }
     if (a2 == 0) return d2 == 0 ? 0 : INFINITY;
     return std::sqrt(d2 / a2);
 }
-
 
 double bakeStandardError(const RayTracer& tracer, const SampleSet& samples, const HitShading* shading,
                          const TransferSettings& settings, const TransferResult& baked) {

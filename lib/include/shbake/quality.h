@@ -205,6 +205,8 @@ nlohmann::ordered_json sunJson(const std::string& mode, const SourceSearch& sear
 // divided by the RMS of a's values (b a replicate of a: same settings, an
 // independent seed). 0 when both are 0 everywhere.
 double transferStandardError(const TransferResult& a, const TransferResult& b);
+// The same over any two replicate value arrays (glossy matrices too).
+double replicateStandardError(const std::vector<float>& a, const std::vector<float>& b);
 
 constexpr int kDefaultRaysAutoMax = 4096;
 
