@@ -9,7 +9,8 @@
 //     high-quality BVH): build times and rtcOccluded1 rates.
 //  2. The shadowed bake, the library's own computeTransfer (lmax 4, 256
 //     rays) on the tracer built above: trace-only rays per CPU second and
-//     its ratio to plain rtcOccluded1 (goal >= 0.8x).
+//     its ratio to plain rtcOccluded1 (goal >= 0.8x); the same for the
+//     shadowed glossy bake (computeGlossyTransfer, issue 15).
 //  3. The whole process: `shbake prt --transfer shadowed --lmax 4 --rays 256`
 //     on the scene written as a .glb (load, BVH, trace, write), rays per CPU
 //     second of the child and its ratio to plain rtcOccluded1, medians of 3;
@@ -43,6 +44,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "shbake/glossy_transfer.h"
 #include "shbake/sh.h"
 #include "shbake/transfer.h"
 
@@ -448,6 +450,17 @@ int main(int argc, char** argv) {
     std::printf("shadowed bake (computeTransfer), lmax 4, 256 rays: %.3f CPU s, %.2f Mrays/CPU-s (%.1f%% of rays hit), %.2fx plain "
                 "rtcOccluded1 (goal >= 0.8x)\n",
                 tShadowed, shbakeRate / 1e6, 100.0 * double(shadowed.hits) / double(shadowed.rays), shbakeRate / plainOne);
+    // Issue 15: the shadowed glossy bake (computeGlossyTransfer: the same rays, a 25 x 25 matrix per vertex).
+    GlossyTransferResult glossy;
+    const double tGlossy = medianOf3([&] {
+        const double start = cpuNow();
+        glossy = computeGlossyTransfer(tracer, samples, s);
+        return cpuNow() - start;
+    });
+    const double glossyRate = double(glossy.rays) / tGlossy;
+    std::printf("shadowed glossy bake (computeGlossyTransfer), lmax 4, 256 rays: %.3f CPU s, %.2f Mrays/CPU-s, %.2fx plain "
+                "rtcOccluded1 (goal >= 0.8x), %.2fx the diffuse bake\n",
+                tGlossy, glossyRate / 1e6, glossyRate / plainOne, glossyRate / shbakeRate);
     const double wholeRate = benchWholeProcess(scene, vertices, plainOne, baseline);
     std::printf("summary, Mrays/CPU-s: plain rtcOccluded1 %.2f; shbake trace-only (computeTransfer) %.2f = %.2fx; whole "
                 "process (shbake prt) %.2f = %.2fx (goal >= 0.8x)\n",

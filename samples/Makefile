@@ -60,8 +60,10 @@ $(OUT)/studio.sh4.json: studio.exr | $(OUT)
 	$(SHBAKE) -q project $< --lmax 4 -o $@
 
 # Glossy PRT (Sloan, Kautz & Snyder 2002, §6): a shadowed transfer matrix per
-# vertex under the glTF material's own BRDF, float and half precision, and a
-# Phong lobe (see shbake-prt(1), GLOSSY TRANSFER).
+# vertex under a Phong lobe, float and half precision (see shbake-prt(1),
+# GLOSSY TRANSFER). Under the glTF material's own BRDF (--brdf material)
+# Suzanne's material (roughness 1, metallic 0) is diffuse: suzanne-glossy.glb
+# holds diffuse transfer vectors, the same bytes as suzanne-prt.glb's bake.
 .PHONY: glossy
 glossy: $(OUT)/suzanne-glossy.glb $(OUT)/suzanne-glossy-half.glb $(OUT)/suzanne-phong.glb
 
@@ -69,7 +71,7 @@ $(OUT)/suzanne-glossy.glb: suzanne-draco.glb | $(OUT)
 	$(SHBAKE) -q prt $< --brdf material --transfer shadowed --lmax 4 --rays 256 -o $@
 
 $(OUT)/suzanne-glossy-half.glb: suzanne-draco.glb | $(OUT)
-	$(SHBAKE) -q prt $< --brdf material --precision half --lmax 4 --rays 256 -o $@
+	$(SHBAKE) -q prt $< --brdf phong=32 --precision half --lmax 4 --rays 256 -o $@
 
 $(OUT)/suzanne-phong.glb: suzanne-draco.glb | $(OUT)
 	$(SHBAKE) -q prt $< --brdf phong=32 --lmax 4 --rays 256 -o $@

@@ -631,6 +631,21 @@ std::string accessorBytes(const Glb& g, int index, std::size_t elementSize) {
                         a["count"].get<std::size_t>() * elementSize);
 }
 
+// The sample Suzanne with its material's roughness and metallic factors set
+// (its own material, roughness 1 and metallic 0, stays diffuse under
+// --brdf material), written as a GLB in `dir`.
+std::string suzanneWith(const std::string& dir, double roughness, double metallic) {
+    Glb g = readGlb(kSuzanne);
+    g.doc["materials"][0]["pbrMetallicRoughness"] = {{"roughnessFactor", roughness}, {"metallicFactor", metallic}};
+    std::string j = g.doc.dump();
+    while (j.size() % 4) j += ' ';
+    auto u32 = [](std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+    const std::string out = dir + "/suzanne-r" + std::to_string(roughness) + "-m" + std::to_string(metallic) + ".glb";
+    std::ofstream(out, std::ios::binary) << "glTF" << u32(2) << u32(std::uint32_t(12 + 8 + j.size() + 8 + g.bin.size())) << u32(std::uint32_t(j.size()))
+                                         << "JSON" << j << u32(std::uint32_t(g.bin.size())) << std::string("BIN\0", 4) << g.bin;
+    return out;
+}
+
 // Issue 15, storage: --brdf material bakes an n×n matrix per vertex into a
 // SCALAR accessor that extras.shbake.matrices names (float32, or binary16
 // with --precision half), vertex-major and row-major; the metadata states
@@ -639,13 +654,20 @@ std::string accessorBytes(const Glb& g, int index, std::size_t elementSize) {
 // half-ulp and its smallest subnormal step).
 TEST(PrtCli, GlossyMatricesInABufferValidateAndRoundTrip) {
     const std::string dir = test::tempDir("prt-glossy");
-    const Result r = cli({"prt", kSuzanne, "-o", dir + "/g.glb", "--brdf", "material", "--lmax", "2", "--rays", "32"});
+    const std::string metal = suzanneWith(dir, 0.5, 1.0);
+    const Result r = cli({"prt", metal, "-o", dir + "/g.glb", "--brdf", "material", "--lmax", "2", "--rays", "32"});
     ASSERT_EQ(r.status, 0) << r;
     EXPECT_NE(r.err.find("glossy shadowed transfer (--brdf material), lmax 2"), std::string::npos) << r;
     EXPECT_NE(r.err.find("9x9 matrices, " + std::to_string(7503 * 81 * 4) + " bytes"), std::string::npos) << r;
-    ASSERT_EQ(cli({"-q", "prt", kSuzanne, "-o", dir + "/h.glb", "--brdf", "material", "--lmax", "2", "--rays", "32",
+    ASSERT_EQ(cli({"-q", "prt", metal, "-o", dir + "/h.glb", "--brdf", "material", "--lmax", "2", "--rays", "32",
                    "--precision", "half"}).status, 0);
     ASSERT_EQ(cli({"-q", "prt", kSuzanne, "-o", dir + "/u.gltf", "--brdf", "phong=40", "--transfer", "unshadowed"}).status, 0);
+    // Roughness 1 with metallic 0 (Suzanne's own material) stays diffuse transfer vectors: the lambert bake, byte for byte.
+    const Result d = cli({"prt", kSuzanne, "-o", dir + "/d.glb", "--brdf", "material", "--lmax", "2", "--rays", "32"});
+    ASSERT_EQ(d.status, 0) << d;
+    EXPECT_NE(d.err.find("every receiver has roughness 1 and metallic 0"), std::string::npos) << d;
+    ASSERT_EQ(cli({"-q", "prt", kSuzanne, "-o", dir + "/l.glb", "--lmax", "2", "--rays", "32"}).status, 0);
+    EXPECT_EQ(readFile(dir + "/d.glb"), readFile(dir + "/l.glb"));
     const Glb g = readGlb(dir + "/g.glb"), h = readGlb(dir + "/h.glb");
     const json& c = g.doc["meshes"][0]["primitives"][0]["extras"]["shbake"];
     EXPECT_EQ(c["schema"], "shbake-prt/1");
@@ -695,7 +717,7 @@ TEST(PrtCli, GlossyMatricesInABufferValidateAndRoundTrip) {
          {std::vector<std::string>{"--brdf", "phong=-1"}, {"--brdf", "velvet"}, {"--precision", "half"},
           {"--brdf", "material", "--transfer", "interreflected"}, {"--brdf", "material", "--lmax", "auto"},
           {"--brdf", "material", "--precision", "double"}}) {
-        std::vector<std::string> args{"prt", kSuzanne, "-o", dir + "/bad.glb"};
+        std::vector<std::string> args{"prt", metal, "-o", dir + "/bad.glb"};
         args.insert(args.end(), bad.begin(), bad.end());
         const Result b = cli(args);
         EXPECT_EQ(b.status, 2) << b;

@@ -398,11 +398,25 @@ int runDiffusePrt(const PrtSettings& s, const Context& ctx, const PrtScene& ps, 
     return kExitOk;
 }
 
+// --brdf material's rule: roughness 1 with metallic 0 stays diffuse transfer
+// vectors (applied when every receiver is so; a mix bakes glossy matrices).
+bool allDiffuseMaterials(const PrtScene& ps) {
+    for (std::size_t p = 0; p < ps.scene.primitives.size(); ++p)
+        if (ps.receiver[p] && (ps.scene.primitives[p].roughnessFactor < 1 || ps.scene.primitives[p].metallicFactor > 0)) return false;
+    return true;
+}
+
 int runPrt(const PrtSettings& s, const Context& ctx) {
     checkPrtUsage(s);
     const auto t0 = std::chrono::steady_clock::now();
     const PrtScene ps(s, ctx);
-    checkGlossyUsage(s, ps);
+    PrtSettings eff = s;
+    if (s.brdf.model == BrdfModel::Material && allDiffuseMaterials(ps)) {
+        ctx.note("--brdf material: every receiver has roughness 1 and metallic 0 (a diffuse material): diffuse transfer vectors");
+        eff.brdf = {BrdfModel::Lambert, 0};
+        eff.halfPrecision = false;  // no matrices
+    }
+    checkGlossyUsage(eff, ps);
 
     const std::size_t P = ps.scene.primitives.size();
     std::vector<TriangleMeshView> views(P);
@@ -413,9 +427,9 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
     const SampleSet samples = vertexSamples(ps.scene, ps.receiver, offset);
     ctx.detail(s.mesh + ": " + std::to_string(P) + " primitive instances, " + std::to_string(tracer.triangleCount()) +
                " blocking triangles, " + std::to_string(samples.size()) + " vertex samples");
-    if (s.brdf.model != BrdfModel::Lambert)
-        return runGlossyPrt(s, ctx, ps.doc, ps.scene, ps.receiver, tracer, samples, offset, t0);
-    return runDiffusePrt(s, ctx, ps, tracer, samples, offset, t0);
+    if (eff.brdf.model != BrdfModel::Lambert)
+        return runGlossyPrt(eff, ctx, ps.doc, ps.scene, ps.receiver, tracer, samples, offset, t0);
+    return runDiffusePrt(eff, ctx, ps, tracer, samples, offset, t0);
 }
 
 }  // namespace

@@ -23,6 +23,9 @@ std::shared_ptr<const GlossyPrimitive> gltfGlossyTransfer(const GltfModel& gm, c
                                                           const std::string& where) {
     const tinygltf::Model& model = gm.model;
     const GlossyLayout layout = glossyLayoutOf(conventions, path, where);
+    if (layout.lmax > kMaxGlossyLmax)
+        throw Error(path, where + ": glossy transfer of lmax " + std::to_string(layout.lmax) + " (at most " +
+                              std::to_string(kMaxGlossyLmax) + ")");
     const int n = layout.coefficients();
     const std::size_t nv = sp.positions.size(), nn = std::size_t(n) * n;
     auto g = std::make_shared<GlossyPrimitive>();

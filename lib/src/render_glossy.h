@@ -9,8 +9,8 @@
 //     z_c = A_pᵀ S_c y(v_local),  S_c = Σ_k w_k[c] B_k,
 // z_c the view-dependent transfer vector (3 n floats): computed when the eye
 // moves, so a light turn costs what diffuse RGB transfer costs (3 n
-// multiply-adds a vertex) and a camera turn n² + 3 n² + ... a vertex (A_p
-// read once for the three channels). S_c keeps the nonzero entries only: an
+// multiply-adds a vertex) and a camera turn about 3 n² more (A_p read once
+// for the three channels). S_c keeps the nonzero entries only: an
 // isotropic lobe couples equal m alone (85 of the 625 entries at lmax 4);
 // entries below 1e-12 of the largest are the fit's round-off and dropped.
 // The loops run over blocks of kGlossyBlock vertices along contiguous floats

@@ -741,6 +741,33 @@ const std::vector<Entry>& entries() {
                  t.doc["meshes"][0]["primitives"][0]["attributes"]["_PRT_0"] = 1;
                  t.doc["meshes"][0]["primitives"][0]["attributes"]["_PRT_X"] = 1;
              });
+        // Glossy transfer (issue 15): the matrices a glossy-matrices
+        // primitive names (lmax 1: 4 × 4 per vertex, 64 floats) are short, hold
+        // a NaN, or claim an lmax above 8. Only evaluate reads them; prt bakes
+        // again, info and report read the mesh.
+        const auto glossy = [](Gltf& t, int lmax, std::size_t count, bool nan) {
+            const std::size_t at = t.bin.size();
+            for (std::size_t k = 0; k < 64; ++k) {
+                const float x = nan && k == 5 ? std::numeric_limits<float>::quiet_NaN() : (k % 16) % 5 == 0 ? 1.0f : 0.0f;
+                append(t.bin, &x, sizeof x);
+            }
+            t.doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", at}, {"byteLength", 256}});
+            t.doc["accessors"].push_back({{"bufferView", 3}, {"componentType", 5126}, {"count", count}, {"type", "SCALAR"}});
+            t.doc["meshes"][0]["primitives"][0]["extras"] = {
+                {"shbake",
+                 {{"schema", "shbake-prt/1"}, {"encoding", "glossy-matrices"}, {"lmax", lmax}, {"precision", "float"},
+                  {"mode", "shadowed"}, {"matrices", {{"accessor", 3}}}, {"brdf", {{"model", "phong=20"}}}}}};
+        };
+        const std::map<std::string, E> glossyReaders{{"prt", E::Reads}, {"info", E::Reads}, {"report", E::Reads}};
+        mesh({"gltf-glossy-matrices-short.gltf", Kind::Gltf, E::Error, {"values; 4 vertices need 64"},
+              "glossy matrices: 60 values for 4 vertices of lmax 1", glossyReaders},
+             [glossy](Gltf& t) { glossy(t, 1, 60, false); });
+        mesh({"gltf-glossy-matrices-nan.gltf", Kind::Gltf, E::Error, {"non-finite"}, "glossy matrices holding a NaN",
+              glossyReaders},
+             [glossy](Gltf& t) { glossy(t, 1, 64, true); });
+        mesh({"gltf-glossy-lmax-huge.gltf", Kind::Gltf, E::Error, {"glossy transfer of lmax 40"},
+              "glossy matrices claiming lmax 40 (1681 x 1681 per vertex)", glossyReaders},
+             [glossy](Gltf& t) { glossy(t, 40, 64, false); });
         // prt has nothing to bake; evaluate renders an empty frame and says why.
         mesh({"gltf-no-triangles.gltf", Kind::Gltf, E::Error, {"no triangle", "points"}, "only a points primitive",
               {{"info", E::Reads}, {"evaluate", E::Warning}}},
