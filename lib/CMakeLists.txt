@@ -26,6 +26,7 @@ add_library(shbake SHARED
   src/lighting/basis.cpp
   src/core/format.cpp
   src/quality/quality.cpp
+  src/quality/glossy_quality.cpp
   src/quality/report.cpp
   src/quality/svg.cpp
   src/mesh/scene.cpp

@@ -23,7 +23,7 @@ add_dependencies(shbake_test_util shbake-cli shbake_launcher)
 
 # Unit tests mirror lib modules (tests/<module>_test.cpp); CLI tests drive the
 # installed-layout binary through tests/cli_test.cpp.
-set(SHBAKE_UNIT_TESTS math transfer_format sh rotation layout probe colour image projection window irradiance coefficients matrix gltf output presets render scene sampling raytrace transfer brdf glossy_transfer report hardcases meshopt sun basis)
+set(SHBAKE_UNIT_TESTS math transfer_format sh rotation layout probe colour image projection window irradiance coefficients matrix gltf output presets render scene sampling raytrace transfer brdf glossy_transfer glossy_quality report hardcases meshopt sun basis)
 foreach(t ${SHBAKE_UNIT_TESTS})
   add_executable(${t}_test ${t}_test.cpp)
   target_link_libraries(${t}_test PRIVATE shbake_test_util TBB::tbb GTest::gtest_main)
@@ -40,8 +40,10 @@ endforeach()
 target_link_libraries(meshopt_test PRIVATE meshoptimizer::meshoptimizer)
 # image_test also checks the library's private readers and writers directly.
 target_include_directories(image_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
-# render_test builds glossy transfer the renderer reads (lib/src/render/render_glossy.h).
+# render_test builds glossy transfer the renderer reads (lib/src/render/render_glossy.h,
+# compiled in: the render plugin exports its entry point only).
 target_include_directories(render_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
+target_sources(render_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src/render/render_glossy.cpp)
 # The longest first when ctest has no timings of its own (a clean clone), so
 # that -j 2 does not end on one of them alone. Seconds under the sanitizers.
 set_tests_properties(report PROPERTIES COST 200)
