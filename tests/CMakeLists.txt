@@ -36,6 +36,8 @@ foreach(t ${SHBAKE_UNIT_TESTS})
   add_test(NAME ${t} COMMAND ${t}_test)
   set_tests_properties(${t} PROPERTIES TIMEOUT 600)
 endforeach()
+# basis_test compiles the C header each basis writes, with this C compiler.
+target_compile_definitions(basis_test PRIVATE SHBAKE_C_COMPILER="${CMAKE_C_COMPILER}")
 # meshopt_test compresses its inputs with libmeshoptimizer's encoders.
 target_link_libraries(meshopt_test PRIVATE meshoptimizer::meshoptimizer)
 # image_test also checks the library's private readers and writers directly.

@@ -4,13 +4,20 @@
 // and is exact at a delta light's direction; the hallucinated zonal
 // coefficient is the paper's curve; sizes, names and refusals.
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <numbers>
+#include <sstream>
 
 #include <gtest/gtest.h>
 
 #include "shbake/basis.h"
 #include "shbake/error.h"
+#include "shbake/matrix.h"
+#include "shbake/quality.h"
 #include "shbake/sh.h"
+#include "test_util.h"
 
 using namespace shbake;
 
@@ -33,7 +40,118 @@ SHCoefficients delta(const Vec3& d, int lmax) {
     return sh;
 }
 
+// A lighting with every band-2 coefficient, L1 off the zonal axis and a light:
+// every representation differs from every other on it.
+SHCoefficients generic() {
+    SHCoefficients sh = radiance(2);
+    const double v[9] = {2.0, 0.4, 0.9, -0.3, 0.25, -0.15, 0.5, 0.1, -0.2};
+    for (int i = 0; i < 9; ++i)
+        for (int c = 0; c < 3; ++c) sh.rgb[i][c] = v[i] * (1 + 0.1 * c);
+    DirectionalLight l;
+    l.direction = normalized({0.2, 0.9, -0.4});
+    l.irradiance = {3, 2.5, 2};
+    sh.lights.push_back(l);
+    return sh;
+}
+
+// The exact reference of a lighting that is exactly `truth`'s E (a closed form).
+IrradianceReference referenceOf(const BasisLighting& truth) {
+    IrradianceReference r;
+    r.normals = fibonacciSphere(2048);
+    r.exact = basisIrradiance(truth, r.normals);
+    return r;
+}
+
 }  // namespace
+
+TEST(Basis, Zh3AsShIsTheSameFunctionAndItsMatricesToo) {
+    for (LightingBasis basis : {LightingBasis::Zh3, LightingBasis::Zh3Hallucinated}) {
+        const BasisLighting b = toBasis(generic(), basis);
+        const SHCoefficients sh = basisAsSh(b);
+        ASSERT_EQ(sh.lmax, 2);
+        ASSERT_EQ(sh.lights.size(), 1u);
+        const std::vector<Vec3> normals = fibonacciSphere(300);
+        const std::vector<RGB> direct = basisIrradiance(b, normals), expanded = basisIrradiance(toBasis(sh, LightingBasis::Sh), normals);
+        const IrradianceMatrices m = irradianceMatrices(sh);
+        for (std::size_t i = 0; i < normals.size(); ++i) {
+            const Vec3& n = normals[i];
+            const double light = 3 * std::max(0.0, dot(n, sh.lights[0].direction));
+            for (int c = 0; c < 3; ++c) {
+                EXPECT_NEAR(expanded[i][c], direct[i][c], 1e-12) << basisName(basis) << " " << i;  // rounding only
+                // The 4x4 form holds the SH part (the lights are written beside it).
+                if (c == 0) EXPECT_NEAR(evalMatrix(m.rgb[0], n[0], n[1], n[2]) + light, direct[i][0], 1e-12) << i;
+            }
+        }
+    }
+    EXPECT_THROW(basisAsSh(toBasis(generic(), LightingBasis::L1Geomerics)), Error);
+}
+
+// The C header each basis writes, compiled with the C compiler that built
+// shbake and run: it evaluates the same E(n) as basisIrradiance.
+TEST(Basis, CHeaderEvaluatesTheSameIrradiance) {
+    const std::string dir = test::tempDir("basis_c");
+    const std::vector<Vec3> normals = fibonacciSphere(24);
+    for (LightingBasis basis : {LightingBasis::L1Geomerics, LightingBasis::Zh3, LightingBasis::Zh3Hallucinated}) {
+        const BasisLighting b = toBasis(generic(), basis);
+        const std::string stem = dir + "/" + basisName(basis);
+        std::ofstream(stem + ".h") << basisToC(b);
+        std::ofstream main(stem + ".c");
+        main << "#include <stdio.h>\n#include \"" << stem << ".h\"\nint main(void) {\n    float n[3], e[3];\n"
+             << "    while (scanf(\"%f %f %f\", &n[0], &n[1], &n[2]) == 3) {\n"
+             << "        shbake_irradiance(n, e);\n        printf(\"%.9g %.9g %.9g\\n\", e[0], e[1], e[2]);\n    }\n    return 0;\n}\n";
+        main.close();
+        std::ofstream in(stem + ".in");
+        for (const Vec3& n : normals) in << n[0] << " " << n[1] << " " << n[2] << "\n";
+        in.close();
+        const std::string cc = std::string(SHBAKE_C_COMPILER) + " -std=c99 -Wall -Werror -O1 -o " + stem + " " + stem + ".c -lm";
+        ASSERT_EQ(std::system(cc.c_str()), 0) << cc;
+        ASSERT_EQ(std::system((stem + " < " + stem + ".in > " + stem + ".out").c_str()), 0);
+        std::ifstream out(stem + ".out");
+        const std::vector<RGB> want = basisIrradiance(b, normals);
+        for (std::size_t i = 0; i < normals.size(); ++i)
+            for (int c = 0; c < 3; ++c) {
+                double got = NAN;
+                ASSERT_TRUE(out >> got) << basisName(basis) << " " << i;
+                // float32 constants and arithmetic (9 digits written): ~1e-6 of E.
+                EXPECT_NEAR(got, want[i][c], 2e-5 * (1 + std::abs(want[i][c]))) << basisName(basis) << " normal " << i << " channel " << c;
+            }
+    }
+}
+
+TEST(Basis, AutoPicksTheFewestFloatsMeetingTheTolerance) {
+    // The truth is a ZH3 lighting: zh3 (15 floats) is exact, so is sh at lmax 2
+    // (27), and nothing smaller is.
+    SHCoefficients truth = basisAsSh(toBasis(generic(), LightingBasis::Zh3));
+    truth.lights.clear();
+    const IrradianceReference ref = referenceOf(toBasis(truth, LightingBasis::Sh));
+    const WindowSpec none = parseWindow("none");
+    BasisChoice c = chooseBasis({truth}, none, ref, 1e-9);
+    ASSERT_TRUE(c.met);
+    EXPECT_EQ(c.chosen.lighting.basis, LightingBasis::Zh3);
+    EXPECT_EQ(c.chosen.floats, 15);
+    EXPECT_LT(c.chosen.error.luminance.mean, 1e-12);
+    EXPECT_EQ(c.tried.size(), 6u);  // sh lmax 0, 1, 2 and the three bases
+    // Negative control: without zh3 among the candidates, sh lmax 2 is the cheapest exact one.
+    c = chooseBasis({truth}, none, ref, 1e-9, ErrorMetric::Mean, {LightingBasis::L1Geomerics, LightingBasis::Zh3Hallucinated});
+    ASSERT_TRUE(c.met);
+    EXPECT_EQ(c.chosen.lighting.basis, LightingBasis::Sh);
+    EXPECT_EQ(c.chosen.lmax, 2);
+    // Any tolerance: lmax 0 (3 floats) when it meets it; nothing when nothing does.
+    c = chooseBasis({truth}, none, ref, 10);
+    EXPECT_EQ(c.chosen.floats, 3);
+    SHCoefficients l1 = truth;
+    l1.lmax = 1;
+    l1.rgb.resize(4);
+    c = chooseBasis({l1}, none, ref, 1e-9);
+    EXPECT_FALSE(c.met);
+    // Lights count 6 floats each: a residual with a light costs more.
+    SHCoefficients lit = truth;
+    lit.lights.push_back(generic().lights[0]);
+    lit.lights[0].irradiance = {0, 0, 0};  // a light that adds nothing: same error, more floats
+    c = chooseBasis({lit, truth}, none, ref, 1e-9);
+    EXPECT_EQ(c.chosen.lights, 0u);
+    EXPECT_EQ(c.chosen.floats, 15);
+}
 
 TEST(Basis, Zh3IsExactForL1PlusAZonalBandAlongItsAxis) {
     const Vec3 a = normalized({0.3, 0.8, -0.5});

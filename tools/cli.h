@@ -10,6 +10,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "shbake/basis.h"
 #include "shbake/coefficients.h"
 #include "shbake/error.h"
 #include "shbake/gltf.h"
@@ -18,6 +19,7 @@
 #include "shbake/quality.h"
 #include "shbake/rotation.h"
 #include "shbake/sh.h"
+#include "shbake/sun.h"
 
 namespace shbake::cli {
 
@@ -176,6 +178,13 @@ struct LightingSettings {
     int sun = 0;
     bool sunAuto = false;
     bool sunRequested() const { return sunAuto || sun > 0; }
+    // --basis (basis.h): the representation written; basisAuto = the
+    // cheapest meeting --tolerance (quality.h's chooseBasis) among
+    // autoBases and sh (matrix: the bases that are quadratic forms).
+    LightingBasis basis = LightingBasis::Sh;
+    bool basisAuto = false;
+    std::vector<LightingBasis> autoBases = kAutoBases;
+    bool basisRequested() const { return basisAuto || basis != LightingBasis::Sh; }
 };
 void addLightingOptions(CLI::App& cmd, LightingSettings& settings, bool withLmax);
 
@@ -191,9 +200,24 @@ SHCoefficients takeOutSources(const Context& ctx, const std::string& path, const
                               const LightingSettings& settings, const SHCoefficients& raw,
                               const IrradianceReference* reference);
 
+// --basis sh|l1-geomerics|zh3|zh3-hallucinated|auto (basis.h). `what` says
+// what the command writes of a representation, for the help.
+void addBasisOption(CLI::App& cmd, LightingSettings& settings, const std::string& what);
+// prepareLighting's step for --basis other than sh, or auto: the sources
+// (--sun) and the representation, as the settings ask; notes the choice.
+// `raw`: unwindowed radiance coefficients of the probe (lmax ≥ 2, or the
+// largest lmax allowed for auto); `reference` the exact irradiance, needed
+// by --basis auto and --sun auto. Sets minE.
+BasisLighting chooseLightingBasis(const Context& ctx, const std::string& path, const ProbeOptions& probe,
+                                  const LightingSettings& settings, const SHCoefficients& raw,
+                                  const IrradianceReference* reference, MinIrradiance& minE);
+// The compact sources --sun asks for (sun.h), found in the probe.
+SourceSearch searchSources(const std::string& path, const ProbeOptions& probe, const LightingSettings& settings);
+
 struct Lighting {
-    SHCoefficients sh;  // radiance L_lm, rotated and windowed
+    SHCoefficients sh;  // radiance L_lm, rotated and windowed (with --basis: basis.sh)
     MinIrradiance minE;
+    BasisLighting basis;  // the representation (sh: basis.sh == sh)
 };
 // The lighting from a probe (projected at settings.lmax) or an SH JSON file
 // (its own lmax), rotated and windowed. Warns, one line each, about negative

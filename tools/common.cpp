@@ -187,7 +187,7 @@ void addLightingOptions(CLI::App& cmd, LightingSettings& s, bool withLmax) {
                                  std::to_string(s.lmax),
                              "L|auto");
         addFractionOption(cmd, "--tolerance", s.tolerance,
-                          "For --lmax auto: the largest irradiance error (--metric, luminance, against the exact "
+                          "For --lmax auto and --basis auto: the largest irradiance error (--metric, luminance, against the exact "
                           "irradiance) accepted, as 0.01 or 1%. Default: " + fractionText(s.tolerance));
     }
     addFractionOption(cmd, "--max-error", s.maxError,
@@ -235,6 +235,14 @@ Lighting prepareLighting(const Context& ctx, const std::string& input, const Pro
         throw UsageError("--lmax auto and --max-error measure against the probe; give the probe, not an SH file");
     if (settings.sunRequested() && isCoefficientFile(input))
         throw UsageError("--sun finds the sources in a probe; give the probe, not an SH file");
+    if (settings.basisAuto && isCoefficientFile(input))
+        throw UsageError("--basis auto measures against the probe; give the probe, not an SH file");
+    if (settings.basisRequested() && settings.lmaxAuto)
+        throw UsageError(settings.basisAuto ? "--basis auto chooses the lmax too; drop --lmax auto" : "--lmax auto applies to --basis sh");
+    if (settings.basis != LightingBasis::Sh && settings.lmax != LightingSettings{}.lmax)
+        throw UsageError(std::string("--lmax applies to --basis sh; ") + basisName(settings.basis) + " is built from bands 0 to 2");
+    if (settings.basis != LightingBasis::Sh && settings.window != "none")
+        throw UsageError("--window applies to --basis sh and auto (the sh candidates)");
     SHCoefficients raw;
     if (isCoefficientFile(input)) {
         raw = readCoefficientsJson(input);
@@ -246,7 +254,9 @@ Lighting prepareLighting(const Context& ctx, const std::string& input, const Pro
         const ProbeHeader& h = probe.header();
         ctx.detail(path + ": " + std::to_string(h.width) + "x" + std::to_string(h.height) + " " + layoutName(h.layout) +
                    ", " + h.pixelType + ", colour space " + h.colorspace);
-        const int lmax = settings.lmaxAuto ? std::min(kDefaultLmaxAutoMax, settings.lmaxLimit) : settings.lmax;
+        const int lmax = settings.lmaxAuto || settings.basisAuto ? std::min(kDefaultLmaxAutoMax, settings.lmaxLimit)
+                         : settings.basis != LightingBasis::Sh ? 2  // ZH3's band 2
+                                                               : settings.lmax;
         raw = projectProbe(probe, {lmax, rotation});
         const ProbeStats& st = probe.stats();
         if (st.nonfiniteReplaced > 0)
@@ -257,10 +267,32 @@ Lighting prepareLighting(const Context& ctx, const std::string& input, const Pro
     Windowed w;
     const ErrorMetric metric = settings.metric;
     std::optional<IrradianceReference> reference;
-    if (settings.lmaxAuto || settings.maxError || settings.sunAuto) {
+    if (settings.lmaxAuto || settings.maxError || settings.sunAuto || settings.basisAuto) {
         ReferenceOptions ro;
         ro.rotation = rotation.matrix();
         reference = exactReference(probeOpener(probeName(input, probeOptions), probeOptions), ro);
+    }
+    const std::string name = input.empty() ? probeName(input, probeOptions) : input;
+    // The lowest reconstructed irradiance: a detail, or a warning when negative.
+    auto reportMinimum = [&](const MinIrradiance& m, const std::string& what, const std::string& remedy) {
+        char buf[200];
+        std::snprintf(buf, sizeof buf, "min reconstructed irradiance %.6g (%s) at normal (%.3f, %.3f, %.3f), %s", m.value,
+                      channelName(m.channel).c_str(), m.normal[0], m.normal[1], m.normal[2], what.c_str());
+        if (m.value < 0) ctx.warn(name + ": " + buf + remedy);
+        else ctx.detail(name + ": " + buf);
+    };
+    if (settings.basisRequested()) {
+        Lighting l;
+        l.basis = chooseLightingBasis(ctx, probeName(input, probeOptions), probeOptions, settings, raw, reference ? &*reference : nullptr,
+                                      l.minE);
+        l.sh = l.basis.sh;
+        if (settings.maxError) {
+            const GateResult g = checkMaxError(l.basis, *reference, *settings.maxError, metric);
+            if (!g.passed) throw QualityGateFailure(gateLine(g, *reference));
+            ctx.note(gateLine(g, *reference));
+        }
+        reportMinimum(l.minE, std::string("basis ") + basisName(l.basis.basis) + ", window " + l.sh.window, "");
+        return l;
     }
     if (settings.sunRequested())
         raw = takeOutSources(ctx, probeName(input, probeOptions), probeOptions, settings, raw, reference ? &*reference : nullptr);
@@ -282,21 +314,12 @@ Lighting prepareLighting(const Context& ctx, const std::string& input, const Pro
         if (!g.passed) throw QualityGateFailure(gateLine(g, *reference));
         ctx.note(gateLine(g, *reference));
     }
-    const std::string name = input.empty() ? probeName(input, probeOptions) : input;
-    char buf[200];
-    std::snprintf(buf, sizeof buf, "min reconstructed irradiance %.6g (%s) at normal (%.3f, %.3f, %.3f), window %s",
-                  w.minE.value, channelName(w.minE.channel).c_str(), w.minE.normal[0], w.minE.normal[1], w.minE.normal[2],
-                  w.sh.window.c_str());
-    if (w.minE.value < 0)
-    {
-        // The Sloan family ends at the DC term alone, E = L00 / (2 sqrt(pi)) * pi: a window can
-        // remove the ringing exactly when L00 > 0 in every channel.
-        const bool fixable = raw.rgb[0][0] > 0 && raw.rgb[0][1] > 0 && raw.rgb[0][2] > 0;
-        ctx.warn(name + ": " + buf + (fixable ? "; --window auto removes the ringing" : "; no window can fix it (mean radiance <= 0)"));
-    }
-    else
-        ctx.detail(name + ": " + buf);
-    return {w.sh, w.minE};
+    // The Sloan family ends at the DC term alone, E = L00 / (2 sqrt(pi)) * pi: a window can
+    // remove the ringing exactly when L00 > 0 in every channel.
+    const bool fixable = raw.rgb[0][0] > 0 && raw.rgb[0][1] > 0 && raw.rgb[0][2] > 0;
+    reportMinimum(w.minE, "window " + w.sh.window,
+                  fixable ? "; --window auto removes the ringing" : "; no window can fix it (mean radiance <= 0)");
+    return {w.sh, w.minE, toBasis(w.sh, LightingBasis::Sh)};
 }
 
 bool isCoefficientFile(const std::string& path) { return std::filesystem::path(path).extension() == ".json"; }

@@ -78,8 +78,8 @@ int runIrradiance(const IrradianceSettings& s, const Context& ctx) {
     if (s.method == "exact") {
         if (isCoefficientFile(s.probe)) throw UsageError("--method exact integrates a probe, not an SH file");
         if (s.lighting.window != "none" || s.lighting.lmax != LightingSettings{}.lmax || s.lighting.lmaxAuto || s.lighting.maxError ||
-            s.lighting.sunRequested())
-            throw UsageError("--lmax, --window, --sun and --max-error apply to --method sh");
+            s.lighting.sunRequested() || s.lighting.basisRequested())
+            throw UsageError("--lmax, --window, --sun, --basis and --max-error apply to --method sh");
         rotationOf(s.lighting.rotation);  // a usage error before the work
     }
     refuseOverwritingInputs(s.output, probeFiles(s.probe, s.probeOptions));
@@ -93,13 +93,17 @@ int runIrradiance(const IrradianceSettings& s, const Context& ctx) {
     ImageMetadata meta;
     if (s.method == "sh") {
         const Lighting light = prepareLighting(ctx, s.probe, s.probeOptions, s.lighting);
-        e = shIrradiance(light.sh, normals);
+        e = basisIrradiance(light.basis, normals);  // through the representation's own reconstruction
         meta = {{"shbake:method", "sh"},
                 {"shbake:lmax", std::to_string(light.sh.lmax)},
                 {"shbake:window", light.sh.window},
                 {"shbake:min_irradiance", fmt("%.9g", light.minE.value)}};
         if (!light.sh.lmaxAuto.is_null()) meta.push_back({"shbake:lmax_auto", light.sh.lmaxAuto.dump()});
         if (!light.sh.sun.is_null()) meta.push_back({"shbake:sun", light.sh.sun.dump()});
+        if (!light.sh.basis.is_null()) {
+            meta.push_back({"shbake:lighting_basis", light.sh.basis.dump()});
+            meta.push_back({"shbake:reconstruction", basisReconstruction(light.basis.basis)});
+        }
         if (!light.sh.lights.empty()) {
             meta.push_back({"shbake:lights", lightsJson(light.sh.lights).dump()});
             meta.push_back({"shbake:lights_conventions", kLightsConventions});
@@ -177,6 +181,7 @@ void registerIrradiance(CLI::App& app, Runner& run) {
         ->check(CLI::Range(1, 4096));
     addLightingOptions(*cmd, s->lighting, true);
     addSunOption(*cmd, s->lighting, "With --method sh, the map adds the lights' clamped-cosine irradiance to the residual's SH");
+    addBasisOption(*cmd, s->lighting, "With --method sh, the map is the representation's own reconstruction of E(n)");
     addProbeOptions(*cmd, s->probeOptions);
     addDepfileOption(*cmd, s->depfile);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runIrradiance(*s, ctx); }; });

@@ -1,6 +1,7 @@
 // shbake matrix PROBE|SH.json: the 4x4 irradiance matrices of Ramamoorthi &
 // Hanrahan 2001, one per colour channel.
 #include "cli.h"
+#include "shbake/basis.h"
 #include "shbake/error.h"
 #include "shbake/matrix.h"
 #include "shbake/output.h"
@@ -25,14 +26,19 @@ int runMatrix(const MatrixSettings& s, const Context& ctx) {
     refuseOverwritingInputs(s.output, probeFiles(s.input, s.probeOptions));
     refusePresetWithFormat(s.preset, s.format);
     if (!s.preset.empty() && s.lighting.sunRequested()) throw UsageError("--preset writes only SH; --sun needs shbake's own formats");
+    if (!s.preset.empty() && s.lighting.basisRequested()) throw UsageError("--preset writes SH; --basis needs shbake's own formats");
+    if (s.lighting.basis == LightingBasis::L1Geomerics)
+        throw UsageError("--basis l1-geomerics is not a quadratic form in n (non-linear); the 4x4 matrices hold sh, zh3 or zh3-hallucinated");
     checkOutputPath(s.output);
     checkDepfile(s.depfile, s.output);
     const Lighting light = prepareLighting(ctx, s.input, s.probeOptions, s.lighting);
-    const IrradianceMatrices m = irradianceMatrices(light.sh);
+    // ZH3's E is a quadratic form too: its band 2 expanded exactly (basisAsSh).
+    const SHCoefficients sh = basisAsSh(light.basis);
+    const IrradianceMatrices m = irradianceMatrices(sh);
     std::string text;
     if (!s.preset.empty()) text = presetText(presetFromName(s.preset), light.sh);
     else switch (format) {
-    case MatrixFormat::Json: text = matrixToJson(m, light.sh); break;
+    case MatrixFormat::Json: text = matrixToJson(m, sh); break;
     case MatrixFormat::Glsl: text = matrixToGlsl(m) + lightsCode(light.sh.lights, LightsStyle::Glsl); break;
     case MatrixFormat::Hlsl: text = matrixToHlsl(m) + lightsCode(light.sh.lights, LightsStyle::Hlsl); break;
     case MatrixFormat::Text: text = matrixToText(m) + lightsCode(light.sh.lights, LightsStyle::Text); break;
@@ -40,7 +46,7 @@ int runMatrix(const MatrixSettings& s, const Context& ctx) {
     writeOutput(s.output, text);
     writeDepfile(s.depfile, s.output, probeFiles(s.input, s.probeOptions), true);
     ctx.note(probeName(s.input, s.probeOptions) + " -> " + (s.output == "-" ? std::string("stdout") : s.output) +
-             ": 3 irradiance matrices, window " + light.sh.window +
+             ": 3 irradiance matrices, basis " + basisName(light.basis.basis) + ", window " + light.sh.window +
              (light.sh.lights.empty() ? "" : ", " + std::to_string(light.sh.lights.size()) + " directional lights"));
     return kExitOk;
 }
@@ -58,6 +64,10 @@ void registerMatrix(CLI::App& app, Runner& run) {
     s->lighting.lmaxLimit = 2;  // the 4x4 form holds bands 0..2
     addLightingOptions(*cmd, s->lighting, true);
     addSunOption(*cmd, s->lighting, "The lights are written after the matrices (JSON \"lights\"; GLSL/HLSL constants)");
+    s->lighting.autoBases = {LightingBasis::Zh3Hallucinated, LightingBasis::Zh3};  // the quadratic forms
+    addBasisOption(*cmd, s->lighting,
+                   "zh3 and zh3-hallucinated are quadratic forms: their matrices are exact (l1-geomerics is refused); "
+                   "JSON \"lighting_basis\" names it");
     addProbeOptions(*cmd, s->probeOptions);
     addDepfileOption(*cmd, s->depfile);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runMatrix(*s, ctx); }; });

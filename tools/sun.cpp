@@ -61,15 +61,16 @@ void addSunOption(CLI::App& cmd, LightingSettings& s, const std::string& what) {
         });
 }
 
-SHCoefficients takeOutSources(const Context& ctx, const std::string& path, const ProbeOptions& probeOptions,
-                              const LightingSettings& settings, const SHCoefficients& raw, const IrradianceReference* reference) {
+SourceSearch searchSources(const std::string& path, const ProbeOptions& probeOptions, const LightingSettings& settings) {
     SourceOptions options;
     options.count = settings.sunAuto ? kDefaultAutoSources : settings.sun;
-    SourceSearch search;
-    {
-        ProbeReader probe(path, probeOptions);
-        search = findCompactSources(probe, options);
-    }
+    ProbeReader probe(path, probeOptions);
+    return findCompactSources(probe, options);
+}
+
+SHCoefficients takeOutSources(const Context& ctx, const std::string& path, const ProbeOptions& probeOptions,
+                              const LightingSettings& settings, const SHCoefficients& raw, const IrradianceReference* reference) {
+    const SourceSearch search = searchSources(path, probeOptions, settings);
     const std::string mode = settings.sunAuto ? "auto" : std::to_string(settings.sun);
     SHCoefficients out;
     if (settings.sunAuto) {

@@ -3,10 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <sstream>
 
 #include <tbb/parallel_for.h>
 
+#include "format.h"
 #include "shbake/error.h"
+#include "shbake/irradiance.h"
+#include "shbake/output.h"
 #include "shbake/sh.h"
 
 namespace shbake {
@@ -107,14 +111,8 @@ BasisLighting toBasis(const SHCoefficients& radiance, LightingBasis basis) {
 }
 
 std::vector<RGB> basisIrradiance(const BasisLighting& b, const std::vector<Vec3>& normals) {
+    if (b.basis == LightingBasis::Sh) return shIrradiance(b.sh, normals);
     std::vector<RGB> out(normals.size(), RGB{0, 0, 0});
-    if (b.basis == LightingBasis::Sh) {
-        tbb::parallel_for(std::size_t(0), normals.size(), [&](std::size_t i) {
-            const Vec3& n = normals[i];
-            if (n != Vec3{0, 0, 0}) out[i] = irradianceAt(b.sh, n[0], n[1], n[2]);
-        });
-        return out;
-    }
     const double a0 = kPi, a1 = 2 * kPi / 3, a2 = kPi / 4;  // Â_0..2
     tbb::parallel_for(std::size_t(0), normals.size(), [&](std::size_t i) {
         const Vec3 n = normalized(normals[i]);
@@ -141,6 +139,178 @@ std::vector<RGB> basisIrradiance(const BasisLighting& b, const std::vector<Vec3>
         out[i] = e;
     });
     return out;
+}
+
+MinIrradiance basisMinIrradiance(const BasisLighting& b, int samples) {
+    const std::vector<Vec3> sphere = fibonacciSphere(samples);
+    const std::vector<RGB> e = basisIrradiance(b, sphere);
+    MinIrradiance m;
+    m.value = INFINITY;
+    for (std::size_t i = 0; i < e.size(); ++i)
+        for (int c = 0; c < 3; ++c)
+            if (e[i][c] < m.value) m = {e[i][c], c, sphere[i]};
+    return m;
+}
+
+SHCoefficients basisAsSh(const BasisLighting& b) {
+    switch (b.basis) {
+    case LightingBasis::Sh: return b.sh;
+    case LightingBasis::L1Geomerics:
+        throw Error("", "basis l1-geomerics is not a quadratic form in n (its reconstruction is non-linear); use sh, zh3 or zh3-hallucinated");
+    default: break;
+    }
+    SHCoefficients out = firstBands(b.sh, 2);
+    std::vector<double> y(shCount(2));
+    evalSH(2, b.axis[0], b.axis[1], b.axis[2], y);
+    for (int m = -2; m <= 2; ++m)
+        for (int c = 0; c < 3; ++c) out.rgb[shIndex(2, m)][c] = b.zonal[c] * std::sqrt(4 * kPi / 5) * y[shIndex(2, m)];
+    return out;
+}
+
+const char* basisReconstruction(LightingBasis b) {
+    switch (b) {
+    case LightingBasis::Sh: return "E(n) = sum_l A_l sum_m L_lm Y_lm(n), A_l = pi, 2pi/3, pi/4, 0, -pi/24, ... (Ramamoorthi & Hanrahan 2001)";
+    case LightingBasis::L1Geomerics:
+        return "Geomerics' non-linear L1 (Hazel, CEDEC 2015), per channel: E0 = pi Y00 L00, E1 = (2pi/3) 0.488603 (L11, L1-1, L10), "
+               "r = min(|E1| / (2 E0), 1), q = (1 + dot(E1/|E1|, n)) / 2, p = 1 + 2r, a = (1 - r) / (1 + r), "
+               "E(n) = E0 (a + (1 - a) (p + 1) q^p); E(n) = E0 + dot(E1, n) when E0 <= 0 or E1 = 0";
+    case LightingBasis::Zh3:
+    case LightingBasis::Zh3Hallucinated:
+        return "ZH3 (Roughton et al., I3D 2024), per channel: E(n) = pi Y00 L00 + (2pi/3) 0.488603 dot((L11, L1-1, L10), n) "
+               "+ (pi/4) zonal 0.315392 (3 dot(axis, n)^2 - 1); axis: the unit Rec.709-luminance L1 direction (derived from the "
+               "coefficients, written for convenience; +Z when that L1 is zero)";
+    }
+    return "";
+}
+
+namespace {
+
+std::string num(double v) { return formatNumber("%.9g", v); }
+
+// The header comment of the C, GLSL and text outputs: what the numbers are and how E(n) is rebuilt.
+std::string describeBasis(const BasisLighting& b) {
+    return std::string("lighting basis ") + basisName(b.basis) + " (" + std::to_string(basisFloats(b.basis, b.sh.lmax)) +
+           " floats): radiance coefficients L00, L1-1, L10, L11 (real orthonormal SH, polynomials in (x, y, z), no "
+           "Condon-Shortley phase, glTF world frame: right-handed, +Y up)" +
+           (b.basis == LightingBasis::L1Geomerics ? "" : " and a zonal band-2 coefficient per channel along the axis") + ". " +
+           basisReconstruction(b.basis) + "; plus each light's irradiance * max(dot(n, direction), 0)";
+}
+
+}  // namespace
+
+std::string basisToJson(const BasisLighting& b, const MinIrradiance& minE) {
+    if (b.basis == LightingBasis::Sh) return toJson(b.sh, minE);
+    const nlohmann::ordered_json sh = nlohmann::ordered_json::parse(toJson(b.sh, minE));
+    nlohmann::ordered_json j;
+    j["schema"] = "shbake-basis/1";
+    for (auto it = sh.begin(); it != sh.end(); ++it) {
+        if (it.key() == "schema") continue;
+        if (it.key() == "coefficients") {
+            j["lighting_basis"] = b.sh.basis.is_null() ? nlohmann::ordered_json{{"name", basisName(b.basis)}, {"floats", basisFloats(b.basis, 1)}}
+                                                       : b.sh.basis;
+            j["reconstruction"] = basisReconstruction(b.basis);
+        }
+        j[it.key()] = it.value();
+        if (it.key() == "coefficients" && b.basis != LightingBasis::L1Geomerics)
+            j["zh3"] = {{"axis", {b.axis[0], b.axis[1], b.axis[2]}}, {"zonal", {b.zonal[0], b.zonal[1], b.zonal[2]}}};
+    }
+    return dumpJson(j);
+}
+
+std::string basisToGlsl(const BasisLighting& b) {
+    if (b.basis == LightingBasis::Sh) return toGlsl(b.sh);
+    std::ostringstream o;
+    auto v3 = [](double x, double y, double z) { return "vec3(" + num(x) + ", " + num(y) + ", " + num(z) + ")"; };
+    o << "// Generated by shbake " << version() << ".\n// " << describeBasis(b) << ".\n"
+      << "const vec3 SH_L1[4] = vec3[4](";
+    for (int i = 0; i < 4; ++i) o << (i ? ", " : "") << v3(b.sh.rgb[i][0], b.sh.rgb[i][1], b.sh.rgb[i][2]);
+    o << ");\n";
+    if (b.basis != LightingBasis::L1Geomerics)
+        o << "const vec3 SH_ZH3_AXIS = " << v3(b.axis[0], b.axis[1], b.axis[2]) << ";\nconst vec3 SH_ZH3_ZONAL = "
+          << v3(b.zonal[0], b.zonal[1], b.zonal[2]) << ";\n";
+    o << lightsCode(b.sh.lights, LightsStyle::Glsl);
+    o << "// Irradiance E(n) at the world-frame normal n (divide by pi for a white Lambertian surface's exit radiance).\n"
+      << "vec3 shbakeIrradiance(vec3 n) {\n    n = normalize(n);\n"
+      << "    vec3 e0 = 3.14159265 * 0.282094792 * SH_L1[0];\n"
+      << "    const float k1 = 2.0 * 3.14159265 / 3.0 * 0.488602512;\n"
+      << "    vec3 ex = k1 * SH_L1[3], ey = k1 * SH_L1[1], ez = k1 * SH_L1[2];\n"
+      << "    vec3 lin = ex * n.x + ey * n.y + ez * n.z;\n";
+    if (b.basis == LightingBasis::L1Geomerics) {
+        o << "    vec3 e = e0 + lin;\n"
+          << "    for (int c = 0; c < 3; ++c) {\n"
+          << "        vec3 e1 = vec3(ex[c], ey[c], ez[c]);\n"
+          << "        float len = length(e1);\n"
+          << "        if (!(e0[c] > 0.0) || len == 0.0) continue;\n"
+          << "        float r = min(0.5 * len / e0[c], 1.0), q = 0.5 * (1.0 + dot(e1, n) / len), p = 1.0 + 2.0 * r;\n"
+          << "        float a = (1.0 - r) / (1.0 + r);\n"
+          << "        e[c] = e0[c] * (a + (1.0 - a) * (p + 1.0) * pow(max(q, 0.0), p));\n"
+          << "    }\n";
+    } else {
+        o << "    float t = dot(SH_ZH3_AXIS, n);\n"
+          << "    vec3 e = e0 + lin + 3.14159265 / 4.0 * 0.315391565 * (3.0 * t * t - 1.0) * SH_ZH3_ZONAL;\n";
+    }
+    if (!b.sh.lights.empty())
+        o << "    for (int i = 0; i < SHBAKE_LIGHT_COUNT; ++i) e += SHBAKE_LIGHT_IRRADIANCE[i] * max(dot(n, SHBAKE_LIGHT_DIRECTION[i]), 0.0);\n";
+    o << "    return e;\n}\n";
+    return o.str();
+}
+
+std::string basisToC(const BasisLighting& b) {
+    if (b.basis == LightingBasis::Sh) return toC(b.sh);
+    std::ostringstream o;
+    auto v3 = [](double x, double y, double z) { return "{" + formatCFloat(x) + ", " + formatCFloat(y) + ", " + formatCFloat(z) + "}"; };
+    o << "/* Generated by shbake " << version() << ".\n * " << describeBasis(b) << ".\n */\n#pragma once\n#include <math.h>\n"
+      << "static const float shbake_l1[4][3] = {";
+    for (int i = 0; i < 4; ++i) o << (i ? ", " : "") << v3(b.sh.rgb[i][0], b.sh.rgb[i][1], b.sh.rgb[i][2]);
+    o << "};\n";
+    if (b.basis != LightingBasis::L1Geomerics)
+        o << "static const float shbake_zh3_axis[3] = " << v3(b.axis[0], b.axis[1], b.axis[2])
+          << ";\nstatic const float shbake_zh3_zonal[3] = " << v3(b.zonal[0], b.zonal[1], b.zonal[2]) << ";\n";
+    o << lightsCode(b.sh.lights, LightsStyle::C);
+    o << "/* Irradiance E(n) at the world-frame normal n (any length but 0), written to e (RGB). */\n"
+      << "static inline void shbake_irradiance(const float n[3], float e[3]) {\n"
+      << "    const float len = sqrtf(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);\n"
+      << "    const float x = n[0] / len, y = n[1] / len, z = n[2] / len;\n"
+      << "    const float k1 = 2.0f * 3.14159265f / 3.0f * 0.488602512f;\n"
+      << "    for (int c = 0; c < 3; ++c) {\n"
+      << "        const float e0 = 3.14159265f * 0.282094792f * shbake_l1[0][c];\n"
+      << "        const float ex = k1 * shbake_l1[3][c], ey = k1 * shbake_l1[1][c], ez = k1 * shbake_l1[2][c];\n"
+      << "        const float lin = ex * x + ey * y + ez * z;\n";
+    if (b.basis == LightingBasis::L1Geomerics) {
+        o << "        const float l = sqrtf(ex * ex + ey * ey + ez * ez);\n"
+          << "        if (!(e0 > 0.0f) || l == 0.0f) {\n            e[c] = e0 + lin;\n            continue;\n        }\n"
+          << "        const float r = fminf(0.5f * l / e0, 1.0f), q = 0.5f * (1.0f + lin / l), p = 1.0f + 2.0f * r;\n"
+          << "        const float a = (1.0f - r) / (1.0f + r);\n"
+          << "        e[c] = e0 * (a + (1.0f - a) * (p + 1.0f) * powf(fmaxf(q, 0.0f), p));\n";
+    } else {
+        o << "        const float t = shbake_zh3_axis[0] * x + shbake_zh3_axis[1] * y + shbake_zh3_axis[2] * z;\n"
+          << "        e[c] = e0 + lin + 3.14159265f / 4.0f * 0.315391565f * (3.0f * t * t - 1.0f) * shbake_zh3_zonal[c];\n";
+    }
+    o << "    }\n";
+    if (!b.sh.lights.empty())
+        o << "    for (int i = 0; i < SHBAKE_LIGHT_COUNT; ++i) {\n"
+          << "        const float d = x * SHBAKE_LIGHT_DIRECTION[i][0] + y * SHBAKE_LIGHT_DIRECTION[i][1] + z * SHBAKE_LIGHT_DIRECTION[i][2];\n"
+          << "        for (int c = 0; c < 3; ++c) e[c] += SHBAKE_LIGHT_IRRADIANCE[i][c] * fmaxf(d, 0.0f);\n    }\n";
+    o << "}\n";
+    return o.str();
+}
+
+std::string basisToText(const BasisLighting& b, const MinIrradiance& minE) {
+    if (b.basis == LightingBasis::Sh) return toText(b.sh, minE);
+    std::ostringstream o;
+    o << "# " << describeBasis(b) << "\n# min irradiance " << num(minE.value) << "\n"
+      << lightsCode(b.sh.lights, LightsStyle::Text) << "# l m R G B\n";
+    for (int l = 0; l <= 1; ++l)
+        for (int m = -l; m <= l; ++m) {
+            const RGB& c = b.sh.rgb[shIndex(l, m)];
+            o << l << " " << m << " " << formatNumber("%.17g", c[0]) << " " << formatNumber("%.17g", c[1]) << " "
+              << formatNumber("%.17g", c[2]) << "\n";
+        }
+    if (b.basis != LightingBasis::L1Geomerics)
+        o << "# zh3 axis x y z, zonal R G B\naxis " << formatNumber("%.17g", b.axis[0]) << " " << formatNumber("%.17g", b.axis[1])
+          << " " << formatNumber("%.17g", b.axis[2]) << "\nzonal " << formatNumber("%.17g", b.zonal[0]) << " "
+          << formatNumber("%.17g", b.zonal[1]) << " " << formatNumber("%.17g", b.zonal[2]) << "\n";
+    return o.str();
 }
 
 }  // namespace shbake

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <tbb/parallel_for.h>
 
+#include "format.h"
 #include "shbake/error.h"
 #include "shbake/output.h"
 #include "shbake/sh.h"
@@ -162,7 +163,7 @@ std::string lightsCode(const std::vector<DirectionalLight>& lights, LightsStyle 
             o << (i ? ", " : "");
             if (style == LightsStyle::Glsl) o << "vec3(" << x << ", " << y << ", " << z << ")";
             else if (style == LightsStyle::Hlsl) o << "float3(" << x << ", " << y << ", " << z << ")";
-            else o << "{" << x << "f, " << y << "f, " << z << "f}";
+            else o << "{" << formatCFloat(v[0]) << ", " << formatCFloat(v[1]) << ", " << formatCFloat(v[2]) << "}";
         }
         o << (style == LightsStyle::Glsl ? ");\n" : "};\n");
     };
@@ -190,6 +191,7 @@ std::string toJson(const SHCoefficients& sh, const MinIrradiance& minE) {
     j["rotation"] = rotationJson(sh.rotation);
     if (!sh.lmaxAuto.is_null()) j["lmax_auto"] = sh.lmaxAuto;
     if (!sh.sun.is_null()) j["sun"] = sh.sun;
+    if (!sh.basis.is_null()) j["lighting_basis"] = sh.basis;
     if (sh.source) {
         const SourceProbe& p = *sh.source;
         j["source"] = {{"path", p.path},
@@ -219,7 +221,7 @@ std::string toC(const SHCoefficients& sh) {
       << "#pragma once\n#define SHBAKE_SH_LMAX " << sh.lmax << "\n#define SHBAKE_SH_COUNT " << shCount(sh.lmax)
       << "\nstatic const float shbake_sh[SHBAKE_SH_COUNT][3] = {\n";
     for (std::size_t i = 0; i < sh.rgb.size(); ++i)
-        o << "    {" << num(sh.rgb[i][0]) << "f, " << num(sh.rgb[i][1]) << "f, " << num(sh.rgb[i][2]) << "f},\n";
+        o << "    {" << formatCFloat(sh.rgb[i][0]) << ", " << formatCFloat(sh.rgb[i][1]) << ", " << formatCFloat(sh.rgb[i][2]) << "},\n";
     o << "};\n" << lightsCode(sh.lights, LightsStyle::C);
     return o.str();
 }

@@ -50,4 +50,10 @@ std::string formatNumber(std::string_view format, double value) {
 
 std::string shortPercent(double fraction) { return formatNumber("%.4g%%", 100 * fraction); }
 
+std::string formatCFloat(double value) {
+    std::string s = formatNumber("%.9g", value);
+    if (s.find_first_of(".e") == std::string::npos) s += ".0";
+    return s + "f";
+}
+
 }  // namespace shbake

@@ -19,4 +19,8 @@ std::string formatNumber(std::string_view format, double value);
 // "0.125%" (%.4g of 100 x fraction).
 std::string shortPercent(double fraction);
 
+// A float literal of C and C++ (%.9g, with a decimal point where %g gives
+// none, then 'f'): "0.5f", "3.0f", "1e-07f" ("3f" is not C).
+std::string formatCFloat(double value);
+
 }  // namespace shbake

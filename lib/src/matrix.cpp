@@ -103,6 +103,7 @@ std::string matrixToJson(const IrradianceMatrices& m, const SHCoefficients& from
     j["rotation"] = rotationJson(from.rotation);
     j["from_lmax"] = from.lmax;
     if (!from.lmaxAuto.is_null()) j["lmax_auto"] = from.lmaxAuto;
+    if (!from.basis.is_null()) j["lighting_basis"] = from.basis;
     if (from.source) j["source"] = {{"path", from.source->path}, {"layout", from.source->layout}};
     const char* names[3] = {"R", "G", "B"};
     for (int ch = 0; ch < 3; ++ch) {

@@ -245,6 +245,96 @@ std::string gateLine(const GateResult& g, const IrradianceReference& reference) 
 }
 
 // ---------------------------------------------------------------------------
+// --basis, --basis auto
+
+BasisMeasure measureBasis(const SHCoefficients& radiance, LightingBasis basis, int lmax, const WindowSpec& window,
+                          const IrradianceReference& reference) {
+    BasisMeasure m;
+    m.lights = radiance.lights.size();
+    if (basis == LightingBasis::Sh) {
+        const Windowed w = applyWindow(truncateCoefficients(radiance, lmax), window);
+        m.lighting = toBasis(w.sh, LightingBasis::Sh);
+        m.lmax = lmax;
+        m.window = w.sh.window;
+        m.error = shError(w.sh, reference);
+        m.minE = w.minE;
+        m.nonNegative = w.nonNegative;
+    } else {
+        m.lighting = toBasis(radiance, basis);
+        m.lmax = 1;
+        m.error = irradianceError(basisIrradiance(m.lighting, reference.normals), reference);
+        m.minE = basisMinIrradiance(m.lighting);
+        m.nonNegative = m.minE.value >= 0;
+    }
+    m.floats = basisFloats(basis, m.lmax) + 6 * int(m.lights);
+    return m;
+}
+
+bool cheaperSetting(int floatsA, bool nonNegativeA, double errorA, int floatsB, bool nonNegativeB, double errorB) {
+    if (floatsA != floatsB) return floatsA < floatsB;
+    if (nonNegativeA != nonNegativeB) return nonNegativeA;
+    return errorA < errorB && errorB - errorA > 1e-6 * errorB;
+}
+
+BasisChoice chooseBasis(const std::vector<SHCoefficients>& residuals, const WindowSpec& window, const IrradianceReference& reference,
+                        double tolerance, ErrorMetric metric, const std::vector<LightingBasis>& bases) {
+    if (residuals.empty()) throw Error("", "--basis auto: no lighting to represent");
+    BasisChoice c;
+    const BasisMeasure* best = nullptr;   // meeting the tolerance
+    const BasisMeasure* least = nullptr;  // the least error
+    for (const SHCoefficients& r : residuals) {
+        if (r.quantity != Quantity::Radiance) throw Error("", "--basis auto needs radiance coefficients L_lm");
+        for (int l = 0; l <= r.lmax; ++l) c.tried.push_back(measureBasis(r, LightingBasis::Sh, l, window, reference));
+        if (r.lmax >= 1)
+            for (LightingBasis b : bases)
+                if (b != LightingBasis::Sh && (b != LightingBasis::Zh3 || r.lmax >= 2)) c.tried.push_back(measureBasis(r, b, 1, window, reference));
+    }
+    for (const BasisMeasure& m : c.tried) {
+        const double e = metricValue(m.error.luminance, metric);
+        if (!least || e < metricValue(least->error.luminance, metric)) least = &m;
+        if (e <= tolerance && (!best || cheaperSetting(m.floats, m.nonNegative, e, best->floats, best->nonNegative,
+                                                       metricValue(best->error.luminance, metric))))
+            best = &m;
+    }
+    c.met = best != nullptr;
+    c.chosen = best ? *best : *least;
+    return c;
+}
+
+nlohmann::ordered_json basisJson(const BasisMeasure& chosen, const BasisChoice* automatic, double tolerance, ErrorMetric metric) {
+    nlohmann::ordered_json j;
+    j["name"] = basisName(chosen.lighting.basis);
+    j["floats"] = basisFloats(chosen.lighting.basis, chosen.lmax);
+    j["lights"] = chosen.lights;
+    if (automatic) {
+        nlohmann::ordered_json a;
+        a["tolerance"] = tolerance;
+        a["measure"] = std::string(errorMetricName(metric)) +
+                       " relative error of the representation's irradiance (luminance, lights included) against the exact irradiance";
+        a["error"] = metricValue(chosen.error.luminance, metric);
+        a["met"] = automatic->met;
+        nlohmann::ordered_json tried = nlohmann::ordered_json::array();
+        for (const BasisMeasure& m : automatic->tried)
+            tried.push_back({{"basis", basisName(m.lighting.basis)}, {"lmax", m.lmax}, {"lights", m.lights}, {"floats", m.floats},
+                             {"error", metricValue(m.error.luminance, metric)}});
+        a["tried"] = std::move(tried);
+        j["auto"] = std::move(a);
+    }
+    return j;
+}
+
+GateResult checkMaxError(const BasisLighting& lighting, const IrradianceReference& reference, double maxError, ErrorMetric metric) {
+    if (lighting.basis == LightingBasis::Sh) return checkMaxError(lighting.sh, reference, maxError, metric);
+    GateResult g;
+    g.error = irradianceError(basisIrradiance(lighting, reference.normals), reference);
+    g.value = metricValue(g.error.luminance, metric);
+    g.maxError = maxError;
+    g.metric = metric;
+    g.passed = g.value <= maxError;
+    return g;
+}
+
+// ---------------------------------------------------------------------------
 // --rays auto, prt --max-error
 
 namespace {

@@ -57,23 +57,18 @@ const ProbeErrorRow* ProbeErrorTable::findBasis(const std::string& basis, const 
 
 namespace {
 
-// A row of a basis other than sh: its error and lowest irradiance.
+// A row of a basis other than sh: quality.h's measure.
 ProbeErrorRow basisRow(const SHCoefficients& radiance, LightingBasis basis, const IrradianceReference& reference) {
+    const BasisMeasure m = measureBasis(radiance, basis, 1, parseWindow("none"), reference);
     ProbeErrorRow row;
-    const BasisLighting b = toBasis(radiance, basis);
     row.basis = basisName(basis);
-    row.lmax = 1;
-    row.window = row.applied = "none";
-    row.error = irradianceError(basisIrradiance(b, reference.normals), reference);
-    const std::vector<Vec3> sphere = fibonacciSphere(16384);
-    const std::vector<RGB> e = basisIrradiance(b, sphere);
-    row.minE.value = INFINITY;
-    for (std::size_t i = 0; i < e.size(); ++i)
-        for (int c = 0; c < 3; ++c)
-            if (e[i][c] < row.minE.value) row.minE = {e[i][c], c, sphere[i]};
-    row.nonNegative = row.minE.value >= 0;
-    row.lights = int(radiance.lights.size());
-    row.floats = basisFloats(basis, 1) + 6 * row.lights;
+    row.lmax = m.lmax;
+    row.window = row.applied = m.window;
+    row.error = m.error;
+    row.minE = m.minE;
+    row.nonNegative = m.nonNegative;
+    row.lights = int(m.lights);
+    row.floats = m.floats;
     return row;
 }
 
@@ -203,13 +198,10 @@ ProbeErrorTable measureProbe(const ProbeOpener& open, const ProbeReportOptions& 
 
 const ProbeErrorRow* cheapestMeeting(const ProbeErrorTable& table, double tolerance, ErrorMetric metric) {
     const ProbeErrorRow* best = nullptr;
-    auto better = [&](const ProbeErrorRow& a, const ProbeErrorRow& b) {  // a cheaper or better than b
-        if (a.floats != b.floats) return a.floats < b.floats;
-        const bool an = a.minE.value >= 0, bn = b.minE.value >= 0;
-        if (an != bn) return an;
-        // A tie (sloan's λ → 0 is window none) keeps the window asked first.
-        const double ea = metricValue(a.error.luminance, metric), eb = metricValue(b.error.luminance, metric);
-        return ea < eb && eb - ea > 1e-6 * eb;
+    // A tie (sloan's λ → 0 is window none) keeps the window asked first.
+    auto better = [&](const ProbeErrorRow& a, const ProbeErrorRow& b) {
+        return cheaperSetting(a.floats, a.minE.value >= 0, metricValue(a.error.luminance, metric), b.floats, b.minE.value >= 0,
+                              metricValue(b.error.luminance, metric));
     };
     for (const ProbeErrorRow& r : table.rows)
         if (metricValue(r.error.luminance, metric) <= tolerance && (!best || better(r, *best))) best = &r;

@@ -64,4 +64,32 @@ BasisLighting toBasis(const SHCoefficients& radiance, LightingBasis basis);
 // lights included.
 std::vector<RGB> basisIrradiance(const BasisLighting& lighting, const std::vector<Vec3>& normals);
 
+// The lowest E(n) of the representation (lights included) on `samples`
+// normals of a Fibonacci sphere, as minIrradiance() searches SH.
+MinIrradiance basisMinIrradiance(const BasisLighting& lighting, int samples = 16384);
+
+// The representation as radiance coefficients whose irradiance is the same
+// function: sh as it is; zh3 and zh3-hallucinated exactly, at lmax 2, as L1
+// plus band 2 z_c √(4π/5) Y_2m(a) (the addition theorem: that band is
+// z_c Y20(a·ω)), with the lights. This is what the 4×4 matrices of a ZH3
+// lighting are built from (its E is a quadratic form in n). l1-geomerics is
+// not a polynomial in n: throws Error("", ...).
+SHCoefficients basisAsSh(const BasisLighting& lighting);
+
+// The representation as a file. sh: the formats of coefficients.h (toJson,
+// toC, toGlsl, toText). The other bases: JSON schema "shbake-basis/1" (the
+// conventions and metadata of shbake-sh/1, "coefficients" the L1 radiance
+// coefficients L00, L1−1, L10, L11, "lighting_basis" the name and size,
+// "reconstruction" the formula of E(n), for zh3 and zh3-hallucinated "zh3"
+// {"axis", "zonal"}; shbake-sh/1 readers refuse it, so that an L1 is never
+// read without its reconstruction); C and GLSL constants with a function
+// evaluating E(n) (shbake_irradiance / shbakeIrradiance, the lights
+// included); text: the formula and the numbers.
+std::string basisToJson(const BasisLighting& lighting, const MinIrradiance& minE);
+std::string basisToC(const BasisLighting& lighting);
+std::string basisToGlsl(const BasisLighting& lighting);
+std::string basisToText(const BasisLighting& lighting, const MinIrradiance& minE);
+// The formula of E(n) a basis reconstructs, as the outputs state it.
+const char* basisReconstruction(LightingBasis basis);
+
 }  // namespace shbake

@@ -65,6 +65,7 @@ struct SHCoefficients {
     Mat3 rotation = identityMat3();   // rotation applied to the probe (rotation.h)
     nlohmann::ordered_json sun;       // how --sun chose the lights (quality.h's sunJson), null when it was off
     nlohmann::ordered_json lmaxAuto;  // how --lmax auto chose lmax (quality.h's lmaxAutoJson), null when it did not
+    nlohmann::ordered_json basis;     // --basis (basis.h): {"name", "floats", "auto": how --basis auto chose}, null without --basis
     std::optional<SourceProbe> source;
 };
 

@@ -37,6 +37,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "shbake/basis.h"
 #include "shbake/coefficients.h"
 #include "shbake/irradiance.h"
 #include "shbake/probe.h"
@@ -196,6 +197,62 @@ SunChoice chooseSources(const SHCoefficients& radiance, const SourceSearch& sear
 // null when nothing was measured (--sun N without a reference).
 nlohmann::ordered_json sunJson(const std::string& mode, const SourceSearch& search, std::size_t used,
                                const SunChoice* measured, ErrorMetric metric);
+
+// ---------------------------------------------------------------------------
+// --basis (issue 19): a lighting representation of basis.h measured as the
+// SH are (the same reference, the same error), and --basis auto, which
+// generalises --lmax auto: the cheapest representation meeting a tolerance.
+
+struct BasisMeasure {
+    BasisLighting lighting;    // sh: truncated to `lmax` and windowed; the others unwindowed
+    int lmax = 0;              // sh: its lmax; the others 1 (what they keep of the SH)
+    std::string window = "none";  // as applied (sh only)
+    std::size_t lights = 0;    // directional lights with it
+    int floats = 0;            // float32 stored: basisFloats() + 6 per light
+    ShError error;
+    MinIrradiance minE;        // 16384 normals
+    bool nonNegative = true;   // sh: applyWindow()'s; the others minE ≥ 0
+};
+
+// `radiance`: unwindowed radiance coefficients (with any lights) of lmax ≥
+// `lmax` for sh, ≥ 2 for zh3, ≥ 1 otherwise. `window` applies to sh only.
+BasisMeasure measureBasis(const SHCoefficients& radiance, LightingBasis basis, int lmax, const WindowSpec& window,
+                          const IrradianceReference& reference);
+
+// The order of preference among settings that meet a tolerance (report's
+// cheapestMeeting and --basis auto): fewer floats; at one size, E ≥ 0
+// before ringing; then the smaller error, within 1e-6 of itself a tie that
+// the earlier candidate wins. True when `a` is preferred to `b`.
+bool cheaperSetting(int floatsA, bool nonNegativeA, double errorA, int floatsB, bool nonNegativeB, double errorB);
+
+struct BasisChoice {
+    BasisMeasure chosen;              // the cheapest meeting the tolerance, else the one with the least error
+    bool met = false;
+    std::vector<BasisMeasure> tried;  // every candidate, in the order measured
+};
+
+// --basis auto: the candidates are, for each of `residuals` (the probe's
+// unwindowed radiance coefficients with 0, 1, … lights taken out, or just
+// one of them), sh at every lmax 0..residual.lmax (windowed with `window`)
+// and each of `bases` other than sh (zh3 only when residual.lmax ≥ 2); the
+// cheapest meeting `tolerance` (metric of the luminance error) by
+// cheaperSetting wins.
+inline const std::vector<LightingBasis> kAutoBases{LightingBasis::L1Geomerics, LightingBasis::Zh3Hallucinated, LightingBasis::Zh3};
+BasisChoice chooseBasis(const std::vector<SHCoefficients>& residuals, const WindowSpec& window,
+                        const IrradianceReference& reference, double tolerance, ErrorMetric metric = ErrorMetric::Mean,
+                        const std::vector<LightingBasis>& bases = kAutoBases);
+
+// What --basis records in every output's metadata (SH, basis and matrix
+// JSON "lighting_basis", irradiance attribute shbake:lighting_basis):
+// {"name": "zh3", "floats": 15 (lights not counted), "lights": k,
+//  "auto": {"tolerance": X, "measure": …, "error": e, "met": …,
+//           "tried": [{"basis", "lmax", "lights", "floats", "error"}, …]}}
+// ("auto" only with --basis auto).
+nlohmann::ordered_json basisJson(const BasisMeasure& chosen, const BasisChoice* automatic, double tolerance, ErrorMetric metric);
+
+// --max-error of a representation (checkMaxError's measure on its E).
+GateResult checkMaxError(const BasisLighting& lighting, const IrradianceReference& reference, double maxError,
+                         ErrorMetric metric = ErrorMetric::Mean);
 
 // ---------------------------------------------------------------------------
 // --rays auto and --max-error for prt: the Monte Carlo error of a bake,
