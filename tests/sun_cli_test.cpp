@@ -201,3 +201,102 @@ TEST(SunCli, SameBytesForAnyThreadCount) {
     EXPECT_EQ(one.out, two.out);
     EXPECT_NE(one.out.find("\"lights\""), std::string::npos);
 }
+
+// --basis on project, matrix and irradiance (issue 19): each output of a
+// representation, and --basis auto choosing what report --tolerance does.
+TEST(BasisCli, AutoChoosesWhatTheReportFindsCheapest) {
+    // The same candidates both ways (sh of lmax 0..8 without a window, the three bases, no sun):
+    // the report's cheapest row is what --basis auto writes.
+    for (const char* tolerance : {"7%", "30%"}) {
+        const Result rep = cli({"report", "--lmax-max", "8", "--windows", "none", "--repeats", "1", "--tolerance", tolerance, "--json", kSky});
+        ASSERT_EQ(rep.status, 0) << rep;
+        const json cheapest = json::parse(rep.out)["tolerance"]["cheapest"];
+        const Result r = cli({"project", "--basis", "auto", "--tolerance", tolerance, kSky});
+        ASSERT_EQ(r.status, 0) << r;
+        const json j = json::parse(r.out);
+        const json& b = j["lighting_basis"];
+        EXPECT_EQ(b["name"], cheapest["basis"]) << tolerance << " " << cheapest.dump();
+        EXPECT_EQ(4 * (b["floats"].get<int>() + 6 * b["lights"].get<int>()), cheapest["bytes"]) << tolerance;
+        EXPECT_NEAR(b["auto"]["error"].get<double>(), cheapest["error"].get<double>(), 1e-12) << tolerance;  // the same measure
+        EXPECT_TRUE(b["auto"]["met"].get<bool>());
+        EXPECT_NE(r.err.find("basis auto: "), std::string::npos) << r.err;
+    }
+    // At 7% the sky's cheapest is zh3 (15 floats): schema shbake-basis/1, its error the report's.
+    const Result r = cli({"project", "--basis", "auto", "--tolerance", "7%", kSky});
+    const json j = json::parse(r.out);
+    EXPECT_EQ(j["schema"], "shbake-basis/1");
+    EXPECT_EQ(j["lighting_basis"]["name"], "zh3");
+    EXPECT_EQ(j["coefficients"].size(), 4u);
+    EXPECT_EQ(j["zh3"]["zonal"].size(), 3u);
+    // None meets 0.01%: the gate's exit status, nothing written.
+    const std::string dir = test::tempDir("basiscli");
+    const Result gate = cli({"project", "--basis", "auto", "--tolerance", "0.01%", "-o", dir + "/never.json", kStudio});
+    EXPECT_EQ(gate.status, 3) << gate;
+    EXPECT_NE(gate.err.find("none meets the tolerance"), std::string::npos) << gate.err;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/never.json"));
+}
+
+TEST(BasisCli, IrradianceThroughTheBasisAndTheZh3MatricesAgree) {
+    // irradiance --basis zh3 is ZH3's own E(n); matrix --basis zh3 its exact 4x4 form: the same map.
+    const std::string dir = test::tempDir("basiscli");
+    const Result im = cli({"irradiance", "--basis", "zh3", "--size", "32x16", "-o", dir + "/zh3.exr", kSky});
+    ASSERT_EQ(im.status, 0) << im;
+    const Result mx = cli({"matrix", "--basis", "zh3", "-o", dir + "/zh3.json", kSky});
+    ASSERT_EQ(mx.status, 0) << mx;
+    const json m = json::parse(test::readFile(dir + "/zh3.json"));
+    EXPECT_EQ(m["lighting_basis"]["name"], "zh3");
+    auto in = OIIO::ImageInput::open(dir + "/zh3.exr");
+    ASSERT_TRUE(in);
+    EXPECT_NE(in->spec().get_string_attribute("shbake:lighting_basis").find("\"zh3\""), std::string::npos);
+    std::vector<float> px(32 * 16 * 3);
+    in->read_image(0, 0, 0, 3, OIIO::TypeFloat, px.data());
+    double worst = 0;
+    for (int r = 0; r < 16; ++r)
+        for (int c = 0; c < 32; ++c) {
+            // The lat-long texel direction of shbake(1).
+            const double theta = M_PI * (r + 0.5) / 16, phi = 2 * M_PI * (c + 0.5) / 32;
+            const double n[4] = {-std::sin(theta) * std::cos(phi), std::cos(theta), -std::sin(theta) * std::sin(phi), 1};
+            for (int ch = 0; ch < 3; ++ch) {
+                const json& M = m["matrices"][ch == 0 ? "R" : ch == 1 ? "G" : "B"];
+                double e = 0;
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 4; ++k) e += n[i] * M[i][k].get<double>() * n[k];
+                worst = std::max(worst, std::abs(e - px[(r * 32 + c) * 3 + ch]) / std::abs(e));
+            }
+        }
+    EXPECT_LT(worst, 1e-5) << "float32 pixels and 9-digit matrices";  // both ~1e-7 relative
+    // The hallucinated ZH3 differs (negative control: the comparison can fail).
+    ASSERT_EQ(cli({"matrix", "--basis", "zh3-hallucinated", "-o", dir + "/h.json", kSky}).status, 0);
+    EXPECT_NE(json::parse(test::readFile(dir + "/h.json"))["matrices"], m["matrices"]);
+}
+
+TEST(BasisCli, FormatsSunAndBadUsage) {
+    const std::string dir = test::tempDir("basiscli");
+    // With --sun auto the count is chosen by the representation's own error, as --sun auto does for SH.
+    const Result g = cli({"project", "--basis", "l1-geomerics", "--sun", "auto", "--format", "glsl", kSky});
+    ASSERT_EQ(g.status, 0) << g;
+    EXPECT_NE(g.out.find("vec3 shbakeIrradiance(vec3 n)"), std::string::npos) << g.out;
+    EXPECT_NE(g.out.find("SHBAKE_LIGHT_IRRADIANCE[i]"), std::string::npos) << g.out;
+    EXPECT_NE(g.err.find("sun auto: took out 1 of 1 compact sources"), std::string::npos) << g.err;
+    const Result t = cli({"project", "--basis", "zh3", "--format", "text", kSky});
+    EXPECT_NE(t.out.find("\nzonal "), std::string::npos) << t.out;
+    // A basis file is not an SH file: readers refuse it rather than read its L1 alone.
+    ASSERT_EQ(cli({"project", "--basis", "zh3", "-o", dir + "/zh3.json", kSky}).status, 0);
+    const Result back = cli({"matrix", "-o", dir + "/never.json", dir + "/zh3.json"});
+    EXPECT_EQ(back.status, 1) << back;
+    EXPECT_NE(back.err.find("shbake-sh/1"), std::string::npos) << back.err;
+    for (const std::vector<std::string>& args :
+         {std::vector<std::string>{"project", "--basis", "zh4", kSky},
+          {"project", "--basis", "zh3", "--window", "hann", kSky},
+          {"project", "--basis", "zh3", "--lmax", "4", kSky},
+          {"project", "--basis", "auto", "--lmax", "auto", kSky},
+          {"project", "--basis", "zh3", "--preset", "threejs", kSky},
+          {"matrix", "--basis", "l1-geomerics", kSky},
+          {"irradiance", "--method", "exact", "--basis", "zh3", "-o", dir + "/never.exr", kSky}}) {
+        const Result u = cli(args);
+        EXPECT_EQ(u.status, 2) << u;
+        EXPECT_NE(u.err.find("basis"), std::string::npos) << u;
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir + "/never.json"));
+    EXPECT_FALSE(std::filesystem::exists(dir + "/never.exr"));
+}
