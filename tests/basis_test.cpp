@@ -65,7 +65,7 @@ IrradianceReference referenceOf(const BasisLighting& truth) {
 }  // namespace
 
 TEST(Basis, Zh3AsShIsTheSameFunctionAndItsMatricesToo) {
-    for (LightingBasis basis : {LightingBasis::Zh3, LightingBasis::Zh3Hallucinated}) {
+    for (LightingBasis basis : {LightingBasis::Zh3, LightingBasis::Zh3Hallucinated, LightingBasis::Zh3Fitted}) {
         const BasisLighting b = toBasis(generic(), basis);
         const SHCoefficients sh = basisAsSh(b);
         ASSERT_EQ(sh.lmax, 2);
@@ -91,7 +91,7 @@ TEST(Basis, Zh3AsShIsTheSameFunctionAndItsMatricesToo) {
 TEST(Basis, CHeaderEvaluatesTheSameIrradiance) {
     const std::string dir = test::tempDir("basis_c");
     const std::vector<Vec3> normals = fibonacciSphere(24);
-    for (LightingBasis basis : {LightingBasis::L1Geomerics, LightingBasis::Zh3, LightingBasis::Zh3Hallucinated}) {
+    for (LightingBasis basis : {LightingBasis::L1Geomerics, LightingBasis::Zh3, LightingBasis::Zh3Hallucinated, LightingBasis::Zh3Fitted}) {
         const BasisLighting b = toBasis(generic(), basis);
         const std::string stem = dir + "/" + basisName(basis);
         std::ofstream(stem + ".h") << basisToC(b);
@@ -125,7 +125,9 @@ TEST(Basis, AutoPicksTheFewestFloatsMeetingTheTolerance) {
     truth.lights.clear();
     const IrradianceReference ref = referenceOf(toBasis(truth, LightingBasis::Sh));
     const WindowSpec none = parseWindow("none");
-    BasisChoice c = chooseBasis({truth}, none, ref, 1e-9);
+    // zh3-fitted is exact here too (the same axis): left out, so that there is one cheapest.
+    const std::vector<LightingBasis> bases{LightingBasis::L1Geomerics, LightingBasis::Zh3Hallucinated, LightingBasis::Zh3};
+    BasisChoice c = chooseBasis({truth}, none, ref, 1e-9, ErrorMetric::Mean, bases);
     ASSERT_TRUE(c.met);
     EXPECT_EQ(c.chosen.lighting.basis, LightingBasis::Zh3);
     EXPECT_EQ(c.chosen.floats, 15);
@@ -137,20 +139,58 @@ TEST(Basis, AutoPicksTheFewestFloatsMeetingTheTolerance) {
     EXPECT_EQ(c.chosen.lighting.basis, LightingBasis::Sh);
     EXPECT_EQ(c.chosen.lmax, 2);
     // Any tolerance: lmax 0 (3 floats) when it meets it; nothing when nothing does.
-    c = chooseBasis({truth}, none, ref, 10);
+    c = chooseBasis({truth}, none, ref, 10, ErrorMetric::Mean, bases);
     EXPECT_EQ(c.chosen.floats, 3);
     SHCoefficients l1 = truth;
     l1.lmax = 1;
     l1.rgb.resize(4);
-    c = chooseBasis({l1}, none, ref, 1e-9);
+    c = chooseBasis({l1}, none, ref, 1e-9, ErrorMetric::Mean, bases);
     EXPECT_FALSE(c.met);
     // Lights count 6 floats each: a residual with a light costs more.
     SHCoefficients lit = truth;
     lit.lights.push_back(generic().lights[0]);
     lit.lights[0].irradiance = {0, 0, 0};  // a light that adds nothing: same error, more floats
-    c = chooseBasis({lit, truth}, none, ref, 1e-9);
+    c = chooseBasis({lit, truth}, none, ref, 1e-9, ErrorMetric::Mean, bases);
     EXPECT_EQ(c.chosen.lights, 0u);
     EXPECT_EQ(c.chosen.floats, 15);
+}
+
+TEST(Basis, Zh3FittedFindsTheZonalAxisOffTheL1Direction) {
+    // Band 2 zonal along b, 50° from the L1 axis, of the mean's hue: zh3-fitted is exact, zh3 is not.
+    const Vec3 b = normalized({0.7, -0.2, 0.6}), l1 = normalized({0.1, 0.9, -0.3});
+    SHCoefficients sh = radiance(2);
+    const std::vector<double> yb = evalSH(2, b[0], b[1], b[2]), yl = evalSH(1, l1[0], l1[1], l1[2]);
+    const double hue[3] = {1.0, 0.8, 0.5};
+    for (int c = 0; c < 3; ++c) {
+        sh.rgb[0][c] = 2 * hue[c];
+        for (int m = -1; m <= 1; ++m) sh.rgb[shIndex(1, m)][c] = 0.7 * hue[c] * yl[shIndex(1, m)];
+        for (int m = -2; m <= 2; ++m) sh.rgb[shIndex(2, m)][c] = -0.4 * hue[c] * std::sqrt(4 * kPi / 5) * yb[shIndex(2, m)];
+    }
+    const BasisLighting f = toBasis(sh, LightingBasis::Zh3Fitted);
+    EXPECT_NEAR(std::abs(dot(f.axis, b)), 1, 1e-12);  // ±b: the same zonal axis
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(f.zonal[c], -0.4 * hue[c], 1e-12) << c;
+    const std::vector<Vec3> normals = fibonacciSphere(400);
+    const std::vector<RGB> fitted = basisIrradiance(f, normals), full = basisIrradiance(toBasis(sh, LightingBasis::Sh), normals),
+                           l1axis = basisIrradiance(toBasis(sh, LightingBasis::Zh3), normals);
+    double worstFitted = 0, worstL1 = 0;
+    for (std::size_t i = 0; i < normals.size(); ++i)
+        for (int c = 0; c < 3; ++c)
+            worstFitted = std::max(worstFitted, std::abs(fitted[i][c] - full[i][c])),
+            worstL1 = std::max(worstL1, std::abs(l1axis[i][c] - full[i][c]));
+    EXPECT_LT(worstFitted, 1e-12);  // rounding only
+    EXPECT_GT(worstL1, 0.05);       // negative control: the L1 axis misses it
+    // On a generic band 2 the closed form is the optimum: no direction of a
+    // dense sphere captures more luminance zonal energy.
+    const BasisLighting g = toBasis(generic(), LightingBasis::Zh3Fitted);
+    auto zonalY = [&](const Vec3& a) {
+        const std::vector<double> y = evalSH(2, a[0], a[1], a[2]);
+        double z = 0;
+        for (int m = -2; m <= 2; ++m) z += luminance(generic().rgb[shIndex(2, m)]) * y[shIndex(2, m)];
+        return std::sqrt(4 * kPi / 5) * z;
+    };
+    const double best = std::abs(zonalY(g.axis));
+    EXPECT_NEAR(luminance(g.zonal), zonalY(g.axis), 1e-12);
+    for (const Vec3& a : fibonacciSphere(20000)) ASSERT_LE(std::abs(zonalY(a)), best + 1e-12) << a[0] << " " << a[1] << " " << a[2];
 }
 
 TEST(Basis, Zh3IsExactForL1PlusAZonalBandAlongItsAxis) {
@@ -217,7 +257,9 @@ TEST(Basis, SizesNamesAndRefusals) {
     EXPECT_EQ(basisFloats(LightingBasis::L1Geomerics, 1), 12);
     EXPECT_EQ(basisFloats(LightingBasis::Zh3, 1), 15);
     EXPECT_EQ(basisFloats(LightingBasis::Zh3Hallucinated, 1), 12);
-    for (LightingBasis b : {LightingBasis::Sh, LightingBasis::L1Geomerics, LightingBasis::Zh3, LightingBasis::Zh3Hallucinated})
+    EXPECT_EQ(basisFloats(LightingBasis::Zh3Fitted, 1), 15);
+    for (LightingBasis b :
+         {LightingBasis::Sh, LightingBasis::L1Geomerics, LightingBasis::Zh3, LightingBasis::Zh3Hallucinated, LightingBasis::Zh3Fitted})
         EXPECT_EQ(basisFromName(basisName(b)), b);
     EXPECT_THROW(basisFromName("zh4"), Error);
     EXPECT_THROW(toBasis(radiance(1), LightingBasis::Zh3), Error);  // needs band 2

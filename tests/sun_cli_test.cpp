@@ -129,7 +129,9 @@ TEST(SunCli, ReportMeetsTheGoalOnTheSampleProbes) {
         const json* sun = nullptr;
         const json* l1 = nullptr;
         const json* zh3 = nullptr;
+        const json* fitted = nullptr;
         for (const json& row : j["probe"]["rows"]) {
+            if (row["basis"] == "zh3-fitted" && row["sun"] == "off") fitted = &row;
             if (row["basis"] == "sh" && row["lmax"] == 2) (row["sun"] == "off" ? plain : sun) = &row;
             if (row["basis"] == "sh" && row["lmax"] == 1 && row["sun"] == "off") l1 = &row;
             if (row["basis"] == "zh3" && row["sun"] == "off") zh3 = &row;
@@ -139,6 +141,11 @@ TEST(SunCli, ReportMeetsTheGoalOnTheSampleProbes) {
         // ZH3 against linear SH (L1, 12 floats): the issue asks for 2x in mean error. The sky's sun makes its
         // lighting nearly zonal (4.3x here); the studio's several sources do not (1.5x: not met, and not asserted).
         if (probe == kSky) EXPECT_LT(2 * (*zh3)["luminance"]["mean"].get<double>(), (*l1)["luminance"]["mean"].get<double>());
+        // zh3-fitted (15 floats, the axis fitted to band 2): 4.3x (sky) and 4.5x (studio). It was designed after
+        // the studio's 1.5x, so these two are not held out; sun_test's analytic probes are.
+        ASSERT_TRUE(fitted) << probe;
+        EXPECT_EQ((*fitted)["bytes"], 60);
+        EXPECT_LT(2 * (*fitted)["luminance"]["mean"].get<double>(), (*l1)["luminance"]["mean"].get<double>()) << probe;
         ASSERT_TRUE(plain && sun) << probe;
         EXPECT_GE((*sun)["lights"].get<int>(), 1) << probe;
         EXPECT_EQ((*sun)["bytes"].get<int>(), (*plain)["bytes"].get<int>() + 24 * (*sun)["lights"].get<int>());

@@ -28,7 +28,7 @@ int runMatrix(const MatrixSettings& s, const Context& ctx) {
     if (!s.preset.empty() && s.lighting.sunRequested()) throw UsageError("--preset writes only SH; --sun needs shbake's own formats");
     if (!s.preset.empty() && s.lighting.basisRequested()) throw UsageError("--preset writes SH; --basis needs shbake's own formats");
     if (s.lighting.basis == LightingBasis::L1Geomerics)
-        throw UsageError("--basis l1-geomerics is not a quadratic form in n (non-linear); the 4x4 matrices hold sh, zh3 or zh3-hallucinated");
+        throw UsageError("--basis l1-geomerics is not a quadratic form in n (non-linear); the 4x4 matrices hold sh or a zh3 basis");
     checkOutputPath(s.output);
     checkDepfile(s.depfile, s.output);
     const Lighting light = prepareLighting(ctx, s.input, s.probeOptions, s.lighting);
@@ -64,9 +64,9 @@ void registerMatrix(CLI::App& app, Runner& run) {
     s->lighting.lmaxLimit = 2;  // the 4x4 form holds bands 0..2
     addLightingOptions(*cmd, s->lighting, true);
     addSunOption(*cmd, s->lighting, "The lights are written after the matrices (JSON \"lights\"; GLSL/HLSL constants)");
-    s->lighting.autoBases = {LightingBasis::Zh3Hallucinated, LightingBasis::Zh3};  // the quadratic forms
+    s->lighting.autoBases = {LightingBasis::Zh3Hallucinated, LightingBasis::Zh3, LightingBasis::Zh3Fitted};  // the quadratic forms
     addBasisOption(*cmd, s->lighting,
-                   "zh3 and zh3-hallucinated are quadratic forms: their matrices are exact (l1-geomerics is refused); "
+                   "the zh3 bases are quadratic forms: their matrices are exact (l1-geomerics is refused); "
                    "JSON \"lighting_basis\" names it");
     addProbeOptions(*cmd, s->probeOptions);
     addDepfileOption(*cmd, s->depfile);

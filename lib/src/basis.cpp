@@ -34,6 +34,46 @@ SHCoefficients firstBands(const SHCoefficients& sh, int lmax) {
     return out;
 }
 
+// The eigenvalue of largest magnitude of a symmetric 3×3 matrix and its unit
+// eigenvector (cyclic Jacobi rotations to convergence; deterministic). A
+// zero matrix gives (0, +Z). The vector's sign is fixed (largest component
+// positive): ±a are the same zonal axis.
+std::pair<double, Vec3> dominantEigen(Mat3 a) {
+    Mat3 v = identityMat3();
+    for (int sweep = 0; sweep < 50; ++sweep) {
+        const double off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
+        const double diag = a[0][0] * a[0][0] + a[1][1] * a[1][1] + a[2][2] * a[2][2];
+        if (off <= 1e-30 * diag || off == 0) break;
+        for (int p = 0; p < 2; ++p)
+            for (int r = p + 1; r < 3; ++r) {
+                if (a[p][r] == 0) continue;
+                const double theta = 0.5 * std::atan2(2 * a[p][r], a[r][r] - a[p][p]);
+                const double c = std::cos(theta), sn = std::sin(theta);
+                for (int k = 0; k < 3; ++k) {  // a ← a G (columns p, r)
+                    const double akp = a[k][p], akr = a[k][r];
+                    a[k][p] = c * akp - sn * akr, a[k][r] = sn * akp + c * akr;
+                }
+                for (int k = 0; k < 3; ++k) {  // a ← Gᵀ a (rows p, r)
+                    const double apk = a[p][k], ark = a[r][k];
+                    a[p][k] = c * apk - sn * ark, a[r][k] = sn * apk + c * ark;
+                }
+                for (int k = 0; k < 3; ++k) {
+                    const double vkp = v[k][p], vkr = v[k][r];
+                    v[k][p] = c * vkp - sn * vkr, v[k][r] = sn * vkp + c * vkr;
+                }
+            }
+    }
+    int best = 2;  // ties: the last, +Z for a zero matrix
+    for (int i = 1; i >= 0; --i)
+        if (std::abs(a[i][i]) > std::abs(a[best][best])) best = i;
+    Vec3 e{v[0][best], v[1][best], v[2][best]};
+    int big = 0;
+    for (int i = 1; i < 3; ++i)
+        if (std::abs(e[i]) > std::abs(e[big])) big = i;
+    if (e[big] < 0) e = scale(e, -1);
+    return {a[best][best], normalized(e)};
+}
+
 // The lights' clamped cosines at unit normal n.
 void addLights(const SHCoefficients& sh, const Vec3& n, RGB& e) {
     for (const DirectionalLight& l : sh.lights) {
@@ -50,12 +90,14 @@ const char* basisName(LightingBasis b) {
     case LightingBasis::L1Geomerics: return "l1-geomerics";
     case LightingBasis::Zh3: return "zh3";
     case LightingBasis::Zh3Hallucinated: return "zh3-hallucinated";
+    case LightingBasis::Zh3Fitted: return "zh3-fitted";
     }
     return "sh";
 }
 
 LightingBasis basisFromName(const std::string& name) {
-    for (LightingBasis b : {LightingBasis::Sh, LightingBasis::L1Geomerics, LightingBasis::Zh3, LightingBasis::Zh3Hallucinated})
+    for (LightingBasis b :
+         {LightingBasis::Sh, LightingBasis::L1Geomerics, LightingBasis::Zh3, LightingBasis::Zh3Hallucinated, LightingBasis::Zh3Fitted})
         if (name == basisName(b)) return b;
     throw Error("", std::string("unknown basis '") + name + "' (" + kLightingBasisList + ")");
 }
@@ -66,6 +108,7 @@ int basisFloats(LightingBasis b, int lmax) {
     case LightingBasis::L1Geomerics: return 12;
     case LightingBasis::Zh3: return 15;
     case LightingBasis::Zh3Hallucinated: return 12;
+    case LightingBasis::Zh3Fitted: return 15;
     }
     return 0;
 }
@@ -78,11 +121,31 @@ BasisLighting toBasis(const SHCoefficients& radiance, LightingBasis basis) {
         out.sh = radiance;
         return out;
     }
-    const int need = basis == LightingBasis::Zh3 ? 2 : 1;
+    const int need = basis == LightingBasis::Zh3 || basis == LightingBasis::Zh3Fitted ? 2 : 1;
     if (radiance.lmax < need)
         throw Error("", std::string("basis ") + basisName(basis) + " needs coefficients up to lmax " + std::to_string(need));
     out.sh = firstBands(radiance, 1);
     if (basis == LightingBasis::L1Geomerics) return out;
+    if (basis == LightingBasis::Zh3Fitted) {
+        // z_Y(a) = aᵀ Q a on the unit sphere: Q = √(4π/5) Σ_m L_2m,Y B_m with
+        // Y_2m(a) = aᵀ B_m a (sh.h's polynomials; Y20 = c20 (2z² − x² − y²)).
+        const double k = 0.5 * 1.092548430592079, c20 = 0.315391565252520, h = 0.546274215296040;
+        double l2[5];
+        for (int m = -2; m <= 2; ++m) l2[m + 2] = luminance(radiance.rgb[shIndex(2, m)]);
+        Mat3 q{};
+        q[0][1] = q[1][0] = k * l2[0];                      // xy
+        q[1][2] = q[2][1] = k * l2[1];                      // yz
+        q[0][2] = q[2][0] = k * l2[3];                      // xz
+        q[0][0] = -c20 * l2[2] + h * l2[4];
+        q[1][1] = -c20 * l2[2] - h * l2[4];
+        q[2][2] = 2 * c20 * l2[2];
+        const double s = std::sqrt(4 * kPi / 5);
+        const auto [lambda, axis] = dominantEigen(q);
+        out.axis = axis;
+        const double zy = s * lambda, l0 = luminance(radiance.rgb[0]);
+        for (int c = 0; c < 3; ++c) out.zonal[c] = l0 > 0 ? zy * radiance.rgb[0][c] / l0 : zy;
+        return out;
+    }
     // The shared axis: the luminance L1 vector's direction.
     Vec3 lum{0, 0, 0};
     for (int c = 0; c < 3; ++c) {
@@ -156,7 +219,7 @@ SHCoefficients basisAsSh(const BasisLighting& b) {
     switch (b.basis) {
     case LightingBasis::Sh: return b.sh;
     case LightingBasis::L1Geomerics:
-        throw Error("", "basis l1-geomerics is not a quadratic form in n (its reconstruction is non-linear); use sh, zh3 or zh3-hallucinated");
+        throw Error("", "basis l1-geomerics is not a quadratic form in n (its reconstruction is non-linear); use sh or a zh3 basis");
     default: break;
     }
     SHCoefficients out = firstBands(b.sh, 2);
@@ -174,6 +237,10 @@ const char* basisReconstruction(LightingBasis b) {
         return "Geomerics' non-linear L1 (Hazel, CEDEC 2015), per channel: E0 = pi Y00 L00, E1 = (2pi/3) 0.488603 (L11, L1-1, L10), "
                "r = min(|E1| / (2 E0), 1), q = (1 + dot(E1/|E1|, n)) / 2, p = 1 + 2r, a = (1 - r) / (1 + r), "
                "E(n) = E0 (a + (1 - a) (p + 1) q^p); E(n) = E0 + dot(E1, n) when E0 <= 0 or E1 = 0";
+    case LightingBasis::Zh3Fitted:
+        return "ZH3 with a fitted axis, per channel: E(n) = pi Y00 L00 + (2pi/3) 0.488603 dot((L11, L1-1, L10), n) "
+               "+ (pi/4) zonal 0.315392 (3 dot(axis, n)^2 - 1); axis: the unit vector maximising the luminance band-2 energy "
+               "of one zonal harmonic (stored: its two angles), zonal = zonal_luminance L00 / luminance(L00) per channel";
     case LightingBasis::Zh3:
     case LightingBasis::Zh3Hallucinated:
         return "ZH3 (Roughton et al., I3D 2024), per channel: E(n) = pi Y00 L00 + (2pi/3) 0.488603 dot((L11, L1-1, L10), n) "
@@ -212,7 +279,10 @@ std::string basisToJson(const BasisLighting& b, const MinIrradiance& minE) {
         }
         j[it.key()] = it.value();
         if (it.key() == "coefficients" && b.basis != LightingBasis::L1Geomerics)
+        {
             j["zh3"] = {{"axis", {b.axis[0], b.axis[1], b.axis[2]}}, {"zonal", {b.zonal[0], b.zonal[1], b.zonal[2]}}};
+            if (b.basis == LightingBasis::Zh3Fitted) j["zh3"]["zonal_luminance"] = luminance(b.zonal);
+        }
     }
     return dumpJson(j);
 }

@@ -287,7 +287,7 @@ BasisChoice chooseBasis(const std::vector<SHCoefficients>& residuals, const Wind
         for (int l = 0; l <= r.lmax; ++l) c.tried.push_back(measureBasis(r, LightingBasis::Sh, l, window, reference));
         if (r.lmax >= 1)
             for (LightingBasis b : bases)
-                if (b != LightingBasis::Sh && (b != LightingBasis::Zh3 || r.lmax >= 2)) c.tried.push_back(measureBasis(r, b, 1, window, reference));
+                if (b != LightingBasis::Sh && (r.lmax >= 2 || (b != LightingBasis::Zh3 && b != LightingBasis::Zh3Fitted))) c.tried.push_back(measureBasis(r, b, 1, window, reference));
     }
     for (const BasisMeasure& m : c.tried) {
         const double e = metricValue(m.error.luminance, metric);

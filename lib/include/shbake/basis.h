@@ -25,6 +25,23 @@
 //  zh3-hallucinated   zh3 with z_c guessed from L1 (the paper's curve fit,
 //                     §3.4.3): with t = |L1_c·a| / L00_c,
 //                     z_c = L00_c (0.08 t + 0.6 t²). 12 floats.
+//  zh3-fitted         zh3 with the axis fitted instead of taken from L1,
+//                     in 15 floats too: the axis a maximising the band-2
+//                     luminance energy a single zonal harmonic captures,
+//                     |z_Y(a)| with z_Y(a) = √(4π/5) Σ_m L_2m,Y Y_2m(a)
+//                     (L_2m,Y the Rec.709 luminance of band 2): the same
+//                     least-squares fit of band 2 as zh3, over the axis too.
+//                     On the unit sphere z_Y(a) = aᵀ Q a with Q symmetric and
+//                     traceless (band 2 is quadratic), so the optimum is
+//                     Q's eigenvector of largest |eigenvalue| λ, and
+//                     z_Y = λ (closed form, no search). One zonal
+//                     coefficient is stored, luminance's; each channel's is
+//                     z_c = z_Y L00_c / L00_Y (band 2 given the hue of the
+//                     mean; z_Y on every channel when L00_Y ≤ 0). Stored:
+//                     L00, L1 (12), the axis as two angles, z_Y. Added after
+//                     the paper's L1 axis missed the 2× on the
+//                     sample studio (its band-2 zonal axis is 22° from the
+//                     L1 direction); held-out probes in sun_test.
 // A probe whose luminance L1 is zero has no axis: zh3 uses +Z (band 2 is
 // then fitted along it); zh3-hallucinated adds nothing (t = 0).
 #pragma once
@@ -35,15 +52,15 @@
 
 namespace shbake {
 
-enum class LightingBasis { Sh, L1Geomerics, Zh3, Zh3Hallucinated };
-constexpr const char* kLightingBasisList = "sh, l1-geomerics, zh3, zh3-hallucinated";
+enum class LightingBasis { Sh, L1Geomerics, Zh3, Zh3Hallucinated, Zh3Fitted };
+constexpr const char* kLightingBasisList = "sh, l1-geomerics, zh3, zh3-hallucinated, zh3-fitted";
 const char* basisName(LightingBasis);
 // A name of kLightingBasisList; throws Error("", ...) otherwise.
 LightingBasis basisFromName(const std::string& name);
 
 // float32 values the representation stores (colour channels included),
 // not counting lights: sh 3 (lmax+1)², l1-geomerics 12, zh3 15,
-// zh3-hallucinated 12.
+// zh3-hallucinated 12, zh3-fitted 15.
 int basisFloats(LightingBasis basis, int lmax);
 
 // A representation of the lighting: the coefficients it keeps (`sh`:
@@ -69,7 +86,7 @@ std::vector<RGB> basisIrradiance(const BasisLighting& lighting, const std::vecto
 MinIrradiance basisMinIrradiance(const BasisLighting& lighting, int samples = 16384);
 
 // The representation as radiance coefficients whose irradiance is the same
-// function: sh as it is; zh3 and zh3-hallucinated exactly, at lmax 2, as L1
+// function: sh as it is; the zh3 bases exactly, at lmax 2, as L1
 // plus band 2 z_c √(4π/5) Y_2m(a) (the addition theorem: that band is
 // z_c Y20(a·ω)), with the lights. This is what the 4×4 matrices of a ZH3
 // lighting are built from (its E is a quadratic form in n). l1-geomerics is
@@ -80,8 +97,8 @@ SHCoefficients basisAsSh(const BasisLighting& lighting);
 // toC, toGlsl, toText). The other bases: JSON schema "shbake-basis/1" (the
 // conventions and metadata of shbake-sh/1, "coefficients" the L1 radiance
 // coefficients L00, L1−1, L10, L11, "lighting_basis" the name and size,
-// "reconstruction" the formula of E(n), for zh3 and zh3-hallucinated "zh3"
-// {"axis", "zonal"}; shbake-sh/1 readers refuse it, so that an L1 is never
+// "reconstruction" the formula of E(n), for the zh3 bases "zh3"
+// {"axis", "zonal"} (zh3-fitted also "zonal_luminance", its stored z_Y); shbake-sh/1 readers refuse it, so that an L1 is never
 // read without its reconstruction); C and GLSL constants with a function
 // evaluating E(n) (shbake_irradiance / shbakeIrradiance, the lights
 // included); text: the formula and the numbers.

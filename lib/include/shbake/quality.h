@@ -234,10 +234,11 @@ struct BasisChoice {
 // --basis auto: the candidates are, for each of `residuals` (the probe's
 // unwindowed radiance coefficients with 0, 1, … lights taken out, or just
 // one of them), sh at every lmax 0..residual.lmax (windowed with `window`)
-// and each of `bases` other than sh (zh3 only when residual.lmax ≥ 2); the
+// and each of `bases` other than sh (the zh3 bases that fit band 2 only when residual.lmax ≥ 2); the
 // cheapest meeting `tolerance` (metric of the luminance error) by
 // cheaperSetting wins.
-inline const std::vector<LightingBasis> kAutoBases{LightingBasis::L1Geomerics, LightingBasis::Zh3Hallucinated, LightingBasis::Zh3};
+inline const std::vector<LightingBasis> kAutoBases{LightingBasis::L1Geomerics, LightingBasis::Zh3Hallucinated, LightingBasis::Zh3,
+                                                  LightingBasis::Zh3Fitted};
 BasisChoice chooseBasis(const std::vector<SHCoefficients>& residuals, const WindowSpec& window,
                         const IrradianceReference& reference, double tolerance, ErrorMetric metric = ErrorMetric::Mean,
                         const std::vector<LightingBasis>& bases = kAutoBases);

@@ -46,7 +46,7 @@ struct ProbeReportOptions {
     // window rows are always measured. The CLI asks for kDefaultReportBases.
     std::vector<std::string> bases{"sh"};
 };
-inline const std::vector<std::string> kDefaultReportBases{"sh", "l1-geomerics", "zh3", "zh3-hallucinated"};
+inline const std::vector<std::string> kDefaultReportBases{"sh", "l1-geomerics", "zh3", "zh3-hallucinated", "zh3-fitted"};
 
 // The storage of a lighting representation as float32: 3 floats per SH
 // coefficient, 6 per directional light (direction, RGB irradiance).
