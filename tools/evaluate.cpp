@@ -53,6 +53,7 @@ struct EvaluateSettings {
     std::vector<double> lightRotate;  // --light-rotate YAW[,PITCH[,ROLL]], the older spelling
     int lmax = -1;       // -1 = the transfer's lmax, at least kMinProbeLmax
     std::string window = kDefaultWindow;
+    LightingSettings sun;  // --sun: only its sun and sunAuto are read
     int frames = kDefaultFrames;
     std::string turn = kDefaultTurn;
     std::string pipeline = kDefaultPipeline;
@@ -253,9 +254,8 @@ void loadLight(const EvaluateSettings& s, const Context& ctx, Evaluation& e) {
                     : e.shading == Shading::Matrix     ? kMinProbeLmax
                                                        : std::max(kMinProbeLmax, e.transferLmax);
     lighting.window = s.window;
+    lighting.sun = s.sun.sun, lighting.sunAuto = s.sun.sunAuto;
     e.light = prepareLighting(ctx, s.light, s.probeOptions, lighting);
-    if (!e.light.sh.lights.empty())
-        ctx.warn(s.light + ": its " + std::to_string(e.light.sh.lights.size()) + " directional lights are not rendered (only the SH)");
     const bool usesPrt = e.shading != Shading::Matrix && e.transferLmax >= 0;
     if (usesPrt && e.light.sh.lmax < e.transferLmax)
         ctx.warn((s.light.empty() ? probeName(s.light, s.probeOptions) : s.light) + ": lighting lmax " +
@@ -288,6 +288,8 @@ Evaluation prepare(const EvaluateSettings& s, const Context& ctx) {
     frameView(s, ctx, e);
     loadLight(s, ctx, e);
     e.pipeline = choosePipeline(s);
+    if (!e.light.sh.lights.empty() && e.pipeline != Pipeline::Forward)
+        throw UsageError("directional lights (--sun, or an SH file's \"lights\") render in the forward pipeline only; use --pipeline forward");
     return e;
 }
 
@@ -310,6 +312,12 @@ ImageMetadata frameMetadata(const EvaluateSettings& s, const Evaluation& e, cons
     for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) rot += (rot.empty() ? "" : " ") + fmt("%.9g", rotation[i][j]);
     m.push_back({"shbake:light_rotation", rot});
+    if (!e.light.sh.lights.empty()) {
+        m.push_back({"shbake:lights", lightsJson(e.light.sh.lights).dump()});
+        m.push_back({"shbake:lights_shading",
+                     "each light adds albedo * irradiance * max(n.direction, 0) * V / pi, V from a shadow map (hard shadows), "
+                     "the lights turned with the lighting"});
+    }
     if (frame >= 0) m.push_back({"shbake:frame_index", std::to_string(frame)});
     return m;
 }
@@ -494,6 +502,9 @@ void registerEvaluate(CLI::App& app, Runner& run) {
         ->check(CLI::IsMember({"auto", "forward", "visibility", "visibility-gl"}));
     cmd->add_option("--stats", s->stats, "Write the turntable's timings as JSON to FILE");
     addGltfOptions(*cmd, s->gltfOptions);
+    addSunOption(*cmd, s->sun,
+                 "The lights add their clamped cosines with hard shadows from a shadow map per light (forward pipeline), "
+                 "turned with the lighting; the SH (and the transfer) hold the rest");
     addProbeOptions(*cmd, s->probeOptions);
     addDepfileOption(*cmd, s->depfile);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runEvaluate(*s, ctx); }; });

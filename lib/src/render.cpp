@@ -22,6 +22,7 @@ SHCoefficients detail::rotated(const SHCoefficients& sh, const Mat3& r) {
     SHRotation(r, sh.lmax).apply(flat, 3);
     for (std::size_t i = 0; i < sh.rgb.size(); ++i)
         for (int c = 0; c < 3; ++c) out.rgb[i][c] = flat[i * 3 + c];
+    for (DirectionalLight& l : out.lights) l.direction = multiply(r, l.direction);  // the lights turn with the SH
     return out;
 }
 
@@ -53,6 +54,7 @@ Renderer::Impl::Impl(const RenderScene& scene, const RenderSettings& s) : contex
                              " (offered: " + list + ")");
     }
     upload(scene);
+    shadows.setBounds(scene.scene.boundsMin, scene.scene.boundsMax);
     buildPrograms();
     buildFramebuffers();
     glCreateVertexArrays(1, &emptyVao);
@@ -60,6 +62,7 @@ Renderer::Impl::Impl(const RenderScene& scene, const RenderSettings& s) : contex
 }
 
 Renderer::Impl::~Impl() {
+    shadows.release();
     for (const gl::Program* p : {&forwardProgram, &visibilityProgram, &backgroundProgram, &resolveProgram, &extractProgram})
         glDeleteProgram(p->id);
     glDeleteBuffers(1, &extractBuffer);
@@ -102,6 +105,8 @@ void Renderer::Impl::querySamples() {
 // One frame into `img` (read back from OpenGL unless the CPU made it).
 void Renderer::Impl::frame(const Camera& cam, const Mat3& rotation, Pipeline pipeline, FrameTiming* timing, Image* img) {
     eye = cameraEye(cam);
+    if (!lighting.lights.empty() && pipeline != Pipeline::Forward)
+        throw Error(kGl, "directional lights (and their shadow maps) render in the forward pipeline only");
     if (pipeline == Pipeline::Visibility) {
         visibilityCpu(cam, rotation, timing, img ? *img : cpuScratch);
         return;

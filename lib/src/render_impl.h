@@ -20,6 +20,7 @@
 #include "render_background.h"
 #include "render_gl.h"
 #include "render_glossy.h"
+#include "render_lights.h"
 #include "shbake/render.h"
 
 namespace shbake {
@@ -144,6 +145,8 @@ struct Renderer::Impl {
     std::vector<std::shared_ptr<const GlossyPrimitive>> glossy;  // per primitive, glossy PRT only
     std::array<double, 4> eye{0, 0, 1, 0};  // this frame's camera (cameraEye), for glossy transfer
 
+    detail::ShadowMaps shadows;  // the directional lights' (render_lights.h)
+
     // render.cpp
     Impl(const RenderScene& scene, const RenderSettings& s);
     ~Impl();
@@ -169,6 +172,8 @@ struct Renderer::Impl {
     void forward(const Camera& cam, const Mat3& rotation, FrameTiming* timing);
     bool rasteriseVisibility(const Camera& cam, const Mat4& viewProj);
     void visibilityGl(const Camera& cam, const Mat3& rotation, FrameTiming* timing);
+    // render_lights.cpp: renders the shadow maps of sh.lights and sets `shaded`'s light uniforms
+    void shadowLights(const SHCoefficients& sh, const gl::Program& shaded);
     // render_radiance.cpp
     void vertexRadiance(const SHCoefficients& sh);
     void uploadVertexRadiance(const SHCoefficients& sh);

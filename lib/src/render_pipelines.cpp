@@ -26,7 +26,7 @@ void Renderer::Impl::buildPrograms() {
     using namespace shaders;
     const std::string head = "#version 430 core\n";
     forwardProgram = gl::program("forward", {{GL_VERTEX_SHADER, head + "#define FORWARD\n" + kCommon + kVertex},
-                                             {GL_FRAGMENT_SHADER, head + kCommon + kAlbedo + kForwardFragment}});
+                                             {GL_FRAGMENT_SHADER, head + kCommon + kAlbedo + detail::kLightsShader + kForwardFragment}});
     backgroundProgram = gl::program("background", {{GL_VERTEX_SHADER, head + kFullScreenVertex},
                                                    {GL_FRAGMENT_SHADER, head + kCommon + detail::kBackgroundShader + kBackgroundFragment}});
     for (const gl::Program* p : {&forwardProgram, &backgroundProgram})
@@ -228,6 +228,7 @@ void Renderer::Impl::forward(const Camera& cam, const Mat3& rotation, FrameTimin
     const Mat4 viewProj = multiply(projectionMatrix(cam, aspect), cam.view);
     const SHCoefficients sh = frameLighting(rotation, forwardProgram);
     uploadVertexRadiance(sh);
+    shadowLights(sh, forwardProgram);  // the turned lights' shadow maps
     if (timing) timing->lighting += secondsSince(t0);
 
     t0 = Clock::now();

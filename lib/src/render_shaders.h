@@ -93,11 +93,12 @@ vec3 albedo() {
 constexpr const char* kForwardFragment = R"(
 layout(location = 0) out vec4 oColour;
 void main() {
-    vec3 a = albedo();
+    vec3 a = albedo(), n = safeNormalize(vNormal);
+    vec3 lights = lightIrradiance(n, vWorld) / PI;  // render_lights.h: the directional lights, shadowed
     if (uMode == 1)
-        oColour = vec4(a * vTransferred, 1.0);
+        oColour = vec4(a * (vTransferred + lights), 1.0);
     else
-        oColour = vec4(a * irradiance(safeNormalize(vNormal)) / PI, 1.0);
+        oColour = vec4(a * irradiance(n) / PI + a * lights, 1.0);
 }
 )";
 

@@ -1,0 +1,54 @@
+// Private to the library: the directional lights of the lighting (sun.h,
+// coefficients.h's DirectionalLight) in the forward pipeline, with hard
+// shadows from a shadow map per light (render_impl.h).
+//
+// The exit radiance of a diffuse point x with albedo ρ and unit normal n
+// gains, per light k (direction d_k toward it, irradiance E_k at normal
+// incidence), ρ/π · E_k max(n·d_k, 0) V_k(x): the light's clamped cosine,
+// as irradiance --method sh adds it, with V_k the visibility toward the
+// light (1 lit, 0 shadowed). The SH part (transfer or matrices) holds the
+// residual and keeps its own soft shadows.
+//
+// V_k comes from a depth map rendered along −d_k with an orthographic
+// projection fitted to the scene's bounding sphere (centre c, radius r):
+// light space x = u·(p − c)/r, y = v·(p − c)/r, z = −d·(p − c)/r for an
+// orthonormal (u, v, d), so depth 0 is nearest the light. The maps are
+// rendered every frame from the turned lights, so the shadows follow the
+// light as it turns (--light-rotate, turntables of the light). A point is
+// looked up after moving it 1.5 map texels along its normal (normal-offset,
+// against acne on surfaces lit at grazing angles), then compared with the
+// map with a bias of 1.5 texels of depth; one nearest-texel comparison per
+// light: hard shadows, their edges exact to about a map texel
+// (2r / kShadowMapSize in world units).
+#pragma once
+#include <vector>
+
+#include "render_gl.h"
+#include "shbake/coefficients.h"
+#include "shbake/math.h"
+
+namespace shbake::detail {
+
+inline constexpr int kShadowMapSize = 2048;  // texels per side: 16 MiB of depth per light
+inline constexpr int kMaxRenderedLights = 16;  // kMaxSources (sun.h)
+
+struct ShadowMaps {
+    Vec3 centre{0, 0, 0};
+    double radius = 1;       // the scene's bounding sphere
+    int layers = 0;          // allocated depth layers
+    GLuint depth = 0, fbo = 0, lightBuffer = 0;
+    gl::Program program;     // depth only
+    std::vector<Mat4> matrices;  // world → light clip space, per light of the last frame
+
+    void setBounds(const Float3& boundsMin, const Float3& boundsMax);
+    // World → light clip space for a light toward unit `d`.
+    Mat4 lightMatrix(const Vec3& d) const;
+    void release();
+};
+
+// The forward fragment shader's light term (GLSL), vec3 lightIrradiance(vec3
+// n, vec3 p): Σ_k E_k max(n·d_k, 0) V_k(p) at the unit normal n of the
+// world point p.
+extern const char* const kLightsShader;
+
+}  // namespace shbake::detail
