@@ -307,3 +307,27 @@ TEST(BasisCli, FormatsSunAndBadUsage) {
     EXPECT_FALSE(std::filesystem::exists(dir + "/never.json"));
     EXPECT_FALSE(std::filesystem::exists(dir + "/never.exr"));
 }
+
+TEST(SunCli, EvaluateRendersTheLightsAndRecordsThem) {
+    // render_lights_test checks the shading and the shadows against a CPU reference; here the command:
+    // the light is taken out and rendered (recorded in the image), and the visibility pipelines refuse it.
+    const std::string dir = test::tempDir("suncli");
+    const std::string mesh = SHBAKE_SAMPLES "/suzanne-draco.glb";
+    const Result lit = cli({"evaluate", mesh, "--light", kSky, "--sun", "1", "--size", "48x48", "--samples", "1", "-o", dir + "/sun.exr"});
+    ASSERT_EQ(lit.status, 0) << lit;
+    auto in = OIIO::ImageInput::open(dir + "/sun.exr");
+    ASSERT_TRUE(in);
+    EXPECT_NE(in->spec().get_string_attribute("shbake:lights").find("directional"), std::string::npos);
+    EXPECT_NE(in->spec().get_string_attribute("shbake:lights_shading").find("shadow map"), std::string::npos);
+    // An SH file's lights render too: the same image as --sun 1 on the probe.
+    ASSERT_EQ(cli({"project", "--sun", "1", "-o", dir + "/sky.json", kSky}).status, 0);
+    ASSERT_EQ(cli({"evaluate", mesh, "--light", dir + "/sky.json", "--background", "transparent", "--size", "48x48", "--samples", "1",
+                   "-o", dir + "/file.exr"}).status, 0);
+    ASSERT_EQ(cli({"evaluate", mesh, "--light", kSky, "--sun", "1", "--background", "transparent", "--size", "48x48", "--samples", "1",
+                   "-o", dir + "/probe.exr"}).status, 0);
+    const std::vector<double> a = luminances(dir + "/file.exr"), b = luminances(dir + "/probe.exr");
+    EXPECT_LT(meanRelative(a, b), 1e-6);  // JSON's 17 digits against the same doubles: rounding only
+    const Result vis = cli({"evaluate", mesh, "--light", kSky, "--sun", "1", "--pipeline", "visibility", "-o", dir + "/never.exr"});
+    EXPECT_EQ(vis.status, 2) << vis;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/never.exr"));
+}

@@ -37,18 +37,21 @@ RGB skyRadiance(const Vec3& d) {
     return {0.5 * k, 0.6 * k, 0.9 * k};
 }
 
+using SkyFn = RGB (*)(const Vec3&);
+
 struct Sun {
     Vec3 direction;
     double radius = 0.25 * kDeg;  // a 0.5° disc
     double contrast = 1e4;        // its radiance / the sky's at its centre, per channel
+    SkyFn sky = skyRadiance;      // the sky it is set in
     RGB radiance() const {
-        const RGB s = skyRadiance(direction);
+        const RGB s = sky(direction);
         return {contrast * s[0], contrast * s[1], contrast * s[2]};
     }
     // Closed forms: Ω = 2π(1 − cos r); ∫_disc (L_sun − L_sky) cos dω = (L_sun − L_sky) π sin² r.
     double solidAngle() const { return 2 * kPi * (1 - std::cos(radius)); }
     RGB irradiance() const {
-        const RGB s = skyRadiance(direction), l = radiance();
+        const RGB s = sky(direction), l = radiance();
         const double k = kPi * std::sin(radius) * std::sin(radius);
         return {(l[0] - s[0]) * k, (l[1] - s[1]) * k, (l[2] - s[2]) * k};
     }
@@ -57,12 +60,12 @@ struct Sun {
 // The probe's pixels: the sky at each texel centre, and in texels near a sun
 // the solid-angle-weighted mean over a 64×64 sub-grid of the texel (the
 // disc replaces the sky where it covers it).
-std::vector<float> skyPixels(int w, int h, const std::vector<Sun>& suns) {
+std::vector<float> skyPixels(int w, int h, const std::vector<Sun>& suns, SkyFn sky = skyRadiance) {
     std::vector<float> px(std::size_t(w) * h * 3);
     for (int r = 0; r < h; ++r)
         for (int c = 0; c < w; ++c) {
             const Vec3 d = latlongDirection((c + 0.5) / w, (r + 0.5) / h);
-            RGB v = skyRadiance(d);
+            RGB v = sky(d);
             for (const Sun& sun : suns) {
                 if (dot(d, sun.direction) < std::cos(sun.radius + 2 * kDeg)) continue;
                 constexpr int kSub = 64;
@@ -89,8 +92,8 @@ constexpr int kW = 1536, kH = 768;
 // A texel centre: the sun on it covers it whole.
 Vec3 texelCentre(int c, int r) { return latlongDirection((c + 0.5) / kW, (r + 0.5) / kH); }
 
-std::string sunProbe(const std::string& name, const std::vector<Sun>& suns) {
-    return test::writeExrPixels(test::tempDir("sun") + "/" + name + ".exr", kW, kH, skyPixels(kW, kH, suns));
+std::string sunProbe(const std::string& name, const std::vector<Sun>& suns, SkyFn sky = skyRadiance, int w = kW) {
+    return test::writeExrPixels(test::tempDir("sun") + "/" + name + ".exr", w, w / 2, skyPixels(w, w / 2, suns, sky));
 }
 
 SourceSearch search(const std::string& path, int count = 1) {
@@ -240,6 +243,65 @@ TEST(Sun, SunPlusL2HalvesTheMeanErrorOfL2AndCutsTheMaxThreefold) {
     EXPECT_EQ(c.tried.size(), 2u);
     EXPECT_DOUBLE_EQ(c.tried[0], t.find(2, "none")->error.luminance.mean);
     EXPECT_DOUBLE_EQ(c.tried[1], t.find(2, "none", "auto")->error.luminance.mean);
+}
+
+// ---------------------------------------------------------------------------
+// Held-out probes for the goals of issue 19, written before measuring and
+// not tuned on: the analytic sun above, and a low sun at sunset over a dark
+// ground. Every number from measureProbe (the report's rows).
+
+// Sunset: warm, brightest at the horizon, falling off upward; a dark ground.
+RGB sunsetRadiance(const Vec3& d) {
+    if (d[1] < 0) return {0.12, 0.10, 0.08};
+    const double k = 0.3 + 0.7 * std::exp(-3 * d[1]);
+    return {1.0 * k, 0.7 * k, 0.5 * k};
+}
+
+struct HeldOut {
+    double l1, zh3, fitted, l2, sunL2, l2Max, sunL2Max;
+};
+
+HeldOut measureHeldOut(const std::string& path) {
+    ProbeReportOptions o;
+    o.lmaxMax = 2;
+    o.windows = {"none"};
+    o.repeats = 1;
+    o.sun = "auto";
+    o.bases = {"zh3", "zh3-fitted"};
+    const ProbeErrorTable t = measureProbe(probeOpener(path, {}), o);
+    EXPECT_EQ(t.sourcesFound, 1) << path;
+    const ProbeErrorRow *l1 = t.find(1, "none"), *l2 = t.find(2, "none"), *sun = t.find(2, "none", "auto");
+    const ProbeErrorRow *zh3 = t.findBasis("zh3"), *fitted = t.findBasis("zh3-fitted");
+    if (!l1 || !l2 || !sun || !zh3 || !fitted) {
+        ADD_FAILURE() << path << ": rows missing";
+        return {};
+    }
+    EXPECT_EQ(zh3->floats, 15);
+    EXPECT_EQ(fitted->floats, 15);
+    return {l1->error.luminance.mean, zh3->error.luminance.mean, fitted->error.luminance.mean, l2->error.luminance.mean,
+            sun->error.luminance.mean, l2->error.luminance.max, sun->error.luminance.max};
+}
+
+// 768×384 (texels of 0.47°): half the size of the probes above, a quarter of the time.
+TEST(Sun, HeldOutProbesAgainstTheGoals) {
+    const HeldOut noon = measureHeldOut(sunProbe("heldout-noon", {Sun{latlongDirection(0.3, 0.2)}}, skyRadiance, 768));
+    const HeldOut dusk = measureHeldOut(
+        sunProbe("heldout-dusk", {Sun{latlongDirection(0.62, 0.47), 0.25 * kDeg, 3e3, sunsetRadiance}}, sunsetRadiance, 768));
+    for (const auto& [name, h] : {std::pair{"noon", noon}, {"dusk", dusk}})
+        std::printf("held-out %s: L1 %.4f zh3 %.4f (%.2fx) zh3-fitted %.4f (%.2fx); L2 mean %.4f max %.4f, sun+L2 mean %.4f max %.4f\n",
+                    name, h.l1, h.zh3, h.l1 / h.zh3, h.fitted, h.l1 / h.fitted, h.l2, h.l2Max, h.sunL2, h.sunL2Max);
+    // Measured once, then written down (nothing tuned after): at 15 floats zh3-fitted beats L1 by
+    // 2x on both (4.1x, 3.5x); the paper's L1 axis does on dusk (2.3x), not on noon (1.4x).
+    EXPECT_LT(2 * noon.fitted, noon.l1);
+    EXPECT_LT(2 * dusk.fitted, dusk.l1);
+    EXPECT_LT(2 * dusk.zh3, dusk.l1);
+    // The sun as a light plus L2 halves the mean of L2 and cuts its max 3x at noon (0.01% vs 0.81%,
+    // 0.08% vs 3.3%); at dusk the dark ground's horizon, not the 3000x sun, is most of L2's error:
+    // 0.41% vs 0.65% mean (0.62x), 5.3% vs 7.9% max: lower, the goal not met.
+    EXPECT_LT(noon.sunL2, 0.5 * noon.l2);
+    EXPECT_LT(noon.sunL2Max, noon.l2Max / 3);
+    EXPECT_LT(dusk.sunL2, dusk.l2);
+    EXPECT_LT(dusk.sunL2Max, dusk.l2Max);
 }
 
 // ---------------------------------------------------------------------------
