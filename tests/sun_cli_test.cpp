@@ -158,7 +158,8 @@ TEST(SunCli, ReportMeetsTheGoalOnTheSampleProbes) {
     const Result t = cli({"report", "--sun", "auto", "--lmax-max", "2", "--windows", "none", "--repeats", "1", "--tolerance", "1%", kSky});
     ASSERT_EQ(t.status, 0) << t;
     EXPECT_NE(t.out.find("lmax 2 window none sun auto:"), std::string::npos) << t.out;
-    EXPECT_NE(t.out.find("cheapest: lmax 2 window none sun auto (mean"), std::string::npos) << t.out;
+    // At 1% the cheapest is ZH3 with a fitted axis and the sun (84 bytes, 0.61%), not lmax 2 and the sun (132 bytes).
+    EXPECT_NE(t.out.find("cheapest: basis zh3-fitted sun auto (mean"), std::string::npos) << t.out;
 }
 
 TEST(SunCli, NoCompactSourceAllZeroAndBadUsage) {
@@ -228,12 +229,14 @@ TEST(BasisCli, AutoChoosesWhatTheReportFindsCheapest) {
         EXPECT_TRUE(b["auto"]["met"].get<bool>());
         EXPECT_NE(r.err.find("basis auto: "), std::string::npos) << r.err;
     }
-    // At 7% the sky's cheapest is zh3 (15 floats): schema shbake-basis/1, its error the report's.
+    // At 7% the sky's cheapest is at 15 floats: zh3-fitted (6.63%) before zh3 (6.64%); schema shbake-basis/1.
     const Result r = cli({"project", "--basis", "auto", "--tolerance", "7%", kSky});
     const json j = json::parse(r.out);
     EXPECT_EQ(j["schema"], "shbake-basis/1");
-    EXPECT_EQ(j["lighting_basis"]["name"], "zh3");
+    EXPECT_EQ(j["lighting_basis"]["name"], "zh3-fitted");
+    EXPECT_EQ(j["lighting_basis"]["floats"], 15);
     EXPECT_EQ(j["coefficients"].size(), 4u);
+    EXPECT_TRUE(j["zh3"]["zonal_luminance"].is_number());
     EXPECT_EQ(j["zh3"]["zonal"].size(), 3u);
     // None meets 0.01%: the gate's exit status, nothing written.
     const std::string dir = test::tempDir("basiscli");
