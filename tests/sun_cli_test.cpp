@@ -129,7 +129,9 @@ TEST(SunCli, ReportMeetsTheGoalOnTheSampleProbes) {
         const json* sun = nullptr;
         const json* l1 = nullptr;
         const json* zh3 = nullptr;
+        const json* fitted = nullptr;
         for (const json& row : j["probe"]["rows"]) {
+            if (row["basis"] == "zh3-fitted" && row["sun"] == "off") fitted = &row;
             if (row["basis"] == "sh" && row["lmax"] == 2) (row["sun"] == "off" ? plain : sun) = &row;
             if (row["basis"] == "sh" && row["lmax"] == 1 && row["sun"] == "off") l1 = &row;
             if (row["basis"] == "zh3" && row["sun"] == "off") zh3 = &row;
@@ -139,6 +141,11 @@ TEST(SunCli, ReportMeetsTheGoalOnTheSampleProbes) {
         // ZH3 against linear SH (L1, 12 floats): the issue asks for 2x in mean error. The sky's sun makes its
         // lighting nearly zonal (4.3x here); the studio's several sources do not (1.5x: not met, and not asserted).
         if (probe == kSky) EXPECT_LT(2 * (*zh3)["luminance"]["mean"].get<double>(), (*l1)["luminance"]["mean"].get<double>());
+        // zh3-fitted (15 floats, the axis fitted to band 2): 4.3x (sky) and 4.5x (studio). It was designed after
+        // the studio's 1.5x, so these two are not held out; sun_test's analytic probes are.
+        ASSERT_TRUE(fitted) << probe;
+        EXPECT_EQ((*fitted)["bytes"], 60);
+        EXPECT_LT(2 * (*fitted)["luminance"]["mean"].get<double>(), (*l1)["luminance"]["mean"].get<double>()) << probe;
         ASSERT_TRUE(plain && sun) << probe;
         EXPECT_GE((*sun)["lights"].get<int>(), 1) << probe;
         EXPECT_EQ((*sun)["bytes"].get<int>(), (*plain)["bytes"].get<int>() + 24 * (*sun)["lights"].get<int>());
@@ -151,7 +158,8 @@ TEST(SunCli, ReportMeetsTheGoalOnTheSampleProbes) {
     const Result t = cli({"report", "--sun", "auto", "--lmax-max", "2", "--windows", "none", "--repeats", "1", "--tolerance", "1%", kSky});
     ASSERT_EQ(t.status, 0) << t;
     EXPECT_NE(t.out.find("lmax 2 window none sun auto:"), std::string::npos) << t.out;
-    EXPECT_NE(t.out.find("cheapest: lmax 2 window none sun auto (mean"), std::string::npos) << t.out;
+    // At 1% the cheapest is ZH3 with a fitted axis and the sun (84 bytes, 0.61%), not lmax 2 and the sun (132 bytes).
+    EXPECT_NE(t.out.find("cheapest: basis zh3-fitted sun auto (mean"), std::string::npos) << t.out;
 }
 
 TEST(SunCli, NoCompactSourceAllZeroAndBadUsage) {
@@ -200,4 +208,129 @@ TEST(SunCli, SameBytesForAnyThreadCount) {
     ASSERT_EQ(one.status, 0) << one;
     EXPECT_EQ(one.out, two.out);
     EXPECT_NE(one.out.find("\"lights\""), std::string::npos);
+}
+
+// --basis on project, matrix and irradiance (issue 19): each output of a
+// representation, and --basis auto choosing what report --tolerance does.
+TEST(BasisCli, AutoChoosesWhatTheReportFindsCheapest) {
+    // The same candidates both ways (sh of lmax 0..8 without a window, the three bases, no sun):
+    // the report's cheapest row is what --basis auto writes.
+    for (const char* tolerance : {"7%", "30%"}) {
+        const Result rep = cli({"report", "--lmax-max", "8", "--windows", "none", "--repeats", "1", "--tolerance", tolerance, "--json", kSky});
+        ASSERT_EQ(rep.status, 0) << rep;
+        const json cheapest = json::parse(rep.out)["tolerance"]["cheapest"];
+        const Result r = cli({"project", "--basis", "auto", "--tolerance", tolerance, kSky});
+        ASSERT_EQ(r.status, 0) << r;
+        const json j = json::parse(r.out);
+        const json& b = j["lighting_basis"];
+        EXPECT_EQ(b["name"], cheapest["basis"]) << tolerance << " " << cheapest.dump();
+        EXPECT_EQ(4 * (b["floats"].get<int>() + 6 * b["lights"].get<int>()), cheapest["bytes"]) << tolerance;
+        EXPECT_NEAR(b["auto"]["error"].get<double>(), cheapest["error"].get<double>(), 1e-12) << tolerance;  // the same measure
+        EXPECT_TRUE(b["auto"]["met"].get<bool>());
+        EXPECT_NE(r.err.find("basis auto: "), std::string::npos) << r.err;
+    }
+    // At 7% the sky's cheapest is at 15 floats: zh3-fitted (6.63%) before zh3 (6.64%); schema shbake-basis/1.
+    const Result r = cli({"project", "--basis", "auto", "--tolerance", "7%", kSky});
+    const json j = json::parse(r.out);
+    EXPECT_EQ(j["schema"], "shbake-basis/1");
+    EXPECT_EQ(j["lighting_basis"]["name"], "zh3-fitted");
+    EXPECT_EQ(j["lighting_basis"]["floats"], 15);
+    EXPECT_EQ(j["coefficients"].size(), 4u);
+    EXPECT_TRUE(j["zh3"]["zonal_luminance"].is_number());
+    EXPECT_EQ(j["zh3"]["zonal"].size(), 3u);
+    // None meets 0.01%: the gate's exit status, nothing written.
+    const std::string dir = test::tempDir("basiscli");
+    const Result gate = cli({"project", "--basis", "auto", "--tolerance", "0.01%", "-o", dir + "/never.json", kStudio});
+    EXPECT_EQ(gate.status, 3) << gate;
+    EXPECT_NE(gate.err.find("none meets the tolerance"), std::string::npos) << gate.err;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/never.json"));
+}
+
+TEST(BasisCli, IrradianceThroughTheBasisAndTheZh3MatricesAgree) {
+    // irradiance --basis zh3 is ZH3's own E(n); matrix --basis zh3 its exact 4x4 form: the same map.
+    const std::string dir = test::tempDir("basiscli");
+    const Result im = cli({"irradiance", "--basis", "zh3", "--size", "32x16", "-o", dir + "/zh3.exr", kSky});
+    ASSERT_EQ(im.status, 0) << im;
+    const Result mx = cli({"matrix", "--basis", "zh3", "-o", dir + "/zh3.json", kSky});
+    ASSERT_EQ(mx.status, 0) << mx;
+    const json m = json::parse(test::readFile(dir + "/zh3.json"));
+    EXPECT_EQ(m["lighting_basis"]["name"], "zh3");
+    auto in = OIIO::ImageInput::open(dir + "/zh3.exr");
+    ASSERT_TRUE(in);
+    EXPECT_NE(in->spec().get_string_attribute("shbake:lighting_basis").find("\"zh3\""), std::string::npos);
+    std::vector<float> px(32 * 16 * 3);
+    in->read_image(0, 0, 0, 3, OIIO::TypeFloat, px.data());
+    double worst = 0;
+    for (int r = 0; r < 16; ++r)
+        for (int c = 0; c < 32; ++c) {
+            // The lat-long texel direction of shbake(1).
+            const double theta = M_PI * (r + 0.5) / 16, phi = 2 * M_PI * (c + 0.5) / 32;
+            const double n[4] = {-std::sin(theta) * std::cos(phi), std::cos(theta), -std::sin(theta) * std::sin(phi), 1};
+            for (int ch = 0; ch < 3; ++ch) {
+                const json& M = m["matrices"][ch == 0 ? "R" : ch == 1 ? "G" : "B"];
+                double e = 0;
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 4; ++k) e += n[i] * M[i][k].get<double>() * n[k];
+                worst = std::max(worst, std::abs(e - px[(r * 32 + c) * 3 + ch]) / std::abs(e));
+            }
+        }
+    EXPECT_LT(worst, 1e-5) << "float32 pixels and 9-digit matrices";  // both ~1e-7 relative
+    // The hallucinated ZH3 differs (negative control: the comparison can fail).
+    ASSERT_EQ(cli({"matrix", "--basis", "zh3-hallucinated", "-o", dir + "/h.json", kSky}).status, 0);
+    EXPECT_NE(json::parse(test::readFile(dir + "/h.json"))["matrices"], m["matrices"]);
+}
+
+TEST(BasisCli, FormatsSunAndBadUsage) {
+    const std::string dir = test::tempDir("basiscli");
+    // With --sun auto the count is chosen by the representation's own error, as --sun auto does for SH.
+    const Result g = cli({"project", "--basis", "l1-geomerics", "--sun", "auto", "--format", "glsl", kSky});
+    ASSERT_EQ(g.status, 0) << g;
+    EXPECT_NE(g.out.find("vec3 shbakeIrradiance(vec3 n)"), std::string::npos) << g.out;
+    EXPECT_NE(g.out.find("SHBAKE_LIGHT_IRRADIANCE[i]"), std::string::npos) << g.out;
+    EXPECT_NE(g.err.find("sun auto: took out 1 of 1 compact sources"), std::string::npos) << g.err;
+    const Result t = cli({"project", "--basis", "zh3", "--format", "text", kSky});
+    EXPECT_NE(t.out.find("\nzonal "), std::string::npos) << t.out;
+    // A basis file is not an SH file: readers refuse it rather than read its L1 alone.
+    ASSERT_EQ(cli({"project", "--basis", "zh3", "-o", dir + "/zh3.json", kSky}).status, 0);
+    const Result back = cli({"matrix", "-o", dir + "/never.json", dir + "/zh3.json"});
+    EXPECT_EQ(back.status, 1) << back;
+    EXPECT_NE(back.err.find("shbake-sh/1"), std::string::npos) << back.err;
+    for (const std::vector<std::string>& args :
+         {std::vector<std::string>{"project", "--basis", "zh4", kSky},
+          {"project", "--basis", "zh3", "--window", "hann", kSky},
+          {"project", "--basis", "zh3", "--lmax", "4", kSky},
+          {"project", "--basis", "auto", "--lmax", "auto", kSky},
+          {"project", "--basis", "zh3", "--preset", "threejs", kSky},
+          {"matrix", "--basis", "l1-geomerics", kSky},
+          {"irradiance", "--method", "exact", "--basis", "zh3", "-o", dir + "/never.exr", kSky}}) {
+        const Result u = cli(args);
+        EXPECT_EQ(u.status, 2) << u;
+        EXPECT_NE(u.err.find("basis"), std::string::npos) << u;
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir + "/never.json"));
+    EXPECT_FALSE(std::filesystem::exists(dir + "/never.exr"));
+}
+
+TEST(SunCli, EvaluateRendersTheLightsAndRecordsThem) {
+    // render_lights_test checks the shading and the shadows against a CPU reference; here the command:
+    // the light is taken out and rendered (recorded in the image), and the visibility pipelines refuse it.
+    const std::string dir = test::tempDir("suncli");
+    const std::string mesh = SHBAKE_SAMPLES "/suzanne-draco.glb";
+    const Result lit = cli({"evaluate", mesh, "--light", kSky, "--sun", "1", "--size", "48x48", "--samples", "1", "-o", dir + "/sun.exr"});
+    ASSERT_EQ(lit.status, 0) << lit;
+    auto in = OIIO::ImageInput::open(dir + "/sun.exr");
+    ASSERT_TRUE(in);
+    EXPECT_NE(in->spec().get_string_attribute("shbake:lights").find("directional"), std::string::npos);
+    EXPECT_NE(in->spec().get_string_attribute("shbake:lights_shading").find("shadow map"), std::string::npos);
+    // An SH file's lights render too: the same image as --sun 1 on the probe.
+    ASSERT_EQ(cli({"project", "--sun", "1", "-o", dir + "/sky.json", kSky}).status, 0);
+    ASSERT_EQ(cli({"evaluate", mesh, "--light", dir + "/sky.json", "--background", "transparent", "--size", "48x48", "--samples", "1",
+                   "-o", dir + "/file.exr"}).status, 0);
+    ASSERT_EQ(cli({"evaluate", mesh, "--light", kSky, "--sun", "1", "--background", "transparent", "--size", "48x48", "--samples", "1",
+                   "-o", dir + "/probe.exr"}).status, 0);
+    const std::vector<double> a = luminances(dir + "/file.exr"), b = luminances(dir + "/probe.exr");
+    EXPECT_LT(meanRelative(a, b), 1e-6);  // JSON's 17 digits against the same doubles: rounding only
+    const Result vis = cli({"evaluate", mesh, "--light", kSky, "--sun", "1", "--pipeline", "visibility", "-o", dir + "/never.exr"});
+    EXPECT_EQ(vis.status, 2) << vis;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/never.exr"));
 }

@@ -41,6 +41,7 @@ Renderer::Impl::Impl(const RenderScene& scene, const RenderSettings& s) : contex
                              " (offered: " + list + ")");
     }
     upload(scene);
+    shadows.setBounds(scene.scene.boundsMin, scene.scene.boundsMax);
     buildPrograms();
     buildFramebuffers();
     glCreateVertexArrays(1, &emptyVao);
@@ -48,6 +49,7 @@ Renderer::Impl::Impl(const RenderScene& scene, const RenderSettings& s) : contex
 }
 
 Renderer::Impl::~Impl() {
+    shadows.release();
     for (const gl::Program* p : {&forwardProgram, &visibilityProgram, &backgroundProgram, &resolveProgram, &extractProgram})
         glDeleteProgram(p->id);
     glDeleteBuffers(1, &extractBuffer);
@@ -90,6 +92,8 @@ void Renderer::Impl::querySamples() {
 // One frame into `img` (read back from OpenGL unless the CPU made it).
 void Renderer::Impl::frame(const Camera& cam, const Mat3& rotation, Pipeline pipeline, FrameTiming* timing, Image* img) {
     eye = cameraEye(cam);
+    if (!lighting.lights.empty() && pipeline != Pipeline::Forward)
+        throw Error(kGl, "directional lights (and their shadow maps) render in the forward pipeline only");
     if (pipeline == Pipeline::Visibility) {
         visibilityCpu(cam, rotation, timing, img ? *img : cpuScratch);
         return;

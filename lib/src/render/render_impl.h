@@ -22,6 +22,7 @@
 #include "render/render_glossy.h"
 #include "shbake/lighting/coefficients.h"
 #include "shbake/render/render.h"
+#include "render/render_lights.h"
 
 namespace shbake {
 namespace detail {
@@ -148,6 +149,8 @@ struct Renderer::Impl {
     std::vector<std::shared_ptr<const GlossyPrimitive>> glossy;  // per primitive, glossy PRT only
     std::array<double, 4> eye{0, 0, 1, 0};  // this frame's camera (cameraEye), for glossy transfer
 
+    detail::ShadowMaps shadows;  // the directional lights' (render_lights.h)
+
     // render.cpp
     Impl(const RenderScene& scene, const RenderSettings& s);
     ~Impl();
@@ -173,6 +176,8 @@ struct Renderer::Impl {
     void forward(const Camera& cam, const Mat3& rotation, FrameTiming* timing);
     bool rasteriseVisibility(const Camera& cam, const Mat4& viewProj);
     void visibilityGl(const Camera& cam, const Mat3& rotation, FrameTiming* timing);
+    // render_lights.cpp: renders the shadow maps of sh.lights and sets `shaded`'s light uniforms
+    void shadowLights(const SHCoefficients& sh, const gl::Program& shaded);
     // render_radiance.cpp
     void vertexRadiance(const SHCoefficients& sh);
     void uploadVertexRadiance(const SHCoefficients& sh);
