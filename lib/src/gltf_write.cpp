@@ -12,6 +12,8 @@
 #include <map>
 #include <set>
 
+#include <meshoptimizer.h>
+
 #include "shbake/error.h"
 #include "shbake/gltf.h"
 #include "shbake/transfer_format.h"
@@ -68,6 +70,15 @@ double rawComponent(const unsigned char* p, int type) {
         case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
         default: { std::uint32_t v; std::memcpy(&v, p, 4); return v; }
     }
+}
+
+// Components of an accessor type ("SCALAR", "VEC3", "MAT4", ...).
+std::size_t componentsOf(const std::string& type) {
+    if (type == "SCALAR") return 1;
+    if (type == "MAT2") return 4;
+    if (type == "MAT3") return 9;
+    if (type == "MAT4") return 16;
+    return type.size() == 4 && type.starts_with("VEC") ? std::size_t(type[3] - '0') : 0;
 }
 
 // Merges the members of `add` into `target`, which becomes an object.
@@ -240,10 +251,12 @@ public:
             if (attr.values.size() != count)
                 fail(where + ": attribute " + attr.name + " has " + str(attr.values.size()) + " values for " + str(count) +
                      " vertices");
-            const auto* bytes = reinterpret_cast<const unsigned char*>(attr.values.data());
-            const int view = addView(bytes, attr.values.size() * sizeof(attr.values[0]), 0, {{"target", kArrayBuffer}});
+            const Bytes bytes = attributeBytes(attr, where);
+            const int view = addView(bytes.data(), bytes.size(), 0, {{"target", kArrayBuffer}});
             const int accessor = int(out_["accessors"].size());
-            out_["accessors"].push_back({{"bufferView", view}, {"componentType", 5126}, {"count", count}, {"type", "VEC4"}});
+            json ja = {{"bufferView", view}, {"componentType", attr.componentType}, {"count", count}, {"type", "VEC4"}};
+            if (attr.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT) ja["normalized"] = true;
+            out_["accessors"].push_back(std::move(ja));
             jp["attributes"][attr.name] = accessor;
         }
         if (!a.extras.empty()) mergeObject(jp["extras"], a.extras);
@@ -252,6 +265,32 @@ public:
             const int accessor = int(out_["accessors"].size());
             out_["accessors"].push_back({{"bufferView", view}, {"componentType", b.componentType}, {"count", b.count}, {"type", "SCALAR"}});
             jp["extras"][kTransferExtrasKey][b.member]["accessor"] = accessor;
+        }
+    }
+
+    // An added attribute's elements: 4 floats, or 4 normalized integers
+    // (their values already the stored integers).
+    Bytes attributeBytes(const AddedAttribute& attr, const std::string& where) const {
+        const auto* floats = reinterpret_cast<const unsigned char*>(attr.values.data());
+        switch (attr.componentType) {
+            case TINYGLTF_COMPONENT_TYPE_FLOAT: return Bytes(floats, floats + attr.values.size() * sizeof(attr.values[0]));
+            case TINYGLTF_COMPONENT_TYPE_SHORT: {
+                Bytes out(attr.values.size() * 8);
+                for (std::size_t v = 0; v < attr.values.size(); ++v)
+                    for (int e = 0; e < 4; ++e) {
+                        const std::int16_t q = std::int16_t(attr.values[v][e]);
+                        std::memcpy(&out[v * 8 + e * 2], &q, 2);
+                    }
+                return out;
+            }
+            case TINYGLTF_COMPONENT_TYPE_BYTE: {
+                Bytes out(attr.values.size() * 4);
+                for (std::size_t v = 0; v < attr.values.size(); ++v)
+                    for (int e = 0; e < 4; ++e) out[v * 4 + e] = static_cast<unsigned char>(std::int8_t(attr.values[v][e]));
+                return out;
+            }
+            default: fail(where + ": attribute " + attr.name + " has component type " + str(attr.componentType) +
+                          ", not FLOAT, SHORT or BYTE");
         }
     }
 
@@ -287,6 +326,118 @@ public:
         }
     }
 
+    // EXT_meshopt_compression (GltfCompression::Meshopt): the compressible
+    // bufferViews' bytes replaced by their encoding; they decode into
+    // buffers[1], which has no data.
+    void compressMeshopt() {
+        // What reads each bufferView: vertex attributes (their element
+        // sizes), indices (their component types), or anything else.
+        struct Use {
+            std::set<std::size_t> elementSizes, indexTypes;
+            int accessors = 0;
+            bool other = false;
+        };
+        std::vector<Use> uses(views_.size());
+        std::set<std::size_t> attributeAccessors, indexAccessors;
+        for (const json& mesh : out_.value("meshes", json::array()))
+            for (const json& prim : mesh.value("primitives", json::array())) {
+                for (const auto& [name, k] : prim.value("attributes", json::object()).items()) attributeAccessors.insert(k.get<std::size_t>());
+                for (const json& target : prim.value("targets", json::array()))
+                    for (const auto& [name, k] : target.items()) attributeAccessors.insert(k.get<std::size_t>());
+                if (prim.contains("indices")) indexAccessors.insert(prim["indices"].get<std::size_t>());
+            }
+        const json& accessors = out_.value("accessors", json::array());
+        for (std::size_t k = 0; k < accessors.size(); ++k) {
+            const json& a = accessors[k];
+            if (a.contains("sparse")) {
+                for (const char* part : {"indices", "values"})
+                    if (a["sparse"][part].contains("bufferView")) uses[a["sparse"][part]["bufferView"].get<std::size_t>()].other = true;
+            }
+            if (!a.contains("bufferView")) continue;
+            Use& u = uses[a["bufferView"].get<std::size_t>()];
+            ++u.accessors;
+            const int type = a["componentType"].get<int>();
+            const std::size_t size = std::size_t(tinygltf::GetComponentSizeInBytes(type)) * componentsOf(a["type"].get<std::string>());
+            const bool attribute = attributeAccessors.count(k) > 0, index = indexAccessors.count(k) > 0;
+            if (attribute && !index) u.elementSizes.insert(size);
+            else if (index && !attribute && (type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT || type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT))
+                u.indexTypes.insert(size);
+            else u.other = true;
+        }
+        for (const json& image : out_.value("images", json::array()))
+            if (image.contains("bufferView")) uses[image["bufferView"].get<std::size_t>()].other = true;
+
+        Bytes bin;
+        std::size_t fallback = 0;
+        bool any = false;
+        for (std::size_t i = 0; i < views_.size(); ++i) {
+            json& v = views_[i];
+            const Use& u = uses[i];
+            const std::size_t offset = v.value("byteOffset", std::size_t(0)), length = v["byteLength"].get<std::size_t>();
+            const unsigned char* data = bin_.data() + offset;
+            std::size_t stride = 0;
+            std::string mode;
+            if (!u.other && u.indexTypes.empty() && !u.elementSizes.empty()) {
+                stride = v.contains("byteStride") ? v["byteStride"].get<std::size_t>()
+                         : u.accessors == 1       ? *u.elementSizes.begin()
+                                                  : 0;
+                mode = "ATTRIBUTES";
+            } else if (!u.other && u.elementSizes.empty() && u.indexTypes.size() == 1 && length % *u.indexTypes.begin() == 0) {
+                stride = *u.indexTypes.begin();
+                mode = "INDICES";
+            }
+            while (bin.size() % 4 != 0) bin.push_back(0);
+            if (stride == 0 || stride % (mode == "INDICES" ? 2 : 4) != 0 || stride > 256) {
+                for (std::size_t k = 0; k < offset % 4; ++k) bin.push_back(0);  // the view's alignment, as addView kept it
+                v["byteOffset"] = bin.size();
+                bin.insert(bin.end(), data, data + length);
+                continue;
+            }
+            // ATTRIBUTES decodes whole elements: the view grows to count × stride.
+            const std::size_t count = (length + stride - 1) / stride;
+            Bytes raw(data, data + length);
+            raw.resize(count * stride, 0);
+            Bytes encoded;
+            if (mode == "ATTRIBUTES") {
+                encoded.resize(meshopt_encodeVertexBufferBound(count, stride));
+                encoded.resize(meshopt_encodeVertexBuffer(encoded.data(), encoded.size(), raw.data(), count, stride));
+            } else {
+                std::vector<unsigned int> indices(count);
+                for (std::size_t k = 0; k < count; ++k) {
+                    if (stride == 2) {
+                        std::uint16_t x;
+                        std::memcpy(&x, &raw[2 * k], 2);
+                        indices[k] = x;
+                    } else {
+                        std::memcpy(&indices[k], &raw[4 * k], 4);
+                    }
+                }
+                std::size_t vertices = 0;
+                for (unsigned int x : indices) vertices = std::max<std::size_t>(vertices, std::size_t(x) + 1);
+                encoded.resize(meshopt_encodeIndexSequenceBound(count, vertices));
+                encoded.resize(meshopt_encodeIndexSequence(encoded.data(), encoded.size(), indices.data(), count));
+            }
+            if (encoded.empty()) fail("bufferViews[" + str(i) + "]: libmeshoptimizer could not encode it");
+            const std::size_t at = bin.size();
+            bin.insert(bin.end(), encoded.begin(), encoded.end());
+            fallback = (fallback + 3) / 4 * 4;
+            v["buffer"] = 1;
+            v["byteOffset"] = fallback;
+            v["byteLength"] = count * stride;
+            fallback += count * stride;
+            v["extensions"][kMeshopt] = {{"buffer", 0}, {"byteOffset", at}, {"byteLength", encoded.size()},
+                                         {"byteStride", stride}, {"count", count}, {"mode", mode}};
+            any = true;
+        }
+        if (!any) return;
+        bin_ = std::move(bin);
+        fallbackLength_ = (fallback + 3) / 4 * 4;
+        for (const char* list : {"extensionsUsed", "extensionsRequired"}) {
+            if (!out_.contains(list)) out_[list] = json::array();
+            if (std::find(out_[list].begin(), out_[list].end(), kMeshopt) == out_[list].end()) out_[list].push_back(kMeshopt);
+        }
+    }
+
     std::string finish(bool glb, const json& assetExtras) {
         while (bin_.size() % 4 != 0) bin_.push_back(0);
         if (views_.empty()) {
@@ -297,6 +448,8 @@ public:
             json buffer = {{"byteLength", bin_.size()}};
             if (!glb) buffer["uri"] = "data:application/octet-stream;base64," + base64(bin_.data(), bin_.size());
             out_["buffers"] = json::array({buffer});
+            if (fallbackLength_ > 0)
+                out_["buffers"].push_back({{"byteLength", fallbackLength_}, {"extensions", {{kMeshopt, {{"fallback", true}}}}}});
         }
         if (!assetExtras.empty()) mergeObject(out_["asset"]["extras"], assetExtras);
         std::string text = out_.dump();
@@ -324,12 +477,13 @@ private:
     Bytes bin_;
     std::set<int> decoded_;
     std::map<int, int> meshOf_;  // node → the mesh its attributes go into
+    std::size_t fallbackLength_ = 0;  // buffers[1]'s, when compressMeshopt compressed a bufferView
 };
 
 }  // namespace
 
 void writeGltfWithAttributes(const GltfDocument& doc, const std::vector<InstanceAttributes>& added,
-                             const nlohmann::json& assetExtras, const std::string& path) {
+                             const nlohmann::json& assetExtras, const std::string& path, GltfCompression compression) {
     const std::string ext = lower(fs::path(path).extension().string());
     if (ext != ".glb" && ext != ".gltf") throw Error(path, "the output must be a .gltf or a .glb file");
     const bool glb = ext == ".glb";
@@ -340,6 +494,7 @@ void writeGltfWithAttributes(const GltfDocument& doc, const std::vector<Instance
         w.undraco();
         w.instances(added);
         w.embedImages(glb);
+        if (compression == GltfCompression::Meshopt) w.compressMeshopt();
         bytes = w.finish(glb, assetExtras);
     } catch (const Error&) {
         throw;

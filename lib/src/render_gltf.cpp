@@ -102,27 +102,29 @@ std::vector<PrimitiveTransfer> gltfTransfer(const GltfDocument& doc, const Scene
         t.lmax = layout.lmax, t.channels = layout.channels;
         t.mode = at(*conventions, "mode").is_string() ? at(*conventions, "mode").get<std::string>() : "";
         t.coeffs.assign(nv * layout.channels * n, 0.0f);
+        const TransferQuantization quantization = transferQuantizationOf(*conventions, attributes, path, where);
         for (int a = 0; a < attributes; ++a) {
             const std::string name = transferAttributeName(a);
             const int index = prim.attributes.at(name);
             if (index < 0 || index >= int(model.accessors.size())) throw Error(path, where + "." + name + " is not a valid accessor");
             const tinygltf::Accessor& acc = model.accessors[index];
             const std::string aw = where + "." + name + " (accessors[" + std::to_string(index) + "])";
-            if (acc.type != TINYGLTF_TYPE_VEC4 || acc.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT || acc.normalized)
-                throw Error(path, aw + " must be VEC4 FLOAT");
+            if (acc.type != TINYGLTF_TYPE_VEC4) throw Error(path, aw + " must be VEC4");
+            const TransferElementReader reader = transferElementReader(quantization, a, acc.componentType, acc.normalized, path, aw);
+            const std::size_t element = reader.size();
             if (acc.sparse.isSparse) throw Error(path, aw + " is sparse, which shbake does not read for transfer");
             if (acc.count != nv) throw Error(path, aw + " has " + std::to_string(acc.count) + " values for " + std::to_string(nv) + " vertices");
             if (acc.bufferView < 0 || acc.bufferView >= int(model.bufferViews.size())) throw Error(path, aw + " has no bufferView");
             const tinygltf::BufferView& view = model.bufferViews[acc.bufferView];
             if (view.buffer < 0 || view.buffer >= int(model.buffers.size())) throw Error(path, aw + ": missing buffer");
             const std::vector<unsigned char>& data = model.buffers[view.buffer].data;
-            const std::size_t stride = view.byteStride ? view.byteStride : 16;
+            const std::size_t stride = view.byteStride ? view.byteStride : element;
             const std::size_t start = view.byteOffset + acc.byteOffset;
-            if (stride < 16 || (nv > 0 && start + (nv - 1) * stride + 16 > std::min<std::size_t>(data.size(), view.byteOffset + view.byteLength)))
+            if (stride < element || (nv > 0 && start + (nv - 1) * stride + element > std::min<std::size_t>(data.size(), view.byteOffset + view.byteLength)))
                 throw Error(path, aw + " lies outside its bufferView");
             for (std::size_t v = 0; v < nv; ++v) {
                 float f[4];
-                std::memcpy(f, &data[start + v * stride], sizeof f);
+                reader.read(&data[start + v * stride], f);
                 decodeTransferAttribute(layout, a, v, f, t.coeffs);
             }
         }

@@ -1,6 +1,9 @@
 #include "shbake/transfer_format.h"
 
+#include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <stdexcept>
 #include <charconv>
 #include <cstring>
 #include <map>
@@ -70,9 +73,129 @@ json transferFormatMetadata(const TransferLayout& layout) {
     json names = json::array();
     for (int a = 0; a < layout.attributeCount(); ++a) names.push_back(transferAttributeName(a));
     j["attributes"] = names;
-    j["packing"] = "VEC4 FLOAT; attribute _PRT_(c*" + std::to_string(k) +
-                   "+j) holds coefficients 4j..4j+3 of channel c, zero past the last coefficient";
+    j["packing"] = transferPacking(layout, 5126);
     return j;
+}
+
+namespace {
+constexpr int kFloat = 5126, kShort = 5122, kByte = 5120, kUnsignedShort = 5123, kUnsignedByte = 5121;
+const char* componentName(int type) {
+    switch (type) {
+        case kFloat: return "FLOAT";
+        case kShort: return "SHORT";
+        case kByte: return "BYTE";
+        case kUnsignedShort: return "UNSIGNED_SHORT";
+        case kUnsignedByte: return "UNSIGNED_BYTE";
+        default: return "an integer type";
+    }
+}
+// The largest stored integer of a signed normalized type.
+double signedMax(int type) { return type == kShort ? 32767.0 : 127.0; }
+}  // namespace
+
+std::string transferPacking(const TransferLayout& layout, int componentType) {
+    const std::string where = "attribute _PRT_(c*" + std::to_string(layout.attributesPerChannel()) +
+                              "+j) holds coefficients 4j..4j+3 of channel c, zero past the last coefficient";
+    if (componentType == kFloat) return "VEC4 FLOAT; " + where;
+    return std::string("VEC4 normalized ") + componentName(componentType) + "; " + where +
+           "; coefficient = quantization.offset[a][e] + quantization.scale[a][e] * n, n the normalized value of "
+           "attribute a's component e";
+}
+
+json quantizeTransferAttributes(std::vector<AddedAttribute>& attributes, int componentType) {
+    if (componentType != kShort && componentType != kByte)
+        throw std::invalid_argument("quantizeTransferAttributes: SHORT or BYTE");
+    const double qmax = signedMax(componentType);
+    json scales = json::array(), offsets = json::array();
+    for (AddedAttribute& a : attributes) {
+        std::array<double, 4> lo{}, hi{}, scale{}, offset{};
+        lo.fill(INFINITY), hi.fill(-INFINITY);
+        for (const auto& v : a.values)
+            for (int e = 0; e < 4; ++e) lo[e] = std::min(lo[e], double(v[e])), hi[e] = std::max(hi[e], double(v[e]));
+        for (int e = 0; e < 4; ++e) {
+            if (a.values.empty()) lo[e] = hi[e] = 0;
+            offset[e] = 0.5 * (hi[e] + lo[e]);
+            scale[e] = 0.5 * (hi[e] - lo[e]);
+        }
+        for (auto& v : a.values)
+            for (int e = 0; e < 4; ++e) {
+                const double n = scale[e] > 0 ? (double(v[e]) - offset[e]) / scale[e] : 0.0;
+                v[e] = float(std::clamp(std::round(n * qmax), -qmax, qmax));
+            }
+        a.componentType = componentType;
+        scales.push_back(scale);
+        offsets.push_back(offset);
+    }
+    return {{"componentType", componentType},
+            {"normalized", true},
+            {"bits", componentType == kShort ? 16 : 8},
+            {"scale", scales},
+            {"offset", offsets},
+            {"decode", "coefficient = offset[a][e] + scale[a][e] * n, n = max(q / " + std::to_string(int(qmax)) +
+                           ", -1) (glTF normalized " + componentName(componentType) + ", q the stored integer)"},
+            {"maxError", "scale[a][e] / " + std::to_string(2 * int(qmax)) + " per coefficient, plus float rounding"}};
+}
+
+TransferQuantization transferQuantizationOf(const json& conventions, int attributes, const std::string& path,
+                                            const std::string& where) {
+    TransferQuantization q;
+    const auto it = conventions.find("quantization");
+    if (it == conventions.end()) return q;
+    const json& m = *it;
+    auto bad = [&](const std::string& cause) { return Error(path, where + ": the transfer's quantization " + cause); };
+    if (!m.is_object() || !m.contains("componentType") || !m["componentType"].is_number_integer())
+        throw bad("has no componentType");
+    q.componentType = m["componentType"].get<int>();
+    if (q.componentType != kShort && q.componentType != kByte) throw bad("is neither SHORT (5122) nor BYTE (5120)");
+    for (const char* key : {"scale", "offset"}) {
+        const auto list = m.find(key);
+        if (list == m.end() || !list->is_array() || int(list->size()) != attributes)
+            throw bad(std::string("needs one ") + key + " per _PRT_ attribute (" + std::to_string(attributes) + ")");
+        auto& out = std::string(key) == "scale" ? q.scale : q.offset;
+        for (const json& e : *list) {
+            if (!e.is_array() || e.size() != 4) throw bad(std::string("has a ") + key + " that is not 4 numbers");
+            std::array<double, 4> v{};
+            for (int k = 0; k < 4; ++k) {
+                if (!e[k].is_number() || !std::isfinite(e[k].get<double>())) throw bad(std::string("has a ") + key + " that is not 4 numbers");
+                v[k] = e[k].get<double>();
+            }
+            out.push_back(v);
+        }
+    }
+    return q;
+}
+
+TransferElementReader transferElementReader(const TransferQuantization& q, int attribute, int componentType, bool normalized,
+                                            const std::string& path, const std::string& where) {
+    const bool integer = componentType == kShort || componentType == kByte || componentType == kUnsignedShort ||
+                         componentType == kUnsignedByte;
+    if (componentType == kFloat ? normalized : !(integer && normalized))
+        throw Error(path, where + " must be VEC4 FLOAT or VEC4 normalized SHORT, BYTE, UNSIGNED_SHORT or UNSIGNED_BYTE");
+    if (q.componentType != kFloat && componentType != q.componentType)
+        throw Error(path, where + " is " + componentName(componentType) + " but the transfer metadata's quantization is for " +
+                              componentName(q.componentType) + ": the attribute was changed after the bake, its scale and offset no longer apply");
+    TransferElementReader r;
+    r.q = q, r.attribute = attribute, r.componentType = componentType, r.normalized = normalized;
+    return r;
+}
+
+std::size_t TransferElementReader::size() const {
+    return componentType == kFloat ? 16 : componentType == kShort || componentType == kUnsignedShort ? 8 : 4;
+}
+
+void TransferElementReader::read(const unsigned char* p, float out[4]) const {
+    for (int e = 0; e < 4; ++e) {
+        double n;  // glTF 2.0 §3.11's normalized value
+        switch (componentType) {
+            case kFloat: { float f; std::memcpy(&f, p + 4 * e, 4); out[e] = f; continue; }
+            case kShort: { std::int16_t v; std::memcpy(&v, p + 2 * e, 2); n = std::max(v / 32767.0, -1.0); break; }
+            case kUnsignedShort: { std::uint16_t v; std::memcpy(&v, p + 2 * e, 2); n = v / 65535.0; break; }
+            case kByte: n = std::max(static_cast<std::int8_t>(p[e]) / 127.0, -1.0); break;
+            default: n = p[e] / 255.0; break;
+        }
+        out[e] = q.componentType == kFloat ? float(n)
+                                           : float(q.offset[std::size_t(attribute)][e] + q.scale[std::size_t(attribute)][e] * n);
+    }
 }
 
 namespace {

@@ -64,11 +64,14 @@ private:
 // refuses the file.
 std::vector<std::string> staleTransferMetadata(const GltfDocument& doc);
 
-// A VEC4 FLOAT vertex attribute: one value per vertex of the primitive.
-// Application-specific names start with '_' (glTF 2.0 §3.7.2.1).
+// A VEC4 vertex attribute: one value per vertex of the primitive.
+// Application-specific names start with '_' (glTF 2.0 §3.7.2.1). FLOAT
+// (5126) by default; with componentType SHORT (5122) or BYTE (5120) the
+// values are the stored integers (written normalized, glTF 2.0 §3.11).
 struct AddedAttribute {
     std::string name;
     std::vector<std::array<float, 4>> values;
+    int componentType = 5126;
 };
 
 // A block of numbers that is not a vertex attribute (glossy transfer
@@ -94,6 +97,18 @@ struct InstanceAttributes {
     std::vector<AddedBuffer> buffers;
 };
 
+// How writeGltfWithAttributes compresses its output's bufferViews.
+enum class GltfCompression {
+    None,
+    // EXT_meshopt_compression (required), libmeshoptimizer's encoders, filter
+    // NONE: mode ATTRIBUTES for every bufferView that only vertex attributes
+    // read and that has a byteStride (or holds one accessor), mode INDICES
+    // for every one that only UNSIGNED_SHORT or UNSIGNED_INT indices read;
+    // their data in buffers[0], the decoded bytes' place in buffers[1], a
+    // fallback buffer without data. Other bufferViews stay as they are.
+    Meshopt,
+};
+
 // Writes a copy of `doc` to `path`, a .glb or a .gltf by its extension
 // (anything else is an Error), atomically (output.h):
 //  - everything in the file is kept (scenes, materials, textures, samplers,
@@ -108,11 +123,13 @@ struct InstanceAttributes {
 //  - a mesh drawn by several nodes gets one copy per node after the first
 //    (node.mesh is repointed), so per-instance attributes can differ; the
 //    copies share every accessor but the added ones;
-//  - each added attribute is an accessor of its own bufferView, 16-byte
-//    elements, 4-byte aligned;
-//  - `assetExtras` is merged into asset.extras.
+//  - each added attribute is an accessor of its own bufferView, 4-byte
+//    aligned: 16-byte FLOAT elements, or normalized SHORT (8) or BYTE (4);
+//  - `assetExtras` is merged into asset.extras;
+//  - with `compression`, bufferViews are compressed (GltfCompression).
 // Throws Error(path, cause); nothing is left at `path` on failure.
 void writeGltfWithAttributes(const GltfDocument& doc, const std::vector<InstanceAttributes>& added,
-                             const nlohmann::json& assetExtras, const std::string& path);
+                             const nlohmann::json& assetExtras, const std::string& path,
+                             GltfCompression compression = GltfCompression::None);
 
 }  // namespace shbake

@@ -72,7 +72,8 @@ struct PrimitiveTransfer {
 };
 
 // The transfer `shbake prt` wrote into a glTF (transfer.h): for each scene
-// primitive its _PRT_0 … _PRT_{channels·k−1} VEC4 FLOAT attributes, attribute
+// primitive its _PRT_0 … _PRT_{channels·k−1} VEC4 attributes (FLOAT, or
+// normalized integers through their quantization: transfer_format.h), attribute
 // c·k + j holding coefficients 4j … 4j+3 of channel c, k = ⌈(lmax+1)²/4⌉,
 // with lmax and channels from the "shbake-prt/1" conventions in the
 // primitive's extras (member "shbake", or the object itself), else in

@@ -13,7 +13,9 @@
 //  - "vertex-attributes" (version 1): per vertex, VEC4 FLOAT attributes
 //    _PRT_0 … _PRT_{channels·k−1}, k = ⌈(lmax+1)²/4⌉ per channel; attribute
 //    c·k + j holds coefficients 4j … 4j+3 of channel c (R, G, B, or one
-//    monochrome channel), zero past the last coefficient.
+//    monochrome channel), zero past the last coefficient. Or, quantized
+//    (member "quantization", TransferQuantization below), VEC4 normalized
+//    SHORT or BYTE with a scale and offset per attribute and component.
 //  - "glossy-matrices" (glossyFormatMetadata()): per vertex a transfer
 //    matrix M_p (glossy_transfer.h), n × n with n = (lmax+1)², in one SCALAR
 //    accessor named by the member "matrices": {"accessor": index}: vertex-
@@ -71,10 +73,52 @@ std::vector<AddedAttribute> encodeTransferAttributes(const TransferLayout& layou
 void decodeTransferAttribute(const TransferLayout& layout, int attribute, std::size_t vertex, const float v[4],
                              std::span<float> values);
 
+// Quantized storage (`prt --quantize`): attribute a's component e holds a
+// normalized integer q (SHORT: 16 bits, BYTE: 8), read the glTF way
+// (glTF 2.0 §3.11: n = max(q / 32767, -1), or / 127), and the coefficient is
+// T = offset[a][e] + scale[a][e] · n, with scale and offset per primitive in
+// its extras.shbake.quantization (not KHR_mesh_quantization: that covers only
+// POSITION, NORMAL, TANGENT and TEXCOORD_n; an application-specific
+// attribute may have any component type in core glTF). offset = (max + min)/2,
+// scale = (max − min)/2 over the primitive's vertices, so |T − T̂| ≤
+// scale / (2 · 32767) (or / 254) plus float rounding. Without a quantization
+// member, normalized attributes (glTF-Transform's quantize writes them) are
+// read as T = n.
+struct TransferQuantization {
+    int componentType = 5126;  // 5126 FLOAT (none), 5122 SHORT, 5120 BYTE
+    std::vector<std::array<double, 4>> scale, offset;  // per attribute
+};
+// Quantizes `attributes` (FLOAT, encodeTransferAttributes()) in place to
+// `componentType` (SHORT or BYTE) and returns the metadata member that
+// undoes it ("quantization": {componentType, normalized, scale, offset, ...}).
+nlohmann::json quantizeTransferAttributes(std::vector<AddedAttribute>& attributes, int componentType);
+// The quantization a primitive's conventions declare for `attributes`
+// attributes (FLOAT when they declare none). Throws Error(path, …) naming
+// `where` when the member is malformed.
+TransferQuantization transferQuantizationOf(const nlohmann::json& conventions, int attributes, const std::string& path,
+                                            const std::string& where);
+// Coefficient values of one stored VEC4 element (`componentType`, whether
+// `normalized`) of attribute `attribute`: the floats, or the normalized
+// integers through q's scale and offset. Throws Error(path, …) naming
+// `where` for a component type transfer cannot have, or one that is not
+// the quantization's (an optimiser changed the attribute after the bake).
+struct TransferElementReader {
+    TransferQuantization q;
+    int attribute = 0, componentType = 5126;
+    bool normalized = false;
+    std::size_t size() const;  // bytes of one element
+    void read(const unsigned char* element, float out[4]) const;
+};
+TransferElementReader transferElementReader(const TransferQuantization& q, int attribute, int componentType, bool normalized,
+                                            const std::string& path, const std::string& where);
+
 // The format's part of the metadata: schema, what the numbers are, the
 // basis, lmax, channels, the attribute names and their packing. The bake's
 // settings (mode, rays, …) are the caller's to add.
 nlohmann::json transferFormatMetadata(const TransferLayout& layout);
+// Its "packing" member for attributes of `componentType` (FLOAT, or SHORT
+// or BYTE quantized).
+std::string transferPacking(const TransferLayout& layout, int componentType);
 // The conventions object in a glTF `extras` (extras.shbake, or extras
 // itself) when its schema is this format's, else null.
 const nlohmann::json* findTransferConventions(const nlohmann::json& extras);
