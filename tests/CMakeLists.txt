@@ -118,7 +118,8 @@ add_test(NAME pipeline_stale COMMAND pipeline_test --gtest_filter=Stale.*)
 add_test(NAME pipeline_optimisers COMMAND pipeline_test --gtest_filter=Optimisers.*)
 add_test(NAME pipeline_engines COMMAND pipeline_test --gtest_filter=Engines.*)
 add_test(NAME pipeline_depfile COMMAND pipeline_test --gtest_filter=Depfile.*)
-set_tests_properties(pipeline_stale pipeline_optimisers pipeline_engines pipeline_depfile PROPERTIES TIMEOUT 600)
+add_test(NAME pipeline_compact COMMAND pipeline_test --gtest_filter=Compact.*)
+set_tests_properties(pipeline_stale pipeline_optimisers pipeline_engines pipeline_depfile pipeline_compact PROPERTIES TIMEOUT 600)
 
 # --sun end to end (issue 19): project, matrix, irradiance, report.
 add_executable(sun_cli_test sun_cli_test.cpp)

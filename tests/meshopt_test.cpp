@@ -109,6 +109,36 @@ TEST(Meshopt, TheWriterWritesTheDecodedDataWithoutTheExtension) {
     }
 }
 
+// --compress meshopt: the writer compresses again; what it writes reads
+// back to exactly the bytes of the uncompressed output (the codecs are
+// lossless), every vertex and index bufferView compressed into buffers[0],
+// decoded into the fallback buffers[1].
+TEST(Meshopt, TheWriterCompressesLosslessly) {
+    const fixtures::MeshoptGlb m = fixtures::meshoptSphere();
+    const GltfDocument doc(save("sphere-recompress.glb", m), GltfOptions{});
+    const std::string plain = tempDir() + "/sphere-plain.glb", packed = tempDir() + "/sphere-packed.glb";
+    writeGltfWithAttributes(doc, {}, json::object(), plain);
+    writeGltfWithAttributes(doc, {}, json::object(), packed, GltfCompression::Meshopt);
+    const std::string glb = slurp(packed);
+    std::uint32_t jsonLength = 0;
+    std::memcpy(&jsonLength, glb.data() + 12, 4);
+    const json j = json::parse(glb.substr(20, jsonLength));
+    EXPECT_NE(std::find(j["extensionsRequired"].begin(), j["extensionsRequired"].end(), "EXT_meshopt_compression"),
+              j["extensionsRequired"].end());
+    ASSERT_EQ(j["buffers"].size(), 2u);
+    EXPECT_EQ(j["buffers"][1]["extensions"]["EXT_meshopt_compression"]["fallback"], true);
+    int compressed = 0;
+    for (const json& v : j["bufferViews"]) compressed += v.contains("extensions");
+    EXPECT_EQ(compressed, int(j["bufferViews"].size())) << j["bufferViews"];  // positions, normals, _CUSTOM, two index views
+    // Read back and written uncompressed, it is the uncompressed output,
+    // byte for byte.
+    const std::string again = tempDir() + "/sphere-again.glb";
+    writeGltfWithAttributes(GltfDocument(packed, GltfOptions{}), {}, json::object(), again);
+    EXPECT_EQ(slurp(again), slurp(plain));
+    EXPECT_LT(glb.size(), slurp(plain).size());
+    std::printf("meshopt: %zu bytes, uncompressed %zu\n", glb.size(), slurp(plain).size());
+}
+
 struct BadCase {
     const char* what;
     std::function<void(fixtures::MeshoptGlb&)> edit;

@@ -13,6 +13,7 @@
 //  - Engines.*: engine code from npm reads shbake's presets as they are.
 #include <algorithm>
 #include <array>
+#include <tuple>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -212,17 +213,22 @@ TEST(Optimisers, GltfTransformMeshoptAndOptimizeKeepABake) {
 }
 
 // glTF-Transform's quantize turns the _PRT_ attributes into normalised
-// SHORT without a scale shbake knows of: evaluate refuses them (VEC4 FLOAT
-// only) rather than render a guess; the README says so.
-TEST(Optimisers, GltfTransformQuantizeIsRefused) {
+// SHORT (12 bits, its quantizeGeneric default, for values within [-1, 1])
+// without a scale: evaluate reads them as the normalised values, and the
+// render stays that of the bake.
+TEST(Optimisers, GltfTransformQuantizeKeepsABake) {
     const std::string dir = shbake::test::tempDir("pipeline-quantize");
     const std::string out = dir + "/quantized.glb";
     ASSERT_EQ(npmTool("gltf-transform", {"quantize", baked(), out}).status, 0);
     const RunResult info = cli({"info", out});
     EXPECT_NE(info.out.find("_PRT_0: VEC4 SHORT normalized"), std::string::npos) << info;
-    const RunResult eval = cli({"evaluate", out, "--light", kSky, "--size", "16x16", "-o", dir + "/r.exr"});
-    EXPECT_EQ(eval.status, 1) << eval;
-    EXPECT_NE(eval.err.find("must be VEC4 FLOAT"), std::string::npos) << eval;
+    EXPECT_EQ(info.err, "");
+    const double d = relativeDifference(render(out, dir + "/quantized.exr"), render(baked(), dir + "/reference.exr"));
+    std::printf("gltf-transform quantize: mean relative difference of the render %.5f\n", d);
+    // 12-bit transfer (steps of 1/2047), 14-bit positions and 10-bit normals
+    // move the shading by well under 1%; a transfer read without its
+    // normalisation (integers as floats) by orders of magnitude.
+    EXPECT_LT(d, 0.01);
 }
 
 // gltfpack drops custom attributes (its "ignoring custom attribute"
@@ -263,6 +269,124 @@ TEST(Optimisers, BakingAGltfpackOutput) {
     // gltfpack's 14-bit positions and 8-bit normals move the shading by far
     // less than 1%; a lost or garbled transfer by tens of percent.
     EXPECT_LT(d, 0.01);
+}
+
+// ---- compact outputs (prt --quantize, --compress) --------------------------------
+
+// The _PRT_ coefficients of a GLB, decoded here from its JSON and BIN chunk
+// (independently of shbake's reader): per attribute, per vertex, 4 values.
+std::vector<std::vector<std::array<double, 4>>> transferOf(const Glb& g) {
+    const json& prim = g.doc["meshes"][0]["primitives"][0];
+    const json& conventions = prim["extras"]["shbake"];
+    std::vector<std::vector<std::array<double, 4>>> out;
+    for (int k = 0;; ++k) {
+        const std::string name = "_PRT_" + std::to_string(k);
+        if (!prim["attributes"].contains(name)) break;
+        const json& a = g.doc["accessors"][prim["attributes"][name].get<int>()];
+        const json& v = g.doc["bufferViews"][a["bufferView"].get<int>()];
+        const int type = a["componentType"];
+        const std::size_t size = type == 5126 ? 4 : type == 5122 ? 2 : 1;
+        const std::size_t stride = v.value("byteStride", 4 * size);
+        const std::size_t at = v.value("byteOffset", std::size_t(0)) + a.value("byteOffset", std::size_t(0));
+        std::vector<std::array<double, 4>> values(a["count"].get<std::size_t>());
+        for (std::size_t i = 0; i < values.size(); ++i)
+            for (int e = 0; e < 4; ++e) {
+                const char* p = g.bin.data() + at + i * stride + e * size;
+                if (type == 5126) {
+                    float f;
+                    std::memcpy(&f, p, 4);
+                    values[i][e] = f;
+                    continue;
+                }
+                std::int16_t q16;
+                std::memcpy(&q16, p, 2);
+                const double n = type == 5122 ? std::max(q16 / 32767.0, -1.0) : std::max(static_cast<std::int8_t>(*p) / 127.0, -1.0);
+                values[i][e] = conventions["quantization"]["offset"][k][e].get<double>() +
+                               conventions["quantization"]["scale"][k][e].get<double>() * n;
+            }
+        out.push_back(std::move(values));
+    }
+    return out;
+}
+
+// --quantize short|byte: every coefficient within half a quantisation step
+// of the float bake's (same seed and rays, so the same transfer), 0
+// validator errors, and the render of the quantized bake that of the float
+// one; the sizes and errors are printed for the README.
+TEST(Compact, QuantizedBakesStayWithinHalfAStep) {
+    const std::string dir = shbake::test::tempDir("pipeline-compact-quantize");
+    const std::vector<float> reference = render(baked(), dir + "/reference.exr");
+    const auto exact = transferOf(readGlb(baked()));
+    ASSERT_EQ(exact.size(), 7u);
+    for (const auto& [what, steps, renderBound] : {std::tuple<const char*, double, double>{"short", 32767.0, 1e-4},
+                                                  std::tuple<const char*, double, double>{"byte", 127.0, 0.01}}) {
+        const std::string out = dir + "/" + what + ".glb";
+        const RunResult r = cli({"-q", "prt", kSuzanne, "--rays", "16", "--quantize", what, "-o", out});
+        ASSERT_EQ(r.status, 0) << r;
+        expectValid(out);
+        const Glb g = readGlb(out);
+        const json& q = g.doc["meshes"][0]["primitives"][0]["extras"]["shbake"]["quantization"];
+        EXPECT_EQ(q["componentType"], std::string(what) == "short" ? 5122 : 5120);
+        const auto decoded = transferOf(g);
+        ASSERT_EQ(decoded.size(), exact.size());
+        double worst = 0, largest = 0, range = 0;  // worst error in half steps; largest absolute error; largest |T|
+        for (std::size_t k = 0; k < exact.size(); ++k)
+            for (std::size_t i = 0; i < exact[k].size(); ++i)
+                for (int e = 0; e < 4; ++e) {
+                    const double err = std::abs(decoded[k][i][e] - exact[k][i][e]);
+                    const double halfStep = q["scale"][k][e].get<double>() / steps / 2;
+                    // 1e-6 relative: float rounding of the float bake and of the decode.
+                    worst = std::max(worst, err / (halfStep + 1e-6 * std::abs(exact[k][i][e])));
+                    largest = std::max(largest, err);
+                    range = std::max(range, std::abs(exact[k][i][e]));
+                }
+        const double d = relativeDifference(render(out, dir + "/" + what + ".exr"), reference);
+        std::printf("--quantize %s: %zu bytes (float: %zu), coefficient error max %.3g (%.3g of the largest |T|, %.3f half steps), "
+                    "mean relative difference of the render %.2g\n",
+                    what, fs::file_size(out), fs::file_size(baked()), largest, largest / range, worst, d);
+        EXPECT_LE(worst, 1.0) << what;
+        // SHORT: steps of 3e-5 of each component's range move a pixel by far
+        // less than 1e-4; BYTE: steps of 1/254 of the range, which shows,
+        // but stays under 1% (a lost scale or offset changes it by > 10%).
+        EXPECT_LT(d, renderBound) << what;
+    }
+}
+
+// The negative control of the above: without its scale and offset (a
+// consumer ignoring the quantization member), the integers read as bare
+// normalised values and the render is far off.
+TEST(Compact, TheScaleAndOffsetAreWhatMakeTheRender) {
+    const std::string dir = shbake::test::tempDir("pipeline-compact-control");
+    const std::string out = dir + "/short.glb", stripped = dir + "/stripped.glb";
+    ASSERT_EQ(cli({"-q", "prt", kSuzanne, "--rays", "16", "--quantize", "short", "-o", out}).status, 0);
+    Glb g = readGlb(out);
+    g.doc["meshes"][0]["primitives"][0]["extras"]["shbake"].erase("quantization");
+    writeGlb(stripped, g);
+    const double d = relativeDifference(render(stripped, dir + "/stripped.exr"), render(baked(), dir + "/reference.exr"));
+    std::printf("quantized, scale and offset removed: mean relative difference of the render %.3f\n", d);
+    EXPECT_GT(d, 0.1);
+}
+
+// --compress meshopt: EXT_meshopt_compression (required), 0 validator
+// errors, no stale-metadata warning, and the render of the compressed file
+// is the uncompressed one's exactly (the codecs are lossless).
+TEST(Compact, MeshoptCompressedBakesRenderAsTheUncompressed) {
+    const std::string dir = shbake::test::tempDir("pipeline-compact-meshopt");
+    for (const char* quantize : {"none", "short"}) {
+        const std::string plain = dir + "/plain-" + quantize + ".glb", packed = dir + "/packed-" + quantize + ".glb";
+        ASSERT_EQ(cli({"-q", "prt", kSuzanne, "--rays", "16", "--quantize", quantize, "-o", plain}).status, 0);
+        const RunResult r = cli({"-q", "prt", kSuzanne, "--rays", "16", "--quantize", quantize, "--compress", "meshopt", "-o", packed});
+        ASSERT_EQ(r.status, 0) << r;
+        expectValid(packed);
+        const json summary = json::parse(cli({"info", "--json", packed}).out);
+        EXPECT_NE(summary["extensionsRequired"].dump().find("EXT_meshopt_compression"), std::string::npos) << summary;
+        EXPECT_EQ(summary["warnings"], json::array());
+        const std::vector<float> a = render(packed, dir + "/packed.exr"), b = render(plain, dir + "/plain.exr");
+        EXPECT_EQ(a, b) << quantize;
+        std::printf("--quantize %s --compress meshopt: %zu bytes (uncompressed: %zu)\n", quantize, fs::file_size(packed),
+                    fs::file_size(plain));
+        EXPECT_LT(fs::file_size(packed), fs::file_size(plain));
+    }
 }
 
 // ---- depfiles ------------------------------------------------------------------

@@ -12,6 +12,9 @@
 #include <map>
 #include <set>
 
+#include <draco/compression/decode.h>
+#include <draco/compression/encode.h>
+#include <draco/mesh/mesh.h>
 #include <meshoptimizer.h>
 
 #include "shbake/error.h"
@@ -438,6 +441,203 @@ public:
         }
     }
 
+    // KHR_draco_mesh_compression (GltfCompression::Draco).
+    void compressDraco() {
+        json& accessors = out_["accessors"];
+        json& meshes = out_["meshes"];
+        // Who reads each accessor: primitives (mesh, primitive) or anything else.
+        std::map<std::size_t, std::set<std::pair<std::size_t, std::size_t>>> readers;
+        std::set<std::size_t> elsewhere;
+        std::set<std::pair<std::size_t, std::size_t>> candidates;
+        for (std::size_t m = 0; m < meshes.size(); ++m)
+            for (std::size_t p = 0; p < meshes[m]["primitives"].size(); ++p) {
+                const json& prim = meshes[m]["primitives"][p];
+                bool ok = prim.value("mode", 4) == 4 && !prim.contains("targets") && prim.contains("attributes") &&
+                          prim["attributes"].contains("POSITION");
+                auto use = [&](std::size_t k) {
+                    readers[k].insert({m, p});
+                    if (k >= accessors.size() || !accessors[k].contains("bufferView") || accessors[k].contains("sparse")) ok = false;
+                };
+                for (const auto& [name, k] : prim.value("attributes", json::object()).items()) use(k.get<std::size_t>());
+                for (const json& target : prim.value("targets", json::array()))
+                    for (const auto& [name, k] : target.items()) elsewhere.insert(k.get<std::size_t>());
+                if (prim.contains("indices")) use(prim["indices"].get<std::size_t>());
+                if (ok) candidates.insert({m, p});
+            }
+        for (const json& animation : out_.value("animations", json::array()))
+            for (const json& sampler : animation.value("samplers", json::array()))
+                for (const char* key : {"input", "output"})
+                    if (sampler.contains(key)) elsewhere.insert(sampler[key].get<std::size_t>());
+        for (const json& skin : out_.value("skins", json::array()))
+            if (skin.contains("inverseBindMatrices")) elsewhere.insert(skin["inverseBindMatrices"].get<std::size_t>());
+        // A primitive is compressed when every reader of its accessors is.
+        for (bool changed = true; changed;) {
+            changed = false;
+            for (auto it = candidates.begin(); it != candidates.end();) {
+                const json& prim = meshes[it->first]["primitives"][it->second];
+                bool ok = true;
+                auto check = [&](std::size_t k) {
+                    if (elsewhere.count(k)) ok = false;
+                    for (const auto& r : readers[k]) if (!candidates.count(r)) ok = false;
+                };
+                for (const auto& [name, k] : prim["attributes"].items()) check(k.get<std::size_t>());
+                if (prim.contains("indices")) check(prim["indices"].get<std::size_t>());
+                if (ok) ++it;
+                else it = candidates.erase(it), changed = true;
+            }
+        }
+        if (candidates.empty()) return;
+        std::set<std::size_t> compressed;  // accessors whose data is now in Draco streams
+        for (const auto& [m, p] : candidates) {
+            json& prim = meshes[m]["primitives"][p];
+            const std::string where = "meshes[" + str(std::int64_t(m)) + "].primitives[" + str(std::int64_t(p)) + "]";
+            const std::size_t count = accessors[prim["attributes"]["POSITION"].get<std::size_t>()]["count"].get<std::size_t>();
+            draco::Mesh mesh;
+            mesh.set_num_points(std::uint32_t(count));
+            std::vector<std::uint32_t> indices;
+            if (prim.contains("indices")) {
+                const std::size_t k = prim["indices"].get<std::size_t>();
+                const Bytes data = accessorBytes(k);
+                const int type = accessors[k]["componentType"].get<int>();
+                const std::size_t size = std::size_t(tinygltf::GetComponentSizeInBytes(type));
+                for (std::size_t i = 0; i < data.size() / size; ++i) {
+                    std::uint32_t x = 0;
+                    std::memcpy(&x, &data[i * size], size);  // little-endian
+                    indices.push_back(x);
+                }
+            } else {
+                for (std::uint32_t i = 0; i < count; ++i) indices.push_back(i);
+            }
+            if (indices.size() % 3 != 0) fail(where + ": " + str(std::int64_t(indices.size())) + " indices is not whole triangles");
+            for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
+                draco::Mesh::Face f;
+                for (int c = 0; c < 3; ++c) {
+                    if (indices[t + c] >= count) fail(where + ": index " + str(indices[t + c]) + " past the vertex count");
+                    f[c] = draco::PointIndex(indices[t + c]);
+                }
+                mesh.AddFace(f);
+            }
+            json ids = json::object();
+            for (const auto& [name, kj] : prim["attributes"].items()) {
+                const std::size_t k = kj.get<std::size_t>();
+                const json& a = accessors[k];
+                const int type = a["componentType"].get<int>();
+                const std::size_t comps = componentsOf(a["type"].get<std::string>());
+                const std::size_t element = std::size_t(tinygltf::GetComponentSizeInBytes(type)) * comps;
+                if (a["count"].get<std::size_t>() != count) fail(where + "." + name + " has another count than POSITION");
+                const Bytes data = accessorBytes(k);
+                draco::GeometryAttribute::Type dtype = draco::GeometryAttribute::GENERIC;
+                if (name == "POSITION") dtype = draco::GeometryAttribute::POSITION;
+                else if (name == "NORMAL") dtype = draco::GeometryAttribute::NORMAL;
+                else if (name.starts_with("TEXCOORD_")) dtype = draco::GeometryAttribute::TEX_COORD;
+                else if (name.starts_with("COLOR_")) dtype = draco::GeometryAttribute::COLOR;
+                draco::GeometryAttribute ga;
+                ga.Init(dtype, nullptr, std::uint8_t(comps), dracoType(type), a.value("normalized", false), std::int64_t(element), 0);
+                const int id = mesh.AddAttribute(ga, true, std::uint32_t(count));
+                draco::PointAttribute* pa = mesh.attribute(id);
+                for (std::size_t i = 0; i < count; ++i) pa->SetAttributeValue(draco::AttributeValueIndex(std::uint32_t(i)), &data[i * element]);
+                ids[name] = pa->unique_id();
+            }
+            Bytes stream;
+            for (const int method : {draco::MESH_EDGEBREAKER_ENCODING, draco::MESH_SEQUENTIAL_ENCODING}) {
+                draco::Encoder encoder;
+                encoder.SetAttributeQuantization(draco::GeometryAttribute::POSITION, 14);
+                encoder.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, 10);
+                encoder.SetAttributeQuantization(draco::GeometryAttribute::TEX_COORD, 12);
+                encoder.SetAttributeQuantization(draco::GeometryAttribute::COLOR, 8);
+                encoder.SetEncodingMethod(method);
+                draco::EncoderBuffer buffer;
+                const draco::Status status = encoder.EncodeMeshToBuffer(mesh, &buffer);
+                if (!status.ok()) fail(where + ": the Draco encoder failed: " + status.error_msg_string());
+                // Edgebreaker may split or drop vertices; the accessors'
+                // counts must hold, so a stream that changes them is not used.
+                draco::DecoderBuffer in;
+                in.Init(buffer.data(), buffer.size());
+                draco::Decoder decoder;
+                auto decoded = decoder.DecodeMeshFromBuffer(&in);
+                if (decoded.ok() && decoded.value()->num_points() == count &&
+                    decoded.value()->num_faces() == indices.size() / 3) {
+                    stream.assign(buffer.data(), buffer.data() + buffer.size());
+                    break;
+                }
+            }
+            if (stream.empty()) fail(where + ": Draco changes its vertex count whichever way it encodes it");
+            const int view = addView(stream.data(), stream.size(), 0, json::object());
+            prim["extensions"][kDraco] = {{"bufferView", view}, {"attributes", ids}};
+            for (const auto& [name, k] : prim["attributes"].items()) compressed.insert(k.get<std::size_t>());
+            if (prim.contains("indices")) compressed.insert(prim["indices"].get<std::size_t>());
+        }
+        for (std::size_t k : compressed) {
+            accessors[k].erase("bufferView");
+            accessors[k].erase("byteOffset");
+        }
+        dropUnusedViews();
+        for (const char* list : {"extensionsUsed", "extensionsRequired"}) {
+            if (!out_.contains(list)) out_[list] = json::array();
+            if (std::find(out_[list].begin(), out_[list].end(), kDraco) == out_[list].end()) out_[list].push_back(kDraco);
+        }
+    }
+
+    static draco::DataType dracoType(int componentType) {
+        switch (componentType) {
+            case TINYGLTF_COMPONENT_TYPE_BYTE: return draco::DT_INT8;
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return draco::DT_UINT8;
+            case TINYGLTF_COMPONENT_TYPE_SHORT: return draco::DT_INT16;
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return draco::DT_UINT16;
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: return draco::DT_UINT32;
+            default: return draco::DT_FLOAT32;
+        }
+    }
+
+    // An accessor's elements, tightly packed, from the output's bufferViews.
+    Bytes accessorBytes(std::size_t k) const {
+        const json& a = out_["accessors"][k];
+        const json& v = views_[a["bufferView"].get<std::size_t>()];
+        const int type = a["componentType"].get<int>();
+        const std::size_t element = std::size_t(tinygltf::GetComponentSizeInBytes(type)) * componentsOf(a["type"].get<std::string>());
+        const std::size_t stride = v.contains("byteStride") ? v["byteStride"].get<std::size_t>() : element;
+        const std::size_t start = v.value("byteOffset", std::size_t(0)) + a.value("byteOffset", std::size_t(0));
+        const std::size_t count = a["count"].get<std::size_t>();
+        Bytes out(count * element);
+        for (std::size_t i = 0; i < count; ++i) std::memcpy(&out[i * element], &bin_[start + i * stride], element);
+        return out;
+    }
+
+    // Drops the bufferViews nothing refers to (after Draco took their
+    // accessors), renumbering the references and repacking the bytes.
+    void dropUnusedViews() {
+        std::vector<json*> refs;  // every member holding a bufferView index
+        auto collect = [&](json& o) {
+            if (o.is_object() && o.contains("bufferView")) refs.push_back(&o["bufferView"]);
+        };
+        for (json& a : out_["accessors"]) {
+            collect(a);
+            if (a.contains("sparse")) collect(a["sparse"]["indices"]), collect(a["sparse"]["values"]);
+        }
+        if (out_.contains("images")) for (json& image : out_["images"]) collect(image);
+        for (json& mesh : out_["meshes"])
+            for (json& prim : mesh["primitives"])
+                if (prim.contains("extensions") && prim["extensions"].contains(kDraco)) collect(prim["extensions"][kDraco]);
+        std::vector<int> remap(views_.size(), -1);
+        for (json* r : refs) remap[r->get<std::size_t>()] = 0;
+        json kept = json::array();
+        Bytes bin;
+        for (std::size_t i = 0; i < views_.size(); ++i) {
+            if (remap[i] < 0) continue;
+            json v = views_[i];
+            const std::size_t offset = v.value("byteOffset", std::size_t(0)), length = v["byteLength"].get<std::size_t>();
+            while (bin.size() % 4 != 0) bin.push_back(0);
+            for (std::size_t k = 0; k < offset % 4; ++k) bin.push_back(0);  // the view's alignment, as addView kept it
+            v["byteOffset"] = bin.size();
+            bin.insert(bin.end(), bin_.begin() + std::ptrdiff_t(offset), bin_.begin() + std::ptrdiff_t(offset + length));
+            remap[i] = int(kept.size());
+            kept.push_back(std::move(v));
+        }
+        for (json* r : refs) *r = remap[r->get<std::size_t>()];
+        views_ = std::move(kept);
+        bin_ = std::move(bin);
+    }
+
     std::string finish(bool glb, const json& assetExtras) {
         while (bin_.size() % 4 != 0) bin_.push_back(0);
         if (views_.empty()) {
@@ -495,6 +695,7 @@ void writeGltfWithAttributes(const GltfDocument& doc, const std::vector<Instance
         w.instances(added);
         w.embedImages(glb);
         if (compression == GltfCompression::Meshopt) w.compressMeshopt();
+        if (compression == GltfCompression::Draco) w.compressDraco();
         bytes = w.finish(glb, assetExtras);
     } catch (const Error&) {
         throw;

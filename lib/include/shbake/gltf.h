@@ -107,6 +107,16 @@ enum class GltfCompression {
     // their data in buffers[0], the decoded bytes' place in buffers[1], a
     // fallback buffer without data. Other bufferViews stay as they are.
     Meshopt,
+    // KHR_draco_mesh_compression (required), libdraco's edgebreaker encoder
+    // (sequential where edgebreaker would change the vertex count): every
+    // triangle-list primitive without morph targets whose accessors no
+    // other primitive, animation or skin reads. POSITION quantized to 14
+    // bits, NORMAL 10, TEXCOORD_n 12, COLOR_n 8 (Draco's own quantization,
+    // as glTF-Transform's draco defaults); every other attribute (TANGENT,
+    // JOINTS/WEIGHTS, application-specific ones like _PRT_n) is a Draco
+    // GENERIC attribute, stored losslessly. Their accessors lose their
+    // bufferViews; bufferViews nothing reads any more are dropped.
+    Draco,
 };
 
 // Writes a copy of `doc` to `path`, a .glb or a .gltf by its extension
