@@ -19,6 +19,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -47,13 +48,17 @@ RunResult npmTool(const std::string& name, const std::vector<std::string>& args)
     return shbake::test::runProgram(SHBAKE_NPM "/node_modules/.bin/" + name, args, options);
 }
 
-void expectValid(const std::string& file) {
+// The Khronos validator on each file (one node process for all of them).
+void expectValid(const std::vector<std::string>& files) {
     shbake::test::RunOptions options;
     options.memoryCapMiB = 0;
-    const RunResult r = shbake::test::runProgram("/usr/bin/env", {"node", SHBAKE_VALIDATE, file}, options);
+    std::vector<std::string> args{"node", SHBAKE_VALIDATE};
+    args.insert(args.end(), files.begin(), files.end());
+    const RunResult r = shbake::test::runProgram("/usr/bin/env", args, options);
     EXPECT_EQ(r.status, 0) << "glTF validator:\n" << r;
-    EXPECT_NE(r.out.find(": 0 errors"), std::string::npos) << r.out;
+    for (const std::string& file : files) EXPECT_NE(r.out.find(file + ": 0 errors"), std::string::npos) << r.out;
 }
+void expectValid(const std::string& file) { expectValid(std::vector<std::string>{file}); }
 
 struct Glb {
     json doc;
@@ -80,6 +85,18 @@ const std::string& baked() {
         return p;
     }();
     return path;
+}
+
+// The same bake with --quantize short|byte (same seed and rays).
+const std::string& quantizedBake(const std::string& what) {
+    static std::map<std::string, std::string> paths;
+    if (!paths.count(what)) {
+        const std::string p = shbake::test::tempDir("pipeline-bake-" + what) + "/baked-" + what + ".glb";
+        const RunResult r = cli({"-q", "prt", kSuzanne, "--rays", "16", "--quantize", what, "-o", p});
+        if (r.status != 0) throw std::runtime_error("prt --quantize failed: " + r.err);
+        paths[what] = p;
+    }
+    return paths[what];
 }
 
 // Linear RGB pixels of an EXR.
@@ -320,10 +337,7 @@ TEST(Compact, QuantizedBakesStayWithinHalfAStep) {
     ASSERT_EQ(exact.size(), 7u);
     for (const auto& [what, steps, renderBound] : {std::tuple<const char*, double, double>{"short", 32767.0, 1e-4},
                                                   std::tuple<const char*, double, double>{"byte", 127.0, 0.01}}) {
-        const std::string out = dir + "/" + what + ".glb";
-        const RunResult r = cli({"-q", "prt", kSuzanne, "--rays", "16", "--quantize", what, "-o", out});
-        ASSERT_EQ(r.status, 0) << r;
-        expectValid(out);
+        const std::string& out = quantizedBake(what);
         const Glb g = readGlb(out);
         const json& q = g.doc["meshes"][0]["primitives"][0]["extras"]["shbake"]["quantization"];
         EXPECT_EQ(q["componentType"], std::string(what) == "short" ? 5122 : 5120);
@@ -350,6 +364,7 @@ TEST(Compact, QuantizedBakesStayWithinHalfAStep) {
         // but stays under 1% (a lost scale or offset changes it by > 10%).
         EXPECT_LT(d, renderBound) << what;
     }
+    expectValid({quantizedBake("short"), quantizedBake("byte")});
 }
 
 // The negative control of the above: without its scale and offset (a
@@ -357,9 +372,8 @@ TEST(Compact, QuantizedBakesStayWithinHalfAStep) {
 // normalised values and the render is far off.
 TEST(Compact, TheScaleAndOffsetAreWhatMakeTheRender) {
     const std::string dir = shbake::test::tempDir("pipeline-compact-control");
-    const std::string out = dir + "/short.glb", stripped = dir + "/stripped.glb";
-    ASSERT_EQ(cli({"-q", "prt", kSuzanne, "--rays", "16", "--quantize", "short", "-o", out}).status, 0);
-    Glb g = readGlb(out);
+    const std::string stripped = dir + "/stripped.glb";
+    Glb g = readGlb(quantizedBake("short"));
     g.doc["meshes"][0]["primitives"][0]["extras"]["shbake"].erase("quantization");
     writeGlb(stripped, g);
     const double d = relativeDifference(render(stripped, dir + "/stripped.exr"), render(baked(), dir + "/reference.exr"));
@@ -372,12 +386,13 @@ TEST(Compact, TheScaleAndOffsetAreWhatMakeTheRender) {
 // is the uncompressed one's exactly (the codecs are lossless).
 TEST(Compact, MeshoptCompressedBakesRenderAsTheUncompressed) {
     const std::string dir = shbake::test::tempDir("pipeline-compact-meshopt");
+    std::vector<std::string> written;
     for (const char* quantize : {"none", "short"}) {
-        const std::string plain = dir + "/plain-" + quantize + ".glb", packed = dir + "/packed-" + quantize + ".glb";
-        ASSERT_EQ(cli({"-q", "prt", kSuzanne, "--rays", "16", "--quantize", quantize, "-o", plain}).status, 0);
+        const std::string plain = quantize == std::string("none") ? baked() : quantizedBake(quantize);
+        const std::string packed = dir + "/packed-" + quantize + ".glb";
         const RunResult r = cli({"-q", "prt", kSuzanne, "--rays", "16", "--quantize", quantize, "--compress", "meshopt", "-o", packed});
         ASSERT_EQ(r.status, 0) << r;
-        expectValid(packed);
+        written.push_back(packed);
         const json summary = json::parse(cli({"info", "--json", packed}).out);
         EXPECT_NE(summary["extensionsRequired"].dump().find("EXT_meshopt_compression"), std::string::npos) << summary;
         EXPECT_EQ(summary["warnings"], json::array());
@@ -387,6 +402,30 @@ TEST(Compact, MeshoptCompressedBakesRenderAsTheUncompressed) {
                     fs::file_size(plain));
         EXPECT_LT(fs::file_size(packed), fs::file_size(plain));
     }
+    expectValid(written);
+}
+
+// --compress draco: KHR_draco_mesh_compression (required), 0 validator
+// errors, no warning; shbake's reader decodes it and the render is the
+// uncompressed bake's to within Draco's 14-bit positions and 10-bit
+// normals (the _PRT_ attributes are lossless GENERIC attributes).
+TEST(Compact, DracoCompressedBakesRenderAsTheUncompressed) {
+    const std::string dir = shbake::test::tempDir("pipeline-compact-draco");
+    const std::string& plain = quantizedBake("short");
+    const std::string packed = dir + "/draco.glb";
+    const RunResult r = cli({"-q", "prt", kSuzanne, "--rays", "16", "--quantize", "short", "--compress", "draco", "-o", packed});
+    ASSERT_EQ(r.status, 0) << r;
+    expectValid(packed);
+    const json summary = json::parse(cli({"info", "--json", packed}).out);
+    EXPECT_NE(summary["extensionsRequired"].dump().find("KHR_draco_mesh_compression"), std::string::npos) << summary;
+    EXPECT_EQ(summary["warnings"], json::array());
+    const double d = relativeDifference(render(packed, dir + "/draco.exr"), render(plain, dir + "/plain.exr"));
+    std::printf("--quantize short --compress draco: %zu bytes (uncompressed: %zu), mean relative difference of the render %.2g\n",
+                fs::file_size(packed), fs::file_size(plain), d);
+    // Quantised positions and normals move shading by far less than 1% (as
+    // gltfpack's do above); a garbled transfer or vertex order by tens of percent.
+    EXPECT_LT(d, 0.01);
+    EXPECT_LT(fs::file_size(packed), fs::file_size(plain));
 }
 
 // ---- depfiles ------------------------------------------------------------------

@@ -47,6 +47,8 @@ struct PrtSettings {
     GltfOptions gltfOptions;
     BrdfSpec brdf{BrdfModel::Lambert, 0};  // --brdf: lambert bakes diffuse transfer vectors
     bool halfPrecision = false;            // --precision half: glossy matrices as binary16
+    int quantize = 5126;                   // --quantize: FLOAT (none), SHORT (5122) or BYTE (5120)
+    GltfCompression compress = GltfCompression::None;  // --compress
     std::string depfile;
 };
 
@@ -75,7 +77,7 @@ void writeBake(const PrtSettings& s, const GltfDocument& doc, const Scene& scene
     assetExtras["receivers"] = s.receivers;
     assetExtras["blockers"] = s.blockers;
     assetExtras["degenerateTriangles"] = scene.degenerateTriangles;
-    writeGltfWithAttributes(doc, added, {{"shbake", assetExtras}}, s.output);
+    writeGltfWithAttributes(doc, added, {{"shbake", assetExtras}}, s.output, s.compress);
     writeDepfile(s.depfile, s.output, doc.files(), false);
 }
 
@@ -202,6 +204,7 @@ void checkGlossyUsage(const PrtSettings& s, const PrtScene& ps) {
     if (s.lmaxAuto || s.raysAuto || s.maxError)
         throw UsageError("--brdf " + brdfName(s.brdf) + " takes a number for --lmax and --rays, and no --max-error");
     if (s.lmax > kMaxGlossyLmax) throw UsageError("--brdf glossy transfer: --lmax is at most " + std::to_string(kMaxGlossyLmax));
+    if (s.quantize != 5126) throw UsageError("--quantize stores diffuse transfer vectors; glossy matrices take --precision half");
     std::uint64_t count = 0;
     for (std::size_t p = 0; p < ps.scene.primitives.size(); ++p)
         if (ps.receiver[p]) count += ps.scene.primitives[p].positions.size();
@@ -346,6 +349,10 @@ int runDiffusePrt(const PrtSettings& s, const Context& ctx, const PrtScene& ps, 
         a.node = prim.node, a.mesh = prim.mesh, a.primitive = prim.primitive;
         a.attributes = transferAttributes(result, std::size_t(offset[p]), prim.positions.size());
         a.extras = {{"shbake", conventions}};
+        if (s.quantize != 5126) {  // --quantize: the scale and offset are this primitive's
+            a.extras["shbake"]["quantization"] = quantizeTransferAttributes(a.attributes, s.quantize);
+            a.extras["shbake"]["packing"] = transferPacking({result.lmax, result.channels}, s.quantize);
+        }
         vertices += prim.positions.size();
         added.push_back(std::move(a));
     }
@@ -454,6 +461,20 @@ void registerPrt(CLI::App& app, Runner& run) {
            },
            "Glossy matrices stored as float (32-bit) or half (IEEE 754 binary16). Default: float")
         ->type_name("float|half");
+    cmd->add_option_function<std::string>(
+           "--quantize",
+           [s](const std::string& text) {
+               if (text != "none" && text != "short" && text != "byte")
+                   throw CLI::ValidationError("--quantize", "none, short or byte, not " + text);
+               s->quantize = text == "short" ? 5122 : text == "byte" ? 5120 : 5126;
+           },
+           "Transfer attributes as VEC4 normalized SHORT or BYTE, with a scale and offset per attribute component in "
+           "extras.shbake.quantization (error at most half a step of each component's range), or none (FLOAT). Default: none")
+        ->type_name("none|short|byte");
+    addEnumOption(*cmd, "--compress", s->compress,
+                  {{"none", GltfCompression::None}, {"meshopt", GltfCompression::Meshopt}, {"draco", GltfCompression::Draco}},
+                  "Compress the output: meshopt (EXT_meshopt_compression, lossless) or draco (KHR_draco_mesh_compression: "
+                  "positions 14 bits, normals 10, texture coordinates 12, _PRT_ and other attributes lossless). Default: none");
     addGltfOptions(*cmd, s->gltfOptions);
     addDepfileOption(*cmd, s->depfile);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runPrt(*s, ctx); }; });

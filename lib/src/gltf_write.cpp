@@ -344,7 +344,8 @@ public:
         std::set<std::size_t> attributeAccessors, indexAccessors;
         for (const json& mesh : out_.value("meshes", json::array()))
             for (const json& prim : mesh.value("primitives", json::array())) {
-                for (const auto& [name, k] : prim.value("attributes", json::object()).items()) attributeAccessors.insert(k.get<std::size_t>());
+                if (prim.contains("attributes"))
+                    for (const auto& [name, k] : prim["attributes"].items()) attributeAccessors.insert(k.get<std::size_t>());
                 for (const json& target : prim.value("targets", json::array()))
                     for (const auto& [name, k] : target.items()) attributeAccessors.insert(k.get<std::size_t>());
                 if (prim.contains("indices")) indexAccessors.insert(prim["indices"].get<std::size_t>());
@@ -458,7 +459,8 @@ public:
                     readers[k].insert({m, p});
                     if (k >= accessors.size() || !accessors[k].contains("bufferView") || accessors[k].contains("sparse")) ok = false;
                 };
-                for (const auto& [name, k] : prim.value("attributes", json::object()).items()) use(k.get<std::size_t>());
+                if (prim.contains("attributes"))
+                    for (const auto& [name, k] : prim["attributes"].items()) use(k.get<std::size_t>());
                 for (const json& target : prim.value("targets", json::array()))
                     for (const auto& [name, k] : target.items()) elsewhere.insert(k.get<std::size_t>());
                 if (prim.contains("indices")) use(prim["indices"].get<std::size_t>());
