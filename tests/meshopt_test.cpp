@@ -1,7 +1,8 @@
 // EXT_meshopt_compression input (gltf.cpp): a GLB compressed with
 // libmeshoptimizer's encoders (tests/meshopt_fixture.h) decodes to the
 // numbers that were encoded, in every mode and the octahedral filter; the
-// writer puts them out uncompressed; every member of the extension is
+// writer puts them out uncompressed (or, with GltfCompression::Meshopt,
+// compressed again, losslessly); every member of the extension is
 // checked, and each hostile edit is one Error naming the file and the
 // extension's member. A required extension shbake cannot read is refused by
 // name.

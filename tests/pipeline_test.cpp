@@ -405,6 +405,22 @@ TEST(Compact, MeshoptCompressedBakesRenderAsTheUncompressed) {
     expectValid(written);
 }
 
+// What --quantize and --compress refuse: a glossy bake (its matrices have
+// --precision half), and names they do not know; usage errors, nothing written.
+TEST(Compact, UsageErrors) {
+    const std::string dir = shbake::test::tempDir("pipeline-compact-usage");
+    for (const std::vector<std::string>& args :
+         {std::vector<std::string>{"--brdf", "material", "--quantize", "short"}, std::vector<std::string>{"--quantize", "half"},
+          std::vector<std::string>{"--compress", "zip"}}) {
+        std::vector<std::string> full{"prt", kSuzanne, "-o", dir + "/out.glb"};
+        full.insert(full.end(), args.begin(), args.end());
+        const RunResult r = cli(full);
+        EXPECT_EQ(r.status, 2) << r;
+        EXPECT_NE(r.err.find(args[args.size() - 2]), std::string::npos) << r;
+        EXPECT_FALSE(fs::exists(dir + "/out.glb"));
+    }
+}
+
 // --compress draco: KHR_draco_mesh_compression (required), 0 validator
 // errors, no warning; shbake's reader decodes it and the render is the
 // uncompressed bake's to within Draco's 14-bit positions and 10-bit
