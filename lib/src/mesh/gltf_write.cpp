@@ -12,11 +12,16 @@
 #include <map>
 #include <set>
 
+#include <draco/compression/decode.h>
+#include <draco/compression/encode.h>
+#include <draco/mesh/mesh.h>
+#include <meshoptimizer.h>
+
+#include "mesh/tinygltf.h"
 #include "shbake/core/error.h"
+#include "shbake/core/output.h"
 #include "shbake/mesh/gltf.h"
 #include "shbake/mesh/transfer_format.h"
-#include "shbake/core/output.h"
-#include "mesh/tinygltf.h"
 
 namespace shbake {
 
@@ -68,6 +73,15 @@ double rawComponent(const unsigned char* p, int type) {
         case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
         default: { std::uint32_t v; std::memcpy(&v, p, 4); return v; }
     }
+}
+
+// Components of an accessor type ("SCALAR", "VEC3", "MAT4", ...).
+std::size_t componentsOf(const std::string& type) {
+    if (type == "SCALAR") return 1;
+    if (type == "MAT2") return 4;
+    if (type == "MAT3") return 9;
+    if (type == "MAT4") return 16;
+    return type.size() == 4 && type.starts_with("VEC") ? std::size_t(type[3] - '0') : 0;
 }
 
 // Merges the members of `add` into `target`, which becomes an object.
@@ -240,10 +254,12 @@ public:
             if (attr.values.size() != count)
                 fail(where + ": attribute " + attr.name + " has " + str(attr.values.size()) + " values for " + str(count) +
                      " vertices");
-            const auto* bytes = reinterpret_cast<const unsigned char*>(attr.values.data());
-            const int view = addView(bytes, attr.values.size() * sizeof(attr.values[0]), 0, {{"target", kArrayBuffer}});
+            const Bytes bytes = attributeBytes(attr, where);
+            const int view = addView(bytes.data(), bytes.size(), 0, {{"target", kArrayBuffer}});
             const int accessor = int(out_["accessors"].size());
-            out_["accessors"].push_back({{"bufferView", view}, {"componentType", 5126}, {"count", count}, {"type", "VEC4"}});
+            json ja = {{"bufferView", view}, {"componentType", attr.componentType}, {"count", count}, {"type", "VEC4"}};
+            if (attr.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT) ja["normalized"] = true;
+            out_["accessors"].push_back(std::move(ja));
             jp["attributes"][attr.name] = accessor;
         }
         if (!a.extras.empty()) mergeObject(jp["extras"], a.extras);
@@ -252,6 +268,32 @@ public:
             const int accessor = int(out_["accessors"].size());
             out_["accessors"].push_back({{"bufferView", view}, {"componentType", b.componentType}, {"count", b.count}, {"type", "SCALAR"}});
             jp["extras"][kTransferExtrasKey][b.member]["accessor"] = accessor;
+        }
+    }
+
+    // An added attribute's elements: 4 floats, or 4 normalized integers
+    // (their values already the stored integers).
+    Bytes attributeBytes(const AddedAttribute& attr, const std::string& where) const {
+        const auto* floats = reinterpret_cast<const unsigned char*>(attr.values.data());
+        switch (attr.componentType) {
+            case TINYGLTF_COMPONENT_TYPE_FLOAT: return Bytes(floats, floats + attr.values.size() * sizeof(attr.values[0]));
+            case TINYGLTF_COMPONENT_TYPE_SHORT: {
+                Bytes out(attr.values.size() * 8);
+                for (std::size_t v = 0; v < attr.values.size(); ++v)
+                    for (int e = 0; e < 4; ++e) {
+                        const std::int16_t q = std::int16_t(attr.values[v][e]);
+                        std::memcpy(&out[v * 8 + e * 2], &q, 2);
+                    }
+                return out;
+            }
+            case TINYGLTF_COMPONENT_TYPE_BYTE: {
+                Bytes out(attr.values.size() * 4);
+                for (std::size_t v = 0; v < attr.values.size(); ++v)
+                    for (int e = 0; e < 4; ++e) out[v * 4 + e] = static_cast<unsigned char>(std::int8_t(attr.values[v][e]));
+                return out;
+            }
+            default: fail(where + ": attribute " + attr.name + " has component type " + str(attr.componentType) +
+                          ", not FLOAT, SHORT or BYTE");
         }
     }
 
@@ -287,6 +329,317 @@ public:
         }
     }
 
+    // EXT_meshopt_compression (GltfCompression::Meshopt): the compressible
+    // bufferViews' bytes replaced by their encoding; they decode into
+    // buffers[1], which has no data.
+    void compressMeshopt() {
+        // What reads each bufferView: vertex attributes (their element
+        // sizes), indices (their component types), or anything else.
+        struct Use {
+            std::set<std::size_t> elementSizes, indexTypes;
+            int accessors = 0;
+            bool other = false;
+        };
+        std::vector<Use> uses(views_.size());
+        std::set<std::size_t> attributeAccessors, indexAccessors;
+        for (const json& mesh : out_.value("meshes", json::array()))
+            for (const json& prim : mesh.value("primitives", json::array())) {
+                if (prim.contains("attributes"))
+                    for (const auto& [name, k] : prim["attributes"].items()) attributeAccessors.insert(k.get<std::size_t>());
+                for (const json& target : prim.value("targets", json::array()))
+                    for (const auto& [name, k] : target.items()) attributeAccessors.insert(k.get<std::size_t>());
+                if (prim.contains("indices")) indexAccessors.insert(prim["indices"].get<std::size_t>());
+            }
+        const json& accessors = out_.value("accessors", json::array());
+        for (std::size_t k = 0; k < accessors.size(); ++k) {
+            const json& a = accessors[k];
+            if (a.contains("sparse")) {
+                for (const char* part : {"indices", "values"})
+                    if (a["sparse"][part].contains("bufferView")) uses[a["sparse"][part]["bufferView"].get<std::size_t>()].other = true;
+            }
+            if (!a.contains("bufferView")) continue;
+            Use& u = uses[a["bufferView"].get<std::size_t>()];
+            ++u.accessors;
+            const int type = a["componentType"].get<int>();
+            const std::size_t size = std::size_t(tinygltf::GetComponentSizeInBytes(type)) * componentsOf(a["type"].get<std::string>());
+            const bool attribute = attributeAccessors.count(k) > 0, index = indexAccessors.count(k) > 0;
+            if (attribute && !index) u.elementSizes.insert(size);
+            else if (index && !attribute && (type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT || type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT))
+                u.indexTypes.insert(size);
+            else u.other = true;
+        }
+        for (const json& image : out_.value("images", json::array()))
+            if (image.contains("bufferView")) uses[image["bufferView"].get<std::size_t>()].other = true;
+
+        Bytes bin;
+        std::size_t fallback = 0;
+        bool any = false;
+        for (std::size_t i = 0; i < views_.size(); ++i) {
+            json& v = views_[i];
+            const Use& u = uses[i];
+            const std::size_t offset = v.value("byteOffset", std::size_t(0)), length = v["byteLength"].get<std::size_t>();
+            const unsigned char* data = bin_.data() + offset;
+            std::size_t stride = 0;
+            std::string mode;
+            if (!u.other && u.indexTypes.empty() && !u.elementSizes.empty()) {
+                stride = v.contains("byteStride") ? v["byteStride"].get<std::size_t>()
+                         : u.accessors == 1       ? *u.elementSizes.begin()
+                                                  : 0;
+                mode = "ATTRIBUTES";
+            } else if (!u.other && u.elementSizes.empty() && u.indexTypes.size() == 1 && length % *u.indexTypes.begin() == 0) {
+                stride = *u.indexTypes.begin();
+                mode = "INDICES";
+            }
+            while (bin.size() % 4 != 0) bin.push_back(0);
+            if (stride == 0 || stride % (mode == "INDICES" ? 2 : 4) != 0 || stride > 256) {
+                for (std::size_t k = 0; k < offset % 4; ++k) bin.push_back(0);  // the view's alignment, as addView kept it
+                v["byteOffset"] = bin.size();
+                bin.insert(bin.end(), data, data + length);
+                continue;
+            }
+            // ATTRIBUTES decodes whole elements: the view grows to count × stride.
+            const std::size_t count = (length + stride - 1) / stride;
+            Bytes raw(data, data + length);
+            raw.resize(count * stride, 0);
+            Bytes encoded;
+            if (mode == "ATTRIBUTES") {
+                encoded.resize(meshopt_encodeVertexBufferBound(count, stride));
+                encoded.resize(meshopt_encodeVertexBuffer(encoded.data(), encoded.size(), raw.data(), count, stride));
+            } else {
+                std::vector<unsigned int> indices(count);
+                for (std::size_t k = 0; k < count; ++k) {
+                    if (stride == 2) {
+                        std::uint16_t x;
+                        std::memcpy(&x, &raw[2 * k], 2);
+                        indices[k] = x;
+                    } else {
+                        std::memcpy(&indices[k], &raw[4 * k], 4);
+                    }
+                }
+                std::size_t vertices = 0;
+                for (unsigned int x : indices) vertices = std::max<std::size_t>(vertices, std::size_t(x) + 1);
+                encoded.resize(meshopt_encodeIndexSequenceBound(count, vertices));
+                encoded.resize(meshopt_encodeIndexSequence(encoded.data(), encoded.size(), indices.data(), count));
+            }
+            if (encoded.empty()) fail("bufferViews[" + str(i) + "]: libmeshoptimizer could not encode it");
+            const std::size_t at = bin.size();
+            bin.insert(bin.end(), encoded.begin(), encoded.end());
+            fallback = (fallback + 3) / 4 * 4;
+            v["buffer"] = 1;
+            v["byteOffset"] = fallback;
+            v["byteLength"] = count * stride;
+            fallback += count * stride;
+            v["extensions"][kMeshopt] = {{"buffer", 0}, {"byteOffset", at}, {"byteLength", encoded.size()},
+                                         {"byteStride", stride}, {"count", count}, {"mode", mode}};
+            any = true;
+        }
+        if (!any) return;
+        bin_ = std::move(bin);
+        fallbackLength_ = (fallback + 3) / 4 * 4;
+        for (const char* list : {"extensionsUsed", "extensionsRequired"}) {
+            if (!out_.contains(list)) out_[list] = json::array();
+            if (std::find(out_[list].begin(), out_[list].end(), kMeshopt) == out_[list].end()) out_[list].push_back(kMeshopt);
+        }
+    }
+
+    // KHR_draco_mesh_compression (GltfCompression::Draco).
+    void compressDraco() {
+        json& accessors = out_["accessors"];
+        json& meshes = out_["meshes"];
+        // Who reads each accessor: primitives (mesh, primitive) or anything else.
+        std::map<std::size_t, std::set<std::pair<std::size_t, std::size_t>>> readers;
+        std::set<std::size_t> elsewhere;
+        std::set<std::pair<std::size_t, std::size_t>> candidates;
+        for (std::size_t m = 0; m < meshes.size(); ++m)
+            for (std::size_t p = 0; p < meshes[m]["primitives"].size(); ++p) {
+                const json& prim = meshes[m]["primitives"][p];
+                bool ok = prim.value("mode", 4) == 4 && !prim.contains("targets") && prim.contains("attributes") &&
+                          prim["attributes"].contains("POSITION");
+                auto use = [&](std::size_t k) {
+                    readers[k].insert({m, p});
+                    if (k >= accessors.size() || !accessors[k].contains("bufferView") || accessors[k].contains("sparse")) ok = false;
+                };
+                if (prim.contains("attributes"))
+                    for (const auto& [name, k] : prim["attributes"].items()) use(k.get<std::size_t>());
+                for (const json& target : prim.value("targets", json::array()))
+                    for (const auto& [name, k] : target.items()) elsewhere.insert(k.get<std::size_t>());
+                if (prim.contains("indices")) use(prim["indices"].get<std::size_t>());
+                if (ok) candidates.insert({m, p});
+            }
+        for (const json& animation : out_.value("animations", json::array()))
+            for (const json& sampler : animation.value("samplers", json::array()))
+                for (const char* key : {"input", "output"})
+                    if (sampler.contains(key)) elsewhere.insert(sampler[key].get<std::size_t>());
+        for (const json& skin : out_.value("skins", json::array()))
+            if (skin.contains("inverseBindMatrices")) elsewhere.insert(skin["inverseBindMatrices"].get<std::size_t>());
+        // A primitive is compressed when every reader of its accessors is.
+        for (bool changed = true; changed;) {
+            changed = false;
+            for (auto it = candidates.begin(); it != candidates.end();) {
+                const json& prim = meshes[it->first]["primitives"][it->second];
+                bool ok = true;
+                auto check = [&](std::size_t k) {
+                    if (elsewhere.count(k)) ok = false;
+                    for (const auto& r : readers[k]) if (!candidates.count(r)) ok = false;
+                };
+                for (const auto& [name, k] : prim["attributes"].items()) check(k.get<std::size_t>());
+                if (prim.contains("indices")) check(prim["indices"].get<std::size_t>());
+                if (ok) ++it;
+                else it = candidates.erase(it), changed = true;
+            }
+        }
+        if (candidates.empty()) return;
+        std::set<std::size_t> compressed;  // accessors whose data is now in Draco streams
+        for (const auto& [m, p] : candidates) {
+            json& prim = meshes[m]["primitives"][p];
+            const std::string where = "meshes[" + str(std::int64_t(m)) + "].primitives[" + str(std::int64_t(p)) + "]";
+            const std::size_t count = accessors[prim["attributes"]["POSITION"].get<std::size_t>()]["count"].get<std::size_t>();
+            draco::Mesh mesh;
+            mesh.set_num_points(std::uint32_t(count));
+            std::vector<std::uint32_t> indices;
+            if (prim.contains("indices")) {
+                const std::size_t k = prim["indices"].get<std::size_t>();
+                const Bytes data = accessorBytes(k);
+                const int type = accessors[k]["componentType"].get<int>();
+                const std::size_t size = std::size_t(tinygltf::GetComponentSizeInBytes(type));
+                for (std::size_t i = 0; i < data.size() / size; ++i) {
+                    std::uint32_t x = 0;
+                    std::memcpy(&x, &data[i * size], size);  // little-endian
+                    indices.push_back(x);
+                }
+            } else {
+                for (std::uint32_t i = 0; i < count; ++i) indices.push_back(i);
+            }
+            if (indices.size() % 3 != 0) fail(where + ": " + str(std::int64_t(indices.size())) + " indices is not whole triangles");
+            for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
+                draco::Mesh::Face f;
+                for (int c = 0; c < 3; ++c) {
+                    if (indices[t + c] >= count) fail(where + ": index " + str(indices[t + c]) + " past the vertex count");
+                    f[c] = draco::PointIndex(indices[t + c]);
+                }
+                mesh.AddFace(f);
+            }
+            json ids = json::object();
+            for (const auto& [name, kj] : prim["attributes"].items()) {
+                const std::size_t k = kj.get<std::size_t>();
+                const json& a = accessors[k];
+                const int type = a["componentType"].get<int>();
+                const std::size_t comps = componentsOf(a["type"].get<std::string>());
+                const std::size_t element = std::size_t(tinygltf::GetComponentSizeInBytes(type)) * comps;
+                if (a["count"].get<std::size_t>() != count) fail(where + "." + name + " has another count than POSITION");
+                const Bytes data = accessorBytes(k);
+                draco::GeometryAttribute::Type dtype = draco::GeometryAttribute::GENERIC;
+                if (name == "POSITION") dtype = draco::GeometryAttribute::POSITION;
+                else if (name == "NORMAL") dtype = draco::GeometryAttribute::NORMAL;
+                else if (name.starts_with("TEXCOORD_")) dtype = draco::GeometryAttribute::TEX_COORD;
+                else if (name.starts_with("COLOR_")) dtype = draco::GeometryAttribute::COLOR;
+                draco::GeometryAttribute ga;
+                ga.Init(dtype, nullptr, std::uint8_t(comps), dracoType(type), a.value("normalized", false), std::int64_t(element), 0);
+                const int id = mesh.AddAttribute(ga, true, std::uint32_t(count));
+                draco::PointAttribute* pa = mesh.attribute(id);
+                for (std::size_t i = 0; i < count; ++i) pa->SetAttributeValue(draco::AttributeValueIndex(std::uint32_t(i)), &data[i * element]);
+                ids[name] = pa->unique_id();
+            }
+            Bytes stream;
+            for (const int method : {draco::MESH_EDGEBREAKER_ENCODING, draco::MESH_SEQUENTIAL_ENCODING}) {
+                draco::Encoder encoder;
+                encoder.SetAttributeQuantization(draco::GeometryAttribute::POSITION, 14);
+                encoder.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, 10);
+                encoder.SetAttributeQuantization(draco::GeometryAttribute::TEX_COORD, 12);
+                encoder.SetAttributeQuantization(draco::GeometryAttribute::COLOR, 8);
+                encoder.SetEncodingMethod(method);
+                draco::EncoderBuffer buffer;
+                const draco::Status status = encoder.EncodeMeshToBuffer(mesh, &buffer);
+                if (!status.ok()) fail(where + ": the Draco encoder failed: " + status.error_msg_string());
+                // Edgebreaker may split or drop vertices; the accessors'
+                // counts must hold, so a stream that changes them is not used.
+                draco::DecoderBuffer in;
+                in.Init(buffer.data(), buffer.size());
+                draco::Decoder decoder;
+                auto decoded = decoder.DecodeMeshFromBuffer(&in);
+                if (decoded.ok() && decoded.value()->num_points() == count &&
+                    decoded.value()->num_faces() == indices.size() / 3) {
+                    stream.assign(buffer.data(), buffer.data() + buffer.size());
+                    break;
+                }
+            }
+            if (stream.empty()) fail(where + ": Draco changes its vertex count whichever way it encodes it");
+            const int view = addView(stream.data(), stream.size(), 0, json::object());
+            prim["extensions"][kDraco] = {{"bufferView", view}, {"attributes", ids}};
+            for (const auto& [name, k] : prim["attributes"].items()) compressed.insert(k.get<std::size_t>());
+            if (prim.contains("indices")) compressed.insert(prim["indices"].get<std::size_t>());
+        }
+        for (std::size_t k : compressed) {
+            accessors[k].erase("bufferView");
+            accessors[k].erase("byteOffset");
+        }
+        dropUnusedViews();
+        for (const char* list : {"extensionsUsed", "extensionsRequired"}) {
+            if (!out_.contains(list)) out_[list] = json::array();
+            if (std::find(out_[list].begin(), out_[list].end(), kDraco) == out_[list].end()) out_[list].push_back(kDraco);
+        }
+    }
+
+    static draco::DataType dracoType(int componentType) {
+        switch (componentType) {
+            case TINYGLTF_COMPONENT_TYPE_BYTE: return draco::DT_INT8;
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return draco::DT_UINT8;
+            case TINYGLTF_COMPONENT_TYPE_SHORT: return draco::DT_INT16;
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return draco::DT_UINT16;
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: return draco::DT_UINT32;
+            default: return draco::DT_FLOAT32;
+        }
+    }
+
+    // An accessor's elements, tightly packed, from the output's bufferViews.
+    Bytes accessorBytes(std::size_t k) const {
+        const json& a = out_["accessors"][k];
+        const json& v = views_[a["bufferView"].get<std::size_t>()];
+        const int type = a["componentType"].get<int>();
+        const std::size_t element = std::size_t(tinygltf::GetComponentSizeInBytes(type)) * componentsOf(a["type"].get<std::string>());
+        const std::size_t stride = v.contains("byteStride") ? v["byteStride"].get<std::size_t>() : element;
+        const std::size_t start = v.value("byteOffset", std::size_t(0)) + a.value("byteOffset", std::size_t(0));
+        const std::size_t count = a["count"].get<std::size_t>();
+        Bytes out(count * element);
+        for (std::size_t i = 0; i < count; ++i) std::memcpy(&out[i * element], &bin_[start + i * stride], element);
+        return out;
+    }
+
+    // Drops the bufferViews nothing refers to (after Draco took their
+    // accessors), renumbering the references and repacking the bytes.
+    void dropUnusedViews() {
+        std::vector<json*> refs;  // every member holding a bufferView index
+        auto collect = [&](json& o) {
+            if (o.is_object() && o.contains("bufferView")) refs.push_back(&o["bufferView"]);
+        };
+        for (json& a : out_["accessors"]) {
+            collect(a);
+            if (a.contains("sparse")) collect(a["sparse"]["indices"]), collect(a["sparse"]["values"]);
+        }
+        if (out_.contains("images")) for (json& image : out_["images"]) collect(image);
+        for (json& mesh : out_["meshes"])
+            for (json& prim : mesh["primitives"])
+                if (prim.contains("extensions") && prim["extensions"].contains(kDraco)) collect(prim["extensions"][kDraco]);
+        std::vector<int> remap(views_.size(), -1);
+        for (json* r : refs) remap[r->get<std::size_t>()] = 0;
+        json kept = json::array();
+        Bytes bin;
+        for (std::size_t i = 0; i < views_.size(); ++i) {
+            if (remap[i] < 0) continue;
+            json v = views_[i];
+            const std::size_t offset = v.value("byteOffset", std::size_t(0)), length = v["byteLength"].get<std::size_t>();
+            while (bin.size() % 4 != 0) bin.push_back(0);
+            for (std::size_t k = 0; k < offset % 4; ++k) bin.push_back(0);  // the view's alignment, as addView kept it
+            v["byteOffset"] = bin.size();
+            bin.insert(bin.end(), bin_.begin() + std::ptrdiff_t(offset), bin_.begin() + std::ptrdiff_t(offset + length));
+            remap[i] = int(kept.size());
+            kept.push_back(std::move(v));
+        }
+        for (json* r : refs) *r = remap[r->get<std::size_t>()];
+        views_ = std::move(kept);
+        bin_ = std::move(bin);
+    }
+
     std::string finish(bool glb, const json& assetExtras) {
         while (bin_.size() % 4 != 0) bin_.push_back(0);
         if (views_.empty()) {
@@ -297,6 +650,8 @@ public:
             json buffer = {{"byteLength", bin_.size()}};
             if (!glb) buffer["uri"] = "data:application/octet-stream;base64," + base64(bin_.data(), bin_.size());
             out_["buffers"] = json::array({buffer});
+            if (fallbackLength_ > 0)
+                out_["buffers"].push_back({{"byteLength", fallbackLength_}, {"extensions", {{kMeshopt, {{"fallback", true}}}}}});
         }
         if (!assetExtras.empty()) mergeObject(out_["asset"]["extras"], assetExtras);
         std::string text = out_.dump();
@@ -324,12 +679,13 @@ private:
     Bytes bin_;
     std::set<int> decoded_;
     std::map<int, int> meshOf_;  // node → the mesh its attributes go into
+    std::size_t fallbackLength_ = 0;  // buffers[1]'s, when compressMeshopt compressed a bufferView
 };
 
 }  // namespace
 
 void writeGltfWithAttributes(const GltfDocument& doc, const std::vector<InstanceAttributes>& added,
-                             const nlohmann::json& assetExtras, const std::string& path) {
+                             const nlohmann::json& assetExtras, const std::string& path, GltfCompression compression) {
     const std::string ext = lower(fs::path(path).extension().string());
     if (ext != ".glb" && ext != ".gltf") throw Error(path, "the output must be a .gltf or a .glb file");
     const bool glb = ext == ".glb";
@@ -340,6 +696,8 @@ void writeGltfWithAttributes(const GltfDocument& doc, const std::vector<Instance
         w.undraco();
         w.instances(added);
         w.embedImages(glb);
+        if (compression == GltfCompression::Meshopt) w.compressMeshopt();
+        if (compression == GltfCompression::Draco) w.compressDraco();
         bytes = w.finish(glb, assetExtras);
     } catch (const Error&) {
         throw;
