@@ -77,6 +77,6 @@ endif()
 # cannot depend on them).
 foreach(target shbake_commands shbake_test_util bench_project bench_prt fuzz_probe fuzz_gltf fuzz_shjson fuzz_make_seeds)
   if(TARGET ${target})
-    add_dependencies(${target} shbake-oiio shbake-render)
+    add_dependencies(${target} shbake-oiio shbake-render shbake-vdb)
   endif()
 endforeach()

@@ -1,14 +1,23 @@
 // libFuzzer harness for the SH coefficient reader (coefficients.h): JSON
 // text through parseCoefficientsJson, then what `matrix` and `irradiance`
 // do with an accepted file (rotation, the minimum irradiance search, every
-// output format). Every failure must be a shbake::Error.
+// output format); and the same text through the volume grid's header reader
+// (volume_format.h), the other JSON file shbake reads. Every failure must be
+// a shbake::Error.
 #include <string>
 
 #include "shbake/coefficients.h"
 #include "shbake/error.h"
+#include "shbake/volume_format.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::string text(reinterpret_cast<const char*>(data), size);
+    try {
+        const shbake::VolumeLayout layout = shbake::parseVolumeHeader(text, "fuzz.json");
+        (void)layout.byteLength();
+        (void)layout.point(layout.size[0] - 1, layout.size[1] - 1, layout.size[2] - 1);
+    } catch (const shbake::Error&) {
+    }
     try {
         shbake::SHCoefficients sh = shbake::parseCoefficientsJson(text, "fuzz.json");
         shbake::rotateCoefficients(sh, sh.rotation);

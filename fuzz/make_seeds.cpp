@@ -25,6 +25,7 @@
 #include "../tests/fixtures.h"
 #include "../tests/meshopt_fixture.h"
 #include "shbake/coefficients.h"
+#include "shbake/volume_format.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -305,6 +306,17 @@ int main(int argc, char** argv) {
         save(sh / "sh-l2.json", shJson(2, shbake::Quantity::Radiance, false));
         save(sh / "sh-l2-irradiance-rotated.json", shJson(2, shbake::Quantity::Irradiance, true));
         save(sh / "sh-l4.json", shJson(4, shbake::Quantity::Radiance, true));
+        {
+            // A volume grid's header (volume_format.h), read by the same harness.
+            shbake::VolumeLayout v;
+            v.size = {4, 3, 2};
+            v.boundsMin = {-1, -1, -1}, v.boundsMax = {1, 2, 3};
+            v.valuesPerPoint = 81;
+            v.half = true;
+            v.quantity = "incident radiance transfer";
+            const std::string text = shbake::volumeFormatMetadata(v, "grid.bin").dump(1);
+            save(sh / "volume-grid.json", Bytes(text.begin(), text.end()));
+        }
         std::printf("fuzz_make_seeds: seeds written under %s\n", root.c_str());
         return 0;
     } catch (const std::exception& e) {

@@ -36,6 +36,8 @@ add_library(shbake SHARED
   src/glossy_transfer.cpp
   src/gltf_write.cpp
   src/transfer_format.cpp
+  src/volume_format.cpp
+  src/volume.cpp
   src/load_render.cpp
 )
 add_library(shbake::shbake ALIAS shbake)
@@ -80,7 +82,13 @@ target_link_libraries(shbake-render PRIVATE shbake TBB::tbb OpenGL::OpenGL OpenG
 target_compile_options(shbake-render PRIVATE -fopenmp-simd)
 target_link_options(shbake-render PRIVATE -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/src/render_plugin.map)
 set_property(TARGET shbake-render APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/render_plugin.map)
-foreach(plugin shbake-oiio shbake-render)
+#  - libshbake-vdb.so: OpenVDB (with Blosc and Boost's iostreams), for
+#    `shbake volume --density FILE.vdb` (src/vdb_plugin.h); volume.cpp loads it.
+list(APPEND CMAKE_MODULE_PATH /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED COMPONENTS openvdb)
+add_library(shbake-vdb MODULE src/vdb_plugin.cpp)
+target_link_libraries(shbake-vdb PRIVATE shbake OpenVDB::openvdb)
+foreach(plugin shbake-oiio shbake-render shbake-vdb)
   target_include_directories(${plugin} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   # Every symbol resolved when it is linked (not when it is loaded). Not
   # under the sanitizers: clang leaves their runtime's symbols to the
@@ -93,7 +101,7 @@ endforeach()
 install(TARGETS shbake EXPORT shbakeTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(TARGETS shbake-oiio shbake-render LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS shbake-oiio shbake-render shbake-vdb LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/shbake DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 
 include(CMakePackageConfigHelpers)

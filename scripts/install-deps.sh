@@ -5,11 +5,13 @@ set -eu
 packages="cmake ninja-build g++ pkg-config make
   libopenimageio-dev openimageio-tools libopenexr-dev libopencolorio-dev libpng-dev
   libtinygltf-dev libdraco-dev libmeshoptimizer-dev libstb-dev libembree-dev libtbb-dev
-  libcli11-dev nlohmann-json3-dev libgtest-dev
+  libcli11-dev nlohmann-json3-dev libgtest-dev libopenvdb-dev libboost-dev libboost-iostreams-dev
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri
   mandoc clang libclang-rt-14-dev locales"
 # The Khronos glTF validator (tests validate every glTF shbake writes) runs
 # on Node.js; use the machine's node if it has one.
+# (Debian 12's libopenvdb-dev uses Boost's headers and FindOpenVDB Boost's
+# iostreams without depending on them: both are listed here.)
 command -v node >/dev/null 2>&1 || packages="$packages nodejs npm"
 missing=""
 for p in $packages; do

@@ -72,6 +72,9 @@ const std::vector<Command>& commands() {
         {"prt", Kind::Gltf, "prt", {"prt", "--rays", "16", "{in}", "-o", "{out}"}, "baked.glb"},
         {"evaluate", Kind::Gltf, "evaluate", {"evaluate", "{in}", "--light", "{probe}", "-o", "{out}"}, "render.png"},
         {"report", Kind::Gltf, "report", {"report", "{probe}", "{in}"}, ""},
+
+        {"volume", Kind::Density, "volume",
+         {"volume", "--density", "{in}", "--phase", "iso", "--grid", "2x2x2", "--rays", "4", "-o", "{out}"}, "grid.json"},
     };
     return all;
 }
@@ -165,7 +168,9 @@ std::vector<std::string> argsOf(const Command& cmd, const std::string& input, co
     return args;
 }
 
-const char* goodInput(Kind k) { return k == Kind::Probe ? kGoodProbe : k == Kind::Sh ? kGoodSh : kGoodMesh; }
+const char* goodInput(Kind k) {
+    return k == Kind::Probe ? kGoodProbe : k == Kind::Sh ? kGoodSh : k == Kind::Density ? kGoodDensity : kGoodMesh;
+}
 
 shbake::test::RunOptions runOptions() {
     shbake::test::RunOptions options;

@@ -1,5 +1,5 @@
 # Start-up (issue 14): what the shbake binary loads before it runs a command.
-# OpenImageIO (~260 libraries) and EGL/OpenGL are plugins loaded when a
+# OpenImageIO (~260 libraries), EGL/OpenGL and OpenVDB are plugins loaded when a
 # command needs them (lib/src/plugin.h); neither may reach the binary's
 # start-up closure again, through libshbake or anything else. Run by ctest
 # (startup_links) with BIN, the shbake binary, and PLUGINS, the plugin files.
@@ -7,7 +7,7 @@ execute_process(COMMAND ldd ${BIN} OUTPUT_VARIABLE closure RESULT_VARIABLE rc)
 if(rc)
   message(FATAL_ERROR "ldd ${BIN} failed")
 endif()
-foreach(heavy libOpenImageIO libEGL libGL libGLX libgdal libopencv libavcodec)
+foreach(heavy libOpenImageIO libEGL libGL libGLX libgdal libopencv libavcodec libopenvdb libblosc)
   if(closure MATCHES "${heavy}[.-]")
     message(FATAL_ERROR "${BIN} loads ${heavy} at start-up:\n${closure}")
   endif()

@@ -1,7 +1,7 @@
 # The commands as a library: the shbake binary is main() around it, and the
 # tests' fork server (tests/launcher.cpp) runs the same code.
 add_library(shbake_commands STATIC run.cpp common.cpp project.cpp matrix.cpp info.cpp irradiance.cpp prt.cpp
-  evaluate.cpp report.cpp sun.cpp)
+  evaluate.cpp report.cpp sun.cpp volume.cpp)
 target_link_libraries(shbake_commands PUBLIC shbake CLI11::CLI11 TBB::tbb)
 target_include_directories(shbake_commands PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # Compiled as one translation unit: the CLI11 and nlohmann-json code that

@@ -70,6 +70,7 @@ void registerPrt(CLI::App& app, Runner& run);
 void registerIrradiance(CLI::App& app, Runner& run);
 void registerReport(CLI::App& app, Runner& run);
 void registerEvaluate(CLI::App& app, Runner& run);
+void registerVolume(CLI::App& app, Runner& run);
 
 // --colorspace, --nonfinite, --layout, --faces, --max-pixels: every command
 // that reads a probe.

@@ -66,6 +66,7 @@ int shbake::cli::run(int argc, char** argv) {
     registerReport(app, run);
     registerPrt(app, run);
     registerEvaluate(app, run);
+    registerVolume(app, run);
 
     std::string helpTopic;
     CLI::App* help = app.add_subcommand("help", "Print the help of a command: shbake help CMD");

@@ -5,7 +5,8 @@
 // exports one C entry point returning its table of functions.
 //  - libshbake-oiio.so: OpenImageIO, for image formats shbake has no reader
 //    or writer of its own for (image_source.h);
-//  - libshbake-render.so: the OpenGL renderer (render.h), with EGL and GL.
+//  - libshbake-render.so: the OpenGL renderer (render.h), with EGL and GL;
+//  - libshbake-vdb.so: OpenVDB density grids (vdb_plugin.h).
 #pragma once
 #include <string>
 

@@ -75,7 +75,6 @@ json transferFormatMetadata(const TransferLayout& layout) {
     return j;
 }
 
-namespace {
 // The N of "shbake-prt/N", 0 for any other string.
 int schemaVersion(const json& conventions) {
     const json::const_iterator it = conventions.find("schema");
@@ -87,7 +86,6 @@ int schemaVersion(const json& conventions) {
     const auto [end, ec] = std::from_chars(s.data() + prefix.size(), s.data() + s.size(), version);
     return ec == std::errc() && end == s.data() + s.size() && version > 0 ? version : 0;
 }
-}  // namespace
 
 const json* findTransferConventions(const json& extras) {
     if (!extras.is_object()) return nullptr;

@@ -22,6 +22,7 @@
 #include "../fixtures.h"
 #include "../meshopt_fixture.h"
 #include "shbake/coefficients.h"
+#include "shbake/volume.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -33,6 +34,7 @@ const char* kindName(Kind k) {
         case Kind::Probe: return "probe";
         case Kind::Sh: return "sh";
         case Kind::Gltf: return "gltf";
+        case Kind::Density: return "density";
     }
     return "?";
 }
@@ -927,6 +929,35 @@ const std::vector<Entry>& entries() {
         meshopt({"gltf-requires-basisu.glb", Kind::Gltf, E::Error, {"requires the extension KHR_texture_basisu"},
                  "extensionsRequired names KHR_texture_basisu, which shbake cannot read"},
                 [](fixtures::MeshoptGlb& m) { m.doc["extensionsRequired"].push_back("KHR_texture_basisu"); });
+
+        // ---- OpenVDB density grids (volume --density, issue 17) ------------
+        auto vdb = [](std::vector<float> density) {
+            return [density](const Gen&, const std::string& path) {
+                DensityGrid d;
+                d.size = {2, 2, 2};
+                d.boundsMax = {1, 1, 1};
+                d.density = density;
+                writeVdbDensity(path, d);
+            };
+        };
+        const float nan = std::numeric_limits<float>::quiet_NaN();
+        add({"vdb-negative.vdb", Kind::Density, E::Error, {"not a finite value >= 0"}, "a voxel of density -1"},
+            vdb({1, 1, 1, -1, 1, 1, 1, 1}));
+        add({"vdb-nan.vdb", Kind::Density, E::Error, {"not a finite value >= 0"}, "a NaN voxel"}, vdb({1, 1, 1, 1, nan, 1, 1, 1}));
+        add({"vdb-zero.vdb", Kind::Density, E::Reads, {}, "2x2x2 voxels of density 0 (nothing to shadow)"},
+            vdb(std::vector<float>(8, 0.0f)));
+        add({"vdb-text.vdb", Kind::Density, E::Error, {"not a readable OpenVDB file"}, "a text file named .vdb"},
+            bytes([](const Gen&) { return Bytes("not an OpenVDB file, only text long enough to pass for a header\n"); }));
+        add({"vdb-empty.vdb", Kind::Density, E::Error, {"not a readable OpenVDB file"}, "0 bytes"},
+            bytes([](const Gen&) { return Bytes(); }));
+        add({"vdb-cut.vdb", Kind::Density, E::Error, {"not a readable OpenVDB file"}, "a 2x2x2 grid cut at half its size"},
+            [vdb](const Gen& g, const std::string& path) {
+                vdb(std::vector<float>(8, 1.0f))(g, path);
+                const Bytes whole = slurp(path);
+                save(path, whole.substr(0, whole.size() / 2));
+            });
+        add({"exr-named.vdb", Kind::Density, E::Error, {"not a readable OpenVDB file"}, "an OpenEXR file named .vdb"},
+            bytes([](const Gen& g) { return g.exr; }));
         return v;
     }();
     return all;
@@ -961,6 +992,13 @@ void writeCorpus(const std::string& dir, const std::string& samples) {
     fs::copy_file(good + "/base.exr", good + "/" + kGoodProbe, fs::copy_options::overwrite_existing);
     save(good + "/" + kGoodSh, goodSh().dump(2));
     save(good + "/" + kGoodMesh, embedded(tetrahedron()));
+    {
+        DensityGrid d;
+        d.size = {2, 2, 2};
+        d.boundsMax = {1, 1, 1};
+        d.density.assign(8, 1.0f);
+        writeVdbDensity(good + "/" + kGoodDensity, d);
+    }
     save(good + "/short.bin", tetrahedron().bin.substr(0, 40));
     const fs::path parent = fs::path(dir).parent_path();
     save((parent / "outside.bin").string(), tetrahedron().bin);

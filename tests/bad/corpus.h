@@ -12,7 +12,7 @@
 
 namespace shbake::corpus {
 
-enum class Kind { Probe, Sh, Gltf };
+enum class Kind { Probe, Sh, Gltf, Density };  // Density: an OpenVDB file (volume --density)
 
 // What a command must do with the file.
 enum class Expect {
@@ -50,6 +50,7 @@ void writeCorpus(const std::string& dir, const std::string& samples);
 constexpr const char* kGoodProbe = "probe.exr";
 constexpr const char* kGoodSh = "sh.json";
 constexpr const char* kGoodMesh = "mesh.gltf";
+constexpr const char* kGoodDensity = "density.vdb";
 
 const char* kindName(Kind);
 const char* expectName(Expect);

@@ -23,8 +23,11 @@
 //    UNSIGNED_SHORT (5123) accessor. "matrices": "identity" (no accessor)
 //    for unshadowed transfer, where every M_p is I. The BRDF is described,
 //    not stored: member "brdf" (brdf.h) with its lobes.
+//  - "volume-grid" (volume_format.h): transfer at the points of a 3-D grid,
+//    in a JSON header and a raw file beside it that a runtime uploads as 3-D
+//    textures.
 // Later encodings of the same schema (clustered
-// PCA, per-texel textures, volume grids) add `encoding` values and their
+// PCA, per-texel textures) add `encoding` values and their
 // own members; TransferLayout grows with them.
 #pragma once
 #include <array>
@@ -75,6 +78,8 @@ void decodeTransferAttribute(const TransferLayout& layout, int attribute, std::s
 // basis, lmax, channels, the attribute names and their packing. The bake's
 // settings (mode, rays, …) are the caller's to add.
 nlohmann::json transferFormatMetadata(const TransferLayout& layout);
+// The N of a conventions object's "schema": "shbake-prt/N", 0 for anything else.
+int schemaVersion(const nlohmann::json& conventions);
 // The conventions object in a glTF `extras` (extras.shbake, or extras
 // itself) when its schema is this format's, else null.
 const nlohmann::json* findTransferConventions(const nlohmann::json& extras);

@@ -1,0 +1,197 @@
+// `shbake volume` end to end: a grid in the sample scene (header, data file,
+// round trip, --threads invariance, half precision), media from raw and
+// OpenVDB files, and bad input (issue 17, item 6): missing and corrupt VDB,
+// 10^9-voxel claims, bounds of zero volume, no geometry inside the bounds,
+// bad usage. Few points and few rays: the bake's numbers are volume_test's.
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "shbake/volume.h"
+#include "shbake/volume_format.h"
+#include "process.h"
+#include "test_util.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using namespace shbake;
+
+namespace {
+
+using Result = test::RunResult;
+using test::readFile;
+
+Result cli(const std::vector<std::string>& args) { return test::runShbake(args); }
+
+const std::string kSuzanne = SHBAKE_SAMPLES "/suzanne-draco.glb";
+
+bool oneLine(const std::string& s) { return !s.empty() && s.back() == '\n' && std::count(s.begin(), s.end(), '\n') == 1; }
+
+// An error: exit 1, one line naming `file`, nothing written into `dir`
+// but the inputs there.
+void expectError(const Result& r, const std::string& file, const std::string& cause, const std::string& dir,
+                 std::size_t inputsInDir) {
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(oneLine(r.err)) << r;
+    EXPECT_NE(r.err.find(file), std::string::npos) << r;
+    EXPECT_NE(r.err.find(cause), std::string::npos) << r;
+    EXPECT_EQ(r.out, "");
+    EXPECT_EQ(std::size_t(std::distance(fs::directory_iterator(dir), fs::directory_iterator())), inputsInDir) << dir;
+}
+
+std::string writeRaw(const std::string& path, const std::vector<float>& v) {
+    std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(v.data()), std::streamsize(v.size() * 4));
+    return path;
+}
+
+}  // namespace
+
+TEST(VolumeCli, BakesAGridInTheSampleScene) {
+    const std::string dir = test::tempDir("volume_cli_scene");
+    const Result r = cli({"volume", kSuzanne, "--grid", "4x3x2", "--rays", "16", "-o", dir + "/g.json"});
+    ASSERT_EQ(r.status, 0) << r;
+    EXPECT_EQ(r.out, "");
+    EXPECT_TRUE(oneLine(r.err)) << r;  // the summary
+    const VolumeGridData g = readVolumeGrid(dir + "/g.json");
+    EXPECT_EQ(g.header["schema"], "shbake-prt/1");
+    EXPECT_EQ(g.header["encoding"], "volume-grid");
+    EXPECT_EQ(g.header["data"]["uri"], "g.bin");
+    EXPECT_EQ(g.layout.size, (std::array<int, 3>{4, 3, 2}));
+    EXPECT_EQ(g.layout.valuesPerPoint, 81);
+    EXPECT_EQ(g.layout.textures(), 21);
+    EXPECT_EQ(fs::file_size(dir + "/g.bin"), g.layout.byteLength());
+    EXPECT_EQ(g.header["data"]["byteLength"], g.layout.byteLength());
+    EXPECT_EQ(g.header["rays"], 16);
+    // Auto bounds: the scene's.
+    const Scene scene = loadScene(kSuzanne, {});
+    for (int a = 0; a < 3; ++a) {
+        EXPECT_EQ(g.layout.boundsMin[a], scene.boundsMin[a]);
+        EXPECT_EQ(g.layout.boundsMax[a], scene.boundsMax[a]);
+    }
+    // Every point has a value: valid or filled, never both.
+    for (std::uint8_t f : g.flags) EXPECT_EQ(((f & kVolumeValid) != 0) + ((f & kVolumeFilled) != 0), 1) << int(f);
+    // The same bake on 1 and 3 threads, as half floats: the data files are identical.
+    const Result one = cli({"--threads", "1", "volume", kSuzanne, "--grid", "4x3x2", "--rays", "16", "--precision", "half",
+                            "-o", dir + "/one.json"});
+    const Result three = cli({"--threads", "3", "volume", kSuzanne, "--grid", "4x3x2", "--rays", "16", "--precision", "half",
+                              "-o", dir + "/three.json"});
+    ASSERT_EQ(one.status, 0) << one;
+    ASSERT_EQ(three.status, 0) << three;
+    EXPECT_EQ(readFile(dir + "/one.bin"), readFile(dir + "/three.bin"));
+    EXPECT_EQ(fs::file_size(dir + "/one.bin"), 24u * 21 * 4 * 2 + 24);
+    // Half: the float bake's values to binary16 rounding (2^-11 relative, and 6e-8 absolute near 0).
+    const VolumeGridData h = readVolumeGrid(dir + "/one.json");
+    for (std::size_t k = 0; k < g.values.size(); ++k)
+        ASSERT_NEAR(h.values[k], g.values[k], std::abs(g.values[k]) * 4.9e-4 + 6e-8) << k;
+}
+
+// A slab of constant density from a raw file and from an OpenVDB file: the
+// same medium, so the same bake. Without self-shadowing t_0 would be Y00.
+TEST(VolumeCli, MediumFromRawAndVdb) {
+    const std::string dir = test::tempDir("volume_cli_medium");
+    DensityGrid d;
+    d.size = {2, 2, 2};
+    d.boundsMin = {-1, -1, -1}, d.boundsMax = {1, 1, 1};
+    d.density = {1, 2, 3, 4, 4, 3, 2, 1};
+    writeRaw(dir + "/d.raw", d.density);
+    writeVdbDensity(dir + "/d.vdb", d);
+    const DensityGrid back = readVdbDensity(dir + "/d.vdb");
+    EXPECT_EQ(back.size, d.size);
+    EXPECT_EQ(back.density, d.density);
+    for (int a = 0; a < 3; ++a) {
+        EXPECT_NEAR(back.boundsMin[a], -1, 1e-6);  // float rounding of the transform
+        EXPECT_NEAR(back.boundsMax[a], 1, 1e-6);
+    }
+    const Result raw = cli({"volume", "--density", dir + "/d.raw", "--density-grid", "2x2x2", "--bounds", "-1,-1,-1,1,1,1",
+                            "--phase", "iso", "--grid", "2x2x2", "--rays", "32", "--sigma", "2", "-o", dir + "/raw.json"});
+    ASSERT_EQ(raw.status, 0) << raw;
+    const Result vdb = cli({"volume", "--density", dir + "/d.vdb", "--phase", "iso", "--grid", "2x2x2", "--rays", "32",
+                            "--sigma", "2", "-o", dir + "/vdb.json"});
+    ASSERT_EQ(vdb.status, 0) << vdb;
+    const VolumeGridData a = readVolumeGrid(dir + "/raw.json"), b = readVolumeGrid(dir + "/vdb.json");
+    EXPECT_EQ(a.layout.valuesPerPoint, 9);
+    EXPECT_EQ(a.header["medium"]["phase"], "iso");
+    ASSERT_EQ(a.values.size(), b.values.size());
+    for (std::size_t k = 0; k < a.values.size(); ++k) EXPECT_NEAR(a.values[k], b.values[k], 1e-5) << k;  // bounds' float rounding
+    const double y00 = 0.5 / std::sqrt(std::numbers::pi);
+    for (std::size_t p = 0; p < 8; ++p) EXPECT_LT(a.values[p * 9], 0.8 * y00);
+    // hg=G: a matrix per point.
+    const Result hg = cli({"volume", "--density", dir + "/d.vdb", "--phase", "hg=0.5", "--grid", "1x1x1", "--rays", "8", "-o",
+                           dir + "/hg.json"});
+    ASSERT_EQ(hg.status, 0) << hg;
+    EXPECT_EQ(readVolumeGrid(dir + "/hg.json").layout.valuesPerPoint, 81);
+}
+
+TEST(VolumeCli, BadInput) {
+    const std::string dir = test::tempDir("volume_cli_bad");
+    const std::string out = dir + "/out";
+    fs::create_directory(out);
+    const std::string o = out + "/g.json";
+    // A missing and a corrupt VDB; a truncated one.
+    expectError(cli({"volume", "--density", dir + "/missing.vdb", "--phase", "iso", "-o", o}), "missing.vdb", "no such file", out, 0);
+    std::ofstream(dir + "/garbage.vdb") << "this is not an OpenVDB file, only text long enough to look like a header";
+    expectError(cli({"volume", "--density", dir + "/garbage.vdb", "--phase", "iso", "-o", o}), "garbage.vdb",
+                "not a readable OpenVDB file", out, 0);
+    DensityGrid d;
+    d.size = {4, 4, 4};
+    d.boundsMax = {1, 1, 1};
+    d.density.assign(64, 1.0f);
+    writeVdbDensity(dir + "/good.vdb", d);
+    const std::string good = readFile(dir + "/good.vdb");
+    std::ofstream(dir + "/truncated.vdb", std::ios::binary) << good.substr(0, good.size() / 2);
+    const Result t = cli({"volume", "--density", dir + "/truncated.vdb", "--phase", "iso", "-o", o});
+    expectError(t, "truncated.vdb", "", out, 0);
+    // Grids claiming 10^9 points or voxels: refused before allocating.
+    const Result huge = cli({"volume", kSuzanne, "--grid", "1000x1000x1000", "-o", o});
+    EXPECT_EQ(huge.status, 2) << huge;
+    EXPECT_NE(huge.err.find("1000000000 points"), std::string::npos) << huge;
+    const Result hugeRaw = cli({"volume", "--density", writeRaw(dir + "/small.raw", {1, 2}), "--density-grid",
+                                "1000x1000x1000", "--bounds", "0,0,0,1,1,1", "--phase", "iso", "-o", o});
+    EXPECT_EQ(hugeRaw.status, 2) << hugeRaw;
+    // A raw file of the wrong size, a negative density.
+    expectError(cli({"volume", "--density", dir + "/small.raw", "--density-grid", "2x2x2", "--bounds", "0,0,0,1,1,1", "--phase",
+                     "iso", "-o", o}),
+                "small.raw", "holds 8 bytes", out, 0);
+    writeRaw(dir + "/negative.raw", {1, -1});
+    expectError(cli({"volume", "--density", dir + "/negative.raw", "--density-grid", "2x1x1", "--bounds", "0,0,0,1,1,1",
+                     "--phase", "iso", "-o", o}),
+                "negative.raw", "not a finite value >= 0", out, 0);
+    // Bounds of zero volume.
+    expectError(cli({"volume", kSuzanne, "--bounds", "0,0,0,0,1,1", "-o", o}), "suzanne-draco.glb", "zero volume", out, 0);
+    // No geometry inside the bounds: a warning, and the open sky (M = I) everywhere.
+    const Result open = cli({"volume", kSuzanne, "--bounds", "100,100,100,101,101,101", "--grid", "2x2x2", "--rays", "8", "-o", o});
+    ASSERT_EQ(open.status, 0) << open;
+    EXPECT_NE(open.err.find("no triangle of the scene is inside the bounds"), std::string::npos) << open;
+    EXPECT_NE(open.err.find("suzanne-draco.glb"), std::string::npos) << open;
+    fs::remove(o), fs::remove(out + "/g.bin");
+    // Usage.
+    for (const std::vector<std::string>& args : std::vector<std::vector<std::string>>{
+             {"volume", "-o", o},                                      // neither a scene nor a medium
+             {"volume", kSuzanne},                                     // no -o
+             {"volume", kSuzanne, "-o", out + "/g.bin"},               // not .json
+             {"volume", kSuzanne, "--phase", "iso", "-o", o},          // a phase without a medium
+             {"volume", "--density", dir + "/good.vdb", "-o", o},      // a medium without a phase
+             {"volume", "--density", dir + "/small.raw", "--phase", "iso", "--bounds", "0,0,0,1,1,1", "-o", o},  // no --density-grid
+             {"volume", kSuzanne, "--phase", "hg=1", "-o", o},
+             {"volume", kSuzanne, "--bounds", "0,0,0,1,1", "-o", o},
+             {"volume", kSuzanne, "--lmax", "5", "-o", o},
+         }) {
+        const Result r = cli(args);
+        EXPECT_EQ(r.status, 2) << r;
+        EXPECT_TRUE(oneLine(r.err)) << r;
+    }
+    EXPECT_TRUE(fs::is_empty(out));
+    // The output may not be an input.
+    const Result over = cli({"volume", "--density", dir + "/good.vdb", "--phase", "iso", "-o", dir + "/good.json"});
+    ASSERT_EQ(over.status, 0) << over;  // good.bin is not good.vdb
+    writeRaw(dir + "/w.bin", std::vector<float>(8, 1.0f));
+    const Result self = cli({"volume", "--density", dir + "/w.bin", "--density-grid", "2x2x2", "--bounds", "0,0,0,1,1,1",
+                             "--phase", "iso", "-o", dir + "/w.json"});
+    EXPECT_EQ(self.status, 1) << self;  // w.json's data would be w.bin, the input
+    EXPECT_FALSE(fs::exists(dir + "/w.json"));
+}

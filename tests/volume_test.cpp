@@ -1,0 +1,391 @@
+// Volume transfer (volume.h) against closed forms: a point in the open sees
+// the plain lighting, a point under a large horizontal occluder sees only
+// the lower hemisphere, a constant medium transmits exp(−σ·t) and its
+// single-scattering transfer is the slab's E_2; points inside geometry
+// flagged and filled; the neighbour segments; thread invariance; the file
+// format round trip and its refusals (volume_format.h).
+#include "shbake/volume.h"
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include "shbake/error.h"
+#include "shbake/math.h"
+#include "shbake/sh.h"
+#include "shbake/volume_format.h"
+#include "test_util.h"
+
+using namespace shbake;
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// An axis-aligned box, counter-clockwise seen from outside (outward fronts).
+ScenePrimitive box(const Vec3& lo, const Vec3& hi) {
+    ScenePrimitive p;
+    p.nodeName = "box";
+    for (int c = 0; c < 8; ++c)
+        p.positions.push_back({float(c & 1 ? hi[0] : lo[0]), float(c & 2 ? hi[1] : lo[1]), float(c & 4 ? hi[2] : lo[2])});
+    const Vec3 centre = scale(add(lo, hi), 0.5);
+    const int faces[6][4] = {{0, 2, 6, 4}, {1, 3, 7, 5}, {0, 1, 5, 4}, {2, 3, 7, 6}, {0, 1, 3, 2}, {4, 5, 7, 6}};
+    for (const auto& f : faces)
+        for (const auto& t : {std::array<int, 3>{f[0], f[1], f[2]}, std::array<int, 3>{f[0], f[2], f[3]}}) {
+            const Vec3 a = toVec3(p.positions[t[0]]), b = toVec3(p.positions[t[1]]), c = toVec3(p.positions[t[2]]);
+            const Vec3 outward = sub(scale(add(add(a, b), c), 1.0 / 3), centre);
+            const bool ccw = dot(cross(sub(b, a), sub(c, a)), outward) > 0;
+            p.triangles.insert(p.triangles.end(), {std::uint32_t(t[0]), std::uint32_t(ccw ? t[1] : t[2]),
+                                                   std::uint32_t(ccw ? t[2] : t[1])});
+        }
+    for (std::size_t k = 0; k < p.positions.size(); ++k) p.normals.push_back({0, 1, 0});
+    return p;
+}
+
+struct Baked {
+    Scene scene;
+    std::vector<TriangleMeshView> views;
+    std::unique_ptr<RayTracer> tracer;
+    VolumeResult result;
+};
+
+std::unique_ptr<Baked> bake(std::vector<ScenePrimitive> prims, const VolumeSettings& settings) {
+    auto b = std::make_unique<Baked>();
+    b->scene.primitives = std::move(prims);
+    for (const ScenePrimitive& p : b->scene.primitives) b->views.push_back({p.positions, p.triangles});
+    b->tracer = std::make_unique<RayTracer>(b->views);
+    b->result = computeVolumeTransfer(b->tracer.get(), &b->scene, settings);
+    return b;
+}
+
+VolumeSettings onePoint(const Vec3& at, int rays, int lmax = 2) {
+    VolumeSettings s;
+    s.size = {1, 1, 1};
+    s.boundsMin = toFloat3(sub(at, {0.5, 0.5, 0.5}));
+    s.boundsMax = toFloat3(add(at, {0.5, 0.5, 0.5}));
+    s.rays = rays;
+    s.lmax = lmax;
+    return s;
+}
+
+// ∫ Y_i Y_j over the lower hemisphere (y < 0): Gauss–Legendre in y (64
+// nodes) times the midpoint rule in φ (256 steps), exact for the degree-4
+// polynomials of lmax 2 products.
+std::vector<double> lowerHemisphereMatrix(int lmax) {
+    const int n = shCount(lmax);
+    std::vector<double> x, w, m(std::size_t(n) * n, 0.0), y(n);
+    gaussLegendre(64, x, w);
+    for (std::size_t a = 0; a < x.size(); ++a) {
+        const double yy = -0.5 * (x[a] + 1), r = std::sqrt(1 - yy * yy);  // y in (−1, 0)
+        for (int k = 0; k < 256; ++k) {
+            const double phi = 2 * kPi * (k + 0.5) / 256;
+            evalSH(lmax, r * std::cos(phi), yy, r * std::sin(phi), y);
+            const double weight = 0.5 * w[a] * 2 * kPi / 256;
+            for (int i = 0; i < n; ++i)
+                for (int j = 0; j < n; ++j) m[i * n + j] += weight * y[i] * y[j];
+        }
+    }
+    return m;
+}
+
+}  // namespace
+
+// Nothing in the way: no ray hits, so M_p = I exactly and L' = M L = L,
+// whatever the sequence.
+TEST(VolumeTransfer, PointInTheOpenSeesThePlainLighting) {
+    for (Sequence seq : {Sequence::Sobol, Sequence::Random}) {
+        VolumeSettings s = onePoint({0, 0, 0}, 64);
+        s.sequence = seq;
+        const auto b = bake({box({2, -1, -1}, {3, 1, 1})}, s);  // beside the point: some rays hit it
+        const int n = shCount(2);
+        // With the box in view, M ≠ I: the closed form holds for a point whose rays all escape.
+        const auto far = bake({box({1000, 1000, 1000}, {1000.01, 1000.01, 1000.01})}, s);
+        EXPECT_EQ(far->result.hits, 0u);
+        for (int i = 0; i < n; ++i)
+            for (int j = 0; j < n; ++j) EXPECT_EQ(far->result.values[i * n + j], i == j ? 1.0f : 0.0f) << i << "," << j;
+        EXPECT_EQ(far->result.flags[0] & kVolumeValid, kVolumeValid);
+        // Negative control: with the box in view some rays hit and M is not I.
+        EXPECT_GT(b->result.hits, 0u);
+        EXPECT_NE(b->result.values[0], 1.0f);
+    }
+}
+
+// A slab 1 above the point, 2·10^5 wide: the point sees the lower
+// hemisphere only, M = ∫_{y<0} Y Yᵀ (e.g. M_00 = 1/2, M_{0,1} = −√3/4).
+// 4096 Sobol points over the sphere integrate the horizon's step with a max
+// error over the 81 entries of 1.3e-4 (measured; 3.2e-5 at 16384 rays: ~1/N);
+// the slab's finite width misses 6.3e-5 sr above the horizon (< 3e-5 in any
+// entry). 5e-4: about 4x the measured error.
+TEST(VolumeTransfer, PointUnderALargeOccluderSeesTheLowerHemisphere) {
+    const auto b = bake({box({-1e5, 1, -1e5}, {1e5, 1.1, 1e5})}, onePoint({0, 0, 0}, 4096));
+    const std::vector<double> ref = lowerHemisphereMatrix(2);
+    const int n = shCount(2);
+    EXPECT_NEAR(ref[0], 0.5, 1e-12);                   // quadrature exact: the reference itself
+    EXPECT_NEAR(ref[1], -std::sqrt(3.0) / 4, 1e-12);   // (Y00 Y1-1 = 0.4886 y / (2 sqrt(pi)))
+    double worst = 0;
+    for (int i = 0; i < n * n; ++i) worst = std::max(worst, std::abs(b->result.values[i] - ref[i]));
+    EXPECT_LT(worst, 5e-4);
+    // The slab's underside faces the point: it is not inside geometry.
+    EXPECT_EQ(b->result.flags[0] & kVolumeValid, kVolumeValid);
+    EXPECT_EQ(b->result.invalid, 0u);
+    // Negative control: the upper hemisphere's matrix is far from it.
+    double upper = 0;
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+            const double up = (i == j ? 1.0 : 0.0) - ref[i * n + j];
+            upper = std::max(upper, std::abs(b->result.values[i * n + j] - up));
+        }
+    EXPECT_GT(upper, 0.4);
+}
+
+// x from −2 to 2 in 4 points (−1.5, −0.5, 0.5, 1.5); the closed box [−1, 1]³
+// holds the middle two: every ray from them hits a back face. They are
+// flagged, and filled in one pass from their one valid neighbour each.
+TEST(VolumeTransfer, PointsInsideGeometryAreFlaggedAndFilledFromValidNeighbours) {
+    VolumeSettings s;
+    s.size = {4, 1, 1};
+    s.boundsMin = {-2, -0.5f, -0.5f}, s.boundsMax = {2, 0.5f, 0.5f};
+    s.rays = 32;
+    const auto b = bake({box({-1, -1, -1}, {1, 1, 1})}, s);
+    const VolumeResult& r = b->result;
+    const int V = r.layout.valuesPerPoint;
+    EXPECT_EQ(r.invalid, 2u);
+    EXPECT_EQ(r.fillPasses, 1);
+    EXPECT_EQ(r.flags[0] & (kVolumeValid | kVolumeFilled), kVolumeValid);
+    EXPECT_EQ(r.flags[1] & (kVolumeValid | kVolumeFilled), kVolumeFilled);
+    EXPECT_EQ(r.flags[2] & (kVolumeValid | kVolumeFilled), kVolumeFilled);
+    EXPECT_EQ(r.flags[3] & (kVolumeValid | kVolumeFilled), kVolumeValid);
+    for (int e = 0; e < V; ++e) {
+        EXPECT_EQ(r.values[1 * V + e], r.values[0 * V + e]);
+        EXPECT_EQ(r.values[2 * V + e], r.values[3 * V + e]);
+    }
+    // The segments 0–1 and 2–3 cross the box's walls; 1–2 is inside it.
+    EXPECT_FALSE(r.flags[0] & volumeClearBit(0, false));
+    EXPECT_FALSE(r.flags[1] & volumeClearBit(0, true));
+    EXPECT_TRUE(r.flags[1] & volumeClearBit(0, false));
+    EXPECT_TRUE(r.flags[2] & volumeClearBit(0, true));
+    EXPECT_FALSE(r.flags[2] & volumeClearBit(0, false));
+    EXPECT_EQ(r.blockedEdges, 2u);
+    // No neighbour along y or z: no bit.
+    for (int p = 0; p < 4; ++p)
+        for (int a = 1; a < 3; ++a) EXPECT_FALSE(r.flags[p] & (volumeClearBit(a, false) | volumeClearBit(a, true)));
+    // Negative control: a threshold of 100% flags nothing.
+    s.backfaceThreshold = 1;
+    EXPECT_EQ(bake({box({-1, -1, -1}, {1, 1, 1})}, s)->result.invalid, 0u);
+    // Every point inside: an error, not a grid of guesses.
+    s.backfaceThreshold = kDefaultBackfaceThreshold;
+    s.boundsMin = {-0.9f, -0.5f, -0.5f}, s.boundsMax = {0.9f, 0.5f, 0.5f};
+    EXPECT_THROW(bake({box({-1, -1, -1}, {1, 1, 1})}, s), Error);
+}
+
+// A double-sided slab has no inside: a point under it stays valid whichever
+// way its triangles turn.
+TEST(VolumeTransfer, DoubleSidedTrianglesHaveNoBack) {
+    ScenePrimitive slab = box({-10, 1, -10}, {10, 1.1, 10});
+    for (std::size_t t = 0; t < slab.triangles.size(); t += 3) std::swap(slab.triangles[t + 1], slab.triangles[t + 2]);
+    EXPECT_THROW(bake({slab}, onePoint({0, 0, 0}, 64)), Error);  // inward-facing: the one point is inside
+    slab.doubleSided = true;
+    EXPECT_EQ(bake({slab}, onePoint({0, 0, 0}, 64))->result.invalid, 0u);
+}
+
+// Constant density d in [−1, 1]³: the optical depth from a point along a
+// ray is σ·d·t, t the length inside the box (exp(−σ·t) per unit density).
+// 1e-12 relative: a sum of equal terms (rounding only).
+TEST(Medium, ConstantDensityTransmitsExpMinusSigmaT) {
+    DensityGrid g;
+    g.size = {3, 2, 5};
+    g.boundsMin = {-1, -1, -1}, g.boundsMax = {1, 1, 1};
+    g.density.assign(30, 2.0f);
+    const double sigma = 0.7;
+    const Vec3 d = normalized({0.3, -0.5, 0.8});
+    // From the centre: t = 1 / max |d_a|.
+    const double t = 1 / 0.8 * length({0.3, -0.5, 0.8});
+    EXPECT_NEAR(std::exp(-opticalDepth(g, sigma, {0, 0, 0}, d, INFINITY)), std::exp(-sigma * 2 * t),
+                1e-12 * std::exp(-sigma * 2 * t));
+    // Cut at tmax, and from outside the box (only the part inside counts).
+    EXPECT_NEAR(opticalDepth(g, sigma, {0, 0, 0}, d, 0.4), sigma * 2 * 0.4, 1e-12);
+    EXPECT_NEAR(opticalDepth(g, sigma, {-3, 0.2, 0.1}, {1, 0, 0}, INFINITY), sigma * 2 * 2, 1e-12);
+    EXPECT_EQ(opticalDepth(g, sigma, {-3, 2, 0}, {1, 0, 0}, INFINITY), 0.0);  // misses the box
+}
+
+// A point in the middle of a slab of constant density, 1 thick and 2000
+// wide: T(ω) = exp(−a/|μ|), a = σ d / 2, so the isotropic transfer's
+// t_0 = Y00 (1/4π) ∫ T dω = Y00 E_2(a), E_2(a) = e^−a − a E_1(a), and by
+// symmetry t_j = 0 for band 1. 2e-3 relative: 4096 Sobol points (measured
+// 4.6e-5 on t_0, 7.4e-5 of Y00 on band 1); the slab's sides change T only
+// where it is < e^-1000.
+TEST(Medium, SlabSingleScatteringIsE2) {
+    DensityGrid g;
+    g.size = {1, 4, 1};
+    g.boundsMin = {-1000, -0.5f, -1000}, g.boundsMax = {1000, 0.5f, 1000};
+    g.density.assign(4, 1.0f);
+    VolumeSettings s;
+    s.size = {1, 1, 1};
+    s.boundsMin = {-0.5f, -0.5f, -0.5f}, s.boundsMax = {0.5f, 0.5f, 0.5f};
+    s.rays = 4096;
+    s.lmax = 2;
+    s.medium = &g;
+    s.sigma = 1.0;
+    s.phase = {PhaseKind::Isotropic, 0};
+    const VolumeResult r = computeVolumeTransfer(nullptr, nullptr, s);
+    ASSERT_EQ(r.layout.valuesPerPoint, 9);
+    const double a = 0.5, e1 = -std::expint(-a), e2 = std::exp(-a) - a * e1;
+    const double y00 = 0.5 / std::sqrt(kPi);
+    EXPECT_NEAR(r.values[0], y00 * e2, 2e-3 * y00 * e2);
+    for (int j = 1; j < 4; ++j) EXPECT_NEAR(r.values[j], 0.0, 2e-3 * y00) << j;  // band 1: odd in each axis
+    // Negative control: without self-shadowing the transfer would be Y00.
+    EXPECT_GT(std::abs(r.values[0] - y00), 0.5 * y00);
+    // Henyey–Greenstein: the same M_p with band l scaled by G^l; row 0 is
+    // iso's vector over Y00.
+    s.phase = {PhaseKind::HenyeyGreenstein, 0.5};
+    const VolumeResult hg = computeVolumeTransfer(nullptr, nullptr, s);
+    s.phase = {PhaseKind::HenyeyGreenstein, 0.25};
+    const VolumeResult hg2 = computeVolumeTransfer(nullptr, nullptr, s);
+    ASSERT_EQ(hg.layout.valuesPerPoint, 81);
+    for (int j = 0; j < 9; ++j) EXPECT_NEAR(hg.values[j] * y00, r.values[j], 1e-7) << j;  // float rounding
+    for (int i = 0; i < 9; ++i) {
+        const int l = i == 0 ? 0 : i < 4 ? 1 : 2;
+        for (int j = 0; j < 9; ++j)
+            EXPECT_NEAR(hg.values[i * 9 + j], std::pow(2.0, l) * hg2.values[i * 9 + j], 1e-6) << i << "," << j;
+    }
+}
+
+// The same bake on 1 and 4 threads: bit-identical (each point's rays are its own).
+TEST(VolumeTransfer, ResultsDoNotDependOnTheThreadCount) {
+    VolumeSettings s;
+    s.size = {3, 4, 2};
+    s.boundsMin = {-2, -2, -2}, s.boundsMax = {2, 2, 2};
+    s.rays = 16;
+    std::vector<float> one, four;
+    {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+        one = bake({box({-1, -1, -1}, {1, 0.5, 1}), test::plane(3, 2)}, s)->result.values;
+    }
+    {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 4);
+        four = bake({box({-1, -1, -1}, {1, 0.5, 1}), test::plane(3, 2)}, s)->result.values;
+    }
+    ASSERT_EQ(one.size(), four.size());
+    EXPECT_EQ(0, std::memcmp(one.data(), four.data(), one.size() * sizeof(float)));
+}
+
+TEST(VolumeTransfer, BadSettingsAreRefused) {
+    VolumeSettings s = onePoint({0, 0, 0}, 8);
+    s.boundsMax[1] = s.boundsMin[1];
+    EXPECT_THROW(bake({box({-1, 2, -1}, {1, 3, 1})}, s), Error);  // zero volume
+    s = onePoint({0, 0, 0}, 8);
+    s.lmax = kMaxVolumeLmax + 1;
+    EXPECT_THROW(bake({box({-1, 2, -1}, {1, 3, 1})}, s), Error);
+    s = onePoint({0, 0, 0}, 8);
+    s.phase = {PhaseKind::Isotropic, 0};  // a phase without a medium
+    EXPECT_THROW(bake({box({-1, 2, -1}, {1, 3, 1})}, s), Error);
+    EXPECT_THROW(parsePhase("hg=1"), Error);
+    EXPECT_THROW(parsePhase("hg="), Error);
+    EXPECT_THROW(parsePhase("rayleigh"), Error);
+    EXPECT_NEAR(parsePhase("hg=-0.3").g, -0.3, 0);
+    EXPECT_THROW(parseGridSize("1000x1000x1000"), Error);  // 10^9 points: refused by the parse, nothing allocated
+    EXPECT_THROW(parseGridSize("8x8"), Error);
+    EXPECT_THROW(parseGridSize("0x8x8"), Error);
+    EXPECT_EQ(parseGridSize("2x3x4"), (std::array<int, 3>{2, 3, 4}));
+}
+
+TEST(VolumeTransfer, TrianglesInBounds) {
+    Scene scene;
+    scene.primitives.push_back(box({-1, -1, -1}, {1, 1, 1}));
+    EXPECT_EQ(trianglesInBounds(scene, {-2, -2, -2}, {2, 2, 2}), 12u);
+    EXPECT_EQ(trianglesInBounds(scene, {5, 5, 5}, {6, 6, 6}), 0u);
+}
+
+// Encode, write, read back: float exactly, half to binary16's rounding.
+TEST(VolumeFormat, RoundTripAndLayout) {
+    VolumeLayout L;
+    L.size = {2, 3, 1};
+    L.boundsMin = {0, 0, 0}, L.boundsMax = {2, 3, 1};
+    L.lmax = 1;
+    L.valuesPerPoint = 16;  // a 4x4 matrix: 4 RGBA textures
+    L.quantity = "test";
+    std::vector<float> values(6 * 16);
+    for (std::size_t k = 0; k < values.size(); ++k) values[k] = float(k) * 0.37f - 3;
+    std::vector<std::uint8_t> flags{1, 2, 3, 4, 5, 255};
+    EXPECT_EQ(L.point(1, 2, 0), (Float3{1.5f, 2.5f, 0.5f}));  // cell-centred
+    const std::string dir = test::tempDir("volume_format");
+    for (bool half : {false, true}) {
+        L.half = half;
+        const std::string bytes = encodeVolumeGrid(L, values, flags);
+        ASSERT_EQ(bytes.size(), L.byteLength());
+        EXPECT_EQ(L.byteLength(), 4 * 6 * 4 * std::uint64_t(half ? 2 : 4) + 6);
+        // Texture 1, point (1, 0, 0), channel 2: value 1*16 + 4 + 2.
+        if (!half) {
+            float v;
+            std::memcpy(&v, &bytes[L.textureBytes() + (1 * 4 + 2) * 4], 4);
+            EXPECT_EQ(v, values[1 * 16 + 6]);
+        }
+        const std::string header = dir + "/g.json";
+        std::ofstream(dir + "/g.bin", std::ios::binary) << bytes;
+        std::ofstream(header) << volumeFormatMetadata(L, "g.bin").dump();
+        const VolumeGridData g = readVolumeGrid(header);
+        EXPECT_EQ(g.flags, flags);
+        for (std::size_t k = 0; k < values.size(); ++k)
+            EXPECT_NEAR(g.values[k], values[k], half ? std::abs(values[k]) * 4.9e-4 : 0.0) << k;  // binary16: 2^-11 relative
+    }
+}
+
+TEST(VolumeFormat, BadHeadersAreRefused) {
+    VolumeLayout L;
+    L.size = {1, 1, 1};
+    L.boundsMax = {1, 1, 1};
+    L.valuesPerPoint = 81;
+    const nlohmann::json good = volumeFormatMetadata(L, "g.bin");
+    EXPECT_NO_THROW(volumeLayoutOf(good, "g.json"));
+    auto bad = good;
+    bad["schema"] = "shbake-prt/2";
+    EXPECT_THROW(volumeLayoutOf(bad, "g.json"), Error);
+    bad = good;
+    bad["grid"]["size"] = {1000, 1000, 1000};  // 10^9 points
+    try {
+        volumeLayoutOf(bad, "g.json");
+        ADD_FAILURE() << "10^9 points accepted";
+    } catch (const Error& e) {
+        EXPECT_NE(e.cause().find("1000000000 points"), std::string::npos) << e.cause();
+    }
+    bad = good;
+    bad["grid"]["boundsMax"] = {1, 0, 1};  // zero volume
+    EXPECT_THROW(volumeLayoutOf(bad, "g.json"), Error);
+    bad = good;
+    bad["valuesPerPoint"] = 7;
+    EXPECT_THROW(volumeLayoutOf(bad, "g.json"), Error);
+    bad = good;
+    bad["encoding"] = "vertex-attributes";
+    EXPECT_THROW(volumeLayoutOf(bad, "g.json"), Error);
+    // A data file of the wrong size, and a uri that leaves the folder.
+    const std::string dir = test::tempDir("volume_format_bad");
+    std::ofstream(dir + "/g.bin", std::ios::binary) << std::string(10, '\0');
+    std::ofstream(dir + "/g.json") << good.dump();
+    EXPECT_THROW(readVolumeGrid(dir + "/g.json"), Error);
+    bad = good;
+    bad["data"]["uri"] = "../g.bin";
+    std::ofstream(dir + "/h.json") << bad.dump();
+    EXPECT_THROW(readVolumeGrid(dir + "/h.json"), Error);
+    EXPECT_THROW(readVolumeGrid(dir + "/missing.json"), Error);
+}
+
+TEST(Medium, RawDensityIsCheckedBeforeReading) {
+    const std::string dir = test::tempDir("volume_raw");
+    const std::string path = dir + "/d.raw";
+    std::vector<float> d(8, 0.5f);
+    std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(d.data()), 32);
+    const DensityGrid g = readRawDensity(path, {2, 2, 2}, {0, 0, 0}, {1, 1, 1});
+    EXPECT_EQ(g.at({0.5, 0.5, 0.5}), 0.5);
+    EXPECT_EQ(g.at({1.5, 0.5, 0.5}), 0.0);  // outside
+    EXPECT_THROW(readRawDensity(path, {2, 2, 3}, {0, 0, 0}, {1, 1, 1}), Error);         // size mismatch
+    EXPECT_THROW(readRawDensity(path, {1000, 1000, 1000}, {0, 0, 0}, {1, 1, 1}), Error); // 10^9 voxels
+    EXPECT_THROW(readRawDensity(dir + "/missing.raw", {2, 2, 2}, {0, 0, 0}, {1, 1, 1}), Error);
+    d[3] = -1;
+    std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(d.data()), 32);
+    EXPECT_THROW(readRawDensity(path, {2, 2, 2}, {0, 0, 0}, {1, 1, 1}), Error);
+}
