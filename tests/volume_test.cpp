@@ -389,3 +389,59 @@ TEST(Medium, RawDensityIsCheckedBeforeReading) {
     std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(d.data()), 32);
     EXPECT_THROW(readRawDensity(path, {2, 2, 2}, {0, 0, 0}, {1, 1, 1}), Error);
 }
+
+// Interpolation (sampleVolumeGrid): trilinear between two points; a blocked
+// segment keeps the nearest side only; a filled corner gives way to a valid one.
+TEST(VolumeSample, TrilinearUnlessAWallOrAGuessIsInTheWay) {
+    VolumeGridData g;
+    g.layout.size = {2, 1, 1};
+    g.layout.boundsMin = {0, 0, 0}, g.layout.boundsMax = {2, 1, 1};  // points at x = 0.5 and 1.5
+    g.layout.lmax = 0;
+    g.layout.valuesPerPoint = 1;
+    g.values = {1, 3};
+    const std::uint8_t clear0 = volumeClearBit(0, false), clear1 = volumeClearBit(0, true);
+    g.flags = {std::uint8_t(kVolumeValid | clear0), std::uint8_t(kVolumeValid | clear1)};
+    EXPECT_DOUBLE_EQ(sampleVolumeGrid(g, {0.75f, 0.5f, 0.5f})[0], 1.5);  // 0.75 · 1 + 0.25 · 3
+    EXPECT_DOUBLE_EQ(sampleVolumeGrid(g, {0.0f, 0.5f, 0.5f})[0], 1.0);   // clamped to the first point
+    EXPECT_DOUBLE_EQ(sampleVolumeGrid(g, {9.0f, 9.0f, -9.0f})[0], 3.0);  // and to the last
+    g.flags = {kVolumeValid, kVolumeValid};  // a wall between them
+    EXPECT_DOUBLE_EQ(sampleVolumeGrid(g, {0.75f, 0.5f, 0.5f})[0], 1.0);
+    EXPECT_DOUBLE_EQ(sampleVolumeGrid(g, {1.25f, 0.5f, 0.5f})[0], 3.0);
+    g.flags = {std::uint8_t(kVolumeValid | clear0), std::uint8_t(kVolumeFilled | clear1)};  // point 1 is a guess
+    EXPECT_DOUBLE_EQ(sampleVolumeGrid(g, {1.25f, 0.5f, 0.5f})[0], 1.0);
+}
+
+// A wall at x = 0 with a roof over its −x side only: the two points differ,
+// the segment between them is blocked, and a point just left of the wall
+// gets the left point's light alone (plain trilinear would mix in 40% of the
+// right's). In the open, L' = L everywhere (M = I, weights summing to 1).
+TEST(VolumeSample, LightDoesNotLeakThroughAWall) {
+    VolumeSettings s;
+    s.size = {2, 1, 1};
+    s.boundsMin = {-1, -0.5f, -0.5f}, s.boundsMax = {1, 0.5f, 0.5f};
+    s.rays = 256;
+    const auto b = bake({box({-0.05, -10, -10}, {0.05, 10, 10}), box({-10, 1, -10}, {-0.05, 1.1, 10})}, s);
+    VolumeGridData g{b->result.layout, {}, b->result.values, b->result.flags};
+    EXPECT_FALSE(g.flags[0] & volumeClearBit(0, false));
+    EXPECT_EQ(b->result.invalid, 0u);
+    const int V = g.layout.valuesPerPoint;
+    EXPECT_GT(std::abs(g.values[0] - g.values[V]), 0.1);  // the roof: M_00 differs by about 1/4
+    const std::vector<double> left = sampleVolumeGrid(g, {-0.1f, 0, 0});
+    for (int e = 0; e < V; ++e) EXPECT_EQ(left[e], g.values[e]) << e;
+    // Negative control: the same grid with the segment marked clear mixes the two.
+    g.flags[0] |= volumeClearBit(0, false), g.flags[1] |= volumeClearBit(0, true);
+    EXPECT_NEAR(sampleVolumeGrid(g, {-0.1f, 0, 0})[0], 0.6 * g.values[0] + 0.4 * g.values[V], 1e-6);  // float values
+    // The open sky.
+    VolumeSettings open = s;
+    open.size = {3, 3, 3};
+    const auto far = bake({box({1000, 1000, 1000}, {1000.01, 1000.01, 1000.01})}, open);
+    VolumeGridData o{far->result.layout, {}, far->result.values, far->result.flags};
+    std::vector<std::array<double, 3>> L(9);
+    for (int i = 0; i < 9; ++i) L[i] = {1.0 / (i + 1), -0.5 * i, 0.25};
+    for (const Float3& p : {Float3{0.1f, 0.2f, -0.3f}, Float3{-1, -1, -1}, Float3{0.7f, 0, 0.33f}}) {
+        const auto out = incidentRadianceAt(o, L, p);
+        for (int i = 0; i < 9; ++i)
+            for (int c = 0; c < 3; ++c) EXPECT_NEAR(out[i][c], L[i][c], 1e-12) << i;  // renormalised weights: rounding only
+    }
+    EXPECT_THROW(incidentRadianceAt(o, std::vector<std::array<double, 3>>(4), {0, 0, 0}), Error);
+}

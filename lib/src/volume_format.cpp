@@ -1,5 +1,6 @@
 #include "shbake/volume_format.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -224,6 +225,79 @@ VolumeGridData readVolumeGrid(const std::string& path) {
             }
     g.flags.assign(bytes.begin() + std::ptrdiff_t(L.flagsOffset()), bytes.end());
     return g;
+}
+
+std::vector<double> sampleVolumeGrid(const VolumeGridData& g, const Float3& p) {
+    const VolumeLayout& L = g.layout;
+    int i0[3];
+    double f[3];
+    for (int a = 0; a < 3; ++a) {
+        const double x = (double(p[a]) - L.boundsMin[a]) / (double(L.boundsMax[a]) - L.boundsMin[a]) * L.size[a] - 0.5;
+        const double c = std::clamp(std::isfinite(x) ? x : 0.0, 0.0, double(L.size[a] - 1));
+        i0[a] = std::min(int(c), std::max(L.size[a] - 2, 0));
+        f[a] = L.size[a] == 1 ? 0.0 : c - i0[a];
+    }
+    // Corner c (bit a: +1 along axis a), its point index and weight.
+    std::uint64_t index[8];
+    double weight[8];
+    int nearest = 0;
+    for (int c = 0; c < 8; ++c) {
+        int q[3];
+        weight[c] = 1;
+        for (int a = 0; a < 3; ++a) {
+            const int b = (c >> a) & 1;
+            q[a] = std::min(i0[a] + b, L.size[a] - 1);
+            weight[c] *= b ? f[a] : 1 - f[a];
+        }
+        index[c] = (std::uint64_t(q[2]) * L.size[1] + q[1]) * L.size[0] + q[0];
+        if (weight[c] > weight[nearest]) nearest = c;
+    }
+    // Corners reached from the nearest through clear cell edges.
+    bool reached[8] = {};
+    reached[nearest] = true;
+    for (bool grew = true; grew;) {
+        grew = false;
+        for (int c = 0; c < 8; ++c) {
+            if (!reached[c]) continue;
+            for (int a = 0; a < 3; ++a) {
+                const int d = c ^ (1 << a);
+                if (reached[d]) continue;
+                const int lo = ((c >> a) & 1) ? d : c;  // the corner on the −a side
+                // The same point (a grid of one point along a), or a clear segment.
+                if (index[d] == index[c] || (g.flags[index[lo]] & volumeClearBit(a, false))) reached[d] = grew = true;
+            }
+        }
+    }
+    bool anyValid = false;
+    for (int c = 0; c < 8; ++c) anyValid |= reached[c] && weight[c] > 0 && (g.flags[index[c]] & kVolumeValid);
+    const int V = L.valuesPerPoint;
+    std::vector<double> out(V, 0.0);
+    const auto kept = [&](int c) { return reached[c] && weight[c] > 0 && (!anyValid || (g.flags[index[c]] & kVolumeValid)); };
+    // > 0: the nearest corner's weight is at least 1/8, and a valid kept corner has weight > 0.
+    double total = 0;
+    for (int c = 0; c < 8; ++c)
+        if (kept(c)) total += weight[c];
+    for (int c = 0; c < 8; ++c) {
+        if (!kept(c)) continue;
+        const double w = weight[c] / total;
+        for (int e = 0; e < V; ++e) out[e] += w * g.values[index[c] * V + e];
+    }
+    return out;
+}
+
+std::vector<std::array<double, 3>> incidentRadianceAt(const VolumeGridData& g, const std::vector<std::array<double, 3>>& lighting,
+                                                      const Float3& p) {
+    const int n = shCount(g.layout.lmax);
+    if (g.layout.valuesPerPoint != n * n) throw Error("", "the grid holds vectors, not incident radiance matrices");
+    if (int(lighting.size()) != n)
+        throw Error("", "the lighting has " + std::to_string(lighting.size()) + " coefficients; the grid's lmax " +
+                            std::to_string(g.layout.lmax) + " needs " + std::to_string(n));
+    const std::vector<double> m = sampleVolumeGrid(g, p);
+    std::vector<std::array<double, 3>> out(n, {0, 0, 0});
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j)
+            for (int c = 0; c < 3; ++c) out[i][c] += m[i * n + j] * lighting[j][c];
+    return out;
 }
 
 }  // namespace shbake

@@ -96,4 +96,19 @@ struct VolumeGridData {
 // data's size is not the header's.
 VolumeGridData readVolumeGrid(const std::string& path);
 
+// The values at world point p, as a runtime should interpolate them: the
+// trilinear weights of the 8 points around p (p clamped to the box of the
+// grid's points), keeping only the corners connected to the nearest corner
+// (the largest weight; ties: the lowest index) through clear segments
+// between corners of the cell (flags bits 2–7), and among those the valid
+// ones when there is any (filled corners are guesses); the kept weights are
+// renormalised. So light does not leak through a wall between two points.
+std::vector<double> sampleVolumeGrid(const VolumeGridData& grid, const Float3& p);
+// The incident radiance's coefficients at p of a matrix grid (valuesPerPoint
+// n²): L'(p) = M(p) L per colour channel, M(p) = sampleVolumeGrid, `lighting`
+// n RGB radiance coefficients. Throws Error("", …) on a vector grid or
+// another n.
+std::vector<std::array<double, 3>> incidentRadianceAt(const VolumeGridData& grid,
+                                                      const std::vector<std::array<double, 3>>& lighting, const Float3& p);
+
 }  // namespace shbake
