@@ -11,7 +11,10 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <OpenImageIO/imageio.h>
 
+#include "shbake/coefficients.h"
+#include "shbake/output.h"
 #include "shbake/volume.h"
 #include "shbake/volume_format.h"
 #include "process.h"
@@ -194,4 +197,64 @@ TEST(VolumeCli, BadInput) {
                              "--phase", "iso", "-o", dir + "/w.json"});
     EXPECT_EQ(self.status, 1) << self;  // w.json's data would be w.bin, the input
     EXPECT_FALSE(fs::exists(dir + "/w.json"));
+}
+
+namespace {
+
+// An EXR's RGBA floats (OpenImageIO).
+std::vector<float> readPixels(const std::string& path) {
+    auto in = OIIO::ImageInput::open(path);
+    if (!in) return {};
+    const OIIO::ImageSpec& spec = in->spec();
+    std::vector<float> px(std::size_t(spec.width) * spec.height * spec.nchannels);
+    in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeFloat, px.data());
+    return px;
+}
+
+}  // namespace
+
+// evaluate --grid: the mesh lit by the grid at --at is the mesh lit by the
+// distant lighting L' = M(at) L (the same image, bit for bit, from an SH file
+// holding L'); a grid in the open (M = I) changes nothing, also with the
+// light turned (R⁻¹ I R L = L up to two rotations' rounding).
+TEST(VolumeCli, EvaluateLightsAMeshByTheGrid) {
+    const std::string dir = test::tempDir("volume_cli_evaluate");
+    ASSERT_EQ(cli({"project", SHBAKE_SAMPLES "/studio.exr", "--lmax", "2", "-o", dir + "/L.json"}).status, 0);
+    const Result bake = cli({"volume", kSuzanne, "--grid", "4x4x4", "--rays", "64", "-o", dir + "/g.json"});
+    ASSERT_EQ(bake.status, 0) << bake;
+    const VolumeGridData g = readVolumeGrid(dir + "/g.json");
+    const Float3 at{0.1f, -0.2f, 0.3f};
+    SHCoefficients L = readCoefficientsJson(dir + "/L.json");
+    SHCoefficients Lp = L;
+    Lp.rgb = incidentRadianceAt(g, L.rgb, at);
+    writeOutput(dir + "/Lp.json", toJson(Lp, minIrradiance(Lp, 64)));
+    const std::vector<std::string> common{"--size", "32x32", "--samples", "1"};
+    auto evaluate = [&](std::vector<std::string> args, const std::string& out) {
+        args.insert(args.begin(), {"evaluate", kSuzanne});
+        args.insert(args.end(), common.begin(), common.end());
+        args.insert(args.end(), {"-o", dir + "/" + out});
+        const Result r = cli(args);
+        EXPECT_EQ(r.status, 0) << r;
+        return readPixels(dir + "/" + out);
+    };
+    const auto viaGrid = evaluate({"--light", dir + "/L.json", "--grid", dir + "/g.json", "--at", "0.1,-0.2,0.3"}, "grid.exr");
+    const auto viaSh = evaluate({"--light", dir + "/Lp.json"}, "lp.exr");
+    const auto plain = evaluate({"--light", dir + "/L.json"}, "plain.exr");
+    ASSERT_FALSE(viaGrid.empty());
+    EXPECT_EQ(viaGrid, viaSh);
+    EXPECT_NE(viaGrid, plain);  // the scene's shadowing changes the light at that point
+    // The open sky: a grid far from the mesh, sampled inside it.
+    ASSERT_EQ(cli({"volume", kSuzanne, "--bounds", "100,100,100,101,101,101", "--grid", "2x2x2", "--rays", "8", "-o",
+                   dir + "/open.json"}).status,
+              0);
+    const auto open = evaluate({"--light", dir + "/L.json", "--grid", dir + "/open.json", "--at", "100.3,100.5,100.7",
+                                "--rotate-y", "70"},
+                               "open.exr");
+    const auto turned = evaluate({"--light", dir + "/L.json", "--rotate-y", "70"}, "turned.exr");
+    ASSERT_EQ(open.size(), turned.size());
+    double worst = 0;
+    for (std::size_t k = 0; k < open.size(); ++k) worst = std::max(worst, double(std::abs(open[k] - turned[k])));
+    EXPECT_LT(worst, 1e-5);  // two SH rotations in double, then float pixels: rounding only
+    // Usage: --at without --grid.
+    EXPECT_EQ(cli({"evaluate", kSuzanne, "--light", dir + "/L.json", "--at", "0,0,0", "-o", dir + "/x.exr"}).status, 2);
 }

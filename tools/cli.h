@@ -18,6 +18,7 @@
 #include "shbake/quality.h"
 #include "shbake/rotation.h"
 #include "shbake/sh.h"
+#include "shbake/volume_format.h"
 
 namespace shbake::cli {
 
@@ -71,6 +72,21 @@ void registerIrradiance(CLI::App& app, Runner& run);
 void registerReport(CLI::App& app, Runner& run);
 void registerEvaluate(CLI::App& app, Runner& run);
 void registerVolume(CLI::App& app, Runner& run);
+
+// evaluate --grid GRID.json --at X,Y,Z (tools/volume.cpp): a matrix grid of
+// `shbake volume` and the point where it lights the mesh (default: the
+// centre of the mesh's bounding box); the grid's files join `files`.
+struct GridLight {
+    std::shared_ptr<const VolumeGridData> grid;  // null: no --grid
+    Float3 at{0, 0, 0};
+};
+GridLight loadGridLight(const Context& ctx, const std::string& path, const std::string& at, const Float3& boundsMin,
+                        const Float3& boundsMax, std::vector<std::string>& files);
+// The lighting L'' that the renderer, turning it by `rotation`, makes the
+// incident radiance at the point, M(at) (rotation L): L'' = rotation⁻¹ M(at)
+// rotation L (M interpolated by sampleVolumeGrid; bands past the grid's lmax
+// dropped), so a probe background still turns with the light.
+SHCoefficients gridLighting(const GridLight& g, const SHCoefficients& light, const Mat3& rotation);
 
 // --colorspace, --nonfinite, --layout, --faces, --max-pixels: every command
 // that reads a probe.

@@ -60,6 +60,7 @@ struct EvaluateSettings {
     GltfOptions gltfOptions;
     ProbeOptions probeOptions;
     std::string depfile;
+    std::string grid, at;  // --grid GRID.json, --at X,Y,Z (tools/volume.cpp)
 };
 
 std::pair<int, int> parseSize(const std::string& text) {
@@ -143,6 +144,7 @@ void checkUsage(const EvaluateSettings& s) {
     if (!s.lightRotate.empty() && (!s.rotation.rotate.empty() || s.rotation.rotateY != 0))
         throw UsageError("give --rotate, --rotate-y or --light-rotate, not two of them");
     if (!s.stats.empty() && s.frames == 0) throw UsageError("--stats times a turntable: add --frames N");
+    if (!s.at.empty() && s.grid.empty()) throw UsageError("--at is where the mesh samples a --grid GRID.json");
     if (!timingOnly) {
         std::string ext = std::filesystem::path(s.output).extension().string();
         std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
@@ -220,6 +222,7 @@ struct Evaluation {
     Mat3 baseRotation;
     Pipeline pipeline = Pipeline::Forward;
     std::chrono::steady_clock::time_point start;
+    GridLight gridLight;  // --grid: the mesh lit by a transfer grid
 };
 
 // The usage checks that need the inputs' names; the outputs refused before
@@ -287,6 +290,7 @@ Evaluation prepare(const EvaluateSettings& s, const Context& ctx) {
     e.shading = s.shading == "prt" ? Shading::Prt : s.shading == "matrix" ? Shading::Matrix : Shading::Auto;
     frameView(s, ctx, e);
     loadLight(s, ctx, e);
+    if (!s.grid.empty()) e.gridLight = loadGridLight(ctx, s.grid, s.at, e.rs.scene.boundsMin, e.rs.scene.boundsMax, e.files);
     e.pipeline = choosePipeline(s);
     return e;
 }
@@ -346,6 +350,7 @@ FrameTimes renderTurntable(const EvaluateSettings& s, const Evaluation& e, Rende
         const Mat3 rotation = turnCamera ? e.baseRotation : multiply(rotationY(angle), e.baseRotation);
         const Camera cam = turnCamera ? orbitCamera(e.camera, centre, angle) : e.camera;
         FrameTiming t;
+        if (e.gridLight.grid) renderer.setLighting(gridLighting(e.gridLight, e.light.sh, rotation));
         if (e.timingOnly) {
             renderer.draw(cam, rotation, e.pipeline, &t);
         } else {
@@ -411,6 +416,7 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
 
     if (s.frames == 0) {
         FrameTiming timing;
+        if (e.gridLight.grid) renderer.setLighting(gridLighting(e.gridLight, e.light.sh, e.baseRotation));
         const Image img = renderer.render(e.camera, e.baseRotation, e.pipeline, &timing);
         writeFrame(s.output, img, frameMetadata(s, e, shadingText, -1, e.baseRotation));
         writeDepfile(s.depfile, e.target, e.files, e.lightIsProbe);
@@ -493,6 +499,10 @@ void registerEvaluate(CLI::App& app, Runner& run) {
                     "shaded by an OpenGL pass). Default: " + std::string(kDefaultPipeline))
         ->check(CLI::IsMember({"auto", "forward", "visibility", "visibility-gl"}));
     cmd->add_option("--stats", s->stats, "Write the turntable's timings as JSON to FILE");
+    cmd->add_option("--grid", s->grid,
+                    "Light the mesh by a transfer grid of shbake volume (GRID.json): the incident radiance M(p) L at --at, "
+                    "M trilinear between the grid's points without crossing walls, L the turned --light");
+    cmd->add_option("--at", s->at, "Where the mesh samples the --grid, X,Y,Z in world units. Default: its bounding box's centre");
     addGltfOptions(*cmd, s->gltfOptions);
     addProbeOptions(*cmd, s->probeOptions);
     addDepfileOption(*cmd, s->depfile);

@@ -13,6 +13,7 @@
 #include "shbake/output.h"
 #include "shbake/scene.h"
 #include "shbake/volume.h"
+#include "shbake/volume_format.h"
 
 namespace shbake::cli {
 
@@ -197,6 +198,44 @@ int runVolume(const VolumeCliSettings& s, const Context& ctx) {
 }
 
 }  // namespace
+
+GridLight loadGridLight(const Context& ctx, const std::string& path, const std::string& at, const Float3& boundsMin,
+                        const Float3& boundsMax, std::vector<std::string>& files) {
+    GridLight g;
+    auto grid = std::make_shared<VolumeGridData>(readVolumeGrid(path));
+    const int n = shCount(grid->layout.lmax);
+    if (grid->layout.valuesPerPoint != n * n)
+        throw Error(path, "holds a medium's vectors, not the incident radiance matrices of a scene grid");
+    for (int a = 0; a < 3; ++a) g.at[a] = 0.5f * (boundsMin[a] + boundsMax[a]);
+    if (!at.empty()) {
+        char extra;
+        if (std::sscanf(at.c_str(), "%f,%f,%f%c", &g.at[0], &g.at[1], &g.at[2], &extra) != 3 || !std::isfinite(g.at[0]) ||
+            !std::isfinite(g.at[1]) || !std::isfinite(g.at[2]))
+            throw UsageError("--at takes X,Y,Z, not '" + at + "'");
+    }
+    for (int a = 0; a < 3; ++a)
+        if (g.at[a] < grid->layout.boundsMin[a] || g.at[a] > grid->layout.boundsMax[a])
+            ctx.warn(path + ": the point " + fmt("%g", g.at[0]) + "," + fmt("%g", g.at[1]) + "," + fmt("%g", g.at[2]) +
+                     " is outside the grid's bounds; the nearest points light it");
+    files.push_back(path);
+    files.push_back((std::filesystem::path(path).parent_path() / grid->header["data"]["uri"].get<std::string>()).string());
+    g.grid = std::move(grid);
+    return g;
+}
+
+SHCoefficients gridLighting(const GridLight& g, const SHCoefficients& light, const Mat3& rotation) {
+    SHCoefficients turned = light;
+    rotateCoefficients(turned, rotation);
+    const int lmax = g.grid->layout.lmax, n = shCount(lmax);
+    std::vector<std::array<double, 3>> L(n, {0, 0, 0});
+    for (int i = 0; i < n && i < int(turned.rgb.size()); ++i) L[i] = turned.rgb[i];
+    SHCoefficients out = light;
+    out.lmax = lmax;
+    out.rgb = incidentRadianceAt(*g.grid, L, g.at);
+    out.lights.clear();
+    rotateCoefficients(out, transpose(rotation));
+    return out;
+}
 
 void registerVolume(CLI::App& app, Runner& run) {
     auto s = std::make_shared<VolumeCliSettings>();
