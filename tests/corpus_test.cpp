@@ -49,6 +49,7 @@ struct Command {
     std::string needs;  // the subcommand it runs (checked with shbake help)
     std::vector<std::string> args;
     std::string output; // file name of -o, "" when the result goes to stdout
+    std::set<std::string> alsoWritten = {};  // beside it (volume: GRID.bin)
 };
 
 const std::vector<Command>& commands() {
@@ -74,7 +75,7 @@ const std::vector<Command>& commands() {
         {"report", Kind::Gltf, "report", {"report", "{probe}", "{in}"}, ""},
 
         {"volume", Kind::Density, "volume",
-         {"volume", "--density", "{in}", "--phase", "iso", "--grid", "2x2x2", "--rays", "4", "-o", "{out}"}, "grid.json"},
+         {"volume", "--density", "{in}", "--phase", "iso", "--grid", "2x2x2", "--rays", "4", "-o", "{out}"}, "grid.json", {"grid.bin"}},
     };
     return all;
 }
@@ -348,7 +349,9 @@ TEST_P(Corpus, OneLineErrorOrCompleteOutput) {
     if (o.output.empty()) {
         EXPECT_FALSE(r.out.empty()) << what;
     } else {
-        EXPECT_EQ(o.outputs, std::set<std::string>{cmd.output}) << "output folder holds " << joined(o.outputs) << "\n" << what;
+        std::set<std::string> expected = cmd.alsoWritten;
+        expected.insert(cmd.output);
+        EXPECT_EQ(o.outputs, expected) << "output folder holds " << joined(o.outputs) << "\n" << what;
         EXPECT_TRUE(o.valid) << o.invalid << "\n" << what;
     }
     if (expect == Expect::Warning && (cmd.id == "prt" || cmd.id == "evaluate")) {
