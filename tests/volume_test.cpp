@@ -213,16 +213,16 @@ TEST(Medium, ConstantDensityTransmitsExpMinusSigmaT) {
     EXPECT_EQ(opticalDepth(g, sigma, {-3, 2, 0}, {1, 0, 0}, INFINITY), 0.0);  // misses the box
 }
 
-// A point in the middle of a slab of constant density, 1 thick and 2000
+// A point in the middle of a slab of constant density, 1 thick and 100
 // wide: T(ω) = exp(−a/|μ|), a = σ d / 2, so the isotropic transfer's
 // t_0 = Y00 (1/4π) ∫ T dω = Y00 E_2(a), E_2(a) = e^−a − a E_1(a), and by
 // symmetry t_j = 0 for band 1. 2e-3 relative: 4096 Sobol points (measured
 // 4.6e-5 on t_0, 7.4e-5 of Y00 on band 1); the slab's sides change T only
-// where it is < e^-1000.
+// where it is < e^-50 (a path of more than 50 through the medium).
 TEST(Medium, SlabSingleScatteringIsE2) {
     DensityGrid g;
     g.size = {1, 4, 1};
-    g.boundsMin = {-1000, -0.5f, -1000}, g.boundsMax = {1000, 0.5f, 1000};
+    g.boundsMin = {-50, -0.5f, -50}, g.boundsMax = {50, 0.5f, 50};
     g.density.assign(4, 1.0f);
     VolumeSettings s;
     s.size = {1, 1, 1};
