@@ -27,6 +27,8 @@ add_library(shbake SHARED
   src/core/format.cpp
   src/quality/quality.cpp
   src/quality/glossy_quality.cpp
+  src/mesh/volume_format.cpp
+  src/transfer/volume.cpp
   src/quality/report.cpp
   src/quality/svg.cpp
   src/mesh/scene.cpp
@@ -81,9 +83,15 @@ file(GLOB shbake_render_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sr
 add_library(shbake-render MODULE ${shbake_render_sources})
 target_link_libraries(shbake-render PRIVATE shbake TBB::tbb OpenGL::OpenGL OpenGL::EGL)
 target_compile_options(shbake-render PRIVATE -fopenmp-simd)
-target_link_options(shbake-render PRIVATE -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/src/render/render_plugin.map)
-set_property(TARGET shbake-render APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/render/render_plugin.map)
-foreach(plugin shbake-oiio shbake-render)
+target_link_options(shbake-render PRIVATE -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/src/render_plugin.map)
+set_property(TARGET shbake-render APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/render_plugin.map)
+#  - libshbake-vdb.so: OpenVDB (with Blosc and Boost's iostreams), for
+#    `shbake volume --density FILE.vdb` (src/transfer/vdb_plugin.h); volume.cpp loads it.
+list(APPEND CMAKE_MODULE_PATH /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED COMPONENTS openvdb)
+add_library(shbake-vdb MODULE src/transfer/vdb_plugin.cpp)
+target_link_libraries(shbake-vdb PRIVATE shbake OpenVDB::openvdb)
+foreach(plugin shbake-oiio shbake-render shbake-vdb)
   target_include_directories(${plugin} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   # Every symbol resolved when it is linked (not when it is loaded). Not
   # under the sanitizers: clang leaves their runtime's symbols to the
@@ -96,7 +104,7 @@ endforeach()
 install(TARGETS shbake EXPORT shbakeTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(TARGETS shbake-oiio shbake-render LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS shbake-oiio shbake-render shbake-vdb LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/shbake DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 
 include(CMakePackageConfigHelpers)

@@ -210,7 +210,6 @@ int schemaVersion(const json& conventions) {
     const auto [end, ec] = std::from_chars(s.data() + prefix.size(), s.data() + s.size(), version);
     return ec == std::errc() && end == s.data() + s.size() && version > 0 ? version : 0;
 }
-}  // namespace
 
 const json* findTransferConventions(const json& extras) {
     if (!extras.is_object()) return nullptr;
