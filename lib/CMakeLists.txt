@@ -83,8 +83,8 @@ file(GLOB shbake_render_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sr
 add_library(shbake-render MODULE ${shbake_render_sources})
 target_link_libraries(shbake-render PRIVATE shbake TBB::tbb OpenGL::OpenGL OpenGL::EGL)
 target_compile_options(shbake-render PRIVATE -fopenmp-simd)
-target_link_options(shbake-render PRIVATE -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/src/render_plugin.map)
-set_property(TARGET shbake-render APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/render_plugin.map)
+target_link_options(shbake-render PRIVATE -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/src/render/render_plugin.map)
+set_property(TARGET shbake-render APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/render/render_plugin.map)
 #  - libshbake-vdb.so: OpenVDB (with Blosc and Boost's iostreams), for
 #    `shbake volume --density FILE.vdb` (src/transfer/vdb_plugin.h); volume.cpp loads it.
 list(APPEND CMAKE_MODULE_PATH /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB)

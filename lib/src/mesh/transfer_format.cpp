@@ -58,7 +58,6 @@ void decodeTransferAttribute(const TransferLayout& layout, int attribute, std::s
 
 json transferFormatMetadata(const TransferLayout& layout) {
     json j;
-    const int k = layout.attributesPerChannel();
     j["schema"] = kTransferSchema;
     j["quantity"] = "diffuse radiance transfer T_i: exit radiance B = albedo * sum_i L_i T_i, L_i radiance coefficients";
     j["lmax"] = layout.lmax;
@@ -198,7 +197,6 @@ void TransferElementReader::read(const unsigned char* p, float out[4]) const {
     }
 }
 
-namespace {
 // The N of "shbake-prt/N", 0 for any other string.
 int schemaVersion(const json& conventions) {
     const json::const_iterator it = conventions.find("schema");
