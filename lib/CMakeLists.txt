@@ -32,6 +32,8 @@ add_library(shbake SHARED
   src/sampling.cpp
   src/raytrace.cpp
   src/transfer.cpp
+  src/texel.cpp
+  src/texel_format.cpp
   src/brdf.cpp
   src/glossy_transfer.cpp
   src/gltf_write.cpp

@@ -23,7 +23,7 @@ add_dependencies(shbake_test_util shbake-cli shbake_launcher)
 
 # Unit tests mirror lib modules (tests/<module>_test.cpp); CLI tests drive the
 # installed-layout binary through tests/cli_test.cpp.
-set(SHBAKE_UNIT_TESTS math transfer_format sh rotation layout probe colour image projection window irradiance coefficients matrix gltf output presets render scene sampling raytrace transfer brdf glossy_transfer report hardcases meshopt sun basis)
+set(SHBAKE_UNIT_TESTS math transfer_format sh rotation layout probe colour image projection window irradiance coefficients matrix gltf output presets render scene sampling raytrace transfer brdf glossy_transfer report hardcases meshopt sun basis texel)
 foreach(t ${SHBAKE_UNIT_TESTS})
   add_executable(${t}_test ${t}_test.cpp)
   target_link_libraries(${t}_test PRIVATE shbake_test_util TBB::tbb GTest::gtest_main)
@@ -42,6 +42,8 @@ target_link_libraries(meshopt_test PRIVATE meshoptimizer::meshoptimizer)
 target_include_directories(image_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
 # render_test builds glossy transfer the renderer reads (lib/src/render_glossy.h).
 target_include_directories(render_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
+# texel_test decodes the texel PNGs with the library's private reader.
+target_include_directories(texel_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
 # The longest first when ctest has no timings of its own (a clean clone), so
 # that -j 2 does not end on one of them alone. Seconds under the sanitizers.
 set_tests_properties(report PROPERTIES COST 200)

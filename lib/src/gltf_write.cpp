@@ -253,6 +253,21 @@ public:
             out_["accessors"].push_back({{"bufferView", view}, {"componentType", b.componentType}, {"count", b.count}, {"type", "SCALAR"}});
             jp["extras"][kTransferExtrasKey][b.member]["accessor"] = accessor;
         }
+        for (const AddedImage& image : a.images) {
+            if (!out_.contains("samplers")) out_["samplers"] = json::array();
+            if (imageSampler_ < 0) {
+                imageSampler_ = int(out_["samplers"].size());
+                out_["samplers"].push_back({{"magFilter", 9729}, {"minFilter", 9729}, {"wrapS", 33071}, {"wrapT", 33071}});
+            }
+            if (!out_.contains("images")) out_["images"] = json::array();
+            const int index = int(out_["images"].size());
+            out_["images"].push_back({{"bufferView", addView(image.bytes.data(), image.bytes.size(), 0, json::object())},
+                                      {"mimeType", image.mimeType}});
+            if (!out_.contains("textures")) out_["textures"] = json::array();
+            const int texture = int(out_["textures"].size());
+            out_["textures"].push_back({{"sampler", imageSampler_}, {"source", index}});
+            jp["extras"][kTransferExtrasKey][image.member][image.array][image.element]["texture"] = texture;
+        }
     }
 
     // External images into the output (bufferView or data URI).
@@ -324,6 +339,7 @@ private:
     Bytes bin_;
     std::set<int> decoded_;
     std::map<int, int> meshOf_;  // node → the mesh its attributes go into
+    int imageSampler_ = -1;      // the sampler of added images, once there is one
 };
 
 }  // namespace

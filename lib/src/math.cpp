@@ -85,6 +85,11 @@ double linearDeterminant(const Mat4& m) {
            m[0][2] * (m[1][0] * m[2][1] - m[2][0] * m[1][1]);
 }
 
+double ulpAt(double x) {
+    const float f = float(std::abs(x));
+    return double(std::nextafter(f, INFINITY)) - double(f);
+}
+
 void gaussLegendre(int n, std::vector<double>& xs, std::vector<double>& ws) {
     xs.assign(std::max(0, n), 0.0);
     ws.assign(std::max(0, n), 0.0);

@@ -273,6 +273,25 @@ struct Builder {
         }
 
         if (auto uv = prim.attributes.find("TEXCOORD_0"); uv != prim.attributes.end()) out.uv0 = texcoords(uv->second, where);
+        for (const auto& [name, accessor] : prim.attributes) {
+            if (!name.starts_with("TEXCOORD_") || name.size() > 12 || name.find_first_not_of("0123456789", 9) != std::string::npos)
+                continue;
+            const std::size_t set = std::stoul(name.substr(9));
+            if (out.uvSets.size() <= set) out.uvSets.resize(set + 1);
+            out.uvSets[set] = texcoords(accessor, where);
+            if (out.uvSets[set].size() != count) fail(where + ": " + name + " has a value count other than POSITION's");
+        }
+        if (auto tangent = prim.attributes.find("TANGENT"); tangent != prim.attributes.end()) {
+            const std::vector<double> tv = reader.floats(tangent->second, n);
+            if (n != 4) fail(where + ": TANGENT is not VEC4");
+            out.tangents.resize(count);
+            for (size_t i = 0; i < count; ++i) {
+                const Vec3 w = transformDirection(world, {tv[4 * i], tv[4 * i + 1], tv[4 * i + 2]});
+                const double len = length(w);
+                const double k = len > 0 && std::isfinite(len) ? 1 / len : 0;  // a zero tangent stays zero
+                out.tangents[i] = {float(w[0] * k), float(w[1] * k), float(w[2] * k), tv[4 * i + 3] < 0 ? -1.0f : 1.0f};
+            }
+        }
         out.material = prim.material;
         if (prim.material < 0) {
             // glTF 2.0 §3.9.6: the default material is metallic 1, roughness 1.
@@ -286,6 +305,11 @@ struct Builder {
             out.roughnessFactor = float(std::clamp(pbr.roughnessFactor, 0.0, 1.0));
             out.doubleSided = material.doubleSided;
             if (pbr.metallicRoughnessTexture.index >= 0 && out.metallicFactor > 0) ++metallicTextures;
+            if (material.normalTexture.index >= 0 && material.normalTexture.index < int(model.textures.size())) {
+                out.normalTexture = material.normalTexture.index;
+                out.normalTexCoord = material.normalTexture.texCoord;
+                out.normalScale = float(material.normalTexture.scale);
+            }
             const int texture = pbr.baseColorTexture.index;
             if (texture >= 0 && texture < int(model.textures.size())) {
                 out.baseColorTexture = texture;
@@ -319,22 +343,31 @@ struct Builder {
     }
 
     void textures() {
-        std::vector<char> used(model.textures.size(), 0);
-        for (const ScenePrimitive& p : scene.primitives)
+        std::vector<char> used(model.textures.size(), 0), normal(model.textures.size(), 0);
+        for (const ScenePrimitive& p : scene.primitives) {
             if (p.baseColorTexture >= 0) used[p.baseColorTexture] = 1;
+            if (p.normalTexture >= 0) normal[p.normalTexture] = 1;
+        }
         scene.textures.resize(model.textures.size());
+        scene.normalTextures.resize(model.textures.size());
         for (size_t t = 0; t < used.size(); ++t) {
-            if (!used[t]) continue;
             std::string why;
-            if (!decode(int(t), scene.textures[t], why)) {
+            if (used[t] && !decode(int(t), scene.textures[t], why, true)) {
                 scene.textures[t] = SceneTexture{};
                 scene.warnings.push_back(gm.path + ": textures[" + str(int64_t(t)) + "]: " + why +
                                          "; its base colour counts as white");
             }
+            if (normal[t] && !decode(int(t), scene.normalTextures[t], why, false)) {
+                scene.normalTextures[t] = SceneTexture{};
+                scene.warnings.push_back(gm.path + ": textures[" + str(int64_t(t)) + "]: " + why +
+                                         "; its normal map is ignored");
+            }
         }
     }
 
-    bool decode(int t, SceneTexture& out, std::string& why) const {
+    // `srgb`: undo the sRGB transfer function (base colour), else keep the
+    // codes' linear values (normal maps, glTF 2.0 §3.9.3).
+    bool decode(int t, SceneTexture& out, std::string& why, bool srgb) const {
         const tinygltf::Texture& texture = model.textures[t];
         if (texture.sampler >= 0 && texture.sampler < int(model.samplers.size())) {
             out.wrapS = model.samplers[texture.sampler].wrapS;
@@ -391,7 +424,8 @@ struct Builder {
         out.rgb.resize(size_t(spec.width) * spec.height * 3);
         // glTF 2.0 §3.9.2: base colour textures are sRGB-encoded; undo the
         // sRGB transfer function (IEC 61966-2-1).
-        auto linear = [](float v) {
+        auto linear = [srgb](float v) {
+            if (!srgb) return v;
             return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
         };
         for (size_t i = 0; i < size_t(spec.width) * spec.height; ++i)
@@ -467,7 +501,13 @@ std::array<float, 3> albedoAt(const Scene& scene, const ScenePrimitive& prim, st
     const float b0 = 1 - b1 - b2;
     const double u = b0 * uv[t[0]][0] + b1 * uv[t[1]][0] + b2 * uv[t[2]][0];
     const double v = b0 * uv[t[0]][1] + b1 * uv[t[1]][1] + b2 * uv[t[2]][1];
-    if (!std::isfinite(u) || !std::isfinite(v)) return rho;
+    const std::array<double, 3> c = sampleTexture(tex, u, v);
+    for (int k = 0; k < 3; ++k) rho[k] = float(rho[k] * c[k]);
+    return rho;
+}
+
+std::array<double, 3> sampleTexture(const SceneTexture& tex, double u, double v) {
+    if (tex.rgb.empty() || !std::isfinite(u) || !std::isfinite(v)) return {1, 1, 1};
     // Bilinear filtering between texel centres (glTF UV (0,0) is the top left
     // corner of the image).
     const double x = u * tex.width - 0.5, y = v * tex.height - 0.5;
@@ -482,8 +522,7 @@ std::array<float, 3> albedoAt(const Scene& scene, const ScenePrimitive& prim, st
             const float* px = &tex.rgb[(size_t(yi) * tex.width + xi) * 3];
             for (int k = 0; k < 3; ++k) c[k] += w * px[k];
         }
-    for (int k = 0; k < 3; ++k) rho[k] = float(rho[k] * c[k]);
-    return rho;
+    return c;
 }
 
 float maxAlbedo(const Scene& scene, const ScenePrimitive& prim) {

@@ -29,12 +29,6 @@ constexpr double kHitUlps = 32;        // ... and its floor, in ulps of the larg
 // with their basis values (lmax 4: 3.3 MB, lmax 8: 10.6 MB).
 constexpr std::size_t kTableDirections = 16384;
 
-// The spacing of floats at |x|.
-double ulpAt(double x) {
-    const float f = float(std::abs(x));
-    return double(std::nextafter(f, INFINITY)) - double(f);
-}
-
 }  // namespace
 
 const char* transferModeName(TransferMode mode) {

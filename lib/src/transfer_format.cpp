@@ -237,6 +237,9 @@ std::vector<std::string> transferMismatches(const json* conventions, bool own,
     int consecutive = 0;
     while (numbered.count(consecutive)) ++consecutive;
     const std::string schema = kTransferSchema;
+    // Encodings other than vertex attributes (glossy matrices, texels) keep
+    // their transfer elsewhere.
+    if (numbered.empty() && renamed.empty() && conventions && transferEncoding(*conventions) != "vertex-attributes") return out;
     if (numbered.empty()) {
         if (!renamed.empty())
             out.push_back("the transfer attributes are named " + renamed.front() + (renamed.size() > 1 ? " ..." : "") +

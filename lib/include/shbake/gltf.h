@@ -83,6 +83,17 @@ struct AddedBuffer {
     std::uint64_t count = 0;
 };
 
+// An image (PNG bytes) for the glTF: written as a bufferView, an image, a
+// texture (one sampler for all added images: LINEAR filtering, CLAMP_TO_EDGE), whose
+// texture index is put in the primitive's
+// extras.shbake[member][array][element]["texture"].
+struct AddedImage {
+    std::string member, array;
+    std::size_t element = 0;
+    std::string mimeType = "image/png";
+    std::vector<unsigned char> bytes;
+};
+
 // Attributes and extras for one instance of a primitive: mesh `mesh`,
 // primitive `primitive`, as drawn by node `node` of the default scene.
 // `extras` is merged into the primitive's extras object (its members replace
@@ -92,6 +103,7 @@ struct InstanceAttributes {
     std::vector<AddedAttribute> attributes;
     nlohmann::json extras = nlohmann::json::object();
     std::vector<AddedBuffer> buffers;
+    std::vector<AddedImage> images;
 };
 
 // Writes a copy of `doc` to `path`, a .glb or a .gltf by its extension

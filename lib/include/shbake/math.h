@@ -53,6 +53,8 @@ Vec3 transformDirection(const Mat4& m, const Vec3& d);  // upper 3×3 times d
 // The determinant of the upper 3×3 (negative: the transform mirrors, and
 // triangle winding flips).
 double linearDeterminant(const Mat4& m);
+// The spacing of floats at |x| (ray-origin offsets that must move a float).
+double ulpAt(double x);
 
 // Rec.709 relative luminance Y of linear RGB.
 inline double luminance(const RGB& c) { return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]; }

@@ -39,6 +39,17 @@ struct ScenePrimitive {
     int baseColorTexture = -1;                 // glTF texture index, -1 none
     int baseColorTexCoord = 0;                 // TEXCOORD_n the base colour texture uses
     std::vector<Float2> baseColorUv;           // that TEXCOORD_n when n != 0 (else use uv0)
+    // Every TEXCOORD_n of the file, uvSets[n] (empty where the file has no
+    // TEXCOORD_n; size() is one past the highest n it has): per-texel bakes
+    // (texel.h) rasterise one of them.
+    std::vector<std::vector<Float2>> uvSets;
+    // TANGENT in the world frame: xyz unit (the upper 3×3 of the node
+    // transform applied), w the bitangent sign (B = w N × T, glTF 2.0
+    // §3.7.2.1); empty if absent.
+    std::vector<std::array<float, 4>> tangents;
+    int normalTexture = -1;                    // glTF texture index of material.normalTexture, -1 none
+    int normalTexCoord = 0;                    // the TEXCOORD_n it uses
+    float normalScale = 1;                     // normalTexture.scale
     Mat4 world = identityMat4();               // node → world (math.h: row-major, column vectors)
 };
 
@@ -69,6 +80,9 @@ struct Scene {
     int skippedPrimitives = 0;             // points and lines
     Float3 boundsMin{0, 0, 0}, boundsMax{0, 0, 0};
     std::vector<SceneTexture> textures;    // by glTF texture index, with SceneOptions::loadTextures
+    // Normal textures, decoded without the sRGB curve (linear codes in
+    // [0, 1]), by glTF texture index, with SceneOptions::loadTextures.
+    std::vector<SceneTexture> normalTextures;
     std::vector<std::string> warnings;     // for the CLI to print, one line each
 };
 
@@ -86,6 +100,11 @@ std::array<float, 3> diffuseFactor(const ScenePrimitive& prim);
 // `prim` (the point (1-b1-b2) v0 + b1 v1 + b2 v2): diffuseFactor() times the
 // base colour texture (bilinearly filtered, linear RGB). Alpha is ignored.
 std::array<float, 3> albedoAt(const Scene& scene, const ScenePrimitive& prim, std::uint32_t triangle, float b1, float b2);
+
+// The bilinearly filtered RGB of `tex` at glTF UV (u, v) (origin at the
+// image's top left corner; texel centres at half-integers), its wrap modes
+// applied; white for an empty or non-finite lookup.
+std::array<double, 3> sampleTexture(const SceneTexture& tex, double u, double v);
 
 // An upper bound of every channel albedoAt() can return on `prim`
 // (its factors times its texture's largest texel value).

@@ -23,8 +23,10 @@
 //    UNSIGNED_SHORT (5123) accessor. "matrices": "identity" (no accessor)
 //    for unshadowed transfer, where every M_p is I. The BRDF is described,
 //    not stored: member "brdf" (brdf.h) with its lobes.
+//  - "texels" (texel_format.h): per-texel transfer in PNG images the glTF
+//    references, with a scale and offset per image component.
 // Later encodings of the same schema (clustered
-// PCA, per-texel textures, volume grids) add `encoding` values and their
+// PCA, volume grids) add `encoding` values and their
 // own members; TransferLayout grows with them.
 #pragma once
 #include <array>
