@@ -17,7 +17,13 @@
 //     the same run. A summary line puts 1-3 side by side.
 //  4. Interreflection: the time per bounce (the bounce time over their number)
 //     relative to the shadowed pass (goal <= 1x).
+//  5. bench_prt --texel [S]: a per-texel bake (texel.h) of the plane on an
+//     S × S atlas (default 1024²) with the bumpy sphere blocking: texel
+//     sampling time, computeTransfer's rays per CPU second against plain
+//     rtcOccluded1 on the same rays in the same run (goal >= 0.8x), the
+//     output's quantisation and PNG encoding time, and the peak memory.
 // Usage: bench_prt [vertices-scale [baseline-shbake]]   (default 1: ~45K vertices)
+//        bench_prt --texel [S]
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -44,6 +50,7 @@
 #include <nlohmann/json.hpp>
 
 #include "shbake/sh.h"
+#include "shbake/texel.h"
 #include "shbake/transfer.h"
 
 using namespace shbake;
@@ -408,8 +415,63 @@ void interreflectionCost(const Scene& scene, const RayTracer& tracer, const Samp
 
 }  // namespace
 
+// Section 5 (header comment).
+int benchTexels(int size) {
+    Scene scene;
+    scene.primitives.push_back(sphere(1.2, 1, 143, 286));
+    scene.primitives.push_back(plane(60, 4));
+    ScenePrimitive& ground = scene.primitives.back();
+    ground.mesh = 1, ground.primitive = 0, ground.node = 1;
+    ground.uvSets.resize(1);
+    for (const Float3& v : ground.positions) ground.uvSets[0].push_back({(v[0] + 4) / 8, (v[2] + 4) / 8});
+    std::vector<TriangleMeshView> views;
+    for (const ScenePrimitive& p : scene.primitives) views.push_back({p.positions, p.triangles});
+    RayTracer tracer(views);
+    TransferSettings s;
+    s.mode = TransferMode::Shadowed;
+    s.lmax = 4;
+    s.rays = 256;  // as the vertex bake above
+    TexelSettings ts;
+    ts.size = size;
+    const std::vector<char> receivers{0, 1};
+    TexelSamples texels;
+    const double tSample = medianOf3([&] {
+        const double start = cpuNow();
+        texels = texelSamples(scene, receivers, ts, s.lmax, 1);
+        return cpuNow() - start;
+    });
+    std::printf("per-texel: %dx%d atlas of the plane, %zu texel samples, sampled in %.3f CPU s (median of 3)\n", size, size,
+                texels.samples.size(), tSample);
+    const PlainRays rays = plainRays(texels.samples, s, 1e-4);
+    const double n = double(rays.S * rays.N);
+    PlainScene plain(views, RTC_SCENE_FLAG_NONE, RTC_BUILD_QUALITY_MEDIUM);
+    const double plainOne = medianOf3([&] { return n / tracePlain(plain.scene, rays, PlainCall::One).first; });
+    TransferResult t;
+    const double tBake = medianOf3([&] {
+        const double start = cpuNow();
+        t = computeTransfer(tracer, texels.samples, nullptr, s);
+        return cpuNow() - start;
+    });
+    const double rate = double(t.rays) / tBake;
+    TexelOutput out;
+    const double tOut = medianOf3([&] {
+        const double start = cpuNow();
+        out = texelOutput(scene, texels.atlases[0], t, transferConventions(t, s), 16, kTexelDilation, "bench_");
+        return cpuNow() - start;
+    });
+    rusage u;
+    getrusage(RUSAGE_SELF, &u);
+    std::printf("per-texel shadowed bake, lmax 4, %d rays: %.2f Mrays/CPU-s against plain rtcOccluded1 %.2f on the same rays: "
+                "%.2fx (goal >= 0.8x); output (dilation, 16-bit quantisation, %zu PNGs, %.1f MB) %.3f CPU s, max "
+                "quantisation error %.2e; peak memory %.0f MB\n",
+                s.rays, rate / 1e6, plainOne / 1e6, rate / plainOne, out.instance.images.size(), double(out.pngBytes) / 1e6, tOut,
+                out.maxError, double(u.ru_maxrss) / 1024);
+    return 0;
+}
+
 int main(int argc, char** argv) {
     std::setvbuf(stdout, nullptr, _IOLBF, 0);
+    if (argc > 1 && std::strcmp(argv[1], "--texel") == 0) return benchTexels(argc > 2 ? std::atoi(argv[2]) : 1024);
     const double scale = argc > 1 ? std::atof(argv[1]) : 1.0;
     const char* baseline = argc > 2 ? argv[2] : nullptr;
     const int stacks = int(143 * std::sqrt(scale)), slices = 2 * stacks;

@@ -3,6 +3,7 @@
 #include <cstring>
 
 #include "render_glossy.h"
+#include "render_texel.h"
 #include "shbake/error.h"
 #include "shbake/render.h"
 #include "shbake/sh.h"
@@ -87,6 +88,14 @@ std::vector<PrimitiveTransfer> gltfTransfer(const GltfDocument& doc, const Scene
             t.glossy = gltfGlossyTransfer(gm, *conventions, sp, path, where);
             t.lmax = t.glossy->lmax, t.channels = 3;
             t.mode = at(*conventions, "mode").is_string() ? "glossy " + at(*conventions, "mode").get<std::string>() : "glossy";
+            out[k] = std::move(t);
+            continue;
+        }
+        if (conventions && transferEncoding(*conventions) == kTexelEncoding) {  // render_texel.h
+            PrimitiveTransfer t;
+            t.texels = gltfTexelTransfer(gm, *conventions, sp, path, where);
+            t.lmax = t.texels->layout.lmax, t.channels = t.texels->layout.channels;
+            t.mode = at(*conventions, "mode").is_string() ? "per-texel " + at(*conventions, "mode").get<std::string>() : "per-texel";
             out[k] = std::move(t);
             continue;
         }

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 
 #include "shbake/error.h"
+#include "shbake/image.h"
 #include "shbake/transfer_format.h"
 
 namespace shbake {
@@ -354,6 +356,20 @@ TexelOutput texelOutput(const Scene& scene, const TexelAtlas& atlas, const Trans
     }
     out.instance.extras[kTransferExtrasKey] = j;
     return out;
+}
+
+void writeTexelExrs(const std::string& folder, const std::vector<TexelOutput>& outputs) {
+    for (const TexelOutput& out : outputs) {
+        const nlohmann::json& j = out.instance.extras.at(kTransferExtrasKey);
+        const nlohmann::json& images = j.at(kTexelMember).at("images");
+        const int size = j.at(kTexelMember).at("size").get<int>();
+        for (std::size_t k = 0; k < out.exr.size(); ++k) {
+            const ImageMetadata metadata{{"shbake:channel", images[k].at("channel").get<std::string>()},
+                                         {"shbake:coefficients", images[k].at("coefficients").dump()},
+                                         {"shbake:conventions", j.dump()}};
+            writeImage((std::filesystem::path(folder) / out.exrNames[k]).string(), size, size, 4, out.exr[k], metadata);
+        }
+    }
 }
 
 }  // namespace shbake

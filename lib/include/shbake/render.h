@@ -62,12 +62,14 @@ namespace shbake {
 // (v · channels + c) · shCount(lmax) + i. They include 1/π and exclude the
 // receiver's albedo (SPEC §2). lmax < 0: the primitive has no transfer.
 struct GlossyPrimitive;  // glossy transfer (encoding glossy-matrices), the renderer's own (render_glossy.h)
+struct TexelPrimitive;   // per-texel transfer (encoding texels), the renderer's own (render_texel.h)
 struct PrimitiveTransfer {
     int lmax = -1;
     int channels = 0;  // 1: monochrome (unshadowed, shadowed), 3: RGB (interreflected)
     std::vector<float> coeffs;
     std::string mode;  // as the file says: "shadowed", ... ("" when unknown)
     std::shared_ptr<const GlossyPrimitive> glossy;  // set for glossy transfer (coeffs then empty)
+    std::shared_ptr<const TexelPrimitive> texels;   // set for per-texel transfer (coeffs then empty)
     bool present() const { return lmax >= 0; }
 };
 

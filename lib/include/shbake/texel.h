@@ -133,4 +133,10 @@ struct TexelOutput {
 TexelOutput texelOutput(const Scene& scene, const TexelAtlas& atlas, const TransferResult& t, const nlohmann::json& conventions,
                         int bits, int dilation, const std::string& exrPrefix);
 
+// Writes the EXR files of `outputs` into `folder` (each atomically: 4 float
+// channels R, G, B, A holding the image's four coefficients, and string
+// attributes shbake:channel, shbake:coefficients and shbake:conventions,
+// the primitive's metadata). Throws Error(file, cause).
+void writeTexelExrs(const std::string& folder, const std::vector<TexelOutput>& outputs);
+
 }  // namespace shbake
