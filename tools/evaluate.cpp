@@ -288,6 +288,9 @@ Evaluation prepare(const EvaluateSettings& s, const Context& ctx) {
     frameView(s, ctx, e);
     loadLight(s, ctx, e);
     e.pipeline = choosePipeline(s);
+    // Per-texel transfer is resolved per pixel on the CPU (render_texel.h).
+    if (s.pipeline == "auto" && std::any_of(e.rs.transfer.begin(), e.rs.transfer.end(), [](const PrimitiveTransfer& t) { return t.texels; }))
+        e.pipeline = Pipeline::Visibility;
     return e;
 }
 

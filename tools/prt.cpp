@@ -23,6 +23,7 @@
 #include "shbake/transfer_format.h"
 #include "shbake/brdf.h"
 #include "shbake/glossy_transfer.h"
+#include "shbake/texel.h"
 
 namespace shbake::cli {
 
@@ -47,6 +48,9 @@ struct PrtSettings {
     GltfOptions gltfOptions;
     BrdfSpec brdf{BrdfModel::Lambert, 0};  // --brdf: lambert bakes diffuse transfer vectors
     bool halfPrecision = false;            // --precision half: glossy matrices as binary16
+    bool perTexel = false;                 // --per-texel: samples at texel centres (texel.h)
+    TexelSettings texel;                   // --uv, --texture-size
+    int texelBits = kDefaultTexelBits;     // --texel-bits
     std::string depfile;
 };
 
@@ -364,6 +368,46 @@ int runDiffusePrt(const PrtSettings& s, const Context& ctx, const PrtScene& ps, 
     return kExitOk;
 }
 
+// --per-texel: the diffuse bake at texel samples, written as images.
+int runTexelPrt(const PrtSettings& s, const Context& ctx, const PrtScene& ps, const RayTracer& tracer,
+                std::chrono::steady_clock::time_point t0) {
+    if (s.brdf.model != BrdfModel::Lambert) throw UsageError("--per-texel bakes diffuse transfer: no glossy --brdf");
+    const TexelSamples texels = texelSamples(ps.scene, ps.receiver, s.texel, s.lmaxAuto ? kMaxTransferLmax : s.lmax,
+                                             s.transfer == TransferMode::Unshadowed || s.transfer == TransferMode::Shadowed ? 1 : 3);
+    for (const std::string& w : texels.warnings) ctx.warn(w);
+    const SceneHitShading shading(ps.scene);
+    DiffuseBake bake = traceDiffuse(s, ctx, tracer, texels.samples, shading);
+    chooseLmax(s, ctx, bake);
+    gateError(s, ctx, tracer, texels.samples, shading, bake);
+    const nlohmann::json conventions = diffuseConventions(s, bake);
+    const std::filesystem::path out(s.output);
+    std::vector<TexelOutput> outputs;
+    std::vector<InstanceAttributes> added;
+    double maxError = 0;
+    std::uint64_t pngBytes = 0;
+    for (const TexelAtlas& atlas : texels.atlases) {
+        outputs.push_back(texelOutput(ps.scene, atlas, bake.result, conventions, s.texelBits, s.texel.dilation,
+                                      out.stem().string() + "_"));
+        maxError = std::max(maxError, outputs.back().maxError);
+        pngBytes += outputs.back().pngBytes;
+        added.push_back(outputs.back().instance);
+    }
+    writeTexelExrs(out.parent_path().string(), outputs);
+    writeBake(s, ps.doc, ps.scene, added, conventions);
+    const TransferResult& result = bake.result;
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::string summary = s.mesh + " -> " + s.output + ": per-texel " + transferModeName(result.mode) + " transfer, lmax " +
+                          std::to_string(result.lmax) + ", " + std::to_string(texels.samples.size()) + " texels of " +
+                          std::to_string(s.texel.size) + "x" + std::to_string(s.texel.size) + " images in " +
+                          std::to_string(added.size()) + " primitive instances, " + std::to_string(pngBytes) + " bytes of " +
+                          std::to_string(s.texelBits) + "-bit PNG, max quantisation error " + fmt("%.3g", maxError);
+    if (result.rays > 0)
+        summary += ", " + std::to_string(result.rays) + " rays (" +
+                   fmt("%.2f", bake.raysTraced / std::max(bake.traceSeconds, 1e-9) / 1e6) + " Mrays/s)";
+    ctx.note(summary + ", " + formatSeconds(secs));
+    return kExitOk;
+}
+
 int runPrt(const PrtSettings& s, const Context& ctx) {
     checkPrtUsage(s);
     const auto t0 = std::chrono::steady_clock::now();
@@ -375,6 +419,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
     for (std::size_t p = 0; p < P; ++p)
         if (ps.blocker[p]) views[p] = {ps.scene.primitives[p].positions, ps.scene.primitives[p].triangles};
     const RayTracer tracer(views);
+    if (s.perTexel) return runTexelPrt(s, ctx, ps, tracer, t0);
     std::vector<std::int64_t> offset;
     const SampleSet samples = vertexSamples(ps.scene, ps.receiver, offset);
     ctx.detail(s.mesh + ": " + std::to_string(P) + " primitive instances, " + std::to_string(tracer.triangleCount()) +
@@ -454,6 +499,21 @@ void registerPrt(CLI::App& app, Runner& run) {
            },
            "Glossy matrices stored as float (32-bit) or half (IEEE 754 binary16). Default: float")
         ->type_name("float|half");
+    CLI::Option* perTexel = cmd->add_flag("--per-texel", s->perTexel,
+                                          "Bake at the texel centres of a UV set (conservative rasterisation) into PNG images "
+                                          "the glTF references, and EXR files beside the output; diffuse transfer only");
+    cmd->add_option("--uv", s->texel.uvSet, "With --per-texel: the TEXCOORD_N set to bake on. Default: the highest each primitive has")
+        ->check(CLI::Range(0, 65535))
+        ->needs(perTexel);
+    cmd->add_option("--texture-size", s->texel.size,
+                    "With --per-texel: S x S images per primitive, 1 to " + std::to_string(kMaxTextureSize) +
+                        " (bakes needing more than 4 GiB are refused). Default: " + std::to_string(kDefaultTextureSize))
+        ->check(CLI::Range(1, kMaxTextureSize))
+        ->needs(perTexel);
+    cmd->add_option("--texel-bits", s->texelBits, "With --per-texel: bits per PNG component, 8 or 16. Default: " +
+                                                      std::to_string(kDefaultTexelBits))
+        ->check(CLI::IsMember({8, 16}))
+        ->needs(perTexel);
     addGltfOptions(*cmd, s->gltfOptions);
     addDepfileOption(*cmd, s->depfile);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runPrt(*s, ctx); }; });

@@ -20,6 +20,7 @@
 #include "render_background.h"
 #include "render_gl.h"
 #include "render_glossy.h"
+#include "render_texel.h"
 #include "shbake/render.h"
 
 namespace shbake {
@@ -143,6 +144,12 @@ struct Renderer::Impl {
     std::vector<std::vector<float>> transposed;  // per primitive, PRT only
     std::vector<std::shared_ptr<const GlossyPrimitive>> glossy;  // per primitive, glossy PRT only
     std::array<double, 4> eye{0, 0, 1, 0};  // this frame's camera (cameraEye), for glossy transfer
+    // Per-texel transfer (render_texel.h): per primitive its texels and this
+    // frame's radiance image; per vertex its primitive when that has texels
+    // (-1 otherwise; empty when no primitive has).
+    std::vector<std::shared_ptr<const TexelPrimitive>> texels;
+    std::vector<std::vector<float>> texelScratch;
+    std::vector<std::int32_t> vertexTexels;
 
     // render.cpp
     Impl(const RenderScene& scene, const RenderSettings& s);
@@ -172,6 +179,10 @@ struct Renderer::Impl {
     // render_radiance.cpp
     void vertexRadiance(const SHCoefficients& sh);
     void uploadVertexRadiance(const SHCoefficients& sh);
+    // render_texel.cpp
+    void uploadTexels(std::size_t k, std::shared_ptr<const TexelPrimitive> t, std::size_t vertexBase, std::size_t vertices);
+    void texelFrameRadiance(const SHCoefficients& sh);
+    bool texelFragment(const Fragment& f, detail::Float4& c) const;
     // render_resolve.cpp
     void extractVisibility();
     void visibilityCpu(const Camera& cam, const Mat3& rotation, FrameTiming* timing, Image& img);

@@ -18,6 +18,7 @@ void Renderer::Impl::vertexRadiance(const SHCoefficients& sh) {
             glossyVertexRadiance(*glossy[k], sh, eye, &radianceScratch[std::size_t(q.vertexBase) * 4]);
             continue;
         }
+        if (texels[k]) continue;  // resolved per pixel (render_texel.cpp)
         const std::size_t nv = std::size_t(q.vertexCount), n = std::size_t(q.coeffs);
         const std::size_t used = std::min<std::size_t>(n, shCount(sh.lmax));
         std::vector<float> L(3 * used);

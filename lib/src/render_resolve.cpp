@@ -172,6 +172,7 @@ void Renderer::Impl::visibilityCpu(const Camera& cam, const Mat3& rotation, Fram
     t0 = Clock::now();
     const SHCoefficients sh = rotated(lighting, rotation);
     vertexRadiance(sh);
+    texelFrameRadiance(sh);
     const IrradianceMatrices m = irradianceMatrices(sh);
     float M[3][4][4];
     for (int c = 0; c < 3; ++c)
@@ -205,7 +206,8 @@ void Renderer::Impl::visibilityCpu(const Camera& cam, const Mat3& rotation, Fram
                 for (std::uint32_t k = pixelStart[p]; k < pixelStart[p + 1]; ++k) {
                     const Fragment& f = fragments[k];
                     detail::Float4 c;
-                    if (f.mode == 1) {
+                    if (f.mode == 1 && texelFragment(f, c)) {
+                    } else if (f.mode == 1) {
                         c = f.a0 * detail::load4(t + 4 * std::size_t(f.v0)) + f.a1 * detail::load4(t + 4 * std::size_t(f.v1)) +
                             f.a2 * detail::load4(t + 4 * std::size_t(f.v2));
                     } else {  // E = nᵀ M n, n = (x, y, z, 1)

@@ -1,5 +1,7 @@
 #include "render_texel.h"
 
+#include "render_impl.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -79,6 +81,35 @@ void sampleTexelRadiance(const std::vector<float>& radiance, int size, float u, 
             const float* p = &radiance[(std::size_t(yi) * std::size_t(size) + std::size_t(xi)) * 4];
             for (int c = 0; c < 3; ++c) rgba[c] += w * p[c];
         }
+}
+
+void Renderer::Impl::uploadTexels(std::size_t k, std::shared_ptr<const TexelPrimitive> t, std::size_t vertexBase,
+                                  std::size_t vertices) {
+    if (t->uv.size() != vertices)
+        throw Error(scenePath, "primitive " + std::to_string(k) + ": per-texel transfer has " + std::to_string(t->uv.size()) +
+                                   " UVs for " + std::to_string(vertices) + " vertices");
+    if (vertexTexels.size() < vertexBase + vertices) vertexTexels.resize(vertexBase + vertices, -1);
+    std::fill_n(vertexTexels.begin() + std::ptrdiff_t(vertexBase), vertices, std::int32_t(k));
+    texels[k] = std::move(t);
+    texelScratch.resize(texels.size());
+}
+
+void Renderer::Impl::texelFrameRadiance(const SHCoefficients& sh) {
+    for (std::size_t k = 0; k < texels.size(); ++k)
+        if (texels[k]) texelRadiance(*texels[k], sh, texelScratch[k]);
+}
+
+bool Renderer::Impl::texelFragment(const Fragment& f, detail::Float4& c) const {
+    if (f.v0 >= vertexTexels.size() || vertexTexels[f.v0] < 0) return false;
+    const std::size_t k = std::size_t(vertexTexels[f.v0]);
+    const TexelPrimitive& t = *texels[k];
+    const std::size_t base = std::size_t(prims[k].vertexBase);
+    const Float2 &u0 = t.uv[f.v0 - base], &u1 = t.uv[f.v1 - base], &u2 = t.uv[f.v2 - base];
+    float rgba[4];
+    sampleTexelRadiance(texelScratch[k], t.layout.size, f.a0 * u0[0] + f.a1 * u1[0] + f.a2 * u2[0],
+                        f.a0 * u0[1] + f.a1 * u1[1] + f.a2 * u2[1], rgba);
+    c = detail::Float4{rgba[0], rgba[1], rgba[2], 0};
+    return true;
 }
 
 }  // namespace shbake

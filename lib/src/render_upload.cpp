@@ -43,6 +43,7 @@ void Renderer::Impl::upload(const RenderScene& rs) {
     glGetIntegerv(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &maxBlock);
     transposed.assign(scene.primitives.size(), {});
     glossy.assign(scene.primitives.size(), nullptr);
+    texels.assign(scene.primitives.size(), nullptr);
     if (!rs.transfer.empty() && rs.transfer.size() != scene.primitives.size())
         throw Error(scene.path, "transfer given for " + std::to_string(rs.transfer.size()) + " of " +
                                     std::to_string(scene.primitives.size()) + " primitives");
@@ -73,7 +74,7 @@ void Renderer::Impl::upload(const RenderScene& rs) {
             if (t->lmax > kMaxLmax || (t->channels != 1 && t->channels != 3))
                 throw Error(scene.path, primitiveName(p, k) + ": transfer must have 1 or 3 channels and lmax <= " +
                                             std::to_string(kMaxLmax));
-            if (!t->glossy && t->coeffs.size() != nv * std::size_t(t->channels) * shCount(t->lmax))
+            if (!t->glossy && !t->texels && t->coeffs.size() != nv * std::size_t(t->channels) * shCount(t->lmax))
                 throw Error(scene.path, primitiveName(p, k) + ": transfer holds " + std::to_string(t->coeffs.size()) +
                                             " values, " + std::to_string(nv) + " vertices need " +
                                             std::to_string(nv * t->channels * shCount(t->lmax)));
@@ -87,6 +88,10 @@ void Renderer::Impl::upload(const RenderScene& rs) {
             q.channels = 3;
             q.baseColor = {1, 1, 1, q.baseColor[3]};
             glossy[k] = t->glossy;
+        } else if (q.shading == Shading::Prt && t->texels) {  // render_texel.h: the radiance per pixel
+            q.coeffs = shCount(t->lmax);
+            q.channels = t->channels;
+            uploadTexels(k, t->texels, std::size_t(q.vertexBase), nv);
         } else if (q.shading == Shading::Prt) {
             q.coeffs = shCount(t->lmax);
             q.channels = t->channels;
