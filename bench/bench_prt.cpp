@@ -442,10 +442,6 @@ int benchTexels(int size) {
     });
     std::printf("per-texel: %dx%d atlas of the plane, %zu texel samples, sampled in %.3f CPU s (median of 3)\n", size, size,
                 texels.samples.size(), tSample);
-    const PlainRays rays = plainRays(texels.samples, s, 1e-4);
-    const double n = double(rays.S * rays.N);
-    PlainScene plain(views, RTC_SCENE_FLAG_NONE, RTC_BUILD_QUALITY_MEDIUM);
-    const double plainOne = medianOf3([&] { return n / tracePlain(plain.scene, rays, PlainCall::One).first; });
     TransferResult t;
     const double tBake = medianOf3([&] {
         const double start = cpuNow();
@@ -459,11 +455,16 @@ int benchTexels(int size) {
         out = texelOutput(scene, texels.atlases[0], t, transferConventions(t, s), 16, kTexelDilation, "bench_");
         return cpuNow() - start;
     });
+    // The bake's peak, before the plain rays below (S N directions held at once) add theirs.
     rusage u;
     getrusage(RUSAGE_SELF, &u);
+    const PlainRays rays = plainRays(texels.samples, s, 1e-4);
+    const double n = double(rays.S * rays.N);
+    PlainScene plain(views, RTC_SCENE_FLAG_NONE, RTC_BUILD_QUALITY_MEDIUM);
+    const double plainOne = medianOf3([&] { return n / tracePlain(plain.scene, rays, PlainCall::One).first; });
     std::printf("per-texel shadowed bake, lmax 4, %d rays: %.2f Mrays/CPU-s against plain rtcOccluded1 %.2f on the same rays: "
                 "%.2fx (goal >= 0.8x); output (dilation, 16-bit quantisation, %zu PNGs, %.1f MB) %.3f CPU s, max "
-                "quantisation error %.2e; peak memory %.0f MB\n",
+                "quantisation error %.2e; peak memory of the bake %.0f MB\n",
                 s.rays, rate / 1e6, plainOne / 1e6, rate / plainOne, out.instance.images.size(), double(out.pngBytes) / 1e6, tOut,
                 out.maxError, double(u.ru_maxrss) / 1024);
     return 0;

@@ -101,6 +101,19 @@ add_dependencies(prt_cli_test shbake-cli)
 add_test(NAME prt_cli COMMAND prt_cli_test)
 set_tests_properties(prt_cli PROPERTIES TIMEOUT 600)
 
+# prt --per-texel and evaluate of its output end to end (issue 16); its
+# glTFs go through the Khronos validator too.
+add_executable(texel_cli_test texel_cli_test.cpp)
+target_link_libraries(texel_cli_test PRIVATE shbake_test_util GTest::gtest_main)
+target_compile_definitions(texel_cli_test PRIVATE
+  SHBAKE_SAMPLES="${PROJECT_SOURCE_DIR}/samples"
+  SHBAKE_VALIDATE="${CMAKE_CURRENT_SOURCE_DIR}/validate.mjs"
+  SHBAKE_BIN="$<TARGET_FILE:shbake-cli>"
+  SHBAKE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+add_dependencies(texel_cli_test shbake-cli shbake-render)
+add_test(NAME texel_cli COMMAND texel_cli_test)
+set_tests_properties(texel_cli PROPERTIES TIMEOUT 600)
+
 # A bake in a web pipeline (issue 18): stale metadata (pipeline_stale), and
 # the real optimisers from npm, which scripts/install-deps.sh installs into
 # tests/npm/node_modules (pipeline_optimisers and pipeline_engines, the only

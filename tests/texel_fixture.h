@@ -13,6 +13,7 @@
 //    (the box's six faces overlap there).
 #pragma once
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
@@ -53,8 +54,16 @@ inline std::array<float, 2> boxOnPlaneUv(int f, double s, double t) {
     return {float(u), float(v)};
 }
 
+// Bad UVs for the error tests: every TEXCOORD_1 times `uvScale`, vertex 0's
+// TEXCOORD_1 NaN, or no TEXCOORD at all.
+struct BoxOnPlaneFaults {
+    double uvScale = 1;
+    bool nanUv = false;
+    bool noUvs = false;
+};
+
 // Writes the scene (n cells per face side) to `path`; returns it.
-inline std::string writeBoxOnPlane(const std::string& path, int n) {
+inline std::string writeBoxOnPlane(const std::string& path, int n, const BoxOnPlaneFaults& faults = {}) {
     using nlohmann::json;
     const std::vector<BoxFace> faces = boxOnPlaneFaces();
     std::string bin;
@@ -79,7 +88,7 @@ inline std::string writeBoxOnPlane(const std::string& path, int n) {
                     nor.insert(nor.end(), F.normal.begin(), F.normal.end());
                     uv0.push_back(float(s)), uv0.push_back(float(1 - t));
                     const std::array<float, 2> l = boxOnPlaneUv(f, s, t);
-                    uv1.push_back(l[0]), uv1.push_back(l[1]);
+                    uv1.push_back(float(l[0] * faults.uvScale)), uv1.push_back(float(l[1] * faults.uvScale));
                 }
             for (int j = 0; j < n; ++j)
                 for (int i = 0; i < n; ++i) {
@@ -87,6 +96,7 @@ inline std::string writeBoxOnPlane(const std::string& path, int n) {
                     idx.insert(idx.end(), {a, b, d, a, d, c});
                 }
         }
+        if (faults.nanUv) uv1[0] = std::nanf("");
         const std::size_t V = pos.size() / 3;
         std::array<float, 3> lo{1e30f, 1e30f, 1e30f}, hi{-1e30f, -1e30f, -1e30f};
         for (std::size_t v = 0; v < V; ++v)
@@ -98,9 +108,10 @@ inline std::string writeBoxOnPlane(const std::string& path, int n) {
         accessors.push_back({{"bufferView", view(uv0.data(), uv0.size() * 4, 34962)}, {"componentType", 5126}, {"count", V}, {"type", "VEC2"}});
         accessors.push_back({{"bufferView", view(uv1.data(), uv1.size() * 4, 34962)}, {"componentType", 5126}, {"count", V}, {"type", "VEC2"}});
         accessors.push_back({{"bufferView", view(idx.data(), idx.size() * 4, 34963)}, {"componentType", 5125}, {"count", idx.size()}, {"type", "SCALAR"}});
+        json attributes = {{"POSITION", a0}, {"NORMAL", a0 + 1}, {"TEXCOORD_0", a0 + 2}, {"TEXCOORD_1", a0 + 3}};
+        if (faults.noUvs) attributes.erase("TEXCOORD_0"), attributes.erase("TEXCOORD_1");
         meshes.push_back({{"name", prim == 0 ? "ground" : "box"},
-                          {"primitives", json::array({{{"attributes", {{"POSITION", a0}, {"NORMAL", a0 + 1}, {"TEXCOORD_0", a0 + 2}, {"TEXCOORD_1", a0 + 3}}},
-                                                       {"indices", a0 + 4}, {"material", 0}}})}});
+                          {"primitives", json::array({{{"attributes", attributes}, {"indices", a0 + 4}, {"material", 0}}})}});
         nodes.push_back({{"name", prim == 0 ? "ground" : "box"}, {"mesh", prim}});
     }
     while (bin.size() % 4) bin.push_back('\0');

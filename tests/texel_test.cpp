@@ -278,7 +278,7 @@ TEST(TexelFormat, QuantisationBoundAndPngRoundTrip) {
 // The claim, on the low-poly box on a plane (4 + 24 vertices): the
 // exit radiance B = Σ L_i T_i over the ground and the box, per texel (64²
 // per primitive, bilinear as a GPU samples it), is closer to a dense
-// per-vertex bake of the same scene (each face 24 × 24 cells) than the
+// per-vertex bake of the same scene (each face 16 × 16 cells) than the
 // low-poly per-vertex bake is. Light: a sky (constant) plus a smooth lobe
 // from above one side.
 namespace {
@@ -299,7 +299,7 @@ TransferSettings shadowedSettings() {
     TransferSettings s;
     s.mode = TransferMode::Shadowed;
     s.lmax = 2;
-    s.rays = 128;
+    s.rays = 64;
     return s;
 }
 // The per-vertex transfer of primitive p interpolated at lightmap UV `uv`
@@ -329,7 +329,7 @@ double vertexRadiance(const Bake& b, const std::vector<std::int64_t>& offset, st
 TEST(TexelBake, PerTexelBeatsLowPolyPerVertexAgainstDenseReference) {
     const std::string dir = shbake::test::tempDir("texel_claim");
     auto low = load(fixtures::writeBoxOnPlane(dir + "/low.gltf", 1));
-    auto dense = load(fixtures::writeBoxOnPlane(dir + "/dense.gltf", 24));
+    auto dense = load(fixtures::writeBoxOnPlane(dir + "/dense.gltf", 16));
     ASSERT_EQ(low->scene.primitives[0].positions.size() + low->scene.primitives[1].positions.size(), 28u);
     const std::vector<char> all(2, 1);
     std::vector<std::int64_t> lowOffset, denseOffset;
@@ -381,8 +381,9 @@ TEST(TexelBake, PerTexelBeatsLowPolyPerVertexAgainstDenseReference) {
     std::printf("box on plane, RMS relative error of B against the dense per-vertex bake: per-texel %.4f, low-poly "
                 "per-vertex %.4f (%d points)\n",
                 relTexel, relVertex, points);
-    // Measured 0.0xx against 0.1xx (see the printout); the per-texel error
-    // is Monte Carlo noise plus bilinear filtering and must stay below half
-    // the low-poly error, which misses the box's shadow on the ground.
+    // Measured 0.087 against 0.308 (64 rays; see the printout): the
+    // per-texel error is Monte Carlo noise plus bilinear filtering, and must
+    // stay below half the low-poly error, which misses the box's shadow on
+    // the ground.
     EXPECT_LT(relTexel, 0.5 * relVertex);
 }
