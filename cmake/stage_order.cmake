@@ -10,7 +10,7 @@ set(lighting projection window coefficients matrix irradiance presets sun basis)
 set(mesh gltf gltf_write scene tinygltf tinygltf_impl transfer_format texel_format)
 set(transfer raytrace transfer brdf glossy_transfer texel)
 set(render render render_gl render_gltf render_shaders load_render)
-set(quality report quality svg)
+set(quality report quality svg report_texel)
 
 # Stage index of module `stem` (render_* belongs to render), or -1.
 function(stage_of stem out)

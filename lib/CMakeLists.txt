@@ -27,6 +27,7 @@ add_library(shbake SHARED
   src/format.cpp
   src/quality.cpp
   src/report.cpp
+  src/report_texel.cpp
   src/svg.cpp
   src/scene.cpp
   src/sampling.cpp

@@ -194,3 +194,17 @@ TEST(PrtPerTexel, BadUvsAndSizesAreOneLineErrors) {
         EXPECT_FALSE(fs::exists(dir + "/usage.glb"));
     }
 }
+
+// The same bake for any thread count, byte for byte (glTF and EXR files).
+TEST(PrtPerTexel, BitIdenticalForAnyThreadCount) {
+    const std::string dir = shbake::test::tempDir("texel_threads");
+    const std::string low = shbake::fixtures::writeBoxOnPlane(dir + "/low.gltf", 1);
+    for (const char* threads : {"1", "2"}) {
+        fs::create_directories(dir + "/" + threads);
+        const RunResult r = cli({"--threads", threads, "prt", low, "-o", dir + "/" + threads + "/t.glb", "--per-texel", "--texture-size",
+                                 "32", "--lmax", "2", "--rays", "32"});
+        ASSERT_EQ(r.status, 0) << r;
+    }
+    EXPECT_EQ(shbake::test::readFile(dir + "/1/t.glb"), shbake::test::readFile(dir + "/2/t.glb"));
+    EXPECT_EQ(shbake::test::readFile(dir + "/1/t_n1_m1_p0_2.exr"), shbake::test::readFile(dir + "/2/t_n1_m1_p0_2.exr"));
+}

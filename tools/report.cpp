@@ -14,6 +14,7 @@
 #include "shbake/output.h"
 #include "shbake/projection.h"
 #include "shbake/report.h"
+#include "shbake/report_texel.h"
 #include "shbake/sh.h"
 #include "shbake/window.h"
 
@@ -44,6 +45,8 @@ struct ReportSettings {
     int referenceRays = MeshReportOptions{}.referenceRays;
     int transferLmax = MeshReportOptions{}.lmax;
     std::uint64_t seed = MeshReportOptions{}.seed;
+    bool perTexel = false;           // --per-texel: also per-texel bakes (report_texel.h)
+    TexelSettings texel;             // --texture-size, --uv
     GltfOptions gltfOptions;
 };
 
@@ -170,9 +173,15 @@ int runReport(const ReportSettings& s, const Context& ctx) {
                  "; references of 2 x " + std::to_string(s.referenceRays) + " rays), " + formatSeconds(elapsed(t1)));
     }
     const MeshErrorTable* meshTable = mesh ? &*mesh : nullptr;
+    std::optional<TexelErrorTable> texels;
+    if (meshOpts && s.perTexel) {
+        const std::unique_ptr<ProbeReader> probe = probeOpener(name, s.probeOptions)();
+        TexelReportOptions o{s.texel, s.rays, s.referenceRays, s.transferLmax, s.seed};
+        texels = measureTexels(*scene, projectProbe(*probe, {o.lmax, rotation}), o);
+    }
 
     if (s.json) writeOutput("-", dumpJson(reportJson(&table, meshTable, tolerance)));
-    else if (toStdout == 0) writeOutput("-", reportText(&table, meshTable, tolerance));
+    else if (toStdout == 0) writeOutput("-", reportText(&table, meshTable, tolerance) + (texels ? "\n" + texelReportText(*texels) : ""));
     if (!s.csv.empty()) writeOutput(s.csv, reportCsv(&table, meshTable));
     if (!s.svg.empty())
         writeOutput(s.svg, svgPlots(reportPlots(&table, meshTable, metric, tolerance ? std::optional(tolerance->value) : std::nullopt)));
@@ -265,6 +274,17 @@ void registerReport(CLI::App& app, Runner& run) {
     cmd->add_option("--seed", s->seed,
                     "With a mesh: seed of the measured bakes (replicates and references use others). Default: " +
                         std::to_string(s->seed));
+    CLI::Option* perTexel = cmd->add_flag("--per-texel", s->perTexel,
+                                          "With a mesh: also per-texel bakes (shadowed, each --rays, 8 and 16 bits): error of "
+                                          "the written texels against a --reference-rays bake, PNG bytes, bake time (table "
+                                          "output only)");
+    cmd->add_option("--texture-size", s->texel.size,
+                    "With --per-texel: S x S images per primitive. Default: " + std::to_string(kDefaultTextureSize))
+        ->check(CLI::Range(1, kMaxTextureSize))
+        ->needs(perTexel);
+    cmd->add_option("--uv", s->texel.uvSet, "With --per-texel: the TEXCOORD_N set. Default: the highest each primitive has")
+        ->check(CLI::Range(0, 65535))
+        ->needs(perTexel);
     addGltfOptions(*cmd, s->gltfOptions, "the glTF (with a mesh)");
     addProbeOptions(*cmd, s->probeOptions);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runReport(*s, ctx); }; });
