@@ -30,11 +30,14 @@ add_library(shbake SHARED
   src/mesh/volume_format.cpp
   src/transfer/volume.cpp
   src/quality/report.cpp
+  src/quality/report_texel.cpp
   src/quality/svg.cpp
   src/mesh/scene.cpp
   src/core/sampling.cpp
   src/transfer/raytrace.cpp
   src/transfer/transfer.cpp
+  src/transfer/texel.cpp
+  src/mesh/texel_format.cpp
   src/transfer/brdf.cpp
   src/transfer/glossy_transfer.cpp
   src/mesh/gltf_write.cpp

@@ -23,7 +23,7 @@ add_dependencies(shbake_test_util shbake-cli shbake_launcher)
 
 # Unit tests mirror lib modules (tests/<module>_test.cpp); CLI tests drive the
 # installed-layout binary through tests/cli_test.cpp.
-set(SHBAKE_UNIT_TESTS math transfer_format sh rotation layout probe colour image projection window irradiance coefficients matrix gltf output presets render scene sampling raytrace transfer brdf glossy_transfer glossy_quality report hardcases meshopt sun basis render_lights volume)
+set(SHBAKE_UNIT_TESTS math transfer_format sh rotation layout probe colour image projection window irradiance coefficients matrix gltf output presets render scene sampling raytrace transfer brdf glossy_transfer glossy_quality report hardcases meshopt sun basis render_lights volume texel)
 foreach(t ${SHBAKE_UNIT_TESTS})
   add_executable(${t}_test ${t}_test.cpp)
   target_link_libraries(${t}_test PRIVATE shbake_test_util TBB::tbb GTest::gtest_main)
@@ -46,6 +46,8 @@ target_include_directories(image_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
 # compiled in: the render plugin exports its entry point only).
 target_include_directories(render_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
 target_sources(render_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src/render/render_glossy.cpp)
+# texel_test decodes the texel PNGs with the library's private reader.
+target_include_directories(texel_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
 # The longest first when ctest has no timings of its own (a clean clone), so
 # that -j 2 does not end on one of them alone. Seconds under the sanitizers.
 set_tests_properties(report PROPERTIES COST 200)
@@ -102,6 +104,19 @@ target_compile_definitions(prt_cli_test PRIVATE
 add_dependencies(prt_cli_test shbake-cli)
 add_test(NAME prt_cli COMMAND prt_cli_test)
 set_tests_properties(prt_cli PROPERTIES TIMEOUT 600)
+
+# prt --per-texel and evaluate of its output end to end (issue 16); its
+# glTFs go through the Khronos validator too.
+add_executable(texel_cli_test texel_cli_test.cpp)
+target_link_libraries(texel_cli_test PRIVATE shbake_test_util GTest::gtest_main)
+target_compile_definitions(texel_cli_test PRIVATE
+  SHBAKE_SAMPLES="${PROJECT_SOURCE_DIR}/samples"
+  SHBAKE_VALIDATE="${CMAKE_CURRENT_SOURCE_DIR}/validate.mjs"
+  SHBAKE_BIN="$<TARGET_FILE:shbake-cli>"
+  SHBAKE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+add_dependencies(texel_cli_test shbake-cli shbake-render)
+add_test(NAME texel_cli COMMAND texel_cli_test)
+set_tests_properties(texel_cli PROPERTIES TIMEOUT 600)
 
 # A bake in a web pipeline (issue 18): stale metadata (pipeline_stale), and
 # the real optimisers from npm, which scripts/install-deps.sh installs into

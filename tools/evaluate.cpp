@@ -292,6 +292,9 @@ Evaluation prepare(const EvaluateSettings& s, const Context& ctx) {
     loadLight(s, ctx, e);
     if (!s.grid.empty()) e.gridLight = loadGridLight(ctx, s.grid, s.at, e.rs.scene.boundsMin, e.rs.scene.boundsMax, e.files);
     e.pipeline = choosePipeline(s);
+    // Per-texel transfer is resolved per pixel on the CPU (render_texel.h).
+    if (s.pipeline == "auto" && std::any_of(e.rs.transfer.begin(), e.rs.transfer.end(), [](const PrimitiveTransfer& t) { return t.texels; }))
+        e.pipeline = Pipeline::Visibility;
     if (!e.light.sh.lights.empty() && e.pipeline != Pipeline::Forward)
         throw UsageError("directional lights (--sun, or an SH file's \"lights\") render in the forward pipeline only; use --pipeline forward");
     return e;

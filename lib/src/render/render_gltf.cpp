@@ -8,6 +8,7 @@
 #include "shbake/core/sh.h"
 #include "shbake/mesh/transfer_format.h"
 #include "mesh/tinygltf.h"
+#include "render/render_texel.h"
 
 namespace shbake {
 
@@ -87,6 +88,14 @@ std::vector<PrimitiveTransfer> gltfTransfer(const GltfDocument& doc, const Scene
             t.glossy = gltfGlossyTransfer(gm, *conventions, sp, path, where);
             t.lmax = t.glossy->lmax, t.channels = 3;
             t.mode = at(*conventions, "mode").is_string() ? "glossy " + at(*conventions, "mode").get<std::string>() : "glossy";
+            out[k] = std::move(t);
+            continue;
+        }
+        if (conventions && transferEncoding(*conventions) == kTexelEncoding) {  // render_texel.h
+            PrimitiveTransfer t;
+            t.texels = gltfTexelTransfer(gm, *conventions, sp, path, where);
+            t.lmax = t.texels->layout.lmax, t.channels = t.texels->layout.channels;
+            t.mode = at(*conventions, "mode").is_string() ? "per-texel " + at(*conventions, "mode").get<std::string>() : "per-texel";
             out[k] = std::move(t);
             continue;
         }

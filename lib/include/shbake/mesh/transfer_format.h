@@ -27,9 +27,11 @@
 //    not stored: member "brdf" (brdf.h) with its lobes.
 //  - "volume-grid" (volume_format.h): transfer at the points of a 3-D grid,
 //    in a JSON header and a raw file beside it that a runtime uploads as 3-D
-//    textures.
+//    textures;
+//  - "texels" (texel_format.h): per-texel transfer in PNG images the glTF
+//    references, with a scale and offset per image component.
 // Later encodings of the same schema (clustered
-// PCA, per-texel textures) add `encoding` values and their
+// PCA) add `encoding` values and their
 // own members; TransferLayout grows with them.
 #pragma once
 #include <array>
