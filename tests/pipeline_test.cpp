@@ -410,7 +410,7 @@ TEST(Compact, MeshoptCompressedBakesRenderAsTheUncompressed) {
 TEST(Compact, UsageErrors) {
     const std::string dir = shbake::test::tempDir("pipeline-compact-usage");
     for (const std::vector<std::string>& args :
-         {std::vector<std::string>{"--brdf", "material", "--quantize", "short"}, std::vector<std::string>{"--quantize", "half"},
+         {std::vector<std::string>{"--brdf", "phong=32", "--quantize", "short"}, std::vector<std::string>{"--quantize", "half"},
           std::vector<std::string>{"--compress", "zip"}}) {
         std::vector<std::string> full{"prt", kSuzanne, "-o", dir + "/out.glb"};
         full.insert(full.end(), args.begin(), args.end());
