@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "core/format.h"
 #include "shbake/core/error.h"
 #include "shbake/core/sampling.h"
 #include "shbake/core/sh.h"
@@ -163,11 +164,7 @@ std::string brdfName(const BrdfSpec& spec) {
     switch (spec.model) {
         case BrdfModel::Lambert: return "lambert";
         case BrdfModel::Material: return "material";
-        case BrdfModel::Phong: {
-            char buf[64];
-            std::snprintf(buf, sizeof buf, "phong=%.17g", spec.exponent);
-            return buf;
-        }
+        case BrdfModel::Phong: return formatNumber("phong=%.17g", spec.exponent);
     }
     return "?";
 }
@@ -192,16 +189,13 @@ double BrdfLobe::eval(const Vec3& wi, const Vec3& wo) const {
 }
 
 std::string BrdfLobe::describe() const {
-    const char* fres = fresnel == LobeFresnel::None ? "" : fresnel == LobeFresnel::Schlick ? " * s" : " * (1 - s)";
-    char buf[160];
+    const std::string fres = fresnel == LobeFresnel::None ? "" : fresnel == LobeFresnel::Schlick ? " * s" : " * (1 - s)";
     switch (shape) {
-        case LobeShape::Diffuse: std::snprintf(buf, sizeof buf, "1/pi%s", fres); break;
-        case LobeShape::Phong:
-            std::snprintf(buf, sizeof buf, "(S+2)/(2 pi) max(0, r.wi)^S%s, S = %.17g", fres, exponent);
-            break;
-        case LobeShape::Ggx: std::snprintf(buf, sizeof buf, "D_GGX(h) V_Smith(wi, wo)%s, alpha = %.9g", fres, alpha); break;
+        case LobeShape::Diffuse: return "1/pi" + fres;
+        case LobeShape::Phong: return "(S+2)/(2 pi) max(0, r.wi)^S" + fres + formatNumber(", S = %.17g", exponent);
+        case LobeShape::Ggx: return "D_GGX(h) V_Smith(wi, wo)" + fres + formatNumber(", alpha = %.9g", alpha);
     }
-    return buf;
+    return "?";
 }
 
 std::vector<BrdfLobe> brdfLobes(const BrdfSpec& spec, double roughness) {

@@ -16,6 +16,7 @@
 #include "shbake/transfer/glossy_transfer.h"
 #include "shbake/core/output.h"
 #include "shbake/core/sh.h"
+#include "core/format.h"
 #include "core/plugin.h"
 #include "transfer/vdb_plugin.h"
 
@@ -140,11 +141,7 @@ std::string phaseName(const Phase& phase) {
     switch (phase.kind) {
     case PhaseKind::None: return "none";
     case PhaseKind::Isotropic: return "iso";
-    case PhaseKind::HenyeyGreenstein: {
-        char b[32];
-        std::snprintf(b, sizeof b, "hg=%.17g", phase.g);
-        return b;
-    }
+    case PhaseKind::HenyeyGreenstein: return formatNumber("hg=%.17g", phase.g);
     }
     return "none";
 }
