@@ -38,14 +38,7 @@ void addBasisOption(CLI::App& cmd, LightingSettings& s, const std::string& what)
                        "irradiance meets --tolerance, among sh of lmax 0 to ") +
                std::to_string(std::min(kDefaultLmaxAutoMax, s.lmaxLimit)) + " and " + names + ". " + what + ". Default: sh")
         ->type_name("NAME|auto")
-        ->check([parse](const std::string& v) {
-            try {
-                parse(v);
-                return std::string();
-            } catch (const Error& e) {
-                return e.cause();
-            }
-        });
+        ->check(parsedCheck(parse));
 }
 
 BasisLighting chooseLightingBasis(const Context& ctx, const std::string& path, const ProbeOptions& probeOptions,

@@ -117,20 +117,27 @@ void writeDepfile(const std::string& depfile, const std::string& output, std::ve
 // call it, so they cannot disagree, and a bad value is a usage error that
 // names the option (exit 2), found while the command line is parsed, before
 // any work.
+// The CLI11 check of an option whose value `parse` reads: its Error's cause,
+// or "" when the text parses.
+template <class Parse>
+auto parsedCheck(Parse parse) {
+    return [parse](const std::string& v) {
+        try {
+            parse(v);
+            return std::string();
+        } catch (const Error& e) {
+            return e.cause();
+        }
+    };
+}
+
 template <class T>
 CLI::Option* addParsedOption(CLI::App& cmd, const std::string& flags, T& target,
                              std::function<T(const std::string&)> parse, const std::string& help,
                              const std::string& typeName) {
     return cmd.add_option_function<std::string>(flags, [&target, parse](const std::string& v) { target = parse(v); }, help)
         ->type_name(typeName)
-        ->check([parse](const std::string& v) {
-            try {
-                parse(v);
-                return std::string();
-            } catch (const Error& e) {
-                return e.cause();
-            }
-        });
+        ->check(parsedCheck(parse));
 }
 
 // An option taking one of the names of `names`, and nothing else (CLI11's

@@ -490,14 +490,7 @@ void registerEvaluate(CLI::App& app, Runner& run) {
         ->check(CLI::Range(0, kMaxLmax));
     cmd->add_option("--window", s->window,
                     std::string("Window against ringing: none, hann, lanczos, sloan[=LAMBDA] or auto. Default: ") + kDefaultWindow)
-        ->check([](const std::string& w) {
-            try {
-                parseWindow(w);
-                return std::string();
-            } catch (const Error& e) {
-                return e.cause();
-            }
-        });
+        ->check(parsedCheck([](const std::string& w) { parseWindow(w); }));
     cmd->add_option("--frames", s->frames,
                     "Render a turntable of N frames, turning the light (or camera, --turn) by 360/N degrees each, and "
                     "print the median frames per second. Default: " + std::to_string(kDefaultFrames) + " (one image)")

@@ -51,14 +51,7 @@ void addSunOption(CLI::App& cmd, LightingSettings& s, const std::string& what) {
                ", each only if it lowers the irradiance error at the lmax used; prints the error with and without). " + what +
                ". Default: off")
         ->type_name("off|auto|N")
-        ->check([](const std::string& v) {
-            try {
-                parseSunArg(v);
-                return std::string();
-            } catch (const Error& e) {
-                return e.cause();
-            }
-        });
+        ->check(parsedCheck([](const std::string& v) { parseSunArg(v); }));
 }
 
 SourceSearch searchSources(const std::string& path, const ProbeOptions& probeOptions, const LightingSettings& settings) {
