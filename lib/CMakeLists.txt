@@ -94,6 +94,13 @@ list(APPEND CMAKE_MODULE_PATH /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenV
 find_package(OpenVDB REQUIRED COMPONENTS openvdb)
 add_library(shbake-vdb MODULE src/transfer/vdb_plugin.cpp)
 target_link_libraries(shbake-vdb PRIVATE shbake OpenVDB::openvdb)
+if(SHBAKE_SANITIZE)
+  # OpenVDB's headers (the tree's accessor registry, a TBB concurrent_hash_map)
+  # downcast a sentinel iterator, which UBSan's alignment check reports inside
+  # them; this file is a thin wrapper over OpenVDB, so UBSan is off for it
+  # (ASan stays on).
+  target_compile_options(shbake-vdb PRIVATE -fno-sanitize=undefined)
+endif()
 foreach(plugin shbake-oiio shbake-render shbake-vdb)
   target_include_directories(${plugin} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   # Every symbol resolved when it is linked (not when it is loaded). Not

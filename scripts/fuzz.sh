@@ -27,7 +27,7 @@ cmake --build "$build" --target fuzz_probe fuzz_gltf fuzz_shjson
 
 # Third-party leaks (fuzz/lsan.supp says whose and why); /dev/shm for the
 # harnesses' scratch files when there is one (they write every input).
-export LSAN_OPTIONS="suppressions=$root/fuzz/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
+export LSAN_OPTIONS="suppressions=$root/fuzz/lsan.supp:print_suppressions=0${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
 [ -d /dev/shm ] && [ -w /dev/shm ] && export TMPDIR=/dev/shm
 
 status=0
