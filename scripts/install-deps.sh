@@ -7,7 +7,7 @@ packages="cmake ninja-build g++ pkg-config make
   libtinygltf-dev libdraco-dev libmeshoptimizer-dev libstb-dev libembree-dev libtbb-dev
   libcli11-dev nlohmann-json3-dev libgtest-dev libopenvdb-dev libboost-dev libboost-iostreams-dev
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri
-  mandoc clang libclang-rt-14-dev locales"
+  mandoc clang libclang-rt-14-dev locales glslang-tools"
 # The Khronos glTF validator (tests validate every glTF shbake writes) runs
 # on Node.js; use the machine's node if it has one.
 # (Debian 12's libopenvdb-dev uses Boost's headers and FindOpenVDB Boost's

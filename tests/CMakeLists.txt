@@ -223,3 +223,12 @@ add_test(NAME stage_order_planted COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOUR
   -P ${PROJECT_SOURCE_DIR}/cmake/stage_order.cmake)
 set_tests_properties(stage_order_planted PROPERTIES
   PASS_REGULAR_EXPRESSION "sh\\.cpp \\(core\\) includes transfer/transfer\\.h of a later stage \\(transfer\\)")
+
+# The shader code shbake writes compiles and evaluates to the library's
+# numbers: GLSL on Mesa through the renderer's EGL context (render_gl.cpp,
+# compiled in), HLSL with Debian's glslang-tools.
+add_executable(shader_output_test shader_output_test.cpp ${PROJECT_SOURCE_DIR}/lib/src/render/render_gl.cpp)
+target_include_directories(shader_output_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
+target_link_libraries(shader_output_test PRIVATE shbake_test_util OpenGL::OpenGL OpenGL::EGL GTest::gtest_main)
+target_compile_definitions(shader_output_test PRIVATE SHBAKE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+add_test(NAME shader_output COMMAND shader_output_test)
