@@ -165,6 +165,13 @@ TEST(Stale, InfoWarnsAndEvaluateRefuses) {
         {"metadata lists other names",
          [](Glb& g) { g.doc["meshes"][0]["primitives"][0]["extras"]["shbake"]["attributes"][6] = "_PRT_7"; },
          "the transfer metadata lists"},
+        {"quantization metadata on FLOAT attributes (de-quantized after the bake)",
+         [](Glb& g) {
+             json q = {{"componentType", 5122}, {"normalized", true}, {"scale", json::array()}, {"offset", json::array()}};
+             for (int i = 0; i < 7; ++i) q["scale"].push_back({1, 1, 1, 1}), q["offset"].push_back({0, 0, 0, 0});
+             g.doc["meshes"][0]["primitives"][0]["extras"]["shbake"]["quantization"] = q;
+         },
+         "was changed after the bake"},
     };
     for (const StaleCase& c : cases) {
         Glb g = readGlb(baked());

@@ -1094,9 +1094,10 @@ std::vector<std::string> staleTransfer(const GltfModel& gm) {
         for (size_t p = 0; p < model.meshes[m].primitives.size(); ++p) {
             const tinygltf::Primitive& prim = model.meshes[m].primitives[p];
             const json* own = findTransferConventions(member(arrayOf(arrayOf(gm.doc, "meshes")[m], "primitives")[p], "extras"));
-            std::vector<std::pair<std::string, uint64_t>> attributes;
+            std::vector<PrimitiveAttribute> attributes;
             for (const auto& [name, k] : prim.attributes) {
-                attributes.emplace_back(name, model.accessors[k].count);
+                const tinygltf::Accessor& a = model.accessors[k];
+                attributes.push_back({name, a.count, a.componentType, a.normalized});
                 anyTransfer |= transferAttributeIndex(name).has_value();
             }
             anyTransfer |= own != nullptr;

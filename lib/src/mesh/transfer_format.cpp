@@ -339,15 +339,15 @@ GlossyLayout glossyLayoutOf(const json& conventions, const std::string& path, co
     return layout;
 }
 
-std::vector<std::string> transferMismatches(const json* conventions, bool own,
-                                            const std::vector<std::pair<std::string, std::uint64_t>>& attributes,
+std::vector<std::string> transferMismatches(const json* conventions, bool own, const std::vector<PrimitiveAttribute>& attributes,
                                             std::uint64_t vertices) {
     std::vector<std::string> out;
-    std::map<int, std::uint64_t> numbered;  // _PRT_<n> -> its count
-    std::vector<std::string> renamed;       // _prt_0, _Prt_1, ...: _PRT_ in another case
-    for (const auto& [name, count] : attributes) {
+    std::map<int, const PrimitiveAttribute*> numbered;  // _PRT_<n> -> it
+    std::vector<std::string> renamed;                   // _prt_0, _Prt_1, ...: _PRT_ in another case
+    for (const PrimitiveAttribute& a : attributes) {
+        const std::string& name = a.name;
         if (const std::optional<int> n = transferAttributeIndex(name)) {
-            numbered.emplace(*n, count);
+            numbered.emplace(*n, &a);
             continue;
         }
         std::string upper = name;
@@ -379,18 +379,21 @@ std::vector<std::string> transferMismatches(const json* conventions, bool own,
                       " is not: attributes are missing or renamed");
     try {
         (void)transferLayoutOf(*conventions, consecutive, "", "the primitive");
+        const TransferQuantization q = transferQuantizationOf(*conventions, consecutive, "", "the primitive");
+        for (const auto& [n, a] : numbered)
+            if (n < consecutive) (void)transferElementReader(q, n, a->componentType, a->normalized, "", a->name);
     } catch (const Error& e) {
         out.push_back(e.cause());
     }
     if (const auto listed = conventions->find("attributes"); listed != conventions->end() && listed->is_array()) {
         json present = json::array();
-        for (const auto& [n, count] : numbered) present.push_back(transferAttributeName(n));
+        for (const auto& [n, a] : numbered) present.push_back(transferAttributeName(n));
         if (*listed != present)
             out.push_back("the transfer metadata lists " + listed->dump() + ", the primitive has " + present.dump());
     }
-    for (const auto& [n, count] : numbered)
-        if (count != vertices)
-            out.push_back(transferAttributeName(n) + " has " + std::to_string(count) + " values for " + std::to_string(vertices) +
+    for (const auto& [n, a] : numbered)
+        if (a->count != vertices)
+            out.push_back(transferAttributeName(n) + " has " + std::to_string(a->count) + " values for " + std::to_string(vertices) +
                           " vertices");
     return out;
 }

@@ -166,13 +166,20 @@ GlossyLayout glossyLayoutOf(const nlohmann::json& conventions, const std::string
 // attributes, one cause a line ("" when they agree, or when it has neither):
 // `conventions` the metadata that applies to it (its extras' or else the
 // asset's, null when none), `own` whether they are its extras' own,
-// `attributes` its attribute names and their accessors' counts, `vertices`
-// its vertex count. Finds _PRT_ attributes that are missing (an optimiser
+// `attributes` its attributes as their accessors have them, `vertices` its
+// vertex count. Finds _PRT_ attributes that are missing (an optimiser
 // dropped them), renamed (another case: three.js lowercases), of the wrong
 // count for the lmax and channels, not the ones the metadata lists, with
-// the wrong number of values, or present without metadata.
+// the wrong number of values, of a component type the metadata's
+// quantization does not describe (re-quantized or de-quantized after the
+// bake), or present without metadata.
+struct PrimitiveAttribute {
+    std::string name;
+    std::uint64_t count = 0;
+    int componentType = 5126;
+    bool normalized = false;
+};
 std::vector<std::string> transferMismatches(const nlohmann::json* conventions, bool own,
-                                            const std::vector<std::pair<std::string, std::uint64_t>>& attributes,
-                                            std::uint64_t vertices);
+                                            const std::vector<PrimitiveAttribute>& attributes, std::uint64_t vertices);
 
 }  // namespace shbake
