@@ -301,9 +301,15 @@ DiffuseBake traceDiffuse(const PrtSettings& s, const Context& ctx, const RayTrac
     if (result.mode == TransferMode::Interreflected && result.maxAlbedo <= 0)
         ctx.warn(s.mesh + ": no surface has a diffuse albedo (metallic materials, or glTF's default material): "
                  "interreflection adds nothing");
-    for (std::size_t b = 0; b < result.bounceEnergy.size(); ++b)
-        ctx.note("bounce " + std::to_string(b + 1) + ": added energy " + fmt("%.4f", 100 * result.bounceEnergy[b]) +
-                 "% of the direct light");
+    // The first bounces a line each, the rest (up to --bounces' limit) in one.
+    constexpr std::size_t kBounceLines = 3;
+    const std::vector<double>& energy = result.bounceEnergy;
+    for (std::size_t b = 0; b < energy.size() && b < kBounceLines; ++b)
+        ctx.note("bounce " + std::to_string(b + 1) + ": added energy " + fmt("%.4f", 100 * energy[b]) + "% of the direct light");
+    if (energy.size() > kBounceLines)
+        ctx.note("bounces " + std::to_string(kBounceLines + 1) + "-" + std::to_string(energy.size()) + ": added energy " +
+                 fmt("%.4f", 100 * energy[kBounceLines]) + "% down to " + fmt("%.4f", 100 * energy.back()) +
+                 "% of the direct light (each in the metadata's bounceEnergy)");
     if (s.raysAuto) {
         if (s.transfer == TransferMode::Unshadowed) {
             ctx.note("rays auto: unshadowed transfer needs no rays (the closed form)");
