@@ -82,7 +82,9 @@ TEST(Math, FibonacciSphereIsUnitAndBalanced) {
         // z is exactly balanced (symmetric about 0); x, y to the lattice's
         // O(1/count) imbalance.
         EXPECT_NEAR(mean[2], 0.0, 1e-12);
-        if (count >= 1000) EXPECT_LT(length(mean), 2.0 / count);
+        if (count >= 1000) {
+            EXPECT_LT(length(mean), 2.0 / count);
+        }
     }
     EXPECT_TRUE(fibonacciSphere(0).empty());
     EXPECT_TRUE(fibonacciSphere(-3).empty());

@@ -113,9 +113,16 @@ private:
         return true;
     }
 
-    // Rows [y0, y1) as floats into `out`; false on a libpng error.
+    // Rows [y0, y1) as floats into `out`; false on a libpng error. The
+    // rows are read in a frame of their own: no local of the frame that
+    // calls setjmp changes before a longjmp can come.
     bool decode(int y0, int y1, float* out) {
         if (setjmp(s_.fail)) return false;
+        readRows(y0, y1, out);
+        return true;
+    }
+
+    [[gnu::noinline]] void readRows(int y0, int y1, float* out) {
         const std::size_t values = std::size_t(info_.width) * info_.channels, rowBytes = row_.size();
         auto convert = [&](const png_byte* row, float* to) {
             if (bytes_ == 1)
@@ -135,7 +142,7 @@ private:
                 png_read_end(png_, nullptr);
             }
             for (int y = y0; y < y1; ++y) convert(image_.data() + rowBytes * y, out + values * (y - y0));
-            return true;
+            return;
         }
         for (; next_ < y1; ++next_) {
             png_read_row(png_, row_.data(), nullptr);
@@ -145,7 +152,6 @@ private:
             png_read_end(png_, nullptr);  // the chunks after the pixels: a damaged one is an error too
             ended_ = true;
         }
-        return true;
     }
 
     std::string path_;
