@@ -140,6 +140,14 @@ add_test(NAME pipeline_depfile COMMAND pipeline_test --gtest_filter=Depfile.*)
 add_test(NAME pipeline_compact COMMAND pipeline_test --gtest_filter=Compact.*)
 set_tests_properties(pipeline_stale pipeline_optimisers pipeline_engines pipeline_depfile pipeline_compact PROPERTIES TIMEOUT 600)
 
+# The three.js web client (samples/web) in headless Chromium against shbake
+# evaluate (issue 18), with its negative control; skipped (exit 77) when
+# Chromium or tests/npm/node_modules is absent (scripts/install-deps.sh).
+add_test(NAME web_client COMMAND /usr/bin/env node ${CMAKE_CURRENT_SOURCE_DIR}/web/web_client.mjs
+  --shbake $<TARGET_FILE:shbake-cli> --samples ${PROJECT_SOURCE_DIR}/samples --npm ${CMAKE_CURRENT_SOURCE_DIR}/npm
+  --web ${PROJECT_SOURCE_DIR}/samples/web --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp)
+set_tests_properties(web_client PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+
 # --sun end to end (issue 19): project, matrix, irradiance, report.
 add_executable(sun_cli_test sun_cli_test.cpp)
 target_link_libraries(sun_cli_test PRIVATE shbake_test_util GTest::gtest_main)
