@@ -7,9 +7,12 @@ packages="cmake ninja-build g++ pkg-config make
   libtinygltf-dev libdraco-dev libmeshoptimizer-dev libstb-dev libembree-dev libtbb-dev
   libcli11-dev nlohmann-json3-dev libgtest-dev libopenvdb-dev libboost-dev libboost-iostreams-dev
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri
-  mandoc clang libclang-rt-14-dev locales"
+  mandoc clang libclang-rt-14-dev locales
+  chromium"
 # The Khronos glTF validator (tests validate every glTF shbake writes) runs
 # on Node.js; use the machine's node if it has one.
+# chromium: the web client's test (tests/web) renders samples/web in it,
+# headless, WebGL on SwiftShader.
 # (Debian 12's libopenvdb-dev uses Boost's headers and FindOpenVDB Boost's
 # iostreams without depending on them: both are listed here.)
 command -v node >/dev/null 2>&1 || packages="$packages nodejs npm"
@@ -27,7 +30,8 @@ if ! npm ls -g gltf-validator >/dev/null 2>&1; then
   npm install -g --no-fund --no-audit gltf-validator
 fi
 # The engines' and optimisers' own code that the pipeline tests run (three,
-# gltfpack, glTF-Transform): pinned in tests/npm/package-lock.json, installed
+# gltfpack, glTF-Transform) and puppeteer-core, which drives Chromium for
+# the web client's test: pinned in tests/npm/package-lock.json, installed
 # into tests/npm/node_modules (nothing global). Only those tests use them.
 npm_dir="$(cd "$(dirname "$0")/.." && pwd)/tests/npm"
 if ! (cd "$npm_dir" && npm ls --omit=dev >/dev/null 2>&1); then

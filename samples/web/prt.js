@@ -40,6 +40,9 @@ export function parseParameters(search) {
     // m-reversed reads coefficient l(l+1)-m where l(l+1)+m is meant: a wrong
     // coefficient order, for the test's negative control.
     order,
+    // Stops: the image times 2^exposure before the sRGB encoding (shbake
+    // evaluate has none: 0, the default, is its image).
+    exposure: number('exposure', 0),
     ui: q.get('ui') !== '0',
   };
 }
@@ -281,12 +284,14 @@ export async function createViewer(canvas, p, baseUrl) {
   // copies it to the canvas through the sRGB encoding.
   const target = new THREE.WebGLRenderTarget(p.width, p.height, { type: THREE.HalfFloatType, samples: p.samples > 1 ? p.samples : 0 });
   const output = new THREE.Mesh(new THREE.PlaneGeometry(2, 2), new THREE.ShaderMaterial({
-    uniforms: { uImage: { value: target.texture } },
+    uniforms: { uImage: { value: target.texture }, uExposure: { value: 2 ** p.exposure } },
     vertexShader: 'void main() { gl_Position = vec4(position.xy, 0.0, 1.0); }',
     fragmentShader: /* glsl */ `
       uniform sampler2D uImage;
+      uniform float uExposure;
       void main() {
-        gl_FragColor = texelFetch(uImage, ivec2(gl_FragCoord.xy), 0);
+        vec4 c = texelFetch(uImage, ivec2(gl_FragCoord.xy), 0);
+        gl_FragColor = vec4(c.rgb * uExposure, c.a);
         #include <colorspace_fragment>
       }`,
     depthTest: false,

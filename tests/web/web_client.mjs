@@ -68,32 +68,38 @@ preset.object.intensity = dim;
 writeFileSync(path.join(site, 'light2-three.json'), JSON.stringify(preset));
 
 // One view: the camera and light turned off their axes so that every
-// band's rotation matters; a flat background.
-const view = { samples: '4', size: '256x256', yaw: '30', pitch: '20', fov: '40', rotate: '40,25,-15', background: '0.1,0.1,0.1' };
-const evaluate = (light, out) => {
+// band's rotation matters; a flat background. One sample a pixel for the
+// tight comparisons; the three.js preset case renders with 4 (the default of
+// both), through the page's multisampled scene-linear target.
+const view = { size: '256x256', yaw: '30', pitch: '20', fov: '40', rotate: '40,25,-15', background: '0.1,0.1,0.1' };
+const evaluate = (light, samples, out, ...more) =>
   run('evaluate', mesh, '--light', path.join(site, light), '--size', view.size, '--yaw', view.yaw, '--pitch', view.pitch,
-    '--fov', view.fov, '--samples', view.samples, '--rotate', view.rotate, '--background', view.background, '-o', out);
-  return readPng(readFileSync(out), out);
-};
-const reference4 = evaluate('light4.json', path.join(dir, 'evaluate4.png'));
-const reference2 = evaluate('light2.json', path.join(dir, 'evaluate2.png'));
+    '--fov', view.fov, '--samples', samples, '--rotate', view.rotate, '--background', view.background, '-o', out, ...more);
+const png = (file) => readPng(readFileSync(file), file);
+// A light turntable of 4 frames: frame k turns the light by Ry(90 k) R, R of
+// --rotate; frame 0 is the fixed view, frame 1 what the page's light-turn
+// slider at 90 degrees shows (the forward pipeline, as the page draws).
+evaluate('light4.json', '1', path.join(dir, 'evaluate4_%d.png'), '--frames', '4', '--pipeline', 'forward');
+const reference4 = png(path.join(dir, 'evaluate4_0.png')), turned4 = png(path.join(dir, 'evaluate4_1.png'));
+evaluate('light2.json', '4', path.join(dir, 'evaluate2.png'));
+const reference2 = png(path.join(dir, 'evaluate2.png'));
 console.log(`${seconds()} s: baked, projected and rendered by shbake evaluate`);
 
-// Per-channel differences of two 8-bit sRGB images: their mean and 99th percentile.
+// Per-channel differences of two 8-bit sRGB images: their mean, 99th percentile and maximum.
 function compare(a, b) {
   if (a.width !== b.width || a.height !== b.height) throw new Error(`sizes differ: ${a.width}x${a.height} and ${b.width}x${b.height}`);
   const d = Array.from(a.rgb, (v, i) => Math.abs(v - b.rgb[i])).sort((x, y) => x - y);
   return { mean: d.reduce((s, v) => s + v, 0) / d.length, p99: d[Math.floor(0.99 * (d.length - 1))], max: d[d.length - 1] };
 }
-// The thresholds, in 8-bit sRGB steps: both renderers shade the same
-// per-vertex t in float and interpolate it the same way, so inside the mesh
-// they differ by 8-bit rounding (at most 1; with one sample a pixel the mean
-// is 0.05 and the 99th percentile 1); at edges SwiftShader's and llvmpipe's
-// 4x multisampling cover a pixel differently (about 2% of the pixels differ
-// by more than 1), hence a percentile, not the maximum. A wrong coefficient
-// order or light rotation gives a mean of 8 to 10 and a p99 near 100.
-const kMeanLimit = 0.5, kP99Limit = 3;
-const passes = (c) => c.mean <= kMeanLimit && c.p99 <= kP99Limit;
+// The thresholds, in 8-bit sRGB steps. Both renderers shade the same
+// per-vertex t in float and interpolate it the same way: with one sample a
+// pixel they differ by 8-bit rounding (at most 1; measured mean 0.05, p99 1)
+// but for a few dozen silhouette pixels that the two rasterisers' tie rules
+// give to different triangles (hence a percentile, not the maximum). With 4
+// samples SwiftShader's and llvmpipe's multisampling also cover edge pixels
+// differently (about 1.6% of the pixels then differ by more than 1). A wrong
+// coefficient order or light rotation gives a mean of 8 to 10, a p99 near 100.
+const limits = { 1: { mean: 0.2, p99: 1 }, 4: { mean: 0.5, p99: 3 } };
 
 const server = await serve(site);
 const base = `http://127.0.0.1:${server.address().port}/index.html`;
@@ -105,34 +111,46 @@ const browser = await puppeteer.launch({
 });
 console.log(`${seconds()} s: ${await browser.version()} started`);
 let failed = 0, passed = 0;
-const check = (ok, what) => {
-  console.log(`${ok ? 'ok' : 'FAILED'}: ${what}`);
-  ok ? ++passed : ++failed;
-};
 try {
-  const shoot = async (params, out) => {
-    const page = await browser.newPage();
-    await page.setViewport({ width: 300, height: 300, deviceScaleFactor: 1 });
+  const page = (await browser.pages())[0] ?? (await browser.newPage());
+  await page.setViewport({ width: 300, height: 300, deviceScaleFactor: 1 });
+  // Loads the page, screenshots its canvas, then for each turn of `turns`
+  // moves the light-turn slider there and screenshots again.
+  const shoot = async (params, out, turns = []) => {
     const query = new URLSearchParams({ ...view, ...params, ui: '0' });
     await page.goto(`${base}?${query}`);
     await page.waitForFunction(() => document.body.dataset.state !== 'loading', { timeout: 20000 });
-    const state = await page.evaluate(() => [document.body.dataset.state, document.getElementById('status').textContent]);
-    if (state[0] !== 'ready') throw new Error(`page ${query}: ${state[1]}`);
-    const bytes = await (await page.$('canvas')).screenshot({ path: out });
-    await page.close();
-    return { image: readPng(Buffer.from(bytes), out), summary: state[1] };
+    const [state, summary] = await page.evaluate(() => [document.body.dataset.state, document.getElementById('status').textContent]);
+    if (state !== 'ready') throw new Error(`page ${query}: ${summary}`);
+    const canvas = await page.$('canvas');
+    const images = [readPng(Buffer.from(await canvas.screenshot({ path: `${out}.png` })), `${out}.png`)];
+    for (const degrees of turns) {
+      await page.evaluate((d) => {
+        const slider = document.getElementById('turn');
+        slider.value = String(d);
+        slider.dispatchEvent(new Event('input'));
+        return new Promise((done) => requestAnimationFrame(() => requestAnimationFrame(done)));
+      }, degrees);
+      const file = `${out}-turn${degrees}.png`;
+      images.push(readPng(Buffer.from(await canvas.screenshot({ path: file })), file));
+    }
+    return { images, summary };
   };
-  const cases = [
-    ['shbake-sh/1 lmax 4', { mesh: 'suzanne-prt.glb', light: 'light4.json' }, reference4, true],
-    ['--preset threejs (lmax 2 lighting)', { mesh: 'suzanne-prt.glb', light: 'light2-three.json' }, reference2, true],
-    ['negative control, m reversed', { mesh: 'suzanne-prt.glb', light: 'light4.json', order: 'm-reversed' }, reference4, false],
-  ];
-  for (const [name, params, reference, shouldPass] of cases) {
-    const { image, summary } = await shoot(params, path.join(dir, `page-${params.light}-${params.order ?? 'shbake'}.png`));
-    const c = compare(image, reference);
-    console.log(`${seconds()} s: ${name}: ${summary}: mean |diff| ${c.mean.toFixed(3)}, p99 ${c.p99}, max ${c.max} (8-bit sRGB steps)`);
-    check(passes(c) === shouldPass, `${name} ${shouldPass ? 'matches' : 'differs from'} shbake evaluate (mean <= ${kMeanLimit}, p99 <= ${kP99Limit})`);
-  }
+  const check = (name, summary, image, reference, samples, shouldMatch) => {
+    const c = compare(image, reference), limit = limits[samples];
+    const matches = c.mean <= limit.mean && c.p99 <= limit.p99;
+    console.log(`${seconds()} s: ${name}, ${samples} sample(s): ${summary}: mean |diff| ${c.mean.toFixed(3)}, p99 ${c.p99}, max ${c.max} (8-bit sRGB steps)`);
+    const ok = matches === shouldMatch;
+    console.log(`${ok ? 'ok' : 'FAILED'}: ${name} ${shouldMatch ? 'matches' : 'differs from'} shbake evaluate (match: mean <= ${limit.mean}, p99 <= ${limit.p99})`);
+    ok ? ++passed : ++failed;
+  };
+  let r = await shoot({ light: 'light4.json', samples: '1' }, path.join(dir, 'page4'), [90]);
+  check('shbake-sh/1 lmax 4', r.summary, r.images[0], reference4, 1, true);
+  check('light turned 90 degrees by the slider (evaluate --frames 4, frame 1)', r.summary, r.images[1], turned4, 1, true);
+  r = await shoot({ light: 'light4.json', samples: '1', order: 'm-reversed' }, path.join(dir, 'page4-m-reversed'));
+  check('negative control: coefficients read with m reversed', r.summary, r.images[0], reference4, 1, false);
+  r = await shoot({ light: 'light2-three.json', samples: '4' }, path.join(dir, 'page2-three'));
+  check('--preset threejs (lmax 2 lighting)', r.summary, r.images[0], reference2, 4, true);
 } finally {
   await browser.close();
   server.close();
