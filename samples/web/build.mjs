@@ -8,8 +8,8 @@ import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
-// The files of the three package the page loads: the module build and the
-// glTF loader with the two utilities it imports.
+// The files of the three package the page loads: the module build, the
+// glTF loader with the two utilities it imports, and meshoptimizer's decoder.
 export const threeFiles = [
   'LICENSE',
   'build/three.module.js',
@@ -17,6 +17,7 @@ export const threeFiles = [
   'examples/jsm/loaders/GLTFLoader.js',
   'examples/jsm/utils/BufferGeometryUtils.js',
   'examples/jsm/utils/SkeletonUtils.js',
+  'examples/jsm/libs/meshopt_decoder.module.js',
 ];
 const pageFiles = ['index.html', 'prt.js', 'sh.js'];
 

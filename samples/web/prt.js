@@ -6,6 +6,7 @@
 // same image (tests/web/web_client.mjs compares them).
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
 import { rotateCoefficients, rotationY, rotationYawPitchRoll, shCount } from './sh.js';
 
 const kFloat = 5126, kShort = 5122, kByte = 5120;
@@ -255,7 +256,8 @@ export async function createViewer(canvas, p, baseUrl) {
   const response = await fetch(url(lightFile));
   if (!response.ok) throw new Error(`${lightFile}: HTTP ${response.status}`);
   const light = readLighting(await response.json(), lightFile, p.order);
-  const gltf = await new GLTFLoader().loadAsync(url(p.mesh));
+  // EXT_meshopt_compression: what `shbake prt --compress meshopt` writes.
+  const gltf = await new GLTFLoader().setMeshoptDecoder(MeshoptDecoder).loadAsync(url(p.mesh));
 
   const prt = [], matrix = [];
   gltf.scene.traverse((o) => {

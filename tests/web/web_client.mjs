@@ -48,6 +48,11 @@ const run = (...args) => execFileSync(shbake, ['-q', ...args], { stdio: ['ignore
 const mesh = path.join(site, 'suzanne-prt.glb');
 build(site, path.join(npm, 'node_modules', 'three'));
 run('prt', path.join(samples, 'suzanne-draco.glb'), '--transfer', 'shadowed', '--lmax', '4', '--rays', '32', '-o', mesh);
+// The compact bake of a web pipeline: normalised SHORT transfer (its scale
+// and offset in the extras) in EXT_meshopt_compression.
+const compact = 'suzanne-prt-short-meshopt.glb';
+run('prt', path.join(samples, 'suzanne-draco.glb'), '--transfer', 'shadowed', '--lmax', '4', '--rays', '32',
+  '--quantize', 'short', '--compress', 'meshopt', '-o', path.join(site, compact));
 // The lighting, at a fifth of the studio's radiance so that few pixels
 // clip at 1 (clipped pixels would agree whatever the coefficients): an
 // lmax 4 shbake-sh/1 file, and the lmax 2 file with its --preset threejs
@@ -69,19 +74,20 @@ writeFileSync(path.join(site, 'light2-three.json'), JSON.stringify(preset));
 
 // One view: the camera and light turned off their axes so that every
 // band's rotation matters; a flat background. One sample a pixel for the
-// tight comparisons; the three.js preset case renders with 4 (the default of
-// both), through the page's multisampled scene-linear target.
+// tight comparisons; the three.js preset case (with the compact bake)
+// renders with 4 (the default of both), through the page's multisampled
+// scene-linear target.
 const view = { size: '256x256', yaw: '30', pitch: '20', fov: '40', rotate: '40,25,-15', background: '0.1,0.1,0.1' };
-const evaluate = (light, samples, out, ...more) =>
-  run('evaluate', mesh, '--light', path.join(site, light), '--size', view.size, '--yaw', view.yaw, '--pitch', view.pitch,
+const evaluate = (glb, light, samples, out, ...more) =>
+  run('evaluate', path.join(site, glb), '--light', path.join(site, light), '--size', view.size, '--yaw', view.yaw, '--pitch', view.pitch,
     '--fov', view.fov, '--samples', samples, '--rotate', view.rotate, '--background', view.background, '-o', out, ...more);
 const png = (file) => readPng(readFileSync(file), file);
 // A light turntable of 4 frames: frame k turns the light by Ry(90 k) R, R of
 // --rotate; frame 0 is the fixed view, frame 1 what the page's light-turn
 // slider at 90 degrees shows (the forward pipeline, as the page draws).
-evaluate('light4.json', '1', path.join(dir, 'evaluate4_%d.png'), '--frames', '4', '--pipeline', 'forward');
+evaluate('suzanne-prt.glb', 'light4.json', '1', path.join(dir, 'evaluate4_%d.png'), '--frames', '4', '--pipeline', 'forward');
 const reference4 = png(path.join(dir, 'evaluate4_0.png')), turned4 = png(path.join(dir, 'evaluate4_1.png'));
-evaluate('light2.json', '4', path.join(dir, 'evaluate2.png'));
+evaluate(compact, 'light2.json', '4', path.join(dir, 'evaluate2.png'));
 const reference2 = png(path.join(dir, 'evaluate2.png'));
 console.log(`${seconds()} s: baked, projected and rendered by shbake evaluate`);
 
@@ -149,8 +155,8 @@ try {
   check('light turned 90 degrees by the slider (evaluate --frames 4, frame 1)', r.summary, r.images[1], turned4, 1, true);
   r = await shoot({ light: 'light4.json', samples: '1', order: 'm-reversed' }, path.join(dir, 'page4-m-reversed'));
   check('negative control: coefficients read with m reversed', r.summary, r.images[0], reference4, 1, false);
-  r = await shoot({ light: 'light2-three.json', samples: '4' }, path.join(dir, 'page2-three'));
-  check('--preset threejs (lmax 2 lighting)', r.summary, r.images[0], reference2, 4, true);
+  r = await shoot({ mesh: compact, light: 'light2-three.json', samples: '4' }, path.join(dir, 'page2-three'));
+  check('--preset threejs (lmax 2 lighting), prt --quantize short --compress meshopt', r.summary, r.images[0], reference2, 4, true);
 } finally {
   await browser.close();
   server.close();
