@@ -7,7 +7,7 @@
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
-import { rotateCoefficients, rotationY, rotationYawPitchRoll, shCount } from './sh.js';
+import { multiply, rotateCoefficients, rotationY, rotationYawPitchRoll, shCount } from './sh.js';
 
 const kFloat = 5126, kShort = 5122, kByte = 5120;
 
@@ -193,40 +193,6 @@ function prtMaterial(layout, albedo) {
   });
 }
 
-// A primitive without transfer: the irradiance E(n) = sum_i A_l L_i Y_i(n)
-// of bands 0 to 2 per pixel (the 2001 paper's shader, which shbake evaluate
-// writes as n^T M n), and exit radiance E * albedo / pi.
-function irradianceMaterial(albedo) {
-  return new THREE.ShaderMaterial({
-    uniforms: { uE: { value: Array.from({ length: 9 }, () => new THREE.Vector3()) }, ...albedo },
-    defines: albedo.uMap.value ? { USE_ALBEDO_MAP: '' } : {},
-    side: THREE.DoubleSide,
-    vertexShader: /* glsl */ `
-      varying vec3 vNormal;
-      varying vec2 vUv;
-      void main() {
-        vNormal = mat3(modelMatrix) * normal;  // world frame (uniform scale assumed)
-        vUv = uv;
-        gl_Position = projectionMatrix * modelViewMatrix * vec4(position, 1.0);
-      }`,
-    fragmentShader: /* glsl */ `
-      uniform vec3 uE[9];
-      uniform vec3 uAlbedo;
-      uniform sampler2D uMap;
-      varying vec3 vNormal;
-      varying vec2 vUv;
-      void main() {
-        vec3 n = normalize(vNormal);
-        float x = n.x, y = n.y, z = n.z;
-        vec3 e = uE[0] * 0.282095 + (uE[1] * y + uE[2] * z + uE[3] * x) * 0.488603 +
-                 (uE[4] * x * y + uE[5] * y * z + uE[7] * x * z) * 1.092548 +
-                 uE[6] * 0.315392 * (3.0 * z * z - 1.0) + uE[8] * 0.546274 * (x * x - y * y);
-        vec3 radiance = e / 3.14159265358979, albedo = uAlbedo;
-        ${fragmentOutput}
-      }`,
-  });
-}
-
 // The camera of shbake evaluate's framing (render_camera.cpp frameBounds):
 // it looks at the centre of the bounding box from the direction
 // (cos p sin y, sin p, cos p cos y), rotation Ry(yaw) Rx(-pitch), at the
@@ -247,7 +213,7 @@ export function frameBounds(box, p, aspect) {
   return camera;
 }
 
-// Loads the page's mesh and lighting and returns { renderer, turn(deg) }:
+// Loads the page's mesh and lighting and returns { renderer, turn(deg), summary }:
 // turn renders the lighting turned by Ry(deg) R, R the --rotate of the
 // parameters (a light turntable of shbake evaluate).
 export async function createViewer(canvas, p, baseUrl) {
@@ -259,20 +225,15 @@ export async function createViewer(canvas, p, baseUrl) {
   // EXT_meshopt_compression: what `shbake prt --compress meshopt` writes.
   const gltf = await new GLTFLoader().setMeshoptDecoder(MeshoptDecoder).loadAsync(url(p.mesh));
 
-  const prt = [], matrix = [];
+  const prt = [];
   gltf.scene.traverse((o) => {
     if (!o.isMesh) return;
     const layout = transferLayout(o, gltf);
-    const albedo = albedoUniforms(o.material);
-    if (layout) {
-      o.material = prtMaterial(layout, albedo);
-      prt.push({ mesh: o, layout });
-    } else {
-      o.material = irradianceMaterial(albedo);
-      matrix.push(o);
-    }
+    if (!layout) throw new Error(`${p.mesh}: mesh '${o.name}' has no transfer (bake it with shbake prt)`);
+    o.material = prtMaterial(layout, albedoUniforms(o.material));
+    prt.push({ mesh: o, layout });
   });
-  if (!prt.length && !matrix.length) throw new Error(`${p.mesh}: no triangles in the default scene`);
+  if (!prt.length) throw new Error(`${p.mesh}: no triangles in the default scene`);
 
   const renderer = new THREE.WebGLRenderer({ canvas, antialias: false, preserveDrawingBuffer: true });
   renderer.setPixelRatio(1);
@@ -306,8 +267,7 @@ export async function createViewer(canvas, p, baseUrl) {
   const base = rotationYawPitchRoll(...p.rotate);
 
   function turn(degrees) {
-    const r = rotationY(degrees).map((row) => [0, 1, 2].map((j) => row[0] * base[0][j] + row[1] * base[1][j] + row[2] * base[2][j]));
-    const L = rotateCoefficients(light.coefficients, light.lmax, r);
+    const L = rotateCoefficients(light.coefficients, light.lmax, multiply(rotationY(degrees), base));
     for (const { mesh, layout } of prt) {
       const uL = mesh.material.uniforms.uL.value;
       for (let ch = 0; ch < 3; ++ch)
@@ -315,18 +275,11 @@ export async function createViewer(canvas, p, baseUrl) {
           // Bands the lighting lacks count as zero; bands the transfer lacks are not used.
           uL[ch * layout.k + j].set(...[0, 1, 2, 3].map((e) => (4 * j + e < Math.min(L.length, shCount(layout.lmax)) ? L[4 * j + e][ch] : 0)));
     }
-    const band = [Math.PI, (2 * Math.PI) / 3, Math.PI / 4];
-    for (const mesh of matrix)
-      mesh.material.uniforms.uE.value.forEach((v, i) => {
-        const l = Math.floor(Math.sqrt(i));
-        v.set(...(i < L.length ? L[i].map((x) => band[l] * x) : [0, 0, 0]));
-      });
     renderer.setRenderTarget(target);
     renderer.render(gltf.scene, camera);
     renderer.setRenderTarget(null);
     renderer.render(outputScene, outputCamera);
   }
-  const summary = prt.map(({ layout }) => `PRT (${layout.mode}, lmax ${layout.lmax}, ${layout.channels === 3 ? 'RGB' : 'mono'})`)
-    .concat(matrix.length ? [`irradiance on ${matrix.length} mesh(es) without transfer`] : []);
+  const summary = prt.map(({ layout }) => `PRT (${layout.mode}, lmax ${layout.lmax}, ${layout.channels === 3 ? 'RGB' : 'mono'})`);
   return { renderer, turn, summary: `${p.mesh}: ${summary.join(', ')}; ${lightFile}: lmax ${light.lmax}` };
 }

@@ -16,7 +16,8 @@ function cosSinDegrees(deg) {
   return [Math.cos(rad), Math.sin(rad)];
 }
 
-function multiply(a, b) {
+// The 3x3 product a b.
+export function multiply(a, b) {
   return a.map((row) => [0, 1, 2].map((j) => row[0] * b[0][j] + row[1] * b[1][j] + row[2] * b[2][j]));
 }
 
