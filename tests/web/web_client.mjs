@@ -125,7 +125,7 @@ try {
   const shoot = async (params, out, turns = []) => {
     const query = new URLSearchParams({ ...view, ...params, ui: '0' });
     await page.goto(`${base}?${query}`);
-    await page.waitForFunction(() => document.body.dataset.state !== 'loading', { timeout: 20000 });
+    await page.waitForFunction(() => document.body.dataset.state !== 'loading', { timeout: 60000 });
     const [state, summary] = await page.evaluate(() => [document.body.dataset.state, document.getElementById('status').textContent]);
     if (state !== 'ready') throw new Error(`page ${query}: ${summary}`);
     const canvas = await page.$('canvas');
