@@ -221,7 +221,8 @@ export async function createViewer(canvas, p, baseUrl) {
   const lightFile = p.light;
   const response = await fetch(url(lightFile));
   if (!response.ok) throw new Error(`${lightFile}: HTTP ${response.status}`);
-  const light = readLighting(await response.json(), lightFile, p.order);
+  const json = await response.json().catch((e) => { throw new Error(`${lightFile}: not JSON (${e.message})`); });
+  const light = readLighting(json, lightFile, p.order);
   // EXT_meshopt_compression: what `shbake prt --compress meshopt` writes.
   const gltf = await new GLTFLoader().setMeshoptDecoder(MeshoptDecoder).loadAsync(url(p.mesh));
 
