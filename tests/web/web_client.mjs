@@ -7,7 +7,7 @@
 // comparison. Exits 77 (ctest SKIP_RETURN_CODE) when Chromium or
 // tests/npm/node_modules is absent.
 // Usage: node web_client.mjs --shbake BIN --samples DIR --npm DIR --web DIR --tmp DIR [--chromium PATH]
-import { execFileSync } from 'node:child_process';
+import { spawn } from 'node:child_process';
 import { existsSync, mkdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import path from 'node:path';
 import { pathToFileURL } from 'node:url';
@@ -41,18 +41,30 @@ const dir = path.join(tmp, 'web_client');
 rmSync(dir, { recursive: true, force: true });
 mkdirSync(dir, { recursive: true });
 const site = path.join(dir, 'site');
-const run = (...args) => execFileSync(shbake, ['-q', ...args], { stdio: ['ignore', 'inherit', 'inherit'] });
+const run = (...args) =>
+  new Promise((resolve, reject) => {
+    const child = spawn(shbake, ['-q', ...args], { stdio: ['ignore', 'inherit', 'inherit'] });
+    child.on('error', reject);
+    child.on('exit', (code, signal) => (code === 0 ? resolve() : reject(new Error(`shbake ${args.join(' ')}: exit ${code ?? signal}`))));
+  });
+
+// Software WebGL: ANGLE on SwiftShader (Chromium has no GPU here). Chromium
+// starts while shbake bakes and renders (the steps that do not depend on
+// each other run at once).
+const launched = puppeteer.launch({
+  executablePath: chromium,
+  headless: true,
+  args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--disable-gpu-compositing'],
+});
+launched.catch(() => {});  // awaited below; a failed launch fails there
 
 // The bake: shadowed transfer at lmax 4 (7 VEC4 attributes); 32 rays a
-// vertex are noisy, but both renderers shade the same noisy transfer.
-const mesh = path.join(site, 'suzanne-prt.glb');
-build(site, path.join(npm, 'node_modules', 'three'));
-run('prt', path.join(samples, 'suzanne-draco.glb'), '--transfer', 'shadowed', '--lmax', '4', '--rays', '32', '-o', mesh);
-// The compact bake of a web pipeline: normalised SHORT transfer (its scale
+// vertex are noisy, but both renderers shade the same noisy transfer. And
+// the compact bake of a web pipeline: normalised SHORT transfer (its scale
 // and offset in the extras) in EXT_meshopt_compression.
 const compact = 'suzanne-prt-short-meshopt.glb';
-run('prt', path.join(samples, 'suzanne-draco.glb'), '--transfer', 'shadowed', '--lmax', '4', '--rays', '32',
-  '--quantize', 'short', '--compress', 'meshopt', '-o', path.join(site, compact));
+const suzanne = path.join(samples, 'suzanne-draco.glb'), studio = path.join(samples, 'studio.exr');
+build(site, path.join(npm, 'node_modules', 'three'));
 // The lighting, at a fifth of the studio's radiance so that few pixels
 // clip at 1 (clipped pixels would agree whatever the coefficients): an
 // lmax 4 shbake-sh/1 file, and the lmax 2 file with its --preset threejs
@@ -63,15 +75,6 @@ const scaled = (file, out) => {
   j.coefficients = j.coefficients.map((c) => c.map((v) => v * dim));
   writeFileSync(out, JSON.stringify(j));
 };
-run('project', path.join(samples, 'studio.exr'), '--lmax', '4', '-o', path.join(dir, 'studio4.json'));
-scaled(path.join(dir, 'studio4.json'), path.join(site, 'light4.json'));
-run('project', path.join(samples, 'studio.exr'), '--lmax', '2', '-o', path.join(dir, 'studio2.json'));
-scaled(path.join(dir, 'studio2.json'), path.join(site, 'light2.json'));
-run('project', path.join(samples, 'studio.exr'), '--preset', 'threejs', '-o', path.join(dir, 'three.json'));
-const preset = JSON.parse(readFileSync(path.join(dir, 'three.json'), 'utf8'));
-preset.object.intensity = dim;
-writeFileSync(path.join(site, 'light2-three.json'), JSON.stringify(preset));
-
 // One view: the camera and light turned off their axes so that every
 // band's rotation matters; a flat background. One sample a pixel for the
 // tight comparisons; the three.js preset case (with the compact bake)
@@ -82,13 +85,34 @@ const evaluate = (glb, light, samples, out, ...more) =>
   run('evaluate', path.join(site, glb), '--light', path.join(site, light), '--size', view.size, '--yaw', view.yaw, '--pitch', view.pitch,
     '--fov', view.fov, '--samples', samples, '--rotate', view.rotate, '--background', view.background, '-o', out, ...more);
 const png = (file) => readPng(readFileSync(file), file);
-// A light turntable of 4 frames: frame k turns the light by Ry(90 k) R, R of
-// --rotate; frame 0 is the fixed view, frame 1 what the page's light-turn
-// slider at 90 degrees shows (the forward pipeline, as the page draws).
-evaluate('suzanne-prt.glb', 'light4.json', '1', path.join(dir, 'evaluate4_%d.png'), '--frames', '4', '--pipeline', 'forward');
-const reference4 = png(path.join(dir, 'evaluate4_0.png')), turned4 = png(path.join(dir, 'evaluate4_1.png'));
-evaluate(compact, 'light2.json', '4', path.join(dir, 'evaluate2.png'));
-const reference2 = png(path.join(dir, 'evaluate2.png'));
+let reference4, turned4, reference2;
+try {
+  await Promise.all([
+    run('prt', suzanne, '--transfer', 'shadowed', '--lmax', '4', '--rays', '32', '-o', path.join(site, 'suzanne-prt.glb')),
+    run('prt', suzanne, '--transfer', 'shadowed', '--lmax', '4', '--rays', '32', '--quantize', 'short', '--compress', 'meshopt',
+      '-o', path.join(site, compact)),
+    run('project', studio, '--lmax', '4', '-o', path.join(dir, 'studio4.json')),
+    run('project', studio, '--lmax', '2', '-o', path.join(dir, 'studio2.json')),
+    run('project', studio, '--preset', 'threejs', '-o', path.join(dir, 'three.json')),
+  ]);
+  scaled(path.join(dir, 'studio4.json'), path.join(site, 'light4.json'));
+  scaled(path.join(dir, 'studio2.json'), path.join(site, 'light2.json'));
+  const preset = JSON.parse(readFileSync(path.join(dir, 'three.json'), 'utf8'));
+  preset.object.intensity = dim;
+  writeFileSync(path.join(site, 'light2-three.json'), JSON.stringify(preset));
+  // A light turntable of 4 frames: frame k turns the light by Ry(90 k) R, R
+  // of --rotate; frame 0 is the fixed view, frame 1 what the page's
+  // light-turn slider at 90 degrees shows (the forward pipeline, as the page draws).
+  await Promise.all([
+    evaluate('suzanne-prt.glb', 'light4.json', '1', path.join(dir, 'evaluate4_%d.png'), '--frames', '4', '--pipeline', 'forward'),
+    evaluate(compact, 'light2.json', '4', path.join(dir, 'evaluate2.png')),
+  ]);
+  reference4 = png(path.join(dir, 'evaluate4_0.png')), turned4 = png(path.join(dir, 'evaluate4_1.png'));
+  reference2 = png(path.join(dir, 'evaluate2.png'));
+} catch (e) {
+  await launched.then((b) => b.close(), () => {});
+  throw e;
+}
 console.log(`${seconds()} s: baked, projected and rendered by shbake evaluate`);
 
 // Per-channel differences of two 8-bit sRGB images: their mean, 99th percentile and maximum.
@@ -107,14 +131,9 @@ function compare(a, b) {
 // coefficient order or light rotation gives a mean of 8 to 10, a p99 near 100.
 const limits = { 1: { mean: 0.2, p99: 1 }, 4: { mean: 0.5, p99: 3 } };
 
+const browser = await launched;
 const server = await serve(site);
 const base = `http://127.0.0.1:${server.address().port}/index.html`;
-// Software WebGL: ANGLE on SwiftShader (Chromium has no GPU here).
-const browser = await puppeteer.launch({
-  executablePath: chromium,
-  headless: true,
-  args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--disable-gpu-compositing'],
-});
 console.log(`${seconds()} s: ${await browser.version()} started`);
 let failed = 0, passed = 0;
 try {
