@@ -237,6 +237,11 @@ export async function createViewer(canvas, p, baseUrl) {
   if (!prt.length) throw new Error(`${p.mesh}: no triangles in the default scene`);
 
   const renderer = new THREE.WebGLRenderer({ canvas, antialias: false, preserveDrawingBuffer: true });
+  // position, normal and uv besides the transfer: RGB transfer above lmax 2
+  // (3 x 7 attributes at lmax 4) outgrows WebGL's usual 16.
+  for (const { layout } of prt)
+    if (layout.count + 3 > renderer.capabilities.maxAttributes)
+      throw new Error(`${p.mesh}: ${layout.count} _PRT_ attributes (lmax ${layout.lmax}, ${layout.channels} channel(s)) and 3 others exceed this WebGL's ${renderer.capabilities.maxAttributes} vertex attributes`);
   renderer.setPixelRatio(1);
   renderer.setSize(p.width, p.height, false);
   renderer.outputColorSpace = THREE.SRGBColorSpace;  // the sRGB piecewise curve, as the OCIO display transform of shbake evaluate

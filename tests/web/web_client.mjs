@@ -60,9 +60,10 @@ launched.catch(() => {});  // awaited below; a failed launch fails there
 
 // The bake: shadowed transfer at lmax 4 (7 VEC4 attributes); 32 rays a
 // vertex are noisy, but both renderers shade the same noisy transfer. And
-// the compact bake of a web pipeline: normalised SHORT transfer (its scale
-// and offset in the extras) in EXT_meshopt_compression.
-const compact = 'suzanne-prt-short-meshopt.glb';
+// the compact bake of a web pipeline: interreflected (RGB) transfer at
+// lmax 2 (9 attributes), normalised SHORT (its scale and offset in the
+// extras), in EXT_meshopt_compression.
+const compact = 'suzanne-prt-rgb-short-meshopt.glb';
 const suzanne = path.join(samples, 'suzanne-draco.glb'), studio = path.join(samples, 'studio.exr');
 build(site, path.join(npm, 'node_modules', 'three'));
 // The lighting, at a fifth of the studio's radiance so that few pixels
@@ -89,8 +90,8 @@ let reference4, turned4, reference2;
 try {
   await Promise.all([
     run('prt', suzanne, '--transfer', 'shadowed', '--lmax', '4', '--rays', '32', '-o', path.join(site, 'suzanne-prt.glb')),
-    run('prt', suzanne, '--transfer', 'shadowed', '--lmax', '4', '--rays', '32', '--quantize', 'short', '--compress', 'meshopt',
-      '-o', path.join(site, compact)),
+    run('prt', suzanne, '--transfer', 'interreflected', '--bounces', '2', '--lmax', '2', '--rays', '16', '--quantize', 'short',
+      '--compress', 'meshopt', '-o', path.join(site, compact)),
     run('project', studio, '--lmax', '4', '-o', path.join(dir, 'studio4.json')),
     run('project', studio, '--lmax', '2', '-o', path.join(dir, 'studio2.json')),
     run('project', studio, '--preset', 'threejs', '-o', path.join(dir, 'three.json')),
@@ -175,7 +176,7 @@ try {
   r = await shoot({ light: 'light4.json', samples: '1', order: 'm-reversed' }, path.join(dir, 'page4-m-reversed'));
   check('negative control: coefficients read with m reversed', r.summary, r.images[0], reference4, 1, false);
   r = await shoot({ mesh: compact, light: 'light2-three.json', samples: '4' }, path.join(dir, 'page2-three'));
-  check('--preset threejs (lmax 2 lighting), prt --quantize short --compress meshopt', r.summary, r.images[0], reference2, 4, true);
+  check('--preset threejs (lmax 2 lighting), RGB transfer, prt --quantize short --compress meshopt', r.summary, r.images[0], reference2, 4, true);
 } finally {
   await browser.close();
   server.close();
