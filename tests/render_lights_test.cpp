@@ -1,4 +1,4 @@
-// The directional lights in the forward pipeline (render_lights.h): a
+// The directional lights in every pipeline (render_lights.h): a
 // ground plane with a box on it, lit by a light and a constant SH, seen from
 // above, against a CPU reference (a ray from each ground point toward the
 // light against the box): lit pixels gain the light's clamped cosine,
@@ -144,14 +144,57 @@ TEST(RenderLights, ShadowedGroundLosesExactlyTheLightsTermAndTheShadowTurnsWithI
     EXPECT_GT(moved, 300);
 }
 
-TEST(RenderLights, VisibilityPipelinesRefuseLights) {
-    Renderer r(groundAndBox(), RenderSettings{16, 16});
+// The visibility pipelines (GL and CPU resolve), with matrix shading and
+// with PRT (a constant transfer whose SH term equals the matrices'), against
+// the same reference and tolerance; the shadow maps, rendered again only when
+// the light turns, follow it there and back.
+TEST(RenderLights, VisibilityPipelinesShadeTheLightsAsTheReference) {
+    DirectionalLight light;
+    light.direction = normalized({-0.5, 1.0, 0.4});
+    light.irradiance = {1, 2, 3};
+    const double shE = kPi * 0.5 / std::sqrt(kPi);  // E = Â_0 Y00 L00 for L00 = 1, as above
+    const Mat3 turn = Rotation{-100, 0, 0}.matrix();
+    for (const Shading shading : {Shading::Matrix, Shading::Prt}) {
+        RenderScene rs = groundAndBox();
+        if (shading == Shading::Prt) {  // T_0 = E / (π L00): the PRT sum Σ L_i T_i gives E / π, as the matrices do
+            PrimitiveTransfer t;
+            t.lmax = 0, t.channels = 1;
+            t.coeffs.assign(rs.scene.primitives[0].positions.size(), float(shE / kPi));
+            rs.transfer.push_back(t);
+        }
+        RenderSettings settings{kSize, kSize};
+        settings.shading = shading;
+        Renderer r(rs, settings);
+        SHCoefficients sh;
+        sh.lmax = 0;
+        sh.rgb = {RGB{1, 1, 1}};
+        sh.lights.push_back(light);
+        r.setLighting(sh);
+        for (const Pipeline pipeline : {Pipeline::Visibility, Pipeline::VisibilityGl}) {
+            SCOPED_TRACE(std::string(shading == Shading::Prt ? "prt " : "matrix ") +
+                         (pipeline == Pipeline::Visibility ? "visibility" : "visibility-gl"));
+            const Image still = r.render(topDown(), identityMat3(), pipeline);
+            const Counts a = expectGround(still, light.direction, light.irradiance, shE);
+            EXPECT_GT(a.shadowed, 150);  // as above: a pipeline without shadows fails here
+            EXPECT_GT(a.lit, 3000);
+            const Image turned = r.render(topDown(), turn, pipeline);
+            const Counts b = expectGround(turned, multiply(turn, light.direction), light.irradiance, shE);
+            EXPECT_GT(b.shadowed, 150);
+            // Back to the first direction: its maps again, the first image exactly.
+            const Image again = r.render(topDown(), identityMat3(), pipeline);
+            EXPECT_EQ(again.rgba, still.rgba);
+        }
+    }
+    // Negative control: without the light the same reference fails on the lit ground (by ~0.2 there).
+    Renderer r(groundAndBox(), RenderSettings{kSize, kSize});
     SHCoefficients sh;
+    sh.lmax = 0;
     sh.rgb = {RGB{1, 1, 1}};
-    sh.lights.push_back(DirectionalLight{});
     r.setLighting(sh);
-    EXPECT_THROW(r.render(topDown(), identityMat3(), Pipeline::Visibility), Error);
-    EXPECT_THROW(r.render(topDown(), identityMat3(), Pipeline::VisibilityGl), Error);
+    const Image dark = r.render(topDown(), identityMat3(), Pipeline::Visibility);
+    const float* px = &dark.rgba[(std::size_t(kSize / 8) * kSize + kSize / 8) * 4];  // ground, clear of the box and its shadow
+    const double want = kAlbedo / kPi * (shE + light.irradiance[0] * light.direction[1]);
+    EXPECT_GT(std::abs(px[0] - want), 0.1);
 }
 
 }  // namespace

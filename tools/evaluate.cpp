@@ -295,8 +295,6 @@ Evaluation prepare(const EvaluateSettings& s, const Context& ctx) {
     // Per-texel transfer is resolved per pixel on the CPU (render_texel.h).
     if (s.pipeline == "auto" && std::any_of(e.rs.transfer.begin(), e.rs.transfer.end(), [](const PrimitiveTransfer& t) { return t.texels; }))
         e.pipeline = Pipeline::Visibility;
-    if (!e.light.sh.lights.empty() && e.pipeline != Pipeline::Forward)
-        throw UsageError("directional lights (--sun, or an SH file's \"lights\") render in the forward pipeline only; use --pipeline forward");
     return e;
 }
 

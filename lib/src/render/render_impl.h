@@ -183,8 +183,13 @@ struct Renderer::Impl {
     void forward(const Camera& cam, const Mat3& rotation, FrameTiming* timing);
     bool rasteriseVisibility(const Camera& cam, const Mat4& viewProj);
     void visibilityGl(const Camera& cam, const Mat3& rotation, FrameTiming* timing);
-    // render_lights.cpp: renders the shadow maps of sh.lights and sets `shaded`'s light uniforms
+    // render_lights.cpp: the shadow maps of sh.lights (rendered again where a
+    // direction changed; true if any did), `shaded`'s light uniforms, the
+    // CPU resolve's copies and its light term of a fragment at pixel (x, y)
+    bool renderShadowMaps(const SHCoefficients& sh);
     void shadowLights(const SHCoefficients& sh, const gl::Program& shaded);
+    void cpuShadowLights(const SHCoefficients& sh);
+    detail::Float4 fragmentLights(const Fragment& f, int x, int y, const Mat4& invViewProj) const;
     // render_radiance.cpp
     void vertexRadiance(const SHCoefficients& sh);
     void uploadVertexRadiance(const SHCoefficients& sh);

@@ -1,5 +1,5 @@
 // Renderer (render_impl.h): the directional lights and their shadow maps
-// in the forward pipeline (render_lights.h).
+// in every pipeline (render_lights.h).
 #include "render/render_lights.h"
 
 #include <algorithm>
@@ -15,7 +15,7 @@ namespace detail {
 
 // Uniform locations and bindings of the light term (after render_shaders.h's).
 enum : int { kLightCount = 22, kShadowOffset = 23, kShadowBias = 24 };
-enum : int { kShadowUnit = 5, kLightBinding = 6 };
+enum : int { kShadowUnit = 5, kLightBinding = 6, kNormalBinding = 7 };
 
 const char* const kLightsShader = R"(
 layout(location = 22) uniform int uLightCount;
@@ -34,6 +34,25 @@ vec3 lightIrradiance(vec3 n, vec3 p) {
         e += L[k].irradiance.rgb * (c * texture(uShadow, vec4(s.xy, float(k), s.z - uShadowBias)));
     }
     return e;
+}
+)";
+
+const char* const kResolveLightsShader = R"(
+layout(std430, binding = 2) readonly buffer PositionBuffer { float P[]; };
+layout(std430, binding = 7) readonly buffer NormalBuffer { float N[]; };
+vec3 vertexAt(uint v) { return vec3(P[3u * v], P[3u * v + 1u], P[3u * v + 2u]); }
+vec3 normalAt(uint v) { return vec3(N[3u * v], N[3u * v + 1u], N[3u * v + 2u]); }
+vec3 fragmentLights(uvec4 id, vec4 attr, vec2 fragXY) {
+    if (uLightCount == 0) return vec3(0.0);
+    vec3 n = id.x == 1u ? safeNormalize(attr.x * normalAt(id.y) + attr.y * normalAt(id.z) + attr.z * normalAt(id.w)) : attr.xyz;
+    // The pixel centre's ray o + t dir meets the triangle's plane at p.
+    vec2 ndc = fragXY / uViewport * 2.0 - 1.0;
+    vec4 a = uInvViewProj * vec4(ndc, -1.0, 1.0), b = uInvViewProj * vec4(ndc, 0.0, 1.0);
+    vec3 o = a.xyz / a.w, dir = b.xyz / b.w - o;
+    vec3 v0 = vertexAt(id.y), g = cross(vertexAt(id.z) - v0, vertexAt(id.w) - v0);
+    float den = dot(dir, g);
+    vec3 p = den != 0.0 ? o + dir * (dot(v0 - o, g) / den) : v0;
+    return lightIrradiance(n, p);
 }
 )";
 
@@ -58,6 +77,29 @@ Mat4 ShadowMaps::lightMatrix(const Vec3& d) const {
     return m;
 }
 
+void ShadowMaps::cpuIrradiance(const float n[3], const float p[3], float e[3]) const {
+    e[0] = e[1] = e[2] = 0;
+    const float off = float(offset());
+    for (std::size_t k = 0; k < directions.size(); ++k) {
+        const Vec3& d = directions[k];
+        const float c = n[0] * float(d[0]) + n[1] * float(d[1]) + n[2] * float(d[2]);
+        if (c <= 0) continue;
+        const float q[3] = {p[0] + n[0] * off, p[1] + n[1] * off, p[2] + n[2] * off};
+        float s[3];
+        for (int r = 0; r < 3; ++r) {
+            const Mat4& m = matrices[k];
+            s[r] = (float(m[r][0]) * q[0] + float(m[r][1]) * q[1] + float(m[r][2]) * q[2] + float(m[r][3])) * 0.5f + 0.5f;
+        }
+        // Nearest texel; outside the map the border's depth 1.
+        const float u = std::floor(s[0] * kShadowMapSize), v = std::floor(s[1] * kShadowMapSize);
+        float stored = 1;
+        if (u >= 0 && u < kShadowMapSize && v >= 0 && v < kShadowMapSize)
+            stored = cpuDepth[(k * kShadowMapSize + std::size_t(v)) * kShadowMapSize + std::size_t(u)];
+        if (!(s[2] - bias() <= stored)) continue;
+        for (int i = 0; i < 3; ++i) e[i] += float(irradiance[k][i]) * c;
+    }
+}
+
 void ShadowMaps::release() {
     glDeleteTextures(1, &depth);
     glDeleteFramebuffers(1, &fbo);
@@ -66,16 +108,16 @@ void ShadowMaps::release() {
     depth = fbo = lightBuffer = 0;
     program = {};
     layers = 0;
+    directions.clear();
+    cpuValid = false;
 }
 
 }  // namespace detail
 
 using namespace detail;
 
-void Renderer::Impl::shadowLights(const SHCoefficients& sh, const gl::Program& shaded) {
+bool Renderer::Impl::renderShadowMaps(const SHCoefficients& sh) {
     const int n = int(sh.lights.size());
-    setInt(shaded, kLightCount, n);
-    if (n == 0) return;
     if (n > kMaxRenderedLights)
         throw Error(kGl, std::to_string(n) + " directional lights; at most " + std::to_string(kMaxRenderedLights) + " are rendered");
     ShadowMaps& s = shadows;
@@ -102,35 +144,106 @@ void Renderer::Impl::shadowLights(const SHCoefficients& sh, const gl::Program& s
         glTextureParameteri(s.depth, GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
         glTextureParameteri(s.depth, GL_TEXTURE_COMPARE_FUNC, GL_LEQUAL);
         s.layers = n;
+        s.directions.clear();  // every layer is new
     }
-    // One depth layer per light, from this frame's (turned) light directions.
+    // A depth layer per light whose (turned) direction is not the one its layer holds.
+    bool changed = int(s.directions.size()) != n;
+    s.directions.resize(n), s.matrices.resize(n), s.irradiance.resize(n);
     std::vector<float> packed;
-    s.matrices.clear();
-    glViewport(0, 0, kShadowMapSize, kShadowMapSize);
     for (int k = 0; k < n; ++k) {
         const DirectionalLight& l = sh.lights[k];
-        const Mat4 m = s.lightMatrix(normalized(l.direction));
-        s.matrices.push_back(m);
-        glNamedFramebufferTextureLayer(s.fbo, GL_DEPTH_ATTACHMENT, s.depth, 0, k);
-        complete(s.fbo, "shadow map");
-        glBindFramebuffer(GL_FRAMEBUFFER, s.fbo);
-        const float one = 1;
-        glClearNamedFramebufferfv(s.fbo, GL_DEPTH, 0, &one);
-        drawPrimitives(s.program, m);
+        const Vec3 d = normalized(l.direction);
+        if (changed || d != s.directions[k]) {
+            changed = true;
+            s.directions[k] = d;
+            s.matrices[k] = s.lightMatrix(d);
+            glViewport(0, 0, kShadowMapSize, kShadowMapSize);
+            glNamedFramebufferTextureLayer(s.fbo, GL_DEPTH_ATTACHMENT, s.depth, 0, k);
+            complete(s.fbo, "shadow map");
+            glBindFramebuffer(GL_FRAMEBUFFER, s.fbo);
+            const float one = 1;
+            glClearNamedFramebufferfv(s.fbo, GL_DEPTH, 0, &one);
+            drawPrimitives(s.program, s.matrices[k]);
+        }
+        changed |= l.irradiance != s.irradiance[k];
+        s.irradiance[k] = l.irradiance;
         for (int c = 0; c < 4; ++c)  // std430 mat4: column-major
-            for (int r = 0; r < 4; ++r) packed.push_back(float(m[r][c]));
-        for (int i = 0; i < 3; ++i) packed.push_back(float(l.direction[i]));
+            for (int r = 0; r < 4; ++r) packed.push_back(float(s.matrices[k][r][c]));
+        for (int i = 0; i < 3; ++i) packed.push_back(float(d[i]));
         packed.push_back(0);
         for (int i = 0; i < 3; ++i) packed.push_back(float(l.irradiance[i]));
         packed.push_back(0);
     }
-    glNamedBufferSubData(s.lightBuffer, 0, GLsizeiptr(packed.size() * sizeof(float)), packed.data());
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kLightBinding, s.lightBuffer);
-    glBindTextureUnit(kShadowUnit, s.depth);
-    const double texel = 2 * s.radius / kShadowMapSize;  // world units per map texel
-    setFloat(shaded, kShadowOffset, float(1.5 * texel));
-    setFloat(shaded, kShadowBias, float(1.5 / kShadowMapSize));  // depth spans 2r: one texel of depth is 1/size
+    if (changed && n > 0) glNamedBufferSubData(s.lightBuffer, 0, GLsizeiptr(packed.size() * sizeof(float)), packed.data());
     gl::check("shadow maps");
+    if (changed) s.cpuValid = false;
+    return changed;
+}
+
+void Renderer::Impl::shadowLights(const SHCoefficients& sh, const gl::Program& shaded) {
+    setInt(shaded, kLightCount, int(sh.lights.size()));
+    if (sh.lights.empty()) return;
+    renderShadowMaps(sh);
+    const ShadowMaps& s = shadows;
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kLightBinding, s.lightBuffer);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kNormalBinding, normals);  // the GL resolve's
+    glBindTextureUnit(kShadowUnit, s.depth);
+    setFloat(shaded, kShadowOffset, float(s.offset()));
+    setFloat(shaded, kShadowBias, ShadowMaps::bias());
+    gl::check("shadow maps");
+}
+
+void Renderer::Impl::cpuShadowLights(const SHCoefficients& sh) {
+    ShadowMaps& s = shadows;
+    if (sh.lights.empty()) {
+        s.directions.clear();  // cpuIrradiance adds nothing
+        s.cpuValid = false;
+        return;
+    }
+    if (s.cpuPositions.empty()) {  // the scene's vertices, once
+        s.cpuPositions.resize(std::size_t(totalVertices) * 3), s.cpuNormals.resize(std::size_t(totalVertices) * 3);
+        glGetNamedBufferSubData(positions, 0, GLsizeiptr(s.cpuPositions.size() * sizeof(float)), s.cpuPositions.data());
+        glGetNamedBufferSubData(normals, 0, GLsizeiptr(s.cpuNormals.size() * sizeof(float)), s.cpuNormals.data());
+    }
+    renderShadowMaps(sh);
+    if (s.cpuValid) return;
+    s.cpuDepth.resize(std::size_t(s.layers) * kShadowMapSize * kShadowMapSize);
+    glGetTextureImage(s.depth, 0, GL_DEPTH_COMPONENT, GL_FLOAT, GLsizei(s.cpuDepth.size() * sizeof(float)), s.cpuDepth.data());
+    gl::check("reading the shadow maps");
+    s.cpuValid = true;
+}
+
+detail::Float4 Renderer::Impl::fragmentLights(const Fragment& f, int x, int y, const Mat4& invViewProj) const {
+    const ShadowMaps& s = shadows;
+    float n[3] = {f.a0, f.a1, f.a2};
+    if (f.mode == 1) {  // barycentrics: the interpolated vertex normal, normalised as safeNormalize does
+        const float* a = &s.cpuNormals[3 * std::size_t(f.v0)];
+        const float* b = &s.cpuNormals[3 * std::size_t(f.v1)];
+        const float* c = &s.cpuNormals[3 * std::size_t(f.v2)];
+        for (int i = 0; i < 3; ++i) n[i] = f.a0 * a[i] + f.a1 * b[i] + f.a2 * c[i];
+        const float l2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+        const float k = l2 > 1e-30f ? 1 / std::sqrt(l2) : 0.0f;
+        for (float& v : n) v *= k;
+    }
+    // The ray through the pixel centre (image row y, top first) meets the triangle's plane at p.
+    const double ndcX = (x + 0.5) / settings.width * 2 - 1, ndcY = (settings.height - y - 0.5) / settings.height * 2 - 1;
+    auto unproject = [&](double z) {
+        Vec3 r;
+        const double w = invViewProj[3][0] * ndcX + invViewProj[3][1] * ndcY + invViewProj[3][2] * z + invViewProj[3][3];
+        for (int i = 0; i < 3; ++i)
+            r[i] = (invViewProj[i][0] * ndcX + invViewProj[i][1] * ndcY + invViewProj[i][2] * z + invViewProj[i][3]) / w;
+        return r;
+    };
+    const Vec3 o = unproject(-1), dir = sub(unproject(0), o);
+    auto vertex = [&](std::uint32_t v) { return Vec3{s.cpuPositions[3 * v], s.cpuPositions[3 * v + 1], s.cpuPositions[3 * v + 2]}; };
+    const Vec3 v0 = vertex(f.v0), g = cross(sub(vertex(f.v1), v0), sub(vertex(f.v2), v0));
+    const double den = dot(dir, g);
+    const Vec3 p = den != 0 ? add(o, scale(dir, dot(sub(v0, o), g) / den)) : v0;
+    const float pf[3] = {float(p[0]), float(p[1]), float(p[2])};
+    float e[3];
+    s.cpuIrradiance(n, pf, e);
+    const float invPi = float(1 / kPi);
+    return detail::Float4{e[0] * invPi, e[1] * invPi, e[2] * invPi, 0};
 }
 
 }  // namespace shbake

@@ -45,7 +45,8 @@ void Renderer::Impl::buildVisibilityPrograms() {
                                                    {GL_FRAGMENT_SHADER, head + kCommon + kAlbedo + kVisibilityFragment}});
     resolveProgram = gl::program("resolve", {{GL_VERTEX_SHADER, head + kFullScreenVertex},
                                              {GL_FRAGMENT_SHADER, head + samples + kCommon + detail::kBackgroundShader +
-                                                                      kVisibilityInputs + detail::kResolveShader}});
+                                                                      kVisibilityInputs + detail::kLightsShader +
+                                                                      detail::kResolveLightsShader + detail::kResolveShader}});
     extractProgram = gl::program("extract", {{GL_COMPUTE_SHADER, head + samples + kVisibilityInputs + detail::kExtractShader}});
     for (const gl::Program* p : {&visibilityProgram, &resolveProgram, &extractProgram})
         setVec2(*p, kViewport, float(settings.width), float(settings.height));
@@ -286,6 +287,7 @@ void Renderer::Impl::visibilityGl(const Camera& cam, const Mat3& rotation, Frame
     t0 = Clock::now();
     const SHCoefficients sh = frameLighting(rotation, resolveProgram);
     uploadVertexRadiance(sh);
+    shadowLights(sh, resolveProgram);  // the turned lights' shadow maps
     if (timing) timing->lighting += secondsSince(t0);
 
     t0 = Clock::now();

@@ -45,6 +45,7 @@ void main() {
                 c = a * (attr.x * R[id.y].rgb + attr.y * R[id.z].rgb + attr.z * R[id.w].rgb);
             else
                 c = a * irradiance(attr.xyz) / PI;
+            c += a * fragmentLights(id, attr, gl_FragCoord.xy) / PI;  // render_lights.h
             last = vec4(c, 1.0);
             lastId = id;
             sum += last;
@@ -171,6 +172,9 @@ void Renderer::Impl::visibilityCpu(const Camera& cam, const Mat3& rotation, Fram
 
     t0 = Clock::now();
     const SHCoefficients sh = rotated(lighting, rotation);
+    cpuShadowLights(sh);  // render_lights.h
+    const bool lit = !sh.lights.empty();
+    const Mat4 invViewProj = detail::inverse(viewProj);
     vertexRadiance(sh);
     texelFrameRadiance(sh);
     const IrradianceMatrices m = irradianceMatrices(sh);
@@ -220,6 +224,7 @@ void Renderer::Impl::visibilityCpu(const Camera& cam, const Mat3& rotation, Fram
                             c[ch] = e * invPi;
                         }
                     }
+                    if (lit) c += fragmentLights(f, x, y, invViewProj);
                     out += detail::Float4{f.r, f.g, f.b, 0} * c;
                 }
                 out[3] += coverage[p];
