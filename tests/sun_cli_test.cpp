@@ -313,7 +313,7 @@ TEST(BasisCli, FormatsSunAndBadUsage) {
 
 TEST(SunCli, EvaluateRendersTheLightsAndRecordsThem) {
     // render_lights_test checks the shading and the shadows against a CPU reference; here the command:
-    // the light is taken out and rendered (recorded in the image), and the visibility pipelines refuse it.
+    // the light is taken out and rendered (recorded in the image), and the visibility pipelines render it too.
     const std::string dir = test::tempDir("suncli");
     const std::string mesh = SHBAKE_SAMPLES "/suzanne-draco.glb";
     const Result lit = cli({"evaluate", mesh, "--light", kSky, "--sun", "1", "--size", "48x48", "--samples", "1", "-o", dir + "/sun.exr"});
@@ -330,7 +330,11 @@ TEST(SunCli, EvaluateRendersTheLightsAndRecordsThem) {
                    "-o", dir + "/probe.exr"}).status, 0);
     const std::vector<double> a = luminances(dir + "/file.exr"), b = luminances(dir + "/probe.exr");
     EXPECT_LT(meanRelative(a, b), 1e-6);  // JSON's 17 digits against the same doubles: rounding only
-    const Result vis = cli({"evaluate", mesh, "--light", kSky, "--sun", "1", "--pipeline", "visibility", "-o", dir + "/never.exr"});
-    EXPECT_EQ(vis.status, 2) << vis;
-    EXPECT_FALSE(std::filesystem::exists(dir + "/never.exr"));
+    // The visibility pipelines render the same lights: the forward image up to round-off and the
+    // odd pixel whose shadow-map texel or triangle edge falls differently.
+    for (const char* pipeline : {"visibility", "visibility-gl"}) {
+        ASSERT_EQ(cli({"evaluate", mesh, "--light", kSky, "--sun", "1", "--background", "transparent", "--size", "48x48", "--samples",
+                       "1", "--pipeline", pipeline, "-o", dir + "/" + pipeline + ".exr"}).status, 0) << pipeline;
+        EXPECT_LT(meanRelative(luminances(dir + "/" + pipeline + ".exr"), b), 1e-3) << pipeline;  // 1e-3: float round-off plus a few edge pixels
+    }
 }

@@ -507,7 +507,7 @@ void registerEvaluate(CLI::App& app, Runner& run) {
     cmd->add_option("--at", s->at, "Where the mesh samples the --grid, X,Y,Z in world units. Default: its bounding box's centre");
     addGltfOptions(*cmd, s->gltfOptions);
     addSunOption(*cmd, s->sun,
-                 "The lights add their clamped cosines with hard shadows from a shadow map per light (forward pipeline), "
+                 "The lights add their clamped cosines with hard shadows from a shadow map per light (every pipeline), "
                  "turned with the lighting; the SH (and the transfer) hold the rest");
     addProbeOptions(*cmd, s->probeOptions);
     addDepfileOption(*cmd, s->depfile);
