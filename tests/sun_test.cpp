@@ -304,6 +304,55 @@ TEST(Sun, HeldOutProbesAgainstTheGoals) {
     EXPECT_LT(dusk.sunL2Max, dusk.l2Max);
 }
 
+// Two more held-out probes for the bases at 15 floats (issue 19's ZH3 goal),
+// written before measuring: an overcast sky (CIE overcast, (1 + 2 cos θ)/3 of
+// the zenith, over a dim ground) with a soft sun (a 10° disc at 20x), and a
+// two-lobe area light (a warm and a cool cosine-power lobe, 120° apart, in a
+// dark room). Every basis from measureProbe; the figures are printed for the
+// record, and only what holds by construction is asserted.
+RGB overcastRadiance(const Vec3& d) {
+    if (d[1] < 0) return {0.05, 0.05, 0.05};
+    const double k = (1 + 2 * d[1]) / 3;
+    return {0.8 * k, 0.82 * k, 0.85 * k};
+}
+
+RGB twoLobeRadiance(const Vec3& d) {
+    const Vec3 warm = normalized({0.8, 0.5, 0.0}), cool = normalized({-0.4, 0.5, 0.69282});
+    const double a = std::pow(std::max(0.0, dot(d, warm)), 16), b = std::pow(std::max(0.0, dot(d, cool)), 8);
+    return {0.02 + 4 * a + 1 * b, 0.02 + 3 * a + 1.5 * b, 0.02 + 1.5 * a + 2.5 * b};
+}
+
+TEST(Sun, HeldOutBasesOnAnOvercastSunAndATwoLobeLight) {
+    for (const char* name : {"overcast", "two-lobe"}) {
+        // One at a time: each sunProbe call empties the test's folder.
+        const std::string path =
+            name == std::string("overcast")
+                ? sunProbe("heldout-overcast", {Sun{latlongDirection(0.15, 0.3), 5 * kDeg, 20, overcastRadiance}}, overcastRadiance, 512)
+                : sunProbe("heldout-lobes", {}, twoLobeRadiance, 512);
+        ProbeReportOptions o;
+        o.lmaxMax = 2;
+        o.windows = {"none"};
+        o.repeats = 1;
+        o.bases = {"l1-geomerics", "zh3", "zh3-hallucinated", "zh3-fitted"};
+        const ProbeErrorTable t = measureProbe(probeOpener(path, {}), o);
+        const ProbeErrorRow *l1 = t.find(1, "none"), *l2 = t.find(2, "none");
+        ASSERT_TRUE(l1 && l2) << name;
+        std::printf("held-out %s: mean (max) luminance error; L1 %.4f (%.4f), L2 %.4f (%.4f)", name, l1->error.luminance.mean,
+                    l1->error.luminance.max, l2->error.luminance.mean, l2->error.luminance.max);
+        for (const std::string& b : o.bases) {
+            const ProbeErrorRow* r = t.findBasis(b);
+            ASSERT_TRUE(r) << name << " " << b;
+            std::printf(", %s %.4f (%.4f; %.2fx L1)", b.c_str(), r->error.luminance.mean, r->error.luminance.max,
+                        l1->error.luminance.mean / r->error.luminance.mean);
+        }
+        std::printf("\n");
+        // The stored zonal coefficient is band 2's least-squares fit along the axis: between L1 and L2.
+        const ProbeErrorRow* zh3 = t.findBasis("zh3");
+        EXPECT_LT(zh3->error.luminance.mean, l1->error.luminance.mean) << name;
+        EXPECT_LT(l2->error.luminance.mean, zh3->error.luminance.mean) << name;
+    }
+}
+
 // ---------------------------------------------------------------------------
 // Lossy probes: negative pixels
 
