@@ -302,6 +302,21 @@ TEST(Sun, HeldOutProbesAgainstTheGoals) {
     EXPECT_LT(noon.sunL2Max, noon.l2Max / 3);
     EXPECT_LT(dusk.sunL2, dusk.l2);
     EXPECT_LT(dusk.sunL2Max, dusk.l2Max);
+    // The floor of extraction: L2 of the same sky without its sun (what a perfect extraction
+    // leaves). At dusk sun+L2 is at it (measured: 0.41% vs 0.42% mean, 5.34% vs 5.34% max): the
+    // rest is the sky's own step at the dark horizon, which no sun extraction removes, so the
+    // goal's 2x mean and 3x max cannot be met there by extraction.
+    ProbeReportOptions o;
+    o.lmaxMax = 2;
+    o.windows = {"none"};
+    o.repeats = 1;
+    const ProbeErrorTable floor = measureProbe(probeOpener(sunProbe("heldout-dusk-sky", {}, sunsetRadiance, 768), {}), o);
+    const ProbeErrorRow* sky = floor.find(2, "none");
+    ASSERT_TRUE(sky);
+    std::printf("held-out dusk without its sun: L2 mean %.4f max %.4f\n", sky->error.luminance.mean, sky->error.luminance.max);
+    // 1.1: the sun's removal leaves at most a tenth more than the sunless sky's own L2 error.
+    EXPECT_LT(dusk.sunL2, 1.1 * sky->error.luminance.mean);
+    EXPECT_LT(dusk.sunL2Max, 1.1 * sky->error.luminance.max);
 }
 
 // Two more held-out probes for the bases at 15 floats (issue 19's ZH3 goal),
