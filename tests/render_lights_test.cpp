@@ -84,7 +84,7 @@ struct Counts {
 };
 
 // Compares every ground pixel clear of an edge (of the box seen from above,
-// or of the shadow: 3 pixels and 4 shadow-map texels away) with the CPU
+// or of the shadow: 3 pixels, about 20 shadow-map texels, away) with the CPU
 // reference for light direction d.
 Counts expectGround(const Image& img, const Vec3& d, const RGB& lightE, double shE) {
     Counts n;

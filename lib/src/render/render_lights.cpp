@@ -90,13 +90,22 @@ void ShadowMaps::cpuIrradiance(const float n[3], const float p[3], float e[3]) c
             const Mat4& m = matrices[k];
             s[r] = (float(m[r][0]) * q[0] + float(m[r][1]) * q[1] + float(m[r][2]) * q[2] + float(m[r][3])) * 0.5f + 0.5f;
         }
-        // Nearest texel; outside the map the border's depth 1.
-        const float u = std::floor(s[0] * kShadowMapSize), v = std::floor(s[1] * kShadowMapSize);
-        float stored = 1;
-        if (u >= 0 && u < kShadowMapSize && v >= 0 && v < kShadowMapSize)
-            stored = cpuDepth[(k * kShadowMapSize + std::size_t(v)) * kShadowMapSize + std::size_t(u)];
-        if (!(s[2] - bias() <= stored)) continue;
-        for (int i = 0; i < 3; ++i) e[i] += float(irradiance[k][i]) * c;
+        // OpenGL's linear filter: the four texels around (u, v), each compared, weighted
+        // bilinearly; outside the map the border's depth 1.
+        const float u = s[0] * kShadowMapSize - 0.5f, v = s[1] * kShadowMapSize - 0.5f;
+        const float u0 = std::floor(u), v0 = std::floor(v), fu = u - u0, fv = v - v0;
+        const float ref = s[2] - bias();
+        float lit = 0;
+        for (int j = 0; j < 2; ++j)
+            for (int i = 0; i < 2; ++i) {
+                const float tu = u0 + i, tv = v0 + j;
+                float stored = 1;
+                if (tu >= 0 && tu < kShadowMapSize && tv >= 0 && tv < kShadowMapSize)
+                    stored = cpuDepth[(k * kShadowMapSize + std::size_t(tv)) * kShadowMapSize + std::size_t(tu)];
+                if (ref <= stored) lit += (i ? fu : 1 - fu) * (j ? fv : 1 - fv);
+            }
+        if (lit == 0) continue;
+        for (int i = 0; i < 3; ++i) e[i] += float(irradiance[k][i]) * (c * lit);
     }
 }
 
@@ -135,8 +144,8 @@ bool Renderer::Impl::renderShadowMaps(const SHCoefficients& sh) {
         glDeleteTextures(1, &s.depth);
         glCreateTextures(GL_TEXTURE_2D_ARRAY, 1, &s.depth);
         glTextureStorage3D(s.depth, 1, GL_DEPTH_COMPONENT32F, kShadowMapSize, kShadowMapSize, n);
-        glTextureParameteri(s.depth, GL_TEXTURE_MIN_FILTER, GL_NEAREST);  // hard shadows: one comparison
-        glTextureParameteri(s.depth, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+        glTextureParameteri(s.depth, GL_TEXTURE_MIN_FILTER, GL_LINEAR);  // 2×2 comparisons, weighted bilinearly
+        glTextureParameteri(s.depth, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
         glTextureParameteri(s.depth, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_BORDER);
         glTextureParameteri(s.depth, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_BORDER);
         const float far[4] = {1, 1, 1, 1};  // outside the map: nothing in the way

@@ -16,11 +16,16 @@
 // rendered again only when its light's (turned) direction changes, so the
 // shadows follow the light as it turns (--light-rotate, turntables of the
 // light) and a turntable of the camera renders them once. A point is
-// looked up after moving it 1.5 map texels along its normal (normal-offset,
-// against acne on surfaces lit at grazing angles), then compared with the
-// map with a bias of 1.5 texels of depth; one nearest-texel comparison per
-// light: hard shadows, their edges exact to about a map texel
-// (2r / kShadowMapSize in world units).
+// looked up after moving it 2.5 map texels along its normal (normal-offset,
+// against acne on surfaces lit at grazing angles: 1.5 texels, and one more
+// for the filter's reach), then compared with the map with a bias of 1.5
+// texels of depth: the four nearest texels' comparisons, weighted
+// bilinearly (OpenGL's linear filter of a depth-compare texture, 2×2
+// percentage-closer filtering): hard shadows whose edges ramp over about a
+// map texel (2r / kShadowMapSize in world units). 1024² rather than 2048²:
+// a light turntable renders a map per frame, and at 256² a frame of Suzanne
+// on llvmpipe took 80.7 ms with 2048² maps, 52.0 ms with 1024² (27.1 ms
+// without lights; medians of three, side by side).
 //
 // The visibility pipelines add the same term per fragment of the
 // visibility buffer. Its point p is where the ray through the pixel centre
@@ -29,8 +34,8 @@
 // for PRT, the vertex normals interpolated with the stored barycentrics and
 // normalised (what the forward pass's interpolation gives). The GL resolve
 // looks V up in the same maps (kResolveLightsShader); the CPU resolve reads
-// the maps back once per change of direction and makes the same
-// nearest-texel comparison in C++ (addLights), so that both visibility
+// the maps back once per change of direction and makes the same filtered
+// comparison in C++ (ShadowMaps::cpuIrradiance), so that both visibility
 // pipelines give the forward pass's shadows, texel for texel, rather than a
 // ray tracer's (which would differ along every shadow edge by up to a map
 // texel and need a BVH the renderer does not otherwise build).
@@ -43,7 +48,7 @@
 
 namespace shbake::detail {
 
-inline constexpr int kShadowMapSize = 2048;  // texels per side: 16 MiB of depth per light
+inline constexpr int kShadowMapSize = 1024;  // texels per side: 4 MiB of depth per light
 inline constexpr int kMaxRenderedLights = 16;  // kMaxSources (sun.h)
 
 struct ShadowMaps {
@@ -65,7 +70,7 @@ struct ShadowMaps {
     // World → light clip space for a light toward unit `d`.
     Mat4 lightMatrix(const Vec3& d) const;
     // The normal offset (world units) and the depth bias of the lookup.
-    double offset() const { return 1.5 * 2 * radius / kShadowMapSize; }
+    double offset() const { return 2.5 * 2 * radius / kShadowMapSize; }
     static constexpr float bias() { return float(1.5 / kShadowMapSize); }  // depth spans 2r: one texel of depth is 1/size
     // Σ_k E_k max(n·d_k, 0) V_k(p) from the CPU copies, in float as the shaders compute it.
     void cpuIrradiance(const float n[3], const float p[3], float e[3]) const;
