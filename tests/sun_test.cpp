@@ -302,6 +302,70 @@ TEST(Sun, HeldOutProbesAgainstTheGoals) {
     EXPECT_LT(noon.sunL2Max, noon.l2Max / 3);
     EXPECT_LT(dusk.sunL2, dusk.l2);
     EXPECT_LT(dusk.sunL2Max, dusk.l2Max);
+    // The floor of extraction: L2 of the same sky without its sun (what a perfect extraction
+    // leaves). At dusk sun+L2 is at it (measured: 0.41% vs 0.42% mean, 5.34% vs 5.34% max): the
+    // rest is the sky's own step at the dark horizon, which no sun extraction removes, so the
+    // goal's 2x mean and 3x max cannot be met there by extraction.
+    ProbeReportOptions o;
+    o.lmaxMax = 2;
+    o.windows = {"none"};
+    o.repeats = 1;
+    const ProbeErrorTable floor = measureProbe(probeOpener(sunProbe("heldout-dusk-sky", {}, sunsetRadiance, 768), {}), o);
+    const ProbeErrorRow* sky = floor.find(2, "none");
+    ASSERT_TRUE(sky);
+    std::printf("held-out dusk without its sun: L2 mean %.4f max %.4f\n", sky->error.luminance.mean, sky->error.luminance.max);
+    // 1.1: the sun's removal leaves at most a tenth more than the sunless sky's own L2 error.
+    EXPECT_LT(dusk.sunL2, 1.1 * sky->error.luminance.mean);
+    EXPECT_LT(dusk.sunL2Max, 1.1 * sky->error.luminance.max);
+}
+
+// Two more held-out probes for the bases at 15 floats (issue 19's ZH3 goal),
+// written before measuring: an overcast sky (CIE overcast, (1 + 2 cos θ)/3 of
+// the zenith, over a dim ground) with a soft sun (a 10° disc at 20x), and a
+// two-lobe area light (a warm and a cool cosine-power lobe, 120° apart, in a
+// dark room). Every basis from measureProbe; the figures are printed for the
+// record, and only what holds by construction is asserted.
+RGB overcastRadiance(const Vec3& d) {
+    if (d[1] < 0) return {0.05, 0.05, 0.05};
+    const double k = (1 + 2 * d[1]) / 3;
+    return {0.8 * k, 0.82 * k, 0.85 * k};
+}
+
+RGB twoLobeRadiance(const Vec3& d) {
+    const Vec3 warm = normalized({0.8, 0.5, 0.0}), cool = normalized({-0.4, 0.5, 0.69282});
+    const double a = std::pow(std::max(0.0, dot(d, warm)), 16), b = std::pow(std::max(0.0, dot(d, cool)), 8);
+    return {0.02 + 4 * a + 1 * b, 0.02 + 3 * a + 1.5 * b, 0.02 + 1.5 * a + 2.5 * b};
+}
+
+TEST(Sun, HeldOutBasesOnAnOvercastSunAndATwoLobeLight) {
+    for (const char* name : {"overcast", "two-lobe"}) {
+        // One at a time: each sunProbe call empties the test's folder.
+        const std::string path =
+            name == std::string("overcast")
+                ? sunProbe("heldout-overcast", {Sun{latlongDirection(0.15, 0.3), 5 * kDeg, 20, overcastRadiance}}, overcastRadiance, 512)
+                : sunProbe("heldout-lobes", {}, twoLobeRadiance, 512);
+        ProbeReportOptions o;
+        o.lmaxMax = 2;
+        o.windows = {"none"};
+        o.repeats = 1;
+        o.bases = {"l1-geomerics", "zh3", "zh3-hallucinated", "zh3-fitted"};
+        const ProbeErrorTable t = measureProbe(probeOpener(path, {}), o);
+        const ProbeErrorRow *l1 = t.find(1, "none"), *l2 = t.find(2, "none");
+        ASSERT_TRUE(l1 && l2) << name;
+        std::printf("held-out %s: mean (max) luminance error; L1 %.4f (%.4f), L2 %.4f (%.4f)", name, l1->error.luminance.mean,
+                    l1->error.luminance.max, l2->error.luminance.mean, l2->error.luminance.max);
+        for (const std::string& b : o.bases) {
+            const ProbeErrorRow* r = t.findBasis(b);
+            ASSERT_TRUE(r) << name << " " << b;
+            std::printf(", %s %.4f (%.4f; %.2fx L1)", b.c_str(), r->error.luminance.mean, r->error.luminance.max,
+                        l1->error.luminance.mean / r->error.luminance.mean);
+        }
+        std::printf("\n");
+        // The stored zonal coefficient is band 2's least-squares fit along the axis: between L1 and L2.
+        const ProbeErrorRow* zh3 = t.findBasis("zh3");
+        EXPECT_LT(zh3->error.luminance.mean, l1->error.luminance.mean) << name;
+        EXPECT_LT(l2->error.luminance.mean, zh3->error.luminance.mean) << name;
+    }
 }
 
 // ---------------------------------------------------------------------------

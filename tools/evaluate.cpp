@@ -295,8 +295,6 @@ Evaluation prepare(const EvaluateSettings& s, const Context& ctx) {
     // Per-texel transfer is resolved per pixel on the CPU (render_texel.h).
     if (s.pipeline == "auto" && std::any_of(e.rs.transfer.begin(), e.rs.transfer.end(), [](const PrimitiveTransfer& t) { return t.texels; }))
         e.pipeline = Pipeline::Visibility;
-    if (!e.light.sh.lights.empty() && e.pipeline != Pipeline::Forward)
-        throw UsageError("directional lights (--sun, or an SH file's \"lights\") render in the forward pipeline only; use --pipeline forward");
     return e;
 }
 
@@ -509,7 +507,7 @@ void registerEvaluate(CLI::App& app, Runner& run) {
     cmd->add_option("--at", s->at, "Where the mesh samples the --grid, X,Y,Z in world units. Default: its bounding box's centre");
     addGltfOptions(*cmd, s->gltfOptions);
     addSunOption(*cmd, s->sun,
-                 "The lights add their clamped cosines with hard shadows from a shadow map per light (forward pipeline), "
+                 "The lights add their clamped cosines with hard shadows from a shadow map per light (every pipeline), "
                  "turned with the lighting; the SH (and the transfer) hold the rest");
     addProbeOptions(*cmd, s->probeOptions);
     addDepfileOption(*cmd, s->depfile);
