@@ -74,6 +74,9 @@ const std::vector<Command>& commands() {
         {"evaluate", Kind::Gltf, "evaluate", {"evaluate", "{in}", "--light", "{probe}", "-o", "{out}"}, "render.png"},
         {"report", Kind::Gltf, "report", {"report", "{probe}", "{in}"}, ""},
 
+        // At the default --texture-size (256²) and --lmax; the cases add theirs.
+        {"prt_texel", Kind::Texel, "prt", {"prt", "--per-texel", "--rays", "4", "{in}", "-o", "{out}"}, "baked.glb"},
+
         {"volume", Kind::Density, "volume",
          {"volume", "--density", "{in}", "--phase", "iso", "--grid", "2x2x2", "--rays", "4", "-o", "{out}"}, "grid.json", {"grid.bin"}},
     };
@@ -156,7 +159,8 @@ std::string fingerprint(const std::string& path) {
 // half as much again.
 long peakLimitKiB() { return shbake::test::underAddressSanitizer() ? 3L << 19 : 1L << 20; }
 
-std::vector<std::string> argsOf(const Command& cmd, const std::string& input, const std::string& output) {
+std::vector<std::string> argsOf(const Command& cmd, const std::string& input, const std::string& output,
+                                const std::vector<std::string>& extra = {}) {
     std::vector<std::string> args;
     for (std::string a : cmd.args) {
         if (a == "{in}") a = input;
@@ -166,11 +170,16 @@ std::vector<std::string> argsOf(const Command& cmd, const std::string& input, co
         else if (a == "{mesh}") a = kCorpus + "/good/" + kGoodMesh;
         args.push_back(a);
     }
+    args.insert(args.end(), extra.begin(), extra.end());
     return args;
 }
 
 const char* goodInput(Kind k) {
-    return k == Kind::Probe ? kGoodProbe : k == Kind::Sh ? kGoodSh : k == Kind::Density ? kGoodDensity : kGoodMesh;
+    return k == Kind::Probe     ? kGoodProbe
+           : k == Kind::Sh      ? kGoodSh
+           : k == Kind::Density ? kGoodDensity
+           : k == Kind::Texel   ? kGoodTexel
+                                : kGoodMesh;
 }
 
 shbake::test::RunOptions runOptions() {
@@ -255,7 +264,7 @@ const Results& results() {
                 o.outDir = (root / std::to_string(i)).string();
                 fs::create_directories(o.outDir);
                 o.output = cmd.output.empty() ? "" : o.outDir + "/" + cmd.output;
-                o.args = argsOf(cmd, o.input, o.output);
+                o.args = argsOf(cmd, o.input, o.output, c.args);
                 o.corpusBefore = listDir(kCorpus);
                 o.inputBefore = fingerprint(o.input);
                 o.result = shbake::test::runShbake(o.args, runOptions());

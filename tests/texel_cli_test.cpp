@@ -2,10 +2,11 @@
 // low-poly box on a plane (texel_fixture.h): the bake validates (Khronos
 // glTF validator, 0 errors), states its packing and quantisation, writes
 // its EXR files; evaluate's render of it is closer to the dense per-vertex
-// reference's render than the low-poly per-vertex render is; bad UVs and
-// sizes are one-line errors with nothing written.
+// reference's render than the low-poly per-vertex render is; bad options
+// are usage errors.
 #include <cmath>
 #include <filesystem>
+#include <map>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -152,37 +153,11 @@ TEST(PrtPerTexel, OverlappingUvSetWarnsWithItsCount) {
     EXPECT_EQ(r.err.find("meshes[0].primitives[0] (node 0): "), std::string::npos) << r.err;  // the ground does not overlap
 }
 
-// One line naming the file and cause, exit 1, nothing written.
-TEST(PrtPerTexel, BadUvsAndSizesAreOneLineErrors) {
+// Usage errors (exit 2): a size out of range, texel options without
+// --per-texel. (Bad UVs and sizes are cases of the bad-input corpus:
+// tests/bad/corpus.cpp, "texel-*".)
+TEST(PrtPerTexel, BadOptionsAreUsageErrors) {
     const std::string dir = shbake::test::tempDir("texel_bad");
-    struct BadCase {
-        std::string name;
-        shbake::fixtures::BoxOnPlaneFaults faults;
-        std::vector<std::string> args;
-        std::string cause;
-    };
-    const std::vector<BadCase> cases = {
-        {"nouv", {.noUvs = true}, {}, "meshes[0].primitives[0] (node 0) has no TEXCOORD_n for a per-texel bake"},
-        {"nouv5", {}, {"--uv", "5"}, "meshes[0].primitives[0] (node 0) has no TEXCOORD_5 for a per-texel bake"},
-        {"outside", {.uvScale = 1.5}, {}, "TEXCOORD_1 of vertex 0 is (0.000000, 1.500000), outside [0, 1] (a per-texel bake does not wrap UVs)"},
-        {"nan", {.nanUv = true}, {}, "TEXCOORD_1 of vertex 0 is (nan, 1.000000), outside [0, 1]"},
-        {"huge", {}, {"--texture-size", "16384", "--lmax", "4"}, "MiB, over the limit of 4096 MiB"},
-    };
-    for (const BadCase& c : cases) {
-        const std::string in = shbake::fixtures::writeBoxOnPlane(dir + "/" + c.name + ".gltf", 1, c.faults);
-        const std::string out = dir + "/" + c.name + ".glb";
-        std::vector<std::string> args{"prt", in, "-o", out, "--per-texel", "--rays", "4"};
-        args.insert(args.end(), c.args.begin(), c.args.end());
-        const RunResult r = cli(args);
-        EXPECT_EQ(r.status, 1) << c.name << "\n" << r;
-        EXPECT_EQ(r.err, "shbake prt: error: " + in + ": " + r.err.substr(r.err.find(in) + in.size() + 2)) << c.name;
-        EXPECT_NE(r.err.find(c.cause), std::string::npos) << c.name << ": " << r.err;
-        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << c.name << ": " << r.err;
-        EXPECT_LT(r.maxRssKiB, 512 * 1024) << c.name;  // refused before allocating
-        EXPECT_FALSE(fs::exists(out)) << c.name;
-        EXPECT_FALSE(fs::exists(dir + "/" + c.name + "_n0_m0_p0_0.exr")) << c.name;
-    }
-    // Usage errors (exit 2): a size out of range, texel options without --per-texel.
     const std::string good = shbake::fixtures::writeBoxOnPlane(dir + "/good.gltf", 1);
     for (const std::vector<std::string>& extra :
          {std::vector<std::string>{"--per-texel", "--texture-size", "0"}, {"--per-texel", "--texture-size", "16385"},
@@ -193,6 +168,91 @@ TEST(PrtPerTexel, BadUvsAndSizesAreOneLineErrors) {
         EXPECT_EQ(r.status, 2) << r;
         EXPECT_FALSE(fs::exists(dir + "/usage.glb"));
     }
+}
+
+// The glTF and its EXR files appear together or not at all: a glTF write
+// that fails (here: a file-size limit, RLIMIT_FSIZE with SIGXFSZ ignored,
+// between the largest EXR's size and the .glb's) leaves nothing in the
+// output folder, neither the EXRs written before it nor a temporary.
+TEST(PrtPerTexel, FailedGltfWriteLeavesNoExr) {
+    const std::string dir = shbake::test::tempDir("texel_atomic");
+    const std::string low = shbake::fixtures::writeBoxOnPlane(dir + "/low.gltf", 1);
+    const std::vector<std::string> bake = {"prt", low, "--per-texel", "--texture-size", "32", "--lmax", "2", "--rays", "8", "-o"};
+    fs::create_directories(dir + "/ok");
+    fs::create_directories(dir + "/limited");
+    std::vector<std::string> args = bake;
+    args.push_back(dir + "/ok/t.glb");
+    ASSERT_EQ(cli(args).status, 0);
+    std::uintmax_t largestExr = 0, files = 0;
+    for (const auto& e : fs::directory_iterator(dir + "/ok"))
+        if (++files; e.path().extension() == ".exr") largestExr = std::max(largestExr, e.file_size());
+    const std::uintmax_t glb = fs::file_size(dir + "/ok/t.glb");
+    EXPECT_EQ(files, 7u);  // the .glb and 2 primitives × 3 images
+    ASSERT_GT(glb, 2 * largestExr) << "no file-size limit between the EXRs and the glTF";
+    const std::uintmax_t limit = (largestExr + glb) / 2;
+    // sh sets SIGXFSZ to ignored (kept across exec), so a write past the
+    // limit fails with EFBIG instead of killing the process.
+    std::vector<std::string> limited{"sh", "-c", "trap '' XFSZ; exec prlimit --fsize=" + std::to_string(limit) + " \"$@\"", "sh",
+                                     SHBAKE_BIN};
+    limited.insert(limited.end(), bake.begin(), bake.end());
+    limited.push_back(dir + "/limited/t.glb");
+    const RunResult r = shbake::test::runProgram("/bin/sh", {limited.begin() + 1, limited.end()});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_EQ(r.err, "shbake prt: error: " + dir + "/limited/t.glb: cannot write: File too large\n") << r;
+    std::vector<std::string> left;
+    for (const auto& e : fs::directory_iterator(dir + "/limited")) left.push_back(e.path().filename().string());
+    EXPECT_TRUE(left.empty()) << "left behind: " << ::testing::PrintToString(left);
+}
+
+// `report PROBE MESH --per-texel --json`: the per_texel member holds a row per
+// ray count and PNG depth with its error, texture bytes and bake time.
+TEST(PrtPerTexel, ReportJsonHasTheTexelRows) {
+    const std::string dir = shbake::test::tempDir("texel_report");
+    const std::string low = shbake::fixtures::writeBoxOnPlane(dir + "/low.gltf", 1);
+    const RunResult r = cli({"report", shbake::test::samplePath("studio.exr"), low, "--per-texel", "--texture-size", "32",
+                             "--rays", "16,256", "--reference-rays", "1024", "--transfer-lmax", "2", "--transfer", "unshadowed",
+                             "--lmax-max", "2", "--json"});
+    ASSERT_EQ(r.status, 0) << r;
+    const json j = json::parse(r.out);
+    ASSERT_TRUE(j.contains("per_texel")) << r.out.substr(0, 400);
+    const json& t = j["per_texel"];
+    EXPECT_EQ(t["path"], low);
+    EXPECT_EQ(t["size"], 32);
+    EXPECT_EQ(t["lmax"], 2);
+    const std::size_t texels = t["texels"].get<std::size_t>();
+    EXPECT_GT(texels, 0.5 * 2 * 32 * 32);  // two atlases, each chart filling much of its 32² image
+    EXPECT_LE(texels, 2u * 32 * 32);
+    ASSERT_EQ(t["rows"].size(), 4u);  // 16 and 256 rays, 8 and 16 bits each
+    std::map<std::pair<int, int>, json> rows;
+    for (const json& row : t["rows"]) rows[{row["rays"].get<int>(), row["bits"].get<int>()}] = row;
+    for (const auto& [key, row] : rows) {
+        const double mean = row["luminance"]["mean"].get<double>(), rms = row["luminance"]["rms"].get<double>(),
+                     max = row["luminance"]["max"].get<double>();
+        EXPECT_GT(mean, 0) << key.first;
+        // Both weighted means of |d|/ref (weights ref, ref²) are at most its max.
+        EXPECT_LE(mean, max * (1 + 1e-12)) << key.first;
+        EXPECT_LE(rms, max * (1 + 1e-12)) << key.first;
+        // At 256 rays no texel is off by its whole value (measured 0.34;
+        // at 16 rays a texel in the box's shadow is off by 4.2 times its
+        // small reference).
+        if (key.first == 256) EXPECT_LT(max, 1);
+        EXPECT_GT(row["seconds"].get<double>(), 0) << key.first;
+        EXPECT_LT(row["seconds"].get<double>(), 30) << key.first;  // a 32² bake; not a timing assertion, a unit check (seconds, not ms)
+        // PNG bytes: 2 atlases × 3 RGBA images (9 coefficients) of 32² texels
+        // at `bits`, deflated: between 1/50 of the raw size and the raw size
+        // plus chunk overhead.
+        const double raw = 2.0 * 3 * 32 * 32 * 4 * key.second / 8;
+        EXPECT_GT(row["png_bytes"].get<double>(), raw / 50) << key.first;
+        EXPECT_LT(row["png_bytes"].get<double>(), raw * 1.1 + 6 * 1024) << key.first;
+    }
+    auto at = [&](int rays, int bits) -> const json& { return rows[std::pair{rays, bits}]; };
+    for (int rays : {16, 256}) {
+        // 8-bit codes quantise 256 times coarser than 16-bit ones.
+        EXPECT_GT(at(rays, 8)["quantisation"].get<double>(), 100 * at(rays, 16)["quantisation"].get<double>());
+        EXPECT_LT(at(rays, 8)["png_bytes"].get<double>(), at(rays, 16)["png_bytes"].get<double>());
+    }
+    // Monte Carlo error falls with rays: 16× the rays, about 1/4 the error (measured at 16-bit, quantisation negligible).
+    EXPECT_LT(at(256, 16)["luminance"]["rms"].get<double>(), 0.5 * at(16, 16)["luminance"]["rms"].get<double>());
 }
 
 // The same bake for any thread count, byte for byte (glTF and EXR files).

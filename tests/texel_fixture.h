@@ -55,11 +55,13 @@ inline std::array<float, 2> boxOnPlaneUv(int f, double s, double t) {
 }
 
 // Bad UVs for the error tests: every TEXCOORD_1 times `uvScale`, vertex 0's
-// TEXCOORD_1 NaN, or no TEXCOORD at all.
+// TEXCOORD_1 NaN, or no TEXCOORD at all; `boxInstances` nodes instancing the
+// box (each an atlas of its own in a per-texel bake).
 struct BoxOnPlaneFaults {
     double uvScale = 1;
     bool nanUv = false;
     bool noUvs = false;
+    int boxInstances = 1;
 };
 
 // Writes the scene (n cells per face side) to `path`; returns it.
@@ -114,10 +116,15 @@ inline std::string writeBoxOnPlane(const std::string& path, int n, const BoxOnPl
                           {"primitives", json::array({{{"attributes", attributes}, {"indices", a0 + 4}, {"material", 0}}})}});
         nodes.push_back({{"name", prim == 0 ? "ground" : "box"}, {"mesh", prim}});
     }
+    json sceneNodes = {0, 1};
+    for (int k = 1; k < faults.boxInstances; ++k) {
+        nodes.push_back({{"name", "box" + std::to_string(k)}, {"mesh", 1}, {"translation", {0, k, 0}}});
+        sceneNodes.push_back(nodes.size() - 1);
+    }
     while (bin.size() % 4) bin.push_back('\0');
     json doc = {{"asset", {{"version", "2.0"}}},
                 {"scene", 0},
-                {"scenes", json::array({{{"nodes", {0, 1}}}})},
+                {"scenes", json::array({{{"nodes", sceneNodes}}})},
                 {"nodes", nodes},
                 {"meshes", meshes},
                 {"materials", json::array({{{"pbrMetallicRoughness", {{"baseColorFactor", {1, 1, 1, 1}}, {"metallicFactor", 0}}}}})},

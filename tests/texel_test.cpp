@@ -204,10 +204,20 @@ TEST(TexelRaster, BadUvsAndSizesAreErrors) {
     EXPECT_NE(nan.find("outside [0, 1]"), std::string::npos) << nan;
     EXPECT_NE(message(sceneOf({uvTriangles({{0, 0}, {1, 0}, {0, 1}})}), sized(kMaxTextureSize + 1)).find("is outside [1, 16384]"),
               std::string::npos);
-    // 16384² texels at lmax 4: 25 coefficients a texel, far over 4 GiB; refused from the sizes alone.
-    const std::string big = message(sceneOf({uvTriangles({{0, 0}, {1, 0}, {0, 1}})}), sized(16384), 4);
-    EXPECT_NE(big.find("MiB, over the limit of 4096 MiB"), std::string::npos) << big;
-    EXPECT_GT(texelBakeBytes(sceneOf({uvTriangles({{0, 0}, {1, 0}, {0, 1}})}), {1}, sized(16384), 4, 1), kMaxTexelBakeBytes);
+    // The limit is the memory given: 16384² texels at lmax 4 (25
+    // coefficients a texel, 376 bytes) need 94 GiB, refused against 64 GiB
+    // and accepted against 128 GiB (the check the bake makes against the
+    // physical memory, before allocating).
+    const std::uint64_t need = texelBakeBytes(sceneOf({uvTriangles({{0, 0}, {1, 0}, {0, 1}})}), {1}, sized(16384), 4, 1);
+    EXPECT_EQ(need, std::uint64_t(16384) * 16384 * (28 + 44 + 3 * 4 * 25 + 4));
+    std::string big;
+    try {
+        checkTexelMemory("big.gltf", 16384, need, std::uint64_t(64) << 30);
+    } catch (const Error& e) {
+        big = e.what();
+    }
+    EXPECT_NE(big.find("--texture-size 16384 needs 96256 MiB, more than the 65536 MiB of memory"), std::string::npos) << big;
+    EXPECT_NO_THROW(checkTexelMemory("big.gltf", 16384, need, std::uint64_t(128) << 30));
 }
 
 // Gutters: texels within `dilation` of a chart get its values; farther ones stay 0.

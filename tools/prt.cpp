@@ -443,8 +443,10 @@ int runTexelPrt(const PrtSettings& s, const Context& ctx, const PrtScene& ps, co
         pngBytes += outputs.back().pngBytes;
         added.push_back(outputs.back().instance);
     }
-    writeTexelExrs(out.parent_path().string(), outputs);
+    // The EXRs appear with the glTF or not at all: temporaries until it is written.
+    const std::vector<std::unique_ptr<AtomicOutput>> exrs = writeTexelExrs(out.parent_path().string(), outputs);
     writeBake(s, ps.doc, ps.scene, added, conventions);
+    for (const auto& exr : exrs) exr->commit();
     const TransferResult& result = bake.result;
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::string summary = s.mesh + " -> " + s.output + ": per-texel " + transferModeName(result.mode) + " transfer, lmax " +
@@ -579,7 +581,7 @@ void registerPrt(CLI::App& app, Runner& run) {
         ->needs(perTexel);
     cmd->add_option("--texture-size", s->texel.size,
                     "With --per-texel: S x S images per primitive, 1 to " + std::to_string(kMaxTextureSize) +
-                        " (bakes needing more than 4 GiB are refused). Default: " + std::to_string(kDefaultTextureSize))
+                        " (bakes needing more than the physical memory are refused). Default: " + std::to_string(kDefaultTextureSize))
         ->check(CLI::Range(1, kMaxTextureSize))
         ->needs(perTexel);
     cmd->add_option("--texel-bits", s->texelBits, "With --per-texel: bits per PNG component, 8 or 16. Default: " +

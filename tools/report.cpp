@@ -180,7 +180,11 @@ int runReport(const ReportSettings& s, const Context& ctx) {
         texels = measureTexels(*scene, projectProbe(*probe, {o.lmax, rotation}), o);
     }
 
-    if (s.json) writeOutput("-", dumpJson(reportJson(&table, meshTable, tolerance)));
+    if (s.json) {
+        nlohmann::ordered_json j = reportJson(&table, meshTable, tolerance);
+        if (texels) j["per_texel"] = texelReportJson(*texels);
+        writeOutput("-", dumpJson(j));
+    }
     else if (toStdout == 0) writeOutput("-", reportText(&table, meshTable, tolerance) + (texels ? "\n" + texelReportText(*texels) : ""));
     if (!s.csv.empty()) writeOutput(s.csv, reportCsv(&table, meshTable));
     if (!s.svg.empty())
@@ -276,8 +280,8 @@ void registerReport(CLI::App& app, Runner& run) {
                         std::to_string(s->seed));
     CLI::Option* perTexel = cmd->add_flag("--per-texel", s->perTexel,
                                           "With a mesh: also per-texel bakes (shadowed, each --rays, 8 and 16 bits): error of "
-                                          "the written texels against a --reference-rays bake, PNG bytes, bake time (table "
-                                          "output only)");
+                                          "the written texels against a --reference-rays bake, PNG bytes, bake time (the "
+                                          "table, and per_texel in --json)");
     cmd->add_option("--texture-size", s->texel.size,
                     "With --per-texel: S x S images per primitive. Default: " + std::to_string(kDefaultTextureSize))
         ->check(CLI::Range(1, kMaxTextureSize))

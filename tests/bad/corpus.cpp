@@ -21,6 +21,7 @@
 
 #include "../fixtures.h"
 #include "../meshopt_fixture.h"
+#include "../texel_fixture.h"
 #include "shbake/lighting/coefficients.h"
 #include "shbake/transfer/volume.h"
 
@@ -35,6 +36,7 @@ const char* kindName(Kind k) {
         case Kind::Sh: return "sh";
         case Kind::Gltf: return "gltf";
         case Kind::Density: return "density";
+        case Kind::Texel: return "texel";
     }
     return "?";
 }
@@ -985,6 +987,31 @@ const std::vector<Entry>& entries() {
             });
         add({"exr-named.vdb", Kind::Density, E::Error, {"not a readable OpenVDB file"}, "an OpenEXR file named .vdb"},
             bytes([](const Gen& g) { return g.exr; }));
+
+        // ---- per-texel bakes (prt --per-texel, issue 16): tests/texel_fixture.h
+        auto texel = [&](Case c, fixtures::BoxOnPlaneFaults faults) {
+            c.kind = Kind::Texel;
+            add(std::move(c), [faults](const Gen&, const std::string& path) { fixtures::writeBoxOnPlane(path, 1, faults); });
+        };
+        texel({"texel-no-uvs.gltf", Kind::Texel, E::Error, {"meshes[0].primitives[0] (node 0) has no TEXCOORD_n for a per-texel bake"},
+               "the box on a plane without TEXCOORD attributes"},
+              {.noUvs = true});
+        texel({"texel-no-uv5.gltf", Kind::Texel, E::Error, {"meshes[0].primitives[0] (node 0) has no TEXCOORD_5 for a per-texel bake"},
+               "--uv 5 on a mesh with TEXCOORD_0 and _1", {}, {"--uv", "5"}},
+              {});
+        texel({"texel-uv-outside.gltf", Kind::Texel, E::Error,
+               {"TEXCOORD_1 of vertex 0 is (0.000000, 1.500000), outside [0, 1] (a per-texel bake does not wrap UVs)"},
+               "TEXCOORD_1 scaled by 1.5"},
+              {.uvScale = 1.5});
+        texel({"texel-uv-nan.gltf", Kind::Texel, E::Error, {"TEXCOORD_1 of vertex 0 is (nan, 1.000000), outside [0, 1]"},
+               "a NaN TEXCOORD_1"},
+              {.nanUv = true});
+        // 64 instances of the box and the ground at 16384² and lmax 8 (81
+        // coefficients): 65 × 2^28 texels × at least 1048 bytes, over 16 TiB,
+        // more than any machine's memory.
+        texel({"texel-oversize.gltf", Kind::Texel, E::Error, {"--texture-size 16384 needs"},
+               "--texture-size 16384 --lmax 8 on 64 instances", {}, {"--texture-size", "16384", "--lmax", "8"}},
+              {.boxInstances = 64});
         return v;
     }();
     return all;
@@ -1019,6 +1046,7 @@ void writeCorpus(const std::string& dir, const std::string& samples) {
     fs::copy_file(good + "/base.exr", good + "/" + kGoodProbe, fs::copy_options::overwrite_existing);
     save(good + "/" + kGoodSh, goodSh().dump(2));
     save(good + "/" + kGoodMesh, embedded(tetrahedron()));
+    fixtures::writeBoxOnPlane(good + "/" + kGoodTexel, 1);
     {
         DensityGrid d;
         d.size = {2, 2, 2};

@@ -12,7 +12,9 @@
 
 namespace shbake::corpus {
 
-enum class Kind { Probe, Sh, Gltf, Density };  // Density: an OpenVDB file (volume --density)
+// Density: an OpenVDB file (volume --density); Texel: a glTF for a per-texel
+// bake (prt --per-texel), whose UVs or sizes are what is wrong.
+enum class Kind { Probe, Sh, Gltf, Density, Texel };
 
 // What a command must do with the file.
 enum class Expect {
@@ -33,6 +35,9 @@ struct Case {
     // Commands that treat the file differently (e.g. `info` counts NaN
     // pixels instead of stopping at the first): command id -> expectation.
     std::map<std::string, Expect> byCommand = {};
+    // Arguments added to every command's (a per-texel bake's --uv or
+    // --texture-size).
+    std::vector<std::string> args = {};
 };
 
 // Every case, in a fixed order.
@@ -51,6 +56,7 @@ constexpr const char* kGoodProbe = "probe.exr";
 constexpr const char* kGoodSh = "sh.json";
 constexpr const char* kGoodMesh = "mesh.gltf";
 constexpr const char* kGoodDensity = "density.vdb";
+constexpr const char* kGoodTexel = "texel.gltf";
 
 const char* kindName(Kind);
 const char* expectName(Expect);

@@ -107,12 +107,19 @@ std::unique_ptr<ImageSource> openImage(const std::string& name, const unsigned c
 
 void writeImage(const std::string& path, int w, int h, int channels, const std::vector<float>& pixels,
                 const ImageMetadata& metadata) {
+    AtomicOutput out(path);
+    writeImage(out, w, h, channels, pixels, metadata);
+    out.commit();
+}
+
+void writeImage(AtomicOutput& out, int w, int h, int channels, const std::vector<float>& pixels,
+                const ImageMetadata& metadata) {
+    const std::string& path = out.path();
     const std::string ext = lowerExtension(path);
     const bool exr = ext == ".exr", hdr = ext == ".hdr", png = ext == ".png", display = png || ext == ".jpg" || ext == ".jpeg";
     if (!exr && !hdr && !display) throw Error(path, "unknown image extension '" + ext + "' (.exr, .hdr, .png, .jpg)");
     if (hdr && channels != 3) throw Error(path, "Radiance HDR has no alpha; write EXR or PNG");
 
-    AtomicOutput out(path);
     // Output files carry a time only when $SOURCE_DATE_EPOCH gives one
     // (reproducible-builds.org): the same bake must give the same bytes.
     ImageMetadata tags = metadata;
@@ -135,7 +142,6 @@ void writeImage(const std::string& path, int w, int h, int channels, const std::
         if (png) detail::writePng(path, out.tempPath(), w, h, channels, data.data(), tags);
         else detail::oiioPlugin().write(path, out.tempPath(), w, h, channels, data.data(), tags);  // JPEG
     }
-    out.commit();
 }
 
 }  // namespace shbake

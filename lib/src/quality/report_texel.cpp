@@ -96,4 +96,24 @@ std::string texelReportText(const TexelErrorTable& table) {
     return s;
 }
 
+nlohmann::ordered_json texelReportJson(const TexelErrorTable& table) {
+    nlohmann::ordered_json j;
+    j["path"] = table.mesh;
+    j["transfer"] = "shadowed";
+    j["lmax"] = table.lmax;
+    j["size"] = table.size;
+    j["texels"] = table.texels;
+    j["error"] = "of the written texels' lit luminance (quantised, decoded) against an unquantised reference bake";
+    nlohmann::ordered_json rows = nlohmann::ordered_json::array();
+    for (const TexelErrorRow& r : table.rows)
+        rows.push_back({{"rays", r.rays},
+                        {"bits", r.bits},
+                        {"seconds", r.seconds},
+                        {"luminance", {{"mean", r.error.mean}, {"rms", r.error.rms}, {"max", r.error.max}}},
+                        {"png_bytes", r.pngBytes},
+                        {"quantisation", r.quantisation}});
+    j["rows"] = rows;
+    return j;
+}
+
 }  // namespace shbake

@@ -8,6 +8,7 @@
 #include "shbake/core/error.h"
 #include "shbake/probe/image.h"
 #include "shbake/mesh/transfer_format.h"
+#include "shbake/transfer/glossy_transfer.h"
 
 namespace shbake {
 namespace {
@@ -135,16 +136,20 @@ std::uint64_t texelBakeBytes(const Scene& scene, const std::vector<char>& withSa
     return total;
 }
 
+void checkTexelMemory(const std::string& path, int size, std::uint64_t need, std::uint64_t available) {
+    if (need > available)
+        throw Error(path, "a per-texel bake at --texture-size " + std::to_string(size) + " needs " +
+                              std::to_string(need >> 20) + " MiB, more than the " + std::to_string(available >> 20) +
+                              " MiB of memory: use a smaller --texture-size or --lmax");
+}
+
 TexelSamples texelSamples(const Scene& scene, const std::vector<char>& withSamples, const TexelSettings& settings,
                           int lmax, int channels) {
     if (settings.size < 1 || settings.size > kMaxTextureSize)
         throw Error(scene.path, "--texture-size " + std::to_string(settings.size) + " is outside [1, " +
                                     std::to_string(kMaxTextureSize) + "]");
-    const std::uint64_t bytes = texelBakeBytes(scene, withSamples, settings, lmax, channels);
-    if (bytes > kMaxTexelBakeBytes)
-        throw Error(scene.path, "a per-texel bake at --texture-size " + std::to_string(settings.size) + " needs " +
-                                    std::to_string(bytes >> 20) + " MiB, over the limit of " +
-                                    std::to_string(kMaxTexelBakeBytes >> 20) + " MiB: use a smaller --texture-size or --lmax");
+    checkTexelMemory(scene.path, settings.size, texelBakeBytes(scene, withSamples, settings, lmax, channels),
+                     physicalMemoryBytes());
     // Check every primitive's UVs before allocating images.
     float maxCoord = 0;
     for (std::size_t p = 0; p < scene.primitives.size(); ++p) {
@@ -358,7 +363,8 @@ TexelOutput texelOutput(const Scene& scene, const TexelAtlas& atlas, const Trans
     return out;
 }
 
-void writeTexelExrs(const std::string& folder, const std::vector<TexelOutput>& outputs) {
+std::vector<std::unique_ptr<AtomicOutput>> writeTexelExrs(const std::string& folder, const std::vector<TexelOutput>& outputs) {
+    std::vector<std::unique_ptr<AtomicOutput>> files;
     for (const TexelOutput& out : outputs) {
         const nlohmann::json& j = out.instance.extras.at(kTransferExtrasKey);
         const nlohmann::json& images = j.at(kTexelMember).at("images");
@@ -367,9 +373,11 @@ void writeTexelExrs(const std::string& folder, const std::vector<TexelOutput>& o
             const ImageMetadata metadata{{"shbake:channel", images[k].at("channel").get<std::string>()},
                                          {"shbake:coefficients", images[k].at("coefficients").dump()},
                                          {"shbake:conventions", j.dump()}};
-            writeImage((std::filesystem::path(folder) / out.exrNames[k]).string(), size, size, 4, out.exr[k], metadata);
+            files.push_back(std::make_unique<AtomicOutput>((std::filesystem::path(folder) / out.exrNames[k]).string()));
+            writeImage(*files.back(), size, size, 4, out.exr[k], metadata);
         }
     }
+    return files;
 }
 
 }  // namespace shbake

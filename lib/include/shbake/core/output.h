@@ -42,6 +42,7 @@ public:
     ~AtomicOutput();
     AtomicOutput(const AtomicOutput&) = delete;
     AtomicOutput& operator=(const AtomicOutput&) = delete;
+    const std::string& path() const { return path_; }
     const std::string& tempPath() const { return temp_; }
     void commit();
 

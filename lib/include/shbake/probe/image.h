@@ -19,4 +19,11 @@ using ImageMetadata = std::vector<std::pair<std::string, std::string>>;
 void writeImage(const std::string& path, int width, int height, int channels, const std::vector<float>& pixels,
                 const ImageMetadata& metadata);
 
+// The same, into the temporary of `out` (the format follows out.path()),
+// left for the caller to commit: for outputs of several files that appear
+// together or not at all.
+class AtomicOutput;
+void writeImage(AtomicOutput& out, int width, int height, int channels, const std::vector<float>& pixels,
+                const ImageMetadata& metadata);
+
 }  // namespace shbake

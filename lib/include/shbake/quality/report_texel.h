@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "shbake/lighting/coefficients.h"
 #include "shbake/lighting/irradiance.h"
 #include "shbake/mesh/scene.h"
@@ -46,5 +48,10 @@ TexelErrorTable measureTexels(const Scene& scene, const SHCoefficients& lighting
 
 // The table as text, one row per ray count and depth.
 std::string texelReportText(const TexelErrorTable& table);
+
+// The table as the "per_texel" member of report --json (shbake-report/1):
+// mesh, size, lmax, texels and one row per ray count and depth (rays, bits,
+// seconds, luminance {mean, rms, max}, png_bytes, quantisation).
+nlohmann::ordered_json texelReportJson(const TexelErrorTable& table);
 
 }  // namespace shbake

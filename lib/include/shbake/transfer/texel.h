@@ -44,11 +44,13 @@
 #pragma once
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "shbake/core/output.h"
 #include "shbake/mesh/gltf.h"
 #include "shbake/mesh/scene.h"
 #include "shbake/mesh/texel_format.h"
@@ -59,9 +61,6 @@ namespace shbake {
 constexpr int kDefaultTextureSize = 256;
 constexpr int kMaxTextureSize = 16384;  // the largest texture WebGL 2 implementations guarantee none of
 constexpr int kTexelDilation = 2;       // gutter passes: bilinear filtering and mip level 1 stay inside
-// The most memory a per-texel bake may plan for (texelBakeBytes()): larger
-// bakes are refused before anything is allocated.
-constexpr std::uint64_t kMaxTexelBakeBytes = std::uint64_t(4) << 30;  // 4 GiB
 
 struct TexelSettings {
     int uvSet = -1;                  // TEXCOORD_n; -1: the highest each primitive has
@@ -99,10 +98,17 @@ int texelUvSet(const ScenePrimitive& prim, int requested);
 std::uint64_t texelBakeBytes(const Scene& scene, const std::vector<char>& withSamples, const TexelSettings& settings,
                              int lmax, int channels);
 
+// Throws Error(path, ...) with the bytes a per-texel bake at --texture-size
+// `size` needs when they exceed `available`, the machine's physical memory
+// (physicalMemoryBytes(): sysconf _SC_PHYS_PAGES × _SC_PAGE_SIZE) in
+// texelSamples: called before anything is allocated.
+void checkTexelMemory(const std::string& path, int size, std::uint64_t need, std::uint64_t available);
+
 // The samples of every primitive with withSamples[p]. Throws Error(scene.path,
 // cause) naming the primitive for a missing UV set, UVs outside [0, 1] or
-// not finite, a size outside [1, kMaxTextureSize] or a bake over
-// kMaxTexelBakeBytes (at lmax, channels), before allocating.
+// not finite, a size outside [1, kMaxTextureSize] or a bake needing more
+// than the physical memory (texelBakeBytes at lmax, channels), before
+// allocating.
 TexelSamples texelSamples(const Scene& scene, const std::vector<char>& withSamples, const TexelSettings& settings,
                           int lmax, int channels);
 
@@ -133,10 +139,12 @@ struct TexelOutput {
 TexelOutput texelOutput(const Scene& scene, const TexelAtlas& atlas, const TransferResult& t, const nlohmann::json& conventions,
                         int bits, int dilation, const std::string& exrPrefix);
 
-// Writes the EXR files of `outputs` into `folder` (each atomically: 4 float
-// channels R, G, B, A holding the image's four coefficients, and string
-// attributes shbake:channel, shbake:coefficients and shbake:conventions,
-// the primitive's metadata). Throws Error(file, cause).
-void writeTexelExrs(const std::string& folder, const std::vector<TexelOutput>& outputs);
+// Writes the EXR files of `outputs` into `folder` (4 float channels R, G,
+// B, A holding the image's four coefficients, and string attributes
+// shbake:channel, shbake:coefficients and shbake:conventions, the
+// primitive's metadata) as temporaries: the caller commits them once the
+// glTF is written, and a failure anywhere removes them all (output.h).
+// Throws Error(file, cause).
+std::vector<std::unique_ptr<AtomicOutput>> writeTexelExrs(const std::string& folder, const std::vector<TexelOutput>& outputs);
 
 }  // namespace shbake
