@@ -42,7 +42,8 @@ namespace {
 const std::string kCorpus = SHBAKE_BAD_CORPUS;
 
 // A command and how it is given a file of its kind: {in} is the corpus
-// file, {out} the output path, {probe}/{sh}/{mesh} the good inputs.
+// file, {out} the output path, {probe}/{sh}/{mesh} the good inputs, {args}
+// the case's Case::args (or the command's defaultArgs).
 struct Command {
     std::string id;     // test name part, and the key of Case::byCommand
     Kind kind;
@@ -50,6 +51,8 @@ struct Command {
     std::vector<std::string> args;
     std::string output; // file name of -o, "" when the result goes to stdout
     std::set<std::string> alsoWritten = {};  // beside it (volume: GRID.bin)
+    // What "{args}" in args stands for when the case gives no Case::args.
+    std::vector<std::string> defaultArgs = {};
 };
 
 const std::vector<Command>& commands() {
@@ -74,8 +77,9 @@ const std::vector<Command>& commands() {
         {"evaluate", Kind::Gltf, "evaluate", {"evaluate", "{in}", "--light", "{probe}", "-o", "{out}"}, "render.png"},
         {"report", Kind::Gltf, "report", {"report", "{probe}", "{in}"}, ""},
 
-        // At the default --texture-size (256²) and --lmax; the cases add theirs.
-        {"prt_texel", Kind::Texel, "prt", {"prt", "--per-texel", "--rays", "4", "{in}", "-o", "{out}"}, "baked.glb"},
+        // Small images at lmax 1, unless the case gives its own settings.
+        {"prt_texel", Kind::Texel, "prt", {"prt", "--per-texel", "--rays", "4", "{in}", "-o", "{out}", "{args}"}, "baked.glb",
+         {}, {"--texture-size", "16", "--lmax", "1"}},
 
         {"volume", Kind::Density, "volume",
          {"volume", "--density", "{in}", "--phase", "iso", "--grid", "2x2x2", "--rays", "4", "-o", "{out}"}, "grid.json", {"grid.bin"}},
@@ -160,9 +164,14 @@ std::string fingerprint(const std::string& path) {
 long peakLimitKiB() { return shbake::test::underAddressSanitizer() ? 3L << 19 : 1L << 20; }
 
 std::vector<std::string> argsOf(const Command& cmd, const std::string& input, const std::string& output,
-                                const std::vector<std::string>& extra = {}) {
+                                const std::vector<std::string>& caseArgs = {}) {
     std::vector<std::string> args;
     for (std::string a : cmd.args) {
+        if (a == "{args}") {
+            const std::vector<std::string>& extra = caseArgs.empty() ? cmd.defaultArgs : caseArgs;
+            args.insert(args.end(), extra.begin(), extra.end());
+            continue;
+        }
         if (a == "{in}") a = input;
         else if (a == "{out}") a = output;
         else if (a == "{probe}") a = kCorpus + "/good/" + kGoodProbe;
@@ -170,7 +179,6 @@ std::vector<std::string> argsOf(const Command& cmd, const std::string& input, co
         else if (a == "{mesh}") a = kCorpus + "/good/" + kGoodMesh;
         args.push_back(a);
     }
-    args.insert(args.end(), extra.begin(), extra.end());
     return args;
 }
 

@@ -997,7 +997,7 @@ const std::vector<Entry>& entries() {
                "the box on a plane without TEXCOORD attributes"},
               {.noUvs = true});
         texel({"texel-no-uv5.gltf", Kind::Texel, E::Error, {"meshes[0].primitives[0] (node 0) has no TEXCOORD_5 for a per-texel bake"},
-               "--uv 5 on a mesh with TEXCOORD_0 and _1", {}, {"--uv", "5"}},
+               "--uv 5 on a mesh with TEXCOORD_0 and _1", {}, {"--uv", "5", "--texture-size", "16", "--lmax", "1"}},
               {});
         texel({"texel-uv-outside.gltf", Kind::Texel, E::Error,
                {"TEXCOORD_1 of vertex 0 is (0.000000, 1.500000), outside [0, 1] (a per-texel bake does not wrap UVs)"},

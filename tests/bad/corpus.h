@@ -35,8 +35,9 @@ struct Case {
     // Commands that treat the file differently (e.g. `info` counts NaN
     // pixels instead of stopping at the first): command id -> expectation.
     std::map<std::string, Expect> byCommand = {};
-    // Arguments added to every command's (a per-texel bake's --uv or
-    // --texture-size).
+    // Settings of the commands that take them ("{args}" in
+    // tests/corpus_test.cpp: a per-texel bake's --uv, --texture-size and
+    // --lmax), in place of their defaults.
     std::vector<std::string> args = {};
 };
 
