@@ -1009,7 +1009,7 @@ const std::vector<Entry>& entries() {
         // 64 instances of the box and the ground at 16384² and lmax 8 (81
         // coefficients): 65 × 2^28 texels × at least 1048 bytes, over 16 TiB,
         // more than any machine's memory.
-        texel({"texel-oversize.gltf", Kind::Texel, E::Error, {"--texture-size 16384 needs"},
+        texel({"texel-oversize.gltf", Kind::Texel, E::Error, {"MiB of memory: use a smaller --texture-size or --lmax"},
                "--texture-size 16384 --lmax 8 on 64 instances", {}, {"--texture-size", "16384", "--lmax", "8"}},
               {.boxInstances = 64});
         return v;
