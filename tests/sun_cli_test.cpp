@@ -140,7 +140,9 @@ TEST(SunCli, ReportMeetsTheGoalOnTheSampleProbes) {
         EXPECT_EQ((*zh3)["bytes"], 60);  // 15 floats
         // ZH3 against linear SH (L1, 12 floats): the issue asks for 2x in mean error. The sky's sun makes its
         // lighting nearly zonal (4.3x here); the studio's several sources do not (1.5x: not met, and not asserted).
-        if (probe == kSky) EXPECT_LT(2 * (*zh3)["luminance"]["mean"].get<double>(), (*l1)["luminance"]["mean"].get<double>());
+        if (probe == kSky) {
+            EXPECT_LT(2 * (*zh3)["luminance"]["mean"].get<double>(), (*l1)["luminance"]["mean"].get<double>());
+        }
         // zh3-fitted (15 floats, the axis fitted to band 2): 4.3x (sky) and 4.5x (studio). It was designed after
         // the studio's 1.5x, so these two are not held out; sun_test's analytic probes are.
         ASSERT_TRUE(fitted) << probe;

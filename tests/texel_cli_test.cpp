@@ -120,7 +120,7 @@ TEST(PrtPerTexel, BakesValidatesAndRendersCloserThanPerVertex) {
 
     // Renders from one camera: per-texel (the albedo applied per pixel),
     // low-poly per-vertex, dense per-vertex (the reference).
-    for (const std::string& name : {"texel", "vertex", "dense"}) {
+    for (const char* name : {"texel", "vertex", "dense"}) {
         const RunResult r = cli({"evaluate", dir + "/" + name + ".glb", "--light", shbake::test::samplePath("studio.exr"), "-o",
                                  dir + "/" + name + ".exr", "--size", "96x96", "--pitch", "35", "--yaw", "30", "--samples", "1"});
         ASSERT_EQ(r.status, 0) << r;
@@ -235,7 +235,9 @@ TEST(PrtPerTexel, ReportJsonHasTheTexelRows) {
         // At 256 rays no texel is off by its whole value (measured 0.34;
         // at 16 rays a texel in the box's shadow is off by 4.2 times its
         // small reference).
-        if (key.first == 256) EXPECT_LT(max, 1);
+        if (key.first == 256) {
+            EXPECT_LT(max, 1);
+        }
         EXPECT_GT(row["seconds"].get<double>(), 0) << key.first;
         EXPECT_LT(row["seconds"].get<double>(), 30) << key.first;  // a 32² bake; not a timing assertion, a unit check (seconds, not ms)
         // PNG bytes: 2 atlases × 3 RGBA images (9 coefficients) of 32² texels
