@@ -24,6 +24,7 @@ add_library(shbake SHARED
   src/lighting/presets.cpp
   src/lighting/sun.cpp
   src/lighting/basis.cpp
+  src/lighting/prefilter.cpp
   src/core/format.cpp
   src/quality/quality.cpp
   src/quality/glossy_quality.cpp
@@ -41,6 +42,7 @@ add_library(shbake SHARED
   src/transfer/brdf.cpp
   src/transfer/glossy_transfer.cpp
   src/mesh/gltf_write.cpp
+  src/mesh/gltf_lights.cpp
   src/mesh/transfer_format.cpp
   src/render/load_render.cpp
 )

@@ -23,7 +23,7 @@ add_dependencies(shbake_test_util shbake-cli shbake_launcher)
 
 # Unit tests mirror lib modules (tests/<module>_test.cpp); CLI tests drive the
 # installed-layout binary through tests/cli_test.cpp.
-set(SHBAKE_UNIT_TESTS math transfer_format sh rotation layout probe colour image projection window irradiance coefficients matrix gltf output presets render scene sampling raytrace transfer brdf glossy_transfer glossy_quality report hardcases meshopt sun basis render_lights volume texel)
+set(SHBAKE_UNIT_TESTS math transfer_format sh rotation layout probe colour image projection window irradiance coefficients matrix gltf output presets render scene sampling raytrace transfer brdf glossy_transfer glossy_quality report hardcases meshopt sun basis render_lights volume texel prefilter gltf_lights)
 foreach(t ${SHBAKE_UNIT_TESTS})
   add_executable(${t}_test ${t}_test.cpp)
   target_link_libraries(${t}_test PRIVATE shbake_test_util TBB::tbb GTest::gtest_main)
@@ -139,6 +139,21 @@ add_test(NAME pipeline_engines COMMAND pipeline_test --gtest_filter=Engines.*)
 add_test(NAME pipeline_depfile COMMAND pipeline_test --gtest_filter=Depfile.*)
 add_test(NAME pipeline_compact COMMAND pipeline_test --gtest_filter=Compact.*)
 set_tests_properties(pipeline_stale pipeline_optimisers pipeline_engines pipeline_depfile pipeline_compact PROPERTIES TIMEOUT 600)
+
+# prt --ibl / --sun: EXT_lights_image_based read by Babylon.js's loader,
+# KHR_lights_punctual by glTF-Transform (both from tests/npm).
+add_executable(gltf_lights_cli_test gltf_lights_cli_test.cpp)
+target_link_libraries(gltf_lights_cli_test PRIVATE shbake_test_util GTest::gtest_main)
+target_compile_definitions(gltf_lights_cli_test PRIVATE
+  SHBAKE_SAMPLES="${PROJECT_SOURCE_DIR}/samples"
+  SHBAKE_VALIDATE="${CMAKE_CURRENT_SOURCE_DIR}/validate.mjs"
+  SHBAKE_NPM="${CMAKE_CURRENT_SOURCE_DIR}/npm"
+  SHBAKE_BABYLON_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/babylon_ibl.mjs"
+  SHBAKE_PUNCTUAL_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/punctual_lights.mjs"
+  SHBAKE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+add_dependencies(gltf_lights_cli_test shbake-cli)
+add_test(NAME gltf_lights_cli COMMAND gltf_lights_cli_test)
+set_tests_properties(gltf_lights_cli PROPERTIES TIMEOUT 600)
 
 # --sun end to end (issue 19): project, matrix, irradiance, report.
 add_executable(sun_cli_test sun_cli_test.cpp)

@@ -25,6 +25,7 @@
 #include "shbake/transfer/glossy_transfer.h"
 #include "shbake/quality/glossy_quality.h"
 #include "shbake/transfer/texel.h"
+#include "shbake/mesh/gltf_lights.h"
 
 namespace shbake::cli {
 
@@ -55,6 +56,10 @@ struct PrtSettings {
     TexelSettings texel;                   // --uv, --texture-size
     int texelBits = kDefaultTexelBits;     // --texel-bits
     std::string depfile;
+    std::string ibl;                       // --ibl PROBE: EXT_lights_image_based (gltf_lights.h)
+    int iblSize = kDefaultIblSize;         // --ibl-size
+    LightingSettings iblLighting;          // --sun: its sources as KHR_lights_punctual
+    std::shared_ptr<const GltfRootAdditions> root;  // what --ibl and --sun add, made before the bake
 };
 
 bool matchesAny(const std::vector<std::string>& globs, const std::string& name) {
@@ -95,8 +100,43 @@ void writeBake(const PrtSettings& s, const GltfDocument& doc, const Scene& scene
     assetExtras["receivers"] = s.receivers;
     assetExtras["blockers"] = s.blockers;
     assetExtras["degenerateTriangles"] = scene.degenerateTriangles;
-    writeGltfWithAttributes(doc, added, {{"shbake", assetExtras}}, s.output, s.compress);
-    writeDepfile(s.depfile, s.output, doc.files(), false);
+    writeGltfWithAttributes(doc, added, {{"shbake", assetExtras}}, s.output, s.compress, s.root ? *s.root : GltfRootAdditions{});
+    std::vector<std::string> read = doc.files();
+    if (!s.ibl.empty()) read.push_back(s.ibl);
+    writeDepfile(s.depfile, s.output, read, false);
+}
+
+// --ibl PROBE (and --sun): the probe's lmax 2 SH (the residual, with --sun)
+// and GGX cube chain as EXT_lights_image_based, its sources as
+// KHR_lights_punctual. The texels are gathered at about the density of the
+// first mip (6 S^2 texels or more).
+std::shared_ptr<const GltfRootAdditions> prtLights(const PrtSettings& s, const Context& ctx) {
+    if (s.ibl.empty()) return nullptr;
+    const Lighting lighting = prepareLighting(ctx, s.ibl, ProbeOptions{}, s.iblLighting);
+    ProbeReader probe(s.ibl, ProbeOptions{});
+    const double texels = double(probe.header().width) * probe.header().height;
+    const int downsample = std::max(1, int(std::floor(std::sqrt(texels / (6.0 * s.iblSize * s.iblSize)))));
+    // The sources taken out (the first lights.size() of the search, as
+    // removeSources takes them): their excess, negated, at full resolution.
+    ProbeTexels taken;
+    if (!lighting.sh.lights.empty()) {
+        const SourceSearch search = searchSources(s.ibl, ProbeOptions{}, s.iblLighting);
+        for (std::size_t k = 0; k < lighting.sh.lights.size(); ++k)
+            for (std::size_t j = 0; j < search.sources[k].texels.size(); ++j) {
+                const std::size_t index = search.sources[k].texels[j];
+                const Texel t = texelGeometry(search.layout, int(index % search.width), int(index / search.width), search.width,
+                                              search.height);
+                const RGB& e = search.sources[k].excess[j];
+                taken.x.push_back(t.vector[0]), taken.y.push_back(t.vector[1]), taken.z.push_back(t.vector[2]);
+                taken.r.push_back(-e[0]), taken.g.push_back(-e[1]), taken.b.push_back(-e[2]);
+            }
+    }
+    const ImageBasedLight ibl = imageBasedLight(lighting.sh, gatherTexels(probe, downsample), s.iblSize, &taken);
+    ctx.note(s.ibl + ": EXT_lights_image_based, " + std::to_string(ibl.faces.size()) + " mips of " + std::to_string(s.iblSize) +
+             "^2 down to " + std::to_string(kIblMinSize) + "^2 (probe downsampled " + std::to_string(downsample) + "x)" +
+             (lighting.sh.lights.empty() ? std::string() : ", " + std::to_string(lighting.sh.lights.size()) +
+                                                               " KHR_lights_punctual directional lights"));
+    return std::make_shared<const GltfRootAdditions>(lightAdditions(&ibl, lighting.sh.lights));
 }
 
 // --brdf phong=S | material: a glossy transfer matrix per vertex
@@ -206,8 +246,9 @@ void checkPrtUsage(const PrtSettings& s) {
     if (s.output.empty()) throw UsageError("an output is needed: -o OUT.glb or -o OUT.gltf");
     const std::string ext = std::filesystem::path(s.output).extension().string();
     if (ext != ".glb" && ext != ".gltf") throw UsageError("the output must end in .glb or .gltf: " + s.output);
-    refuseOverwritingInputs(s.output, {s.mesh});
+    refuseOverwritingInputs(s.output, s.ibl.empty() ? std::vector<std::string>{s.mesh} : std::vector<std::string>{s.mesh, s.ibl});
     checkDepfile(s.depfile, s.output);
+    if (s.iblLighting.sunRequested() && s.ibl.empty()) throw UsageError("--sun takes its sources from the --ibl probe: give --ibl PROBE");
 }
 
 // The mesh read, its scene in the world frame, and which primitives receive
@@ -464,6 +505,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
     const auto t0 = std::chrono::steady_clock::now();
     const PrtScene ps(s, ctx);
     PrtSettings eff = s;
+    eff.root = prtLights(s, ctx);
     if (s.brdf.model == BrdfModel::Material && allDiffuseMaterials(ps)) {
         ctx.note("--brdf material: every receiver has roughness 1 and metallic 0 (a diffuse material): diffuse transfer vectors");
         eff.brdf = {BrdfModel::Lambert, 0};
@@ -586,6 +628,17 @@ void registerPrt(CLI::App& app, Runner& run) {
                                                       std::to_string(kDefaultTexelBits))
         ->check(CLI::IsMember({8, 16}))
         ->needs(perTexel);
+    CLI::Option* ibl = cmd->add_option("--ibl", s->ibl,
+                    "Also write the probe's image-based light as EXT_lights_image_based (Babylon.js): its lmax 2 irradiance "
+                    "coefficients and a GGX-prefiltered cube map chain of RGBD PNGs, the default scene's light");
+    cmd->add_option("--ibl-size", s->iblSize, "With --ibl: the cube faces of the first mip, a power of two from " +
+                                                  std::to_string(kIblMinSize) + " to " + std::to_string(kMaxIblSize) +
+                                                  "; mips halve down to " + std::to_string(kIblMinSize) + ". Default: " +
+                                                  std::to_string(kDefaultIblSize))
+        ->check(CLI::IsMember([] { std::vector<int> v; for (int n = kIblMinSize; n <= kMaxIblSize; n *= 2) v.push_back(n); return v; }()))
+        ->needs(ibl);
+    addSunOption(*cmd, s->iblLighting, "With --ibl: each light goes into the glTF as a KHR_lights_punctual directional light, "
+                                       "and the irradiance coefficients hold the residual");
     addGltfOptions(*cmd, s->gltfOptions);
     addDepfileOption(*cmd, s->depfile);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runPrt(*s, ctx); }; });

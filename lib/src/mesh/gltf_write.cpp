@@ -312,6 +312,32 @@ public:
         }
     }
 
+    // GltfRootAdditions: images, root and scene extensions, nodes.
+    void addRoot(const GltfRootAdditions& root) {
+        for (const std::string& name : root.extensionsUsed)
+            if (out_.contains("extensions") && out_["extensions"].contains(name))
+                fail("the input already has " + name + " at its root; shbake adds its own only to a file without one");
+        if (!out_.contains("images") && !root.pngImages.empty()) out_["images"] = json::array();
+        const int first = int(out_.value("images", json::array()).size());
+        for (const std::vector<unsigned char>& png : root.pngImages)
+            out_["images"].push_back({{"bufferView", addView(png.data(), png.size(), 0, json::object())}, {"mimeType", "image/png"}});
+        if (root.extensions) mergeObject(out_["extensions"], root.extensions(first));
+        const int scene = out_.value("scene", 0);
+        const bool hasScene = out_.contains("scenes") && scene < int(out_["scenes"].size());
+        if ((!root.nodes.empty() || !root.sceneExtensions.empty()) && !hasScene) fail("has no default scene to add lights to");
+        for (const json& node : root.nodes) {
+            if (!out_.contains("nodes")) out_["nodes"] = json::array();
+            out_["scenes"][scene]["nodes"].push_back(out_["nodes"].size());
+            out_["nodes"].push_back(node);
+        }
+        if (!root.sceneExtensions.empty()) mergeObject(out_["scenes"][scene]["extensions"], root.sceneExtensions);
+        for (const std::string& name : root.extensionsUsed) {
+            json& used = out_["extensionsUsed"];
+            if (!used.is_array()) used = json::array();
+            if (std::find(used.begin(), used.end(), name) == used.end()) used.push_back(name);
+        }
+    }
+
     // External images into the output (bufferView or data URI).
     void embedImages(bool glb) {
         if (!out_.contains("images")) return;
@@ -701,7 +727,8 @@ private:
 }  // namespace
 
 void writeGltfWithAttributes(const GltfDocument& doc, const std::vector<InstanceAttributes>& added,
-                             const nlohmann::json& assetExtras, const std::string& path, GltfCompression compression) {
+                             const nlohmann::json& assetExtras, const std::string& path, GltfCompression compression,
+                             const GltfRootAdditions& root) {
     const std::string ext = lower(fs::path(path).extension().string());
     if (ext != ".glb" && ext != ".gltf") throw Error(path, "the output must be a .gltf or a .glb file");
     const bool glb = ext == ".glb";
@@ -712,6 +739,7 @@ void writeGltfWithAttributes(const GltfDocument& doc, const std::vector<Instance
         w.undraco();
         w.instances(added);
         w.embedImages(glb);
+        w.addRoot(root);
         if (compression == GltfCompression::Meshopt) w.compressMeshopt();
         if (compression == GltfCompression::Draco) w.compressDraco();
         bytes = w.finish(glb, assetExtras);

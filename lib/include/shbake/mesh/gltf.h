@@ -8,6 +8,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -109,6 +110,21 @@ struct InstanceAttributes {
     std::vector<AddedImage> images;
 };
 
+// What an output gains at its root (gltf_lights.h builds it): PNG images
+// appended to images[] (each a bufferView), extensions merged into the root's
+// `extensions` (built by `extensions` once the first added image's index is
+// known), nodes appended to nodes[] and to the default scene's root nodes,
+// members merged into the default scene's `extensions`, and names added to
+// extensionsUsed. An extension the input already has at its root is refused
+// (Error), not merged.
+struct GltfRootAdditions {
+    std::vector<std::vector<unsigned char>> pngImages;
+    std::function<nlohmann::json(int firstImage)> extensions;
+    std::vector<nlohmann::json> nodes;
+    nlohmann::json sceneExtensions = nlohmann::json::object();
+    std::vector<std::string> extensionsUsed;
+};
+
 // How writeGltfWithAttributes compresses its output's bufferViews.
 enum class GltfCompression {
     None,
@@ -147,11 +163,11 @@ enum class GltfCompression {
 //    copies share every accessor but the added ones;
 //  - each added attribute is an accessor of its own bufferView, 4-byte
 //    aligned: 16-byte FLOAT elements, or normalized SHORT (8) or BYTE (4);
-//  - `assetExtras` is merged into asset.extras;
+//  - `assetExtras` is merged into asset.extras; `root` is added (GltfRootAdditions);
 //  - with `compression`, bufferViews are compressed (GltfCompression).
 // Throws Error(path, cause); nothing is left at `path` on failure.
 void writeGltfWithAttributes(const GltfDocument& doc, const std::vector<InstanceAttributes>& added,
                              const nlohmann::json& assetExtras, const std::string& path,
-                             GltfCompression compression = GltfCompression::None);
+                             GltfCompression compression = GltfCompression::None, const GltfRootAdditions& root = {});
 
 }  // namespace shbake
