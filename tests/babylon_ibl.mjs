@@ -26,8 +26,17 @@ import { pathToFileURL } from 'node:url';
 
 const [npmDir, glbFile, shFile] = process.argv.slice(2);
 const mod = (p) => import(pathToFileURL(path.join(npmDir, 'node_modules', p)).href);
-const core = await mod('@babylonjs/core/index.js');
-await mod('@babylonjs/loaders/glTF/index.js');
+// Only the modules used (the whole index takes seconds to load).
+const core = {
+  ...(await mod('@babylonjs/core/Engines/nullEngine.js')),
+  ...(await mod('@babylonjs/core/scene.js')),
+  ...(await mod('@babylonjs/core/Loading/sceneLoader.js')),
+  ...(await mod('@babylonjs/core/Materials/Textures/rawCubeTexture.js')),
+  ...(await mod('@babylonjs/core/Materials/Textures/internalTexture.js')),
+  ...(await mod('@babylonjs/core/Maths/math.vector.js')),
+  ...(await mod('@babylonjs/core/Misc/logger.js')),
+};
+await mod('@babylonjs/loaders/glTF/2.0/index.js');
 
 let captured = null;
 core.RawCubeTexture.prototype.updateRGBDAsync = function (data, sphericalPolynomial, lodScale, lodOffset) {
@@ -120,3 +129,6 @@ console.log(JSON.stringify({
   lodGenerationScale: captured.lodScale,
   mips: captured.data.map((faces) => faces.map(ihdr)),
 }));
+scene.dispose();
+engine.dispose();
+process.exit(0);  // nothing is left to do; do not wait for timers the loader left behind

@@ -48,7 +48,7 @@
 
 namespace shbake {
 
-constexpr int kDefaultIblSize = 64;  // --ibl-size
+constexpr int kDefaultIblSize = 32;  // --ibl-size: brute-force prefiltering costs ~36 S^4 texel pairs
 constexpr int kMaxIblSize = 512;
 constexpr int kIblMinSize = 8;       // the last mip's faces (roughness 1)
 
