@@ -109,6 +109,14 @@ TEST(Ibl, BadInputWritesNothing) {
     r = cli({"prt", kSuzanne, "--transfer", "unshadowed", "--sun", "1", "-o", out});
     EXPECT_EQ(r.status, 2) << r.err;
     EXPECT_FALSE(std::filesystem::exists(out));
+    // An input that has EXT_lights_image_based already: refused, not merged.
+    const std::string first = dir + "/first.glb", second = dir + "/second.glb";
+    ASSERT_EQ(cli({"-q", "prt", kSuzanne, "--transfer", "unshadowed", "--lmax", "0", "--ibl", kSky, "--ibl-size", "8", "-o", first}).status, 0);
+    r = cli({"-q", "prt", first, "--transfer", "unshadowed", "--lmax", "0", "--ibl", kSky, "--ibl-size", "8", "-o", second});
+    EXPECT_EQ(r.status, 1);
+    EXPECT_NE(r.err.find("already has EXT_lights_image_based"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(second));
 }
 
 }  // namespace
