@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 
+#include <emmintrin.h>
 #include <tbb/parallel_for.h>
 
 #include "shbake/core/error.h"
@@ -41,6 +42,7 @@ public:
         const int b0 = b0_, b1 = std::min(bh_, b0 + bandBlocks_), y0 = b0 * n_, rows = std::min(h_.height, b1 * n_) - y0;
         b0_ = b1;
         probe_.readRows(y0, rows, rgb_);
+        if (latlong_ && n_ == 1) return nextTexels(t, y0, rows);
         acc_.assign(std::size_t(b1 - b0) * bw_, {});
         tbb::parallel_for(b0, b1, [&](int b) {
             std::array<double, 7>* row = &acc_[std::size_t(b - b0) * bw_];
@@ -79,6 +81,26 @@ public:
     }
 
 private:
+    // A lat-long band without downsampling: each block is one texel, so D
+    // is the texel's turned vector and L its pixel (no sums, no division).
+    bool nextTexels(ProbeTexels& t, int y0, int rows) {
+        const std::size_t w = h_.width, before = t.size(), count = std::size_t(rows) * w;
+        for (auto* v : {&t.x, &t.y, &t.z, &t.r, &t.g, &t.b}) v->resize(before + count);
+        tbb::parallel_for(0, rows, [&](int r) {
+            // Every lat-long texel has a solid angle > 0 (layout.cpp), so every one is kept.
+            const Vec3 v = texelGeometry(h_.layout, 0, y0 + r, h_.width, h_.height).vector;
+            const std::size_t at = before + std::size_t(r) * w;
+            double *x = &t.x[at], *y = &t.y[at], *z = &t.z[at], *lr = &t.r[at], *lg = &t.g[at], *lb = &t.b[at];
+            const float* px = &rgb_[std::size_t(r) * w * 3];
+            for (std::size_t c = 0; c < w; ++c) {
+                x[c] = v[0] * cosA_[c] - v[2] * sinA_[c], y[c] = v[1], z[c] = v[2] * cosA_[c] + v[0] * sinA_[c];
+                lr[c] = px[3 * c], lg[c] = px[3 * c + 1], lb[c] = px[3 * c + 2];
+            }
+        });
+        if (before == 0 || t.rows > 0) t.rows += rows, t.columns = int(w), t.uniform = int(w), t.step = 2 * std::numbers::pi / w;
+        return true;
+    }
+
     ProbeReader& probe_;
     const ProbeHeader& h_;
     int n_, bw_, bh_, bandBlocks_, b0_ = 0;
@@ -188,20 +210,32 @@ double roughAcos(double t) {
 // whole row's.
 constexpr int kEntry = 9;
 
+// Normals per task of the runs' kernel: all read each row's table in turn.
+constexpr std::size_t kRunNormals = 64;
+
 void buildRow(const ProbeTexels& t, std::size_t first, int uniform, double* p) {
-    double sum[kEntry] = {}, comp[kEntry] = {};
+    // Channels 0-7 two at a time in SSE2, channel 8 alone: each lane does the
+    // scalar TwoSum's operations in its order.
+    __m128d sum[4] = {}, comp[4] = {};
+    double sum8 = 0, comp8 = 0;
+    const double *x = &t.x[first], *y = &t.y[first], *z = &t.z[first], *r = &t.r[first], *g = &t.g[first], *b = &t.b[first];
     for (int c = 0;; ++c) {
-        for (int j = 0; j < kEntry; ++j) p[std::size_t(c) * kEntry + j] = sum[j] + comp[j];
+        double* e = p + std::size_t(c) * kEntry;
+        for (int j = 0; j < 4; ++j) _mm_storeu_pd(e + 2 * j, _mm_add_pd(sum[j], comp[j]));
+        e[8] = sum8 + comp8;
         if (c == uniform) break;
-        const std::size_t k = first + c;
-        const double term[kEntry] = {t.x[k] * t.r[k], t.x[k] * t.g[k], t.x[k] * t.b[k],
-                                     t.y[k] * t.r[k], t.y[k] * t.g[k], t.y[k] * t.b[k],
-                                     t.z[k] * t.r[k], t.z[k] * t.g[k], t.z[k] * t.b[k]};
-        for (int j = 0; j < kEntry; ++j) {
-            const double next = sum[j] + term[j], back = next - sum[j];
-            comp[j] += (sum[j] - (next - back)) + (term[j] - back);
+        const __m128d term[4] = {_mm_mul_pd(_mm_set1_pd(x[c]), _mm_set_pd(g[c], r[c])),
+                                 _mm_mul_pd(_mm_set_pd(y[c], x[c]), _mm_set_pd(r[c], b[c])),
+                                 _mm_mul_pd(_mm_set1_pd(y[c]), _mm_set_pd(b[c], g[c])),
+                                 _mm_mul_pd(_mm_set1_pd(z[c]), _mm_set_pd(g[c], r[c]))};
+        for (int j = 0; j < 4; ++j) {
+            const __m128d next = _mm_add_pd(sum[j], term[j]), back = _mm_sub_pd(next, sum[j]);
+            comp[j] = _mm_add_pd(comp[j], _mm_add_pd(_mm_sub_pd(sum[j], _mm_sub_pd(next, back)), _mm_sub_pd(term[j], back)));
             sum[j] = next;
         }
+        const double term8 = z[c] * b[c], next = sum8 + term8, back = next - sum8;
+        comp8 += (sum8 - (next - back)) + (term8 - back);
+        sum8 = next;
     }
 }
 
@@ -265,23 +299,58 @@ void checkRun(const RunNormal& f, const RunRow& w, int& s, int& n) {
     }
 }
 
+// The sinusoid's part of a row's runs for normals [0, count) (m, psi, both
+// readable up to an even count): t = m q and, where |t| < 1, the run's ends
+// xlo < xhi in column units (h = roughAcos(t), lo = ψ + h mod 2π, xlo =
+// lo/Δ − ½, xhi = xlo + 2(π − h)/Δ). Two normals at a time in SSE2 (x86-64's
+// baseline), each lane doing roughAcos's operations in its order: the bits
+// of the scalar expression.
+struct RunEnds {
+    double t[kRunNormals], xlo[kRunNormals], xhi[kRunNormals];
+};
+void runEnds(const double* m, const double* psi, std::size_t count, double q, double invStep, RunEnds& out) {
+    const __m128d vq = _mm_set1_pd(q), inv = _mm_set1_pd(invStep), one = _mm_set1_pd(1), zero = _mm_setzero_pd();
+    const __m128d pi = _mm_set1_pd(kPi), twoPi = _mm_set1_pd(2 * kPi), two = _mm_set1_pd(2), half = _mm_set1_pd(0.5);
+    const __m128d signBit = _mm_set1_pd(-0.0);
+    auto select = [](__m128d mask, __m128d a, __m128d b) { return _mm_or_pd(_mm_and_pd(mask, a), _mm_andnot_pd(mask, b)); };
+    for (std::size_t i = 0; i < count; i += 2) {
+        const __m128d t = _mm_mul_pd(_mm_loadu_pd(m + i), vq);
+        // roughAcos of t clamped to [−1, 1] (a NaN t becomes 1; only |t| < 1 is used).
+        const __m128d tc = _mm_max_pd(_mm_min_pd(t, one), _mm_set1_pd(-1));
+        const __m128d a = _mm_andnot_pd(signBit, tc);
+        __m128d p = _mm_mul_pd(_mm_set1_pd(-0.0012624911), a);
+        p = _mm_mul_pd(_mm_add_pd(p, _mm_set1_pd(0.0066700901)), a);
+        p = _mm_mul_pd(_mm_sub_pd(p, _mm_set1_pd(0.0170881256)), a);
+        p = _mm_mul_pd(_mm_add_pd(p, _mm_set1_pd(0.0308918810)), a);
+        p = _mm_mul_pd(_mm_sub_pd(p, _mm_set1_pd(0.0501743046)), a);
+        p = _mm_mul_pd(_mm_add_pd(p, _mm_set1_pd(0.0889789874)), a);
+        p = _mm_mul_pd(_mm_sub_pd(p, _mm_set1_pd(0.2145988016)), a);
+        p = _mm_add_pd(p, _mm_set1_pd(1.5707963050));
+        const __m128d r = _mm_mul_pd(_mm_sqrt_pd(_mm_sub_pd(one, a)), p);
+        const __m128d h = select(_mm_cmplt_pd(tc, zero), _mm_sub_pd(pi, r), r);
+        __m128d lo = _mm_add_pd(_mm_loadu_pd(psi + i), h);
+        lo = select(_mm_cmpge_pd(lo, twoPi), _mm_sub_pd(lo, twoPi), lo);
+        const __m128d xlo = _mm_sub_pd(_mm_mul_pd(lo, inv), half);
+        _mm_storeu_pd(out.t + i, t);
+        _mm_storeu_pd(out.xlo + i, xlo);
+        _mm_storeu_pd(out.xhi + i, _mm_add_pd(xlo, _mm_mul_pd(_mm_mul_pd(two, _mm_sub_pd(pi, h)), inv)));
+    }
+}
+
 // Σ max(0, n·D_k) L_k over one row's uniform blocks: the run of blocks
-// [s, s+n) (mod U), summed from its prefix sums.
-RGB rowIrradiance(const RunNormal& f, const RunRow& w) {
+// [s, s+n) (mod U), summed from its prefix sums; `ends` from runEnds.
+inline __attribute__((always_inline)) RGB rowIrradiance(const RunNormal& f, const RunRow& w, const RunEnds& ends, std::size_t i) {
     const int U = w.U;
     int s = 0, n = 0;
     bool decided;
-    const double t = f.m * w.q;
+    const double t = ends.t[i];
     if (t > -1 && t < 1) {
-        const double h = roughAcos(t);
-        double lo = f.psi + h;
-        if (lo >= 2 * kPi) lo -= 2 * kPi;
         // In column units (block c's centre at c, the circle `period` = 2π/Δ
         // around: U, or more when a narrower last block follows the uniform
         // ones), the run holds the blocks with x_lo < c < x_hi, then (wrapping)
         // those with c < x_hi − period.
         const double period = 2 * kPi * w.invStep;
-        const double xlo = lo * w.invStep - 0.5, xhi = xlo + 2 * (kPi - h) * w.invStep;
+        const double xlo = ends.xlo[i], xhi = ends.xhi[i];
         const double xw = xhi - period;
         const int a = floorInt(xlo), b = floorInt(xhi);
         const int nA = std::max(0, std::min(b, U - 1) - a);
@@ -324,7 +393,8 @@ RGB rowIrradiance(const RunNormal& f, const RunRow& w) {
 // The runs' sums of lat-long rows, added row after row to each normal's.
 class RunKernel {
 public:
-    explicit RunKernel(const std::vector<Vec3>& normals) : run_(normals.size()), out_(normals.size(), RGB{0, 0, 0}) {
+    explicit RunKernel(const std::vector<Vec3>& normals)
+        : run_(normals.size()), m_(normals.size() + 1, 0.0), psi_(normals.size() + 1, 0.0), out_(normals.size(), RGB{0, 0, 0}) {
         tbb::parallel_for(std::size_t(0), normals.size(), [&](std::size_t i) {
             const Vec3 u = unitNormal(normals[i]);
             if (u == Vec3{0, 0, 0}) return;
@@ -333,6 +403,7 @@ public:
             f.psi = std::atan2(u[2], u[0]);
             if (f.psi < 0) f.psi += 2 * kPi;
             f.m = u[1] / std::hypot(u[0], u[2]);
+            m_[i] = f.m, psi_[i] = f.psi;
         });
     }
 
@@ -345,7 +416,6 @@ public:
         const int band = int(std::max<std::size_t>(1, (std::size_t(1) << 19) / (rowDoubles * sizeof(double))));
         table_.resize(rowDoubles * std::min(band, t.rows));
         rows_.resize(std::min(band, t.rows));
-        constexpr std::size_t kNormals = 64;
         for (int r0 = 0; r0 < t.rows; r0 += band) {
             const int r1 = std::min(t.rows, r0 + band);
             tbb::parallel_for(r0, r1, [&](int r) {
@@ -355,14 +425,16 @@ public:
                 rows_[r - r0] = {p, &t.x[first], &t.y[first], &t.z[first], U, 1 / t.step,
                                  t.y[first] / std::hypot(t.x[first], t.z[first])};  // q = Y/K
             });
-            tbb::parallel_for(std::size_t(0), (out_.size() + kNormals - 1) / kNormals, [&](std::size_t chunk) {
-                const std::size_t n0 = chunk * kNormals, n1 = std::min(out_.size(), n0 + kNormals);
+            tbb::parallel_for(std::size_t(0), (out_.size() + kRunNormals - 1) / kRunNormals, [&](std::size_t chunk) {
+                const std::size_t n0 = chunk * kRunNormals, n1 = std::min(out_.size(), n0 + kRunNormals);
+                RunEnds ends;
                 for (int r = r0; r < r1; ++r) {
                     const RunRow& w = rows_[r - r0];
+                    runEnds(&m_[n0], &psi_[n0], n1 - n0, w.q, w.invStep, ends);
                     for (std::size_t i = n0; i < n1; ++i) {
                         const RunNormal& f = run_[i];
                         if (f.zero) continue;
-                        RGB sum = U > 0 ? rowIrradiance(f, w) : RGB{0, 0, 0};
+                        RGB sum = U > 0 ? rowIrradiance(f, w, ends, i - n0) : RGB{0, 0, 0};
                         // The narrower last block (downsample not dividing W), texel by texel.
                         for (std::size_t k = std::size_t(r) * t.columns + U; k < std::size_t(r + 1) * t.columns; ++k) {
                             const double d = facing(f.nx, f.ny, f.nz, t.x[k], t.y[k], t.z[k]);
@@ -379,6 +451,7 @@ public:
 
 private:
     std::vector<RunNormal> run_;
+    std::vector<double> m_, psi_;  // run_'s m and psi, for runEnds (one more: an even count is read)
     std::vector<RGB> out_;
     std::vector<double> table_;
     std::vector<RunRow> rows_;
