@@ -87,9 +87,27 @@ constexpr double kInv2To32 = 1.0 / 4294967296.0;
 std::uint64_t hashSeed(std::uint64_t seed, std::uint64_t index) { return splitmix(splitmix(seed) ^ index); }
 
 std::array<double, 2> samplePoint2D(Sequence sequence, std::uint64_t seed, std::uint32_t j) {
-    std::array<double, 2> p;
-    samplePoints2D(sequence, seed, j, 1, &p[0], &p[1]);
-    return p;
+    return SeededPoints2D(sequence, seed)(j);
+}
+
+// nestedUniformScramble(sobol0(i), ·) = reverseBits(laineKarras(i, ·)),
+// sobol0 being the bit reversal; dimension 1 from its table, already
+// bit-reversed. The per-seed scramble seeds are hashed once.
+SeededPoints2D::SeededPoints2D(Sequence sequence, std::uint64_t seed)
+    : sequence_(sequence), seed_(seed), s_(std::uint32_t(seed) ^ std::uint32_t(seed >> 32)),
+      sx_(sequence == Sequence::Random ? 0 : std::uint32_t(hashSeed(seed, 1))),
+      sy_(sequence == Sequence::Random ? 0 : std::uint32_t(hashSeed(seed, 2))) {}
+
+std::array<double, 2> SeededPoints2D::operator()(std::uint32_t j) const {
+    if (sequence_ == Sequence::Random) {
+        // Two draws per point: the generator's steps 2j and 2j+1.
+        std::uint64_t state = pcgState(seed_, 2ull * j);
+        const double u = pcgOutput(state) * kInv2To32;
+        state = state * kPcgMult + kPcgInc;
+        return {u, pcgOutput(state) * kInv2To32};
+    }
+    const std::uint32_t index = nestedUniformScramble(j, s_);
+    return {reverseBits(laineKarras(index, sx_)) * kInv2To32, reverseBits(laineKarras(reversedSobol1(index), sy_)) * kInv2To32};
 }
 
 void samplePoints2D(Sequence sequence, std::uint64_t seed, std::uint32_t first, std::uint32_t count, double* u, double* v) {
@@ -105,15 +123,10 @@ void samplePoints2D(Sequence sequence, std::uint64_t seed, std::uint32_t first, 
         }
         return;
     }
-    // nestedUniformScramble(sobol0(i), ·) = reverseBits(laineKarras(i, ·)),
-    // sobol0 being the bit reversal; dimension 1 from its table, already
-    // bit-reversed. The per-seed scramble seeds are hashed once.
-    const std::uint32_t s = std::uint32_t(seed) ^ std::uint32_t(seed >> 32);
-    const std::uint32_t sx = std::uint32_t(hashSeed(seed, 1)), sy = std::uint32_t(hashSeed(seed, 2));
+    const SeededPoints2D points(sequence, seed);
     for (std::uint32_t k = 0; k < count; ++k) {
-        const std::uint32_t index = nestedUniformScramble(first + k, s);
-        u[k] = reverseBits(laineKarras(index, sx)) * kInv2To32;
-        v[k] = reverseBits(laineKarras(reversedSobol1(index), sy)) * kInv2To32;
+        const auto p = points(first + k);
+        u[k] = p[0], v[k] = p[1];
     }
 }
 

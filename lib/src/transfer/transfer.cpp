@@ -312,9 +312,11 @@ public:
     PathWalker(const RayTracer& tracer, const HitShading& shading, const TransferSettings& settings, int K)
         : tracer_(tracer), shading_(shading), settings_(settings), K_(K), n_(shCount(settings.lmax)), y_(n_) {}
 
-    // Ray j of the sample with seed `seed`; returns the path's T_00
-    // contribution per channel.
-    std::array<double, 3> walk(RayHit hit, const float firstDir[3], std::uint32_t j, std::uint64_t seed, Traced& out) {
+    // The sample whose rays walk next, by its seed.
+    void startSample(std::uint64_t seed) { seed_ = seed, points_.clear(); }
+
+    // Ray j of the sample; returns the path's T_00 contribution per channel.
+    std::array<double, 3> walk(RayHit hit, const float firstDir[3], std::uint32_t j, Traced& out) {
         std::array<double, 3> beta{1, 1, 1};
         float dir[3] = {firstDir[0], firstDir[1], firstDir[2]};
         for (int bounce = 1; bounce <= K_; ++bounce) {
@@ -325,10 +327,10 @@ public:
             for (int c = 0; c < 3; ++c) beta[c] *= hs.albedo[c], q = std::max(q, beta[c]);
             if (q < 1) {
                 // Russian roulette: survive with probability q.
-                if (samplePoint2D(settings_.sequence, hashSeed(seed, 2 * std::uint64_t(bounce) + 1), j)[0] >= q) break;
+                if (points(bounce).roulette(j)[0] >= q) break;
                 for (double& x : beta) x /= q;
             }
-            const auto u = samplePoint2D(settings_.sequence, hashSeed(seed, 2 * std::uint64_t(bounce)), j);
+            const auto u = points(bounce).direction(j);
             const auto l = squareToCosineHemisphere(u[0], u[1]);
             std::array<double, 3> bt, bb;
             orthonormalBasis(hs.normal, bt, bb);
@@ -356,11 +358,28 @@ public:
     }
 
 private:
+    // Bounce b's two sequences of the sample: samplePoint2D's with the seeds
+    // hashSeed(seed, 2b + 1) (roulette) and hashSeed(seed, 2b) (direction),
+    // seeded once per sample on first use rather than once per ray.
+    struct BouncePoints {
+        SeededPoints2D roulette, direction;
+    };
+    const BouncePoints& points(int bounce) {
+        while (points_.size() < std::size_t(bounce)) {
+            const std::uint64_t b = points_.size() + 1;
+            points_.push_back({SeededPoints2D(settings_.sequence, hashSeed(seed_, 2 * b + 1)),
+                               SeededPoints2D(settings_.sequence, hashSeed(seed_, 2 * b))});
+        }
+        return points_[bounce - 1];
+    }
+
     const RayTracer& tracer_;
     const HitShading& shading_;
     const TransferSettings& settings_;
     int K_, n_;
     std::vector<double> y_;
+    std::uint64_t seed_ = 0;
+    std::vector<BouncePoints> points_;
 };
 
 // The trace pass: every sample's rays, chunk after chunk of directions, into
@@ -393,7 +412,7 @@ void tracePass(const RayTracer& tracer, const SampleSet& samples, const HitShadi
                     out.direct.assign(n, 0.0);  // in the local frame until the last chunk
                     if (wantBounces) out.bounced.assign(3 * std::size_t(n), 0.0);
                 }
-                const std::uint64_t seed = hashSeed(settings.seed, s);
+                if (wantBounces) walker->startSample(hashSeed(settings.seed, s));
                 const RayFrame rf = rayFrame(settings.seed, S, s, samples.normals[s]);
                 const std::size_t set = rf.set, at = set * chunk;
                 const EulerZYZ& frame = rf.frame;
@@ -423,7 +442,7 @@ void tracePass(const RayTracer& tracer, const SampleSet& samples, const HitShadi
                     }
                     ++out.hits;
                     if (!wantBounces) continue;
-                    const std::array<double, 3> x = walker->walk(hits[k], dirs[k].data(), std::uint32_t(j0 + k), seed, out);
+                    const std::array<double, 3> x = walker->walk(hits[k], dirs[k].data(), std::uint32_t(j0 + k), out);
                     for (int c = 0; c < 3; ++c) out.total2[c] += x[c] * x[c];
                 }
                 std::copy(direct, direct + n, out.direct.begin());

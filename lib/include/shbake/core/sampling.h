@@ -31,6 +31,19 @@ std::array<double, 2> samplePoint2D(Sequence sequence, std::uint64_t seed, std::
 // values of samplePoint2D bit for bit, with the per-seed work done once
 // (first + count ≤ 2^32).
 void samplePoints2D(Sequence sequence, std::uint64_t seed, std::uint32_t first, std::uint32_t count, double* u, double* v);
+// samplePoint2D(sequence, seed, j) for one seed and any j, bit for bit,
+// with the per-seed work (the scramble seeds) done once, at construction:
+// for points of one seed taken out of order (a bake's blocked rays).
+class SeededPoints2D {
+public:
+    SeededPoints2D(Sequence sequence, std::uint64_t seed);
+    std::array<double, 2> operator()(std::uint32_t j) const;
+
+private:
+    Sequence sequence_;
+    std::uint64_t seed_;
+    std::uint32_t s_, sx_, sy_;  // Sobol: the index shuffle's and the two dimensions' scramble seeds
+};
 
 // Concentric map of the unit square onto the unit disk (Shirley & Chiu
 // 1997): area-preserving and low-distortion, so stratification survives.
