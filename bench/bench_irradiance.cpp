@@ -7,7 +7,7 @@
 //     brute force on 512 of the normals only, its whole time extrapolated;
 //  3. `shbake irradiance --method exact` end to end for both cases, and
 //     `shbake --version` (process start-up), interleaved with a baseline
-//     binary when one is given.
+//     binary when one is given, and the ratios of their CPU times.
 // Usage: bench_irradiance DATA_DIR [BASELINE_SHBAKE]. The probes are
 // studio.exr resampled to 1024x512 and 4096x2048, written to DATA_DIR once.
 #include <algorithm>
@@ -149,19 +149,20 @@ int main(int argc, char** argv) {
     inLibrary(large, 512, 256, 512, 3);
 
     // Whole processes, interleaved with the baseline's.
-    const int reps = 3;
+    const int reps = 5, largeReps = 3;
     const std::string out = dir + "/irradiance-out.exr";
     const std::vector<std::string> smallArgs{"irradiance", small, "--method", "exact", "--size", "64x32", "-o", out},
         largeArgs{"irradiance", large, "--method", "exact", "--size", "512x256", "-o", out}, version{"--version"};
     std::vector<std::string> programs{SHBAKE_BIN};
     if (!baseline.empty()) programs.push_back(baseline);
-    std::vector<std::vector<Run>> start(programs.size()), smallRun(programs.size()), largeRun(1);
+    std::vector<std::vector<Run>> start(programs.size()), smallRun(programs.size()), largeRun(programs.size());
     for (int i = 0; i < reps; ++i)
         for (std::size_t p = 0; p < programs.size(); ++p) {
             start[p].push_back(runProgram(programs[p], version));
             smallRun[p].push_back(runProgram(programs[p], smallArgs));
         }
-    for (int i = 0; i < reps; ++i) largeRun[0].push_back(runProgram(programs[0], largeArgs));
+    for (int i = 0; i < largeReps; ++i)
+        for (std::size_t p = 0; p < programs.size(); ++p) largeRun[p].push_back(runProgram(programs[p], largeArgs));
     auto medians = [](const std::vector<Run>& runs) {
         std::vector<double> wall, cpu;
         for (const Run& r : runs) wall.push_back(r.wall), cpu.push_back(r.cpu);
@@ -169,11 +170,19 @@ int main(int argc, char** argv) {
         std::snprintf(text, sizeof text, "%.3f s wall (%.3f s CPU)", median(wall), median(cpu));
         return std::string(text);
     };
-    std::printf("whole process, median of %d (interleaved):\n", reps);
+    std::printf("whole process, medians of %d (small) and %d (large), interleaved; goals 0.05 s and 5 s:\n", reps, largeReps);
     for (std::size_t p = 0; p < programs.size(); ++p)
-        std::printf("  %s:\n    --version %s\n    irradiance --method exact --size 64x32 from 1024x512: %s\n",
-                    programs[p].c_str(), medians(start[p]).c_str(), medians(smallRun[p]).c_str());
-    std::printf("  %s:\n    irradiance --method exact --size 512x256 from 4096x2048: %s\n", programs[0].c_str(),
-                medians(largeRun[0]).c_str());
+        std::printf("  %s:\n    --version %s\n    irradiance --method exact --size 64x32 from 1024x512: %s\n"
+                    "    irradiance --method exact --size 512x256 from 4096x2048: %s\n",
+                    programs[p].c_str(), medians(start[p]).c_str(), medians(smallRun[p]).c_str(), medians(largeRun[p]).c_str());
+    if (programs.size() > 1) {
+        auto cpuMedian = [](const std::vector<Run>& runs) {
+            std::vector<double> cpu;
+            for (const Run& r : runs) cpu.push_back(r.cpu);
+            return median(cpu);
+        };
+        std::printf("  CPU time, this build / the baseline: small %.2fx, large %.2fx\n",
+                    cpuMedian(smallRun[0]) / cpuMedian(smallRun[1]), cpuMedian(largeRun[0]) / cpuMedian(largeRun[1]));
+    }
     return 0;
 }

@@ -310,10 +310,30 @@ struct DirectionTables {
 class PathWalker {
 public:
     PathWalker(const RayTracer& tracer, const HitShading& shading, const TransferSettings& settings, int K)
-        : tracer_(tracer), shading_(shading), settings_(settings), K_(K), n_(shCount(settings.lmax)), y_(n_) {}
+        : tracer_(tracer), shading_(shading), settings_(settings), K_(K), n_(shCount(settings.lmax)),
+          y00_(evalSH(0, 0, 0, 1)[0]) {}
 
     // The sample whose rays walk next, by its seed.
     void startSample(std::uint64_t seed) { seed_ = seed, points_.clear(); }
+
+    // Adds the escapes recorded since the last call to the sample's bounced
+    // sums, in the order they escaped: their basis values in one batch
+    // (evalSHUnit, vectorised) rather than one evalSH per escape.
+    void flush(Traced& out) {
+        const std::size_t count = ex_.size();
+        if (count == 0) return;
+        y_.resize(count * n_);
+        evalSHUnit(settings_.lmax, count, ex_.data(), ey_.data(), ez_.data(), y_.data());
+        for (std::size_t e = 0; e < count; ++e) {
+            const double* y = &y_[e * n_];
+            const Escape& x = escapes_[e];
+            for (int c = 0; c < 3; ++c)
+                for (int i = 0; i < n_; ++i) out.bounced[c * n_ + i] += x.beta[c] * y[i];
+            if (out.energy.size() < std::size_t(x.bounce)) out.energy.resize(x.bounce, 0.0);
+            out.energy[x.bounce - 1] += (x.beta[0] + x.beta[1] + x.beta[2]) * y00_;
+        }
+        ex_.clear(), ey_.clear(), ez_.clear(), escapes_.clear();
+    }
 
     // Ray j of the sample; returns the path's T_00 contribution per channel.
     std::array<double, 3> walk(RayHit hit, const float firstDir[3], std::uint32_t j, Traced& out) {
@@ -347,12 +367,10 @@ public:
             ++out.bounceRays;
             hit = tracer_.intersect1(origin, dir, std::span<const std::uint32_t>(&leaving, 1));
             if (hit.hit) continue;
-            evalSH(settings_.lmax, d[0], d[1], d[2], y_);
-            for (int c = 0; c < 3; ++c)
-                for (int i = 0; i < n_; ++i) out.bounced[c * n_ + i] += beta[c] * y_[i];
-            if (out.energy.size() < std::size_t(bounce)) out.energy.resize(bounce, 0.0);
-            out.energy[bounce - 1] += (beta[0] + beta[1] + beta[2]) * y_[0];
-            return {beta[0] * y_[0], beta[1] * y_[0], beta[2] * y_[0]};
+            // Escaped: its basis values wait for flush(); Y_00 is a constant.
+            ex_.push_back(d[0]), ey_.push_back(d[1]), ez_.push_back(d[2]);
+            escapes_.push_back({beta, bounce});
+            return {beta[0] * y00_, beta[1] * y00_, beta[2] * y00_};
         }
         return {0, 0, 0};
     }
@@ -377,7 +395,14 @@ private:
     const HitShading& shading_;
     const TransferSettings& settings_;
     int K_, n_;
-    std::vector<double> y_;
+    double y00_;  // Y_00, the same for every direction
+    struct Escape {
+        std::array<double, 3> beta;
+        int bounce;
+    };
+    std::vector<double> ex_, ey_, ez_;  // the escape directions not yet flushed
+    std::vector<Escape> escapes_;       // and their throughputs and bounces
+    std::vector<double> y_;             // their basis values
     std::uint64_t seed_ = 0;
     std::vector<BouncePoints> points_;
 };
@@ -445,6 +470,7 @@ void tracePass(const RayTracer& tracer, const SampleSet& samples, const HitShadi
                     const std::array<double, 3> x = walker->walk(hits[k], dirs[k].data(), std::uint32_t(j0 + k), out);
                     for (int c = 0; c < 3; ++c) out.total2[c] += x[c] * x[c];
                 }
+                if (wantBounces) walker->flush(out);
                 std::copy(direct, direct + n, out.direct.begin());
                 // Each open ray's y00² goes to the direct sum of squares and
                 // to every channel's.
