@@ -129,6 +129,13 @@ TEST(Sampling, PointsKeepTheirValues) {
         EXPECT_EQ(got[0], p.u) << p.sequence << " " << p.seedIndex << " " << p.j;
         EXPECT_EQ(got[1], p.v) << p.sequence << " " << p.seedIndex << " " << p.j;
     }
+    // One SeededPoints2D per seed (the interreflection's bounce sequences),
+    // asked for the pinned points backwards: the same values.
+    for (auto p = std::rbegin(pinned); p != std::rend(pinned); ++p) {
+        const SeededPoints2D points(Sequence(p->sequence), hashSeed(7, std::uint64_t(p->seedIndex)));
+        points(p->j + 1);  // another point first: a call changes nothing
+        EXPECT_EQ(points(p->j), (std::array<double, 2>{p->u, p->v})) << p->sequence << " " << p->seedIndex << " " << p->j;
+    }
 }
 
 // The batches are the per-point functions, bit for bit, from any first index.

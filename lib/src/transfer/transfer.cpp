@@ -179,6 +179,13 @@ bool SceneHitShading::surface(const RayHit& hit, const float dir[3], HitSurface&
     return true;
 }
 
+void SceneHitShading::prefetch(const RayHit& hit) const {
+    if (hit.geometry >= scene_.primitives.size()) return;
+    const ScenePrimitive& prim = scene_.primitives[hit.geometry];
+    __builtin_prefetch(&triangles_[hit.geometry][hit.triangle]);
+    __builtin_prefetch(&prim.triangles[3 * std::size_t(hit.triangle)]);
+}
+
 TransferResult unshadowedTransfer(const SampleSet& samples, int lmax) {
     if (lmax < 0 || lmax > kMaxTransferLmax) throw Error("", "lmax " + std::to_string(lmax) + " is outside 0..8");
     const int n = shCount(lmax);
@@ -450,7 +457,8 @@ void tracePass(const RayTracer& tracer, const SampleSet& samples, const HitShadi
                 const float* origin = samples.origins[s].data();
                 if (wantBounces) {
                     tracer.intersect(origin, dirs, excluded, hits.data());
-                    for (int k = 0; k < count; ++k) blocked[k] = hits[k].hit;
+                    for (int k = 0; k < count; ++k)
+                        if ((blocked[k] = hits[k].hit)) shading->prefetch(hits[k]);
                 } else {
                     tracer.occluded(origin, dirs, excluded, blocked.get());
                 }

@@ -123,6 +123,9 @@ public:
     virtual bool surface(const RayHit& hit, const float dir[3], HitSurface& out) const = 0;
     // An upper bound of every albedo channel surface() returns.
     virtual double maxAlbedo() const = 0;
+    // A hint that surface() will be asked about `hit` soon (its data may be
+    // fetched into cache now, overlapping the misses of many hits).
+    virtual void prefetch(const RayHit&) const {}
 };
 
 // Hits on the triangles of a Scene whose primitive p is the tracer's
@@ -133,6 +136,7 @@ public:
     explicit SceneHitShading(const Scene& scene);
     bool surface(const RayHit& hit, const float dir[3], HitSurface& out) const override;
     double maxAlbedo() const override { return maxAlbedo_; }
+    void prefetch(const RayHit& hit) const override;
 
 private:
     struct TriangleShading {
