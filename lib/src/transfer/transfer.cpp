@@ -179,6 +179,13 @@ bool SceneHitShading::surface(const RayHit& hit, const float dir[3], HitSurface&
     return true;
 }
 
+void SceneHitShading::prefetch(const RayHit& hit) const {
+    if (hit.geometry >= scene_.primitives.size()) return;
+    const ScenePrimitive& prim = scene_.primitives[hit.geometry];
+    __builtin_prefetch(&triangles_[hit.geometry][hit.triangle]);
+    __builtin_prefetch(&prim.triangles[3 * std::size_t(hit.triangle)]);
+}
+
 TransferResult unshadowedTransfer(const SampleSet& samples, int lmax) {
     if (lmax < 0 || lmax > kMaxTransferLmax) throw Error("", "lmax " + std::to_string(lmax) + " is outside 0..8");
     const int n = shCount(lmax);
@@ -310,11 +317,33 @@ struct DirectionTables {
 class PathWalker {
 public:
     PathWalker(const RayTracer& tracer, const HitShading& shading, const TransferSettings& settings, int K)
-        : tracer_(tracer), shading_(shading), settings_(settings), K_(K), n_(shCount(settings.lmax)), y_(n_) {}
+        : tracer_(tracer), shading_(shading), settings_(settings), K_(K), n_(shCount(settings.lmax)),
+          y00_(evalSH(0, 0, 0, 1)[0]) {}
 
-    // Ray j of the sample with seed `seed`; returns the path's T_00
-    // contribution per channel.
-    std::array<double, 3> walk(RayHit hit, const float firstDir[3], std::uint32_t j, std::uint64_t seed, Traced& out) {
+    // The sample whose rays walk next, by its seed.
+    void startSample(std::uint64_t seed) { seed_ = seed, points_.clear(); }
+
+    // Adds the escapes recorded since the last call to the sample's bounced
+    // sums, in the order they escaped: their basis values in one batch
+    // (evalSHUnit, vectorised) rather than one evalSH per escape.
+    void flush(Traced& out) {
+        const std::size_t count = ex_.size();
+        if (count == 0) return;
+        y_.resize(count * n_);
+        evalSHUnit(settings_.lmax, count, ex_.data(), ey_.data(), ez_.data(), y_.data());
+        for (std::size_t e = 0; e < count; ++e) {
+            const double* y = &y_[e * n_];
+            const Escape& x = escapes_[e];
+            for (int c = 0; c < 3; ++c)
+                for (int i = 0; i < n_; ++i) out.bounced[c * n_ + i] += x.beta[c] * y[i];
+            if (out.energy.size() < std::size_t(x.bounce)) out.energy.resize(x.bounce, 0.0);
+            out.energy[x.bounce - 1] += (x.beta[0] + x.beta[1] + x.beta[2]) * y00_;
+        }
+        ex_.clear(), ey_.clear(), ez_.clear(), escapes_.clear();
+    }
+
+    // Ray j of the sample; returns the path's T_00 contribution per channel.
+    std::array<double, 3> walk(RayHit hit, const float firstDir[3], std::uint32_t j, Traced& out) {
         std::array<double, 3> beta{1, 1, 1};
         float dir[3] = {firstDir[0], firstDir[1], firstDir[2]};
         for (int bounce = 1; bounce <= K_; ++bounce) {
@@ -325,10 +354,10 @@ public:
             for (int c = 0; c < 3; ++c) beta[c] *= hs.albedo[c], q = std::max(q, beta[c]);
             if (q < 1) {
                 // Russian roulette: survive with probability q.
-                if (samplePoint2D(settings_.sequence, hashSeed(seed, 2 * std::uint64_t(bounce) + 1), j)[0] >= q) break;
+                if (points(bounce).roulette(j)[0] >= q) break;
                 for (double& x : beta) x /= q;
             }
-            const auto u = samplePoint2D(settings_.sequence, hashSeed(seed, 2 * std::uint64_t(bounce)), j);
+            const auto u = points(bounce).direction(j);
             const auto l = squareToCosineHemisphere(u[0], u[1]);
             std::array<double, 3> bt, bb;
             orthonormalBasis(hs.normal, bt, bb);
@@ -345,22 +374,44 @@ public:
             ++out.bounceRays;
             hit = tracer_.intersect1(origin, dir, std::span<const std::uint32_t>(&leaving, 1));
             if (hit.hit) continue;
-            evalSH(settings_.lmax, d[0], d[1], d[2], y_);
-            for (int c = 0; c < 3; ++c)
-                for (int i = 0; i < n_; ++i) out.bounced[c * n_ + i] += beta[c] * y_[i];
-            if (out.energy.size() < std::size_t(bounce)) out.energy.resize(bounce, 0.0);
-            out.energy[bounce - 1] += (beta[0] + beta[1] + beta[2]) * y_[0];
-            return {beta[0] * y_[0], beta[1] * y_[0], beta[2] * y_[0]};
+            // Escaped: its basis values wait for flush(); Y_00 is a constant.
+            ex_.push_back(d[0]), ey_.push_back(d[1]), ez_.push_back(d[2]);
+            escapes_.push_back({beta, bounce});
+            return {beta[0] * y00_, beta[1] * y00_, beta[2] * y00_};
         }
         return {0, 0, 0};
     }
 
 private:
+    // Bounce b's two sequences of the sample: samplePoint2D's with the seeds
+    // hashSeed(seed, 2b + 1) (roulette) and hashSeed(seed, 2b) (direction),
+    // seeded once per sample on first use rather than once per ray.
+    struct BouncePoints {
+        SeededPoints2D roulette, direction;
+    };
+    const BouncePoints& points(int bounce) {
+        while (points_.size() < std::size_t(bounce)) {
+            const std::uint64_t b = points_.size() + 1;
+            points_.push_back({SeededPoints2D(settings_.sequence, hashSeed(seed_, 2 * b + 1)),
+                               SeededPoints2D(settings_.sequence, hashSeed(seed_, 2 * b))});
+        }
+        return points_[bounce - 1];
+    }
+
     const RayTracer& tracer_;
     const HitShading& shading_;
     const TransferSettings& settings_;
     int K_, n_;
-    std::vector<double> y_;
+    double y00_;  // Y_00, the same for every direction
+    struct Escape {
+        std::array<double, 3> beta;
+        int bounce;
+    };
+    std::vector<double> ex_, ey_, ez_;  // the escape directions not yet flushed
+    std::vector<Escape> escapes_;       // and their throughputs and bounces
+    std::vector<double> y_;             // their basis values
+    std::uint64_t seed_ = 0;
+    std::vector<BouncePoints> points_;
 };
 
 // The trace pass: every sample's rays, chunk after chunk of directions, into
@@ -393,7 +444,7 @@ void tracePass(const RayTracer& tracer, const SampleSet& samples, const HitShadi
                     out.direct.assign(n, 0.0);  // in the local frame until the last chunk
                     if (wantBounces) out.bounced.assign(3 * std::size_t(n), 0.0);
                 }
-                const std::uint64_t seed = hashSeed(settings.seed, s);
+                if (wantBounces) walker->startSample(hashSeed(settings.seed, s));
                 const RayFrame rf = rayFrame(settings.seed, S, s, samples.normals[s]);
                 const std::size_t set = rf.set, at = set * chunk;
                 const EulerZYZ& frame = rf.frame;
@@ -406,7 +457,8 @@ void tracePass(const RayTracer& tracer, const SampleSet& samples, const HitShadi
                 const float* origin = samples.origins[s].data();
                 if (wantBounces) {
                     tracer.intersect(origin, dirs, excluded, hits.data());
-                    for (int k = 0; k < count; ++k) blocked[k] = hits[k].hit;
+                    for (int k = 0; k < count; ++k)
+                        if ((blocked[k] = hits[k].hit)) shading->prefetch(hits[k]);
                 } else {
                     tracer.occluded(origin, dirs, excluded, blocked.get());
                 }
@@ -423,9 +475,10 @@ void tracePass(const RayTracer& tracer, const SampleSet& samples, const HitShadi
                     }
                     ++out.hits;
                     if (!wantBounces) continue;
-                    const std::array<double, 3> x = walker->walk(hits[k], dirs[k].data(), std::uint32_t(j0 + k), seed, out);
+                    const std::array<double, 3> x = walker->walk(hits[k], dirs[k].data(), std::uint32_t(j0 + k), out);
                     for (int c = 0; c < 3; ++c) out.total2[c] += x[c] * x[c];
                 }
+                if (wantBounces) walker->flush(out);
                 std::copy(direct, direct + n, out.direct.begin());
                 // Each open ray's y00² goes to the direct sum of squares and
                 // to every channel's.
