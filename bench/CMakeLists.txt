@@ -27,3 +27,10 @@ target_link_libraries(bench_irradiance PRIVATE shbake PkgConfig::OpenImageIO TBB
 target_compile_definitions(bench_irradiance PRIVATE SHBAKE_BIN="$<TARGET_FILE:shbake-cli>"
   SHBAKE_SAMPLES="${PROJECT_SOURCE_DIR}/samples")
 add_dependencies(bench_irradiance shbake-cli)
+
+# The medium's ray marcher (issue 17): `bench_medium DATA_DIR [FRAMES [REPEATS]]`.
+add_executable(bench_medium bench_medium.cpp)
+target_link_libraries(bench_medium PRIVATE nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_medium PRIVATE SHBAKE_BIN="$<TARGET_FILE:shbake-cli>"
+  SHBAKE_SAMPLES="${PROJECT_SOURCE_DIR}/samples")
+add_dependencies(bench_medium shbake-cli)

@@ -43,6 +43,7 @@ add_library(shbake SHARED
   src/mesh/gltf_write.cpp
   src/mesh/transfer_format.cpp
   src/render/load_render.cpp
+  src/render/medium.cpp
 )
 add_library(shbake::shbake ALIAS shbake)
 target_include_directories(shbake PUBLIC

@@ -23,7 +23,7 @@ add_dependencies(shbake_test_util shbake-cli shbake_launcher)
 
 # Unit tests mirror lib modules (tests/<module>_test.cpp); CLI tests drive the
 # installed-layout binary through tests/cli_test.cpp.
-set(SHBAKE_UNIT_TESTS math transfer_format sh rotation layout probe colour image projection window irradiance coefficients matrix gltf output presets render scene sampling raytrace transfer brdf glossy_transfer glossy_quality report hardcases meshopt sun basis render_lights volume texel)
+set(SHBAKE_UNIT_TESTS math transfer_format sh rotation layout probe colour image projection window irradiance coefficients matrix gltf output presets render scene sampling raytrace transfer brdf glossy_transfer glossy_quality report hardcases meshopt sun basis render_lights volume volume_medium texel)
 foreach(t ${SHBAKE_UNIT_TESTS})
   add_executable(${t}_test ${t}_test.cpp)
   target_link_libraries(${t}_test PRIVATE shbake_test_util TBB::tbb GTest::gtest_main)
@@ -223,3 +223,17 @@ add_test(NAME stage_order_planted COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOUR
   -P ${PROJECT_SOURCE_DIR}/cmake/stage_order.cmake)
 set_tests_properties(stage_order_planted PROPERTIES
   PASS_REGULAR_EXPRESSION "sh\\.cpp \\(core\\) includes transfer/transfer\\.h of a later stage \\(transfer\\)")
+
+# volume_vdb_test writes the VDB files it hands the plugin with OpenVDB
+# itself (a 10^9-voxel box of tiles, tests/volume_vdb_test.cpp). OpenVDB's
+# headers trip UBSan's alignment check (lib/CMakeLists.txt): off here too.
+list(APPEND CMAKE_MODULE_PATH /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED COMPONENTS openvdb)
+add_executable(volume_vdb_test volume_vdb_test.cpp)
+target_link_libraries(volume_vdb_test PRIVATE shbake_test_util OpenVDB::openvdb GTest::gtest_main)
+target_compile_definitions(volume_vdb_test PRIVATE SHBAKE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+if(SHBAKE_SANITIZE)
+  target_compile_options(volume_vdb_test PRIVATE -fno-sanitize=undefined)
+endif()
+add_dependencies(volume_vdb_test shbake-vdb)
+add_test(NAME volume_vdb COMMAND volume_vdb_test)

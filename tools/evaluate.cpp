@@ -16,6 +16,7 @@
 #include "shbake/mesh/gltf.h"
 #include "shbake/probe/image.h"
 #include "shbake/core/output.h"
+#include "shbake/render/medium.h"
 #include "shbake/render/render.h"
 #include "shbake/mesh/scene.h"
 #include "shbake/core/sh.h"
@@ -62,6 +63,7 @@ struct EvaluateSettings {
     ProbeOptions probeOptions;
     std::string depfile;
     std::string grid, at;  // --grid GRID.json, --at X,Y,Z (tools/volume.cpp)
+    std::string medium;    // --medium GRID.json (medium.h)
 };
 
 std::pair<int, int> parseSize(const std::string& text) {
@@ -133,7 +135,7 @@ Background chooseBackground(const EvaluateSettings& s, const Context& ctx, const
 
 // Usage errors found from the options alone, before any file is read.
 void checkUsage(const EvaluateSettings& s) {
-    if (s.mesh.empty()) throw UsageError("a mesh is needed: shbake evaluate MESH --light PROBE -o IMAGE");
+    if (s.mesh.empty() && s.medium.empty()) throw UsageError("a mesh is needed: shbake evaluate MESH --light PROBE -o IMAGE");
     if (s.light.empty() && s.probeOptions.faces.empty()) throw UsageError("a light is needed: --light PROBE|SH.json (or --faces)");
     const bool timingOnly = s.output.empty();
     if (timingOnly && s.frames == 0) throw UsageError("an output is needed: -o IMAGE.exr or IMAGE.png (or --frames N to time frames)");
@@ -224,6 +226,7 @@ struct Evaluation {
     Pipeline pipeline = Pipeline::Forward;
     std::chrono::steady_clock::time_point start;
     GridLight gridLight;  // --grid: the mesh lit by a transfer grid
+    std::shared_ptr<MediumRenderer> medium;  // --medium: ray marched over the image
 };
 
 // The usage checks that need the inputs' names; the outputs refused before
@@ -284,12 +287,19 @@ Evaluation prepare(const EvaluateSettings& s, const Context& ctx) {
     checkInputs(s, e);
     e.start = std::chrono::steady_clock::now();
     std::vector<std::string> meshFiles;
-    e.rs = loadRenderScene(s, ctx, e.triangles, meshFiles);
+    if (!s.mesh.empty()) e.rs = loadRenderScene(s, ctx, e.triangles, meshFiles);
+    if (!s.medium.empty()) {
+        e.medium = std::make_shared<MediumRenderer>(loadMedium(s.medium, &e.files));
+        if (s.mesh.empty()) e.rs.scene.boundsMin = e.medium->layout().boundsMin, e.rs.scene.boundsMax = e.medium->layout().boundsMax;
+    }
     e.files.insert(e.files.begin(), meshFiles.begin(), meshFiles.end());
     for (const PrimitiveTransfer& t : e.rs.transfer) e.transferLmax = std::max(e.transferLmax, t.lmax);
     e.shading = s.shading == "prt" ? Shading::Prt : s.shading == "matrix" ? Shading::Matrix : Shading::Auto;
     frameView(s, ctx, e);
     loadLight(s, ctx, e);
+    if (e.medium && e.light.sh.lmax < e.medium->layout().lmax)
+        ctx.warn(s.medium + ": lighting lmax " + std::to_string(e.light.sh.lmax) + " is below the medium's " +
+                 std::to_string(e.medium->layout().lmax) + "; the bands above count as zero");
     if (!s.grid.empty()) e.gridLight = loadGridLight(ctx, s.grid, s.at, e.rs.scene.boundsMin, e.rs.scene.boundsMax, e.files);
     e.pipeline = choosePipeline(s);
     // Per-texel transfer is resolved per pixel on the CPU (render_texel.h).
@@ -325,6 +335,9 @@ ImageMetadata frameMetadata(const EvaluateSettings& s, const Evaluation& e, cons
                      "each light adds albedo * irradiance * max(n.direction, 0) * V / pi, V from a shadow map (hard shadows), "
                      "the lights turned with the lighting"});
     }
+    if (e.medium)
+        m.push_back({"shbake:medium", std::filesystem::path(s.medium).filename().string() +
+                                          ": single scattering ray marched over the image (medium.h), one ray per pixel"});
     if (frame >= 0) m.push_back({"shbake:frame_index", std::to_string(frame)});
     return m;
 }
@@ -341,6 +354,19 @@ void writeFrame(const std::string& path, Image img, const ImageMetadata& metadat
     }
     if (ext != ".exr") unpremultiply(img);  // PNG/JPEG store straight alpha
     writeImage(path, img.width, img.height, 4, img.rgba, metadata);
+}
+
+// --medium: the per-voxel sums for the turned light (timed as lighting),
+// then the march over the image (timed as resolve).
+void compositeMedium(MediumRenderer& medium, const SHCoefficients& light, const Mat3& rotation, const Camera& cam, Image& img,
+                     FrameTiming& t) {
+    const auto t0 = std::chrono::steady_clock::now();
+    medium.setLighting(light, rotation);
+    const auto t1 = std::chrono::steady_clock::now();
+    medium.composite(cam, img);
+    const double a = std::chrono::duration<double>(t1 - t0).count(),
+                 b = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    t.lighting += a, t.resolve += b, t.total += a + b;
 }
 
 // Per-stage times of a turntable's frames.
@@ -362,11 +388,13 @@ FrameTimes renderTurntable(const EvaluateSettings& s, const Evaluation& e, Rende
         const Camera cam = turnCamera ? orbitCamera(e.camera, centre, angle) : e.camera;
         FrameTiming t;
         if (e.gridLight.grid) renderer.setLighting(gridLighting(e.gridLight, e.light.sh, rotation));
-        if (e.timingOnly) {
+        if (e.timingOnly && !e.medium) {
             renderer.draw(cam, rotation, e.pipeline, &t);
         } else {
-            const Image img = renderer.render(cam, rotation, e.pipeline, &t);
-            writeFrame(framePath(s.output, k), img, frameMetadata(s, e, shadingText, k, rotation));
+            Image img = renderer.render(cam, rotation, e.pipeline, &t);
+            if (e.medium) compositeMedium(*e.medium, e.light.sh, rotation, cam, img, t);
+            if (!e.timingOnly)
+                writeFrame(framePath(s.output, k), img, frameMetadata(s, e, shadingText, k, rotation));
         }
         if (k + 1 == s.frames) writeDepfile(s.depfile, e.target, e.files, e.lightIsProbe);  // its target: frame 0
         times.total.push_back(t.total), times.lighting.push_back(t.lighting), times.raster.push_back(t.raster);
@@ -428,7 +456,8 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
     if (s.frames == 0) {
         FrameTiming timing;
         if (e.gridLight.grid) renderer.setLighting(gridLighting(e.gridLight, e.light.sh, e.baseRotation));
-        const Image img = renderer.render(e.camera, e.baseRotation, e.pipeline, &timing);
+        Image img = renderer.render(e.camera, e.baseRotation, e.pipeline, &timing);
+        if (e.medium) compositeMedium(*e.medium, e.light.sh, e.baseRotation, e.camera, img, timing);
         writeFrame(s.output, img, frameMetadata(s, e, shadingText, -1, e.baseRotation));
         writeDepfile(s.depfile, e.target, e.files, e.lightIsProbe);
         const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - e.start).count();
@@ -506,6 +535,9 @@ void registerEvaluate(CLI::App& app, Runner& run) {
     cmd->add_option("--grid", s->grid,
                     "Light the mesh by a transfer grid of shbake volume (GRID.json): the incident radiance M(p) L at --at, "
                     "M trilinear between the grid's points without crossing walls, L the turned --light");
+    cmd->add_option("--medium", s->medium,
+                    "Ray march a medium's grid of shbake volume --density (GRID.json) over the image, lit by the turned "
+                    "--light: single scattering and the transmittance of the background; the mesh is then optional");
     cmd->add_option("--at", s->at, "Where the mesh samples the --grid, X,Y,Z in world units. Default: its bounding box's centre");
     addGltfOptions(*cmd, s->gltfOptions);
     addSunOption(*cmd, s->sun,

@@ -26,8 +26,9 @@ namespace {
 
 std::uint64_t pointCount(const std::array<int, 3>& s) { return std::uint64_t(s[0]) * s[1] * s[2]; }
 
-// The ray [t0, t1] ∩ [0, tmax] inside the box; false when they do not meet.
-bool clipToBox(const Vec3& o, const Vec3& d, const Float3& lo, const Float3& hi, double tmax, double& t0, double& t1) {
+}  // namespace
+
+bool clipRayToBox(const Vec3& o, const Vec3& d, const Float3& lo, const Float3& hi, double tmax, double& t0, double& t1) {
     t0 = 0, t1 = tmax;
     for (int a = 0; a < 3; ++a) {
         if (d[a] == 0) {
@@ -40,8 +41,6 @@ bool clipToBox(const Vec3& o, const Vec3& d, const Float3& lo, const Float3& hi,
     }
     return t1 > t0;
 }
-
-}  // namespace
 
 double DensityGrid::at(const Vec3& p) const {
     double f[3];
@@ -114,7 +113,7 @@ void writeVdbDensity(const std::string& path, const DensityGrid& grid) {
 
 double opticalDepth(const DensityGrid& medium, double sigma, const Vec3& origin, const Vec3& dir, double tmax) {
     double t0, t1;
-    if (!clipToBox(origin, dir, medium.boundsMin, medium.boundsMax, tmax, t0, t1)) return 0;
+    if (!clipRayToBox(origin, dir, medium.boundsMin, medium.boundsMax, tmax, t0, t1)) return 0;
     double cell = INFINITY;
     for (int a = 0; a < 3; ++a) cell = std::min(cell, (double(medium.boundsMax[a]) - medium.boundsMin[a]) / medium.size[a]);
     const double span = t1 - t0;

@@ -99,6 +99,10 @@ void writeVdbDensity(const std::string& path, const DensityGrid& grid);
 // t in [0, tmax], inside the grid's bounds: the midpoint rule on steps of at
 // most a quarter of the smallest cell (exact for a constant density).
 double opticalDepth(const DensityGrid& medium, double sigma, const Vec3& origin, const Vec3& dir, double tmax);
+// The part [t0, t1] of [0, tmax] where origin + t·dir is inside the box
+// [lo, hi] (slab test); false when they do not meet (or only at a point).
+bool clipRayToBox(const Vec3& origin, const Vec3& dir, const Float3& lo, const Float3& hi, double tmax, double& t0,
+                  double& t1);
 
 enum class PhaseKind { None, Isotropic, HenyeyGreenstein };
 struct Phase {

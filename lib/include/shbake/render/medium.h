@@ -1,0 +1,83 @@
+// Ray marching a participating medium's transfer grid (`shbake volume
+// --density ... --phase iso|hg=G`, volume.h) on the CPU, over an image the
+// renderer drew (render.h): Sloan, Kautz & Snyder (2002, §7), the cloud
+// under dynamic lighting.
+//
+// Two steps, as the paper's volume rendering:
+//  - per light turn (setLighting), per grid point p: the scattered radiance
+//    it sends toward the eye, from the turned lighting L (rotateCoefficients
+//    of the light by the rotation, world frame):
+//      iso:  c_p = Σ_j (t_p)_j L_j                 (RGB, view-independent);
+//      hg:   u_p = M'_p L                          (n RGB coefficients; the
+//            radiance toward the eye along view direction d is Σ_i Y_i(d) u_i,
+//            the phase function being already in M'_p = diag(G^l) M_p);
+//    together with the extinction σ_t(p) = σ · density(p) (the header's
+//    sigma; the density resampled at the grid's points once, DensityGrid::at).
+//    Threads over the points; each point's sum in the order j (deterministic).
+//  - per frame (composite), per pixel: one ray through the pixel's centre
+//    (no multisampling), clipped to the grid's bounds, marched in steps of
+//    equal length h ≤ kMediumStepCells times the smallest cell (the span
+//    divided into ⌈span / that⌉ steps), sampled at each step's midpoint x_k:
+//    the grid's values trilinear between its points (clamped to the box of
+//    the points: the nearest point's value in the outer half cell, as
+//    DensityGrid::at), then, with the transmittance T_k before the step,
+//      L += T_k (1 − exp(−σ_t(x_k) h)) · albedo · c(x_k)  (iso; hg: Σ_i Y_i(d) u_i(x_k)),
+//      T_{k+1} = T_k exp(−σ_t(x_k) h),
+//    the exact integral of the emission–absorption equation with σ_t and the
+//    source constant over the step (single scattering: the source is
+//    σ_s · c with σ_s = albedo · σ_t; the bake's T_p is the transmittance to
+//    the distant light, albedo 1: every extinction event scatters). The
+//    march stops early once T < kMediumMinTransmittance (what it drops is
+//    below that fraction of the background). The pixel becomes
+//    L + T · background (premultiplied RGBA: alpha 1 − T + T · alpha).
+//    Threads over rows, each pixel alone: the image does not depend on the
+//    thread count. The scene's leak flags are not used (a medium grid has
+//    every segment clear; in a scene they matter for surfaces).
+#pragma once
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "shbake/lighting/coefficients.h"
+#include "shbake/mesh/volume_format.h"
+#include "shbake/render/render.h"
+#include "shbake/transfer/volume.h"
+
+namespace shbake {
+
+inline constexpr double kMediumStepCells = 1.0;
+inline constexpr double kMediumMinTransmittance = 1.0 / 4096;
+
+class MediumRenderer {
+public:
+    // `grid` a medium's grid (valuesPerPoint n for iso, n² for hg), `density`
+    // and `sigma` its extinction, `phase` the bake's. Throws Error("", …)
+    // when the grid's values do not fit the phase.
+    MediumRenderer(std::shared_ptr<const VolumeGridData> grid, const DensityGrid& density, double sigma, const Phase& phase,
+                   double albedo = 1);
+    // Per light turn: the lighting `radiance` (lmax ≥ the grid's, bands above
+    // it ignored; missing bands zero) turned by `rotation`.
+    void setLighting(const SHCoefficients& radiance, const Mat3& rotation);
+    // Per frame: `image` (premultiplied RGBA, top row first, as Renderer
+    // draws it for `camera`) becomes the medium in front of it.
+    void composite(const Camera& camera, Image& image) const;
+
+    const VolumeLayout& layout() const { return grid_->layout; }
+    const Phase& phase() const { return phase_; }
+
+private:
+    std::shared_ptr<const VolumeGridData> grid_;
+    Phase phase_;
+    double albedo_ = 1;
+    int n_ = 0, k_ = 0;           // SH coefficients; float4 entries per point (1 for iso, n for hg)
+    std::vector<float> sigmaT_;   // per point
+    std::vector<float> values_;   // points × k_ × 4: iso (c rgb, σ_t); hg (u_i rgb, σ_t in entry 0)
+};
+
+// A medium grid as `shbake volume` wrote it: the header at `path` (its
+// "medium" entry: the density file beside it, raw with its densityGrid and
+// bounds, or .vdb; sigma; phase) and its data. Appends every file read to
+// `files`. Throws Error(file, cause) on a scene grid or a missing medium.
+MediumRenderer loadMedium(const std::string& path, std::vector<std::string>* files = nullptr, double albedo = 1);
+
+}  // namespace shbake

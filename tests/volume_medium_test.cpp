@@ -1,0 +1,253 @@
+// The medium's ray marcher (medium.h) against closed forms and an
+// independent numerical reference: a constant box transmits exp(−σ t) of the
+// background along each eye ray; its single scattering under a uniform sky
+// against a quadrature written here (eye ray × sphere, the box's exit
+// distances in closed form), with negative controls; Henyey–Greenstein with
+// G = 0 is the isotropic image; the image does not depend on the thread count.
+#include "shbake/render/medium.h"
+
+#include <cmath>
+#include <numbers>
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include "shbake/core/error.h"
+#include "shbake/core/math.h"
+#include "shbake/core/sh.h"
+
+using namespace shbake;
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// A constant density over [−1, 1]³ on a coarse grid.
+DensityGrid constantBox(float density) {
+    DensityGrid g;
+    g.size = {4, 4, 4};
+    g.boundsMin = {-1, -1, -1}, g.boundsMax = {1, 1, 1};
+    g.density.assign(64, density);
+    return g;
+}
+
+// The medium's transfer grid baked over the density's box (volume.h).
+std::shared_ptr<VolumeGridData> bakeGrid(const DensityGrid& g, double sigma, Phase phase, int points, int rays) {
+    VolumeSettings s;
+    s.size = {points, points, points};
+    s.boundsMin = g.boundsMin, s.boundsMax = g.boundsMax;
+    s.rays = rays;
+    s.lmax = 2;
+    s.medium = &g;
+    s.sigma = sigma;
+    s.phase = phase;
+    VolumeResult r = computeVolumeTransfer(nullptr, nullptr, s);
+    auto d = std::make_shared<VolumeGridData>();
+    d->layout = r.layout;
+    d->values = std::move(r.values);
+    d->flags = std::move(r.flags);
+    return d;
+}
+
+// Looking from (0, 0, 5) toward −Z, 40° vertical field of view.
+Camera frontCamera() {
+    Camera c;
+    c.yfov = 40 * kPi / 180;
+    c.view = identityMat4();
+    c.view[2][3] = -5;
+    return c;
+}
+
+Image flatImage(int w, int h, float r, float g, float b, float a) {
+    Image img;
+    img.width = w, img.height = h;
+    for (int k = 0; k < w * h; ++k) img.rgba.insert(img.rgba.end(), {r, g, b, a});
+    return img;
+}
+
+// The eye ray of pixel (px, py) for frontCamera, written out here: origin
+// (0, 0, 5), direction (sx tan(fov/2) aspect, sy tan(fov/2), −1) normalised.
+void eyeRay(int px, int py, int w, int h, Vec3& o, Vec3& d) {
+    const double t = std::tan(20 * kPi / 180);
+    o = {0, 0, 5};
+    d = normalized({(2 * (px + 0.5) / w - 1) * t * w / h, (1 - 2 * (py + 0.5) / h) * t, -1});
+}
+
+// Entry and exit of a ray through [−1, 1]³ (slab by slab).
+bool boxSpan(const Vec3& o, const Vec3& d, double& t0, double& t1) {
+    t0 = 0, t1 = INFINITY;
+    for (int a = 0; a < 3; ++a) {
+        const double ta = (-1 - o[a]) / d[a], tb = (1 - o[a]) / d[a];
+        t0 = std::max(t0, std::min(ta, tb)), t1 = std::min(t1, std::max(ta, tb));
+    }
+    return t1 > t0;
+}
+
+// Single scattering of a uniform sky of radiance `sky` by the box of
+// extinction σ (albedo 1, isotropic) seen along (o, d):
+//   L = ∫ σ e^{−σ s} (1/4π) ∫ sky e^{−σ ℓ(x_s, ω)} dω ds,
+// ℓ the distance from x_s to the box's exit toward ω. Gauss–Legendre: 48
+// nodes in s, 48 in cos θ × 96 in φ per point (ℓ is smooth but for its kinks
+// toward the box's edges).
+// `eyeAttenuation` false drops e^{−σ s} (a negative control).
+double singleScatteringReference(const Vec3& o, const Vec3& d, double sigma, double sky, bool eyeAttenuation = true) {
+    double t0, t1;
+    if (!boxSpan(o, d, t0, t1)) return 0;
+    std::vector<double> xs, ws, xm, wm;
+    gaussLegendre(48, xs, ws);
+    gaussLegendre(48, xm, wm);
+    double total = 0;
+    for (std::size_t a = 0; a < xs.size(); ++a) {
+        const double s = t0 + 0.5 * (xs[a] + 1) * (t1 - t0), ds = 0.5 * ws[a] * (t1 - t0);
+        const Vec3 x = add(o, scale(d, s));
+        double inner = 0;
+        for (std::size_t b = 0; b < xm.size(); ++b) {
+            const double mu = xm[b], r = std::sqrt(1 - mu * mu);
+            for (int k = 0; k < 96; ++k) {
+                const double phi = 2 * kPi * (k + 0.5) / 96;
+                const Vec3 w{r * std::cos(phi), r * std::sin(phi), mu};
+                double e0, e1;
+                boxSpan(x, w, e0, e1);
+                inner += wm[b] * (2 * kPi / 96) * std::exp(-sigma * e1);
+            }
+        }
+        total += ds * sigma * (eyeAttenuation ? std::exp(-sigma * (s - t0)) : 1.0) * sky * inner / (4 * kPi);
+    }
+    return total;
+}
+
+// Uniform sky radiance `sky`: L_00 = sky / Y00, the rest 0 (lmax 2).
+SHCoefficients uniformSky(double sky) {
+    SHCoefficients L;
+    L.lmax = 2;
+    L.rgb.assign(9, {0, 0, 0});
+    L.rgb[0] = {sky * 2 * std::sqrt(kPi), sky * 2 * std::sqrt(kPi), sky * 2 * std::sqrt(kPi)};
+    return L;
+}
+
+}  // namespace
+
+// No light: the image is the background times T = exp(−σ ρ t), t the eye
+// ray's chord through the box (closed form per pixel), alpha 1 − T + T a.
+// The density is constant, so its trilinear samples are exactly ρ and the
+// march's product of per-step exp(−σ ρ h) is exp(−σ ρ t) up to float
+// rounding: 2e-6 relative (≤ ~60 float products and exps, ~1e-7 each).
+TEST(MediumMarch, ConstantBoxTransmitsTheBackgroundByExpMinusSigmaT) {
+    const DensityGrid g = constantBox(2.0f);
+    const double sigma = 0.35;
+    MediumRenderer m(bakeGrid(g, sigma, {PhaseKind::Isotropic, 0}, 4, 8), g, sigma, {PhaseKind::Isotropic, 0});
+    SHCoefficients dark = uniformSky(0);
+    m.setLighting(dark, identityMat3());
+    const int W = 33, H = 25;
+    Image img = flatImage(W, H, 0.2f, 0.5f, 1.0f, 0.5f);
+    m.composite(frontCamera(), img);
+    int inside = 0;
+    for (int py = 0; py < H; ++py)
+        for (int px = 0; px < W; ++px) {
+            Vec3 o, d;
+            eyeRay(px, py, W, H, o, d);
+            double t0, t1;
+            const double T = boxSpan(o, d, t0, t1) ? std::exp(-sigma * 2 * (t1 - t0)) : 1.0;
+            inside += T < 1;
+            const float* p = &img.rgba[(std::size_t(py) * W + px) * 4];
+            EXPECT_NEAR(p[0], 0.2 * T, 2e-6 * 0.2) << px << "," << py;
+            EXPECT_NEAR(p[2], 1.0 * T, 2e-6) << px << "," << py;
+            EXPECT_NEAR(p[3], 1 - T + 0.5 * T, 2e-6) << px << "," << py;
+        }
+    EXPECT_GT(inside, W * H / 4);  // the box covers a good part of the image
+    // The centre pixel looks straight through: t = 2, T = e^{-1.4}.
+    EXPECT_NEAR(img.rgba[(std::size_t(12) * W + 16) * 4 + 2], std::exp(-1.4), 2e-6);
+}
+
+// A uniform sky on a black background: the image is single scattering
+// alone. Reference: the quadrature above, independent of the bake (no SH,
+// no grid, no march). Measured worst relative error over the 5 pixels:
+// 1.12e-2 (8³ points, 256 rays); 1.07e-2 at 1024 rays, 1.11e-2 with the
+// reference's quadrature doubled, 4.0e-3 on 16³ points: the grid's
+// trilinear interpolation of the curved in-scattering near the faces
+// dominates, not the rays or the reference. 2.5e-2 allows about twice the
+// measured error. Negative controls: the reference without the eye ray's
+// own attenuation (−150%), and with σ 20% smaller (−3% to −14%), are outside it.
+TEST(MediumMarch, IsotropicSingleScatteringMatchesAnIndependentQuadrature) {
+    const DensityGrid g = constantBox(1.0f);
+    const double sigma = 1.2, sky = 0.8;
+    MediumRenderer m(bakeGrid(g, sigma, {PhaseKind::Isotropic, 0}, 8, 256), g, sigma, {PhaseKind::Isotropic, 0});
+    m.setLighting(uniformSky(sky), identityMat3());
+    const int W = 21, H = 21;
+    Image img = flatImage(W, H, 0, 0, 0, 0);
+    m.composite(frontCamera(), img);
+    double worst = 0;
+    int checked = 0;
+    for (const auto& [px, py] : std::vector<std::pair<int, int>>{{10, 10}, {13, 10}, {10, 5}, {15, 15}, {6, 8}}) {
+        Vec3 o, d;
+        eyeRay(px, py, W, H, o, d);
+        const double ref = singleScatteringReference(o, d, sigma, sky);
+        ASSERT_GT(ref, 0.05) << px << "," << py;  // the ray crosses the box
+        const double got = img.rgba[(std::size_t(py) * W + px) * 4];
+        worst = std::max(worst, std::abs(got - ref) / ref);
+        ++checked;
+        if (px == 10 && py == 10) {
+            // Negative controls (see above): the same integral without the eye
+            // ray's attenuation e^{−σ(s−t0)}, and with σ 20% smaller.
+            EXPECT_GT(std::abs(got - singleScatteringReference(o, d, sigma, sky, false)) / ref, 2.5e-2);
+            EXPECT_GT(std::abs(got - singleScatteringReference(o, d, 0.8 * sigma, sky)) / ref, 2.5e-2);
+        }
+    }
+    EXPECT_EQ(checked, 5);
+    EXPECT_LT(worst, 2.5e-2);
+}
+
+// Henyey–Greenstein with G = 0 is isotropic: M' = diag(1, 0, …) M, so
+// Σ_i Y_i(d) u_i = Y00 (M L)_0 = t · L whatever d. Same image to float
+// rounding (1e-6 relative: the two sums take different orders).
+TEST(MediumMarch, HenyeyGreensteinWithZeroAsymmetryIsTheIsotropicImage) {
+    const DensityGrid g = constantBox(1.5f);
+    const double sigma = 0.9;
+    SHCoefficients L = uniformSky(0.5);
+    L.rgb[1] = {0.2, 0.1, 0.0}, L.rgb[2] = {0.3, 0.3, 0.1}, L.rgb[6] = {-0.1, 0.05, 0.2};
+    const Mat3 turn = rotationY(35);
+    MediumRenderer iso(bakeGrid(g, sigma, {PhaseKind::Isotropic, 0}, 4, 64), g, sigma, {PhaseKind::Isotropic, 0});
+    MediumRenderer hg(bakeGrid(g, sigma, {PhaseKind::HenyeyGreenstein, 0}, 4, 64), g, sigma, {PhaseKind::HenyeyGreenstein, 0});
+    MediumRenderer hgForward(bakeGrid(g, sigma, {PhaseKind::HenyeyGreenstein, 0.6}, 4, 64), g, sigma,
+                             {PhaseKind::HenyeyGreenstein, 0.6});
+    iso.setLighting(L, turn), hg.setLighting(L, turn), hgForward.setLighting(L, turn);
+    Image a = flatImage(17, 17, 0, 0, 0, 0), b = a, c = a;
+    iso.composite(frontCamera(), a);
+    hg.composite(frontCamera(), b);
+    hgForward.composite(frontCamera(), c);
+    double maxA = 0, diffC = 0;
+    for (std::size_t k = 0; k < a.rgba.size(); ++k) {
+        EXPECT_NEAR(b.rgba[k], a.rgba[k], 1e-6 * std::max(1.0f, std::abs(a.rgba[k]))) << k;
+        maxA = std::max(maxA, double(std::abs(a.rgba[k])));
+        diffC = std::max(diffC, double(std::abs(c.rgba[k] - a.rgba[k])));
+    }
+    EXPECT_GT(maxA, 0.05);
+    // Negative control: a forward-scattering medium (G = 0.6) looks different.
+    EXPECT_GT(diffC, 0.01);
+}
+
+// Rows are shaded alone: 1 and 3 threads give the same bytes.
+TEST(MediumMarch, ImageDoesNotDependOnTheThreadCount) {
+    const DensityGrid g = constantBox(1.0f);
+    auto grid = bakeGrid(g, 1.0, {PhaseKind::HenyeyGreenstein, 0.3}, 4, 32);
+    MediumRenderer m(grid, g, 1.0, {PhaseKind::HenyeyGreenstein, 0.3});
+    SHCoefficients L = uniformSky(0.7);
+    L.rgb[3] = {0.4, 0.2, 0.1};
+    std::vector<Image> out;
+    for (int threads : {1, 3}) {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, threads);
+        m.setLighting(L, rotationY(20));
+        Image img = flatImage(31, 23, 0.1f, 0.2f, 0.3f, 1);
+        m.composite(frontCamera(), img);
+        out.push_back(std::move(img));
+    }
+    EXPECT_EQ(out[0].rgba, out[1].rgba);
+}
+
+// A scene's grid (matrices without a phase) and a grid of another lmax are refused.
+TEST(MediumMarch, GridsThatAreNotThisMediumAreRefused) {
+    const DensityGrid g = constantBox(1.0f);
+    auto grid = bakeGrid(g, 1.0, {PhaseKind::Isotropic, 0}, 2, 8);
+    EXPECT_THROW(MediumRenderer(grid, g, 1.0, Phase{PhaseKind::HenyeyGreenstein, 0.2}), Error);
+    EXPECT_THROW(MediumRenderer(grid, g, 1.0, Phase{PhaseKind::None, 0}), Error);
+}
