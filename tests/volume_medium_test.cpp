@@ -226,22 +226,55 @@ TEST(MediumMarch, HenyeyGreensteinWithZeroAsymmetryIsTheIsotropicImage) {
     EXPECT_GT(diffC, 0.01);
 }
 
-// Rows are shaded alone: 1 and 3 threads give the same bytes.
+// The march once per view (reuseView) gives the per-frame march's image to
+// float rounding, for both phases and as the light turns (the sums are the
+// same terms in another order: 2e-5 relative, ~100 float terms of ~1e-7
+// each; measured 9e-8 on values up to ~1); a second light reuses the view. Negative control: the
+// image of another light differs by far more.
+TEST(MediumMarch, MarchOncePerViewIsTheMarchPerFrame) {
+    const DensityGrid g = constantBox(1.3f);
+    SHCoefficients L = uniformSky(0.6);
+    L.rgb[1] = {0.3, 0.1, 0.0}, L.rgb[3] = {-0.2, 0.1, 0.3}, L.rgb[7] = {0.1, -0.05, 0.2};
+    for (Phase phase : {Phase{PhaseKind::Isotropic, 0}, Phase{PhaseKind::HenyeyGreenstein, 0.5}}) {
+        MediumRenderer m(bakeGrid(g, 0.8, phase, 4, 32), g, 0.8, phase);
+        std::vector<Image> frames;
+        for (double turn : {0.0, 70.0, 70.0, 200.0})
+            for (bool reuse : {false, true}) {
+                m.setLighting(L, rotationY(turn));
+                Image img = flatImage(19, 15, 0.1f, 0.2f, 0.3f, 1);
+                m.composite(frontCamera(), img, reuse);
+                frames.push_back(std::move(img));
+            }
+        double other = 0;
+        for (std::size_t f = 0; f < frames.size(); f += 2)
+            for (std::size_t k = 0; k < frames[f].rgba.size(); ++k) {
+                EXPECT_NEAR(frames[f + 1].rgba[k], frames[f].rgba[k], 2e-5 * std::max(1.0f, std::abs(frames[f].rgba[k])))
+                    << phaseName(phase) << " frame " << f / 2 << " value " << k;
+                other = std::max(other, double(std::abs(frames[6].rgba[k] - frames[0].rgba[k])));
+            }
+        EXPECT_GT(other, 1e-2) << phaseName(phase);
+    }
+}
+
+// Rows are shaded alone: 1 and 3 threads give the same bytes, both ways.
 TEST(MediumMarch, ImageDoesNotDependOnTheThreadCount) {
     const DensityGrid g = constantBox(1.0f);
     auto grid = bakeGrid(g, 1.0, {PhaseKind::HenyeyGreenstein, 0.3}, 4, 32);
-    MediumRenderer m(grid, g, 1.0, {PhaseKind::HenyeyGreenstein, 0.3});
     SHCoefficients L = uniformSky(0.7);
     L.rgb[3] = {0.4, 0.2, 0.1};
     std::vector<Image> out;
     for (int threads : {1, 3}) {
         tbb::global_control c(tbb::global_control::max_allowed_parallelism, threads);
-        m.setLighting(L, rotationY(20));
-        Image img = flatImage(31, 23, 0.1f, 0.2f, 0.3f, 1);
-        m.composite(frontCamera(), img);
-        out.push_back(std::move(img));
+        for (bool reuse : {false, true}) {
+            MediumRenderer fresh(grid, g, 1.0, {PhaseKind::HenyeyGreenstein, 0.3});
+            fresh.setLighting(L, rotationY(20));
+            Image img = flatImage(31, 23, 0.1f, 0.2f, 0.3f, 1);
+            fresh.composite(frontCamera(), img, reuse);
+            out.push_back(std::move(img));
+        }
     }
-    EXPECT_EQ(out[0].rgba, out[1].rgba);
+    EXPECT_EQ(out[0].rgba, out[2].rgba);
+    EXPECT_EQ(out[1].rgba, out[3].rgba);
 }
 
 // A scene's grid (matrices without a phase) and a grid of another lmax are refused.

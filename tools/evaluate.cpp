@@ -356,14 +356,15 @@ void writeFrame(const std::string& path, Image img, const ImageMetadata& metadat
     writeImage(path, img.width, img.height, 4, img.rgba, metadata);
 }
 
-// --medium: the per-voxel sums for the turned light (timed as lighting),
-// then the march over the image (timed as resolve).
+// --medium: the turned light (timed as lighting), then the march over the
+// image (timed as resolve): per frame in the forward pipeline, else once
+// per view (medium.h's reuseView).
 void compositeMedium(MediumRenderer& medium, const SHCoefficients& light, const Mat3& rotation, const Camera& cam, Image& img,
-                     FrameTiming& t) {
+                     Pipeline pipeline, FrameTiming& t) {
     const auto t0 = std::chrono::steady_clock::now();
     medium.setLighting(light, rotation);
     const auto t1 = std::chrono::steady_clock::now();
-    medium.composite(cam, img);
+    medium.composite(cam, img, pipeline != Pipeline::Forward);
     const double a = std::chrono::duration<double>(t1 - t0).count(),
                  b = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
     t.lighting += a, t.resolve += b, t.total += a + b;
@@ -392,7 +393,7 @@ FrameTimes renderTurntable(const EvaluateSettings& s, const Evaluation& e, Rende
             renderer.draw(cam, rotation, e.pipeline, &t);
         } else {
             Image img = renderer.render(cam, rotation, e.pipeline, &t);
-            if (e.medium) compositeMedium(*e.medium, e.light.sh, rotation, cam, img, t);
+            if (e.medium) compositeMedium(*e.medium, e.light.sh, rotation, cam, img, e.pipeline, t);
             if (!e.timingOnly)
                 writeFrame(framePath(s.output, k), img, frameMetadata(s, e, shadingText, k, rotation));
         }
@@ -457,7 +458,7 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
         FrameTiming timing;
         if (e.gridLight.grid) renderer.setLighting(gridLighting(e.gridLight, e.light.sh, e.baseRotation));
         Image img = renderer.render(e.camera, e.baseRotation, e.pipeline, &timing);
-        if (e.medium) compositeMedium(*e.medium, e.light.sh, e.baseRotation, e.camera, img, timing);
+        if (e.medium) compositeMedium(*e.medium, e.light.sh, e.baseRotation, e.camera, img, e.pipeline, timing);
         writeFrame(s.output, img, frameMetadata(s, e, shadingText, -1, e.baseRotation));
         writeDepfile(s.depfile, e.target, e.files, e.lightIsProbe);
         const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - e.start).count();

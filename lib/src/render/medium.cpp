@@ -40,13 +40,18 @@ MediumRenderer::MediumRenderer(std::shared_ptr<const VolumeGridData> grid, const
 void MediumRenderer::setLighting(const SHCoefficients& radiance, const Mat3& rotation) {
     SHCoefficients turned = radiance;
     rotateCoefficients(turned, rotation);
+    light_.assign(std::size_t(n_) * 3, 0.0f);
+    for (int j = 0; j < n_ && j < int(turned.rgb.size()); ++j)
+        for (int c = 0; c < 3; ++c) light_[j * 3 + c] = float(turned.rgb[j][c]);
+    voxelsStale_ = true;
+}
+
+void MediumRenderer::voxelSums() {
     const int n = n_, K = k_;
-    std::vector<float> l(std::size_t(n) * 3, 0.0f);
-    for (int j = 0; j < n && j < int(turned.rgb.size()); ++j)
-        for (int c = 0; c < 3; ++c) l[j * 3 + c] = float(turned.rgb[j][c]);
     const std::uint64_t P = grid_->layout.points();
     const int V = grid_->layout.valuesPerPoint;
     const float* in = grid_->values.data();
+    const float* l = light_.data();
     float* out = values_.data();
     tbb::parallel_for(tbb::blocked_range<std::uint64_t>(0, P, 256), [&](const tbb::blocked_range<std::uint64_t>& r) {
         for (std::uint64_t p = r.begin(); p < r.end(); ++p) {
@@ -61,6 +66,7 @@ void MediumRenderer::setLighting(const SHCoefficients& radiance, const Mat3& rot
             }
         }
     });
+    voxelsStale_ = false;
 }
 
 namespace {
@@ -99,63 +105,86 @@ inline __m128 trilinear(const float* v, const Corners& c, std::size_t entry) {
 
 }  // namespace
 
-void MediumRenderer::composite(const Camera& cam, Image& image) const {
+namespace {
+
+// Eye rays of an image: one through each pixel's centre, clipped to the
+// grid's box, in `steps` equal steps of length h; index-space position of
+// step k's midpoint og + k dg (grid point (i, j, k) at integer coordinates).
+struct EyeRays {
+    const VolumeLayout& L;
+    Mat4 inv;
+    double aspect, tanY, cell[3], minCell = INFINITY;
+    const Camera& cam;
+    int W, H;
+    EyeRays(const VolumeLayout& layout, const Camera& camera, int w, int h) : L(layout), cam(camera), W(w), H(h) {
+        if (!inverse(cam.view, inv)) throw Error("", "singular camera matrix");
+        aspect = double(W) / H, tanY = std::tan(cam.yfov / 2);
+        for (int a = 0; a < 3; ++a) {
+            cell[a] = (double(L.boundsMax[a]) - L.boundsMin[a]) / L.size[a];
+            minCell = std::min(minCell, cell[a]);
+        }
+    }
+    struct Ray {
+        Vec3 d;
+        float og[3], dg[3], h;
+        int steps;
+    };
+    bool ray(int px, int py, Ray& r) const {
+        const double sx = 2 * (px + 0.5) / W - 1, sy = 1 - 2 * (py + 0.5) / H;
+        double oc[3] = {0, 0, 0}, dc[3] = {0, 0, -1};
+        if (cam.orthographic) oc[0] = sx * cam.ymag * aspect, oc[1] = sy * cam.ymag;
+        else dc[0] = sx * tanY * aspect, dc[1] = sy * tanY;
+        Vec3 o, d;
+        for (int a = 0; a < 3; ++a) {
+            o[a] = inv[a][0] * oc[0] + inv[a][1] * oc[1] + inv[a][2] * oc[2] + inv[a][3];
+            d[a] = inv[a][0] * dc[0] + inv[a][1] * dc[1] + inv[a][2] * dc[2];
+        }
+        d = normalized(d);
+        double t0, t1;
+        if (!clipRayToBox(o, d, L.boundsMin, L.boundsMax, INFINITY, t0, t1)) return false;
+        const double span = t1 - t0, steps = std::ceil(span / (kMediumStepCells * minCell)), h = span / steps;
+        for (int a = 0; a < 3; ++a) {
+            r.og[a] = float((o[a] + d[a] * (t0 + 0.5 * h) - L.boundsMin[a]) / cell[a] - 0.5);
+            r.dg[a] = float(d[a] * h / cell[a]);
+        }
+        r.d = d, r.h = float(h), r.steps = int(steps);
+        return true;
+    }
+};
+
+}  // namespace
+
+void MediumRenderer::composite(const Camera& cam, Image& image, bool reuseView) {
+    if (reuseView) {
+        prepareView(cam, image.width, image.height);
+        shadeView(image);
+        return;
+    }
+    if (voxelsStale_) voxelSums();
     const VolumeLayout& L = grid_->layout;
     const int W = image.width, H = image.height, K = k_, n = n_, lmax = L.lmax;
     const bool hg = phase_.kind == PhaseKind::HenyeyGreenstein;
-    Mat4 inv;
-    if (!inverse(cam.view, inv)) throw Error("", "singular camera matrix");
-    const double aspect = double(W) / H, tanY = std::tan(cam.yfov / 2);
-    double cell[3], minCell = INFINITY;
-    int size[3];
+    const EyeRays rays(L, cam, W, H);
+    const int size[3] = {L.size[0], L.size[1], L.size[2]};
     std::size_t stride[3];
-    for (int a = 0; a < 3; ++a) {
-        size[a] = L.size[a];
-        cell[a] = (double(L.boundsMax[a]) - L.boundsMin[a]) / L.size[a];
-        minCell = std::min(minCell, cell[a]);
-    }
     stride[0] = std::size_t(4) * K, stride[1] = stride[0] * size[0], stride[2] = stride[1] * size[1];
     const float* v = values_.data();
     tbb::parallel_for(tbb::blocked_range<int>(0, H, 1), [&](const tbb::blocked_range<int>& rows) {
         std::vector<double> y(n);
         __m128 acc[shCount(kMaxVolumeLmax)];  // K ≤ n ≤ 25
+        EyeRays::Ray r;
         for (int py = rows.begin(); py < rows.end(); ++py)
             for (int px = 0; px < W; ++px) {
-                const double sx = 2 * (px + 0.5) / W - 1, sy = 1 - 2 * (py + 0.5) / H;
-                double oc[3] = {0, 0, 0}, dc[3];
-                if (cam.orthographic) {
-                    oc[0] = sx * cam.ymag * aspect, oc[1] = sy * cam.ymag;
-                    dc[0] = 0, dc[1] = 0, dc[2] = -1;
-                } else {
-                    dc[0] = sx * tanY * aspect, dc[1] = sy * tanY, dc[2] = -1;
-                }
-                Vec3 o, d;
-                for (int a = 0; a < 3; ++a) {
-                    o[a] = inv[a][0] * oc[0] + inv[a][1] * oc[1] + inv[a][2] * oc[2] + inv[a][3];
-                    d[a] = inv[a][0] * dc[0] + inv[a][1] * dc[1] + inv[a][2] * dc[2];
-                }
-                d = normalized(d);
-                double t0, t1;
-                if (!clipRayToBox(o, d, L.boundsMin, L.boundsMax, INFINITY, t0, t1)) continue;
-                const double span = t1 - t0;
-                const double steps = std::ceil(span / (kMediumStepCells * minCell));
-                const double h = span / steps;
-                // Index space: g(t) = og + t dg.
-                float og[3], dg[3];
-                for (int a = 0; a < 3; ++a) {
-                    og[a] = float((o[a] + d[a] * (t0 + 0.5 * h) - L.boundsMin[a]) / cell[a] - 0.5);
-                    dg[a] = float(d[a] * h / cell[a]);
-                }
+                if (!rays.ray(px, py, r)) continue;
                 for (int e = 0; e < K; ++e) acc[e] = _mm_setzero_ps();
                 float T = 1;
-                const float hf = float(h);
-                for (int k = 0; k < int(steps); ++k) {
-                    const float g[3] = {og[0] + float(k) * dg[0], og[1] + float(k) * dg[1], og[2] + float(k) * dg[2]};
+                for (int k = 0; k < r.steps; ++k) {
+                    const float g[3] = {r.og[0] + float(k) * r.dg[0], r.og[1] + float(k) * r.dg[1], r.og[2] + float(k) * r.dg[2]};
                     const Corners c = corners(g, size, stride);
                     const __m128 s0 = trilinear(v, c, 0);
                     const float sigma = _mm_cvtss_f32(_mm_shuffle_ps(s0, s0, 3));
                     if (!(sigma > 0)) continue;
-                    const float ext = std::exp(-sigma * hf);
+                    const float ext = std::exp(-sigma * r.h);
                     const __m128 w = _mm_set1_ps(T * (1 - ext));
                     acc[0] = _mm_add_ps(acc[0], _mm_mul_ps(w, s0));
                     for (int e = 1; e < K; ++e) acc[e] = _mm_add_ps(acc[e], _mm_mul_ps(w, trilinear(v, c, e)));
@@ -164,7 +193,7 @@ void MediumRenderer::composite(const Camera& cam, Image& image) const {
                 }
                 float rgb[3];
                 if (hg) {
-                    evalSH(lmax, d[0], d[1], d[2], y);
+                    evalSH(lmax, r.d[0], r.d[1], r.d[2], y);
                     double s[3] = {0, 0, 0};
                     for (int e = 0; e < K; ++e) {
                         alignas(16) float a[4];
@@ -179,6 +208,89 @@ void MediumRenderer::composite(const Camera& cam, Image& image) const {
                 }
                 float* out = &image.rgba[(std::size_t(py) * W + px) * 4];
                 for (int ch = 0; ch < 3; ++ch) out[ch] = rgb[ch] + T * out[ch];
+                out[3] = 1 - T + T * out[3];
+            }
+    });
+}
+
+void MediumRenderer::prepareView(const Camera& cam, int W, int H) {
+    if (viewValid_ && W == viewW_ && H == viewH_ && cam.view == viewCamera_.view && cam.yfov == viewCamera_.yfov &&
+        cam.orthographic == viewCamera_.orthographic && cam.ymag == viewCamera_.ymag)
+        return;
+    const VolumeLayout& L = grid_->layout;
+    const int n = n_, V = L.valuesPerPoint, lmax = L.lmax;
+    const bool hg = phase_.kind == PhaseKind::HenyeyGreenstein;
+    const EyeRays rays(L, cam, W, H);
+    const int size[3] = {L.size[0], L.size[1], L.size[2]};
+    const std::size_t stride[3] = {1, std::size_t(size[0]), std::size_t(size[0]) * size[1]};  // in points
+    viewP_.assign(std::size_t(W) * H * n, 0.0f);
+    viewT_.assign(std::size_t(W) * H, 1.0f);
+    const float* t = grid_->values.data();
+    const float* st = sigmaT_.data();
+    tbb::parallel_for(tbb::blocked_range<int>(0, H, 1), [&](const tbb::blocked_range<int>& rows) {
+        std::vector<double> y(n);
+        std::vector<float> acc(V);
+        EyeRays::Ray r;
+        for (int py = rows.begin(); py < rows.end(); ++py)
+            for (int px = 0; px < W; ++px) {
+                if (!rays.ray(px, py, r)) continue;
+                std::fill(acc.begin(), acc.end(), 0.0f);
+                float T = 1;
+                for (int k = 0; k < r.steps; ++k) {
+                    const float g[3] = {r.og[0] + float(k) * r.dg[0], r.og[1] + float(k) * r.dg[1], r.og[2] + float(k) * r.dg[2]};
+                    const Corners c = corners(g, size, stride);
+                    std::size_t idx[8];
+                    float wc[8];
+                    for (int q = 0; q < 8; ++q) {
+                        idx[q] = c.base + (q & 1 ? c.off[0] : 0) + (q & 2 ? c.off[1] : 0) + (q & 4 ? c.off[2] : 0);
+                        wc[q] = (q & 1 ? c.f[0] : 1 - c.f[0]) * (q & 2 ? c.f[1] : 1 - c.f[1]) * (q & 4 ? c.f[2] : 1 - c.f[2]);
+                    }
+                    float sigma = 0;
+                    for (int q = 0; q < 8; ++q) sigma += wc[q] * st[idx[q]];
+                    if (!(sigma > 0)) continue;
+                    const float ext = std::exp(-sigma * r.h), w = T * (1 - ext);
+                    for (int q = 0; q < 8; ++q) {
+                        const float wq = w * wc[q];
+                        if (wq == 0) continue;
+                        const float* p = t + idx[q] * V;
+                        for (int e = 0; e < V; ++e) acc[e] += wq * p[e];
+                    }
+                    T *= ext;
+                    if (T < float(kMediumMinTransmittance)) break;
+                }
+                float* P = &viewP_[(std::size_t(py) * W + px) * n];
+                if (hg) {
+                    evalSH(lmax, r.d[0], r.d[1], r.d[2], y);
+                    for (int j = 0; j < n; ++j) {
+                        double s = 0;
+                        for (int i = 0; i < n; ++i) s += y[i] * acc[std::size_t(i) * n + j];
+                        P[j] = float(s);
+                    }
+                } else {
+                    for (int j = 0; j < n; ++j) P[j] = acc[j];
+                }
+                viewT_[std::size_t(py) * W + px] = T;
+            }
+    });
+    viewCamera_ = cam, viewW_ = W, viewH_ = H, viewValid_ = true;
+}
+
+void MediumRenderer::shadeView(Image& image) const {
+    const int W = image.width, H = image.height, n = n_;
+    const float* l = light_.data();
+    const float albedo = float(albedo_);
+    tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& rows) {
+        for (int py = rows.begin(); py < rows.end(); ++py)
+            for (int px = 0; px < W; ++px) {
+                const std::size_t k = std::size_t(py) * W + px;
+                const float T = viewT_[k];
+                if (T == 1) continue;
+                const float* P = &viewP_[k * n];
+                float rgb[3] = {0, 0, 0};
+                for (int j = 0; j < n; ++j)
+                    for (int ch = 0; ch < 3; ++ch) rgb[ch] += P[j] * l[j * 3 + ch];
+                float* out = &image.rgba[k * 4];
+                for (int ch = 0; ch < 3; ++ch) out[ch] = albedo * rgb[ch] + T * out[ch];
                 out[3] = 1 - T + T * out[3];
             }
     });

@@ -4,7 +4,7 @@
 // under dynamic lighting.
 //
 // Two steps, as the paper's volume rendering:
-//  - per light turn (setLighting), per grid point p: the scattered radiance
+//  - per light turn (setLighting, summed at the next composite), per grid point p: the scattered radiance
 //    it sends toward the eye, from the turned lighting L (rotateCoefficients
 //    of the light by the rotation, world frame):
 //      iso:  c_p = Σ_j (t_p)_j L_j                 (RGB, view-independent);
@@ -31,7 +31,16 @@
 //    below that fraction of the background). The pixel becomes
 //    L + T · background (premultiplied RGBA: alpha 1 − T + T · alpha).
 //    Threads over rows, each pixel alone: the image does not depend on the
-//    thread count. The scene's leak flags are not used (a medium grid has
+//    thread count.
+//  - reuseView, for a light that turns while the camera stays: the march
+//    is linear in the points' values, so per view (camera and image size)
+//    the same march (same steps, weights w_k = T_k (1 − exp(−σ_t h)) and
+//    trilinear weights) accumulates instead each pixel's transfer
+//    P_j = Σ_k w_k t_j(x_k) (iso) or P_j = Σ_i Y_i(d) Σ_k w_k M'_ij(x_k) (hg)
+//    and its T; per frame a pixel is albedo · Σ_j P_j L_j + T · background,
+//    the march's image up to float rounding (the sums in another order),
+//    with no per-point sums at all. A new camera marches again.
+//    The scene's leak flags are not used (a medium grid has
 //    every segment clear; in a scene they matter for surfaces).
 #pragma once
 #include <memory>
@@ -59,8 +68,11 @@ public:
     // it ignored; missing bands zero) turned by `rotation`.
     void setLighting(const SHCoefficients& radiance, const Mat3& rotation);
     // Per frame: `image` (premultiplied RGBA, top row first, as Renderer
-    // draws it for `camera`) becomes the medium in front of it.
-    void composite(const Camera& camera, Image& image) const;
+    // draws it for `camera`) becomes the medium in front of it. reuseView
+    // false: the per-point sums (when the light changed) and the march, per
+    // frame. true: the march once per view (camera and image size), per
+    // frame only each pixel's sums (header comment).
+    void composite(const Camera& camera, Image& image, bool reuseView = false);
 
     const VolumeLayout& layout() const { return grid_->layout; }
     const Phase& phase() const { return phase_; }
@@ -72,6 +84,16 @@ private:
     int n_ = 0, k_ = 0;           // SH coefficients; float4 entries per point (1 for iso, n for hg)
     std::vector<float> sigmaT_;   // per point
     std::vector<float> values_;   // points × k_ × 4: iso (c rgb, σ_t); hg (u_i rgb, σ_t in entry 0)
+    std::vector<float> light_;    // the turned lighting, n × RGB
+    bool voxelsStale_ = true;     // values_ not yet for light_
+    // reuseView: the view's per-pixel transfer P (n per pixel) and transmittance T.
+    Camera viewCamera_;
+    int viewW_ = 0, viewH_ = 0;
+    bool viewValid_ = false;
+    std::vector<float> viewP_, viewT_;
+    void voxelSums();
+    void prepareView(const Camera& camera, int width, int height);
+    void shadeView(Image& image) const;
 };
 
 // A medium grid as `shbake volume` wrote it: the header at `path` (its
