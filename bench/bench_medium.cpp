@@ -3,9 +3,13 @@
 // "diffuse volume: 32×32×32 grid, 40 fps" (Sloan, Kautz & Snyder 2002).
 // The density (a smooth cloud: a sum of Gaussian blobs) is generated here,
 // baked once with `shbake volume --phase iso` and `--phase hg=0.5` and kept in
-// DATA_DIR. Each case runs REPEATS times (the machine is shared); printed:
+// DATA_DIR. Two ways (medium.h): the visibility pipeline marches once per
+// view and shades each pixel per frame (the light turns, the camera stays);
+// the forward pipeline sums per grid point and marches every frame. Each
+// case runs REPEATS times (the machine is shared); printed:
 // each run's median fps and the median over the runs, and the median stage
-// times of the last run (lighting: the per-voxel SH sums; resolve: the march;
+// times of the last run (lighting: the light's turn; resolve: the march or
+// the per-pixel sums, with the per-point sums before a per-frame march;
 // raster and finish: the renderer's background under the medium).
 // Usage: bench_medium DATA_DIR [FRAMES [REPEATS]]  (BENCH_THREADS, default 2)
 #include <algorithm>
@@ -71,14 +75,17 @@ int main(int argc, char** argv) {
     std::printf("shbake evaluate --medium, 32x32x32 grid, 512x512, --threads %s, light turntable of %d frames, %d runs each;\n"
                 "Sloan et al. 2002: 40 fps\n\n",
                 threads.c_str(), frames, repeats);
-    std::printf("%-6s %-7s %-11s %-40s %8s   %s\n", "phase", "samples", "background", "fps per run (median frame)", "median",
+    std::printf("%-6s %-10s %-7s %-11s %-40s %8s   %s\n", "phase", "pipeline", "samples", "background", "fps per run (median frame)", "median",
                 "last run's median stage ms: lighting / raster / resolve / finish");
     struct Run {
         const char* phase;
+        const char* pipeline;  // visibility: the march once per view; forward: per frame
         int samples;
         const char* background;
     };
-    for (const Run& r : {Run{"iso", 1, "0.2,0.3,0.5"}, Run{"iso", 1, "probe"}, Run{"iso", 4, "probe"}, Run{"hg", 1, "0.2,0.3,0.5"}}) {
+    for (const Run& r : {Run{"iso", "visibility", 1, "0.2,0.3,0.5"}, Run{"iso", "visibility", 1, "probe"},
+                         Run{"iso", "visibility", 4, "probe"}, Run{"iso", "forward", 1, "0.2,0.3,0.5"},
+                         Run{"hg", "visibility", 1, "0.2,0.3,0.5"}, Run{"hg", "forward", 1, "0.2,0.3,0.5"}}) {
         std::vector<double> fps;
         std::string perRun;
         nlohmann::json last;
@@ -88,7 +95,7 @@ int main(int argc, char** argv) {
             std::ostringstream cmd;
             cmd << bin << " -q --threads " << threads << " evaluate --medium " << dir << "/cloud32-" << r.phase << ".json --light "
                 << samples << "/sky.exr --size 512x512 --samples " << r.samples << " --background " << r.background
-                << " --frames " << frames << " --stats " << stats;
+                << " --pipeline " << r.pipeline << " --frames " << frames << " --stats " << stats;
             if (sh(cmd.str()) != 0 || !fs::exists(stats)) {
                 std::printf("%s: failed\n", cmd.str().c_str());
                 return 1;
@@ -101,7 +108,7 @@ int main(int argc, char** argv) {
             perRun += buf;
         }
         const nlohmann::json& st = last["stage_ms_median"];
-        std::printf("%-6s %-7d %-11s %-40s %8.1f   %.2f / %.2f / %.2f / %.2f\n", r.phase, r.samples, r.background,
+        std::printf("%-6s %-10s %-7d %-11s %-40s %8.1f   %.2f / %.2f / %.2f / %.2f\n", r.phase, r.pipeline, r.samples, r.background,
                     perRun.c_str(), median(fps), st["lighting"].get<double>(), st["raster"].get<double>(),
                     st["resolve"].get<double>(), st["readback_or_finish"].get<double>());
     }

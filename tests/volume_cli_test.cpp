@@ -258,3 +258,53 @@ TEST(VolumeCli, EvaluateLightsAMeshByTheGrid) {
     // Usage: --at without --grid.
     EXPECT_EQ(cli({"evaluate", kSuzanne, "--light", dir + "/L.json", "--at", "0,0,0", "-o", dir + "/x.exr"}).status, 2);
 }
+
+// evaluate --medium, no mesh: the camera frames the grid; with no light the
+// centre pixel (on the axis, --pitch 0) is the background times
+// exp(−σ ρ 2) (the box's depth 2); the march once per view and per frame
+// give the same image; a scene's grid is refused. (The march's numbers are
+// volume_medium_test's.)
+TEST(VolumeCli, EvaluateRayMarchesAMedium) {
+    const std::string dir = test::tempDir("volume_cli_medium");
+    const std::vector<float> density(64, 2.0f);
+    std::ofstream(dir + "/d.raw", std::ios::binary).write(reinterpret_cast<const char*>(density.data()), 256);
+    const Result bake = cli({"volume", "--density", dir + "/d.raw", "--density-grid", "4x4x4", "--bounds", "-1,-1,-1,1,1,1",
+                             "--sigma", "0.5", "--phase", "iso", "--grid", "4x4x4", "--rays", "16", "-o", dir + "/m.json"});
+    ASSERT_EQ(bake.status, 0) << bake;
+    ASSERT_EQ(cli({"project", SHBAKE_SAMPLES "/studio.exr", "--lmax", "2", "-o", dir + "/L.json"}).status, 0);
+    SHCoefficients dark = readCoefficientsJson(dir + "/L.json");
+    for (auto& c : dark.rgb) c = {0, 0, 0};
+    writeOutput(dir + "/dark.json", toJson(dark, minIrradiance(dark, 64)));
+    auto evaluate = [&](std::vector<std::string> args, const std::string& out) {
+        args.insert(args.begin(), {"evaluate", "--medium", dir + "/m.json", "--size", "33x33", "--samples", "1", "--pitch", "0"});
+        args.insert(args.end(), {"-o", dir + "/" + out});
+        const Result r = cli(args);
+        EXPECT_EQ(r.status, 0) << r;
+        return readPixels(dir + "/" + out);
+    };
+    const auto dim = evaluate({"--light", dir + "/dark.json", "--background", "0.2,0.5,1"}, "dark.exr");
+    ASSERT_EQ(dim.size(), 33u * 33 * 4);
+    const std::size_t centre = (16 * 33 + 16) * 4;
+    EXPECT_NEAR(dim[centre + 2], std::exp(-2.0), 1e-6);  // float pixels: rounding only
+    EXPECT_NEAR(dim[centre + 0], 0.2 * std::exp(-2.0), 1e-6);
+    EXPECT_NEAR(dim[centre + 3], 1.0, 1e-6);
+    EXPECT_NEAR(dim[2], 1.0, 1e-6);  // a corner misses the box: the background
+    const auto lit = evaluate({"--light", dir + "/L.json", "--background", "0.2,0.5,1", "--pipeline", "forward"}, "f.exr");
+    const auto view = evaluate({"--light", dir + "/L.json", "--background", "0.2,0.5,1", "--pipeline", "visibility"}, "v.exr");
+    ASSERT_EQ(lit.size(), view.size());
+    double worst = 0;
+    for (std::size_t k = 0; k < lit.size(); ++k) worst = std::max(worst, double(std::abs(lit[k] - view[k])));
+    EXPECT_LT(worst, 2e-5);  // the same sums in another order (volume_medium_test)
+    EXPECT_GT(std::abs(lit[centre] - dim[centre]), 1e-3);  // the light scatters toward the eye
+    // A scene's grid has no medium.
+    ASSERT_EQ(cli({"volume", kSuzanne, "--bounds", "100,100,100,101,101,101", "--grid", "2x2x2", "--rays", "8", "-o",
+                   dir + "/scene.json"}).status,
+              0);
+    const Result r = cli({"evaluate", "--medium", dir + "/scene.json", "--light", dir + "/L.json", "-o", dir + "/x.exr"});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(oneLine(r.err)) << r;
+    EXPECT_NE(r.err.find("scene's grid"), std::string::npos) << r;
+    EXPECT_FALSE(fs::exists(dir + "/x.exr"));
+    // Neither a mesh nor a medium: usage.
+    EXPECT_EQ(cli({"evaluate", "--light", dir + "/L.json", "-o", dir + "/y.exr"}).status, 2);
+}

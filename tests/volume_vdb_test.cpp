@@ -44,7 +44,7 @@ long maxRssKiB() {
 }  // namespace
 
 TEST(VolumeVdb, ABillionVoxelsAreRefusedBeforeAllocating) {
-    const std::string dir = tempDir("volume_vdb");
+    const std::string dir = test::tempDir("volume_vdb");
     const std::string claimed = dir + "/huge-claimed.vdb", tiles = dir + "/huge-tiles.vdb";
     writeHugeTiles(claimed, true);
     writeHugeTiles(tiles, false);
