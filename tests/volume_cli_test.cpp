@@ -296,6 +296,18 @@ TEST(VolumeCli, EvaluateRayMarchesAMedium) {
     for (std::size_t k = 0; k < lit.size(); ++k) worst = std::max(worst, double(std::abs(lit[k] - view[k])));
     EXPECT_LT(worst, 2e-5);  // the same sums in another order (volume_medium_test)
     EXPECT_GT(std::abs(lit[centre] - dim[centre]), 1e-3);  // the light scatters toward the eye
+    // Multiple scattering passes: in the header, with how fast they converged
+    // (their numbers: volume_medium_test); iso only.
+    const Result ms = cli({"volume", "--density", dir + "/d.raw", "--density-grid", "4x4x4", "--bounds", "-1,-1,-1,1,1,1",
+                           "--sigma", "0.5", "--phase", "iso", "--grid", "4x4x4", "--rays", "16", "--scatter-passes", "3",
+                           "-o", dir + "/ms.json"});
+    ASSERT_EQ(ms.status, 0) << ms;
+    const json header = json::parse(readFile(dir + "/ms.json"));
+    EXPECT_EQ(header["medium"]["scatterPassChange"].size(), 3u);
+    EXPECT_LT(header["medium"]["scatterPassChange"][2].get<double>(), header["medium"]["scatterPassChange"][0].get<double>());
+    EXPECT_EQ(cli({"volume", "--density", dir + "/d.raw", "--density-grid", "4x4x4", "--bounds", "-1,-1,-1,1,1,1", "--phase",
+                   "hg=0.3", "--scatter-passes", "2", "-o", dir + "/hg.json"}).status,
+              2);
     // A scene's grid has no medium.
     ASSERT_EQ(cli({"volume", kSuzanne, "--bounds", "100,100,100,101,101,101", "--grid", "2x2x2", "--rays", "8", "-o",
                    dir + "/scene.json"}).status,

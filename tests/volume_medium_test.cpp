@@ -284,3 +284,53 @@ TEST(MediumMarch, GridsThatAreNotThisMediumAreRefused) {
     EXPECT_THROW(MediumRenderer(grid, g, 1.0, Phase{PhaseKind::HenyeyGreenstein, 0.2}), Error);
     EXPECT_THROW(MediumRenderer(grid, g, 1.0, Phase{PhaseKind::None, 0}), Error);
 }
+
+// Multiple scattering (volume.h, scatterPasses) against a closed form: a
+// box of albedo 1 under a uniform sky holds a uniform radiance field, the
+// sky's (L = sky solves the transfer equation: dL/ds = −σL + σL), so with
+// every order t_0 = Y00 at every point, and the image is the sky wherever
+// the background is the sky. For a constant density that is also the
+// discrete iteration's exact fixed point (the direct and gathered
+// transmittances are exact exponentials). Measured (6³ points, 64 rays,
+// σρ = 1.5 over the half-width 1), worst 1 − t_0/Y00 over the points:
+// 0.82 single, 0.63 after 1 pass, 0.16 (5), 0.024 (10), 5.0e-4 (20),
+// 2.7e-7 (40): geometric, each pass's max change ~0.68 of the last (the
+// box's single-scattering albedo of escape). Tolerance 1e-3 after 20
+// passes (twice the measured residual), the image's too (it is
+// sky · (1 − T) · t_0/Y00 + T · sky); each pass's change must shrink.
+TEST(MediumScattering, PassesConvergeToTheSkyInAConservativeBox) {
+    const DensityGrid g = constantBox(1.0f);
+    const double sigma = 1.5, y00 = 0.5 / std::sqrt(kPi);
+    VolumeSettings s;
+    s.size = {6, 6, 6};
+    s.boundsMin = g.boundsMin, s.boundsMax = g.boundsMax;
+    s.rays = 64;
+    s.lmax = 1;
+    s.medium = &g;
+    s.sigma = sigma;
+    s.phase = {PhaseKind::Isotropic, 0};
+    const VolumeResult single = computeVolumeTransfer(nullptr, nullptr, s);
+    s.scatterPasses = 20;
+    const VolumeResult multi = computeVolumeTransfer(nullptr, nullptr, s);
+    ASSERT_EQ(multi.passChange.size(), 20u);
+    for (std::size_t k = 1; k < multi.passChange.size(); ++k) EXPECT_LT(multi.passChange[k], multi.passChange[k - 1]) << k;
+    const int n = 4;
+    const std::size_t centre = (2 * 36 + 2 * 6 + 2) * n;  // a point next to the centre
+    double worst = 0;
+    for (std::size_t p = 0; p < 216; ++p) worst = std::max(worst, std::abs(1 - multi.values[p * n] / y00));
+    EXPECT_LT(worst, 1e-3);
+    // Negative control: single scattering alone is far from it.
+    EXPECT_GT(1 - single.values[centre] / y00, 0.3);
+    // The image: sky everywhere, over a sky-coloured background.
+    auto grid = std::make_shared<VolumeGridData>();
+    grid->layout = multi.layout, grid->values = multi.values, grid->flags = multi.flags;
+    MediumRenderer m(grid, g, sigma, {PhaseKind::Isotropic, 0});
+    SHCoefficients L;
+    L.lmax = 1;
+    L.rgb.assign(4, {0, 0, 0});
+    L.rgb[0] = {0.8 / y00, 0.8 / y00, 0.8 / y00};
+    m.setLighting(L, identityMat3());
+    Image img = flatImage(15, 15, 0.8f, 0.8f, 0.8f, 1);
+    m.composite(frontCamera(), img);
+    for (std::size_t k = 0; k < img.rgba.size(); k += 4) EXPECT_NEAR(img.rgba[k], 0.8, 0.8 * 1e-3) << k / 4;  // as above
+}

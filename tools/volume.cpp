@@ -34,6 +34,7 @@ struct VolumeCliSettings {
     std::array<int, 3> densityGrid{0, 0, 0};
     double sigma = 1;
     Phase phase;  // None unless --phase
+    int scatterPasses = 0;
     GltfOptions gltfOptions;
     std::string depfile;
 };
@@ -68,6 +69,8 @@ int runVolume(const VolumeCliSettings& s, const Context& ctx) {
     const bool vdb = std::filesystem::path(s.density).extension() == ".vdb";
     if (!s.density.empty() && !vdb && s.densityGrid[0] == 0)
         throw UsageError("a raw --density file needs --density-grid NXxNYxNZ");
+    if (s.scatterPasses > 0 && s.phase.kind != PhaseKind::Isotropic)
+        throw UsageError("--scatter-passes needs --phase iso (a Henyey-Greenstein medium bakes single scattering)");
     if ((s.density.empty() || vdb) && s.densityGrid[0] != 0)
         throw UsageError("--density-grid describes a raw --density file (a .vdb has its own)");
     if (s.scene.empty() && !vdb && s.bounds == "auto")
@@ -91,6 +94,7 @@ int runVolume(const VolumeCliSettings& s, const Context& ctx) {
     settings.backfaceThreshold = s.backfaceThreshold;
     settings.sigma = s.sigma;
     settings.phase = s.phase;
+    settings.scatterPasses = s.scatterPasses;
     // Refused before the scene, the tracer and the values are allocated.
     const std::uint64_t points = std::uint64_t(s.grid[0]) * s.grid[1] * s.grid[2];
     checkVolumeMemory(s.output, points, volumeValuesPerPoint(s.lmax, s.phase));
@@ -154,7 +158,12 @@ int runVolume(const VolumeCliSettings& s, const Context& ctx) {
                             {"extinction", "sigma * density per world unit; density trilinear between its cell centres, "
                                            "0 outside densityBoundsMin..densityBoundsMax"},
                             {"phase", phaseName(s.phase)},
-                            {"scattering", "single"},
+                            {"scattering", s.scatterPasses == 0 ? std::string("single")
+                                                                : "single and multiple: " + std::to_string(s.scatterPasses) +
+                                                                      " passes, t <- t_single + (1/N) sum_j integral of T "
+                                                                      "sigma t ds along the point's rays (orders 1.." +
+                                                                      std::to_string(s.scatterPasses + 1) + "), albedo 1"},
+                            {"scatterPassChange", result.passChange},
                             {"transmittance", "exp(-optical depth), midpoint rule on steps of at most a quarter cell"}};
     }
     header["rays"] = s.rays;
@@ -189,6 +198,9 @@ int runVolume(const VolumeCliSettings& s, const Context& ctx) {
                           std::to_string(L.textures()) + " RGBA textures (" + (s.half ? "half" : "float") + ", " +
                           std::to_string(L.byteLength()) + " bytes), " + std::to_string(result.rays) + " rays (" +
                           fmt("%.2f", double(result.rays) / std::max(result.traceSeconds, 1e-9) / 1e6) + " Mrays/s)";
+    if (!result.passChange.empty())
+        summary += ", " + std::to_string(result.passChange.size()) + " scattering passes (last change " +
+                   fmt("%.3g", result.passChange.back()) + " of the single-scattering values)";
     if (scene)
         summary += ", " + std::to_string(result.invalid) + " points inside geometry filled in " +
                    std::to_string(result.fillPasses) + " passes, " + std::to_string(result.blockedEdges) + " of " +
@@ -284,6 +296,10 @@ void registerVolume(CLI::App& app, Runner& run) {
                            "The medium's phase function: iso (isotropic: a vector per point) or hg=G (Henyey-Greenstein, "
                            "-1 < G < 1: a matrix per point); needed with --density",
                            "iso|hg=G");
+    cmd->add_option("--scatter-passes", s->scatterPasses,
+                    "Multiple scattering in an iso medium (albedo 1): passes that gather the light scattered by the "
+                    "grid's other points along each point's rays; after N passes orders 1 to N+1. Default: 0 (single)")
+        ->check(CLI::Range(0, 1000));
     addGltfOptions(*cmd, s->gltfOptions);
     addDepfileOption(*cmd, s->depfile);
     cmd->callback([s, &run] { run = [s](const Context& ctx) { return runVolume(*s, ctx); }; });

@@ -42,24 +42,40 @@ bool clipRayToBox(const Vec3& o, const Vec3& d, const Float3& lo, const Float3& 
     return t1 > t0;
 }
 
-double DensityGrid::at(const Vec3& p) const {
+namespace {
+
+// The trilinear corners (point indices, x fastest) and weights of world
+// point p in a cell-centred grid over [lo, hi]: between the cell centres,
+// the nearest centre's value in the outer half cell; false outside the box.
+bool cellCentredCorners(const std::array<int, 3>& size, const Float3& lo, const Float3& hi, const Vec3& p,
+                        std::uint64_t idx[8], double w[8]) {
     double f[3];
     int i0[3], i1[3];
     for (int a = 0; a < 3; ++a) {
-        if (!(p[a] >= boundsMin[a] && p[a] <= boundsMax[a])) return 0;
-        const double x = (p[a] - boundsMin[a]) / (double(boundsMax[a]) - boundsMin[a]) * size[a] - 0.5;
+        if (!(p[a] >= lo[a] && p[a] <= hi[a])) return false;
+        const double x = (p[a] - lo[a]) / (double(hi[a]) - lo[a]) * size[a] - 0.5;
         const double c = std::clamp(x, 0.0, double(size[a] - 1));
         i0[a] = std::min(int(c), size[a] - 1);
         i1[a] = std::min(i0[a] + 1, size[a] - 1);
         f[a] = c - i0[a];
     }
-    const auto v = [&](int x, int y, int z) { return double(density[(std::size_t(z) * size[1] + y) * size[0] + x]); };
-    double r = 0;
     for (int c = 0; c < 8; ++c) {
         const int bx = c & 1, by = (c >> 1) & 1, bz = (c >> 2) & 1;
-        const double w = (bx ? f[0] : 1 - f[0]) * (by ? f[1] : 1 - f[1]) * (bz ? f[2] : 1 - f[2]);
-        if (w != 0) r += w * v(bx ? i1[0] : i0[0], by ? i1[1] : i0[1], bz ? i1[2] : i0[2]);
+        w[c] = (bx ? f[0] : 1 - f[0]) * (by ? f[1] : 1 - f[1]) * (bz ? f[2] : 1 - f[2]);
+        idx[c] = (std::uint64_t(bz ? i1[2] : i0[2]) * size[1] + (by ? i1[1] : i0[1])) * size[0] + (bx ? i1[0] : i0[0]);
     }
+    return true;
+}
+
+}  // namespace
+
+double DensityGrid::at(const Vec3& p) const {
+    std::uint64_t idx[8];
+    double w[8];
+    if (!cellCentredCorners(size, boundsMin, boundsMax, p, idx, w)) return 0;
+    double r = 0;
+    for (int c = 0; c < 8; ++c)
+        if (w[c] != 0) r += w[c] * double(density[idx[c]]);
     return r;
 }
 
@@ -177,6 +193,72 @@ std::uint64_t trianglesInBounds(const Scene& scene, const Float3& lo, const Floa
     return count;
 }
 
+namespace {
+
+// Multiple scattering (header comment): t ← t_direct + (1/N) Σ_j ∫ T σ_s t(x) ds
+// along each point's own N directions, pass by pass (Jacobi: every point
+// gathers from the previous pass's values).
+void scatterPasses(const RayTracer* tracer, const VolumeSettings& s, VolumeResult& r) {
+    const VolumeLayout& L = r.layout;
+    const std::uint64_t P = L.points();
+    const int n = L.valuesPerPoint, N = s.rays;
+    double cell = INFINITY;
+    for (int a = 0; a < 3; ++a) cell = std::min(cell, (double(L.boundsMax[a]) - L.boundsMin[a]) / L.size[a]);
+    const std::vector<float> direct = r.values;
+    double norm = 0;
+    for (float v : direct) norm = std::max(norm, double(std::abs(v)));
+    std::vector<float> next(direct.size());
+    for (int pass = 0; pass < s.scatterPasses; ++pass) {
+        tbb::parallel_for(tbb::blocked_range<std::uint64_t>(0, P, 4), [&](const tbb::blocked_range<std::uint64_t>& range) {
+            std::vector<std::array<float, 3>> dirs(N);
+            std::vector<double> u(N), v(N), acc(n), ray(n);
+            std::vector<RayHit> rh(N);
+            for (std::uint64_t p = range.begin(); p < range.end(); ++p) {
+                const Float3 pf = L.point(int(p % L.size[0]), int(p / L.size[0] % L.size[1]),
+                                          int(p / (std::uint64_t(L.size[0]) * L.size[1])));
+                const Vec3 pd = toVec3(pf);
+                samplePoints2D(s.sequence, hashSeed(s.seed, p), 0, std::uint32_t(N), u.data(), v.data());
+                for (int q = 0; q < N; ++q) {
+                    const double z = 1 - 2 * u[q], rr = std::sqrt(std::max(0.0, 1 - z * z)), phi = 2 * std::numbers::pi * v[q];
+                    dirs[q] = {float(rr * std::cos(phi)), float(rr * std::sin(phi)), float(z)};
+                }
+                if (tracer) tracer->intersect(pf.data(), dirs, {}, rh.data());
+                std::fill(acc.begin(), acc.end(), 0.0);
+                for (int q = 0; q < N; ++q) {
+                    const Vec3 d = normalized(toVec3(dirs[q]));
+                    double t0, t1;
+                    const double tmax = tracer && rh[q].hit ? double(rh[q].t) : INFINITY;
+                    if (!clipRayToBox(pd, d, L.boundsMin, L.boundsMax, tmax, t0, t1)) continue;
+                    const double span = t1 - t0, steps = std::max(1.0, std::ceil(span / (0.5 * cell))), h = span / steps;
+                    double T = 1;
+                    std::fill(ray.begin(), ray.end(), 0.0);
+                    for (double k = 0; k < steps; ++k) {
+                        const Vec3 x = add(pd, scale(d, t0 + (k + 0.5) * h));
+                        const double sigma = s.sigma * s.medium->at(x);
+                        if (!(sigma > 0)) continue;
+                        const double ext = std::exp(-sigma * h), w = T * (1 - ext);
+                        std::uint64_t idx[8];
+                        double wc[8];
+                        if (cellCentredCorners(L.size, L.boundsMin, L.boundsMax, x, idx, wc))
+                            for (int c = 0; c < 8; ++c)
+                                if (wc[c] != 0)
+                                    for (int e = 0; e < n; ++e) ray[e] += w * wc[c] * r.values[idx[c] * n + e];
+                        T *= ext;
+                    }
+                    for (int e = 0; e < n; ++e) acc[e] += ray[e];
+                }
+                for (int e = 0; e < n; ++e) next[p * n + e] = float(direct[p * n + e] + acc[e] / N);
+            }
+        });
+        double change = 0;
+        for (std::size_t k = 0; k < next.size(); ++k) change = std::max(change, double(std::abs(next[k] - r.values[k])));
+        r.passChange.push_back(norm > 0 ? change / norm : 0);
+        r.values.swap(next);
+    }
+}
+
+}  // namespace
+
 VolumeResult computeVolumeTransfer(const RayTracer* tracer, const Scene* scene, const VolumeSettings& s) {
     if (s.lmax < 0 || s.lmax > kMaxVolumeLmax)
         throw Error("", "lmax " + std::to_string(s.lmax) + " is outside 0.." + std::to_string(kMaxVolumeLmax));
@@ -185,6 +267,9 @@ VolumeResult computeVolumeTransfer(const RayTracer* tracer, const Scene* scene, 
     if (!tracer && !s.medium) throw Error("", "a volume bake needs a scene, a medium or both");
     if (s.medium && s.phase.kind == PhaseKind::None) throw Error("", "a medium needs a phase function (iso or hg=G)");
     if (!s.medium && s.phase.kind != PhaseKind::None) throw Error("", "a phase function applies to a medium only");
+    if (s.scatterPasses < 0) throw Error("", "the number of scattering passes is negative");
+    if (s.scatterPasses > 0 && s.phase.kind != PhaseKind::Isotropic)
+        throw Error("", "multiple scattering passes are for an isotropic medium (--phase iso) only");
     if (!(s.backfaceThreshold >= 0 && s.backfaceThreshold <= 1)) throw Error("", "the back-face threshold is outside 0..1");
     checkVolumeBounds("", s.boundsMin, s.boundsMax);
     const std::uint64_t P = pointCount(s.size);
@@ -202,9 +287,13 @@ VolumeResult computeVolumeTransfer(const RayTracer* tracer, const Scene* scene, 
                      "reaches p); diffuse irradiance for normal m: E(m) = sum_i A_l Y_i(m) (M_p L)_i";
         break;
     case PhaseKind::Isotropic:
-        L.quantity = "single-scattering transfer t_p (n values) of an isotropic medium: in-scattered radiance "
+        L.quantity = std::string(s.scatterPasses > 0 ? "single- and multiple-scattering" : "single-scattering") +
+                     " transfer t_p (n values) of an isotropic medium: in-scattered radiance "
                      "S_p = sigma_s(p) * sum_j t_j L_j, t_j = (1/4pi) integral of Y_j T_p over the sphere, T_p the "
-                     "transmittance to the distant light (self-shadowing, scene occlusion)";
+                     "transmittance to the distant light (self-shadowing, scene occlusion)" +
+                     std::string(s.scatterPasses > 0 ? "; plus the light scattered by the medium, orders 2.." +
+                                                           std::to_string(s.scatterPasses + 1) + " (albedo 1)"
+                                                     : "");
         break;
     case PhaseKind::HenyeyGreenstein:
         L.quantity = "single-scattering transfer M'_p = diag(g^l) M_p (n x n, row-major) of a Henyey-Greenstein medium: "
@@ -357,6 +446,7 @@ VolumeResult computeVolumeTransfer(const RayTracer* tracer, const Scene* scene, 
             --left;
         }
     }
+    if (s.scatterPasses > 0) scatterPasses(tracer, s, r);
     return r;
 }
 

@@ -33,6 +33,19 @@
 //    coefficients are G^l) applied: the light scattered at p toward the eye,
 //    seen along a view ray of unit direction d (eye → p), is
 //    S_p(d) = σ_s(p) Σ_i Y_i(d) (M'_p L)_i. Single scattering only.
+//  - multiple scattering (scatterPasses K > 0, iso only, albedo 1: every
+//    extinction scatters, as evaluate renders it): the in-scattered
+//    radiance S_p = σ_s t_p · L averages the incident radiance over the
+//    sphere, and the light scattered once more reaching p from direction ω
+//    is ∫ T(p, x_s) σ_s(x_s) t(x_s) · L ds along p + sω (x_s inside the
+//    grid's bounds, up to the first scene hit), so pass k sets
+//      t_p ← t_p^single + (1/N) Σ_j ∫ T σ_s t^{(k−1)}(x_s) ds
+//    over the point's own N directions (the bake's), the integral marched
+//    in steps of at most half a grid cell with the exact weight
+//    T (1 − e^{−σ_t h}) per step, t trilinear between the grid's points,
+//    every point from the previous pass's values (Jacobi): after K passes t
+//    holds scattering orders 1 … K+1. The scene's surfaces only block (no
+//    reflection into the medium). passChange says how fast it converges.
 //
 // Points inside geometry: a point whose rays hit back faces (the side of a
 // single-sided triangle its winding turns away: counter-clockwise is the
@@ -126,6 +139,7 @@ struct VolumeSettings {
     std::uint64_t seed = 0;
     double backfaceThreshold = kDefaultBackfaceThreshold;
     const DensityGrid* medium = nullptr;  // with a medium, phase is Isotropic or HenyeyGreenstein
+    int scatterPasses = 0;                // multiple scattering passes (isotropic medium only; header comment)
     double sigma = 1;                     // extinction per world unit per unit density
     Phase phase;
 };
@@ -138,6 +152,7 @@ struct VolumeResult {
     std::uint64_t invalid = 0;          // points inside geometry (then filled)
     int fillPasses = 0;
     double traceSeconds = 0;
+    std::vector<double> passChange;     // per scattering pass: max |change| / max |single-scattering value|
 };
 
 // Bytes of the result's values: points × valuesPerPoint × 4. Throws
