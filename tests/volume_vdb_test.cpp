@@ -62,7 +62,9 @@ TEST(VolumeVdb, ABillionVoxelsAreRefusedBeforeAllocating) {
     // The dense grid would be 4 GiB; the peak grew by far less (OpenVDB's
     // tree of tiles and the plugin; 256 MiB is a wide margin over both).
     // Not under ASan, whose quarantine keeps freed blocks resident.
-    if (!test::underAddressSanitizer()) EXPECT_LT(maxRssKiB() - before, 256L * 1024);
+    if (!test::underAddressSanitizer()) {
+        EXPECT_LT(maxRssKiB() - before, 256L * 1024);
+    }
     // A lower limit refuses a small grid the same way (the limit is the
     // caller's): the check is a comparison, not a failed allocation.
     DensityGrid small;
