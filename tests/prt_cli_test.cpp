@@ -702,9 +702,18 @@ TEST(PrtCli, GlossyMatricesInABufferValidateAndRoundTrip) {
     for (std::size_t k = 0; k < f.size(); ++k) ASSERT_NEAR(hf[k], f[k], std::ldexp(std::abs(f[k]), -11) + std::ldexp(1.0, -24)) << k;
     const json u = json::parse(readFile(dir + "/u.gltf"));
     EXPECT_EQ(u["meshes"][0]["primitives"][0]["extras"]["shbake"]["matrices"], "identity");
-    expectValid({dir + "/g.glb", dir + "/h.glb", dir + "/u.gltf"});
+    // Interreflected (a dielectric: its diffuse albedo bounces): three matrices a vertex, R, G, B.
+    const Result ir = cli({"prt", suzanneWith(dir, 0.5, 0.0), "-o", dir + "/i.glb", "--brdf", "material", "--lmax", "2",
+                           "--rays", "16", "--transfer", "interreflected"});
+    ASSERT_EQ(ir.status, 0) << ir;
+    EXPECT_NE(ir.err.find("glossy interreflected transfer"), std::string::npos) << ir;
+    const Glb gi = readGlb(dir + "/i.glb");
+    const json& ci = gi.doc["meshes"][0]["primitives"][0]["extras"]["shbake"];
+    EXPECT_EQ(ci["channels"], json({"R", "G", "B"}));
+    EXPECT_EQ(gi.doc["accessors"][ci["matrices"]["accessor"].get<int>()]["count"], 7503 * 3 * 81);
+    expectValid({dir + "/g.glb", dir + "/h.glb", dir + "/u.gltf", dir + "/i.glb"});
     // The bakes render, and `info` finds nothing stale (glossy primitives have no _PRT_ attributes).
-    for (const char* baked : {"/g.glb", "/u.gltf"}) {
+    for (const char* baked : {"/g.glb", "/u.gltf", "/i.glb"}) {
         const Result e = cli({"-q", "evaluate", dir + baked, "--light", test::samplePath("sky.exr"), "--size", "24x24", "-o", dir + "/e.exr"});
         EXPECT_EQ(e.status, 0) << e;
         const Result i = cli({"info", dir + baked, "--json"});
@@ -715,7 +724,7 @@ TEST(PrtCli, GlossyMatricesInABufferValidateAndRoundTrip) {
     // Bad usage: exit 2, nothing written.
     for (const std::vector<std::string>& bad :
          {std::vector<std::string>{"--brdf", "phong=-1"}, {"--brdf", "velvet"}, {"--precision", "half"},
-          {"--brdf", "material", "--transfer", "interreflected"}, {"--brdf", "material", "--lmax", "auto"},
+          {"--brdf", "material", "--lmax", "auto"},
           {"--brdf", "material", "--precision", "double"}}) {
         std::vector<std::string> args{"prt", metal, "-o", dir + "/bad.glb"};
         args.insert(args.end(), bad.begin(), bad.end());

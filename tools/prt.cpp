@@ -105,8 +105,11 @@ int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& d
                  const std::vector<char>& receiver, const RayTracer& tracer, const SampleSet& samples,
                  const std::vector<std::int64_t>& offset, std::chrono::steady_clock::time_point t0) {
     const TransferSettings settings = transferSettings(s);
-    // --transfer auto, --rays auto, --max-error: glossy_quality.h.
-    GlossyBake bake = bakeGlossy(tracer, samples, settings, s.raysAuto, s.maxError.has_value(), s.tolerance, kDefaultRaysAutoMax);
+    // --transfer auto, --rays auto, --max-error: glossy_quality.h; hits
+    // shade as the diffuse interreflection's (transfer.h).
+    const SceneHitShading shading(scene);
+    GlossyBake bake = bakeGlossy(tracer, samples, settings, s.raysAuto, s.maxError.has_value(), s.tolerance, kDefaultRaysAutoMax,
+                                 &shading);
     const GlossyTransferResult& result = bake.result;
     if (!bake.reason.empty()) ctx.note("auto: " + bake.reason);
     if (s.raysAuto && !bake.raysTried.empty()) {
@@ -128,7 +131,7 @@ int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& d
         if (!passed) throw QualityGateFailure(line);
         ctx.note(line);
     }
-    const GlossyLayout layout{result.lmax, result.matrices.empty(), s.halfPrecision};
+    const GlossyLayout layout{result.lmax, result.matrices.empty(), s.halfPrecision, result.channels};
     nlohmann::json conventions = glossyFormatMetadata(layout);
     conventions["generator"] = std::string("shbake ") + version();
     conventions["shbakeVersion"] = version();
@@ -149,6 +152,17 @@ int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& d
     conventions["seed"] = settings.seed;
     conventions["rayOrigins"] = "vertex moved by 1e-3 of its mean edge length toward its triangles and along its normal; "
                                 "no triangle ignored";
+    if (result.mode == TransferMode::Interreflected) {
+        conventions["interreflection"] = "each blocked ray continues as the diffuse interreflection's random walk from its "
+                                         "hit (cosine-weighted bounces about the hit's geometric normal, throughput times "
+                                         "the hit's diffuse albedo, Russian roulette, at most bounceLimit bounces): "
+                                         "M_c = I - (2 pi/N) sum_blocked Y(w) (Y(w) - beta_c Y(d))^T, d the escape "
+                                         "direction; hit surfaces reflect diffusely (their specular lobes are not bounced)";
+        conventions["bounceLimit"] = result.bounceLimit;
+        conventions["maxAlbedo"] = result.maxAlbedo;
+        conventions["maxBounces"] = settings.bounces;
+        conventions["tolerance"] = settings.tolerance;
+    }
     std::vector<InstanceAttributes> added;
     std::size_t vertices = 0;
     std::uint64_t bytes = 0;
@@ -178,7 +192,7 @@ int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& d
             AddedBuffer b;
             b.member = kGlossyMatricesMember;
             b.componentType = layout.componentType();
-            b.count = std::uint64_t(prim.positions.size()) * n * n;
+            b.count = std::uint64_t(prim.positions.size()) * layout.valuesPerVertex();
             b.bytes = encodeGlossyMatrices(layout, result.matrices, std::size_t(offset[p]), prim.positions.size());
             bytes += b.bytes.size();
             a.buffers.push_back(std::move(b));
@@ -193,6 +207,9 @@ int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& d
                           std::to_string(n) + "x" + std::to_string(n) + " matrices, " +
                           (layout.identity ? std::string("identity, none stored") : std::to_string(bytes) + " bytes") + "), " +
                           std::to_string(vertices) + " vertices in " + std::to_string(added.size()) + " primitive instances";
+    if (result.mode == TransferMode::Interreflected)
+        summary += ", at most " + std::to_string(result.bounceLimit) + " bounces (" + std::to_string(result.bounceRays) +
+                   " bounce rays)";
     if (bake.raysTraced > 0)
         summary += ", " + std::to_string(bake.raysTraced) + " rays (" +
                    fmt("%.2f", result.rays / std::max(result.traceSeconds, 1e-9) / 1e6) + " Mrays/s)";
@@ -245,9 +262,6 @@ void checkGlossyUsage(const PrtSettings& s, const PrtScene& ps) {
         if (s.halfPrecision) throw UsageError("--precision half applies to glossy matrices (--brdf phong=S or material) only");
         return;
     }
-    if (s.transfer == TransferMode::Interreflected)
-        throw UsageError("--brdf " + brdfName(s.brdf) + " bakes unshadowed, shadowed or auto glossy transfer, not --transfer " +
-                         transferModeName(s.transfer));
     if (s.lmaxAuto) throw UsageError("--brdf " + brdfName(s.brdf) + " takes a number for --lmax, not auto");
     if (s.lmax > kMaxGlossyLmax) throw UsageError("--brdf glossy transfer: --lmax is at most " + std::to_string(kMaxGlossyLmax));
     if (s.quantize != 5126) throw UsageError("--quantize stores diffuse transfer vectors; glossy matrices take --precision half");
@@ -256,7 +270,9 @@ void checkGlossyUsage(const PrtSettings& s, const PrtScene& ps) {
         if (ps.receiver[p]) count += ps.scene.primitives[p].positions.size();
     // The float matrices, a replicate's when the standard error is measured, and the encoded buffer.
     const bool replicate = s.raysAuto || s.maxError;
-    checkGlossyMemory(s.mesh, count, s.lmax, 4 + (replicate ? 4 : 0) + (s.halfPrecision ? 2 : 4), physicalMemoryBytes());
+    const std::uint64_t channels = s.transfer == TransferMode::Interreflected ? 3 : 1;
+    checkGlossyMemory(s.mesh, channels * count, s.lmax, 4 + (replicate ? 4 : 0) + (s.halfPrecision ? 2 : 4),
+                      physicalMemoryBytes());
 }
 
 // A diffuse bake and what its auto choices and gate found.
@@ -545,7 +561,8 @@ void registerPrt(CLI::App& app, Runner& run) {
            },
            "The receivers' BRDF: lambert (diffuse transfer vectors), phong=S (normalised Phong lobe about the mirror "
            "direction, 0 <= S <= 10000) or material (the glTF material's metallic-roughness BRDF, Appendix B); the last "
-           "two bake a glossy transfer matrix per vertex, unshadowed, shadowed or auto (--rays auto and --max-error apply), lmax at "
+           "two bake a glossy transfer matrix per vertex, unshadowed, shadowed, interreflected (a matrix per R, G, B) or auto "
+           "(unshadowed or shadowed; --rays auto and --max-error apply), lmax at "
            "most " +
                std::to_string(kMaxGlossyLmax) + ". Default: lambert")
         ->type_name("lambert|phong=S|material");

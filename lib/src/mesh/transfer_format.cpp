@@ -259,6 +259,8 @@ json glossyFormatMetadata(const GlossyLayout& layout) {
                         "R_p: SH rotation world -> local frame (t, b, n) of the normal; B_k: lobe k of the BRDF as an SH "
                         "matrix in the local frame (least-squares fit over the hemisphere of views); w_k: lobe weights";
     j["bakedFactors"] = {"visibility V_p"};
+    if (layout.channels == 3)
+        j["bakedFactors"].push_back("interreflected light: diffuse bounces off the scene with its albedo, per channel");
     j["rendererFactors"] = {"the BRDF f (its lobes B_k, the cosine max(0, n.w), Fresnel inside the lobes)",
                             "lobe weights w_k (base colour, metallic, f0)", "the rotation R_p to the local frame"};
     j["includesOneOverPi"] = false;
@@ -271,7 +273,7 @@ json glossyFormatMetadata(const GlossyLayout& layout) {
     j["phase"] = "no Condon-Shortley phase";
     j["indexing"] = "i = l*(l+1)+m";
     j["frame"] = "glTF world: right-handed, +Y up";
-    j["channels"] = json{"mono"};
+    j["channels"] = layout.channels == 3 ? json{"R", "G", "B"} : json{"mono"};
     if (layout.identity) {
         j[kGlossyMatricesMember] = "identity";
     } else {
@@ -279,14 +281,17 @@ json glossyFormatMetadata(const GlossyLayout& layout) {
         j["layout"] = "SCALAR accessor extras.shbake.matrices.accessor, " +
                       std::string(layout.half ? "UNSIGNED_SHORT holding IEEE 754 binary16 bits" : "FLOAT") +
                       "; vertex-major, row-major " + std::to_string(n) + "x" + std::to_string(n) +
-                      ": element (v*" + std::to_string(n) + "+i)*" + std::to_string(n) + "+j = (M_v)_ij; one matrix for R, G and B";
+                      (layout.channels == 3 ? ": element ((v*3+c)*" + std::to_string(n) + "+i)*" + std::to_string(n) +
+                                                  "+j = (M_v,c)_ij, c = 0, 1, 2 for R, G, B"
+                                            : ": element (v*" + std::to_string(n) + "+i)*" + std::to_string(n) +
+                                                  "+j = (M_v)_ij; one matrix for R, G and B");
     }
     return j;
 }
 
 std::vector<unsigned char> encodeGlossyMatrices(const GlossyLayout& layout, std::span<const float> matrices,
                                                 std::size_t first, std::size_t count) {
-    const std::size_t nn = std::size_t(layout.coefficients()) * layout.coefficients();
+    const std::size_t nn = layout.valuesPerVertex();
     const float* src = matrices.data() + first * nn;
     std::vector<unsigned char> out(count * nn * layout.bytesPerValue());
     if (!layout.half) {
@@ -301,7 +306,7 @@ std::vector<unsigned char> encodeGlossyMatrices(const GlossyLayout& layout, std:
 }
 
 void decodeGlossyMatrices(const GlossyLayout& layout, const unsigned char* bytes, std::size_t count, std::span<float> out) {
-    const std::size_t total = count * std::size_t(layout.coefficients()) * layout.coefficients();
+    const std::size_t total = count * layout.valuesPerVertex();
     if (!layout.half) {
         std::memcpy(out.data(), bytes, total * sizeof(float));
         return;
@@ -332,6 +337,11 @@ GlossyLayout glossyLayoutOf(const json& conventions, const std::string& path, co
     layout.identity = m->is_string() && *m == "identity";
     if (!layout.identity && !(m->is_object() && m->contains("accessor") && (*m)["accessor"].is_number_integer()))
         throw Error(path, where + ": \"matrices\" is neither \"identity\" nor {\"accessor\": index}");
+    const auto ch = conventions.find("channels");
+    if (ch != conventions.end() && *ch == json{"R", "G", "B"}) layout.channels = 3;
+    else if (ch != conventions.end() && *ch != json{"mono"})
+        throw Error(path, where + ": glossy matrices' channels " + ch->dump() + " are neither [\"mono\"] nor [\"R\", \"G\", \"B\"]");
+    if (layout.identity && layout.channels != 1) throw Error(path, where + ": identity glossy matrices are mono");
     const auto p = conventions.find("precision");
     layout.half = p != conventions.end() && *p == "half";
     if (p != conventions.end() && *p != "half" && *p != "float")

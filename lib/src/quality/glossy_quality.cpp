@@ -29,24 +29,26 @@ double glossyShadowChange(const GlossyTransferResult& baked) {
 
 namespace {
 
-GlossyTransferResult replicate(const RayTracer& tracer, const SampleSet& samples, TransferSettings settings) {
+GlossyTransferResult replicate(const RayTracer& tracer, const SampleSet& samples, TransferSettings settings,
+                               const HitShading* shading) {
     settings.seed = hashSeed(settings.seed, 1);
-    return computeGlossyTransfer(tracer, samples, settings);
+    return computeGlossyTransfer(tracer, samples, settings, shading);
 }
 
 }  // namespace
 
 GlossyBake bakeGlossy(const RayTracer& tracer, const SampleSet& samples, const TransferSettings& settings, bool raysAuto,
-                      bool measureError, double tolerance, int maxRays) {
+                      bool measureError, double tolerance, int maxRays, const HitShading* shading) {
     GlossyBake bake;
     TransferSettings s = settings;
     if (s.mode == TransferMode::Auto) s.mode = TransferMode::Shadowed;
-    const bool shadowed = s.mode == TransferMode::Shadowed;
+    const bool shadowed = s.mode != TransferMode::Unshadowed;  // traced: shadowed or interreflected
     if (shadowed && raysAuto) {
         for (int rays = 16;; rays *= 2) {
             s.rays = rays;
             bake.result = {};  // at most a bake and its replicate at once (prt's memory check)
-            GlossyTransferResult a = computeGlossyTransfer(tracer, samples, s), b = replicate(tracer, samples, s);
+            GlossyTransferResult a = computeGlossyTransfer(tracer, samples, s, shading),
+                                 b = replicate(tracer, samples, s, shading);
             const double e = glossyStandardError(a, b);
             bake.raysTried.push_back({rays, e});
             bake.raysTraced += a.rays + b.rays;
@@ -58,11 +60,11 @@ GlossyBake bakeGlossy(const RayTracer& tracer, const SampleSet& samples, const T
             }
         }
     } else {
-        bake.result = computeGlossyTransfer(tracer, samples, s);
+        bake.result = computeGlossyTransfer(tracer, samples, s, shading);
         bake.raysTraced = bake.result.rays;
         if (!shadowed) bake.standardError = 0.0;  // the closed form
         else if (measureError) {
-            const GlossyTransferResult b = replicate(tracer, samples, s);
+            const GlossyTransferResult b = replicate(tracer, samples, s, shading);
             bake.raysTraced += b.rays;
             bake.standardError = glossyStandardError(bake.result, b);
         }

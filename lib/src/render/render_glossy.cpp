@@ -26,8 +26,7 @@ std::shared_ptr<const GlossyPrimitive> gltfGlossyTransfer(const GltfModel& gm, c
     if (layout.lmax > kMaxGlossyLmax)
         throw Error(path, where + ": glossy transfer of lmax " + std::to_string(layout.lmax) + " (at most " +
                               std::to_string(kMaxGlossyLmax) + ")");
-    const int n = layout.coefficients();
-    const std::size_t nv = sp.positions.size(), nn = std::size_t(n) * n;
+    const std::size_t nv = sp.positions.size();
     auto g = std::make_shared<GlossyPrimitive>();
     g->lmax = layout.lmax;
     g->vertices = nv;
@@ -39,9 +38,9 @@ std::shared_ptr<const GlossyPrimitive> gltfGlossyTransfer(const GltfModel& gm, c
         const std::string aw = where + " glossy matrices (accessors[" + std::to_string(index) + "])";
         if (acc.type != TINYGLTF_TYPE_SCALAR || acc.componentType != layout.componentType() || acc.sparse.isSparse)
             throw Error(path, aw + " must be a SCALAR " + (layout.half ? "UNSIGNED_SHORT" : "FLOAT") + " accessor");
-        if (acc.count != nv * nn)
+        if (acc.count != nv * layout.valuesPerVertex())
             throw Error(path, aw + " has " + std::to_string(acc.count) + " values; " + std::to_string(nv) + " vertices need " +
-                                  std::to_string(nv * nn));
+                                  std::to_string(nv * layout.valuesPerVertex()));
         if (acc.bufferView < 0 || acc.bufferView >= int(model.bufferViews.size())) throw Error(path, aw + " has no bufferView");
         const tinygltf::BufferView& view = model.bufferViews[acc.bufferView];
         if (view.buffer < 0 || view.buffer >= int(model.buffers.size())) throw Error(path, aw + ": missing buffer");
@@ -89,8 +88,13 @@ std::shared_ptr<const GlossyPrimitive> makeGlossyPrimitive(int lmax, const std::
     g->frames.resize(nv);
     if (lmax < 0 || lmax > kMaxGlossyLmax) throw Error("", "glossy transfer of lmax " + std::to_string(lmax) + ": at most " +
                                                           std::to_string(kMaxGlossyLmax));
+    if (!M.empty() && M.size() != nv * nn && M.size() != 3 * nv * nn)
+        throw Error("", "glossy transfer: " + std::to_string(M.size()) + " matrix values for " + std::to_string(nv) + " vertices");
+    const int C = M.size() == 3 * nv * nn && nv > 0 ? 3 : 1;
+    g->channels = C;
     // A_p = R_p M_p, transposed and coefficient-major within each block.
-    g->local.assign((nv + K - 1) / K * nn * K, 0.0f);
+    const std::size_t channelSize = (nv + K - 1) / K * nn * K;
+    g->local.assign(C * channelSize, 0.0f);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, K), [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t v = r.begin(); v < r.end(); ++v) {
             const Vec3 nrm = normalized(toVec3(normals[v]));
@@ -98,15 +102,18 @@ std::shared_ptr<const GlossyPrimitive> makeGlossyPrimitive(int lmax, const std::
             orthonormalBasis(nrm, t, b);
             g->frames[v] = {toFloat3(t), toFloat3(b), toFloat3(nrm)};
             const std::vector<double> R = localFrameRotation(nrm, lmax);
-            float* A = &g->local[v / K * nn * K + v % K];
-            for (int i = 0; i < n; ++i)
-                for (int j = 0; j < n; ++j) {
-                    double s = 0;
-                    if (M.empty()) s = R[i * n + j];
-                    else
-                        for (int q = 0; q < n; ++q) s += R[i * n + q] * M[v * nn + q * n + j];
-                    A[(j * n + i) * K] = float(s);
-                }
+            for (int c = 0; c < C; ++c) {
+                float* A = &g->local[c * channelSize + v / K * nn * K + v % K];
+                const float* Mv = M.empty() ? nullptr : &M[(v * C + c) * nn];
+                for (int i = 0; i < n; ++i)
+                    for (int j = 0; j < n; ++j) {
+                        double s = 0;
+                        if (!Mv) s = R[i * n + j];
+                        else
+                            for (int q = 0; q < n; ++q) s += R[i * n + q] * Mv[q * n + j];
+                        A[(j * n + i) * K] = float(s);
+                    }
+            }
         }
     });
     // S_c = Σ_k w_k[c] B_k, its nonzero entries.
@@ -188,8 +195,22 @@ void blockView(const GlossyPrimitive& g, std::size_t block, const std::array<dou
         load8(yj, &y[std::size_t(e.j) * K]);
         for (int c = 0; c < 3; ++c) madd(u[std::size_t(c) * n + e.i], yj, e.value[c]);
     }
-    // z_c = A_pᵀ u_c, A_pᵀ read once for the three channels.
+    // z_c = A_pᵀ u_c, A_pᵀ read once for the three channels (mono).
     const float* At = &g.local[block * nn * K];
+    if (g.channels == 3) {
+        const std::size_t channelSize = g.local.size() / 3;
+        for (int c = 0; c < 3; ++c)
+            for (int j = 0; j < n; ++j) {
+                F8 acc{};
+                for (int i = 0; i < n; ++i) {
+                    F8 a;
+                    load8(a, At + c * channelSize + (std::size_t(j) * n + i) * K);
+                    madd(acc, a, u[std::size_t(c) * n + i]);
+                }
+                store8(z + (std::size_t(c) * n + j) * K, acc);
+            }
+        return;
+    }
     for (int j = 0; j < n; ++j) {
         F8 acc[3] = {};
         for (int i = 0; i < n; ++i) {

@@ -49,7 +49,9 @@ struct GlossyPrimitive {
     std::size_t vertices = 0;
     // (A_p)_ij of vertex p = b kGlossyBlock + q at local[(b n² + j n + i) kGlossyBlock + q]
     // (A_pᵀ, coefficient-major within its block); the last block zero-padded.
+    // Three channels (interreflected): channel c's at local[c·(blocks n² K) + …].
     std::vector<float> local;
+    int channels = 1;
     std::vector<Float3> positions;              // world
     std::vector<std::array<Float3, 3>> frames;  // (t, b, n) per vertex
     std::vector<GlossyLobeEntry> lobe;          // S_c's nonzero entries, row-major order
@@ -62,7 +64,8 @@ struct GlossyPrimitive {
 };
 
 // A glossy primitive from its vertices (world positions and normals), its
-// baked matrices M_p (vertex-major, row-major n × n; empty for M_p = I), and
+// baked matrices M_p (vertex-major, row-major n × n, one or three a vertex
+// (glossy_transfer.h); empty for M_p = I), and
 // the BRDF's lobe matrices B_k (brdfMatrix()) with their weights w_k.
 std::shared_ptr<const GlossyPrimitive> makeGlossyPrimitive(int lmax, const std::vector<Float3>& positions,
                                                            const std::vector<Float3>& normals, const std::vector<float>& M,

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <memory>
 #include <numbers>
+#include <optional>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -51,28 +52,39 @@ void checkGlossyMemory(const std::string& path, std::uint64_t samples, int lmax,
 }
 
 GlossyTransferResult computeGlossyTransfer(const RayTracer& tracer, const SampleSet& samples,
-                                           const TransferSettings& settings) {
+                                           const TransferSettings& settings, const HitShading* shading) {
     const int lmax = settings.lmax;
     if (lmax < 0 || lmax > kMaxGlossyLmax)
         throw Error("", "lmax " + std::to_string(lmax) + " is outside 0.." + std::to_string(kMaxGlossyLmax));
     if (settings.rays < 1) throw Error("", "the number of rays must be at least 1");
-    if (settings.mode != TransferMode::Unshadowed && settings.mode != TransferMode::Shadowed)
-        throw Error("", std::string("glossy transfer is unshadowed or shadowed, not ") + transferModeName(settings.mode));
+    if (settings.mode == TransferMode::Auto)
+        throw Error("", "glossy transfer is unshadowed, shadowed or interreflected, not auto");
+    const bool bounces = settings.mode == TransferMode::Interreflected;
+    if (bounces && !shading) throw Error("", "interreflection needs a hit shading");
+    if (bounces && settings.bounces < 0) throw Error("", "the number of bounces must not be negative");
     GlossyTransferResult r;
     r.mode = settings.mode;
     r.lmax = lmax;
     if (settings.mode == TransferMode::Unshadowed) return r;
 
     const std::size_t S = samples.size();
-    const int n = shCount(lmax), N = settings.rays;
-    checkGlossyMemory("", S, lmax, int(sizeof(float)), physicalMemoryBytes());
-    r.matrices.assign(S * std::size_t(n) * n, 0.0f);
+    const int n = shCount(lmax), N = settings.rays, C = bounces ? 3 : 1;
+    const std::size_t nn = std::size_t(n) * n;
+    checkGlossyMemory("", S * C, lmax, int(sizeof(float)), physicalMemoryBytes());
+    r.channels = C;
+    r.maxAlbedo = bounces ? shading->maxAlbedo() : 0.0;
+    r.bounceLimit = bounces ? interreflectionBounceLimit(settings, r.maxAlbedo) : 0;
+    r.matrices.assign(S * C * nn, 0.0f);
     std::vector<std::uint32_t> hits(S, 0);
+    std::vector<std::uint64_t> bounceRays(S, 0);
     const auto start = std::chrono::steady_clock::now();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, S, 4), [&](const tbb::blocked_range<std::size_t>& range) {
         std::vector<std::array<float, 3>> dirs(N);
-        std::vector<double> dx(N), dy(N), dz(N), y(n), acc(std::size_t(n) * n);
+        std::vector<double> dx(N), dy(N), dz(N), y(n), acc(nn), bounced(3 * std::size_t(n)), accB(bounces ? 3 * nn : 0);
         std::unique_ptr<bool[]> blocked(new bool[N]);
+        std::vector<RayHit> rayHits(bounces ? N : 0);
+        std::optional<BounceWalker> walker;
+        if (bounces) walker.emplace(tracer, *shading, settings, r.bounceLimit);
         for (std::size_t s = range.begin(); s < range.end(); ++s) {
             const std::uint64_t seed = hashSeed(settings.seed, s);
             const std::array<double, 3> nrm{samples.normals[s][0], samples.normals[s][1], samples.normals[s][2]};
@@ -88,27 +100,48 @@ GlossyTransferResult computeGlossyTransfer(const RayTracer& tracer, const Sample
                 dirs[j] = {float(dx[j]), float(dy[j]), float(dz[j])};
             }
             const float origin[3] = {samples.origins[s][0], samples.origins[s][1], samples.origins[s][2]};
-            tracer.occluded(origin, dirs, samples.excludedOf(s), blocked.get());
+            if (bounces) {
+                tracer.intersect(origin, dirs, samples.excludedOf(s), rayHits.data());
+                for (int j = 0; j < N; ++j) blocked[j] = rayHits[j].hit;
+            } else {
+                tracer.occluded(origin, dirs, samples.excludedOf(s), blocked.get());
+            }
             std::fill(acc.begin(), acc.end(), 0.0);
+            std::fill(accB.begin(), accB.end(), 0.0);
+            const std::uint64_t walked = bounces ? walker->bounceRays() : 0;
             for (int j = 0; j < N; ++j) {
                 if (!blocked[j]) continue;
                 ++hits[s];
                 evalSH(lmax, dx[j], dy[j], dz[j], y);
                 for (int i = 0; i < n; ++i)
                     for (int k = i; k < n; ++k) acc[i * n + k] += y[i] * y[k];
-            }
-            const double w = 2 * std::numbers::pi / N;
-            float* m = &r.matrices[s * std::size_t(n) * n];
-            for (int i = 0; i < n; ++i)
-                for (int k = i; k < n; ++k) {
-                    const float v = float((i == k ? 1.0 : 0.0) - w * acc[i * n + k]);
-                    m[i * n + k] = v, m[k * n + i] = v;
+                if (!bounces) continue;
+                walker->walk(rayHits[j], dirs[j].data(), std::uint32_t(j), seed, bounced);
+                for (int c = 0; c < 3; ++c) {
+                    const double* bc = &bounced[std::size_t(c) * n];
+                    if (bc[0] == 0) continue;  // the path did not escape (an escape's Y_00 is never 0)
+                    double* a = &accB[std::size_t(c) * nn];
+                    for (int i = 0; i < n; ++i)
+                        for (int k = 0; k < n; ++k) a[i * n + k] += y[i] * bc[k];
                 }
+            }
+            if (bounces) bounceRays[s] = walker->bounceRays() - walked;
+            const double w = 2 * std::numbers::pi / N;
+            for (int c = 0; c < C; ++c) {
+                float* m = &r.matrices[(s * C + c) * nn];
+                for (int i = 0; i < n; ++i)
+                    for (int k = i; k < n; ++k) {
+                        const double v = (i == k ? 1.0 : 0.0) - w * acc[i * n + k];
+                        m[i * n + k] = float(v + (bounces ? w * accB[c * nn + i * n + k] : 0.0));
+                        m[k * n + i] = float(v + (bounces ? w * accB[c * nn + k * n + i] : 0.0));
+                    }
+            }
         }
     });
     r.traceSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     r.rays = std::uint64_t(S) * N;
     for (std::uint32_t h : hits) r.hits += h;
+    for (std::uint64_t b : bounceRays) r.bounceRays += b;
     return r;
 }
 

@@ -570,6 +570,31 @@ TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples
     return r;
 }
 
+int interreflectionBounceLimit(const TransferSettings& settings, double maxAlbedo) {
+    return bounceLimit(settings.bounces, settings.tolerance, maxAlbedo);
+}
+
+struct BounceWalker::Impl {
+    Impl(const RayTracer& tracer, const HitShading& shading, const TransferSettings& settings, int K)
+        : walker(tracer, shading, settings, K), n(shCount(settings.lmax)) {}
+    PathWalker walker;
+    Traced traced;  // its bounced sums are one path's, reset per walk
+    int n;
+};
+
+BounceWalker::BounceWalker(const RayTracer& tracer, const HitShading& shading, const TransferSettings& settings, int K)
+    : impl_(std::make_unique<Impl>(tracer, shading, settings, K)) {}
+BounceWalker::~BounceWalker() = default;
+
+void BounceWalker::walk(const RayHit& hit, const float dir[3], std::uint32_t j, std::uint64_t seed, std::span<double> out) {
+    impl_->traced.bounced.assign(3 * std::size_t(impl_->n), 0.0);
+    impl_->walker.walk(hit, dir, j, seed, impl_->traced);
+    std::copy(impl_->traced.bounced.begin(), impl_->traced.bounced.end(), out.begin());
+}
+
+std::uint64_t BounceWalker::bounceRays() const { return impl_->traced.bounceRays; }
+std::uint64_t BounceWalker::reflections() const { return impl_->traced.reflections; }
+
 std::vector<AddedAttribute> transferAttributes(const TransferResult& t, std::size_t first, std::size_t count) {
     return encodeTransferAttributes({t.lmax, t.channels}, t.values, first, count);
 }

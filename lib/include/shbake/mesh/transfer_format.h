@@ -20,7 +20,9 @@
 //    matrix M_p (glossy_transfer.h), n × n with n = (lmax+1)², in one SCALAR
 //    accessor named by the member "matrices": {"accessor": index}: vertex-
 //    major, each matrix row-major, element ((v n) + i) n + j = (M_v)_ij,
-//    monochrome (one matrix applies to R, G and B alike); FLOAT (5126), or
+//    monochrome (one matrix applies to R, G and B alike), or with
+//    "channels": ["R", "G", "B"] (interreflected) three matrices a vertex,
+//    element (((v 3) + c) n + i) n + j = (M_v,c)_ij; FLOAT (5126), or
 //    with "precision": "half" IEEE 754 binary16 bit patterns in an
 //    UNSIGNED_SHORT (5123) accessor. "matrices": "identity" (no accessor)
 //    for unshadowed transfer, where every M_p is I. The BRDF is described,
@@ -143,7 +145,9 @@ struct GlossyLayout {
     int lmax = 0;
     bool identity = false;  // unshadowed: M_p = I, nothing stored
     bool half = false;      // binary16 in unsigned shorts, else float32
+    int channels = 1;       // 1 (mono), or 3 (interreflected: a matrix per R, G, B)
     int coefficients() const { return (lmax + 1) * (lmax + 1); }
+    std::size_t valuesPerVertex() const { return std::size_t(channels) * coefficients() * coefficients(); }
     int componentType() const { return half ? 5123 : 5126; }
     int bytesPerValue() const { return half ? 2 : 4; }
 };
@@ -154,11 +158,12 @@ std::string transferEncoding(const nlohmann::json& conventions);
 // numbers are, the exit-radiance equation, which factors are baked and
 // which the renderer applies, the basis, lmax and the storage layout.
 nlohmann::json glossyFormatMetadata(const GlossyLayout& layout);
-// The bytes of samples [first, first + count) of `matrices` (n² floats per
-// sample), little-endian float32 or binary16.
+// The bytes of samples [first, first + count) of `matrices`
+// (valuesPerVertex() floats per sample), little-endian float32 or binary16.
 std::vector<unsigned char> encodeGlossyMatrices(const GlossyLayout& layout, std::span<const float> matrices,
                                                 std::size_t first, std::size_t count);
-// The inverse: `count` matrices from `bytes` into out (count n² floats).
+// The inverse: `count` vertices' matrices from `bytes` into out
+// (count × valuesPerVertex() floats).
 void decodeGlossyMatrices(const GlossyLayout& layout, const unsigned char* bytes, std::size_t count, std::span<float> out);
 // The layout the conventions declare. Throws Error(path, …) naming `where`.
 GlossyLayout glossyLayoutOf(const nlohmann::json& conventions, const std::string& path, const std::string& where);

@@ -6,8 +6,8 @@
 //  - --transfer auto: shadowed unless its matrices differ from unshadowed
 //    transfer (M_p = I) by at most the tolerance, relative RMS
 //    ‖M − I‖ / ‖M‖ over every value: then unshadowed (nothing stored).
-//    Glossy transfer has no interreflected mode, so auto chooses between
-//    those two.
+//    Auto chooses between those two; interreflected glossy transfer is
+//    baked when asked for (--transfer interreflected).
 //  - --rays auto: 16, 32, 64, … rays (as chooseRays), the first whose
 //    standard error is ≤ the tolerance.
 #pragma once
@@ -38,7 +38,8 @@ struct GlossyBake {
 
 // A glossy bake of settings.mode (Auto: as above) with `raysAuto` (up to
 // maxRays) and, with `measureError`, the standard error from a replicate.
+// `shading`: the hits' shading, for interreflected transfer.
 GlossyBake bakeGlossy(const RayTracer& tracer, const SampleSet& samples, const TransferSettings& settings, bool raysAuto,
-                      bool measureError, double tolerance, int maxRays);
+                      bool measureError, double tolerance, int maxRays, const HitShading* shading = nullptr);
 
 }  // namespace shbake

@@ -24,6 +24,18 @@
 //    (point j of the 2-D sequence seeded by hashSeed(seed, s)). M_p is
 //    symmetric; each sample's rays are summed in the order j, so results do
 //    not depend on the thread count.
+//  - Interreflected (RGB, one matrix per channel c): a blocked ray ω_j
+//    brings back the light of the diffuse interreflection's random walk
+//    from its hit (transfer.h, BounceWalker: the hit's diffuse albedo,
+//    cosine-weighted bounces, Russian roulette, the stop rule K), escaping
+//    in direction d_j with throughput β_j:
+//        M_p,c = I − (2π/N) Σ_{j blocked} Y(ω_j) (Y(ω_j) − β_j,c Y(d_j))ᵀ,
+//    an unbiased estimate of (M_p,c)_ik = ∫ Y_i(ω) R_k,c(ω) dω, R_k,c(ω)
+//    the radiance toward p along −ω when the scene is lit by Y_k (= Y_k(ω)
+//    where V_p(ω) = 1). The surfaces the paths hit reflect diffusely with
+//    their albedo (base colour × (1 − metallic), albedoAt()): a glossy
+//    receiver's specular lobe does not reflect light onto other receivers.
+//    Not symmetric.
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -43,7 +55,12 @@ struct GlossyTransferResult {
     int lmax = 0;
     // matrices[(s n + i) n + j] = (M_s)_ij, n = shCount(lmax); empty when
     // every M_s is the identity (unshadowed).
+    // Interreflected: three per sample, matrices[((s 3 + c) n + i) n + j].
     std::vector<float> matrices;
+    int channels = 1;  // 1, or 3 (interreflected)
+    std::uint64_t bounceRays = 0;
+    int bounceLimit = 0;      // K of the stop rule (interreflected)
+    double maxAlbedo = 0;     // ρmax of the stop rule
     std::uint64_t rays = 0, hits = 0;
     double traceSeconds = 0;
     std::size_t coefficients() const { return std::size_t((lmax + 1) * (lmax + 1)); }
@@ -57,11 +74,12 @@ void checkGlossyMemory(const std::string& path, std::uint64_t samples, int lmax,
                        std::uint64_t available);
 std::uint64_t physicalMemoryBytes();
 
-// Unshadowed or shadowed glossy transfer (settings.mode; lmax, rays,
-// sequence, seed as for diffuse transfer). Throws Error("", …) on a bad
+// Unshadowed, shadowed or interreflected glossy transfer (settings.mode;
+// lmax, rays, sequence, seed, bounces, tolerance as for diffuse transfer;
+// `shading` needed for interreflected only). Throws Error("", …) on a bad
 // setting or when the matrices would not fit in physical memory.
 GlossyTransferResult computeGlossyTransfer(const RayTracer& tracer, const SampleSet& samples,
-                                           const TransferSettings& settings);
+                                           const TransferSettings& settings, const HitShading* shading = nullptr);
 
 // The world → local SH rotation R_p of a sample with unit normal n: the
 // local frame is (t, b, n) of orthonormalBasis(n) (sampling.h), and the

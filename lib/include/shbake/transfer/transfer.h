@@ -60,6 +60,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -215,6 +216,28 @@ TransferResult unshadowedTransfer(const SampleSet& samples, int lmax);
 // Throws Error("", ...) on a bad setting.
 TransferResult computeTransfer(const RayTracer& tracer, const SampleSet& samples, const HitShading* shading,
                                const TransferSettings& settings);
+
+// The interreflection's random walk (header comment) for other bakes
+// (glossy transfer, glossy_transfer.h), the same code as computeTransfer's:
+// the light a blocked ray brings back after bouncing off the scene.
+// bounceLimit() is K of the stop rule for the settings and ρmax.
+int interreflectionBounceLimit(const TransferSettings& settings, double maxAlbedo);
+class BounceWalker {
+public:
+    BounceWalker(const RayTracer& tracer, const HitShading& shading, const TransferSettings& settings, int K);
+    ~BounceWalker();
+    // Ray j of the sample whose seed is hashSeed(settings.seed, s), first hit
+    // `hit` along `dir`: out (3 n values, channel-major) = β_c Y_i(d) for a
+    // path that escapes in direction d with throughput β, else 0 (the bounce
+    // sequences as computeTransfer's for ray j).
+    void walk(const RayHit& hit, const float dir[3], std::uint32_t j, std::uint64_t seed, std::span<double> out);
+    std::uint64_t bounceRays() const;   // rays traced from hit points so far
+    std::uint64_t reflections() const;  // hits that reflected so far
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
 
 // The glTF vertex attributes of samples [first, first + count) (a primitive's
 // vertices), in the transfer format's vertex-attributes encoding
