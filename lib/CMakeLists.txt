@@ -39,6 +39,7 @@ add_library(shbake SHARED
   src/transfer/texel.cpp
   src/mesh/texel_format.cpp
   src/transfer/brdf.cpp
+  src/transfer/merl.cpp
   src/transfer/glossy_transfer.cpp
   src/mesh/gltf_write.cpp
   src/mesh/transfer_format.cpp

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <numbers>
 #include <random>
 
@@ -13,6 +14,7 @@
 
 #include "shbake/core/error.h"
 #include "shbake/core/sh.h"
+#include "test_util.h"
 
 using namespace shbake;
 
@@ -252,4 +254,174 @@ TEST(Brdf, ParseRefusesBadSpecs) {
     EXPECT_EQ(brdfName(parseBrdf("material")), "material");
     for (const char* bad : {"phong=-1", "phong=", "phong=x", "phong=1e9", "glossy", "", "phong=nan"})
         EXPECT_THROW(parseBrdf(bad), Error) << bad;
+}
+
+// ---------------------------------------------------------------------------
+// Measured BRDFs in the MERL format (issue 15, measured=FILE).
+
+namespace {
+
+// Writes `fn` (RGB in 1/sr at local (wi, wo)) into a MERL file, each cell at
+// its centre in (√(θ_h/(π/2)), θ_d, φ_d), φ_h = 0, from the format's own
+// definition (half vector and wi turned into the half vector's frame),
+// independently of merl.cpp. Directions below the surface get the format's
+// marker −1. `linearThetaH`: cells linear in θ_h (the wrong indexing).
+template <class Fn>
+std::string writeMerl(const std::string& path, Fn&& fn, bool linearThetaH = false) {
+    std::vector<double> v(3 * kMerlCells);
+    for (int ih = 0; ih < 90; ++ih) {
+        const double uh = (ih + 0.5) / 90, th = linearThetaH ? uh * kPi / 2 : uh * uh * kPi / 2;
+        for (int id = 0; id < 90; ++id) {
+            const double td = (id + 0.5) / 90 * kPi / 2;
+            for (int ip = 0; ip < 180; ++ip) {
+                const double pd = (ip + 0.5) / 180 * kPi;
+                // wi and wo in the half vector's frame, then that frame turned by θ_h about y.
+                const double d[3] = {std::sin(td) * std::cos(pd), std::sin(td) * std::sin(pd), std::cos(td)};
+                const double e[3] = {-d[0], -d[1], d[2]};
+                const double c = std::cos(th), s = std::sin(th);
+                const Vec3 wi{c * d[0] + s * d[2], d[1], -s * d[0] + c * d[2]}, wo{c * e[0] + s * e[2], e[1], -s * e[0] + c * e[2]};
+                const std::size_t cell = (std::size_t(ih) * 90 + id) * 180 + ip;
+                const bool above = wi[2] > 0 && wo[2] > 0;
+                const RGB f = above ? fn(wi, wo) : RGB{0, 0, 0};
+                for (int ch = 0; ch < 3; ++ch) v[ch * kMerlCells + cell] = above ? f[ch] / kMerlScale[ch] : -1.0;
+            }
+        }
+    }
+    std::ofstream out(path, std::ios::binary);
+    const std::int32_t dims[3] = {90, 90, 180};
+    out.write(reinterpret_cast<const char*>(dims), sizeof dims);
+    out.write(reinterpret_cast<const char*>(v.data()), std::streamsize(v.size() * sizeof(double)));
+    return path;
+}
+
+// S_c = Σ_k w_k[c] B_k, the BRDF's per-channel SH matrix.
+std::vector<std::vector<double>> channelMatrices(const BrdfSpec& spec, const RGB& base, double metallic, double roughness,
+                                                 int lmax) {
+    const std::vector<BrdfLobe> lobes = brdfLobes(spec, roughness);
+    const std::vector<RGB> w = brdfLobeWeights(spec, base, metallic);
+    std::vector<std::vector<double>> S(3, std::vector<double>(std::size_t(shCount(lmax)) * shCount(lmax), 0.0));
+    for (std::size_t k = 0; k < lobes.size(); ++k) {
+        const std::vector<double> B = brdfMatrix(lobes[k], lmax);
+        for (int c = 0; c < 3; ++c)
+            for (std::size_t e = 0; e < B.size(); ++e) S[c][e] += w[k][c] * B[e];
+    }
+    return S;
+}
+
+// The fitted exit integrals u(v) = S y(v) of two matrices compared over
+// views v from 0° to 85° off the normal (the fit's own domain: the matrices
+// themselves are ill-conditioned outside the hemisphere, so entries of S
+// are no measure): relative L2 over the views and every u_i.
+double relativeDifference(const std::vector<double>& a, const std::vector<double>& b, int lmax) {
+    const int n = shCount(lmax);
+    std::vector<double> y(n), ua(n), ub(n);
+    double d2 = 0, b2 = 0;
+    for (int k = 0; k < 18; ++k)
+        for (int p = 0; p < 4; ++p) {
+            const double t = k * 5 * kPi / 180, ph = p * kPi / 2;
+            evalSH(lmax, std::sin(t) * std::cos(ph), std::sin(t) * std::sin(ph), std::cos(t), y);
+            lobeViewIntegrals(a, y, ua);
+            lobeViewIntegrals(b, y, ub);
+            for (int i = 0; i < n; ++i) d2 += (ua[i] - ub[i]) * (ua[i] - ub[i]), b2 += ub[i] * ub[i];
+        }
+    return std::sqrt(d2 / b2);
+}
+
+}  // namespace
+
+// Rusinkiewicz's angles: wi = wo = n is (0, 0, ·); a mirror pair has θ_h = 0,
+// θ_d the incidence angle; the cell of the largest angles is the last.
+TEST(Merl, HalfDifferenceAnglesAndCells) {
+    const auto a = halfDifferenceAngles({0, 0, 1}, {0, 0, 1});
+    EXPECT_NEAR(a[0], 0, 1e-12);
+    EXPECT_NEAR(a[1], 0, 1e-12);
+    const double t = 0.7;
+    const auto m = halfDifferenceAngles({std::sin(t), 0, std::cos(t)}, {-std::sin(t), 0, std::cos(t)});
+    EXPECT_NEAR(m[0], 0, 1e-12);
+    EXPECT_NEAR(m[1], t, 1e-12);
+    EXPECT_EQ(merlCell(0, 0, 0), 0u);
+    EXPECT_EQ(merlCell(kPi / 2, kPi / 2, kPi), kMerlCells - 1);
+    // The √ on θ_h: θ_h = (π/2)/4 is cell 45 of 90, not 22.
+    EXPECT_EQ(merlCell(kPi / 8 + 1e-9, 0, 0), 45u * 90 * 180);
+}
+
+// The glTF material's BRDF (white-ish rough metal: base (1, 0.8, 0.6),
+// metallic 1, roughness 0.5) written into the MERL format bakes as the
+// material does: the fitted exit integrals u_c(v) = S_c y(v) of the
+// per-channel SH matrices agree within 2% over views 0°-85° (relative L2;
+// measured 0.7-0.8%, the table's nearest-cell steps of 1° in θ_d and φ_d
+// and 1/90 in √θ_h), and the exit integral toward 50° within 2%.
+// Negative control: the same BRDF written with cells linear in θ_h (the
+// format's √ left out) differs by more than 10%.
+TEST(Merl, AnalyticBrdfInTheFormatBakesAsItself) {
+    const std::string dir = test::tempDir("merl");
+    const RGB base{1, 0.8, 0.6};
+    const double metallic = 1, roughness = 0.5;
+    const BrdfSpec material = parseBrdf("material");
+    const std::vector<BrdfLobe> lobes = brdfLobes(material, roughness);
+    const std::vector<RGB> weights = brdfLobeWeights(material, base, metallic);
+    auto fn = [&](const Vec3& wi, const Vec3& wo) {  // brdfValue() without its allocations
+        RGB f{0, 0, 0};
+        for (std::size_t k = 0; k < lobes.size(); ++k) {
+            const double v = lobes[k].eval(wi, wo);
+            for (int c = 0; c < 3; ++c) f[c] += weights[k][c] * v;
+        }
+        return f;
+    };
+    BrdfSpec measured = parseBrdf("measured=" + writeMerl(dir + "/ggx.binary", fn));
+    loadMeasuredBrdf(measured);
+    EXPECT_EQ(brdfName(measured), "measured=" + dir + "/ggx.binary");
+    const int lmax = 4;
+    const auto want = channelMatrices(material, base, metallic, roughness, lmax);
+    const auto got = channelMatrices(measured, {0.1, 0.2, 0.3}, 0.3, 0.9, lmax);  // factors ignored
+    const Vec3 view{std::sin(50 * kPi / 180), 0, std::cos(50 * kPi / 180)};
+    for (int c = 0; c < 3; ++c) {
+        const double e = relativeDifference(got[c], want[c], lmax);
+        std::printf("MERL-tabulated GGX, channel %d: |u - u_material| / |u_material| %.4f\n", c, e);
+        EXPECT_LT(e, 0.02) << c;
+        const std::vector<double> gm = lobeExitIntegrals(brdfLobes(measured, 0)[c], lmax, view);
+        double gw = 0;
+        for (std::size_t k = 0; k < lobes.size(); ++k) gw += weights[k][c] * lobeExitIntegrals(lobes[k], lmax, view)[0];
+        EXPECT_NEAR(gm[0] / gw, 1.0, 0.02) << c;
+    }
+    BrdfSpec wrong = parseBrdf("measured=" + writeMerl(dir + "/linear.binary", fn, true));
+    loadMeasuredBrdf(wrong);
+    const auto bad = channelMatrices(wrong, base, 0, 0, lmax);
+    const double linear = relativeDifference(bad[0], want[0], lmax);
+    std::printf("the same written linear in theta_h: %.3f\n", linear);
+    EXPECT_GT(linear, 0.1);
+}
+
+// Bad MERL files: one-line errors naming the file and the cause.
+TEST(Merl, RefusesBadFiles) {
+    const std::string dir = test::tempDir("merl-bad");
+    auto expectError = [&](const std::string& path, const std::string& cause) {
+        try {
+            readMerl(path);
+            FAIL() << path << ": no error";
+        } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find(cause), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+            EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << e.what();
+        }
+    };
+    auto write = [&](const std::string& name, const std::vector<std::int32_t>& dims, std::size_t doubles, double fill) {
+        std::ofstream out(dir + "/" + name, std::ios::binary);
+        out.write(reinterpret_cast<const char*>(dims.data()), std::streamsize(dims.size() * 4));
+        const std::vector<double> v(doubles, fill);
+        out.write(reinterpret_cast<const char*>(v.data()), std::streamsize(v.size() * sizeof(double)));
+        return dir + "/" + name;
+    };
+    expectError(dir + "/missing.binary", "cannot open");
+    expectError(write("short.binary", {90, 90}, 0, 0), "shorter than its 12-byte header");
+    expectError(write("dims.binary", {90, 90, 360}, 16, 1), "dimensions 90x90x360");
+    expectError(write("cut.binary", {90, 90, 180}, 3 * kMerlCells - 1, 1), "truncated");
+    expectError(write("long.binary", {90, 90, 180}, 3 * kMerlCells + 1, 1), "bytes after");
+    expectError(write("nan.binary", {90, 90, 180}, 3 * kMerlCells, std::nan("")), "not finite");
+    const MerlBrdf ok = readMerl(write("ones.binary", {90, 90, 180}, 3 * kMerlCells, 1500));
+    EXPECT_DOUBLE_EQ(ok.eval(2, {0, 0, 1}, {0, 0, 1}), 1.66);  // the blue scale
+    BrdfSpec spec = parseBrdf("measured=" + dir + "/nan.binary");
+    EXPECT_THROW(loadMeasuredBrdf(spec), Error);
+    EXPECT_THROW(parseBrdf("measured="), Error);
+    EXPECT_THROW(brdfLobes(parseBrdf("measured=x.binary"), 0.5), Error);  // not read
 }

@@ -74,6 +74,8 @@ const std::vector<Command>& commands() {
         {"evaluate", Kind::Gltf, "evaluate", {"evaluate", "{in}", "--light", "{probe}", "-o", "{out}"}, "render.png"},
         {"report", Kind::Gltf, "report", {"report", "{probe}", "{in}"}, ""},
 
+        {"prt_measured", Kind::Brdf, "prt", {"prt", "--rays", "16", "--lmax", "2", "--brdf", "measured={in}", "{mesh}", "-o", "{out}"},
+         "baked.glb"},
         {"volume", Kind::Density, "volume",
          {"volume", "--density", "{in}", "--phase", "iso", "--grid", "2x2x2", "--rays", "4", "-o", "{out}"}, "grid.json", {"grid.bin"}},
     };
@@ -160,6 +162,7 @@ std::vector<std::string> argsOf(const Command& cmd, const std::string& input, co
     std::vector<std::string> args;
     for (std::string a : cmd.args) {
         if (a == "{in}") a = input;
+        else if (a == "measured={in}") a = "measured=" + input;
         else if (a == "{out}") a = output;
         else if (a == "{probe}") a = kCorpus + "/good/" + kGoodProbe;
         else if (a == "{sh}") a = kCorpus + "/good/" + kGoodSh;
@@ -170,7 +173,7 @@ std::vector<std::string> argsOf(const Command& cmd, const std::string& input, co
 }
 
 const char* goodInput(Kind k) {
-    return k == Kind::Probe ? kGoodProbe : k == Kind::Sh ? kGoodSh : k == Kind::Density ? kGoodDensity : kGoodMesh;
+    return k == Kind::Probe ? kGoodProbe : k == Kind::Sh ? kGoodSh : k == Kind::Density ? kGoodDensity : k == Kind::Brdf ? kGoodBrdf : kGoodMesh;
 }
 
 shbake::test::RunOptions runOptions() {

@@ -176,6 +176,11 @@ int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& d
             brdf["equation"] = "glTF 2.0 Appendix B: f = (1 - F) c_diff / pi + F D V, F = f0 + (1 - f0) s, s = (1 - |v.h|)^5, "
                                "alpha = max(roughness^2, 0.001); lobes f_0 = (1 - s)/pi, w_0 = c_diff (1 - f0); "
                                "f_1 = (1 - s) D V, w_1 = f0; f_2 = s D V, w_2 = 1";
+        } else if (s.brdf.model == BrdfModel::Measured) {
+            brdf["equation"] = "measured (MERL): f_c = table_c[cell(theta_h, theta_d, phi_d)] x scale_c, scales 1/1500, "
+                               "1.15/1500, 1.66/1500; lobes f_c, w_c = unit vector of channel c; the file is read again "
+                               "by the renderer, at this path";
+            brdf["file"] = s.brdf.file;
         } else {
             brdf["equation"] = "normalised Phong about the mirror direction: f = (S+2)/(2 pi) max(0, r.w)^S, w_0 = base colour";
         }
@@ -480,6 +485,7 @@ int runPrt(const PrtSettings& s, const Context& ctx) {
     const auto t0 = std::chrono::steady_clock::now();
     const PrtScene ps(s, ctx);
     PrtSettings eff = s;
+    loadMeasuredBrdf(eff.brdf);  // --brdf measured=FILE: read and checked before anything is traced or written
     if (s.brdf.model == BrdfModel::Material && allDiffuseMaterials(ps)) {
         ctx.note("--brdf material: every receiver has roughness 1 and metallic 0 (a diffuse material): diffuse transfer vectors");
         eff.brdf = {BrdfModel::Lambert, 0};
@@ -560,12 +566,12 @@ void registerPrt(CLI::App& app, Runner& run) {
                }
            },
            "The receivers' BRDF: lambert (diffuse transfer vectors), phong=S (normalised Phong lobe about the mirror "
-           "direction, 0 <= S <= 10000) or material (the glTF material's metallic-roughness BRDF, Appendix B); the last "
-           "two bake a glossy transfer matrix per vertex, unshadowed, shadowed, interreflected (a matrix per R, G, B) or auto "
-           "(unshadowed or shadowed; --rays auto and --max-error apply), lmax at "
-           "most " +
+           "direction, 0 <= S <= 10000), material (the glTF material's metallic-roughness BRDF, Appendix B) or "
+           "measured=FILE (an isotropic MERL binary BRDF); the last three bake a glossy transfer matrix per vertex, "
+           "unshadowed, shadowed, interreflected (a matrix per R, G, B) or auto (unshadowed or shadowed; --rays auto "
+           "and --max-error apply), lmax at most " +
                std::to_string(kMaxGlossyLmax) + ". Default: lambert")
-        ->type_name("lambert|phong=S|material");
+        ->type_name("lambert|phong=S|material|measured=FILE");
     cmd->add_option_function<std::string>(
            "--precision",
            [s](const std::string& text) {

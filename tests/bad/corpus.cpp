@@ -35,6 +35,7 @@ const char* kindName(Kind k) {
         case Kind::Sh: return "sh";
         case Kind::Gltf: return "gltf";
         case Kind::Density: return "density";
+        case Kind::Brdf: return "brdf";
     }
     return "?";
 }
@@ -985,6 +986,34 @@ const std::vector<Entry>& entries() {
             });
         add({"exr-named.vdb", Kind::Density, E::Error, {"not a readable OpenVDB file"}, "an OpenEXR file named .vdb"},
             bytes([](const Gen& g) { return g.exr; }));
+
+        // ---- MERL measured BRDFs (prt --brdf measured=FILE, issue 15) -----
+        auto merl = [](std::vector<std::int32_t> dims, std::size_t doubles, double fill, std::size_t nanAt = SIZE_MAX) {
+            return [=](const Gen&, const std::string& path) {
+                Bytes b;
+                for (std::int32_t d : dims) b.append(reinterpret_cast<const char*>(&d), 4);
+                std::vector<double> v(doubles, fill);
+                if (nanAt < v.size()) v[nanAt] = std::numeric_limits<double>::quiet_NaN();
+                b.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
+                save(path, b);
+            };
+        };
+        const std::size_t merlValues = 3 * 90 * 90 * 180;
+        add({"merl-empty.binary", Kind::Brdf, E::Error, {"shorter than its 12-byte header"}, "0 bytes"}, merl({}, 0, 0));
+        add({"merl-header-cut.binary", Kind::Brdf, E::Error, {"shorter than its 12-byte header"}, "8 of the 12 header bytes"},
+            merl({90, 90}, 0, 0));
+        add({"merl-dims.binary", Kind::Brdf, E::Error, {"dimensions 90x90x360"}, "dimensions 90x90x360 (not the format's)"},
+            merl({90, 90, 360}, 64, 1));
+        add({"merl-huge-dims.binary", Kind::Brdf, E::Error, {"dimensions 2147483647x90x180"}, "an absurd first dimension"},
+            merl({2147483647, 90, 180}, 64, 1));
+        add({"merl-cut.binary", Kind::Brdf, E::Error, {"truncated"}, "the table cut at half its size"},
+            merl({90, 90, 180}, merlValues / 2, 1));
+        add({"merl-long.binary", Kind::Brdf, E::Error, {"bytes after"}, "one double more than the table"},
+            merl({90, 90, 180}, merlValues + 1, 1));
+        add({"merl-nan.binary", Kind::Brdf, E::Error, {"is not finite"}, "a NaN in the blue table"},
+            merl({90, 90, 180}, merlValues, 1, merlValues - 5));
+        add({"merl-text.binary", Kind::Brdf, E::Error, {"dimensions"}, "a text file"},
+            bytes([](const Gen&) { return Bytes("not a MERL BRDF, only text long enough to pass for a header\n"); }));
         return v;
     }();
     return all;
@@ -1025,6 +1054,13 @@ void writeCorpus(const std::string& dir, const std::string& samples) {
         d.boundsMax = {1, 1, 1};
         d.density.assign(8, 1.0f);
         writeVdbDensity(good + "/" + kGoodDensity, d);
+    }
+    {
+        const std::int32_t dims[3] = {90, 90, 180};
+        Bytes merl(reinterpret_cast<const char*>(dims), sizeof dims);
+        const std::vector<double> v(3 * 90 * 90 * 180, 150.0);  // 0.1/sr red (scale 1/1500)
+        merl.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
+        save(good + "/" + kGoodBrdf, merl);
     }
     save(good + "/short.bin", tetrahedron().bin.substr(0, 40));
     const fs::path parent = fs::path(dir).parent_path();

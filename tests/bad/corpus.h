@@ -12,7 +12,7 @@
 
 namespace shbake::corpus {
 
-enum class Kind { Probe, Sh, Gltf, Density };  // Density: an OpenVDB file (volume --density)
+enum class Kind { Probe, Sh, Gltf, Density, Brdf };  // Density: an OpenVDB file (volume --density); Brdf: a MERL file (prt --brdf measured=)
 
 // What a command must do with the file.
 enum class Expect {
@@ -51,6 +51,7 @@ constexpr const char* kGoodProbe = "probe.exr";
 constexpr const char* kGoodSh = "sh.json";
 constexpr const char* kGoodMesh = "mesh.gltf";
 constexpr const char* kGoodDensity = "density.vdb";
+constexpr const char* kGoodBrdf = "brdf.binary";  // a MERL table of a constant BRDF
 
 const char* kindName(Kind);
 const char* expectName(Expect);

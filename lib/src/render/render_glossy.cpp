@@ -63,6 +63,7 @@ std::shared_ptr<const GlossyPrimitive> gltfGlossyTransfer(const GltfModel& gm, c
     } catch (const Error& e) {
         throw Error(path, where + ": " + e.cause());
     }
+    loadMeasuredBrdf(spec);  // measured=FILE: the MERL file at the path the bake recorded
     const double roughness = brdfJ->contains("roughnessFactor") && (*brdfJ)["roughnessFactor"].is_number()
                                  ? (*brdfJ)["roughnessFactor"].get<double>()
                                  : sp.roughnessFactor;

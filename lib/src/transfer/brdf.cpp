@@ -76,6 +76,18 @@ void lobeQuadrature(const BrdfLobe& lobe, const Vec3& wo, Fn&& fn) {
                 const double pdf = (S + 1) / (2 * kPi) * std::pow(ca, S);
                 if (!(pdf > 0)) continue;
                 fn(wi, w * lobe.eval(wi, wo) * wi[2] / pdf);
+            } else if (lobe.shape == LobeShape::Measured) {
+                // Half vectors with θ_h = (π/2) u² and φ_h = φ (the table's
+                // cells are equal steps of u): pdf_h = 1 / (2π · π u · sin θ_h),
+                // and ω = 2 (wo·h) h − wo has pdf pdf_h / (4 wo·h).
+                const double th = kPi / 2 * u * u, sh = std::sin(th), ch = std::cos(th);
+                const Vec3 h{sh * c, sh * s, ch};
+                const double vh = dot(wo, h);
+                if (!(vh > 0) || !(sh > 0)) continue;
+                const Vec3 wi = sub(scale(h, 2 * vh), wo);
+                if (!(wi[2] > 0)) continue;
+                const double pdf = 1 / (2 * kPi * kPi * u * sh) / (4 * vh);
+                fn(wi, w * lobe.eval(wi, wo) * wi[2] / pdf);
             } else {
                 // GGX half vectors with pdf D(h) (n·h): cos²θ_h = (1 − u) / (1 + (α² − 1) u);
                 // ω = 2 (wo·h) h − wo has pdf D (n·h) / (4 wo·h).
@@ -157,7 +169,17 @@ BrdfSpec parseBrdf(std::string_view text) {
             throw Error("", "--brdf phong=S: the exponent " + std::string(num) + " is outside 0..10000");
         return {BrdfModel::Phong, s};
     }
-    throw Error("", "--brdf: '" + std::string(text) + "' is not lambert, phong=S or material");
+    if (text.starts_with("measured=")) {
+        if (text.size() == 9) throw Error("", "--brdf measured=FILE: no file");
+        BrdfSpec spec{BrdfModel::Measured, 0};
+        spec.file = std::string(text.substr(9));
+        return spec;
+    }
+    throw Error("", "--brdf: '" + std::string(text) + "' is not lambert, phong=S, material or measured=FILE");
+}
+
+void loadMeasuredBrdf(BrdfSpec& spec) {
+    if (spec.model == BrdfModel::Measured && !spec.measured) spec.measured = std::make_shared<const MerlBrdf>(readMerl(spec.file));
 }
 
 std::string brdfName(const BrdfSpec& spec) {
@@ -165,6 +187,7 @@ std::string brdfName(const BrdfSpec& spec) {
         case BrdfModel::Lambert: return "lambert";
         case BrdfModel::Material: return "material";
         case BrdfModel::Phong: return formatNumber("phong=%.17g", spec.exponent);
+        case BrdfModel::Measured: return "measured=" + spec.file;
     }
     return "?";
 }
@@ -184,6 +207,7 @@ double BrdfLobe::eval(const Vec3& wi, const Vec3& wo) const {
             f = ggxD(alpha, h[2]) * smithVisibility(alpha, wi[2], wo[2]);
             break;
         }
+        case LobeShape::Measured: f = measured->eval(channel, wi, wo); break;
     }
     return f * fresnelFactor(fresnel, wi, wo);
 }
@@ -194,6 +218,8 @@ std::string BrdfLobe::describe() const {
         case LobeShape::Diffuse: return "1/pi" + fres;
         case LobeShape::Phong: return "(S+2)/(2 pi) max(0, r.wi)^S" + fres + formatNumber(", S = %.17g", exponent);
         case LobeShape::Ggx: return "D_GGX(h) V_Smith(wi, wo)" + fres + formatNumber(", alpha = %.9g", alpha);
+        case LobeShape::Measured:
+            return std::string("MERL table, channel ") + "RGB"[channel] + " (nearest cell of (theta_h, theta_d, phi_d))";
     }
     return "?";
 }
@@ -207,6 +233,12 @@ std::vector<BrdfLobe> brdfLobes(const BrdfSpec& spec, double roughness) {
             return {BrdfLobe{LobeShape::Diffuse, LobeFresnel::OneMinusSchlick, 0, 0},
                     BrdfLobe{LobeShape::Ggx, LobeFresnel::OneMinusSchlick, 0, alpha},
                     BrdfLobe{LobeShape::Ggx, LobeFresnel::Schlick, 0, alpha}};
+        }
+        case BrdfModel::Measured: {
+            if (!spec.measured) throw Error(spec.file, "the measured BRDF has not been read");
+            std::vector<BrdfLobe> lobes;
+            for (int c = 0; c < 3; ++c) lobes.push_back({LobeShape::Measured, LobeFresnel::None, 0, 0, c, spec.measured});
+            return lobes;
         }
     }
     return {};
@@ -225,6 +257,7 @@ std::vector<RGB> brdfLobeWeights(const BrdfSpec& spec, const RGB& base, double m
             }
             return {diffuse, f0, RGB{1, 1, 1}};
         }
+        case BrdfModel::Measured: return {RGB{1, 0, 0}, RGB{0, 1, 0}, RGB{0, 0, 1}};
     }
     return {};
 }

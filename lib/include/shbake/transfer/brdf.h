@@ -25,14 +25,20 @@
 //    lobes: f_0 = (1 − s)/π, w_0 = c_diff (1 − f0); f_1 = (1 − s) D V,
 //    w_1 = f0; f_2 = s D V, w_2 = 1. α is floored at kMinAlpha (a mirror is a
 //    delta no band-limited basis holds).
+//  - `measured=FILE`: an isotropic measured BRDF in the MERL format
+//    (merl.h), three lobes f_c = the table's channel c, w_c = the unit
+//    vector of channel c: the table is the whole BRDF (the material's base
+//    colour and factors do not apply).
 #pragma once
 #include <array>
+#include <memory>
 #include <span>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "shbake/core/math.h"
+#include "shbake/transfer/merl.h"
 
 namespace shbake {
 
@@ -48,24 +54,37 @@ double schlickWeight(double cosVH);
 
 constexpr double kMinAlpha = 1e-3;
 
-enum class BrdfModel { Lambert, Phong, Material };
+enum class BrdfModel { Lambert, Phong, Material, Measured };
 struct BrdfSpec {
+    BrdfSpec() = default;
+    BrdfSpec(BrdfModel m, double e) : model(m), exponent(e) {}
     BrdfModel model = BrdfModel::Material;
     double exponent = 0;  // Phong's S
+    std::string file;     // measured: the MERL file, as given
+    std::shared_ptr<const MerlBrdf> measured;  // measured: its table, once loadMeasuredBrdf() has read it
 };
-// "lambert", "phong=S" (0 ≤ S ≤ kMaxPhongExponent) or "material". Throws
-// Error("", cause) for anything else.
+// "lambert", "phong=S" (0 ≤ S ≤ kMaxPhongExponent), "material" or
+// "measured=FILE" (the file is not read). Throws Error("", cause) for
+// anything else.
 BrdfSpec parseBrdf(std::string_view text);
+// Reads a measured spec's file (readMerl(): Error(file, cause)); nothing
+// for the other models.
+void loadMeasuredBrdf(BrdfSpec& spec);
 std::string brdfName(const BrdfSpec& spec);  // the text parseBrdf reads
 constexpr double kMaxPhongExponent = 10000;
 
-enum class LobeShape { Diffuse, Phong, Ggx };
+enum class LobeShape { Diffuse, Phong, Ggx, Measured };
 enum class LobeFresnel { None, OneMinusSchlick, Schlick };  // × 1, × (1 − s), × s
 struct BrdfLobe {
+    BrdfLobe() = default;
+    BrdfLobe(LobeShape s, LobeFresnel f, double e, double a, int c = 0, std::shared_ptr<const MerlBrdf> m = nullptr)
+        : shape(s), fresnel(f), exponent(e), alpha(a), channel(c), measured(std::move(m)) {}
     LobeShape shape = LobeShape::Diffuse;
     LobeFresnel fresnel = LobeFresnel::None;
     double exponent = 0;  // Phong
     double alpha = 0;     // GGX
+    int channel = 0;      // Measured: the table's channel
+    std::shared_ptr<const MerlBrdf> measured;  // Measured
     double eval(const Vec3& wi, const Vec3& wo) const;  // f_k(wi, wo)
     std::string describe() const;  // the lobe's equation, for metadata
 };
@@ -82,7 +101,9 @@ RGB brdfValue(const BrdfSpec& spec, const RGB& baseColor, double metallic, doubl
 // The lobe's exit integrals g_i(wo) = ∫ Y_i(ω) f_k(ω, wo) max(0, ω_z) dω
 // (i < shCount(lmax), local frame) at one view, by a deterministic
 // quadrature that follows the lobe (uniform in cos θ for Diffuse, about
-// the mirror direction for Phong, GGX-distributed half vectors for Ggx):
+// the mirror direction for Phong, GGX-distributed half vectors for Ggx,
+// for Measured half vectors uniform in √(θ_h / (π/2)), the table's own
+// variable, and in φ_h):
 // 128 × 128 nodes. g_0 / Y_00 is the lobe's directional albedo.
 std::vector<double> lobeExitIntegrals(const BrdfLobe& lobe, int lmax, const Vec3& wo);
 
