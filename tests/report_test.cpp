@@ -856,3 +856,36 @@ TEST(ReportPrt, TruncationErrorPoolsSamplesAndChannels) {
     EXPECT_EQ(truncationErrors(t)[0], 0);
     EXPECT_EQ(chooseTransferLmax(t, 0).lmax, 0);
 }
+
+// Glossy rows (issue 15): a rough metal sphere on a plane under --brdf
+// material, lmax 2. The head-on exit radiance of shadowed glossy transfer
+// converges to its 2 × 1024-ray reference as the rays grow (rms error falls
+// at each step), each row stores vertices × 81 float32 values, the
+// unshadowed closed form (M = I, nothing stored) misses the plane's shadow
+// by more than 5%, and the text shows the glossy header and the bytes.
+TEST(ReportMesh, GlossyRowsConvergeAndCountTheirBytes) {
+    Scene scene;
+    scene.path = "glossy-sphere-on-plane";
+    scene.primitives.push_back(sphere(0, 1, 0, 1, 8, 16));
+    scene.primitives.push_back(plane(3, 8));
+    for (ScenePrimitive& p : scene.primitives) p.roughnessFactor = 0.5f, p.metallicFactor = 1.0f;
+    MeshReportOptions o = meshOptions({TransferMode::Unshadowed, TransferMode::Shadowed}, {16, 64, 256}, 1024);
+    o.lmax = 2;
+    o.brdf = parseBrdf("material");
+    const MeshErrorTable t = measureMesh(scene, skyLight(2), o);
+    EXPECT_EQ(t.brdf, "material");
+    double previous = INFINITY;
+    for (int rays : {16, 64, 256}) {
+        const MeshErrorRow* r = t.find("shadowed", rays);
+        ASSERT_NE(r, nullptr) << rays;
+        EXPECT_LT(r->error.rms, previous) << rays;
+        previous = r->error.rms;
+        EXPECT_EQ(r->bytes, t.vertices * 81 * 4) << rays;
+    }
+    EXPECT_EQ(t.find("unshadowed", 0)->bytes, 0u);
+    EXPECT_GT(t.find("unshadowed", 0)->total.mean, 0.05);
+    const std::string text = reportText(nullptr, &t, std::nullopt);
+    EXPECT_NE(text.find("glossy rows, --brdf material"), std::string::npos) << text;
+    EXPECT_NE(text.find("bytes " + std::to_string(t.vertices * 81 * 4)), std::string::npos) << text;
+    std::printf("%s", text.c_str());
+}

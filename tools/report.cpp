@@ -45,6 +45,7 @@ struct ReportSettings {
     int referenceRays = MeshReportOptions{}.referenceRays;
     int transferLmax = MeshReportOptions{}.lmax;
     std::uint64_t seed = MeshReportOptions{}.seed;
+    BrdfSpec brdf{BrdfModel::Lambert, 0};  // --brdf: glossy rows (report.h)
     bool perTexel = false;           // --per-texel: also per-texel bakes (report_texel.h)
     TexelSettings texel;             // --texture-size, --uv
     GltfOptions gltfOptions;
@@ -95,6 +96,10 @@ MeshReportOptions meshOptions(const ReportSettings& s) {
     o.referenceRays = s.referenceRays;
     o.lmax = s.transferLmax;
     o.seed = s.seed;
+    if (s.brdf.model != BrdfModel::Lambert) {
+        o.brdf = s.brdf;
+        loadMeasuredBrdf(*o.brdf);  // measured=FILE: Error(FILE, cause) before any work
+    }
     return o;
 }
 
@@ -274,6 +279,18 @@ void registerReport(CLI::App& app, Runner& run) {
     cmd->add_option("--seed", s->seed,
                     "With a mesh: seed of the measured bakes (replicates and references use others). Default: " +
                         std::to_string(s->seed));
+    cmd->add_option_function<std::string>(
+           "--brdf",
+           [s](const std::string& text) {
+               try {
+                   s->brdf = parseBrdf(text);
+               } catch (const Error& e) {
+                   throw CLI::ValidationError("--brdf", e.cause());
+               }
+           },
+           "With a mesh: the receivers' BRDF as prt --brdf takes it; phong=S, material or measured=FILE measure glossy "
+           "transfer matrices (the exit radiance toward each vertex's normal; bytes of the matrices per row). Default: lambert")
+        ->type_name("lambert|phong=S|material|measured=FILE");
     CLI::Option* perTexel = cmd->add_flag("--per-texel", s->perTexel,
                                           "With a mesh: also per-texel bakes (shadowed, each --rays, 8 and 16 bits): error of "
                                           "the written texels against a --reference-rays bake, PNG bytes, bake time (table "

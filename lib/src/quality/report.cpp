@@ -12,6 +12,7 @@
 #include "shbake/core/sampling.h"
 #include "shbake/core/sh.h"
 #include "shbake/lighting/sun.h"
+#include "shbake/transfer/glossy_transfer.h"
 
 namespace shbake {
 
@@ -236,6 +237,62 @@ std::vector<RGB> litResult(const TransferResult& t, const SHCoefficients& lighti
 
 int modeCost(const std::string& mode) { return mode == "unshadowed" ? 0 : mode == "shadowed" ? 1 : 2; }
 
+// Glossy rows: per sample, the BRDF's head-on exit integrals of each lobe
+// weighted per channel, u_c = Σ_k w_k[c] B_k y(+z) (local frame), from the
+// sample's primitive's material.
+std::vector<std::vector<std::array<double, 3>>> glossyHeadOn(const Scene& scene, const std::vector<std::int64_t>& offset,
+                                                              std::size_t samples, const BrdfSpec& spec, int lmax) {
+    const int n = shCount(lmax);
+    std::vector<double> yz(n), u(n);
+    evalSH(lmax, 0, 0, 1, yz);
+    std::vector<std::vector<std::array<double, 3>>> out(samples);
+    for (std::size_t p = 0; p < scene.primitives.size(); ++p) {
+        const ScenePrimitive& prim = scene.primitives[p];
+        if (offset[p] < 0) continue;
+        const std::vector<BrdfLobe> lobes = brdfLobes(spec, prim.roughnessFactor);
+        const std::vector<RGB> w = brdfLobeWeights(spec, {prim.baseColorFactor[0], prim.baseColorFactor[1], prim.baseColorFactor[2]},
+                                                   prim.metallicFactor);
+        std::vector<std::array<double, 3>> uc(n, {0, 0, 0});
+        for (std::size_t k = 0; k < lobes.size(); ++k) {
+            lobeViewIntegrals(brdfMatrix(lobes[k], lmax), yz, u);
+            for (int i = 0; i < n; ++i)
+                for (int c = 0; c < 3; ++c) uc[i][c] += w[k][c] * u[i];
+        }
+        for (std::size_t v = 0; v < prim.positions.size(); ++v) out[std::size_t(offset[p]) + v] = uc;
+    }
+    return out;
+}
+
+// B_c = u_cᵀ R_p M_p L_c per sample (M_p = I when the bake stored none).
+std::vector<RGB> glossyLitResult(const GlossyTransferResult& g, const SampleSet& samples,
+                                 const std::vector<std::vector<std::array<double, 3>>>& headOn, const SHCoefficients& lighting) {
+    const int n = shCount(g.lmax), C = g.channels;
+    const std::size_t nn = std::size_t(n) * n;
+    std::vector<RGB> out(samples.size(), RGB{0, 0, 0});
+    std::vector<double> t(n), r(n);
+    for (std::size_t s = 0; s < samples.size(); ++s) {
+        const std::vector<double> R = localFrameRotation(toVec3(samples.normals[s]), g.lmax);
+        for (int c = 0; c < 3; ++c) {
+            const float* M = g.matrices.empty() ? nullptr : &g.matrices[(s * C + (C == 3 ? c : 0)) * nn];
+            for (int i = 0; i < n; ++i) {
+                double x = 0;
+                if (!M) x = lighting.rgb[i][c];
+                else
+                    for (int k = 0; k < n; ++k) x += M[i * n + k] * lighting.rgb[k][c];
+                t[i] = x;
+            }
+            double b = 0;
+            for (int i = 0; i < n; ++i) {
+                double x = 0;
+                for (int k = 0; k < n; ++k) x += R[i * n + k] * t[k];
+                b += headOn[s][i][c] * x;
+            }
+            out[s][c] = b;
+        }
+    }
+    return out;
+}
+
 }  // namespace
 
 MeshErrorTable measureMesh(const Scene& scene, const SHCoefficients& lighting, const MeshReportOptions& o) {
@@ -269,7 +326,11 @@ MeshErrorTable measureMesh(const Scene& scene, const SHCoefficients& lighting, c
     struct Bake {
         std::vector<RGB> lit;
         double seconds = 0;
+        std::uint64_t bytes = 0;
     };
+    const bool glossy = o.brdf && o.brdf->model != BrdfModel::Lambert;
+    const auto headOn = glossy ? glossyHeadOn(scene, offset, samples.size(), *o.brdf, o.lmax)
+                               : std::vector<std::vector<std::array<double, 3>>>{};
     auto bake = [&](TransferMode mode, int rays, std::uint64_t seed) {
         TransferSettings t;
         t.mode = mode == TransferMode::Unshadowed ? TransferMode::Shadowed : mode;
@@ -280,6 +341,15 @@ MeshErrorTable measureMesh(const Scene& scene, const SHCoefficients& lighting, c
         t.bounces = o.bounces;
         t.tolerance = o.bounceTolerance;
         const auto t0 = std::chrono::steady_clock::now();
+        if (glossy) {
+            const GlossyTransferResult g = computeGlossyTransfer(mode == TransferMode::Unshadowed ? open : tracer, samples, t,
+                                                                 mode == TransferMode::Interreflected ? &shading : nullptr);
+            Bake b;
+            b.seconds = secondsSince(t0);
+            b.lit = glossyLitResult(g, samples, headOn, light);
+            b.bytes = g.matrices.size() * sizeof(float);
+            return b;
+        }
         const TransferResult r = computeTransfer(mode == TransferMode::Unshadowed ? open : tracer, samples,
                                                  mode == TransferMode::Interreflected ? &shading : nullptr, t);
         Bake b;
@@ -295,6 +365,7 @@ MeshErrorTable measureMesh(const Scene& scene, const SHCoefficients& lighting, c
     table.vertices = samples.size();
     table.lmax = o.lmax;
     table.referenceRays = o.referenceRays;
+    if (glossy) table.brdf = brdfName(*o.brdf);
     std::vector<std::vector<RGB>> references(o.modes.size()), rowLit;  // rowLit[i]: table.rows[i]'s B
     std::size_t complete = 0;
     for (std::size_t k = 0; k < o.modes.size(); ++k) {
@@ -306,7 +377,13 @@ MeshErrorTable measureMesh(const Scene& scene, const SHCoefficients& lighting, c
         std::string refName;
         if (mode == TransferMode::Unshadowed) {
             const auto t0 = std::chrono::steady_clock::now();
-            ref = litResult(unshadowedTransfer(samples, o.lmax), light);
+            if (glossy) {
+                GlossyTransferResult identity;
+                identity.lmax = o.lmax;
+                ref = glossyLitResult(identity, samples, headOn, light);
+            } else {
+                ref = litResult(unshadowedTransfer(samples, o.lmax), light);
+            }
             MeshErrorRow closed{name, 0, secondsSince(t0), {}, 0, 0, "closed form", {}};
             table.rows.push_back(closed);
             rowLit.push_back(ref);
@@ -329,6 +406,7 @@ MeshErrorTable measureMesh(const Scene& scene, const SHCoefficients& lighting, c
             row.mode = name;
             row.rays = n;
             row.seconds = a.seconds;
+            row.bytes = a.bytes;
             row.error = luminanceError(a.lit, ref);
             row.standardError = relativeRmsDifference(a.lit, b.lit, 1 / std::sqrt(2.0), ref);
             row.referenceStandardError = refStandardError;
@@ -417,10 +495,11 @@ std::string probeRowText(const ProbeErrorRow& r, std::size_t keyWidth) {
     return s + "\n";
 }
 
-std::string meshRowText(const MeshErrorRow& r, std::size_t keyWidth) {
+std::string meshRowText(const MeshErrorRow& r, std::size_t keyWidth, bool glossy) {
     std::string s = padded("mode " + r.mode + " rays " + std::to_string(r.rays) + ":", keyWidth);
     s += " mean " + percent(r.error.mean) + "  rms " + percent(r.error.rms) + "  max " + percent(r.error.max, 8) +
          "  stderr " + percent(r.standardError) + "  total mean " + percent(r.total.mean) + "  time " + milliseconds(r.seconds);
+    if (glossy) s += "  bytes " + std::to_string(r.bytes);
     return s + "\n";
 }
 
@@ -436,7 +515,11 @@ std::string reportText(const ProbeErrorTable* probe, const MeshErrorTable* mesh,
     }
     if (mesh) {
         s += "mesh: " + mesh->mesh + ", " + std::to_string(mesh->vertices) + " vertices, transfer lmax " +
-             std::to_string(mesh->lmax) + ", lit by the probe's radiance coefficients (white receiver: B = sum_i L_i T_i)\n";
+             std::to_string(mesh->lmax) + ", lit by the probe's radiance coefficients " +
+             (mesh->brdf.empty() ? "(white receiver: B = sum_i L_i T_i)\n"
+                                 : "(glossy rows, --brdf " + mesh->brdf +
+                                       ": B = exit radiance toward the normal, sum_k w_k y(+z)^T B_k^T R_p M_p L; bytes: the "
+                                       "float32 matrices)\n");
         s += "error: per-vertex B against the mode's reference, relative, luminance; stderr: from a replicate bake "
              "(independent seed), relative rms; total: against the " + mesh->completeMode + " reference\n";
         std::vector<std::string> seen;
@@ -449,7 +532,7 @@ std::string reportText(const ProbeErrorTable* probe, const MeshErrorTable* mesh,
             }
         std::size_t key = 0;
         for (const MeshErrorRow& r : mesh->rows) key = std::max(key, ("mode " + r.mode + " rays " + std::to_string(r.rays) + ":").size());
-        for (const MeshErrorRow& r : mesh->rows) s += meshRowText(r, key);
+        for (const MeshErrorRow& r : mesh->rows) s += meshRowText(r, key, !mesh->brdf.empty());
     }
     if (tol && probe) {
         const char* m = errorMetricName(tol->metric);
@@ -623,6 +706,10 @@ nlohmann::ordered_json reportJson(const ProbeErrorTable* probe, const MeshErrorT
                             {"reference", r.reference},
                             {"reference_standard_error", r.referenceStandardError},
                             {"total", errorJson(r.total)}});
+        if (!mesh->brdf.empty()) {  // glossy rows
+            m["brdf"] = mesh->brdf;
+            for (std::size_t k = 0; k < rows.size(); ++k) rows[k]["bytes"] = mesh->rows[k].bytes;
+        }
         m["rows"] = rows;
         j["mesh"] = m;
     }

@@ -17,6 +17,7 @@
 #include "shbake/core/rotation.h"
 #include "shbake/mesh/scene.h"
 #include "shbake/quality/svg.h"
+#include "shbake/transfer/brdf.h"
 #include "shbake/transfer/transfer.h"
 
 namespace shbake {
@@ -128,6 +129,12 @@ struct MeshReportOptions {
     Sequence sequence = Sequence::Sobol;
     int bounces = kDefaultBounces;
     double bounceTolerance = kDefaultTolerance;
+    // Glossy rows (issue 15): with a glossy BRDF (not lambert), each row
+    // bakes glossy transfer matrices (glossy_transfer.h) instead, and the
+    // lit result at a vertex is the exit radiance toward its normal,
+    // B_c = Σ_k w_k[c] y(+z)ᵀ B_kᵀ R_p M_p L_c, the primitive's material
+    // giving the lobes and weights (unshadowed: M_p = I).
+    std::optional<BrdfSpec> brdf;
 };
 
 struct MeshErrorRow {
@@ -139,6 +146,7 @@ struct MeshErrorRow {
     double referenceStandardError = 0;  // of the mode's reference (0 for a closed form)
     std::string reference;         // "closed form", "2 x 4096-ray bakes"
     IrradianceError total;         // against the most complete mode's reference
+    std::uint64_t bytes = 0;       // glossy rows: the matrices' float32 bytes (0 for M_p = I)
 };
 
 struct MeshErrorTable {
@@ -147,6 +155,7 @@ struct MeshErrorTable {
     int lmax = 0;
     int referenceRays = 0;
     std::string completeMode;      // the mode whose reference `total` uses
+    std::string brdf;              // glossy rows: brdfName(); "" for diffuse transfer
     std::vector<MeshErrorRow> rows;  // modes in the order asked, rays ascending
     const MeshErrorRow* find(const std::string& mode, int rays) const;
 };
