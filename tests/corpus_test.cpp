@@ -80,6 +80,8 @@ const std::vector<Command>& commands() {
         // Small images at lmax 1, unless the case gives its own settings.
         {"prt_texel", Kind::Texel, "prt", {"prt", "--per-texel", "--rays", "4", "{in}", "-o", "{out}", "{args}"}, "baked.glb",
          {}, {"--texture-size", "16", "--lmax", "1"}},
+        {"prt_measured", Kind::Brdf, "prt", {"prt", "--rays", "16", "--lmax", "2", "--brdf", "measured={in}", "{mesh}", "-o", "{out}"},
+         "baked.glb"},
 
         {"volume", Kind::Density, "volume",
          {"volume", "--density", "{in}", "--phase", "iso", "--grid", "2x2x2", "--rays", "4", "-o", "{out}"}, "grid.json", {"grid.bin"}},
@@ -173,6 +175,7 @@ std::vector<std::string> argsOf(const Command& cmd, const std::string& input, co
             continue;
         }
         if (a == "{in}") a = input;
+        else if (a == "measured={in}") a = "measured=" + input;
         else if (a == "{out}") a = output;
         else if (a == "{probe}") a = kCorpus + "/good/" + kGoodProbe;
         else if (a == "{sh}") a = kCorpus + "/good/" + kGoodSh;
@@ -187,6 +190,7 @@ const char* goodInput(Kind k) {
            : k == Kind::Sh      ? kGoodSh
            : k == Kind::Density ? kGoodDensity
            : k == Kind::Texel   ? kGoodTexel
+           : k == Kind::Brdf    ? kGoodBrdf
                                 : kGoodMesh;
 }
 

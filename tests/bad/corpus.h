@@ -13,8 +13,9 @@
 namespace shbake::corpus {
 
 // Density: an OpenVDB file (volume --density); Texel: a glTF for a per-texel
-// bake (prt --per-texel), whose UVs or sizes are what is wrong.
-enum class Kind { Probe, Sh, Gltf, Density, Texel };
+// bake (prt --per-texel), whose UVs or sizes are what is wrong; Brdf: a MERL
+// file (prt --brdf measured=).
+enum class Kind { Probe, Sh, Gltf, Density, Texel, Brdf };
 
 // What a command must do with the file.
 enum class Expect {
@@ -58,6 +59,7 @@ constexpr const char* kGoodSh = "sh.json";
 constexpr const char* kGoodMesh = "mesh.gltf";
 constexpr const char* kGoodDensity = "density.vdb";
 constexpr const char* kGoodTexel = "texel.gltf";
+constexpr const char* kGoodBrdf = "brdf.binary";  // a MERL table of a constant BRDF
 
 const char* kindName(Kind);
 const char* expectName(Expect);
