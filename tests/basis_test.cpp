@@ -79,7 +79,9 @@ TEST(Basis, Zh3AsShIsTheSameFunctionAndItsMatricesToo) {
             for (int c = 0; c < 3; ++c) {
                 EXPECT_NEAR(expanded[i][c], direct[i][c], 1e-12) << basisName(basis) << " " << i;  // rounding only
                 // The 4x4 form holds the SH part (the lights are written beside it).
-                if (c == 0) EXPECT_NEAR(evalMatrix(m.rgb[0], n[0], n[1], n[2]) + light, direct[i][0], 1e-12) << i;
+                if (c == 0) {
+                    EXPECT_NEAR(evalMatrix(m.rgb[0], n[0], n[1], n[2]) + light, direct[i][0], 1e-12) << i;
+                }
             }
         }
     }

@@ -160,11 +160,14 @@ TEST(Brdf, WhiteFurnaceBounds) {
                 const std::vector<RGB> w = brdfLobeWeights(material, {1, 1, 1}, metallic);
                 double albedo = 0;
                 for (std::size_t k = 0; k < lobes.size(); ++k) albedo += w[k][0] * lobeExitIntegrals(lobes[k], 0, wo)[0] / kY00;
-                if (metallic == 1 || theta == 0)
+                if (metallic == 1 || theta == 0) {
                     EXPECT_LE(albedo, 1.0 + 1e-4) << "roughness " << roughness << " theta " << theta << " metallic " << metallic;
+                }
                 if (metallic == 0 && theta == 1.4) std::printf("white dielectric, roughness %.2f, 80 deg view: albedo %.4f\n", roughness, albedo);
                 EXPECT_GT(albedo, 0.3);
-                if (metallic == 1 && roughness == 0.25 && theta == 0.0) EXPECT_GT(albedo, 0.98);
+                if (metallic == 1 && roughness == 0.25 && theta == 0.0) {
+                    EXPECT_GT(albedo, 0.98);
+                }
             }
         }
 }
