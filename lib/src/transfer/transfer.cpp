@@ -633,6 +633,7 @@ struct BounceWalker::Impl {
     PathWalker walker;
     Traced traced;  // its bounced sums are one path's, reset per walk
     int n;
+    std::optional<std::uint64_t> sample;  // the seed the walker's sequences are for
 };
 
 BounceWalker::BounceWalker(const RayTracer& tracer, const HitShading& shading, const TransferSettings& settings, int K)
@@ -641,7 +642,8 @@ BounceWalker::~BounceWalker() = default;
 
 void BounceWalker::walk(const RayHit& hit, const float dir[3], std::uint32_t j, std::uint64_t seed, std::span<double> out) {
     impl_->traced.bounced.assign(3 * std::size_t(impl_->n), 0.0);
-    impl_->walker.walk(hit, dir, j, seed, impl_->traced);
+    if (impl_->sample != seed) impl_->walker.startSample(seed), impl_->sample = seed;
+    impl_->walker.walk(hit, dir, j, impl_->traced);
     std::copy(impl_->traced.bounced.begin(), impl_->traced.bounced.end(), out.begin());
 }
 
