@@ -138,7 +138,8 @@ add_test(NAME pipeline_optimisers COMMAND pipeline_test --gtest_filter=Optimiser
 add_test(NAME pipeline_engines COMMAND pipeline_test --gtest_filter=Engines.*)
 add_test(NAME pipeline_depfile COMMAND pipeline_test --gtest_filter=Depfile.*)
 add_test(NAME pipeline_compact COMMAND pipeline_test --gtest_filter=Compact.*)
-set_tests_properties(pipeline_stale pipeline_optimisers pipeline_engines pipeline_depfile pipeline_compact PROPERTIES TIMEOUT 600)
+add_test(NAME pipeline_glossy COMMAND pipeline_test --gtest_filter=GlossyOptimisers.*)
+set_tests_properties(pipeline_stale pipeline_optimisers pipeline_engines pipeline_depfile pipeline_compact pipeline_glossy PROPERTIES TIMEOUT 600)
 
 # The three.js web client (samples/web) in headless Chromium against shbake
 # evaluate (issue 18), with its negative control; skipped (exit 77) when

@@ -8,6 +8,9 @@
 //    optimize write EXT_meshopt_compression, which shbake reads; which of
 //    their outputs keep a bake is measured by evaluating the same view of
 //    the optimised and the original file.
+//  - GlossyOptimisers.*: the same on glossy bakes (issue 15: the matrices
+//    are an accessor no attribute references): what keeps them, what drops
+//    them, and what shbake says.
 //  - Depfile.*: --depfile lists what a command read, and make rebuilds
 //    when a texture, a buffer or an OpenColorIO LUT changes.
 //  - Engines.*: engine code from npm reads shbake's presets as they are.
@@ -293,6 +296,95 @@ TEST(Optimisers, BakingAGltfpackOutput) {
     // gltfpack's 14-bit positions and 8-bit normals move the shading by far
     // less than 1%; a lost or garbled transfer by tens of percent.
     EXPECT_LT(d, 0.01);
+}
+
+// ---- glossy bakes through glTF-Transform ------------------------------------
+
+// A glossy bake of suzanne (lmax 2, 16 rays, Phong 32): shadowed (mono
+// float32 matrices) or interreflected (R, G, B matrices, binary16).
+const std::string& glossyBake(bool interreflected) {
+    static std::map<bool, std::string> paths;
+    if (!paths.count(interreflected)) {
+        const std::string p = shbake::test::tempDir(std::string("pipeline-glossy-") + (interreflected ? "gi" : "shadowed")) + "/glossy.glb";
+        std::vector<std::string> args{"-q", "prt", kSuzanne, "--brdf", "phong=32", "--lmax", "2", "--rays", "16", "-o", p};
+        if (interreflected) args.insert(args.end(), {"--transfer", "interreflected", "--precision", "half"});
+        const RunResult r = cli(args);
+        if (r.status != 0) throw std::runtime_error("prt --brdf failed: " + r.err);
+        paths[interreflected] = p;
+    }
+    return paths[interreflected];
+}
+
+// The bytes of the primitive's glossy matrices accessor (its
+// extras.shbake.matrices.accessor), read here from the GLB's JSON and BIN.
+std::string matricesBytes(const Glb& g) {
+    const json& conventions = g.doc["meshes"][0]["primitives"][0]["extras"]["shbake"];
+    const json& a = g.doc["accessors"].at(conventions["matrices"]["accessor"].get<std::size_t>());
+    const json& v = g.doc["bufferViews"].at(a["bufferView"].get<std::size_t>());
+    const std::size_t at = v.value("byteOffset", std::size_t(0)) + a.value("byteOffset", std::size_t(0));
+    return g.bin.substr(at, a["count"].get<std::size_t>() * (a["componentType"] == 5126 ? 4 : 2));
+}
+
+// `gltf-transform copy` (read and write, no transforms) keeps a glossy bake:
+// the matrices accessor keeps its index, type and bytes, the metadata its
+// members, `info` has no warning, and `evaluate` renders the copy exactly as
+// the original (the same numbers in, the same deterministic renderer).
+TEST(GlossyOptimisers, GltfTransformCopyKeepsAGlossyBake) {
+    const std::string dir = shbake::test::tempDir("pipeline-glossy-copy");
+    for (const bool interreflected : {false, true}) {
+        const std::string what = interreflected ? "interreflected, RGB, half" : "shadowed, mono, float";
+        const std::string& original = glossyBake(interreflected);
+        const std::string copy = dir + "/copy-" + (interreflected ? "gi" : "shadowed") + ".glb";
+        const RunResult r = npmTool("gltf-transform", {"copy", original, copy});
+        ASSERT_EQ(r.status, 0) << what << "\n" << r;
+        const Glb before = readGlb(original), after = readGlb(copy);
+        const json& conventions = after.doc["meshes"][0]["primitives"][0]["extras"]["shbake"];
+        EXPECT_EQ(conventions, before.doc["meshes"][0]["primitives"][0]["extras"]["shbake"]) << what;
+        EXPECT_EQ(conventions["channels"], interreflected ? json({"R", "G", "B"}) : json({"mono"})) << what;
+        const std::string bytes = matricesBytes(after);
+        EXPECT_EQ(bytes.size(), 7503u * (interreflected ? 3 * 81 * 2 : 81 * 4)) << what;  // suzanne's vertices x n^2 (x 3 RGB) x bytes
+        EXPECT_TRUE(bytes == matricesBytes(before)) << what << ": the matrices' bytes changed";
+        const RunResult info = cli({"info", "--json", copy});
+        ASSERT_EQ(info.status, 0) << what << "\n" << info;
+        EXPECT_EQ(info.err, "") << what;
+        EXPECT_EQ(json::parse(info.out)["warnings"], json::array()) << what;
+        const std::vector<float> a = render(copy, dir + "/copy.exr"), b = render(original, dir + "/original.exr");
+        // Identical numbers through the same renderer: equal pixels, no tolerance.
+        EXPECT_EQ(a, b) << what << ": mean relative difference of the render " << relativeDifference(a, b);
+        std::printf("gltf-transform copy (%s): %zu matrix bytes kept, render identical: %s\n", what.c_str(), bytes.size(),
+                    a == b ? "yes" : "no");
+    }
+}
+
+// glTF-Transform's meshopt, optimize and quantize prune accessors that no
+// attribute, index or animation references, and the glossy matrices are
+// such an accessor (glTF has no place for a per-primitive buffer): the
+// output keeps the metadata, loses the matrices, and `evaluate` refuses it
+// in one line, writing nothing.
+TEST(GlossyOptimisers, GltfTransformMeshoptOptimizeQuantizeDropTheMatrices) {
+    const std::string dir = shbake::test::tempDir("pipeline-glossy-optimisers");
+    for (const std::vector<std::string>& command : {std::vector<std::string>{"meshopt"},
+                                                    std::vector<std::string>{"optimize", "--simplify", "false"},
+                                                    std::vector<std::string>{"quantize"}}) {
+        const std::string out = dir + "/" + command[0] + ".glb";
+        std::vector<std::string> args = command;
+        args.insert(args.begin() + 1, {glossyBake(false), out});
+        const RunResult r = npmTool("gltf-transform", args);
+        ASSERT_EQ(r.status, 0) << r;
+        const Glb g = readGlb(out);
+        const json& conventions = g.doc["meshes"][0]["primitives"][0]["extras"]["shbake"];
+        EXPECT_EQ(conventions["encoding"], "glossy-matrices") << command[0];
+        const std::size_t index = conventions["matrices"]["accessor"].get<std::size_t>();
+        EXPECT_GE(index, g.doc["accessors"].size()) << command[0] << ": the matrices accessor was kept";
+        const std::string render = dir + "/" + command[0] + ".exr";
+        const RunResult eval = cli({"evaluate", out, "--light", kSky, "--size", "16x16", "-o", render});
+        EXPECT_EQ(eval.status, 1) << command[0] << "\n" << eval;
+        EXPECT_EQ(eval.err, "shbake evaluate: error: " + out + ": meshes[0].primitives[0]: the glossy matrices' accessor does not exist\n")
+            << command[0];
+        EXPECT_FALSE(fs::exists(render)) << command[0];
+        std::printf("gltf-transform %s: %zu accessors left, matrices accessor %zu gone; evaluate: %s", command[0].c_str(),
+                    g.doc["accessors"].size(), index, eval.err.c_str());
+    }
 }
 
 // ---- compact outputs (prt --quantize, --compress) --------------------------------
