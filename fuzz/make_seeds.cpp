@@ -4,8 +4,9 @@
 // OpenEXR compression, tiles, RGBA and luminance-only images, HDR, 8- and
 // 16-bit PNG, JPEG, a cube cross; glTF with embedded and GLB buffers,
 // strips, sparse accessors, KHR_mesh_quantization, a texture, instancing,
-// Draco meshes from both of Draco's mesh encoders and an EXT_meshopt_compression
-// mesh. Small seeds keep
+// Draco meshes from both of Draco's mesh encoders, an EXT_meshopt_compression
+// mesh and glossy transfer matrices (the "glossy-matrices" encoding, mono
+// float32 and interreflected RGB binary16). Small seeds keep
 // libFuzzer's mutations dense.
 #include <cmath>
 #include <cstdio>
@@ -25,7 +26,10 @@
 #include "../tests/fixtures.h"
 #include "../tests/meshopt_fixture.h"
 #include "shbake/lighting/coefficients.h"
+#include "shbake/mesh/gltf.h"
+#include "shbake/mesh/transfer_format.h"
 #include "shbake/mesh/volume_format.h"
+#include "shbake/transfer/brdf.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -202,6 +206,38 @@ Bytes shJson(int lmax, shbake::Quantity q, bool rotated) {
     return shbake::toJson(sh, shbake::minIrradiance(sh, 256));
 }
 
+// The tetrahedron `gltf` (a file) with glossy transfer matrices at lmax 1,
+// written by the glTF writer as `prt --brdf phong=32` writes them (the
+// format's metadata, a Phong BRDF's lobes, the matrices as an added buffer).
+// The matrices are I minus a vertex-dependent term, not a bake (the
+// tetrahedron is convex): what the seed covers is the encoding.
+void glossySeed(const fs::path& gltf, const fs::path& out, int channels, bool half) {
+    const shbake::GltfDocument doc(gltf.string(), {});
+    const shbake::GlossyLayout layout{1, false, half, channels};
+    const int n = layout.coefficients();
+    std::vector<float> m(4 * layout.valuesPerVertex());
+    for (size_t v = 0; v < 4; ++v)
+        for (int c = 0; c < channels; ++c)
+            for (int i = 0; i < n; ++i)
+                for (int j = 0; j < n; ++j)
+                    m[((v * channels + c) * n + i) * n + j] = float(i == j) - 0.05f * float((v + 1) * (c + 1)) / float(1 + i + j);
+    json conventions = shbake::glossyFormatMetadata(layout);
+    conventions["mode"] = channels == 3 ? "interreflected" : "shadowed";
+    json lobes = json::array();
+    for (const shbake::BrdfLobe& lobe : shbake::brdfLobes(shbake::BrdfSpec(shbake::BrdfModel::Phong, 32), 1)) lobes.push_back(lobe.describe());
+    conventions["brdf"] = {{"model", "phong=32"}, {"lobes", lobes}};
+    shbake::InstanceAttributes a;
+    a.node = 0, a.mesh = 0, a.primitive = 0;
+    a.extras = {{"shbake", conventions}};
+    shbake::AddedBuffer b;
+    b.member = shbake::kGlossyMatricesMember;
+    b.componentType = layout.componentType();
+    b.count = m.size();
+    b.bytes = shbake::encodeGlossyMatrices(layout, m, 0, 4);
+    a.buffers.push_back(std::move(b));
+    shbake::writeGltfWithAttributes(doc, {a}, conventions, out.string());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -301,6 +337,8 @@ int main(int argc, char** argv) {
             const shbake::fixtures::MeshoptGlb m = shbake::fixtures::meshoptSphere(3, 4);
             save(gltf / "meshopt.glb", shbake::fixtures::glbBytes(m.doc, m.bin));
         }
+        glossySeed(gltf / "tetra-embedded.gltf", gltf / "glossy-matrices.glb", 1, false);
+        glossySeed(gltf / "tetra-embedded.gltf", gltf / "glossy-interreflected-half.glb", 3, true);
 
         save(sh / "sh-l0.json", shJson(0, shbake::Quantity::Radiance, false));
         save(sh / "sh-l2.json", shJson(2, shbake::Quantity::Radiance, false));
