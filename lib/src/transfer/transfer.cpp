@@ -644,6 +644,7 @@ void BounceWalker::walk(const RayHit& hit, const float dir[3], std::uint32_t j, 
     impl_->traced.bounced.assign(3 * std::size_t(impl_->n), 0.0);
     if (impl_->sample != seed) impl_->walker.startSample(seed), impl_->sample = seed;
     impl_->walker.walk(hit, dir, j, impl_->traced);
+    impl_->walker.flush(impl_->traced);  // this ray's escape into its bounced sums
     std::copy(impl_->traced.bounced.begin(), impl_->traced.bounced.end(), out.begin());
 }
 
