@@ -326,9 +326,12 @@ std::string matricesBytes(const Glb& g) {
 }
 
 // `gltf-transform copy` (read and write, no transforms) keeps a glossy bake:
-// the matrices accessor keeps its index, type and bytes, the metadata its
-// members, `info` has no warning, and `evaluate` renders the copy exactly as
-// the original (the same numbers in, the same deterministic renderer).
+// the accessor the metadata names holds the original's bytes, the metadata
+// keeps its members, `info` has no warning, and `evaluate` renders the copy
+// exactly as the original (the same numbers in, the same deterministic
+// renderer). Negative controls (scratch runs): with the matrices accessor
+// erased from the copy, or one bit flipped in every fourth byte of its first
+// 162,000 matrix bytes, it fails.
 TEST(GlossyOptimisers, GltfTransformCopyKeepsAGlossyBake) {
     const std::string dir = shbake::test::tempDir("pipeline-glossy-copy");
     for (const bool interreflected : {false, true}) {
