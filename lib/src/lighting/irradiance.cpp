@@ -81,6 +81,23 @@ public:
         return true;
     }
 
+    // A lat-long probe without downsampling, as pixels: the next `count`
+    // rows (fewer at the end) into pixels(); false when every row has been read.
+    bool nextPixelRows(int count, int& y0, int& rows) {
+        if (b0_ >= h_.height) return false;
+        y0 = b0_, rows = std::min(count, h_.height - y0);
+        b0_ += rows;
+        probe_.readRows(y0, rows, rgb_);
+        return true;
+    }
+    // Row y0 + r of the last nextPixelRows: its first texel's vector, the
+    // columns' turns and its pixels (RowTexels).
+    template <class Row>
+    void pixelRow(int y0, int r, Row& row) const {
+        row.v = texelGeometry(h_.layout, 0, y0 + r, h_.width, h_.height).vector;
+        row.cosA = cosA_.data(), row.sinA = sinA_.data(), row.px = &rgb_[std::size_t(r) * h_.width * 3];
+    }
+
 private:
     // A lat-long band without downsampling: each block is one texel, so D
     // is the texel's turned vector and L its pixel (no sums, no division).
@@ -240,15 +257,33 @@ inline __attribute__((always_inline)) V4 vfloor(V4 v) {
 #define SHBAKE_RUN_KERNEL __attribute__((target_clones("avx2", "default")))
 #endif
 
-// One row's texels as the tables are built from them: D_c = (x[c], y[c],
-// z[c]) and L_c = (r[c], g[c], b[c]) for c < U.
+// One row's texels (blocks) c < U as the runs read them: D_c and L_c from
+// ProbeTexels' arrays, or (x == nullptr) from a lat-long row's pixels, D_c
+// being the row's first texel's vector v turned by column c's angle in
+// TexelBands' expression (so the same bits as gatherTexels' arrays) and
+// L_c the pixel's floats.
 struct RowTexels {
-    const double *x, *y, *z, *r, *g, *b;
+    const double *x = nullptr, *y = nullptr, *z = nullptr, *r = nullptr, *g = nullptr, *b = nullptr;
+    Vec3 v{};
+    const double *cosA = nullptr, *sinA = nullptr;
+    const float* px = nullptr;
+
+    template <bool Pixels = false>
+    inline __attribute__((always_inline)) Vec3 d(int c) const {
+        if (Pixels || !x) return {v[0] * cosA[c] - v[2] * sinA[c], v[1], v[2] * cosA[c] + v[0] * sinA[c]};
+        return {x[c], y[c], z[c]};
+    }
+    template <bool Pixels = false>
+    inline __attribute__((always_inline)) Vec3 l(int c) const {
+        if (Pixels || !x) return {px[3 * c], px[3 * c + 1], px[3 * c + 2]};
+        return {r[c], g[c], b[c]};
+    }
 };
 
 // Channels 0-3 and 4-7 four at a time, channel 8 alone: each lane does the
 // scalar TwoSum's operations in its order.
-SHBAKE_RUN_KERNEL void buildRow(RowTexels in, int uniform, double* p) {
+template <bool Pixels>
+inline __attribute__((always_inline)) void buildRowFrom(const RowTexels& in, int uniform, double* p) {
     V4 sum[2] = {}, comp[2] = {};
     double sum8 = 0, comp8 = 0;
     for (int c = 0;; ++c) {
@@ -257,7 +292,8 @@ SHBAKE_RUN_KERNEL void buildRow(RowTexels in, int uniform, double* p) {
         store4(e + 4, sum[1] + comp[1]);
         e[8] = sum8 + comp8;
         if (c == uniform) break;
-        const double x = in.x[c], y = in.y[c], z = in.z[c], r = in.r[c], g = in.g[c], b = in.b[c];
+        const Vec3 dc = in.d<Pixels>(c), lc = in.l<Pixels>(c);
+        const double x = dc[0], y = dc[1], z = dc[2], r = lc[0], g = lc[1], b = lc[2];
         const V4 term[2] = {V4{x, x, x, y} * V4{r, g, b, r}, V4{y, y, z, z} * V4{g, b, r, g}};
         for (int j = 0; j < 2; ++j) {
             const V4 next = sum[j] + term[j], back = next - sum[j];
@@ -268,6 +304,10 @@ SHBAKE_RUN_KERNEL void buildRow(RowTexels in, int uniform, double* p) {
         comp8 += (sum8 - (next - back)) + (term8 - back);
         sum8 = next;
     }
+}
+SHBAKE_RUN_KERNEL void buildRow(const RowTexels& in, int uniform, double* p) {
+    if (in.x) buildRowFrom<false>(in, uniform, p);
+    else buildRowFrom<true>(in, uniform, p);
 }
 
 // A unit normal as the runs use it.
@@ -284,14 +324,14 @@ inline int floorInt(double v) {
     return i - (v < i);
 }
 
-// One row as the runs read it: its table, its texels' D (for the checks),
+// One row as the runs read it: its table, its texels (D for the checks),
 // the texels of a narrower last block, and Y/K.
 struct RunRow {
-    const double* p;           // (U + 1) entries
-    const double *x, *y, *z;   // D of the row's uniform blocks
-    int U;
-    double invStep, q;
-    std::size_t last0, last1;  // the narrower last block's texels in ProbeTexels (none when equal)
+    const double* p = nullptr;      // (U + 1) entries
+    RowTexels in;                   // the row's uniform blocks
+    int U = 0;
+    double invStep = 0, q = 0;
+    std::size_t last0 = 0, last1 = 0;  // the narrower last block's texels in ProbeTexels (none when equal)
 };
 
 // Moves the run [s, s+n) (mod U) until it holds exactly the blocks that
@@ -300,7 +340,8 @@ void checkRun(const RunNormal& f, const RunRow& w, int& s, int& n) {
     const int U = w.U;
     auto faces = [&](int c) {
         c = c < 0 ? c + U : c >= U ? c - U : c;
-        return facing(f.nx, f.ny, f.nz, w.x[c], w.y[c], w.z[c]) > 0;
+        const Vec3 d = w.in.d(c);
+        return facing(f.nx, f.ny, f.nz, d[0], d[1], d[2]) > 0;
     };
     // The block whose centre is nearest longitude `angle` ∈ [0, 4π).
     auto nearest = [&](double angle) {
@@ -458,28 +499,50 @@ public:
         });
     }
 
+    // Rows per band: rows whose tables (≤ 512 KiB, a core's L2) stay in cache
+    // while every normal reads them.
+    static int bandRows(int uniform) {
+        const std::size_t rowBytes = (std::size_t(uniform) + 1) * kEntry * sizeof(double);
+        return int(std::max<std::size_t>(1, (std::size_t(1) << 19) / rowBytes));
+    }
+
     // Adds the rows of t (t.rows complete lat-long rows) to every normal's sum.
     void add(const ProbeTexels& t) {
-        const int U = t.uniform;
-        // Bands of rows whose tables (≤ 512 KiB, a core's L2) stay in cache while
-        // every normal reads them; each normal adds its rows in order, band after band.
+        addRows(t.rows, t.uniform, t.step, t, [&](int r, RunRow& row) {
+            const std::size_t first = std::size_t(r) * t.columns;
+            row.in.x = &t.x[first], row.in.y = &t.y[first], row.in.z = &t.z[first];
+            row.in.r = &t.r[first], row.in.g = &t.g[first], row.in.b = &t.b[first];
+            row.last0 = first + t.uniform, row.last1 = first + t.columns;
+        });
+    }
+
+    // Adds `count` rows of `uniform` blocks each `step` wide in longitude;
+    // texels(r, row) puts row r's texels into `row` (and any narrower last
+    // block, whose texels are in `narrow`). Each normal adds its rows in order,
+    // band after band.
+    template <class Texels>
+    void addRows(int count, int uniform, double step, const ProbeTexels& narrow, Texels texels) {
+        const int U = uniform, band = bandRows(U);
         const std::size_t rowDoubles = (std::size_t(U) + 1) * kEntry;
-        const int band = int(std::max<std::size_t>(1, (std::size_t(1) << 19) / (rowDoubles * sizeof(double))));
-        table_.resize(rowDoubles * std::min(band, t.rows));
-        rows_.resize(std::min(band, t.rows));
-        for (int r0 = 0; r0 < t.rows; r0 += band) {
-            const int r1 = std::min(t.rows, r0 + band);
+        table_.resize(rowDoubles * std::min(band, count));
+        rows_.resize(std::min(band, count));
+        for (int r0 = 0; r0 < count; r0 += band) {
+            const int r1 = std::min(count, r0 + band);
             tbb::parallel_for(r0, r1, [&](int r) {
-                const std::size_t first = std::size_t(r) * t.columns;
-                double* p = &table_[(r - r0) * rowDoubles];
-                if (U > 0) buildRow({&t.x[first], &t.y[first], &t.z[first], &t.r[first], &t.g[first], &t.b[first]}, U, p);
-                rows_[r - r0] = {p, &t.x[first], &t.y[first], &t.z[first], U, 1 / t.step,
-                                 t.y[first] / std::hypot(t.x[first], t.z[first]),  // q = Y/K
-                                 first + U, first + t.columns};
+                RunRow& row = rows_[r - r0];
+                row = RunRow{};
+                texels(r, row);
+                row.p = &table_[(r - r0) * rowDoubles];
+                row.U = U, row.invStep = 1 / step;
+                if (U > 0) {
+                    buildRow(row.in, U, &table_[(r - r0) * rowDoubles]);
+                    const Vec3 d0 = row.in.d(0);
+                    row.q = d0[1] / std::hypot(d0[0], d0[2]);  // q = Y/K
+                }
             });
             tbb::parallel_for(std::size_t(0), (sums_.size() + kRunNormals - 1) / kRunNormals, [&](std::size_t chunk) {
                 const std::size_t n0 = chunk * kRunNormals, n1 = std::min(sums_.size(), n0 + kRunNormals);
-                runChunk(rows_.data(), r1 - r0, t, &run_[n0], &m_[n0], &psi_[n0], n1 - n0, &sums_[n0]);
+                runChunk(rows_.data(), r1 - r0, narrow, &run_[n0], &m_[n0], &psi_[n0], n1 - n0, &sums_[n0]);
             });
         }
     }
@@ -549,15 +612,26 @@ std::vector<RGB> exactIrradiance(ProbeReader& probe, int downsample, const std::
     // additions as exactIrradiance(gatherTexels(probe, downsample), normals).
     TexelBands bands(probe, downsample);
     RunKernel kernel(normals);
-    ProbeTexels band;
     std::size_t count = 0;
-    for (;;) {
-        for (auto* v : {&band.x, &band.y, &band.z, &band.r, &band.g, &band.b}) v->clear();
-        band.rows = 0;
-        if (!bands.next(band)) break;
-        if (band.rows == 0) throw Error(probe.header().path, "a lat-long band without complete rows");
-        kernel.add(band);
-        count += band.size();
+    if (downsample == 1) {
+        // The tables straight from the pixels (no texel arrays): as many rows
+        // at a time as the kernel's band.
+        const int w = probe.header().width;
+        int y0 = 0, rows = 0;
+        while (bands.nextPixelRows(RunKernel::bandRows(w), y0, rows)) {
+            kernel.addRows(rows, w, 2 * kPi / w, ProbeTexels{}, [&](int r, RunRow& row) { bands.pixelRow(y0, r, row.in); });
+            count += std::size_t(rows) * w;
+        }
+    } else {
+        ProbeTexels band;
+        for (;;) {
+            for (auto* v : {&band.x, &band.y, &band.z, &band.r, &band.g, &band.b}) v->clear();
+            band.rows = 0;
+            if (!bands.next(band)) break;
+            if (band.rows == 0) throw Error(probe.header().path, "a lat-long band without complete rows");
+            kernel.add(band);
+            count += band.size();
+        }
     }
     if (texelCount) *texelCount = count;
     return kernel.result();
