@@ -7,7 +7,6 @@
 
 #include <emmintrin.h>
 #include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
 
 #include "shbake/core/error.h"
 #include "shbake/core/sh.h"
@@ -615,13 +614,11 @@ std::vector<RGB> exactIrradiance(ProbeReader& probe, int downsample, const std::
     RunKernel kernel(normals);
     std::size_t count = 0;
     if (downsample == 1) {
-        // The tables straight from the pixels (no texel arrays), read a
-        // decoder's chunk per thread at a time (the decoder decodes them in
-        // parallel; exr_io.cpp), or the kernel's band if that is more.
+        // The tables straight from the pixels (no texel arrays): as many rows
+        // at a time as the kernel's band.
         const int w = probe.header().width;
-        const int read = std::max(RunKernel::bandRows(w), probe.rowsPerBlock() * tbb::this_task_arena::max_concurrency());
         int y0 = 0, rows = 0;
-        while (bands.nextPixelRows(read, y0, rows)) {
+        while (bands.nextPixelRows(RunKernel::bandRows(w), y0, rows)) {
             kernel.addRows(rows, w, 2 * kPi / w, ProbeTexels{}, [&](int r, RunRow& row) { bands.pixelRow(y0, r, row.in); });
             count += std::size_t(rows) * w;
         }

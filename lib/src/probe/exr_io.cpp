@@ -14,9 +14,7 @@
 #include <ImfPartType.h>
 #include <ImfStandardAttributes.h>
 #include <ImfStringAttribute.h>
-#include <ImfThreading.h>
 #include <Iex.h>
-#include <tbb/global_control.h>
 
 #include "probe/exr_check.h"
 #include "probe/image_source.h"
@@ -96,18 +94,6 @@ private:
     std::FILE* f_;
 };
 
-// Threads for OpenEXR's decoder: a read spanning several chunks decodes
-// them in parallel, one chunk per thread (OpenEXR's own pool, sized to
-// oneTBB's allowed parallelism). 0 (decode in the reading thread) when only
-// one thread is allowed. The pixels are the same either way: each chunk is
-// decoded on its own.
-int decodeThreads() {
-    const int threads = int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
-    if (threads < 2) return 0;
-    if (Imf::globalThreadCount() < threads) Imf::setGlobalThreadCount(threads);
-    return threads;
-}
-
 class ExrSource final : public ImageSource {
 public:
     ExrSource(const std::string& path, std::int64_t maxPixels) : path_(path) {
@@ -119,18 +105,7 @@ public:
         std::fseek(file_.get(), 0, SEEK_SET);
         stream_ = std::make_unique<FileStream>(path, file_.get());
         try {
-            exr_ = std::make_unique<Imf::InputFile>(*stream_, 0);
-            // A file of several chunks is opened again with decoding threads
-            // (the header says how many chunks; the thread count is fixed at opening).
-            const Imf::Header& h = exr_->header();
-            const Imath::Box2i dw = h.dataWindow();
-            const int lines = linesPerChunk(h.compression());
-            const bool several = h.hasTileDescription() || (std::int64_t(dw.max.y) - dw.min.y + lines) / lines >= 2;
-            if (const int threads = several ? decodeThreads() : 0) {
-                exr_.reset();
-                stream_->seekg(0);
-                exr_ = std::make_unique<Imf::InputFile>(*stream_, threads);
-            }
+            exr_ = std::make_unique<Imf::InputFile>(*stream_);
         } catch (const std::exception& e) {
             throw Error(path, cause(e.what(), path));
         }
