@@ -381,11 +381,12 @@ void checkRun(const RunNormal& f, const RunRow& w, int& s, int& n) {
 // (Abramowitz & Stegun 4.4.46) at a third of std::acos's cost: it only says
 // where a run's ends are, to within kMargin. Out: each lane's start s and
 // length n, and whether the prediction decides them (else checkRun).
+// Normals i0 … i0 + 3 go to out's lanes i0 … i0 + 3.
 struct RunLanes {
-    int s[4], n[4];
-    bool decided[4];
+    int s[kRunNormals], n[kRunNormals];
+    bool decided[kRunNormals];
 };
-inline __attribute__((always_inline)) void runLanes(V4 m, V4 psi, const RunRow& w, RunLanes& out) {
+inline __attribute__((always_inline)) void runLanes(V4 m, V4 psi, const RunRow& w, RunLanes& out, std::size_t i0) {
     const double U = w.U, period = 2 * kPi * w.invStep, margin = kMargin * w.invStep;
     const V4 one = splat(1), zero = splat(0), inv = splat(w.invStep);
     const V4 t = m * splat(w.q);
@@ -400,11 +401,11 @@ inline __attribute__((always_inline)) void runLanes(V4 m, V4 psi, const RunRow& 
     p = (p - 0.2145988016) * absA;
     p = p + 1.5707963050;
     // √(1 − |a|) two lanes at a time (SSE2 sqrtpd, IEEE: the same bits as std::sqrt).
-    V4 sq = one - absA;
-    __m128d half[2];
-    __builtin_memcpy(half, &sq, sizeof sq);
-    half[0] = _mm_sqrt_pd(half[0]), half[1] = _mm_sqrt_pd(half[1]);
-    __builtin_memcpy(&sq, half, sizeof sq);
+    // (Built from and into registers: a V4 through memory in two halves
+    // stalls the load that reads it whole.)
+    const V4 arg = one - absA;
+    const __m128d r01 = _mm_sqrt_pd(_mm_set_pd(arg[1], arg[0])), r23 = _mm_sqrt_pd(_mm_set_pd(arg[3], arg[2]));
+    const V4 sq{r01[0], r01[1], r23[0], r23[1]};
     const V4 r = sq * p;
     const V4 h = select(a < zero, splat(kPi) - r, r);
     V4 lo = psi + h;
@@ -431,7 +432,7 @@ inline __attribute__((always_inline)) void runLanes(V4 m, V4 psi, const RunRow& 
     // A full row starts at 0: its sum is then P_U itself.
     const V4 s = select(inside & hasA & (n < splat(U)), fa + 1, zero);
     const V4Int si = __builtin_convertvector(s, V4Int), ni = __builtin_convertvector(n, V4Int);
-    for (int i = 0; i < 4; ++i) out.s[i] = si[i], out.n[i] = ni[i], out.decided[i] = decided[i] != 0;
+    for (int i = 0; i < 4; ++i) out.s[i0 + i] = si[i], out.n[i0 + i] = ni[i], out.decided[i0 + i] = decided[i] != 0;
 }
 
 // Per normal, the runs' sums Σ_k D_k ⊗ L_k over its facing texels (9
@@ -447,16 +448,20 @@ SHBAKE_RUN_KERNEL void runChunk(const RunRow* rows, int count, const ProbeTexels
     for (int r = 0; r < count; ++r) {
         const RunRow& w = rows[r];
         const int U = w.U;
-        for (std::size_t i0 = 0; i0 < nNormals; i0 += 4) {
-            RunLanes lanes;
-            if (U > 0) runLanes(load4(m + i0), load4(psi + i0), w, lanes);
-            for (std::size_t i = i0; i < std::min(nNormals, i0 + 4); ++i) {
+        // The runs of all the chunk's normals first, then their sums: two short
+        // loops whose iterations overlap (one long body would wait on each
+        // group's chain of dependent operations).
+        RunLanes lanes;
+        if (U > 0)
+            for (std::size_t i0 = 0; i0 < nNormals; i0 += 4) runLanes(load4(m + i0), load4(psi + i0), w, lanes, i0);
+        {
+            for (std::size_t i = 0; i < nNormals; ++i) {
                 const RunNormal& nf = f[i];
                 if (nf.zero) continue;
                 RunSums& acc = sums[i];
                 if (U > 0) {
-                    int s = lanes.s[i - i0], n = lanes.n[i - i0];
-                    if (!lanes.decided[i - i0]) {
+                    int s = lanes.s[i], n = lanes.n[i];
+                    if (!lanes.decided[i]) {
                         checkRun(nf, w, s, n);
                         if (n == U) s = 0;
                     }
