@@ -312,6 +312,25 @@ TEST(ExactIrradiance, ReadingBandByBandGivesTheSameBits) {
     }
 }
 
+TEST(ExactIrradiance, ReadingBandByBandIsTheSameForEveryThreadCount) {
+    // The CLI's path: a lat-long probe's pixels straight into the runs'
+    // tables, band by band (downsample 1), and merged blocks (3).
+    const std::vector<Vec3> normals = randomNormals(200);
+    for (int n : {1, 3}) {
+        auto exact = [&] {
+            ProbeReader probe(test::samplePath("studio.exr"), {});
+            return exactIrradiance(probe, n, normals);
+        };
+        const std::vector<RGB> a = exact();
+        std::vector<RGB> b;
+        {
+            tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+            b = exact();
+        }
+        EXPECT_EQ(a, b) << "downsample " << n;  // each normal adds its rows in one fixed order
+    }
+}
+
 TEST(ExactIrradiance, GatheredLatLongVectorsAreTexelGeometrys) {
     // gatherTexels turns each row's first texel (and block) about +Y instead
     // of integrating every texel: the same D as texelGeometry's sums, to rounding.
