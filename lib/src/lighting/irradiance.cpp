@@ -435,10 +435,11 @@ inline __attribute__((always_inline)) void runLanes(V4 m, V4 psi, const RunRow& 
     for (int i = 0; i < 4; ++i) out.s[i0 + i] = si[i], out.n[i0 + i] = ni[i], out.decided[i0 + i] = decided[i] != 0;
 }
 
-// Per normal, the runs' sums Σ_k D_k ⊗ L_k over its facing texels (9
-// doubles: x·rgb, y·rgb, z·rgb), added row after row; E = n · that at the end.
+// Per normal, E added row after row: each row's n · Σ_k D_k ⊗ L_k over
+// its run (3 doubles a normal: a sweep over many normals per row moves a
+// third of the bytes that the 9 sums would).
 struct RunSums {
-    double a[kEntry];  // read and written with load4/store4: no alignment is assumed
+    double e[3];
 };
 
 // Adds rows [0, count) to the sums of normals [0, nNormals) (m, psi readable
@@ -459,6 +460,7 @@ SHBAKE_RUN_KERNEL void runChunk(const RunRow* rows, int count, const ProbeTexels
                 const RunNormal& nf = f[i];
                 if (nf.zero) continue;
                 RunSums& acc = sums[i];
+                RGB row{0, 0, 0};
                 if (U > 0) {
                     int s = lanes.s[i], n = lanes.n[i];
                     if (!lanes.decided[i]) {
@@ -469,18 +471,17 @@ SHBAKE_RUN_KERNEL void runChunk(const RunRow* rows, int count, const ProbeTexels
                     const int e = s + n, e1 = std::min(e, U), wrap = e > U ? e - U : 0;
                     const double *ps = w.p + std::size_t(s) * kEntry, *pe = w.p + std::size_t(e1) * kEntry,
                                  *pw = w.p + std::size_t(wrap) * kEntry;
-                    store4(acc.a, load4(acc.a) + ((load4(pe) - load4(ps)) + load4(pw)));
-                    store4(acc.a + 4, load4(acc.a + 4) + ((load4(pe + 4) - load4(ps + 4)) + load4(pw + 4)));
-                    acc.a[8] += (pe[8] - ps[8]) + pw[8];
+                    const V4 a = (load4(pe) - load4(ps)) + load4(pw), b = (load4(pe + 4) - load4(ps + 4)) + load4(pw + 4);
+                    const double c = (pe[8] - ps[8]) + pw[8];
+                    row = {nf.nx * a[0] + nf.ny * a[3] + nf.nz * b[2], nf.nx * a[1] + nf.ny * b[0] + nf.nz * b[3],
+                           nf.nx * a[2] + nf.ny * b[1] + nf.nz * c};
                 }
                 // The narrower last block (downsample not dividing W), texel by texel.
                 for (std::size_t k = w.last0; k < w.last1; ++k) {
-                    if (!(facing(nf.nx, nf.ny, nf.nz, t.x[k], t.y[k], t.z[k]) > 0)) continue;
-                    const double x = t.x[k], y = t.y[k], z = t.z[k], lr = t.r[k], lg = t.g[k], lb = t.b[k];
-                    store4(acc.a, load4(acc.a) + V4{x, x, x, y} * V4{lr, lg, lb, lr});
-                    store4(acc.a + 4, load4(acc.a + 4) + V4{y, y, z, z} * V4{lg, lb, lr, lg});
-                    acc.a[8] += z * lb;
+                    const double d = facing(nf.nx, nf.ny, nf.nz, t.x[k], t.y[k], t.z[k]);
+                    if (d > 0) row[0] += d * t.r[k], row[1] += d * t.g[k], row[2] += d * t.b[k];
                 }
+                for (int c = 0; c < 3; ++c) acc.e[c] += row[c];
             }
         }
     }
@@ -553,15 +554,8 @@ public:
     }
 
     std::vector<RGB> result() const {
-        std::vector<RGB> out(sums_.size(), RGB{0, 0, 0});
-        for (std::size_t i = 0; i < sums_.size(); ++i) {
-            const RunNormal& f = run_[i];
-            const RunSums& s = sums_[i];
-            const double* v = s.a;
-            if (!f.zero)
-                out[i] = {f.nx * v[0] + f.ny * v[3] + f.nz * v[6], f.nx * v[1] + f.ny * v[4] + f.nz * v[7],
-                          f.nx * v[2] + f.ny * v[5] + f.nz * v[8]};
-        }
+        std::vector<RGB> out(sums_.size());
+        for (std::size_t i = 0; i < sums_.size(); ++i) out[i] = {sums_[i].e[0], sums_[i].e[1], sums_[i].e[2]};
         return out;
     }
 
