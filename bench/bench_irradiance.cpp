@@ -1,6 +1,6 @@
 // Exact irradiance benchmarks (issue 14, item 1). Prints medians of repeated runs:
 //  1. in the library, a 1024x512 probe against the 64x32 map's 2048 normals:
-//     gatherTexels, exactIrradiance (lat-long runs), exactIrradiance(probe)
+//     the probe's read alone, gatherTexels, exactIrradiance (lat-long runs), exactIrradiance(probe)
 //     (read band by band into the runs, as the CLI does) and
 //     bruteForceIrradiance, with the largest difference of the two sums;
 //  2. the same for a 4096x2048 probe and a 512x256 map (131072 normals); the
@@ -94,6 +94,18 @@ double difference(const std::vector<RGB>& a, const std::vector<RGB>& b) {
 
 void inLibrary(const std::string& probePath, int mapW, int mapH, std::size_t bruteNormals, int reps) {
     const std::vector<Vec3> normals = layoutDirections(Layout::LatLong, mapW, mapH);
+    // The probe's pixels alone (decoding and ProbeReader's checks), a
+    // decoder's block of rows at a time: the part of the CLI's run before the runs.
+    std::vector<double> read, readCpu(reps);
+    for (int i = 0; i < reps; ++i)
+        read.push_back(timeIt(
+            [&] {
+                ProbeReader probe(probePath, {});
+                std::vector<float> rgb;
+                for (int y = 0; y < probe.header().height; y += probe.rowsPerBlock())
+                    probe.readRows(y, std::min(probe.rowsPerBlock(), probe.header().height - y), rgb);
+            },
+            &readCpu[i]));
     ProbeTexels texels;
     std::vector<double> gather, runs, gatherCpu(reps), runsCpu(reps);
     for (int i = 0; i < reps; ++i)
@@ -125,6 +137,7 @@ void inLibrary(const std::string& probePath, int mapW, int mapH, std::size_t bru
         bruteTimes.push_back(timeIt([&] { brute = bruteForceIrradiance(texels, some); }));
     const double bruteAll = median(bruteTimes) * double(normals.size()) / double(some.size());
     std::printf("%s (%zu texels) -> %dx%d normals, median of %d:\n", probePath.c_str(), texels.size(), mapW, mapH, reps);
+    std::printf("  probe read (decode + checks)         %8.4f s wall, %8.4f s CPU\n", median(read), median(readCpu));
     std::printf("  gatherTexels (read + texel vectors) %8.4f s wall, %8.4f s CPU\n", median(gather), median(gatherCpu));
     std::printf("  exactIrradiance (runs)               %8.4f s wall, %8.4f s CPU\n", median(runs), median(runsCpu));
     std::printf("  exactIrradiance(probe) band by band  %8.4f s wall, %8.4f s CPU (read + runs; %s the texels' result)\n",

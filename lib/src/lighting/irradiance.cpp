@@ -226,35 +226,19 @@ constexpr std::size_t kRunNormals = 64;
 // IEEE arithmetic (no contraction: ISO C++, -ffp-contract=off), so each lane
 // gets the same bits as the scalar expression, in either build.
 typedef double V4 __attribute__((vector_size(32)));
-typedef std::int64_t V4Mask __attribute__((vector_size(32)));  // what comparisons of V4 give
-typedef int V4Int __attribute__((vector_size(16)));
-// The helpers take and return V4 by value and are always inlined, so GCC's
-// note that AVX changes the calling convention of such functions does not apply.
+// store4 takes a V4 by value and is always inlined, so GCC's note that AVX
+// changes the calling convention of such functions does not apply.
 #pragma GCC diagnostic ignored "-Wpsabi"
 
-inline __attribute__((always_inline)) V4 load4(const double* p) {
-    V4 v;
-    __builtin_memcpy(&v, p, sizeof v);
-    return v;
-}
 inline __attribute__((always_inline)) void store4(double* p, V4 v) { __builtin_memcpy(p, &v, sizeof v); }
-inline __attribute__((always_inline)) V4 splat(double v) { return V4{v, v, v, v}; }
-inline __attribute__((always_inline)) V4 select(V4Mask mask, V4 a, V4 b) { return (V4)(((V4Mask)a & mask) | ((V4Mask)b & ~mask)); }
-inline __attribute__((always_inline)) V4 vmin(V4 a, V4 b) { return select(a < b, a, b); }
-inline __attribute__((always_inline)) V4 vmax(V4 a, V4 b) { return select(a > b, a, b); }
-// ⌊v⌋ for |v| < 2³¹ (x86-64's baseline has no roundpd).
-inline __attribute__((always_inline)) V4 vfloor(V4 v) {
-    const V4 i = __builtin_convertvector(__builtin_convertvector(v, V4Int), V4);
-    return i - select(v < i, splat(1), splat(0));
-}
 
-// The kernel and the table builder, built twice (AVX2 and baseline x86-64,
-// chosen at run time by the CPU; the same bits either way, see V4). Clang
-// cannot combine the clones with its sanitizers (blockIrradiance).
+// The table builder, built twice (AVX2 and baseline x86-64, chosen at run
+// time by the CPU; the same bits either way, see V4). Clang cannot combine
+// the clones with its sanitizers (blockIrradiance).
 #ifdef __clang__
-#define SHBAKE_RUN_KERNEL
+#define SHBAKE_TABLE_KERNEL
 #else
-#define SHBAKE_RUN_KERNEL __attribute__((target_clones("avx2", "default")))
+#define SHBAKE_TABLE_KERNEL __attribute__((target_clones("avx2", "default")))
 #endif
 
 // One row's texels (blocks) c < U as the runs read them: D_c and L_c from
@@ -305,7 +289,7 @@ inline __attribute__((always_inline)) void buildRowFrom(const RowTexels& in, int
         sum8 = next;
     }
 }
-SHBAKE_RUN_KERNEL void buildRow(const RowTexels& in, int uniform, double* p) {
+SHBAKE_TABLE_KERNEL void buildRow(const RowTexels& in, int uniform, double* p) {
     if (in.x) buildRowFrom<false>(in, uniform, p);
     else buildRowFrom<true>(in, uniform, p);
 }
@@ -372,127 +356,105 @@ void checkRun(const RunNormal& f, const RunRow& w, int& s, int& n) {
     }
 }
 
-// The runs of one row for four normals (m, psi): t = m q and, where |t| < 1,
-// the run's ends xlo < xhi in column units (h = roughAcos(t), lo = ψ + h mod
-// 2π, xlo = lo/Δ − ½, xhi = xlo + 2(π − h)/Δ; block c's centre at c, the
-// circle `period` = 2π/Δ around: U, or more when a narrower last block
-// follows the uniform ones). The run holds the blocks with xlo < c < xhi,
-// then (wrapping) those with c < xhi − period. roughAcos is acos to 2e-8 rad
+// The sinusoid's part of a row's runs for normals [0, count) (m, psi, both
+// readable up to an even count): t = m q and, where |t| < 1, the run's ends
+// xlo < xhi in column units (h = roughAcos(t), lo = ψ + h mod 2π, xlo =
+// lo/Δ − ½, xhi = xlo + 2(π − h)/Δ). roughAcos is acos to 2e-8 rad
 // (Abramowitz & Stegun 4.4.46) at a third of std::acos's cost: it only says
-// where a run's ends are, to within kMargin. Out: each lane's start s and
-// length n, and whether the prediction decides them (else checkRun).
-// Normals i0 … i0 + 3 go to out's lanes i0 … i0 + 3.
-struct RunLanes {
-    int s[kRunNormals], n[kRunNormals];
-    bool decided[kRunNormals];
+// where a run's ends are, to within kMargin. Two normals at a time in SSE2
+// (x86-64's baseline), the same operations in each lane.
+struct RunEnds {
+    double t[kRunNormals], xlo[kRunNormals], xhi[kRunNormals];
 };
-inline __attribute__((always_inline)) void runLanes(V4 m, V4 psi, const RunRow& w, RunLanes& out, std::size_t i0) {
-    const double U = w.U, period = 2 * kPi * w.invStep, margin = kMargin * w.invStep;
-    const V4 one = splat(1), zero = splat(0), inv = splat(w.invStep);
-    const V4 t = m * splat(w.q);
-    const V4 a = vmin(vmax(t, splat(-1)), one);  // a NaN t (pole × equator) becomes 1: not inside
-    const V4 absA = select(a < zero, -a, a), absT = select(t < zero, -t, t);
-    V4 p = splat(-0.0012624911) * absA;
-    p = (p + 0.0066700901) * absA;
-    p = (p - 0.0170881256) * absA;
-    p = (p + 0.0308918810) * absA;
-    p = (p - 0.0501743046) * absA;
-    p = (p + 0.0889789874) * absA;
-    p = (p - 0.2145988016) * absA;
-    p = p + 1.5707963050;
-    // √(1 − |a|) two lanes at a time (SSE2 sqrtpd, IEEE: the same bits as std::sqrt).
-    // (Built from and into registers: a V4 through memory in two halves
-    // stalls the load that reads it whole.)
-    const V4 arg = one - absA;
-    const __m128d r01 = _mm_sqrt_pd(_mm_set_pd(arg[1], arg[0])), r23 = _mm_sqrt_pd(_mm_set_pd(arg[3], arg[2]));
-    const V4 sq{r01[0], r01[1], r23[0], r23[1]};
-    const V4 r = sq * p;
-    const V4 h = select(a < zero, splat(kPi) - r, r);
-    V4 lo = psi + h;
-    lo = select(lo >= splat(2 * kPi), lo - 2 * kPi, lo);
-    const V4 xlo = lo * inv - 0.5;
-    const V4 xhi = xlo + (splat(2) * (splat(kPi) - h)) * inv;
-    const V4 xw = xhi - period;
-    const V4 fa = vfloor(xlo), fb = vfloor(xhi);
-    const V4 nA = vmax(zero, vmin(fb, splat(U - 1)) - fa);
-    const V4Mask wraps = xhi >= splat(period - 0.5), hasA = nA > zero;
-    V4 nB = select(wraps, vmin(vmax(vfloor(xw) + 1, zero), splat(U)), zero);
-    nB = select(hasA, vmin(nB, fa + 1), nB);
-    // An end x ∈ [−½, period − ½) is clear of every centre by `margin`
-    // columns: beyond U − ½ the nearest centres (U − 1 and 0) are ½ away.
-    auto clear = [&](V4 x) __attribute__((always_inline)) {
-        const V4 f = x - vfloor(x);
-        return (x >= splat(U - 0.5)) | ((f >= splat(margin)) & (f <= splat(1 - margin)));
-    };
-    const V4Mask inside = (t > splat(-1)) & (t < one);
-    const V4Mask insideDecided = (absT <= splat(1 - kTangent)) & clear(xlo) & clear(select(wraps, xw, xhi));
-    const V4 n = select(inside, vmin(splat(U), nA + nB), select(t >= one, splat(U), zero));
-    // Beyond the tangent the extreme block's |n·D| ≥ 1e-9 Kρ, far above rounding.
-    const V4Mask decided = select(inside, (V4)insideDecided, (V4)(absT > splat(1 + 1e-9))) != zero;
-    // A full row starts at 0: its sum is then P_U itself.
-    const V4 s = select(inside & hasA & (n < splat(U)), fa + 1, zero);
-    const V4Int si = __builtin_convertvector(s, V4Int), ni = __builtin_convertvector(n, V4Int);
-    for (int i = 0; i < 4; ++i) out.s[i0 + i] = si[i], out.n[i0 + i] = ni[i], out.decided[i0 + i] = decided[i] != 0;
-}
-
-// Per normal, E added row after row: each row's n · Σ_k D_k ⊗ L_k over
-// its run (3 doubles a normal: a sweep over many normals per row moves a
-// third of the bytes that the 9 sums would).
-struct RunSums {
-    double e[3];
-};
-
-// Adds rows [0, count) to the sums of normals [0, nNormals) (m, psi readable
-// to a multiple of 4).
-SHBAKE_RUN_KERNEL void runChunk(const RunRow* rows, int count, const ProbeTexels& t, const RunNormal* f, const double* m,
-                                const double* psi, std::size_t nNormals, RunSums* sums) {
-    for (int r = 0; r < count; ++r) {
-        const RunRow& w = rows[r];
-        const int U = w.U;
-        // The runs of all the chunk's normals first, then their sums: two short
-        // loops whose iterations overlap (one long body would wait on each
-        // group's chain of dependent operations).
-        RunLanes lanes;
-        if (U > 0)
-            for (std::size_t i0 = 0; i0 < nNormals; i0 += 4) runLanes(load4(m + i0), load4(psi + i0), w, lanes, i0);
-        {
-            for (std::size_t i = 0; i < nNormals; ++i) {
-                const RunNormal& nf = f[i];
-                if (nf.zero) continue;
-                RunSums& acc = sums[i];
-                RGB row{0, 0, 0};
-                if (U > 0) {
-                    int s = lanes.s[i], n = lanes.n[i];
-                    if (!lanes.decided[i]) {
-                        checkRun(nf, w, s, n);
-                        if (n == U) s = 0;
-                    }
-                    // Σ over [s, s+n) = (P_min(e,U) − P_s) + P_(e−U if it wraps, else 0), P_0 = 0.
-                    const int e = s + n, e1 = std::min(e, U), wrap = e > U ? e - U : 0;
-                    const double *ps = w.p + std::size_t(s) * kEntry, *pe = w.p + std::size_t(e1) * kEntry,
-                                 *pw = w.p + std::size_t(wrap) * kEntry;
-                    const V4 a = (load4(pe) - load4(ps)) + load4(pw), b = (load4(pe + 4) - load4(ps + 4)) + load4(pw + 4);
-                    const double c = (pe[8] - ps[8]) + pw[8];
-                    row = {nf.nx * a[0] + nf.ny * a[3] + nf.nz * b[2], nf.nx * a[1] + nf.ny * b[0] + nf.nz * b[3],
-                           nf.nx * a[2] + nf.ny * b[1] + nf.nz * c};
-                }
-                // The narrower last block (downsample not dividing W), texel by texel.
-                for (std::size_t k = w.last0; k < w.last1; ++k) {
-                    const double d = facing(nf.nx, nf.ny, nf.nz, t.x[k], t.y[k], t.z[k]);
-                    if (d > 0) row[0] += d * t.r[k], row[1] += d * t.g[k], row[2] += d * t.b[k];
-                }
-                for (int c = 0; c < 3; ++c) acc.e[c] += row[c];
-            }
-        }
+void runEnds(const double* m, const double* psi, std::size_t count, double q, double invStep, RunEnds& out) {
+    const __m128d vq = _mm_set1_pd(q), inv = _mm_set1_pd(invStep), one = _mm_set1_pd(1), zero = _mm_setzero_pd();
+    const __m128d pi = _mm_set1_pd(kPi), twoPi = _mm_set1_pd(2 * kPi), two = _mm_set1_pd(2), half = _mm_set1_pd(0.5);
+    const __m128d signBit = _mm_set1_pd(-0.0);
+    auto select = [](__m128d mask, __m128d a, __m128d b) { return _mm_or_pd(_mm_and_pd(mask, a), _mm_andnot_pd(mask, b)); };
+    for (std::size_t i = 0; i < count; i += 2) {
+        const __m128d t = _mm_mul_pd(_mm_loadu_pd(m + i), vq);
+        // roughAcos of t clamped to [−1, 1] (a NaN t becomes 1; only |t| < 1 is used).
+        const __m128d tc = _mm_max_pd(_mm_min_pd(t, one), _mm_set1_pd(-1));
+        const __m128d a = _mm_andnot_pd(signBit, tc);
+        __m128d p = _mm_mul_pd(_mm_set1_pd(-0.0012624911), a);
+        p = _mm_mul_pd(_mm_add_pd(p, _mm_set1_pd(0.0066700901)), a);
+        p = _mm_mul_pd(_mm_sub_pd(p, _mm_set1_pd(0.0170881256)), a);
+        p = _mm_mul_pd(_mm_add_pd(p, _mm_set1_pd(0.0308918810)), a);
+        p = _mm_mul_pd(_mm_sub_pd(p, _mm_set1_pd(0.0501743046)), a);
+        p = _mm_mul_pd(_mm_add_pd(p, _mm_set1_pd(0.0889789874)), a);
+        p = _mm_mul_pd(_mm_sub_pd(p, _mm_set1_pd(0.2145988016)), a);
+        p = _mm_add_pd(p, _mm_set1_pd(1.5707963050));
+        const __m128d r = _mm_mul_pd(_mm_sqrt_pd(_mm_sub_pd(one, a)), p);
+        const __m128d h = select(_mm_cmplt_pd(tc, zero), _mm_sub_pd(pi, r), r);
+        __m128d lo = _mm_add_pd(_mm_loadu_pd(psi + i), h);
+        lo = select(_mm_cmpge_pd(lo, twoPi), _mm_sub_pd(lo, twoPi), lo);
+        const __m128d xlo = _mm_sub_pd(_mm_mul_pd(lo, inv), half);
+        _mm_storeu_pd(out.t + i, t);
+        _mm_storeu_pd(out.xlo + i, xlo);
+        _mm_storeu_pd(out.xhi + i, _mm_add_pd(xlo, _mm_mul_pd(_mm_mul_pd(two, _mm_sub_pd(pi, h)), inv)));
     }
 }
-#undef SHBAKE_RUN_KERNEL
+
+// Σ max(0, n·D_k) L_k over one row's uniform blocks: the run of blocks
+// [s, s+n) (mod U), summed from its prefix sums; `ends` from runEnds.
+inline __attribute__((always_inline)) RGB rowIrradiance(const RunNormal& f, const RunRow& w, const RunEnds& ends, std::size_t i) {
+    const int U = w.U;
+    int s = 0, n = 0;
+    bool decided;
+    const double t = ends.t[i];
+    if (t > -1 && t < 1) {
+        // In column units (block c's centre at c, the circle `period` = 2π/Δ
+        // around: U, or more when a narrower last block follows the uniform
+        // ones), the run holds the blocks with x_lo < c < x_hi, then (wrapping)
+        // those with c < x_hi − period.
+        const double period = 2 * kPi * w.invStep;
+        const double xlo = ends.xlo[i], xhi = ends.xhi[i];
+        const double xw = xhi - period;
+        const int a = floorInt(xlo), b = floorInt(xhi);
+        const int nA = std::max(0, std::min(b, U - 1) - a);
+        int nB = xhi >= period - 0.5 ? std::clamp(floorInt(xw) + 1, 0, U) : 0;
+        if (nA > 0) nB = std::min(nB, a + 1);
+        s = nA > 0 ? a + 1 : 0, n = std::min(U, nA + nB);
+        // An end x ∈ [−½, period − ½) is clear of every centre by `margin`
+        // columns: beyond U − ½ the nearest centres (U − 1 and 0) are ½ away.
+        const double margin = kMargin * w.invStep;
+        auto clear = [&](double x) {
+            if (x >= U - 0.5) return true;
+            const double f = x - floorInt(x);
+            return f >= margin && f <= 1 - margin;
+        };
+        decided = std::abs(t) <= 1 - kTangent && clear(xlo) && clear(xhi >= period - 0.5 ? xw : xhi);
+    } else {
+        n = t >= 1 ? U : 0;
+        // Beyond the tangent the extreme block's |n·D| ≥ 1e-9 Kρ, far above rounding.
+        decided = std::abs(t) > 1 + 1e-9;
+    }
+    if (!decided) checkRun(f, w, s, n);
+    if (n == 0) return {0, 0, 0};
+    const double* p = w.p;
+    const double* ps = p + std::size_t(s) * kEntry;
+    double sum[kEntry];
+    const int e = s + n;
+    if (n == U) {
+        for (int j = 0; j < kEntry; ++j) sum[j] = p[std::size_t(U) * kEntry + j];
+    } else if (e <= U) {
+        const double* pe = p + std::size_t(e) * kEntry;
+        for (int j = 0; j < kEntry; ++j) sum[j] = pe[j] - ps[j];
+    } else {
+        const double *pu = p + std::size_t(U) * kEntry, *pe = p + std::size_t(e - U) * kEntry;
+        for (int j = 0; j < kEntry; ++j) sum[j] = (pu[j] - ps[j]) + pe[j];
+    }
+    return {f.nx * sum[0] + f.ny * sum[3] + f.nz * sum[6], f.nx * sum[1] + f.ny * sum[4] + f.nz * sum[7],
+            f.nx * sum[2] + f.ny * sum[5] + f.nz * sum[8]};
+}
+
+#undef SHBAKE_TABLE_KERNEL
 
 // The runs' sums of lat-long rows, added row after row to each normal's.
 class RunKernel {
 public:
     explicit RunKernel(const std::vector<Vec3>& normals)
-        : run_(normals.size()), m_(normals.size() + 3, 0.0), psi_(normals.size() + 3, 0.0), sums_(normals.size(), RunSums{}) {
+        : run_(normals.size()), m_(normals.size() + 1, 0.0), psi_(normals.size() + 1, 0.0), out_(normals.size(), RGB{0, 0, 0}) {
         tbb::parallel_for(std::size_t(0), normals.size(), [&](std::size_t i) {
             const Vec3 u = unitNormal(normals[i]);
             if (u == Vec3{0, 0, 0}) return;
@@ -546,23 +508,34 @@ public:
                     row.q = d0[1] / std::hypot(d0[0], d0[2]);  // q = Y/K
                 }
             });
-            tbb::parallel_for(std::size_t(0), (sums_.size() + kRunNormals - 1) / kRunNormals, [&](std::size_t chunk) {
-                const std::size_t n0 = chunk * kRunNormals, n1 = std::min(sums_.size(), n0 + kRunNormals);
-                runChunk(rows_.data(), r1 - r0, narrow, &run_[n0], &m_[n0], &psi_[n0], n1 - n0, &sums_[n0]);
+            tbb::parallel_for(std::size_t(0), (out_.size() + kRunNormals - 1) / kRunNormals, [&](std::size_t chunk) {
+                const std::size_t n0 = chunk * kRunNormals, n1 = std::min(out_.size(), n0 + kRunNormals);
+                RunEnds ends;
+                for (int r = r0; r < r1; ++r) {
+                    const RunRow& w = rows_[r - r0];
+                    runEnds(&m_[n0], &psi_[n0], n1 - n0, w.q, w.invStep, ends);
+                    for (std::size_t i = n0; i < n1; ++i) {
+                        const RunNormal& f = run_[i];
+                        if (f.zero) continue;
+                        RGB sum = U > 0 ? rowIrradiance(f, w, ends, i - n0) : RGB{0, 0, 0};
+                        // The narrower last block (downsample not dividing W), texel by texel.
+                        for (std::size_t k = w.last0; k < w.last1; ++k) {
+                            const double d = facing(f.nx, f.ny, f.nz, narrow.x[k], narrow.y[k], narrow.z[k]);
+                            if (d > 0) sum[0] += d * narrow.r[k], sum[1] += d * narrow.g[k], sum[2] += d * narrow.b[k];
+                        }
+                        for (int c = 0; c < 3; ++c) out_[i][c] += sum[c];
+                    }
+                }
             });
         }
     }
 
-    std::vector<RGB> result() const {
-        std::vector<RGB> out(sums_.size());
-        for (std::size_t i = 0; i < sums_.size(); ++i) out[i] = {sums_[i].e[0], sums_[i].e[1], sums_[i].e[2]};
-        return out;
-    }
+    std::vector<RGB> result() && { return std::move(out_); }
 
 private:
     std::vector<RunNormal> run_;
-    std::vector<double> m_, psi_;  // run_'s m and psi, for runLanes (3 more: a multiple of 4 is read)
-    std::vector<RunSums> sums_;
+    std::vector<double> m_, psi_;  // run_'s m and psi, for runEnds (one more: an even count is read)
+    std::vector<RGB> out_;
     std::vector<double> table_;
     std::vector<RunRow> rows_;
 };
@@ -597,7 +570,7 @@ std::vector<RGB> exactIrradiance(const ProbeTexels& t, const std::vector<Vec3>& 
     if (t.rows == 0) return bruteForceIrradiance(t, normals);
     RunKernel kernel(normals);
     kernel.add(t);
-    return kernel.result();
+    return std::move(kernel).result();
 }
 
 std::vector<RGB> exactIrradiance(ProbeReader& probe, int downsample, const std::vector<Vec3>& normals,
@@ -633,7 +606,7 @@ std::vector<RGB> exactIrradiance(ProbeReader& probe, int downsample, const std::
         }
     }
     if (texelCount) *texelCount = count;
-    return kernel.result();
+    return std::move(kernel).result();
 }
 
 std::vector<RGB> shIrradiance(const SHCoefficients& sh, const std::vector<Vec3>& normals) {
