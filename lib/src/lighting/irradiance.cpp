@@ -2,11 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdint>
 #include <numbers>
 
 #include <emmintrin.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_group.h>
 
 #include "shbake/core/error.h"
 #include "shbake/core/sh.h"
@@ -81,21 +81,22 @@ public:
         return true;
     }
 
-    // A lat-long probe without downsampling, as pixels: the next `count`
-    // rows (fewer at the end) into pixels(); false when every row has been read.
-    bool nextPixelRows(int count, int& y0, int& rows) {
+    // A lat-long probe without downsampling, as pixels: reads the next
+    // `count` rows (fewer at the end), rows y0 … y0 + rows − 1, into rgb;
+    // false when every row has been read.
+    bool nextPixelRows(int count, int& y0, int& rows, std::vector<float>& rgb) {
         if (b0_ >= h_.height) return false;
         y0 = b0_, rows = std::min(count, h_.height - y0);
         b0_ += rows;
-        probe_.readRows(y0, rows, rgb_);
+        probe_.readRows(y0, rows, rgb);
         return true;
     }
-    // Row y0 + r of the last nextPixelRows: its first texel's vector, the
+    // Row y0 + r of such a read into rgb: its first texel's vector, the
     // columns' turns and its pixels (RowTexels).
     template <class Row>
-    void pixelRow(int y0, int r, Row& row) const {
+    void pixelRow(int y0, int r, const std::vector<float>& rgb, Row& row) const {
         row.v = texelGeometry(h_.layout, 0, y0 + r, h_.width, h_.height).vector;
-        row.cosA = cosA_.data(), row.sinA = sinA_.data(), row.px = &rgb_[std::size_t(r) * h_.width * 3];
+        row.cosA = cosA_.data(), row.sinA = sinA_.data(), row.px = &rgb[std::size_t(r) * h_.width * 3];
     }
 
 private:
@@ -293,6 +294,7 @@ SHBAKE_TABLE_KERNEL void buildRow(const RowTexels& in, int uniform, double* p) {
     if (in.x) buildRowFrom<false>(in, uniform, p);
     else buildRowFrom<true>(in, uniform, p);
 }
+#undef SHBAKE_TABLE_KERNEL
 
 // A unit normal as the runs use it.
 struct RunNormal {
@@ -448,8 +450,6 @@ inline __attribute__((always_inline)) RGB rowIrradiance(const RunNormal& f, cons
             f.nx * sum[2] + f.ny * sum[5] + f.nz * sum[8]};
 }
 
-#undef SHBAKE_TABLE_KERNEL
-
 // The runs' sums of lat-long rows, added row after row to each normal's.
 class RunKernel {
 public:
@@ -586,13 +586,29 @@ std::vector<RGB> exactIrradiance(ProbeReader& probe, int downsample, const std::
     RunKernel kernel(normals);
     std::size_t count = 0;
     if (downsample == 1) {
-        // The tables straight from the pixels (no texel arrays): as many rows
-        // at a time as the kernel's band.
-        const int w = probe.header().width;
-        int y0 = 0, rows = 0;
-        while (bands.nextPixelRows(RunKernel::bandRows(w), y0, rows)) {
-            kernel.addRows(rows, w, 2 * kPi / w, ProbeTexels{}, [&](int r, RunRow& row) { bands.pixelRow(y0, r, row.in); });
-            count += std::size_t(rows) * w;
+        // The tables straight from the pixels (no texel arrays), as many rows
+        // at a time as the kernel's band; the next band is read (decoded)
+        // while the kernel sums this one. The reads stay in order, one at a time.
+        const int w = probe.header().width, read = RunKernel::bandRows(w);
+        struct PixelBand {
+            int y0 = 0, rows = 0;
+            bool ok = false;
+            std::vector<float> rgb;
+        } current, next;
+        current.ok = bands.nextPixelRows(read, current.y0, current.rows, current.rgb);
+        while (current.ok) {
+            tbb::task_group reading;
+            reading.run([&] { next.ok = bands.nextPixelRows(read, next.y0, next.rows, next.rgb); });
+            try {
+                kernel.addRows(current.rows, w, 2 * kPi / w, ProbeTexels{},
+                               [&](int r, RunRow& row) { bands.pixelRow(current.y0, r, current.rgb, row.in); });
+            } catch (...) {
+                reading.wait();
+                throw;
+            }
+            reading.wait();  // rethrows the read's error (a non-finite pixel, a damaged block)
+            count += std::size_t(current.rows) * w;
+            std::swap(current, next);
         }
     } else {
         ProbeTexels band;
