@@ -6,6 +6,7 @@
 
 #include <emmintrin.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_group.h>
 
 #include "shbake/core/error.h"
 #include "shbake/core/sh.h"
@@ -78,6 +79,24 @@ public:
         else
             t.rows = 0;
         return true;
+    }
+
+    // A lat-long probe without downsampling, as pixels: reads the next
+    // `count` rows (fewer at the end), rows y0 … y0 + rows − 1, into rgb;
+    // false when every row has been read.
+    bool nextPixelRows(int count, int& y0, int& rows, std::vector<float>& rgb) {
+        if (b0_ >= h_.height) return false;
+        y0 = b0_, rows = std::min(count, h_.height - y0);
+        b0_ += rows;
+        probe_.readRows(y0, rows, rgb);
+        return true;
+    }
+    // Row y0 + r of such a read into rgb: its first texel's vector, the
+    // columns' turns and its pixels (RowTexels).
+    template <class Row>
+    void pixelRow(int y0, int r, const std::vector<float>& rgb, Row& row) const {
+        row.v = texelGeometry(h_.layout, 0, y0 + r, h_.width, h_.height).vector;
+        row.cosA = cosA_.data(), row.sinA = sinA_.data(), row.px = &rgb[std::size_t(r) * h_.width * 3];
     }
 
 private:
@@ -203,31 +222,79 @@ constexpr int kEntry = 9;
 // Normals per task of the runs' kernel: all read each row's table in turn.
 constexpr std::size_t kRunNormals = 64;
 
-void buildRow(const ProbeTexels& t, std::size_t first, int uniform, double* p) {
-    // Channels 0-7 two at a time in SSE2, channel 8 alone: each lane does the
-    // scalar TwoSum's operations in its order.
-    __m128d sum[4] = {}, comp[4] = {};
+// Four doubles (GCC/Clang vector extension): one AVX register where the
+// CPU has AVX2, two SSE2 ones otherwise. Every operation is elementwise
+// IEEE arithmetic (no contraction: ISO C++, -ffp-contract=off), so each lane
+// gets the same bits as the scalar expression, in either build.
+typedef double V4 __attribute__((vector_size(32)));
+// store4 takes a V4 by value and is always inlined, so GCC's note that AVX
+// changes the calling convention of such functions does not apply.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+inline __attribute__((always_inline)) void store4(double* p, V4 v) { __builtin_memcpy(p, &v, sizeof v); }
+
+// The table builder, built twice (AVX2 and baseline x86-64, chosen at run
+// time by the CPU; the same bits either way, see V4). Clang cannot combine
+// the clones with its sanitizers (blockIrradiance).
+#ifdef __clang__
+#define SHBAKE_TABLE_KERNEL
+#else
+#define SHBAKE_TABLE_KERNEL __attribute__((target_clones("avx2", "default")))
+#endif
+
+// One row's texels (blocks) c < U as the runs read them: D_c and L_c from
+// ProbeTexels' arrays, or (x == nullptr) from a lat-long row's pixels, D_c
+// being the row's first texel's vector v turned by column c's angle in
+// TexelBands' expression (so the same bits as gatherTexels' arrays) and
+// L_c the pixel's floats.
+struct RowTexels {
+    const double *x = nullptr, *y = nullptr, *z = nullptr, *r = nullptr, *g = nullptr, *b = nullptr;
+    Vec3 v{};
+    const double *cosA = nullptr, *sinA = nullptr;
+    const float* px = nullptr;
+
+    template <bool Pixels = false>
+    inline __attribute__((always_inline)) Vec3 d(int c) const {
+        if (Pixels || !x) return {v[0] * cosA[c] - v[2] * sinA[c], v[1], v[2] * cosA[c] + v[0] * sinA[c]};
+        return {x[c], y[c], z[c]};
+    }
+    template <bool Pixels = false>
+    inline __attribute__((always_inline)) Vec3 l(int c) const {
+        if (Pixels || !x) return {px[3 * c], px[3 * c + 1], px[3 * c + 2]};
+        return {r[c], g[c], b[c]};
+    }
+};
+
+// Channels 0-3 and 4-7 four at a time, channel 8 alone: each lane does the
+// scalar TwoSum's operations in its order.
+template <bool Pixels>
+inline __attribute__((always_inline)) void buildRowFrom(const RowTexels& in, int uniform, double* p) {
+    V4 sum[2] = {}, comp[2] = {};
     double sum8 = 0, comp8 = 0;
-    const double *x = &t.x[first], *y = &t.y[first], *z = &t.z[first], *r = &t.r[first], *g = &t.g[first], *b = &t.b[first];
     for (int c = 0;; ++c) {
         double* e = p + std::size_t(c) * kEntry;
-        for (int j = 0; j < 4; ++j) _mm_storeu_pd(e + 2 * j, _mm_add_pd(sum[j], comp[j]));
+        store4(e, sum[0] + comp[0]);
+        store4(e + 4, sum[1] + comp[1]);
         e[8] = sum8 + comp8;
         if (c == uniform) break;
-        const __m128d term[4] = {_mm_mul_pd(_mm_set1_pd(x[c]), _mm_set_pd(g[c], r[c])),
-                                 _mm_mul_pd(_mm_set_pd(y[c], x[c]), _mm_set_pd(r[c], b[c])),
-                                 _mm_mul_pd(_mm_set1_pd(y[c]), _mm_set_pd(b[c], g[c])),
-                                 _mm_mul_pd(_mm_set1_pd(z[c]), _mm_set_pd(g[c], r[c]))};
-        for (int j = 0; j < 4; ++j) {
-            const __m128d next = _mm_add_pd(sum[j], term[j]), back = _mm_sub_pd(next, sum[j]);
-            comp[j] = _mm_add_pd(comp[j], _mm_add_pd(_mm_sub_pd(sum[j], _mm_sub_pd(next, back)), _mm_sub_pd(term[j], back)));
+        const Vec3 dc = in.d<Pixels>(c), lc = in.l<Pixels>(c);
+        const double x = dc[0], y = dc[1], z = dc[2], r = lc[0], g = lc[1], b = lc[2];
+        const V4 term[2] = {V4{x, x, x, y} * V4{r, g, b, r}, V4{y, y, z, z} * V4{g, b, r, g}};
+        for (int j = 0; j < 2; ++j) {
+            const V4 next = sum[j] + term[j], back = next - sum[j];
+            comp[j] += (sum[j] - (next - back)) + (term[j] - back);
             sum[j] = next;
         }
-        const double term8 = z[c] * b[c], next = sum8 + term8, back = next - sum8;
+        const double term8 = z * b, next = sum8 + term8, back = next - sum8;
         comp8 += (sum8 - (next - back)) + (term8 - back);
         sum8 = next;
     }
 }
+SHBAKE_TABLE_KERNEL void buildRow(const RowTexels& in, int uniform, double* p) {
+    if (in.x) buildRowFrom<false>(in, uniform, p);
+    else buildRowFrom<true>(in, uniform, p);
+}
+#undef SHBAKE_TABLE_KERNEL
 
 // A unit normal as the runs use it.
 struct RunNormal {
@@ -243,13 +310,14 @@ inline int floorInt(double v) {
     return i - (v < i);
 }
 
-// One row as the runs read it: its table, its texels' D (for the checks)
-// and Y/K.
+// One row as the runs read it: its table, its texels (D for the checks),
+// the texels of a narrower last block, and Y/K.
 struct RunRow {
-    const double* p;           // (U + 1) entries
-    const double *x, *y, *z;   // D of the row's uniform blocks
-    int U;
-    double invStep, q;
+    const double* p = nullptr;      // (U + 1) entries
+    RowTexels in;                   // the row's uniform blocks
+    int U = 0;
+    double invStep = 0, q = 0;
+    std::size_t last0 = 0, last1 = 0;  // the narrower last block's texels in ProbeTexels (none when equal)
 };
 
 // Moves the run [s, s+n) (mod U) until it holds exactly the blocks that
@@ -258,7 +326,8 @@ void checkRun(const RunNormal& f, const RunRow& w, int& s, int& n) {
     const int U = w.U;
     auto faces = [&](int c) {
         c = c < 0 ? c + U : c >= U ? c - U : c;
-        return facing(f.nx, f.ny, f.nz, w.x[c], w.y[c], w.z[c]) > 0;
+        const Vec3 d = w.in.d(c);
+        return facing(f.nx, f.ny, f.nz, d[0], d[1], d[2]) > 0;
     };
     // The block whose centre is nearest longitude `angle` ∈ [0, 4π).
     auto nearest = [&](double angle) {
@@ -398,23 +467,46 @@ public:
         });
     }
 
+    // Rows per band: rows whose tables (≤ 512 KiB, a core's L2) stay in cache
+    // while every normal reads them.
+    static int bandRows(int uniform) {
+        const std::size_t rowBytes = (std::size_t(uniform) + 1) * kEntry * sizeof(double);
+        return int(std::max<std::size_t>(1, (std::size_t(1) << 19) / rowBytes));
+    }
+
     // Adds the rows of t (t.rows complete lat-long rows) to every normal's sum.
     void add(const ProbeTexels& t) {
-        const int U = t.uniform;
-        // Bands of rows whose tables (≤ 512 KiB, a core's L2) stay in cache while
-        // every normal reads them; each normal adds its rows in order, band after band.
+        addRows(t.rows, t.uniform, t.step, t, [&](int r, RunRow& row) {
+            const std::size_t first = std::size_t(r) * t.columns;
+            row.in.x = &t.x[first], row.in.y = &t.y[first], row.in.z = &t.z[first];
+            row.in.r = &t.r[first], row.in.g = &t.g[first], row.in.b = &t.b[first];
+            row.last0 = first + t.uniform, row.last1 = first + t.columns;
+        });
+    }
+
+    // Adds `count` rows of `uniform` blocks each `step` wide in longitude;
+    // texels(r, row) puts row r's texels into `row` (and any narrower last
+    // block, whose texels are in `narrow`). Each normal adds its rows in order,
+    // band after band.
+    template <class Texels>
+    void addRows(int count, int uniform, double step, const ProbeTexels& narrow, Texels texels) {
+        const int U = uniform, band = bandRows(U);
         const std::size_t rowDoubles = (std::size_t(U) + 1) * kEntry;
-        const int band = int(std::max<std::size_t>(1, (std::size_t(1) << 19) / (rowDoubles * sizeof(double))));
-        table_.resize(rowDoubles * std::min(band, t.rows));
-        rows_.resize(std::min(band, t.rows));
-        for (int r0 = 0; r0 < t.rows; r0 += band) {
-            const int r1 = std::min(t.rows, r0 + band);
+        table_.resize(rowDoubles * std::min(band, count));
+        rows_.resize(std::min(band, count));
+        for (int r0 = 0; r0 < count; r0 += band) {
+            const int r1 = std::min(count, r0 + band);
             tbb::parallel_for(r0, r1, [&](int r) {
-                const std::size_t first = std::size_t(r) * t.columns;
-                double* p = &table_[(r - r0) * rowDoubles];
-                if (U > 0) buildRow(t, first, U, p);
-                rows_[r - r0] = {p, &t.x[first], &t.y[first], &t.z[first], U, 1 / t.step,
-                                 t.y[first] / std::hypot(t.x[first], t.z[first])};  // q = Y/K
+                RunRow& row = rows_[r - r0];
+                row = RunRow{};
+                texels(r, row);
+                row.p = &table_[(r - r0) * rowDoubles];
+                row.U = U, row.invStep = 1 / step;
+                if (U > 0) {
+                    buildRow(row.in, U, &table_[(r - r0) * rowDoubles]);
+                    const Vec3 d0 = row.in.d(0);
+                    row.q = d0[1] / std::hypot(d0[0], d0[2]);  // q = Y/K
+                }
             });
             tbb::parallel_for(std::size_t(0), (out_.size() + kRunNormals - 1) / kRunNormals, [&](std::size_t chunk) {
                 const std::size_t n0 = chunk * kRunNormals, n1 = std::min(out_.size(), n0 + kRunNormals);
@@ -427,9 +519,9 @@ public:
                         if (f.zero) continue;
                         RGB sum = U > 0 ? rowIrradiance(f, w, ends, i - n0) : RGB{0, 0, 0};
                         // The narrower last block (downsample not dividing W), texel by texel.
-                        for (std::size_t k = std::size_t(r) * t.columns + U; k < std::size_t(r + 1) * t.columns; ++k) {
-                            const double d = facing(f.nx, f.ny, f.nz, t.x[k], t.y[k], t.z[k]);
-                            if (d > 0) sum[0] += d * t.r[k], sum[1] += d * t.g[k], sum[2] += d * t.b[k];
+                        for (std::size_t k = w.last0; k < w.last1; ++k) {
+                            const double d = facing(f.nx, f.ny, f.nz, narrow.x[k], narrow.y[k], narrow.z[k]);
+                            if (d > 0) sum[0] += d * narrow.r[k], sum[1] += d * narrow.g[k], sum[2] += d * narrow.b[k];
                         }
                         for (int c = 0; c < 3; ++c) out_[i][c] += sum[c];
                     }
@@ -492,15 +584,42 @@ std::vector<RGB> exactIrradiance(ProbeReader& probe, int downsample, const std::
     // additions as exactIrradiance(gatherTexels(probe, downsample), normals).
     TexelBands bands(probe, downsample);
     RunKernel kernel(normals);
-    ProbeTexels band;
     std::size_t count = 0;
-    for (;;) {
-        for (auto* v : {&band.x, &band.y, &band.z, &band.r, &band.g, &band.b}) v->clear();
-        band.rows = 0;
-        if (!bands.next(band)) break;
-        if (band.rows == 0) throw Error(probe.header().path, "a lat-long band without complete rows");
-        kernel.add(band);
-        count += band.size();
+    if (downsample == 1) {
+        // The tables straight from the pixels (no texel arrays), as many rows
+        // at a time as the kernel's band; the next band is read (decoded)
+        // while the kernel sums this one. The reads stay in order, one at a time.
+        const int w = probe.header().width, read = RunKernel::bandRows(w);
+        struct PixelBand {
+            int y0 = 0, rows = 0;
+            bool ok = false;
+            std::vector<float> rgb;
+        } current, next;
+        current.ok = bands.nextPixelRows(read, current.y0, current.rows, current.rgb);
+        while (current.ok) {
+            tbb::task_group reading;
+            reading.run([&] { next.ok = bands.nextPixelRows(read, next.y0, next.rows, next.rgb); });
+            try {
+                kernel.addRows(current.rows, w, 2 * kPi / w, ProbeTexels{},
+                               [&](int r, RunRow& row) { bands.pixelRow(current.y0, r, current.rgb, row.in); });
+            } catch (...) {
+                reading.wait();
+                throw;
+            }
+            reading.wait();  // rethrows the read's error (a non-finite pixel, a damaged block)
+            count += std::size_t(current.rows) * w;
+            std::swap(current, next);
+        }
+    } else {
+        ProbeTexels band;
+        for (;;) {
+            for (auto* v : {&band.x, &band.y, &band.z, &band.r, &band.g, &band.b}) v->clear();
+            band.rows = 0;
+            if (!bands.next(band)) break;
+            if (band.rows == 0) throw Error(probe.header().path, "a lat-long band without complete rows");
+            kernel.add(band);
+            count += band.size();
+        }
     }
     if (texelCount) *texelCount = count;
     return std::move(kernel).result();
