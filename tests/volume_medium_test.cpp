@@ -31,22 +31,32 @@ DensityGrid constantBox(float density) {
     return g;
 }
 
-// The medium's transfer grid baked over the density's box (volume.h).
-std::shared_ptr<VolumeGridData> bakeGrid(const DensityGrid& g, double sigma, Phase phase, int points, int rays) {
+// The settings of a medium's bake over the density's box, points³ points
+// (volume.h), single scattering.
+VolumeSettings mediumSettings(const DensityGrid& g, double sigma, Phase phase, int points, int rays, int lmax) {
     VolumeSettings s;
     s.size = {points, points, points};
     s.boundsMin = g.boundsMin, s.boundsMax = g.boundsMax;
     s.rays = rays;
-    s.lmax = 2;
+    s.lmax = lmax;
     s.medium = &g;
     s.sigma = sigma;
     s.phase = phase;
-    VolumeResult r = computeVolumeTransfer(nullptr, nullptr, s);
+    return s;
+}
+
+// A bake's result as the grid a renderer reads.
+std::shared_ptr<VolumeGridData> gridOf(VolumeResult r) {
     auto d = std::make_shared<VolumeGridData>();
     d->layout = r.layout;
     d->values = std::move(r.values);
     d->flags = std::move(r.flags);
     return d;
+}
+
+// The medium's transfer grid baked over the density's box, lmax 2.
+std::shared_ptr<VolumeGridData> bakeGrid(const DensityGrid& g, double sigma, Phase phase, int points, int rays) {
+    return gridOf(computeVolumeTransfer(nullptr, nullptr, mediumSettings(g, sigma, phase, points, rays, 2)));
 }
 
 // Looking from (0, 0, 5) toward −Z, 40° vertical field of view.
@@ -123,6 +133,23 @@ SHCoefficients uniformSky(double sky) {
     L.rgb.assign(9, {0, 0, 0});
     L.rgb[0] = {sky * 2 * std::sqrt(kPi), sky * 2 * std::sqrt(kPi), sky * 2 * std::sqrt(kPi)};
     return L;
+}
+
+// A conservative box under a uniform sky holds the sky: the image of the
+// multiply scattering bake `r` (settings `s`), lit by a sky of radiance 0.8
+// over a background of the same colour, is 0.8 at every pixel (the callers'
+// tolerance, 1e-3: their bakes' residual, sky · (1 − T) · t_0/Y00 + T · sky).
+void expectSkyImage(const DensityGrid& g, const VolumeSettings& s, const VolumeResult& r, const std::string& what) {
+    const double y00 = 0.5 / std::sqrt(kPi);
+    MediumRenderer m(gridOf(r), g, s.sigma, s.phase);
+    SHCoefficients L;
+    L.lmax = 1;
+    L.rgb.assign(4, {0, 0, 0});
+    L.rgb[0] = {0.8 / y00, 0.8 / y00, 0.8 / y00};
+    m.setLighting(L, identityMat3());
+    Image img = flatImage(15, 15, 0.8f, 0.8f, 0.8f, 1);
+    m.composite(frontCamera(), img);
+    for (std::size_t k = 0; k < img.rgba.size(); k += 4) EXPECT_NEAR(img.rgba[k], 0.8, 0.8 * 1e-3) << what << " " << k / 4;
 }
 
 }  // namespace
@@ -301,14 +328,7 @@ TEST(MediumMarch, GridsThatAreNotThisMediumAreRefused) {
 TEST(MediumScattering, PassesConvergeToTheSkyInAConservativeBox) {
     const DensityGrid g = constantBox(1.0f);
     const double sigma = 1.5, y00 = 0.5 / std::sqrt(kPi);
-    VolumeSettings s;
-    s.size = {6, 6, 6};
-    s.boundsMin = g.boundsMin, s.boundsMax = g.boundsMax;
-    s.rays = 64;
-    s.lmax = 1;
-    s.medium = &g;
-    s.sigma = sigma;
-    s.phase = {PhaseKind::Isotropic, 0};
+    VolumeSettings s = mediumSettings(g, sigma, {PhaseKind::Isotropic, 0}, 6, 64, 1);
     const VolumeResult single = computeVolumeTransfer(nullptr, nullptr, s);
     s.scatterPasses = 20;
     const VolumeResult multi = computeVolumeTransfer(nullptr, nullptr, s);
@@ -321,18 +341,7 @@ TEST(MediumScattering, PassesConvergeToTheSkyInAConservativeBox) {
     EXPECT_LT(worst, 1e-3);
     // Negative control: single scattering alone is far from it.
     EXPECT_GT(1 - single.values[centre] / y00, 0.3);
-    // The image: sky everywhere, over a sky-coloured background.
-    auto grid = std::make_shared<VolumeGridData>();
-    grid->layout = multi.layout, grid->values = multi.values, grid->flags = multi.flags;
-    MediumRenderer m(grid, g, sigma, {PhaseKind::Isotropic, 0});
-    SHCoefficients L;
-    L.lmax = 1;
-    L.rgb.assign(4, {0, 0, 0});
-    L.rgb[0] = {0.8 / y00, 0.8 / y00, 0.8 / y00};
-    m.setLighting(L, identityMat3());
-    Image img = flatImage(15, 15, 0.8f, 0.8f, 0.8f, 1);
-    m.composite(frontCamera(), img);
-    for (std::size_t k = 0; k < img.rgba.size(); k += 4) EXPECT_NEAR(img.rgba[k], 0.8, 0.8 * 1e-3) << k / 4;  // as above
+    expectSkyImage(g, s, multi, "iso");
 }
 
 // Henyey–Greenstein multiple scattering (volume.h, scatterPasses): with
@@ -342,15 +351,8 @@ TEST(MediumScattering, PassesConvergeToTheSkyInAConservativeBox) {
 // rows 1.. are 0 (G^l = 0).
 TEST(MediumScattering, HenyeyGreensteinWithZeroAsymmetryIsTheIsotropicBake) {
     const DensityGrid g = constantBox(1.0f);
-    VolumeSettings s;
-    s.size = {4, 4, 4};
-    s.boundsMin = g.boundsMin, s.boundsMax = g.boundsMax;
-    s.rays = 32;
-    s.lmax = 1;
-    s.medium = &g;
-    s.sigma = 1.5;
+    VolumeSettings s = mediumSettings(g, 1.5, {PhaseKind::Isotropic, 0}, 4, 32, 1);
     s.scatterPasses = 3;
-    s.phase = {PhaseKind::Isotropic, 0};
     const VolumeResult iso = computeVolumeTransfer(nullptr, nullptr, s);
     s.phase = {PhaseKind::HenyeyGreenstein, 0};
     const VolumeResult hg = computeVolumeTransfer(nullptr, nullptr, s);
@@ -382,16 +384,9 @@ TEST(MediumScattering, HenyeyGreensteinWithZeroAsymmetryIsTheIsotropicBake) {
 // single. Tolerance 1e-3 (about twice the residual), the image's too.
 TEST(MediumScattering, HenyeyGreensteinPassesConvergeToTheSkyInAConservativeBox) {
     const DensityGrid g = constantBox(1.0f);
-    const double sigma = 1.5, y00 = 0.5 / std::sqrt(kPi);
+    const double sigma = 1.5;
     for (auto [G, passes] : {std::pair{0.6, 14}, std::pair{-0.4, 24}}) {
-        VolumeSettings s;
-        s.size = {5, 5, 5};
-        s.boundsMin = g.boundsMin, s.boundsMax = g.boundsMax;
-        s.rays = 32;
-        s.lmax = 1;
-        s.medium = &g;
-        s.sigma = sigma;
-        s.phase = {PhaseKind::HenyeyGreenstein, G};
+        VolumeSettings s = mediumSettings(g, sigma, {PhaseKind::HenyeyGreenstein, G}, 5, 32, 1);
         const VolumeResult single = computeVolumeTransfer(nullptr, nullptr, s);
         s.scatterPasses = passes;
         const VolumeResult multi = computeVolumeTransfer(nullptr, nullptr, s);
@@ -405,17 +400,7 @@ TEST(MediumScattering, HenyeyGreensteinPassesConvergeToTheSkyInAConservativeBox)
             }
         EXPECT_LT(worst, 1e-3) << G;
         EXPECT_GT(worstSingle, 0.3) << G;  // negative control: single scattering alone is far from it
-        auto grid = std::make_shared<VolumeGridData>();
-        grid->layout = multi.layout, grid->values = multi.values, grid->flags = multi.flags;
-        MediumRenderer m(grid, g, sigma, s.phase);
-        SHCoefficients L;
-        L.lmax = 1;
-        L.rgb.assign(4, {0, 0, 0});
-        L.rgb[0] = {0.8 / y00, 0.8 / y00, 0.8 / y00};
-        m.setLighting(L, identityMat3());
-        Image img = flatImage(15, 15, 0.8f, 0.8f, 0.8f, 1);
-        m.composite(frontCamera(), img);
-        for (std::size_t k = 0; k < img.rgba.size(); k += 4) EXPECT_NEAR(img.rgba[k], 0.8, 0.8 * 1e-3) << G << " " << k / 4;
+        expectSkyImage(g, s, multi, "G = " + std::to_string(G));
     }
 }
 
@@ -433,14 +418,7 @@ TEST(MediumScattering, ForwardScatteringCarriesAZenithSunDown) {
     const double y00 = 0.5 / std::sqrt(kPi), y10 = std::sqrt(3 / (4 * kPi));
     double gathered[2];
     for (int f = 0; f < 2; ++f) {
-        VolumeSettings s;
-        s.size = {3, 3, 3};
-        s.boundsMin = g.boundsMin, s.boundsMax = g.boundsMax;
-        s.rays = 64;
-        s.lmax = 1;
-        s.medium = &g;
-        s.sigma = 1.5;
-        s.phase = {PhaseKind::HenyeyGreenstein, f == 0 ? 0.6 : -0.6};
+        VolumeSettings s = mediumSettings(g, 1.5, {PhaseKind::HenyeyGreenstein, f == 0 ? 0.6 : -0.6}, 3, 64, 1);
         const VolumeResult single = computeVolumeTransfer(nullptr, nullptr, s);
         s.scatterPasses = 1;
         const VolumeResult multi = computeVolumeTransfer(nullptr, nullptr, s);
