@@ -49,6 +49,7 @@ add_library(shbake SHARED
   src/mesh/transfer_format.cpp
   src/render/load_render.cpp
   src/render/medium.cpp
+  src/render/grid_light.cpp
 )
 add_library(shbake::shbake ALIAS shbake)
 target_include_directories(shbake PUBLIC

@@ -213,10 +213,14 @@ std::vector<float> readPixels(const std::string& path) {
 
 }  // namespace
 
-// evaluate --grid: the mesh lit by the grid at --at is the mesh lit by the
-// distant lighting L' = M(at) L (the same image, bit for bit, from an SH file
-// holding L'); a grid in the open (M = I) changes nothing, also with the
-// light turned (R⁻¹ I R L = L up to two rotations' rounding).
+// evaluate --grid: per vertex (grid_light.h; the numbers: volume_test's
+// GridLight). A grid in the open (M = I) lights the mesh as distant
+// lighting does through unshadowed transfer, also with the light turned:
+// the image of `prt --transfer unshadowed` (R L through z_v = T_v, up to
+// float rounding). In the sample scene's grid the image differs from the
+// plain one. With --shading matrix (and for glossy and per-texel
+// primitives) the grid lights the mesh at --at only: L' = M(at) L, the same
+// image, bit for bit, as from an SH file holding L'.
 TEST(VolumeCli, EvaluateLightsAMeshByTheGrid) {
     const std::string dir = test::tempDir("volume_cli_evaluate");
     ASSERT_EQ(cli({"project", SHBAKE_SAMPLES "/studio.exr", "--lmax", "2", "-o", dir + "/L.json"}).status, 0);
@@ -237,12 +241,16 @@ TEST(VolumeCli, EvaluateLightsAMeshByTheGrid) {
         EXPECT_EQ(r.status, 0) << r;
         return readPixels(dir + "/" + out);
     };
-    const auto viaGrid = evaluate({"--light", dir + "/L.json", "--grid", dir + "/g.json", "--at", "0.1,-0.2,0.3"}, "grid.exr");
-    const auto viaSh = evaluate({"--light", dir + "/Lp.json"}, "lp.exr");
-    const auto plain = evaluate({"--light", dir + "/L.json"}, "plain.exr");
+    const auto viaGrid = evaluate({"--light", dir + "/L.json", "--grid", dir + "/g.json", "--at", "0.1,-0.2,0.3", "--shading",
+                                   "matrix"},
+                                  "grid.exr");
+    const auto viaSh = evaluate({"--light", dir + "/L.json", "--shading", "matrix"}, "plain-matrix.exr");
     ASSERT_FALSE(viaGrid.empty());
-    EXPECT_EQ(viaGrid, viaSh);
-    EXPECT_NE(viaGrid, plain);  // the scene's shadowing changes the light at that point
+    EXPECT_EQ(viaGrid, evaluate({"--light", dir + "/Lp.json", "--shading", "matrix"}, "lp.exr"));
+    EXPECT_NE(viaGrid, viaSh);  // the scene's shadowing changes the light at that point
+    const auto perVertex = evaluate({"--light", dir + "/L.json", "--grid", dir + "/g.json"}, "vertex.exr");
+    ASSERT_EQ(perVertex.size(), viaSh.size());
+    EXPECT_NE(perVertex, viaSh);
     // --bounces: a matrix per colour channel (3n² values), the header's
     // interreflection entry; evaluate lights the mesh by it as
     // incidentRadianceAt says (the numbers: volume_test's floor).
@@ -255,8 +263,9 @@ TEST(VolumeCli, EvaluateLightsAMeshByTheGrid) {
     EXPECT_GT(gb.header["interreflection"]["bounceRays"].get<int>(), 0);
     Lp.rgb = incidentRadianceAt(gb, L.rgb, at);
     writeOutput(dir + "/Lb.json", toJson(Lp, minIrradiance(Lp, 64)));
-    EXPECT_EQ(evaluate({"--light", dir + "/L.json", "--grid", dir + "/b.json", "--at", "0.1,-0.2,0.3"}, "b.exr"),
-              evaluate({"--light", dir + "/Lb.json"}, "lb.exr"));
+    EXPECT_EQ(evaluate({"--light", dir + "/L.json", "--grid", dir + "/b.json", "--at", "0.1,-0.2,0.3", "--shading", "matrix"},
+                       "b.exr"),
+              evaluate({"--light", dir + "/Lb.json", "--shading", "matrix"}, "lb.exr"));
     EXPECT_EQ(cli({"volume", "--density", dir + "/L.json", "--bounces", "1", "--phase", "iso", "--bounds", "0,0,0,1,1,1",
                    "--density-grid", "1x1x1", "-o", dir + "/x.json"}).status,
               2);  // a medium: usage
@@ -264,14 +273,21 @@ TEST(VolumeCli, EvaluateLightsAMeshByTheGrid) {
     ASSERT_EQ(cli({"volume", kSuzanne, "--bounds", "100,100,100,101,101,101", "--grid", "2x2x2", "--rays", "8", "-o",
                    dir + "/open.json"}).status,
               0);
-    const auto open = evaluate({"--light", dir + "/L.json", "--grid", dir + "/open.json", "--at", "100.3,100.5,100.7",
+    const auto open = evaluate({"--light", dir + "/L.json", "--grid", dir + "/open.json", "--at", "100.5,100.5,100.5",
                                 "--rotate-y", "70"},
                                "open.exr");
-    const auto turned = evaluate({"--light", dir + "/L.json", "--rotate-y", "70"}, "turned.exr");
+    ASSERT_EQ(cli({"prt", kSuzanne, "--transfer", "unshadowed", "--lmax", "2", "-o", dir + "/unshadowed.glb"}).status, 0);
+    const auto turned = [&] {
+        std::vector<std::string> args{"evaluate", dir + "/unshadowed.glb", "--light", dir + "/L.json", "--rotate-y", "70",
+                                      "-o", dir + "/turned.exr"};
+        args.insert(args.end(), common.begin(), common.end());
+        EXPECT_EQ(cli(args).status, 0);
+        return readPixels(dir + "/turned.exr");
+    }();
     ASSERT_EQ(open.size(), turned.size());
     double worst = 0;
     for (std::size_t k = 0; k < open.size(); ++k) worst = std::max(worst, double(std::abs(open[k] - turned[k])));
-    EXPECT_LT(worst, 1e-5);  // two SH rotations in double, then float pixels: rounding only
+    EXPECT_LT(worst, 1e-5);  // z_v = T_v in float, the sums in another order: rounding only
     // Usage: --at without --grid.
     EXPECT_EQ(cli({"evaluate", kSuzanne, "--light", dir + "/L.json", "--at", "0,0,0", "-o", dir + "/x.exr"}).status, 2);
 }

@@ -3,7 +3,8 @@
 // the lower hemisphere, a constant medium transmits exp(−σ·t) and its
 // single-scattering transfer is the slab's E_2; points inside geometry
 // flagged and filled; the neighbour segments; thread invariance; the file
-// format round trip and its refusals (volume_format.h).
+// format round trip and its refusals (volume_format.h); a mesh lit per
+// vertex by a grid (grid_light.h).
 #include "shbake/transfer/volume.h"
 
 #include <cmath>
@@ -18,7 +19,10 @@
 #include "shbake/core/error.h"
 #include "shbake/core/math.h"
 #include "shbake/core/sh.h"
+#include "shbake/core/rotation.h"
+#include "shbake/lighting/coefficients.h"
 #include "shbake/mesh/volume_format.h"
+#include "shbake/render/grid_light.h"
 #include "test_util.h"
 
 using namespace shbake;
@@ -510,4 +514,74 @@ TEST(VolumeSample, LightDoesNotLeakThroughAWall) {
             for (int c = 0; c < 3; ++c) EXPECT_NEAR(out[i][c], L[i][c], 1e-12) << i;  // renormalised weights: rounding only
     }
     EXPECT_THROW(incidentRadianceAt(o, std::vector<std::array<double, 3>>(4), {0, 0, 0}), Error);
+}
+
+// evaluate --grid per vertex (grid_light.h). A roof over x < 0 (1 above
+// the grid's row of 4 points at x = −1.5, −0.5, 0.5, 1.5): an upward-facing
+// receiver of 4 vertices without transfer (so unshadowed, l ≤ 2) under a
+// sky brighter from above, turned 60° about +Y. Each vertex's radiance is
+// the grid's own value there, by hand: t = T(n)ᵀ (Σ_k w_k M_k) R L with
+// T_i = Â_l Y_i(+y)/π and the linear weights along x (the segments are
+// clear): one point at x = ±1.5, halves at −1, quarters at 0.25. Float
+// z_v and sums of ~1: tolerance 1e-5 relative. The shadowed side is darker
+// (measured 0.48 against 1.05 at the ends). Negative control: the
+// one-point path (M(centre) for every vertex) misses the hand values.
+TEST(GridLight, VerticesTakeTheGridsRadianceWhereTheyStand) {
+    VolumeSettings s;
+    s.size = {4, 1, 1};
+    s.boundsMin = {-2, -0.5f, -0.5f}, s.boundsMax = {2, 0.5f, 0.5f};
+    s.rays = 1024;
+    const auto b = bake({box({-100, 1, -100}, {0, 1.1, 100})}, s);
+    const VolumeGridData g{b->result.layout, {}, b->result.values, b->result.flags};
+    for (int p = 0; p + 1 < 4; ++p) ASSERT_TRUE(g.flags[p] & volumeClearBit(0, false)) << p;
+    RenderScene rs;
+    ScenePrimitive r;
+    r.positions = {{-1.5f, 0, 0}, {-1, 0, 0}, {0.25f, 0, 0}, {1.5f, 0, 0}};
+    r.normals.assign(4, {0, 1, 0});
+    r.triangles = {0, 1, 2, 1, 3, 2};
+    rs.scene.primitives = {r};
+    addUnshadowedTransfer(rs, 2);
+    ASSERT_EQ(rs.transfer.size(), 1u);
+    EXPECT_EQ(rs.transfer[0].mode, "unshadowed");
+    const GridVertexLight light = gridVertexLight(g, rs, {0, 0, 0});
+    EXPECT_EQ(light.vertices, 4u);
+    EXPECT_EQ(light.outside, 0u);
+    SHCoefficients L;
+    L.lmax = 2;
+    L.rgb.assign(9, {0, 0, 0});
+    const double y00 = 0.5 / std::sqrt(kPi), y10 = std::sqrt(3 / (4 * kPi));
+    L.rgb[0] = {1 / y00, 0.5 / y00, 0.25 / y00};
+    L.rgb[2] = {0.5 / y10, 0.25 / y10, 0.125 / y10};  // + 0.5 y: brighter from above
+    L.rgb[1] = {0.2, 0.1, 0.3};                        // and a little from the side, which the turn moves
+    const Mat3 R = rotationY(60);
+    const std::vector<float> t = gridVertexRadiance(light, L, R);
+    ASSERT_EQ(t.size(), 16u);
+    SHCoefficients RL = L;
+    rotateCoefficients(RL, R);
+    std::vector<double> T(9);
+    evalSH(2, 0, 1, 0, T);
+    for (int l = 0; l <= 2; ++l)
+        for (int m = -l; m <= l; ++m) T[shIndex(l, m)] *= cosineLobe(l) / kPi;
+    const auto byHand = [&](std::vector<std::pair<int, double>> corners, int c) {
+        double sum = 0;
+        for (auto [p, w] : corners)
+            for (int i = 0; i < 9; ++i)
+                for (int j = 0; j < 9; ++j) sum += w * T[i] * g.values[p * 81 + i * 9 + j] * RL.rgb[j][c];
+        return sum;
+    };
+    const std::vector<std::pair<int, double>> at[4] = {{{0, 1.0}}, {{0, 0.5}, {1, 0.5}}, {{1, 0.25}, {2, 0.75}}, {{3, 1.0}}};
+    for (int v = 0; v < 4; ++v)
+        for (int c = 0; c < 3; ++c) {
+            const double want = byHand(at[v], c);
+            EXPECT_NEAR(t[v * 4 + c], want, 1e-5 * std::abs(want)) << v << " " << c;
+        }
+    EXPECT_LT(t[0], 0.6 * t[12]);  // under the roof
+    EXPECT_LT(t[4], t[8]);
+    // Negative control: the one-point path, M(centre) R L for every vertex,
+    // gives all four the same value, far from the hand ones.
+    const std::vector<std::array<double, 3>> centre = incidentRadianceAt(g, RL.rgb, {0, 0, 0});
+    double one = 0;
+    for (int i = 0; i < 9; ++i) one += T[i] * centre[i][0];
+    EXPECT_GT(std::abs(one - byHand(at[0], 0)), 0.1);
+    EXPECT_GT(std::abs(one - byHand(at[3], 0)), 0.1);
 }

@@ -21,6 +21,7 @@
 #include "shbake/lighting/basis.h"
 #include "shbake/lighting/sun.h"
 #include "shbake/mesh/volume_format.h"
+#include "shbake/render/grid_light.h"
 
 namespace shbake::cli {
 
@@ -76,19 +77,26 @@ void registerEvaluate(CLI::App& app, Runner& run);
 void registerVolume(CLI::App& app, Runner& run);
 
 // evaluate --grid GRID.json --at X,Y,Z (tools/volume.cpp): a matrix grid of
-// `shbake volume` and the point where it lights the mesh (default: the
-// centre of the mesh's bounding box); the grid's files join `files`.
+// `shbake volume` and where the mesh stands in it (--at: its bounding box's
+// centre moved there; default: where it is), lit per vertex (grid_light.h):
+// unless `shading` is Matrix, primitives without transfer get the
+// unshadowed one (addUnshadowedTransfer). The grid's files join `files`.
 struct GridLight {
     std::shared_ptr<const VolumeGridData> grid;  // null: no --grid
     Float3 at{0, 0, 0};
+    std::shared_ptr<const GridVertexLight> vertices;
 };
-GridLight loadGridLight(const Context& ctx, const std::string& path, const std::string& at, const Float3& boundsMin,
-                        const Float3& boundsMax, std::vector<std::string>& files);
-// The lighting L'' that the renderer, turning it by `rotation`, makes the
-// incident radiance at the point, M(at) (rotation L): L'' = rotation⁻¹ M(at)
+GridLight loadGridLight(const Context& ctx, const std::string& path, const std::string& at, RenderScene& rs,
+                        Shading shading, std::vector<std::string>& files);
+// A frame's grid lighting (its time added to `timing`'s lighting and total):
+// the per-vertex radiance (gridVertexRadiance) for the primitives with
+// diffuse transfer, and for the others (glossy, per-texel, --shading matrix)
+// the lighting L'' that the renderer, turning it by `rotation`, makes the
+// incident radiance at --at, M(at) (rotation L): L'' = rotation⁻¹ M(at)
 // rotation L (M interpolated by sampleVolumeGrid; bands past the grid's lmax
 // dropped), so a probe background still turns with the light.
-SHCoefficients gridLighting(const GridLight& g, const SHCoefficients& light, const Mat3& rotation);
+void lightByGrid(Renderer& renderer, const GridLight& g, const SHCoefficients& light, const Mat3& rotation,
+                 FrameTiming& timing);
 
 // --colorspace, --nonfinite, --layout, --faces, --max-pixels: every command
 // that reads a probe.

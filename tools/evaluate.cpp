@@ -300,7 +300,10 @@ Evaluation prepare(const EvaluateSettings& s, const Context& ctx) {
     if (e.medium && e.light.sh.lmax < e.medium->layout().lmax)
         ctx.warn(s.medium + ": lighting lmax " + std::to_string(e.light.sh.lmax) + " is below the medium's " +
                  std::to_string(e.medium->layout().lmax) + "; the bands above count as zero");
-    if (!s.grid.empty()) e.gridLight = loadGridLight(ctx, s.grid, s.at, e.rs.scene.boundsMin, e.rs.scene.boundsMax, e.files);
+    if (!s.grid.empty()) {
+        e.gridLight = loadGridLight(ctx, s.grid, s.at, e.rs, e.shading, e.files);  // primitives without transfer get the unshadowed one
+        for (const PrimitiveTransfer& t : e.rs.transfer) e.transferLmax = std::max(e.transferLmax, t.lmax);
+    }
     e.pipeline = choosePipeline(s);  // per-texel transfer too (render_texel.h): the fastest measured there as well
     // Glossy per-texel transfer is resolved per texel on the CPU (render_texel_glossy.h).
     if (s.pipeline == "auto" &&
@@ -387,7 +390,7 @@ FrameTimes renderTurntable(const EvaluateSettings& s, const Evaluation& e, Rende
         const Mat3 rotation = turnCamera ? e.baseRotation : multiply(rotationY(angle), e.baseRotation);
         const Camera cam = turnCamera ? orbitCamera(e.camera, centre, angle) : e.camera;
         FrameTiming t;
-        if (e.gridLight.grid) renderer.setLighting(gridLighting(e.gridLight, e.light.sh, rotation));
+        if (e.gridLight.grid) lightByGrid(renderer, e.gridLight, e.light.sh, rotation, t);
         if (e.timingOnly && !e.medium) {
             renderer.draw(cam, rotation, e.pipeline, &t);
         } else {
@@ -455,7 +458,7 @@ int runEvaluate(const EvaluateSettings& s, const Context& ctx) {
 
     if (s.frames == 0) {
         FrameTiming timing;
-        if (e.gridLight.grid) renderer.setLighting(gridLighting(e.gridLight, e.light.sh, e.baseRotation));
+        if (e.gridLight.grid) lightByGrid(renderer, e.gridLight, e.light.sh, e.baseRotation, timing);
         Image img = renderer.render(e.camera, e.baseRotation, e.pipeline, &timing);
         if (e.medium) compositeMedium(*e.medium, e.light.sh, e.baseRotation, e.camera, img, e.pipeline, timing);
         writeFrame(s.output, img, frameMetadata(s, e, shadingText, -1, e.baseRotation));
@@ -533,12 +536,14 @@ void registerEvaluate(CLI::App& app, Runner& run) {
         ->check(CLI::IsMember({"auto", "forward", "visibility", "visibility-gl"}));
     cmd->add_option("--stats", s->stats, "Write the turntable's timings as JSON to FILE");
     cmd->add_option("--grid", s->grid,
-                    "Light the mesh by a transfer grid of shbake volume (GRID.json): the incident radiance M(p) L at --at, "
-                    "M trilinear between the grid's points without crossing walls, L the turned --light");
+                    "Light the mesh by a transfer grid of shbake volume (GRID.json), per vertex: the incident radiance "
+                    "M(p) L at each vertex p of the mesh placed at --at, M trilinear between the grid's points without "
+                    "crossing walls, L the turned --light; then its diffuse transfer (unshadowed where it has none)");
     cmd->add_option("--medium", s->medium,
                     "Ray march a medium's grid of shbake volume --density (GRID.json) over the image, lit by the turned "
                     "--light: single scattering and the transmittance of the background; the mesh is then optional");
-    cmd->add_option("--at", s->at, "Where the mesh samples the --grid, X,Y,Z in world units. Default: its bounding box's centre");
+    cmd->add_option("--at", s->at,
+                    "Where the --grid holds the mesh's bounding box's centre, X,Y,Z in world units. Default: where it stands");
     addGltfOptions(*cmd, s->gltfOptions);
     addSunOption(*cmd, s->sun,
                  "The lights add their clamped cosines with hard shadows from a shadow map per light (every pipeline), "

@@ -234,29 +234,36 @@ int runVolume(const VolumeCliSettings& s, const Context& ctx) {
 
 }  // namespace
 
-GridLight loadGridLight(const Context& ctx, const std::string& path, const std::string& at, const Float3& boundsMin,
-                        const Float3& boundsMax, std::vector<std::string>& files) {
+GridLight loadGridLight(const Context& ctx, const std::string& path, const std::string& at, RenderScene& rs,
+                        Shading shading, std::vector<std::string>& files) {
     GridLight g;
     auto grid = std::make_shared<VolumeGridData>(readVolumeGrid(path));
     const int n = shCount(grid->layout.lmax);
     if (grid->layout.valuesPerPoint != n * n && grid->layout.valuesPerPoint != 3 * n * n)
         throw Error(path, "holds a medium's vectors, not the incident radiance matrices of a scene grid");
-    for (int a = 0; a < 3; ++a) g.at[a] = 0.5f * (boundsMin[a] + boundsMax[a]);
+    Float3 centre;
+    for (int a = 0; a < 3; ++a) centre[a] = g.at[a] = 0.5f * (rs.scene.boundsMin[a] + rs.scene.boundsMax[a]);
     if (!at.empty()) {
         char extra;
         if (std::sscanf(at.c_str(), "%f,%f,%f%c", &g.at[0], &g.at[1], &g.at[2], &extra) != 3 || !std::isfinite(g.at[0]) ||
             !std::isfinite(g.at[1]) || !std::isfinite(g.at[2]))
             throw UsageError("--at takes X,Y,Z, not '" + at + "'");
     }
-    for (int a = 0; a < 3; ++a)
-        if (g.at[a] < grid->layout.boundsMin[a] || g.at[a] > grid->layout.boundsMax[a])
-            ctx.warn(path + ": the point " + fmt("%g", g.at[0]) + "," + fmt("%g", g.at[1]) + "," + fmt("%g", g.at[2]) +
-                     " is outside the grid's bounds; the nearest points light it");
+    if (shading != Shading::Matrix) addUnshadowedTransfer(rs, std::min(grid->layout.lmax, 2));  // the matrices' bands
+    const Float3 offset{g.at[0] - centre[0], g.at[1] - centre[1], g.at[2] - centre[2]};
+    auto vertices = std::make_shared<GridVertexLight>(gridVertexLight(*grid, rs, offset));
+    if (vertices->outside > 0)
+        ctx.warn(path + ": " + std::to_string(vertices->outside) + " of the mesh's " + std::to_string(vertices->vertices) +
+                 " vertices, placed at " + fmt("%g", g.at[0]) + "," + fmt("%g", g.at[1]) + "," + fmt("%g", g.at[2]) +
+                 ", are outside the grid's bounds; the nearest points light them");
     files.push_back(path);
     files.push_back((std::filesystem::path(path).parent_path() / grid->header["data"]["uri"].get<std::string>()).string());
     g.grid = std::move(grid);
+    g.vertices = std::move(vertices);
     return g;
 }
+
+namespace {
 
 SHCoefficients gridLighting(const GridLight& g, const SHCoefficients& light, const Mat3& rotation) {
     SHCoefficients turned = light;
@@ -270,6 +277,17 @@ SHCoefficients gridLighting(const GridLight& g, const SHCoefficients& light, con
     out.lights.clear();
     rotateCoefficients(out, transpose(rotation));
     return out;
+}
+
+}  // namespace
+
+void lightByGrid(Renderer& renderer, const GridLight& g, const SHCoefficients& light, const Mat3& rotation,
+                 FrameTiming& timing) {
+    const auto t0 = std::chrono::steady_clock::now();
+    renderer.setLighting(gridLighting(g, light, rotation));
+    renderer.setVertexRadiance(gridVertexRadiance(*g.vertices, light, rotation));
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    timing.lighting += s, timing.total += s;
 }
 
 void registerVolume(CLI::App& app, Runner& run) {

@@ -227,7 +227,7 @@ VolumeGridData readVolumeGrid(const std::string& path) {
     return g;
 }
 
-std::vector<double> sampleVolumeGrid(const VolumeGridData& g, const Float3& p) {
+VolumeGridWeights volumeGridWeights(const VolumeGridData& g, const Float3& p) {
     const VolumeLayout& L = g.layout;
     int i0[3];
     double f[3];
@@ -270,18 +270,26 @@ std::vector<double> sampleVolumeGrid(const VolumeGridData& g, const Float3& p) {
     }
     bool anyValid = false;
     for (int c = 0; c < 8; ++c) anyValid |= reached[c] && weight[c] > 0 && (g.flags[index[c]] & kVolumeValid);
-    const int V = L.valuesPerPoint;
-    std::vector<double> out(V, 0.0);
     const auto kept = [&](int c) { return reached[c] && weight[c] > 0 && (!anyValid || (g.flags[index[c]] & kVolumeValid)); };
     // > 0: the nearest corner's weight is at least 1/8, and a valid kept corner has weight > 0.
     double total = 0;
     for (int c = 0; c < 8; ++c)
         if (kept(c)) total += weight[c];
+    VolumeGridWeights out;
     for (int c = 0; c < 8; ++c) {
         if (!kept(c)) continue;
-        const double w = weight[c] / total;
-        for (int e = 0; e < V; ++e) out[e] += w * g.values[index[c] * V + e];
+        out.index[out.count] = index[c];
+        out.weight[out.count++] = weight[c] / total;
     }
+    return out;
+}
+
+std::vector<double> sampleVolumeGrid(const VolumeGridData& g, const Float3& p) {
+    const VolumeGridWeights w = volumeGridWeights(g, p);
+    const int V = g.layout.valuesPerPoint;
+    std::vector<double> out(V, 0.0);
+    for (int k = 0; k < w.count; ++k)
+        for (int e = 0; e < V; ++e) out[e] += w.weight[k] * g.values[w.index[k] * V + e];
     return out;
 }
 

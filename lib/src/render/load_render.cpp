@@ -48,6 +48,7 @@ const std::vector<int>& Renderer::supportedSamples() const { return plugin().sup
 Shading Renderer::primitiveShading(std::size_t k) const { return plugin().primitiveShading(impl_->plugin, k); }
 void Renderer::setLighting(const SHCoefficients& radiance) { plugin().setLighting(impl_->plugin, radiance); }
 void Renderer::setBackground(const Background& background) { plugin().setBackground(impl_->plugin, background); }
+void Renderer::setVertexRadiance(std::vector<float> radiance) { plugin().setVertexRadiance(impl_->plugin, std::move(radiance)); }
 Image Renderer::render(const Camera& camera, const Mat3& lightRotation, Pipeline pipeline, FrameTiming* timing) {
     return plugin().render(impl_->plugin, camera, lightRotation, pipeline, timing);
 }

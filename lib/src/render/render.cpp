@@ -145,6 +145,13 @@ void Renderer::setLighting(const SHCoefficients& radiance) {
 
 void Renderer::setBackground(const Background& background) { impl_->setBackground(background); }
 
+void Renderer::setVertexRadiance(std::vector<float> radiance) {
+    if (!radiance.empty() && radiance.size() != std::size_t(impl_->totalVertices) * 4)
+        throw Error("", "per-vertex radiance for " + std::to_string(radiance.size() / 4) + " of " +
+                            std::to_string(impl_->totalVertices) + " vertices");
+    impl_->vertexRadianceGiven = std::move(radiance);
+}
+
 Image Renderer::render(const Camera& camera, const Mat3& lightRotation, Pipeline pipeline, FrameTiming* timing) {
     const auto t0 = Clock::now();
     Image img;

@@ -137,6 +137,7 @@ struct Renderer::Impl {
     Image cpuScratch;                     // draw()'s image in the CPU pipeline
 
     std::vector<float> radianceScratch;
+    std::vector<float> vertexRadianceGiven;  // setVertexRadiance's t_v (empty: none)
     // Per-vertex radiance t_v = Σ_i L_i T_vi on the CPU, four floats per
     // vertex, for every pipeline (the OpenGL ones read it from a storage
     // buffer): llvmpipe runs vertex shaders on the one thread that draws,

@@ -34,6 +34,7 @@ extern "C" const shbake::detail::RenderPlugin* shbake_render_plugin() {
         [](void* r, const Camera& camera, const Mat3& rotation, Pipeline pipeline, FrameTiming* timing) {
             self(r)->draw(camera, rotation, pipeline, timing);
         },
+        [](void* r, std::vector<float> radiance) { self(r)->setVertexRadiance(std::move(radiance)); },
     };
     return &plugin;
 }

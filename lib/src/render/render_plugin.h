@@ -37,6 +37,7 @@ struct RenderPlugin {
     void (*setBackground)(void*, const Background&);
     Image (*render)(void*, const Camera&, const Mat3&, Pipeline, FrameTiming*);
     void (*draw)(void*, const Camera&, const Mat3&, Pipeline, FrameTiming*);
+    void (*setVertexRadiance)(void*, std::vector<float>);
 };
 
 }  // namespace shbake::detail

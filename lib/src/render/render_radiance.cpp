@@ -19,6 +19,11 @@ void Renderer::Impl::vertexRadiance(const SHCoefficients& sh) {
             continue;
         }
         if (texels[k]) continue;  // resolved per pixel (render_texel.cpp)
+        if (!vertexRadianceGiven.empty()) {  // setVertexRadiance's
+            std::copy_n(&vertexRadianceGiven[std::size_t(q.vertexBase) * 4], std::size_t(q.vertexCount) * 4,
+                        &radianceScratch[std::size_t(q.vertexBase) * 4]);
+            continue;
+        }
         const std::size_t nv = std::size_t(q.vertexCount), n = std::size_t(q.coeffs);
         const std::size_t used = std::min<std::size_t>(n, shCount(sh.lmax));
         std::vector<float> L(3 * used);

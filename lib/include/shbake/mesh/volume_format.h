@@ -105,6 +105,14 @@ VolumeGridData readVolumeGrid(const std::string& path);
 // ones when there is any (filled corners are guesses); the kept weights are
 // renormalised. So light does not leak through a wall between two points.
 std::vector<double> sampleVolumeGrid(const VolumeGridData& grid, const Float3& p);
+// The kept corners of sampleVolumeGrid at p and their renormalised weights
+// (corner order), which blend the values there.
+struct VolumeGridWeights {
+    int count = 0;
+    std::uint64_t index[8];
+    double weight[8];
+};
+VolumeGridWeights volumeGridWeights(const VolumeGridData& grid, const Float3& p);
 // The incident radiance's coefficients at p of a matrix grid (valuesPerPoint
 // n², or 3n²: channel c's own matrix): L'_c(p) = M_c(p) L_c per colour
 // channel, M(p) = sampleVolumeGrid, `lighting`

@@ -197,6 +197,13 @@ public:
     // Radiance coefficients (any lmax; PRT uses bands up to the transfer's
     // lmax, missing bands count as zero; the matrix shader uses l ≤ 2).
     void setLighting(const SHCoefficients& radiance);
+    // Per-vertex radiance t_v for the primitives with diffuse transfer (not
+    // glossy, not per-texel), 4 floats a vertex (rgb, unused) in scene
+    // vertex order, used as they are (no lighting rotation) in place of
+    // Σ_i L_i T_vi: a mesh lit per vertex by a transfer grid (grid_light.h).
+    // Empty: back to setLighting's for every primitive. Throws Error("", …)
+    // on another size.
+    void setVertexRadiance(std::vector<float> radiance);
     void setBackground(const Background& background);
 
     // Renders with the lighting turned by `lightRotation` (SHRotation: the
