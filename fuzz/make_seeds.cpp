@@ -1,12 +1,13 @@
-// fuzz_make_seeds DIR: writes the seed corpora of the three harnesses into
-// DIR/probe, DIR/gltf and DIR/shjson (fuzz/corpus/ holds the committed
+// fuzz_make_seeds DIR: writes the seed corpora of the harnesses into
+// DIR/probe, DIR/gltf, DIR/shjson and DIR/vdb (fuzz/corpus/ holds the committed
 // output). Seeds are small valid files covering each reader's branches: every
 // OpenEXR compression, tiles, RGBA and luminance-only images, HDR, 8- and
 // 16-bit PNG, JPEG, a cube cross; glTF with embedded and GLB buffers,
 // strips, sparse accessors, KHR_mesh_quantization, a texture, instancing,
 // Draco meshes from both of Draco's mesh encoders, an EXT_meshopt_compression
 // mesh and glossy transfer matrices (the "glossy-matrices" encoding, mono
-// float32 and interreflected RGB binary16). Small seeds keep
+// float32 and interreflected RGB binary16); OpenVDB fog volumes as
+// `volume --density` reads them (the library's own writer). Small seeds keep
 // libFuzzer's mutations dense.
 #include <cmath>
 #include <cstdio>
@@ -30,6 +31,7 @@
 #include "shbake/mesh/transfer_format.h"
 #include "shbake/mesh/volume_format.h"
 #include "shbake/transfer/brdf.h"
+#include "shbake/transfer/volume.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -246,8 +248,8 @@ int main(int argc, char** argv) {
         return 2;
     }
     try {
-        const fs::path root = argv[1], probe = root / "probe", gltf = root / "gltf", sh = root / "shjson";
-        for (const fs::path& d : {probe, gltf, sh}) fs::create_directories(d);
+        const fs::path root = argv[1], probe = root / "probe", gltf = root / "gltf", sh = root / "shjson", vdb = root / "vdb";
+        for (const fs::path& d : {probe, gltf, sh, vdb}) fs::create_directories(d);
 
         for (const char* c : {"none", "rle", "zip", "zips", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab"})
             image(probe / (std::string("exr-") + c + ".exr"), 16, 8, 3, OIIO::TypeHalf, c);
@@ -367,6 +369,20 @@ int main(int argc, char** argv) {
                                 {"scattering", "single"}};
             const std::string mediumText = medium.dump(1);
             save(sh / "volume-medium.json", Bytes(mediumText.begin(), mediumText.end()));
+        }
+        {
+            // Density grids (volume.h's writeVdbDensity): a 2x2x2 box, and a
+            // 3x2x1 slab with empty voxels (active, so the box is kept) at an
+            // offset, with non-cubic cells.
+            shbake::DensityGrid d;
+            d.size = {2, 2, 2};
+            d.boundsMin = {-1, -1, -1}, d.boundsMax = {1, 1, 1};
+            d.density = {0.5f, 1, 1.5f, 2, 2.5f, 3, 3.5f, 4};
+            shbake::writeVdbDensity((vdb / "box-2x2x2.vdb").string(), d);
+            d.size = {3, 2, 1};
+            d.boundsMin = {2, 0, -1}, d.boundsMax = {5, 1, 0.5f};
+            d.density = {0, 1, 0, 0.25f, 0, 8};
+            shbake::writeVdbDensity((vdb / "slab-3x2x1.vdb").string(), d);
         }
         std::printf("fuzz_make_seeds: seeds written under %s\n", root.c_str());
         return 0;

@@ -23,7 +23,7 @@ if ! grep -q '^SHBAKE_FUZZ:BOOL=ON' "$build/CMakeCache.txt" 2>/dev/null; then
   cmake -S . -B "$build" -G Ninja -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
     -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSHBAKE_FUZZ=ON -DSHBAKE_BUILD_TESTS=OFF -DSHBAKE_BUILD_BENCH=OFF >/dev/null
 fi
-cmake --build "$build" --target fuzz_probe fuzz_gltf fuzz_shjson
+cmake --build "$build" --target fuzz_probe fuzz_gltf fuzz_shjson fuzz_vdb
 
 # Third-party leaks (fuzz/lsan.supp says whose and why); /dev/shm for the
 # harnesses' scratch files when there is one (they write every input).
@@ -31,7 +31,7 @@ export LSAN_OPTIONS="suppressions=$root/fuzz/lsan.supp:print_suppressions=0${LSA
 [ -d /dev/shm ] && [ -w /dev/shm ] && export TMPDIR=/dev/shm
 
 status=0
-for name in shjson gltf probe; do
+for name in shjson gltf probe vdb; do
   work="$build/fuzz-work/$name"
   mkdir -p "$work/corpus" "$work/crashes"
   dict=""

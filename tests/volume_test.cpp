@@ -524,8 +524,9 @@ TEST(VolumeSample, LightDoesNotLeakThroughAWall) {
 // T_i = Â_l Y_i(+y)/π and the linear weights along x (the segments are
 // clear): one point at x = ±1.5, halves at −1, quarters at 0.25. Float
 // z_v and sums of ~1: tolerance 1e-5 relative. The shadowed side is darker
-// (measured 0.48 against 1.05 at the ends). Negative control: the
-// one-point path (M(centre) for every vertex) misses the hand values.
+// (red, measured: 0.124 and 0.243 under the roof, 0.718 and 0.994 beyond
+// it). Negative control: the one-point path (M(centre) R L for every
+// vertex, 0.599) misses the hand values by 0.39 or more.
 TEST(GridLight, VerticesTakeTheGridsRadianceWhereTheyStand) {
     VolumeSettings s;
     s.size = {4, 1, 1};
@@ -575,7 +576,7 @@ TEST(GridLight, VerticesTakeTheGridsRadianceWhereTheyStand) {
             const double want = byHand(at[v], c);
             EXPECT_NEAR(t[v * 4 + c], want, 1e-5 * std::abs(want)) << v << " " << c;
         }
-    EXPECT_LT(t[0], 0.6 * t[12]);  // under the roof
+    EXPECT_LT(t[0], 0.5 * t[12]);  // under the roof
     EXPECT_LT(t[4], t[8]);
     // Negative control: the one-point path, M(centre) R L for every vertex,
     // gives all four the same value, far from the hand ones.
