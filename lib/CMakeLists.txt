@@ -35,6 +35,7 @@ add_library(shbake SHARED
   src/quality/report_texel.cpp
   src/quality/svg.cpp
   src/mesh/scene.cpp
+  src/mesh/tangent_frame.cpp
   src/core/sampling.cpp
   src/transfer/raytrace.cpp
   src/transfer/transfer.cpp

@@ -220,6 +220,8 @@ int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& d
         if (s.brdf.model == BrdfModel::Material) {
             brdf["roughnessFactor"] = prim.roughnessFactor;
             writeDielectricSpecular(brdf, dielectricSpecular(prim));
+            const Anisotropy a = anisotropyOf(prim);
+            writeAnisotropy(brdf, a, a.active() ? anisotropyTangentSource(prim, s.mesh, false) : "none");
             brdf["equation"] = "glTF 2.0 Appendix B with KHR_materials_ior/KHR_materials_specular's Fresnel: "
                                "f = (1 - F) c_diff / pi + F D V, c_diff = baseColor (1 - metallic), F = F0 + (F90 - F0) s, "
                                "s = (1 - |v.h|)^5, F0 = lerp(f0_d, baseColor, metallic), F90 = lerp(f90_d, 1, metallic), "
@@ -237,7 +239,9 @@ int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& d
             brdf["equation"] = "normalised Phong about the mirror direction: f = (S+2)/(2 pi) max(0, r.w)^S, w_0 = base colour";
         }
         nlohmann::json lobes = nlohmann::json::array();
-        for (const BrdfLobe& lobe : brdfLobes(s.brdf, prim.roughnessFactor, dielectricSpecular(prim), prim.metallicFactor))
+        const Anisotropy a = s.brdf.model == BrdfModel::Material ? anisotropyOf(prim) : Anisotropy{};
+        for (const BrdfLobe& lobe :
+             anisotropicLobes(brdfLobes(s.brdf, prim.roughnessFactor, dielectricSpecular(prim), prim.metallicFactor), a))
             lobes.push_back(lobe.describe());
         brdf["lobes"] = lobes;
         brdf["viewFit"] = "least squares over the hemisphere of views, band-limited to lmax";
@@ -336,6 +340,9 @@ void checkGlossyUsage(const PrtSettings& s, const PrtScene& ps) {
     }
     if (s.lmax > kMaxGlossyLmax) throw UsageError("--brdf glossy transfer: --lmax is at most " + std::to_string(kMaxGlossyLmax));
     if (s.quantize != 5126) throw UsageError("--quantize stores diffuse transfer vectors; glossy matrices take --precision half");
+    for (std::size_t p = 0; p < ps.scene.primitives.size(); ++p)  // KHR_materials_anisotropy needs a tangent frame
+        if (ps.receiver[p] && s.brdf.model == BrdfModel::Material && anisotropyOf(ps.scene.primitives[p]).active())
+            anisotropyTangentSource(ps.scene.primitives[p], s.mesh, s.perTexel);
     std::uint64_t count = 0;
     for (std::size_t p = 0; p < ps.scene.primitives.size(); ++p)
         if (ps.receiver[p]) count += ps.scene.primitives[p].positions.size();

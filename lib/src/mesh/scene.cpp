@@ -306,6 +306,7 @@ struct Builder {
             out.roughnessFactor = float(std::clamp(pbr.roughnessFactor, 0.0, 1.0));
             out.doubleSided = material.doubleSided;
             dielectricExtensions(material, "materials[" + str(prim.material) + "]", out);
+            anisotropyExtension(material, "materials[" + str(prim.material) + "]", out);
             if (pbr.metallicRoughnessTexture.index >= 0 && out.metallicFactor > 0) ++metallicTextures;
             if (material.normalTexture.index >= 0 && material.normalTexture.index < int(model.textures.size())) {
                 out.normalTexture = material.normalTexture.index;
@@ -359,6 +360,28 @@ struct Builder {
                 out.specularColorFactor[k] = float(f);
             }
         }
+    }
+
+    // KHR_materials_anisotropy's strength (its README: 0..1) and rotation
+    // (radians); its texture is not read (a warning).
+    void anisotropyExtension(const tinygltf::Material& material, const std::string& mw, ScenePrimitive& out) {
+        auto e = material.extensions.find("KHR_materials_anisotropy");
+        if (e == material.extensions.end()) return;
+        const std::string aw = mw + ".extensions.KHR_materials_anisotropy.";
+        auto number = [&](const char* name) {
+            const tinygltf::Value& v = e->second.Get(name);
+            if (!v.IsNumber() || !std::isfinite(v.GetNumberAsDouble())) fail(aw + name + " is not a number");
+            return v.GetNumberAsDouble();
+        };
+        if (e->second.Has("anisotropyStrength")) {
+            const double f = number("anisotropyStrength");
+            if (!(f >= 0 && f <= 1)) fail(aw + "anisotropyStrength is " + formatNumber("%g", f) + ", outside 0..1");
+            out.anisotropyStrength = float(f);
+        }
+        if (e->second.Has("anisotropyRotation")) out.anisotropyRotation = float(number("anisotropyRotation"));
+        if (e->second.Has("anisotropyTexture"))
+            scene.warnings.push_back(gm.path + ": " + mw + " has a KHR_materials_anisotropy anisotropyTexture: not read "
+                                     "(anisotropyStrength and anisotropyRotation alone are used)");
     }
 
     std::vector<Float2> texcoords(int k, const std::string& where) const {

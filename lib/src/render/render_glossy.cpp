@@ -13,10 +13,52 @@
 #include "shbake/transfer/glossy_transfer.h"
 #include "shbake/core/sampling.h"
 #include "shbake/core/sh.h"
+#include "shbake/mesh/tangent_frame.h"
 #include "shbake/mesh/transfer_format.h"
+#include "core/format.h"
 #include "mesh/tinygltf.h"
 
 namespace shbake {
+
+namespace {
+
+// KHR_materials_anisotropy as the bake recorded it in "brdf" (material
+// only): refused when malformed, when it is not the material's (stale: the
+// file changed after the bake, or the bake predates anisotropy), or when the
+// primitive's tangent frame would now come from another source.
+Anisotropy bakedAnisotropy(const nlohmann::json& brdf, const ScenePrimitive& sp, const std::string& path,
+                           const std::string& where) {
+    const Anisotropy material = anisotropyOf(sp);
+    const auto strength = brdf.find("anisotropyStrength");
+    if (strength == brdf.end()) {
+        if (material.active())
+            throw Error(path, where + ": glossy transfer baked without KHR_materials_anisotropy, but the material has "
+                                      "anisotropyStrength " + formatNumber("%g", material.strength) + ": bake again");
+        return {};
+    }
+    const auto rotation = brdf.find("anisotropyRotation");
+    if (!strength->is_number() || !(strength->get<double>() >= 0 && strength->get<double>() <= kMaxAnisotropyStrength) ||
+        rotation == brdf.end() || !rotation->is_number() || !std::isfinite(rotation->get<double>()))
+        throw Error(path, where + ": glossy transfer's brdf.anisotropyStrength is not a number in 0..1 or its "
+                                  "anisotropyRotation not a number");
+    const Anisotropy baked{strength->get<double>(), rotation->get<double>()};
+    if (baked.strength != material.strength || baked.rotation != material.rotation)
+        throw Error(path, where + ": glossy transfer baked with anisotropyStrength " + formatNumber("%g", baked.strength) +
+                              ", anisotropyRotation " + formatNumber("%g", baked.rotation) + "; the material has " +
+                              formatNumber("%g", material.strength) + ", " + formatNumber("%g", material.rotation) +
+                              ": bake again");
+    if (!baked.active()) return baked;
+    // texel_glossy's primitive of texels has no triangles.
+    const std::string source = anisotropyTangentSource(sp, path, sp.triangles.empty() && !sp.positions.empty());
+    const auto recorded = brdf.find("tangentSource");
+    if (recorded == brdf.end() || !recorded->is_string() || recorded->get<std::string>() != source)
+        throw Error(path, where + ": glossy transfer's tangent frame was baked from " +
+                              (recorded != brdf.end() && recorded->is_string() ? recorded->get<std::string>() : "(none)") +
+                              ", the primitive's now comes from " + source + ": bake again");
+    return baked;
+}
+
+}  // namespace
 
 std::shared_ptr<const GlossyPrimitive> gltfGlossyTransfer(const GltfModel& gm, const nlohmann::json& conventions,
                                                           const ScenePrimitive& sp, const std::string& path,
@@ -52,19 +94,24 @@ std::shared_ptr<const GlossyPrimitive> gltfGlossyTransfer(const GltfModel& gm, c
                                  ? (*brdfJ)["roughnessFactor"].get<double>()
                                  : sp.roughnessFactor;
     const DielectricSpecular dielectric = dielectricSpecularOf(*brdfJ, dielectricSpecular(sp));  // as baked, else the material's
+    const Anisotropy anisotropy = spec.model == BrdfModel::Material ? bakedAnisotropy(*brdfJ, sp, path, where) : Anisotropy{};
+    std::vector<Vec3> directions;
+    if (anisotropy.active())
+        directions = anisotropyDirections(sp, vertexTangents(sp, tangentSourceOf(sp, path, where)), anisotropy.rotation);
     std::vector<std::vector<double>> lobes;
-    for (const BrdfLobe& lobe : brdfLobes(spec, roughness, dielectric, sp.metallicFactor))
+    for (const BrdfLobe& lobe : anisotropicLobes(brdfLobes(spec, roughness, dielectric, sp.metallicFactor), anisotropy))
         lobes.push_back(brdfMatrix(lobe, layout.lmax));
     return makeGlossyPrimitive(layout.lmax, sp.positions, sp.normals, M, lobes,
                                brdfLobeWeights(spec, {sp.baseColorFactor[0], sp.baseColorFactor[1], sp.baseColorFactor[2]},
                                                sp.metallicFactor, dielectric),
-                               brdfName(spec));
+                               brdfName(spec), anisotropy.active() ? &directions : nullptr);
 }
 
 std::shared_ptr<const GlossyPrimitive> makeGlossyPrimitive(int lmax, const std::vector<Float3>& positions,
                                                            const std::vector<Float3>& normals, const std::vector<float>& M,
                                                            const std::vector<std::vector<double>>& lobes,
-                                                           const std::vector<RGB>& weights, const std::string& brdf) {
+                                                           const std::vector<RGB>& weights, const std::string& brdf,
+                                                           const std::vector<Vec3>* directions) {
     const int n = shCount(lmax);
     const std::size_t nv = positions.size(), nn = std::size_t(n) * n, K = kGlossyBlock;
     auto g = std::make_shared<GlossyPrimitive>();
@@ -86,9 +133,15 @@ std::shared_ptr<const GlossyPrimitive> makeGlossyPrimitive(int lmax, const std::
         for (std::size_t v = r.begin(); v < r.end(); ++v) {
             const Vec3 nrm = normalized(toVec3(normals[v]));
             std::array<double, 3> t, b;
-            orthonormalBasis(nrm, t, b);
+            std::vector<double> R;
+            if (directions) {  // the anisotropic lobes' frame (t', n × t', n)
+                t = (*directions)[v], b = cross(nrm, t);
+                R = frameRotation({t, b, nrm}, lmax);
+            } else {
+                orthonormalBasis(nrm, t, b);
+                R = localFrameRotation(nrm, lmax);
+            }
             g->frames[v] = {toFloat3(t), toFloat3(b), toFloat3(nrm)};
-            const std::vector<double> R = localFrameRotation(nrm, lmax);
             for (int c = 0; c < C; ++c) {
                 float* A = &g->local[c * channelSize + v / K * nn * K + v % K];
                 const float* Mv = M.empty() ? nullptr : &M[(v * C + c) * nn];

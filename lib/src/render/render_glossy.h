@@ -19,7 +19,8 @@
 // the last call's, t_c otherwise. The two groupings agree to float
 // rounding (the image of a frame may depend on that history by as much;
 // on the threads, never). S_c keeps the nonzero entries only: an
-// isotropic lobe couples equal m alone (85 of the 625 entries at lmax 4);
+// isotropic lobe couples equal m alone (85 of the 625 entries at lmax 4;
+// an anisotropic one, the four mirror-symmetry classes of (l, m), more);
 // entries below 1e-12 of the largest are the fit's round-off and dropped.
 // The loops run over blocks of kGlossyBlock vertices along contiguous floats
 // (a vertex per vector lane; vectorised without reassociating anything):
@@ -78,10 +79,15 @@ struct GlossyPrimitive {
 // baked matrices M_p (vertex-major, row-major n × n, one or three a vertex
 // (glossy_transfer.h); empty for M_p = I), and
 // the BRDF's lobe matrices B_k (brdfMatrix()) with their weights w_k.
+// Each vertex's frame is (t, b, n) of orthonormalBasis(n), which an
+// isotropic lobe's matrix makes immaterial; anisotropic lobes (brdf.h) need
+// their frame (t', n × t', n): `directions` gives t' per vertex (unit, ⊥ n;
+// anisotropyDirections()).
 std::shared_ptr<const GlossyPrimitive> makeGlossyPrimitive(int lmax, const std::vector<Float3>& positions,
                                                            const std::vector<Float3>& normals, const std::vector<float>& M,
                                                            const std::vector<std::vector<double>>& lobes,
-                                                           const std::vector<RGB>& weights, const std::string& brdf);
+                                                           const std::vector<RGB>& weights, const std::string& brdf,
+                                                           const std::vector<Vec3>* directions = nullptr);
 
 // The glossy transfer of scene primitive `sp` from its conventions (encoding
 // glossy-matrices). Throws Error(path, …) naming `where` on a malformed one.

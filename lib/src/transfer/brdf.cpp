@@ -5,10 +5,14 @@
 #include <cmath>
 #include <numbers>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include "core/format.h"
 #include "shbake/core/error.h"
 #include "shbake/core/sampling.h"
 #include "shbake/core/sh.h"
+#include "shbake/mesh/tangent_frame.h"
 
 namespace shbake {
 
@@ -87,6 +91,19 @@ void lobeQuadrature(const BrdfLobe& lobe, const Vec3& wo, Fn&& fn) {
                 const Vec3 wi = sub(scale(h, 2 * vh), wo);
                 if (!(wi[2] > 0)) continue;
                 const double pdf = 1 / (2 * kPi * kPi * u * sh) / (4 * vh);
+                fn(wi, w * lobe.eval(wi, wo) * wi[2] / pdf);
+            } else if (lobe.anisotropic()) {
+                // Cosine-distributed h' (cos²θ' = 1 − u) stretched to
+                // h ∝ (α_t h'_x, α_b h'_y, h'_z): pdf D(h) (n·h) (GGX is the
+                // stretched α = 1 lobe); ω as below.
+                const double ct = std::sqrt(1 - u), st = std::sqrt(u);
+                const Vec3 h = normalized(Vec3{lobe.alphaT * st * c, lobe.alpha * st * s, ct});
+                const double vh = dot(wo, h);
+                if (!(vh > 0) || !(h[2] > 0)) continue;
+                const Vec3 wi = sub(scale(h, 2 * vh), wo);
+                if (!(wi[2] > 0)) continue;
+                const double pdf = ggxAnisotropicD(lobe.alphaT, lobe.alpha, h) * h[2] / (4 * vh);
+                if (!(pdf > 0)) continue;
                 fn(wi, w * lobe.eval(wi, wo) * wi[2] / pdf);
             } else {
                 // GGX half vectors with pdf D(h) (n·h): cos²θ_h = (1 − u) / (1 + (α² − 1) u);
@@ -204,7 +221,8 @@ double BrdfLobe::eval(const Vec3& wi, const Vec3& wo) const {
         }
         case LobeShape::Ggx: {
             const Vec3 h = normalized(add(wi, wo));
-            f = ggxD(alpha, h[2]) * smithVisibility(alpha, wi[2], wo[2]);
+            f = anisotropic() ? ggxAnisotropicD(alphaT, alpha, h) * smithVisibilityAnisotropic(alphaT, alpha, wi, wo)
+                              : ggxD(alpha, h[2]) * smithVisibility(alpha, wi[2], wo[2]);
             break;
         }
         case LobeShape::Measured: f = measured->eval(channel, wi, wo); break;
@@ -217,7 +235,11 @@ std::string BrdfLobe::describe() const {
     switch (shape) {
         case LobeShape::Diffuse: return "1/pi" + fres;
         case LobeShape::Phong: return "(S+2)/(2 pi) max(0, r.wi)^S" + fres + formatNumber(", S = %.17g", exponent);
-        case LobeShape::Ggx: return "D_GGX(h) V_Smith(wi, wo)" + fres + formatNumber(", alpha = %.9g", alpha);
+        case LobeShape::Ggx:
+            if (anisotropic())
+                return "D_GGX_anisotropic(h) V_GGX_anisotropic(wi, wo)" + fres +
+                       formatNumber(", alpha_t = %.9g", alphaT) + formatNumber(", alpha_b = %.9g", alpha);
+            return "D_GGX(h) V_Smith(wi, wo)" + fres + formatNumber(", alpha = %.9g", alpha);
         case LobeShape::Measured:
             return std::string("MERL table, channel ") + "RGB"[channel] + " (nearest cell of (theta_h, theta_d, phi_d))";
     }
@@ -376,6 +398,7 @@ GlossyLmaxChoice chooseGlossyLmax(const BrdfBandEnergy& energy, double tolerance
 }
 
 std::vector<double> brdfMatrix(const BrdfLobe& lobe, int lmax) {
+    if (lobe.anisotropic()) return anisotropicBrdfMatrix(lobe, lmax);
     if (lmax < 0 || lmax > kMaxLmax) throw Error("", "lmax " + std::to_string(lmax) + " is out of range");
     const int n = shCount(lmax), nphi = 2 * lmax + 2;
     std::vector<double> mus, wmu;
@@ -413,6 +436,90 @@ std::vector<double> brdfMatrix(const BrdfLobe& lobe, int lmax) {
     for (int i = 0; i < n; ++i)
         for (int j = 0; j < n; ++j) B[i * n + j] = R[j * n + i];
     return B;
+}
+
+std::vector<double> anisotropicBrdfMatrix(const BrdfLobe& lobe, int lmax) {
+    if (lmax < 0 || lmax > kMaxLmax) throw Error("", "lmax " + std::to_string(lmax) + " is out of range");
+    const int n = shCount(lmax), nphi = 4 * lmax + 4;
+    std::vector<double> mus, wmu;
+    compositeGauss(kViewPanels, mus, wmu);
+    const std::size_t views = mus.size() * std::size_t(nphi);
+    auto viewDir = [&](std::size_t k) {
+        const double mu = mus[k / nphi], st = std::sqrt(std::max(0.0, 1 - mu * mu));
+        const double phi = 2 * kPi * (double(k % nphi) + 0.5) / nphi;
+        return Vec3{st * std::cos(phi), st * std::sin(phi), mu};
+    };
+    // Each view's exit integrals on its own (any thread), then the normal
+    // equations summed in view order.
+    std::vector<std::vector<double>> g(views);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, views), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t k = r.begin(); k < r.end(); ++k) g[k] = lobeExitIntegrals(lobe, lmax, viewDir(k));
+    });
+    std::vector<double> G(std::size_t(n) * n, 0.0), R(std::size_t(n) * n, 0.0), y(n);
+    for (std::size_t k = 0; k < views; ++k) {
+        const Vec3 v = viewDir(k);
+        const double w = wmu[k / nphi] * 2 * kPi / nphi;
+        evalSH(lmax, v[0], v[1], v[2], y);
+        for (int j = 0; j < n; ++j) {
+            const double wy = w * y[j];
+            for (int q = 0; q < n; ++q) G[j * n + q] += wy * y[q];
+            for (int i = 0; i < n; ++i) R[j * n + i] += wy * g[k][i];
+        }
+    }
+    choleskySolve(G, n, R, n);  // R now holds Bᵀ
+    std::vector<double> B(std::size_t(n) * n);
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) B[i * n + j] = R[j * n + i];
+    return B;
+}
+
+double ggxAnisotropicD(double alphaT, double alphaB, const Vec3& h) {
+    if (!(h[2] > 0)) return 0;
+    const double a2 = alphaT * alphaB;
+    const Vec3 f{alphaB * h[0], alphaT * h[1], a2 * h[2]};
+    const double w2 = a2 / dot(f, f);
+    return a2 * w2 * w2 / kPi;
+}
+
+double smithVisibilityAnisotropic(double alphaT, double alphaB, const Vec3& wi, const Vec3& wo) {
+    if (!(wi[2] > 0) || !(wo[2] > 0)) return 0;
+    const double gv = wi[2] * length(Vec3{alphaT * wo[0], alphaB * wo[1], wo[2]});
+    const double gl = wo[2] * length(Vec3{alphaT * wi[0], alphaB * wi[1], wi[2]});
+    return std::clamp(0.5 / (gv + gl), 0.0, 1.0);
+}
+
+double anisotropicAlphaT(double alpha, double strength) {
+    const double m = strength * strength;
+    return alpha * (1 - m) + m;
+}
+
+std::vector<BrdfLobe> anisotropicLobes(std::vector<BrdfLobe> lobes, const Anisotropy& a) {
+    if (!a.active()) return lobes;
+    for (BrdfLobe& lobe : lobes)
+        if (lobe.shape == LobeShape::Ggx) lobe.alphaT = anisotropicAlphaT(lobe.alpha, a.strength);
+    return lobes;
+}
+
+Anisotropy anisotropyOf(const ScenePrimitive& prim) { return {prim.anisotropyStrength, prim.anisotropyRotation}; }
+
+void writeAnisotropy(nlohmann::json& brdf, const Anisotropy& a, const std::string& tangentSource) {
+    brdf["anisotropyStrength"] = a.strength;
+    brdf["anisotropyRotation"] = a.rotation;
+    brdf["tangentSource"] = a.active() ? tangentSource : "none";
+    if (a.active())
+        brdf["anisotropyEquation"] =
+            "KHR_materials_anisotropy: the GGX lobes' D and V are the extension's D_GGX_anisotropic and V_GGX_anisotropic "
+            "(V clamped to 0..1) with alpha_t = mix(alpha, 1, anisotropyStrength^2) along t' = cos(anisotropyRotation) t + "
+            "sin(anisotropyRotation) b and alpha_b = alpha along n x t', (t, b = w n x t) the vertex's tangent frame from "
+            "tangentSource; the renderer turns the lighting into the frame (t', n x t', n) per vertex; anisotropyTexture "
+            "is not read";
+}
+
+std::string anisotropyTangentSource(const ScenePrimitive& prim, const std::string& path, bool perTexel) {
+    const std::string where = "meshes[" + std::to_string(prim.mesh) + "].primitives[" + std::to_string(prim.primitive) + "]";
+    if (perTexel)
+        throw Error(path, where + ": KHR_materials_anisotropy in per-texel glossy transfer is not supported (bake per vertex)");
+    return tangentSourceName(tangentSourceOf(prim, path, where));
 }
 
 void lobeViewIntegrals(std::span<const double> B, std::span<const double> yView, std::span<double> u) {

@@ -266,7 +266,10 @@ GlossyTransferResult computeGlossyTransfer(const RayTracer& tracer, const Sample
 std::vector<double> localFrameRotation(const Vec3& normal, int lmax) {
     std::array<double, 3> t, b;
     orthonormalBasis(normal, t, b);
-    const Mat3 toLocal{{{t[0], t[1], t[2]}, {b[0], b[1], b[2]}, {normal[0], normal[1], normal[2]}}};
+    return frameRotation({{{t[0], t[1], t[2]}, {b[0], b[1], b[2]}, {normal[0], normal[1], normal[2]}}}, lmax);
+}
+
+std::vector<double> frameRotation(const Mat3& toLocal, int lmax) {
     const SHRotation rot(toLocal, lmax);
     const int n = shCount(lmax);
     std::vector<double> R(std::size_t(n) * n, 0.0);

@@ -40,6 +40,10 @@ struct ScenePrimitive {
     float ior = 1.5f;                          // 0 or >= 1
     float specularFactor = 1;                  // 0..1
     std::array<float, 3> specularColorFactor{1, 1, 1};  // >= 0, linear
+    // KHR_materials_anisotropy (0, 0 when absent; anisotropyTexture is not
+    // read, a warning says so): the glossy BRDF's GGX lobes (brdf.h).
+    float anisotropyStrength = 0;              // 0..1
+    float anisotropyRotation = 0;              // radians, counter-clockwise from the tangent
     bool doubleSided = false;                  // back faces reflect too, with the flipped normal
     int baseColorTexture = -1;                 // glTF texture index, -1 none
     int baseColorTexCoord = 0;                 // TEXCOORD_n the base colour texture uses

@@ -96,9 +96,11 @@ struct BrdfLobe {
     LobeShape shape = LobeShape::Diffuse;
     LobeFresnel fresnel = LobeFresnel::None;
     double exponent = 0;  // Phong
-    double alpha = 0;     // GGX
+    double alpha = 0;     // GGX: α (along local y, α_b, when anisotropic)
+    double alphaT = 0;    // GGX, anisotropic: α_t along local x (the anisotropy direction); 0: isotropic
     int channel = 0;      // Measured: the table's channel
     std::shared_ptr<const MerlBrdf> measured;  // Measured
+    bool anisotropic() const { return shape == LobeShape::Ggx && alphaT > 0 && alphaT != alpha; }
     double eval(const Vec3& wi, const Vec3& wo) const;  // f_k(wi, wo)
     std::string describe() const;  // the lobe's equation, for metadata
 };
@@ -135,12 +137,52 @@ std::vector<RGB> brdfLobeWeights(const BrdfSpec& spec, const RGB& baseColor, dou
 RGB brdfValue(const BrdfSpec& spec, const RGB& baseColor, double metallic, double roughness, const Vec3& wi,
               const Vec3& wo, const DielectricSpecular& d = {});
 
+// KHR_materials_anisotropy (material only): the GGX lobes' roughness grows
+// along the anisotropy direction, the tangent turned by anisotropyRotation
+// counter-clockwise toward the bitangent (extension's "Anisotropy"):
+//     α_t = mix(α, 1, strength²) along it, α_b = α across it,
+// with the extension's "Implementation" D and V, in the anisotropic local
+// frame (x the anisotropy direction t', y = n × t', z = n):
+//     D(h) = a² w² / π, a = α_t α_b, w = a / |(α_b h_x, α_t h_y, a h_z)|²,
+//     V = clamp(0.5 / (n·wi |(α_t wo_x, α_b wo_y, wo_z)| +
+//                      n·wo |(α_t wi_x, α_b wi_y, wi_z)|), 0, 1),
+// F (Schlick) and the diffuse lobes unchanged. The lobes' matrices are then
+// not isotropic (anisotropicBrdfMatrix()), and the renderer turns the
+// lighting into the full frame (t', b', n) per vertex (tangent_frame.h).
+// anisotropyTexture is not read (the loader warns).
+struct Anisotropy {
+    double strength = 0;  // anisotropyStrength, 0..1; 0: isotropic
+    double rotation = 0;  // anisotropyRotation, radians
+    bool active() const { return strength > 0; }
+};
+constexpr double kMaxAnisotropyStrength = 1;
+Anisotropy anisotropyOf(const ScenePrimitive& prim);  // the material's
+double anisotropicAlphaT(double alpha, double strength);  // mix(α, 1, strength²)
+// The brdfLobes() of a material with anisotropy a: its GGX lobes get
+// α_t = anisotropicAlphaT(α, a.strength); the others are unchanged.
+std::vector<BrdfLobe> anisotropicLobes(std::vector<BrdfLobe> lobes, const Anisotropy& a);
+// The extension's D_GGX_anisotropic and V_GGX_anisotropic above (h, wi, wo
+// unit, in the anisotropic local frame; 0 unless h_z, resp. wi_z and wo_z, > 0).
+double ggxAnisotropicD(double alphaT, double alphaB, const Vec3& h);
+double smithVisibilityAnisotropic(double alphaT, double alphaB, const Vec3& wi, const Vec3& wo);
+// A glossy bake's "brdf" metadata members "anisotropyStrength",
+// "anisotropyRotation", "tangentSource" (tangentSourceName(), or "none"
+// when a is not active) and, when active, "anisotropyEquation".
+void writeAnisotropy(nlohmann::json& brdf, const Anisotropy& a, const std::string& tangentSource);
+// The tangent source (tangentSourceName()) of a primitive whose material's
+// anisotropy is active, as the bake and the renderer take it; throws
+// Error(path, "meshes[m].primitives[p]: …") when it has neither TANGENT nor
+// TEXCOORD_0, or when its samples are texels (`perTexel`: not supported).
+std::string anisotropyTangentSource(const ScenePrimitive& prim, const std::string& path, bool perTexel);
+
 // The lobe's exit integrals g_i(wo) = ∫ Y_i(ω) f_k(ω, wo) max(0, ω_z) dω
 // (i < shCount(lmax), local frame) at one view, by a deterministic
 // quadrature that follows the lobe (uniform in cos θ for Diffuse, about
 // the mirror direction for Phong, GGX-distributed half vectors for Ggx,
 // for Measured half vectors uniform in √(θ_h / (π/2)), the table's own
-// variable, and in φ_h):
+// variable, and in φ_h; for anisotropic GGX the cosine-distributed half
+// vectors of α = 1 stretched by (α_t, α_b, 1), which have density D(h) (n·h)
+// and are the isotropic nodes when α_t = α_b):
 // 128 × 128 nodes. g_0 / Y_00 is the lobe's directional albedo.
 std::vector<double> lobeExitIntegrals(const BrdfLobe& lobe, int lmax, const Vec3& wo);
 
@@ -186,7 +228,15 @@ GlossyLmaxChoice chooseGlossyLmax(const BrdfBandEnergy& energy, double tolerance
 // radiance t (local-frame SH), the exit radiance of the lobe toward v is
 // Σ_i t_i g_i(v) ≈ Σ_j (Σ_i t_i B[i n + j]) Y_j(v), exact in the lighting
 // for t of band ≤ lmax.
+// An anisotropic lobe (BrdfLobe::anisotropic()) is fitted by
+// anisotropicBrdfMatrix().
 std::vector<double> brdfMatrix(const BrdfLobe& lobe, int lmax);
+// The same least-squares fit with no isotropy assumed: the exit integrals
+// computed at every view node, 48 Gauss–Legendre nodes in cos θ_v × 4 lmax + 4
+// midpoint nodes in φ_v over the whole circle (exact for the normal
+// equations' Y_j Y_j', products of degree ≤ 2 lmax in φ_v); the views'
+// integrals in parallel, summed in a fixed order (thread-independent).
+std::vector<double> anisotropicBrdfMatrix(const BrdfLobe& lobe, int lmax);
 
 // u = B y(v), u_i = Σ_j B[i n + j] Y_j(v): the lobe's exit integrals at the
 // local view v as the fit gives them (yView: the basis at v, n values; B

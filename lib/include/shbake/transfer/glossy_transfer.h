@@ -98,5 +98,9 @@ void glossyRayDirections(const TransferSettings& settings, const Float3& normal,
 // local frame is (t, b, n) of orthonormalBasis(n) (sampling.h), and the
 // matrix is row-major n × n, block diagonal by band.
 std::vector<double> localFrameRotation(const Vec3& normal, int lmax);
+// The same for any local frame: toLocal's rows are the frame's unit axes
+// (x, y, z) in the world (a rotation: right-handed), e.g. an anisotropic
+// lobe's (t', n × t', n) (brdf.h).
+std::vector<double> frameRotation(const Mat3& toLocal, int lmax);
 
 }  // namespace shbake
