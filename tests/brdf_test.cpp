@@ -611,3 +611,117 @@ TEST(Brdf, GlossyLmaxAutoGgxAgainstBruteForce) {
         previous = e4;
     }
 }
+
+// ---------------------------------------------------------------------------
+// KHR_materials_anisotropy (brdf.h): the anisotropic GGX lobe.
+
+namespace {
+
+// The material's (1 − s) D V lobe with anisotropy `strength` (the first GGX lobe).
+BrdfLobe anisotropicGgx(double roughness, double strength) {
+    for (const BrdfLobe& lobe : anisotropicLobes(brdfLobes(parseBrdf("material"), roughness), {strength, 0}))
+        if (lobe.shape == LobeShape::Ggx) return lobe;
+    return {};
+}
+
+Vec3 viewAt(double theta, double phi) {
+    return {std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta)};
+}
+
+}  // namespace
+
+// α_t = mix(α, 1, strength²), α_b = α; strength 0 (or roughness 1, α_t = α)
+// is the isotropic lobe. D integrates to 1 against (n·h) (midpoint rule in
+// (cos θ_h, φ_h), 2000 × 2000 cells: D's narrowest width in cos θ_h is
+// α_b²/2 ≈ 0.03, 60 cells, so 1e-4); at α_t = α_b the extension's D and V
+// are ggxD and smithVisibility (1e-12: the same value by other round-off;
+// V below its clamp at these angles).
+TEST(Anisotropy, LobeIsTheExtensionsFormula) {
+    const BrdfLobe a = anisotropicGgx(0.5, 0.5);
+    EXPECT_TRUE(a.anisotropic());
+    EXPECT_DOUBLE_EQ(a.alpha, 0.25);
+    EXPECT_DOUBLE_EQ(a.alphaT, 0.25 * 0.75 + 0.25);
+    EXPECT_FALSE(anisotropicGgx(0.25, 0).anisotropic());
+    EXPECT_FALSE(anisotropicGgx(1.0, 0.7).anisotropic());
+    const int N = 2000;
+    double sum = 0;
+    for (int i = 0; i < N; ++i)
+        for (int j = 0; j < N; ++j) {
+            const double z = (i + 0.5) / N, s = std::sqrt(1 - z * z), p = 2 * kPi * (j + 0.5) / N;
+            sum += ggxAnisotropicD(a.alphaT, a.alpha, {s * std::cos(p), s * std::sin(p), z}) * z;
+        }
+    EXPECT_NEAR(sum * (1.0 / N) * (2 * kPi / N), 1.0, 1e-4);
+    for (double th : {0.2, 0.9}) {
+        const Vec3 h = viewAt(th, 0.7), wi = viewAt(th * 0.8, 2.0), wo = viewAt(0.5, -1.0);
+        EXPECT_NEAR(ggxAnisotropicD(0.3, 0.3, h), ggxD(0.3, h[2]), 1e-12 * ggxD(0.3, h[2]));
+        EXPECT_NEAR(smithVisibilityAnisotropic(0.3, 0.3, wi, wo), smithVisibility(0.3, wi[2], wo[2]), 1e-12);
+    }
+    // Elongated along x: the same tilt of h costs less along x than along y.
+    const Vec3 hx = viewAt(0.3, 0), hy = viewAt(0.3, kPi / 2);
+    EXPECT_GT(ggxAnisotropicD(a.alphaT, a.alpha, hx), 2 * ggxAnisotropicD(a.alphaT, a.alpha, hy));  // 2.85 here
+}
+
+// The lobe quadrature (stretched cosine half vectors) against the
+// independent midpoint rule (bruteForce, 800 × 3200 cells at α_b = 0.0625,
+// 300 × 1200 at 0.25) at views off the lobe's axes; bound 3e-3 of the
+// albedo as for the isotropic lobes (measured 3.5e-4). Negative control: the isotropic
+// lobe of the same α in place of the anisotropic one is off by more than
+// 10× that bound.
+TEST(Anisotropy, ExitIntegralsMatchBruteForce) {
+    const int lmax = 4;
+    double worst = 0, control = 0;
+    for (double roughness : {0.25, 0.5})
+        for (const auto& [theta, phi] : {std::pair{0.3, 0.7}, {1.1, 2.3}}) {
+            const Vec3 wo = viewAt(theta, phi);
+            const BrdfLobe lobe = anisotropicGgx(roughness, 0.5);
+            BrdfLobe iso = lobe;
+            iso.alphaT = 0;
+            const std::vector<double> g = lobeExitIntegrals(lobe, lmax, wo), gi = lobeExitIntegrals(iso, lmax, wo);
+            const std::vector<double> ref = bruteForce(lobe, wo, lmax, roughness < 0.4 ? 800 : 300);
+            const double scale = std::max(std::abs(ref[0]) / kY00, 0.01) * kY00;
+            double c = 0;
+            for (std::size_t i = 0; i < g.size(); ++i) {
+                EXPECT_NEAR(g[i], ref[i], 3e-3 * scale) << "roughness " << roughness << " theta " << theta << " i " << i;
+                worst = std::max(worst, std::abs(g[i] - ref[i]) / scale);
+                c = std::max(c, std::abs(gi[i] - ref[i]) / scale);
+            }
+            EXPECT_GT(c, 3e-2) << "isotropic lobe passes for the anisotropic one: roughness " << roughness << " theta " << theta;
+            control = std::max(control, c);
+        }
+    std::printf("anisotropic lobe quadrature vs the midpoint grid: worst %.2e of the albedo "
+                "(isotropic lobe in its place: %.2e)\n", worst, control);
+}
+
+// The full-azimuth fit reproduces the exit integrals at views off its nodes
+// (every azimuth quadrant): the l ≤ 2 rows, lmax 4, roughness 0.5 and
+// strength 0.5, bound 2% of g_0 (measured below; the isotropic fit at
+// lmax 6 reaches 1% at roughness 0.6). Negative control: the isotropic
+// lobe's matrix (brdfMatrix's azimuth shortcut, same α) in its place fails.
+TEST(Anisotropy, FullAzimuthFitReproducesTheExitIntegrals) {
+    const int lmax = 4, n = shCount(lmax);
+    const BrdfLobe lobe = anisotropicGgx(0.5, 0.5);
+    BrdfLobe iso = lobe;
+    iso.alphaT = 0;
+    const std::vector<double> B = brdfMatrix(lobe, lmax), Bi = brdfMatrix(iso, lmax);
+    auto worst = [&](const std::vector<double>& M) {
+        double err = 0;
+        for (double theta : {0.13, 0.71, 1.17})
+            for (double phi : {0.4, 1.9, 2.9, 4.4}) {
+                const Vec3 v = viewAt(theta, phi);
+                const std::vector<double> g = lobeExitIntegrals(lobe, lmax, v), y = evalSH(lmax, v[0], v[1], v[2]);
+                for (int i = 0; i < shCount(2); ++i) {
+                    double fit = 0;
+                    for (int j = 0; j < n; ++j) fit += M[i * n + j] * y[j];
+                    err = std::max(err, std::abs(fit - g[i]) / std::abs(g[0]));
+                }
+            }
+        return err;
+    };
+    const double e = worst(B), ei = worst(Bi);
+    int nonzero = 0;
+    for (double x : B) nonzero += std::abs(x) > 1e-12 * std::abs(B[0]);
+    std::printf("anisotropic view fit (roughness 0.5, strength 0.5, lmax 4): worst |fit - g_i| / g_0 over l <= 2: %.2e "
+                "(isotropic matrix: %.2e); %d of %d entries nonzero\n", e, ei, nonzero, n * n);
+    EXPECT_LT(e, 0.02);
+    EXPECT_GT(ei, 0.02);
+}

@@ -220,8 +220,8 @@ int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& d
         if (s.brdf.model == BrdfModel::Material) {
             brdf["roughnessFactor"] = prim.roughnessFactor;
             writeDielectricSpecular(brdf, dielectricSpecular(prim));
-            const Anisotropy a = anisotropyOf(prim);
-            writeAnisotropy(brdf, a, a.active() ? anisotropyTangentSource(prim, s.mesh, false) : "none");
+            const Anisotropy aniso = anisotropyOf(prim);
+            writeAnisotropy(brdf, aniso, aniso.active() ? anisotropyTangentSource(prim, s.mesh, false) : "none");
             brdf["equation"] = "glTF 2.0 Appendix B with KHR_materials_ior/KHR_materials_specular's Fresnel: "
                                "f = (1 - F) c_diff / pi + F D V, c_diff = baseColor (1 - metallic), F = F0 + (F90 - F0) s, "
                                "s = (1 - |v.h|)^5, F0 = lerp(f0_d, baseColor, metallic), F90 = lerp(f90_d, 1, metallic), "
@@ -239,9 +239,9 @@ int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& d
             brdf["equation"] = "normalised Phong about the mirror direction: f = (S+2)/(2 pi) max(0, r.w)^S, w_0 = base colour";
         }
         nlohmann::json lobes = nlohmann::json::array();
-        const Anisotropy a = s.brdf.model == BrdfModel::Material ? anisotropyOf(prim) : Anisotropy{};
+        const Anisotropy aniso = s.brdf.model == BrdfModel::Material ? anisotropyOf(prim) : Anisotropy{};
         for (const BrdfLobe& lobe :
-             anisotropicLobes(brdfLobes(s.brdf, prim.roughnessFactor, dielectricSpecular(prim), prim.metallicFactor), a))
+             anisotropicLobes(brdfLobes(s.brdf, prim.roughnessFactor, dielectricSpecular(prim), prim.metallicFactor), aniso))
             lobes.push_back(lobe.describe());
         brdf["lobes"] = lobes;
         brdf["viewFit"] = "least squares over the hemisphere of views, band-limited to lmax";

@@ -37,6 +37,8 @@ void compositeGauss(int panels, std::vector<double>& x, std::vector<double>& w) 
 constexpr int kLobePanels = 16;    // × 8 nodes in the lobe's polar variable
 constexpr int kLobeAzimuths = 128;  // midpoint nodes in its azimuth
 constexpr int kViewPanels = 6;     // × 8 nodes in cos θ_v for the fit
+constexpr int kAnisotropicViewPanels = 3;       // × 8 nodes in cos θ_v, anisotropic fit
+constexpr int kAnisotropicAzimuthsPerBand = 2;  // × lmax + 2 nodes in φ_v, anisotropic fit
 
 Vec3 reflectZ(const Vec3& v) { return {-v[0], -v[1], v[2]}; }
 
@@ -440,9 +442,9 @@ std::vector<double> brdfMatrix(const BrdfLobe& lobe, int lmax) {
 
 std::vector<double> anisotropicBrdfMatrix(const BrdfLobe& lobe, int lmax) {
     if (lmax < 0 || lmax > kMaxLmax) throw Error("", "lmax " + std::to_string(lmax) + " is out of range");
-    const int n = shCount(lmax), nphi = 4 * lmax + 4;
+    const int n = shCount(lmax), nphi = kAnisotropicAzimuthsPerBand * lmax + 2;
     std::vector<double> mus, wmu;
-    compositeGauss(kViewPanels, mus, wmu);
+    compositeGauss(kAnisotropicViewPanels, mus, wmu);
     const std::size_t views = mus.size() * std::size_t(nphi);
     auto viewDir = [&](std::size_t k) {
         const double mu = mus[k / nphi], st = std::sqrt(std::max(0.0, 1 - mu * mu));
