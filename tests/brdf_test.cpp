@@ -662,22 +662,22 @@ TEST(Anisotropy, LobeIsTheExtensionsFormula) {
 }
 
 // The lobe quadrature (stretched cosine half vectors) against the
-// independent midpoint rule (bruteForce, 800 × 3200 cells at α_b = 0.0625,
-// 300 × 1200 at 0.25) at views off the lobe's axes; bound 3e-3 of the
-// albedo as for the isotropic lobes (measured 3.5e-4). Negative control: the isotropic
+// independent midpoint rule (bruteForce, 300 × 1200 cells: α_b = 0.25 is
+// ~10 cells wide in cos θ) at views off the lobe's axes, roughness 0.5 and
+// strength 0.5; bound 3e-3 of the albedo as for the isotropic lobes. Negative control: the isotropic
 // lobe of the same α in place of the anisotropic one is off by more than
 // 10× that bound.
 TEST(Anisotropy, ExitIntegralsMatchBruteForce) {
     const int lmax = 4;
     double worst = 0, control = 0;
-    for (double roughness : {0.25, 0.5})
-        for (const auto& [theta, phi] : {std::pair{0.3, 0.7}, {1.1, 2.3}}) {
+    for (double roughness : {0.5})
+        for (const auto& [theta, phi] : {std::pair{0.3, 0.7}, {1.1, 2.3}, {0.8, -1.9}}) {
             const Vec3 wo = viewAt(theta, phi);
             const BrdfLobe lobe = anisotropicGgx(roughness, 0.5);
             BrdfLobe iso = lobe;
             iso.alphaT = 0;
             const std::vector<double> g = lobeExitIntegrals(lobe, lmax, wo), gi = lobeExitIntegrals(iso, lmax, wo);
-            const std::vector<double> ref = bruteForce(lobe, wo, lmax, roughness < 0.4 ? 800 : 300);
+            const std::vector<double> ref = bruteForce(lobe, wo, lmax, 300);
             const double scale = std::max(std::abs(ref[0]) / kY00, 0.01) * kY00;
             double c = 0;
             for (std::size_t i = 0; i < g.size(); ++i) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <numbers>
 #include <optional>
 
@@ -26,6 +27,7 @@
 #include "shbake/core/sampling.h"
 #include "shbake/core/rotation.h"
 #include "shbake/mesh/scene.h"
+#include "shbake/mesh/tangent_frame.h"
 #include "shbake/core/sh.h"
 #include "test_util.h"
 #include "fixtures.h"
@@ -909,6 +911,135 @@ TEST(GltfCameras, ViewIsTheInverseOfTheNodesWorldMatrix) {
     EXPECT_NEAR(ahead[0], 0, 1e-12);
     EXPECT_NEAR(ahead[2], -3, 1e-12);
     EXPECT_NEAR(up[1], 1, 1e-12);
+}
+
+
+// KHR_materials_anisotropy (issue 15, items 3 and 5): a white rough metal
+// sphere (roughness 0.5: α_b = 0.25, anisotropyStrength 0.5: α_t = 0.4375)
+// with TANGENT = ∂p/∂φ (horizontal, about +Y), under a band-limited light
+// toward the eye (DC 0.3 plus a Hann-windowed lmax-4 delta toward the eye,
+// positive everywhere the test looks: asserted). The renderer's pixels
+// (per-vertex B(v) in the frame (t', n × t', n), interpolated) against the
+// same interpolation of B(v) = ∫ L_4(ω) f(ω, v) max(0, n·ω) dω at the three
+// corners, integrated over 2^14 Fibonacci directions (8,192 above each
+// horizon, ~0.028 rad apart: ~9 across α_b) with the full anisotropic
+// BRDF (the lobes' eval). What remains is the method's error (the view
+// dependence band-limited to lmax 4): the bounds are the measured errors
+// with ~30% margin. Negative control: the isotropic image against the same
+// anisotropic reference fails the mean bound by far. Direction: through the
+// highlight's peak, the anisotropic image is brighter than the isotropic
+// one along the image's x (the anisotropy direction t' there) relative to
+// its y: the highlight is elongated along t', the direction of the larger
+// roughness (the microfacet normals spread along it).
+constexpr double kY00Render = 0.282094791773878;  // REFERENCE-VALUES.md
+// Measured: mean 0.54%, max 2.27% (343 pixels); ~30% margin.
+constexpr double kAnisoMeanBound = 0.007, kAnisoMaxBound = 0.03;
+// Measured 1.126 (anisotropic) over 1.000 (isotropic); a third of the effect as margin.
+constexpr double kSpreadRatio = 1.08;
+TEST(Renderer, AnisotropicGlossySphereMatchesNumericalIntegration) {
+    const int rings = 20, segments = 40, lmax = 4, n = shCount(lmax);
+    ScenePrimitive p = sphere(rings, segments);
+    for (int i = 0; i <= rings; ++i)
+        for (int j = 0; j <= segments; ++j) {
+            const double phi = 2 * kPi * j / segments;
+            p.tangents.push_back({float(-std::sin(phi)), 0.0f, float(std::cos(phi)), 1.0f});
+        }
+    const Scene scene = sceneOf({p});
+    const BrdfSpec material = parseBrdf("material");
+    const double roughness = 0.5;
+    const Anisotropy aniso{0.5, 0};
+    const std::vector<BrdfLobe> isoLobes = brdfLobes(material, roughness), anisoLobes = anisotropicLobes(isoLobes, aniso);
+    const std::vector<RGB> weights = brdfLobeWeights(material, {1, 1, 1}, 1.0);
+    std::vector<std::vector<double>> isoB, anisoB;
+    for (const BrdfLobe& l : isoLobes) isoB.push_back(brdfMatrix(l, lmax));
+    for (const BrdfLobe& l : anisoLobes) anisoB.push_back(brdfMatrix(l, lmax));
+    const std::vector<Vec3> dirs = anisotropyDirections(p, vertexTangents(p, TangentSource::Attribute), aniso.rotation);
+    const Camera cam = frameBounds(scene.boundsMin, scene.boundsMax, 30, 0, 40, 0, double(kW) / kH);
+    const std::array<double, 4> eye = cameraEye(cam);
+    const Vec3 toEye = normalized(Vec3{eye[0], eye[1], eye[2]});
+    SHCoefficients sh;
+    sh.lmax = lmax;
+    sh.rgb.assign(n, {0, 0, 0});
+    const std::vector<double> ys = evalSH(lmax, toEye[0], toEye[1], toEye[2]);
+    for (int l = 0; l <= lmax; ++l) {
+        const double hann = 0.5 * (1 + std::cos(kPi * l / (lmax + 1)));
+        for (int i = l * l; i < (l + 1) * (l + 1); ++i)
+            for (int c = 0; c < 3; ++c) sh.rgb[i][c] = hann * ys[i] + (i == 0 ? 0.3 / kY00Render : 0.0);
+    }
+    auto render = [&](const std::vector<std::vector<double>>& B, const std::vector<Vec3>* d) {
+        PrimitiveTransfer t;
+        t.lmax = lmax, t.channels = 3, t.mode = "glossy unshadowed";
+        t.glossy = makeGlossyPrimitive(lmax, p.positions, p.normals, {}, B, weights, "material", d);
+        RenderScene rs{scene, {t}, {}};
+        Renderer r(rs, RenderSettings{kW, kH, 1});
+        r.setLighting(sh);
+        return r.render(cam, identityMat3());
+    };
+    const Image anisoImg = render(anisoB, &dirs), isoImg = render(isoB, nullptr);
+    // The reference at a vertex, toward the eye, in its anisotropic frame.
+    const std::vector<Vec3> fib = fibonacciSphere(1 << 14);
+    const double dw = 4 * kPi / double(fib.size());
+    std::vector<double> radiance(fib.size());
+    for (std::size_t k = 0; k < fib.size(); ++k) {
+        const std::vector<double> y = evalSH(lmax, fib[k][0], fib[k][1], fib[k][2]);
+        double r = 0;
+        for (int i = 0; i < n; ++i) r += sh.rgb[i][0] * y[i];
+        radiance[k] = r;
+    }
+    std::map<std::uint32_t, double> cache;
+    auto reference = [&](std::uint32_t v) {
+        if (auto it = cache.find(v); it != cache.end()) return it->second;
+        const Vec3 nv = normalized(toVec3(p.normals[v])), t = dirs[v], b = shbake::cross(nv, t);
+        const V3 d3 = normalized(sub(V3{eye[0], eye[1], eye[2]}, toV3(p.positions[v])));
+        const Vec3 d{d3[0], d3[1], d3[2]};
+        const Vec3 wo = normalized(Vec3{shbake::dot(t, d), shbake::dot(b, d), std::max(shbake::dot(nv, d), 1e-3)});
+        double sum = 0;
+        for (std::size_t k = 0; k < fib.size(); ++k) {
+            const double cn = shbake::dot(nv, fib[k]);
+            if (cn <= 0) continue;
+            const Vec3 wi{shbake::dot(t, fib[k]), shbake::dot(b, fib[k]), cn};
+            double f = 0;
+            for (std::size_t q = 0; q < anisoLobes.size(); ++q) f += weights[q][0] * anisoLobes[q].eval(wi, wo);
+            sum += radiance[k] * f * cn * dw;
+        }
+        return cache[v] = sum;
+    };
+    double sum = 0, worst = 0, isoSum = 0;
+    int checked = 0;
+    for (int y = 1; y < kH; y += 2)
+        for (int x = 1; x < kW; x += 2) {
+            const auto hit = castPixel(scene, cam, kW, kH, x, y);
+            if (!hit || hit->cosView < 0.3) continue;
+            double ref = 0;
+            for (int k = 0; k < 3; ++k)
+                ref += (k == 0 ? hit->b0 : k == 1 ? hit->b1 : hit->b2) * reference(p.triangles[3 * hit->tri + k]);
+            ASSERT_GT(ref, 0) << "the band-limited lighting must be positive for relative errors";
+            const double e = std::abs(pixel(anisoImg, x, y)[0] - ref) / ref;
+            sum += e, worst = std::max(worst, e), ++checked;
+            isoSum += std::abs(pixel(isoImg, x, y)[0] - ref) / ref;
+        }
+    const double mean = sum / checked, isoMean = isoSum / checked;
+    std::printf("anisotropic white metal sphere (roughness 0.5, strength 0.5, lmax 4): rendered vs numerical integration, "
+                "mean relative error %.2f%%, max %.2f%% (%d pixels); isotropic image vs the same reference: mean %.2f%%\n",
+                100 * mean, 100 * worst, checked, 100 * isoMean);
+    EXPECT_GT(checked, 200);
+    EXPECT_LE(mean, kAnisoMeanBound);
+    EXPECT_LE(worst, kAnisoMaxBound);
+    EXPECT_GT(isoMean, 3 * kAnisoMeanBound);
+    // The highlight's shape about the isotropic image's brightest pixel.
+    int cx = 0, cy = 0;
+    for (int y = 0; y < kH; ++y)
+        for (int x = 0; x < kW; ++x)
+            if (pixel(isoImg, x, y)[0] > pixel(isoImg, cx, cy)[0]) cx = x, cy = y;
+    const int dpx = 8;
+    auto spread = [&](const Image& img) {
+        const double along = pixel(img, cx - dpx, cy)[0] + pixel(img, cx + dpx, cy)[0];
+        const double across = pixel(img, cx, cy - dpx)[0] + pixel(img, cx, cy + dpx)[0];
+        return along / across;
+    };
+    const double sa = spread(anisoImg), si = spread(isoImg);
+    std::printf("highlight at (%d, %d): (I(x +- %d) / I(y +- %d)) anisotropic %.3f, isotropic %.3f\n", cx, cy, dpx, dpx, sa, si);
+    EXPECT_GT(sa, kSpreadRatio * si);
 }
 
 }  // namespace

@@ -232,10 +232,12 @@ GlossyLmaxChoice chooseGlossyLmax(const BrdfBandEnergy& energy, double tolerance
 // anisotropicBrdfMatrix().
 std::vector<double> brdfMatrix(const BrdfLobe& lobe, int lmax);
 // The same least-squares fit with no isotropy assumed: the exit integrals
-// computed at every view node, 48 Gauss–Legendre nodes in cos θ_v × 4 lmax + 4
-// midpoint nodes in φ_v over the whole circle (exact for the normal
-// equations' Y_j Y_j', products of degree ≤ 2 lmax in φ_v); the views'
-// integrals in parallel, summed in a fixed order (thread-independent).
+// computed at every view node, 24 Gauss–Legendre nodes in cos θ_v × 2 lmax + 2
+// midpoint nodes in φ_v over the whole circle (exact in φ_v for the normal
+// equations' Y_j Y_j', of degree ≤ 2 lmax in φ_v; twice the nodes in each
+// changed the fit's error at roughness 0.5, strength 0.5, lmax 4 by < 1e-3
+// of g_0); the views' integrals in parallel, summed in a fixed order
+// (thread-independent).
 std::vector<double> anisotropicBrdfMatrix(const BrdfLobe& lobe, int lmax);
 
 // u = B y(v), u_i = Σ_j B[i n + j] Y_j(v): the lobe's exit integrals at the
