@@ -6,13 +6,17 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <numbers>
 #include <string>
+#include <functional>
+#include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <OpenImageIO/imageio.h>
 
+#include "fixtures.h"
 #include "process.h"
 #include "test_util.h"
 
@@ -174,6 +178,147 @@ TEST_F(MaterialCli, RefusesOutOfRangeExtensions) {
         EXPECT_NE(r.err.find(mesh + ": " + cause), std::string::npos) << r;
         EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r;
         EXPECT_FALSE(std::ifstream(dir_ + "/bad.glb").good());
+    }
+}
+
+
+// KHR_materials_anisotropy (brdf.h, tangent_frame.h) end to end: a UV
+// sphere written here (16 × 32, TEXCOORD_0 = (φ/2π, θ/π), with TANGENT =
+// ∂p/∂φ when `tangents`), a rough metal with anisotropy.
+std::string anisotropicSphere(const std::string& path, double strength, double rotation, bool uvs, bool tangents) {
+    constexpr double kPi = std::numbers::pi;
+    const int rings = 16, segments = 32;
+    std::vector<float> pos, nrm, uv, tan;
+    std::vector<std::uint32_t> idx;
+    for (int i = 0; i <= rings; ++i)
+        for (int j = 0; j <= segments; ++j) {
+            const double th = kPi * i / rings, ph = 2 * kPi * j / segments;
+            const float n[3] = {float(std::sin(th) * std::cos(ph)), float(std::cos(th)), float(std::sin(th) * std::sin(ph))};
+            pos.insert(pos.end(), n, n + 3), nrm.insert(nrm.end(), n, n + 3);
+            uv.insert(uv.end(), {float(double(j) / segments), float(double(i) / rings)});
+            tan.insert(tan.end(), {float(-std::sin(ph)), 0.0f, float(std::cos(ph)), 1.0f});
+        }
+    auto at = [&](int i, int j) { return std::uint32_t(i * (segments + 1) + j); };
+    for (int i = 0; i < rings; ++i)
+        for (int j = 0; j < segments; ++j) {
+            if (i > 0) idx.insert(idx.end(), {at(i, j), at(i, j + 1), at(i + 1, j)});
+            if (i < rings - 1) idx.insert(idx.end(), {at(i, j + 1), at(i + 1, j + 1), at(i + 1, j)});
+        }
+    std::string bin;
+    json views = json::array(), accessors = json::array(), attributes;
+    const std::size_t count = pos.size() / 3;
+    auto add = [&](const void* data, std::size_t bytes, const json& accessor) {
+        views.push_back({{"buffer", 0}, {"byteOffset", bin.size()}, {"byteLength", bytes}});
+        bin.append(static_cast<const char*>(data), bytes);
+        json a = accessor;
+        a["bufferView"] = views.size() - 1;
+        accessors.push_back(a);
+        return int(accessors.size() - 1);
+    };
+    attributes["POSITION"] = add(pos.data(), pos.size() * 4,
+                                 {{"componentType", 5126}, {"count", count}, {"type", "VEC3"}, {"min", {-1, -1, -1}}, {"max", {1, 1, 1}}});
+    attributes["NORMAL"] = add(nrm.data(), nrm.size() * 4, {{"componentType", 5126}, {"count", count}, {"type", "VEC3"}});
+    if (uvs) attributes["TEXCOORD_0"] = add(uv.data(), uv.size() * 4, {{"componentType", 5126}, {"count", count}, {"type", "VEC2"}});
+    if (tangents) attributes["TANGENT"] = add(tan.data(), tan.size() * 4, {{"componentType", 5126}, {"count", count}, {"type", "VEC4"}});
+    const int indices = add(idx.data(), idx.size() * 4, {{"componentType", 5125}, {"count", idx.size()}, {"type", "SCALAR"}});
+    json material = {{"pbrMetallicRoughness", {{"roughnessFactor", 0.4}, {"metallicFactor", 1.0}}}};
+    if (strength >= 0)
+        material["extensions"] = {{"KHR_materials_anisotropy", {{"anisotropyStrength", strength}, {"anisotropyRotation", rotation}}}};
+    const json doc = {{"asset", {{"version", "2.0"}}},
+                      {"extensionsUsed", strength >= 0 ? json::array({"KHR_materials_anisotropy"}) : json::array()},
+                      {"scene", 0},
+                      {"scenes", {{{"nodes", {0}}}}},
+                      {"nodes", {{{"mesh", 0}}}},
+                      {"materials", {material}},
+                      {"meshes", {{{"primitives", {{{"attributes", attributes}, {"indices", indices}, {"material", 0}}}}}}},
+                      {"buffers", {{{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + shbake::fixtures::base64(bin)}}}},
+                      {"bufferViews", views},
+                      {"accessors", accessors}};
+    writeFile(path, doc.dump());
+    return path;
+}
+
+// The bake states the anisotropy, the tangent source (TANGENT when present,
+// else TEXCOORD_0) and the anisotropic lobes; evaluate renders it
+// differently from the isotropic material (measured 3.4% apart, relativeL1;
+// bound 1%) and the same whichever source gave the same tangents (TANGENT
+// = ∂p/∂φ, the UVs' ∂p/∂u direction: measured 0.1% apart, bound 0.5%).
+TEST_F(MaterialCli, AnisotropyIsBakedStatedAndRendered) {
+    std::vector<std::vector<float>> images;
+    for (const auto& [name, strength, tangents] :
+         {std::tuple{"aniso-uv", 0.6, false}, {"aniso-tangent", 0.6, true}, {"aniso-none", -1.0, false}}) {
+        const std::string mesh = anisotropicSphere(dir_ + "/" + name + ".gltf", strength, 0.0, true, tangents);
+        const std::string baked = mesh + ".out.gltf", image = mesh + ".exr";
+        const Result p = cli({"-q", "prt", mesh, "-o", baked, "--brdf", "material", "--transfer", "unshadowed", "--lmax", "3"});
+        ASSERT_EQ(p.status, 0) << p;
+        const json brdf = json::parse(readFile(baked))["meshes"][0]["primitives"][0]["extras"]["shbake"]["brdf"];
+        if (strength > 0) {
+            EXPECT_DOUBLE_EQ(brdf["anisotropyStrength"].get<double>(), 0.6f) << brdf;
+            EXPECT_DOUBLE_EQ(brdf["anisotropyRotation"].get<double>(), 0.0) << brdf;
+            EXPECT_EQ(brdf["tangentSource"], tangents ? "TANGENT" : "TEXCOORD_0") << brdf;
+            EXPECT_NE(brdf["lobes"][1].get<std::string>().find("D_GGX_anisotropic"), std::string::npos) << brdf;
+            EXPECT_TRUE(brdf.contains("anisotropyEquation")) << brdf;
+        } else {
+            EXPECT_EQ(brdf["anisotropyStrength"], 0.0) << brdf;
+            EXPECT_EQ(brdf["tangentSource"], "none") << brdf;
+        }
+        const Result e = cli({"-q", "evaluate", baked, "--light", shbake::test::samplePath("sky.exr"), "--size", "48x48",
+                              "--background", "transparent", "--yaw", "30", "-o", image});
+        ASSERT_EQ(e.status, 0) << e;
+        images.push_back(readRgba(image));
+    }
+    const double sources = relativeL1(images[0], images[1]), apart = relativeL1(images[0], images[2]);
+    std::printf("anisotropy 0.6: TEXCOORD_0 vs TANGENT frames %.4f apart, anisotropic vs isotropic %.4f\n", sources, apart);
+    EXPECT_LT(sources, 0.005);
+    EXPECT_GT(apart, 0.01);
+}
+
+// evaluate refuses glossy transfer whose anisotropy is not the material's
+// (the file edited after the bake, or a bake without the members) or is
+// malformed: one line naming the file and the primitive, no image.
+TEST_F(MaterialCli, EvaluateRefusesStaleAnisotropy) {
+    const std::string mesh = anisotropicSphere(dir_ + "/stale.gltf", 0.6, 0.0, true, false), baked = mesh + ".out.gltf";
+    const Result p = cli({"-q", "prt", mesh, "-o", baked, "--brdf", "material", "--transfer", "unshadowed", "--lmax", "2"});
+    ASSERT_EQ(p.status, 0) << p;
+    const json doc = json::parse(readFile(baked));
+    const std::vector<std::pair<std::function<void(json&)>, std::string>> edits = {
+        {[](json& d) { d["materials"][0]["extensions"]["KHR_materials_anisotropy"]["anisotropyStrength"] = 0.3; },
+         "glossy transfer baked with anisotropyStrength 0.6, anisotropyRotation 0; the material has 0.3, 0: bake again"},
+        {[](json& d) { d["meshes"][0]["primitives"][0]["extras"]["shbake"]["brdf"].erase("anisotropyStrength"); },
+         "glossy transfer baked without KHR_materials_anisotropy, but the material has anisotropyStrength 0.6: bake again"},
+        {[](json& d) { d["meshes"][0]["primitives"][0]["extras"]["shbake"]["brdf"]["anisotropyStrength"] = 2; },
+         "brdf.anisotropyStrength is not a number in 0..1"},
+        {[](json& d) { d["meshes"][0]["primitives"][0]["extras"]["shbake"]["brdf"]["tangentSource"] = "TANGENT"; },
+         "tangent frame was baked from TANGENT, the primitive's now comes from TEXCOORD_0: bake again"}};
+    int k = 0;
+    for (const auto& [edit, cause] : edits) {
+        json d = doc;
+        edit(d);
+        const std::string path = dir_ + "/stale" + std::to_string(k++) + ".gltf", image = path + ".exr";
+        writeFile(path, d.dump());
+        const Result e = cli({"evaluate", path, "--light", shbake::test::samplePath("sky.exr"), "--size", "16x16", "-o", image});
+        EXPECT_EQ(e.status, 1) << e;
+        EXPECT_NE(e.err.find(path + ": meshes[0].primitives[0]"), std::string::npos) << e;
+        EXPECT_NE(e.err.find(cause), std::string::npos) << e;
+        EXPECT_EQ(std::count(e.err.begin(), e.err.end(), '\n'), 1) << e;
+        EXPECT_FALSE(std::ifstream(image).good());
+    }
+}
+
+// prt refuses anisotropy outside 0..1 and a primitive with neither TANGENT
+// nor TEXCOORD_0 (issue 15 item 7): one line, nothing written.
+TEST_F(MaterialCli, RefusesAnisotropyWithoutATangentFrame) {
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {anisotropicSphere(dir_ + "/strong.gltf", 1.5, 0.0, true, false),
+         "materials[0].extensions.KHR_materials_anisotropy.anisotropyStrength is 1.5, outside 0..1"},
+        {anisotropicSphere(dir_ + "/bare.gltf", 0.5, 0.0, false, false),
+         "meshes[0].primitives[0]: KHR_materials_anisotropy needs a tangent frame, and the primitive has neither TANGENT nor TEXCOORD_0"}};
+    for (const auto& [mesh, cause] : cases) {
+        const Result r = cli({"prt", mesh, "-o", dir_ + "/refused.glb", "--brdf", "material"});
+        EXPECT_EQ(r.status, 1) << r;
+        EXPECT_NE(r.err.find(mesh + ": " + cause), std::string::npos) << r;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r;
+        EXPECT_FALSE(std::ifstream(dir_ + "/refused.glb").good());
     }
 }
 

@@ -756,6 +756,28 @@ const std::vector<Entry>& entries() {
                  t.doc["materials"] = {{{"extensions", {{"KHR_materials_ior", {{"ior", 0.5}}}}}}};
                  t.doc["meshes"][0]["primitives"][0]["material"] = 0;
              });
+        // KHR_materials_anisotropy outside its range (README: strength 0..1),
+        // and anisotropy on a primitive with neither TANGENT nor TEXCOORD_0
+        // (issue 15 item 7: no tangent frame for the anisotropy direction):
+        // prt bakes glossy transfer (roughness 0.5) and needs the frame;
+        // evaluate and report do not bake glossy transfer of it.
+        mesh({"gltf-material-anisotropy-strong.gltf", Kind::Gltf, E::Error, {"anisotropyStrength is 1.5, outside 0..1"},
+              "a material with KHR_materials_anisotropy anisotropyStrength 1.5", {{"info", E::Reads}}},
+             [](Gltf& t) {
+                 t.doc["materials"] = {{{"extensions", {{"KHR_materials_anisotropy", {{"anisotropyStrength", 1.5}}}}}}};
+                 t.doc["meshes"][0]["primitives"][0]["material"] = 0;
+             });
+        mesh({"gltf-anisotropy-no-tangent-frame.gltf", Kind::Gltf, E::Error,
+              {"meshes[0].primitives[0]: KHR_materials_anisotropy needs a tangent frame"},
+              "anisotropy 0.5 on a primitive without TANGENT or TEXCOORD_0",
+              {{"info", E::Reads}, {"evaluate", E::Survives}, {"report", E::Survives}}},
+             [](Gltf& t) {
+                 t.doc["materials"] = {{{"pbrMetallicRoughness", {{"roughnessFactor", 0.5}, {"metallicFactor", 1.0}}},
+                                        {"extensions", {{"KHR_materials_anisotropy", {{"anisotropyStrength", 0.5}}}}}}};
+                 t.doc["meshes"][0]["primitives"][0]["material"] = 0;
+                 t.doc["meshes"][0]["primitives"][0]["attributes"].erase("TEXCOORD_0");
+                 t.doc["meshes"][0]["primitives"][0]["attributes"].erase("TANGENT");
+             });
         // Glossy transfer (issue 15): the matrices a glossy-matrices
         // primitive names (lmax 1: 4 × 4 per vertex, 64 floats) are short, hold
         // a NaN, or claim an lmax above 8. Only evaluate reads them; prt bakes
