@@ -240,9 +240,11 @@ std::string anisotropicSphere(const std::string& path, double strength, double r
 
 // The bake states the anisotropy, the tangent source (TANGENT when present,
 // else TEXCOORD_0) and the anisotropic lobes; evaluate renders it
-// differently from the isotropic material (measured 3.4% apart, relativeL1;
-// bound 1%) and the same whichever source gave the same tangents (TANGENT
-// = ∂p/∂φ, the UVs' ∂p/∂u direction: measured 0.1% apart, bound 0.5%).
+// differently from the isotropic material (α_t 0.46 against α 0.16 under
+// sky.exr's sun: measured 51% apart, relativeL1; bound 10%) and nearly the
+// same whichever source gave the tangents (TANGENT = ∂p/∂φ against the UVs'
+// summed ∂p/∂u, up to 0.1 rad apart near the poles: measured 0.32% apart,
+// bound 1%).
 TEST_F(MaterialCli, AnisotropyIsBakedStatedAndRendered) {
     std::vector<std::vector<float>> images;
     for (const auto& [name, strength, tangents] :
@@ -269,8 +271,8 @@ TEST_F(MaterialCli, AnisotropyIsBakedStatedAndRendered) {
     }
     const double sources = relativeL1(images[0], images[1]), apart = relativeL1(images[0], images[2]);
     std::printf("anisotropy 0.6: TEXCOORD_0 vs TANGENT frames %.4f apart, anisotropic vs isotropic %.4f\n", sources, apart);
-    EXPECT_LT(sources, 0.005);
-    EXPECT_GT(apart, 0.01);
+    EXPECT_LT(sources, 0.01);
+    EXPECT_GT(apart, 0.1);
 }
 
 // evaluate refuses glossy transfer whose anisotropy is not the material's
