@@ -41,10 +41,11 @@ ScenePrimitive uvSphere(int rings, int segments) {
 
 }  // namespace
 
-// From UVs: away from the poles (rings 2..14) the summed ∂p/∂u of a
-// vertex's triangles is the analytic direction up to the tessellation's
-// asymmetry (the diagonals: measured 0.032 rad at 16 × 32; bound 0.05;
-// next to the poles 0.096, not asserted), and b = w n × t points up the
+// From UVs: away from the poles (rings 2..14) and the UV seam (columns 0
+// and 32, whose triangles lie on one side: their chords tilt ∂p/∂u by up
+// to Δφ/2 = 0.098 rad, not asserted) the summed ∂p/∂u of a vertex's
+// triangles is the analytic direction up to the diagonals' asymmetry
+// (measured 0.032 rad at 16 × 32; bound 0.05), and b = w n × t points up the
 // image (−∂p/∂v, toward +y here). Negative control: the analytic tangent
 // turned by 0.2 rad about n fails the same bound.
 TEST(TangentFrame, FromTexcoordsIsTheSurfacesUDerivative) {
@@ -54,7 +55,7 @@ TEST(TangentFrame, FromTexcoordsIsTheSurfacesUDerivative) {
     const std::vector<std::array<double, 4>> t = vertexTangents(p, TangentSource::Texcoord);
     double worst = 0;
     for (int i = 2; i < rings - 1; ++i)
-        for (int j = 0; j <= segments; ++j) {
+        for (int j = 1; j < segments; ++j) {
             const std::size_t v = std::size_t(i) * (segments + 1) + j;
             const double phi = 2 * kPi * j / segments;
             const Vec3 expect{-std::sin(phi), 0, std::cos(phi)}, got{t[v][0], t[v][1], t[v][2]};
