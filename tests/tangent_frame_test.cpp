@@ -45,7 +45,7 @@ ScenePrimitive uvSphere(int rings, int segments) {
 // and 32, whose triangles lie on one side: their chords tilt ∂p/∂u by up
 // to Δφ/2 = 0.098 rad, not asserted) the summed ∂p/∂u of a vertex's
 // triangles is the analytic direction up to the diagonals' asymmetry
-// (measured 0.032 rad at 16 × 32; bound 0.05), and b = w n × t points up the
+// (measured 0.014 rad at 16 × 32; bound 0.05), and b = w n × t points up the
 // image (−∂p/∂v, toward +y here). Negative control: the analytic tangent
 // turned by 0.2 rad about n fails the same bound.
 TEST(TangentFrame, FromTexcoordsIsTheSurfacesUDerivative) {
