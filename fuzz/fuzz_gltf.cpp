@@ -11,6 +11,7 @@
 #include "shbake/core/error.h"
 #include "shbake/mesh/gltf.h"
 #include "shbake/mesh/scene.h"
+#include "shbake/mesh/tangent_frame.h"
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
     shbake::fuzz::quietOpenImageIO();
@@ -26,6 +27,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         const shbake::Scene scene = shbake::loadScene(doc, {.loadTextures = true});
         for (const shbake::ScenePrimitive& p : scene.primitives)
             for (std::uint32_t t = 0; t < p.triangles.size() / 3; ++t) (void)shbake::albedoAt(scene, p, t, 0.25f, 0.25f);
+        for (const shbake::ScenePrimitive& p : scene.primitives)  // KHR_materials_anisotropy's tangent frames
+            if (p.anisotropyStrength > 0) (void)shbake::vertexTangents(p, shbake::tangentSourceOf(p, path, "primitive"));
         shbake::writeGltfWithAttributes(doc, {}, nlohmann::json::object(), (shbake::fuzz::folder() / "out.glb").string());
     } catch (const shbake::Error&) {
     }

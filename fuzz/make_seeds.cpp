@@ -324,6 +324,15 @@ int main(int argc, char** argv) {
             save(gltf / "tetra-texture.gltf", embedded(d, t.bin));
         }
         {
+            // KHR_materials_anisotropy on a rough metal: its tangent frame from TEXCOORD_0 (tangent_frame.h).
+            json d = t.doc;
+            d["extensionsUsed"] = {"KHR_materials_anisotropy"};
+            d["materials"] = {{{"pbrMetallicRoughness", {{"roughnessFactor", 0.5}, {"metallicFactor", 1.0}}},
+                               {"extensions", {{"KHR_materials_anisotropy", {{"anisotropyStrength", 0.6}, {"anisotropyRotation", 0.3}}}}}}};
+            d["meshes"][0]["primitives"][0]["material"] = 0;
+            save(gltf / "tetra-anisotropy.gltf", embedded(d, t.bin));
+        }
+        {
             // One mesh drawn by two nodes, one a child with a matrix, one mirrored.
             json d = t.doc;
             d["nodes"] = {{{"name", "a"}, {"mesh", 0}, {"translation", {3, 0, 0}}, {"rotation", {0, 0.7071068, 0, 0.7071068}}, {"children", {1}}},
