@@ -20,7 +20,7 @@
 // rounding (the image of a frame may depend on that history by as much;
 // on the threads, never). S_c keeps the nonzero entries only: an
 // isotropic lobe couples equal m alone (85 of the 625 entries at lmax 4;
-// an anisotropic one, the four mirror-symmetry classes of (l, m), more);
+// an anisotropic one more: 171 at roughness 0.5, strength 0.5 in brdf_test);
 // entries below 1e-12 of the largest are the fit's round-off and dropped.
 // The loops run over blocks of kGlossyBlock vertices along contiguous floats
 // (a vertex per vector lane; vectorised without reassociating anything):
