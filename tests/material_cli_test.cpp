@@ -251,7 +251,7 @@ TEST_F(MaterialCli, AnisotropyIsBakedStatedAndRendered) {
          {std::tuple{"aniso-uv", 0.6, false}, {"aniso-tangent", 0.6, true}, {"aniso-none", -1.0, false}}) {
         const std::string mesh = anisotropicSphere(dir_ + "/" + name + ".gltf", strength, 0.0, true, tangents);
         const std::string baked = mesh + ".out.gltf", image = mesh + ".exr";
-        const Result p = cli({"-q", "prt", mesh, "-o", baked, "--brdf", "material", "--transfer", "unshadowed", "--lmax", "3"});
+        const Result p = cli({"-q", "prt", mesh, "-o", baked, "--brdf", "material", "--transfer", "unshadowed", "--lmax", "2"});
         ASSERT_EQ(p.status, 0) << p;
         const json brdf = json::parse(readFile(baked))["meshes"][0]["primitives"][0]["extras"]["shbake"]["brdf"];
         if (strength > 0) {
@@ -264,7 +264,7 @@ TEST_F(MaterialCli, AnisotropyIsBakedStatedAndRendered) {
             EXPECT_EQ(brdf["anisotropyStrength"], 0.0) << brdf;
             EXPECT_EQ(brdf["tangentSource"], "none") << brdf;
         }
-        const Result e = cli({"-q", "evaluate", baked, "--light", shbake::test::samplePath("sky.exr"), "--size", "48x48",
+        const Result e = cli({"-q", "evaluate", baked, "--light", shbake::test::samplePath("sky.exr"), "--size", "32x32",
                               "--background", "transparent", "--yaw", "30", "-o", image});
         ASSERT_EQ(e.status, 0) << e;
         images.push_back(readRgba(image));

@@ -945,11 +945,14 @@ TEST(Renderer, AnisotropicGlossySphereMatchesNumericalIntegration) {
             p.tangents.push_back({float(-std::sin(phi)), 0.0f, float(std::cos(phi)), 1.0f});
         }
     const Scene scene = sceneOf({p});
-    const BrdfSpec material = parseBrdf("material");
+    // White metal: base colour 1, metallic 1, so F0 = F90 = 1, the diffuse
+    // lobe's weight is 0 and the two GGX lobes (1 − s) D V + s D V sum to
+    // the one lobe D V (no Fresnel factor), fitted once.
     const double roughness = 0.5;
     const Anisotropy aniso{0.5, 0};
-    const std::vector<BrdfLobe> isoLobes = brdfLobes(material, roughness), anisoLobes = anisotropicLobes(isoLobes, aniso);
-    const std::vector<RGB> weights = brdfLobeWeights(material, {1, 1, 1}, 1.0);
+    const std::vector<BrdfLobe> isoLobes{BrdfLobe{LobeShape::Ggx, LobeFresnel::None, 0, roughness * roughness}};
+    const std::vector<BrdfLobe> anisoLobes = anisotropicLobes(isoLobes, aniso);
+    const std::vector<RGB> weights{RGB{1, 1, 1}};
     std::vector<std::vector<double>> isoB, anisoB;
     for (const BrdfLobe& l : isoLobes) isoB.push_back(brdfMatrix(l, lmax));
     for (const BrdfLobe& l : anisoLobes) anisoB.push_back(brdfMatrix(l, lmax));
