@@ -759,18 +759,19 @@ const std::vector<Entry>& entries() {
         // KHR_materials_anisotropy outside its range (README: strength 0..1),
         // and anisotropy on a primitive with neither TANGENT nor TEXCOORD_0
         // (issue 15 item 7: no tangent frame for the anisotropy direction):
-        // prt bakes glossy transfer (roughness 0.5) and needs the frame;
-        // evaluate and report do not bake glossy transfer of it.
+        // the corpus's prt bakes diffuse transfer (no --brdf), which needs no
+        // frame, and evaluate and report read no glossy transfer of it, so
+        // every command must read it (material_cli_test has prt --brdf
+        // material refuse it).
         mesh({"gltf-material-anisotropy-strong.gltf", Kind::Gltf, E::Error, {"anisotropyStrength is 1.5, outside 0..1"},
               "a material with KHR_materials_anisotropy anisotropyStrength 1.5", {{"info", E::Reads}}},
              [](Gltf& t) {
                  t.doc["materials"] = {{{"extensions", {{"KHR_materials_anisotropy", {{"anisotropyStrength", 1.5}}}}}}};
                  t.doc["meshes"][0]["primitives"][0]["material"] = 0;
              });
-        mesh({"gltf-anisotropy-no-tangent-frame.gltf", Kind::Gltf, E::Error,
-              {"meshes[0].primitives[0]: KHR_materials_anisotropy needs a tangent frame"},
+        mesh({"gltf-anisotropy-no-tangent-frame.gltf", Kind::Gltf, E::Survives, {},
               "anisotropy 0.5 on a primitive without TANGENT or TEXCOORD_0",
-              {{"info", E::Reads}, {"evaluate", E::Survives}, {"report", E::Survives}}},
+              {{"info", E::Reads}, {"prt", E::Reads}}},
              [](Gltf& t) {
                  t.doc["materials"] = {{{"pbrMetallicRoughness", {{"roughnessFactor", 0.5}, {"metallicFactor", 1.0}}},
                                         {"extensions", {{"KHR_materials_anisotropy", {{"anisotropyStrength", 0.5}}}}}}};
