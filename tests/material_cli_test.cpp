@@ -241,9 +241,9 @@ std::string anisotropicSphere(const std::string& path, double strength, double r
 // The bake states the anisotropy, the tangent source (TANGENT when present,
 // else TEXCOORD_0) and the anisotropic lobes; evaluate renders it
 // differently from the isotropic material (α_t 0.46 against α 0.16 under
-// sky.exr's sun: measured 51% apart, relativeL1; bound 10%) and nearly the
+// sky.exr's sun: measured 44% apart at lmax 2, 32², relativeL1; bound 10%) and nearly the
 // same whichever source gave the tangents (TANGENT = ∂p/∂φ against the UVs'
-// summed ∂p/∂u, up to 0.1 rad apart near the poles: measured 0.32% apart,
+// summed ∂p/∂u, up to 0.1 rad apart near the poles: measured 0.15% apart,
 // bound 1%).
 TEST_F(MaterialCli, AnisotropyIsBakedStatedAndRendered) {
     std::vector<std::vector<float>> images;
