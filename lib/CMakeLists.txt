@@ -42,6 +42,7 @@ add_library(shbake SHARED
   src/transfer/texel_glossy.cpp
   src/mesh/texel_format.cpp
   src/transfer/brdf.cpp
+  src/transfer/brdf_table.cpp
   src/transfer/merl.cpp
   src/transfer/glossy_transfer.cpp
   src/mesh/gltf_write.cpp

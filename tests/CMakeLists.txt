@@ -23,7 +23,7 @@ add_dependencies(shbake_test_util shbake-cli shbake_launcher)
 
 # Unit tests mirror lib modules (tests/<module>_test.cpp); CLI tests drive the
 # installed-layout binary through tests/cli_test.cpp.
-set(SHBAKE_UNIT_TESTS math transfer_format sh rotation layout probe colour image projection window irradiance coefficients matrix gltf output presets render scene sampling raytrace transfer brdf glossy_transfer glossy_quality report hardcases meshopt sun basis render_lights volume volume_medium texel prefilter gltf_lights)
+set(SHBAKE_UNIT_TESTS math transfer_format sh rotation layout probe colour image projection window irradiance coefficients matrix gltf output presets render scene sampling raytrace transfer brdf glossy_transfer glossy_quality report hardcases meshopt sun basis brdf_table glossy_material render_lights volume volume_medium texel prefilter gltf_lights)
 foreach(t ${SHBAKE_UNIT_TESTS})
   add_executable(${t}_test ${t}_test.cpp)
   target_link_libraries(${t}_test PRIVATE shbake_test_util TBB::tbb GTest::gtest_main)
@@ -45,7 +45,13 @@ target_include_directories(image_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
 # render_test builds glossy transfer the renderer reads (lib/src/render/render_glossy.h,
 # compiled in: the render plugin exports its entry point only).
 target_include_directories(render_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
-target_sources(render_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src/render/render_glossy.cpp)
+target_sources(render_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src/render/render_glossy.cpp
+  ${PROJECT_SOURCE_DIR}/lib/src/render/render_material.cpp)
+# glossy_material_test reads textured glossy materials as the renderer does
+# (render_glossy.h, render_material.h; compiled in, as for render_test).
+target_include_directories(glossy_material_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
+target_sources(glossy_material_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src/render/render_glossy.cpp
+  ${PROJECT_SOURCE_DIR}/lib/src/render/render_material.cpp)
 # texel_test decodes the texel PNGs with the library's private reader.
 target_include_directories(texel_test PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
 # The longest first when ctest has no timings of its own (a clean clone), so

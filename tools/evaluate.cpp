@@ -175,6 +175,8 @@ RenderScene loadRenderScene(const EvaluateSettings& s, const Context& ctx, std::
     if (const std::vector<std::string> stale = staleTransferMetadata(doc); !stale.empty())
         throw Error(s.mesh, "stale transfer metadata: " + stale.front() + " (bake again with shbake prt)");
     rs.transfer = gltfTransfer(doc, rs.scene);
+    for (const PrimitiveTransfer& t : rs.transfer)
+        for (const std::string& w : t.warnings) ctx.warn(w);
     rs.cameras = gltfCameras(doc);
     return rs;
 }

@@ -400,8 +400,9 @@ struct Builder {
     }
 
     // `srgb`: undo the sRGB transfer function (base colour), else keep the
-    // codes' linear values (normal maps, glTF 2.0 §3.9.3).
-    bool decode(int t, SceneTexture& out, std::string& why, bool srgb) const {
+    // codes' linear values (normal maps, glTF 2.0 §3.9.3); `alpha`: the
+    // alpha channel (1 where the image has none) in all three of rgb.
+    bool decode(int t, SceneTexture& out, std::string& why, bool srgb, bool alpha = false) const {
         const tinygltf::Texture& texture = model.textures[t];
         if (texture.sampler >= 0 && texture.sampler < int(model.samplers.size())) {
             out.wrapS = model.samplers[texture.sampler].wrapS;
@@ -463,12 +464,22 @@ struct Builder {
             return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
         };
         for (size_t i = 0; i < size_t(spec.width) * spec.height; ++i)
-            for (int c = 0; c < 3; ++c) out.rgb[3 * i + c] = linear(px[i * stride + std::min(c, channels - 1)]);
+            for (int c = 0; c < 3; ++c)
+                out.rgb[3 * i + c] = alpha ? (stride >= 4 ? px[i * stride + 3] : 1.0f) : linear(px[i * stride + std::min(c, channels - 1)]);
         return true;
     }
 };
 
 }  // namespace
+
+bool decodeSceneTexture(const GltfModel& gm, int texture, bool srgb, bool alpha, SceneTexture& out, std::string& why) {
+    if (texture < 0 || texture >= int(gm.model.textures.size())) {
+        why = "no such texture";
+        return false;
+    }
+    const Builder b{gm, gm.model, Reader(gm), {}};
+    return b.decode(texture, out, why, srgb, alpha);
+}
 
 Scene loadScene(const GltfDocument& doc, const SceneOptions& options) {
     const GltfModel& gm = doc.model();

@@ -1,4 +1,5 @@
 #include "render/render_glossy.h"
+#include "render/render_material.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,6 +10,7 @@
 #include <tbb/parallel_for.h>
 
 #include "shbake/transfer/brdf.h"
+#include "shbake/transfer/brdf_table.h"
 #include "shbake/core/error.h"
 #include "shbake/transfer/glossy_transfer.h"
 #include "shbake/core/sampling.h"
@@ -20,7 +22,7 @@ namespace shbake {
 
 std::shared_ptr<const GlossyPrimitive> gltfGlossyTransfer(const GltfModel& gm, const nlohmann::json& conventions,
                                                           const ScenePrimitive& sp, const std::string& path,
-                                                          const std::string& where) {
+                                                          const std::string& where, BrdfMatrixCache* cache) {
     const GlossyLayout layout = glossyLayoutOf(conventions, path, where);
     if (layout.lmax > kMaxGlossyLmax)
         throw Error(path, where + ": glossy transfer of lmax " + std::to_string(layout.lmax) + " (at most " +
@@ -52,16 +54,23 @@ std::shared_ptr<const GlossyPrimitive> gltfGlossyTransfer(const GltfModel& gm, c
                                  ? (*brdfJ)["roughnessFactor"].get<double>()
                                  : sp.roughnessFactor;
     const DielectricSpecular dielectric = dielectricSpecularOf(*brdfJ, dielectricSpecular(sp));  // as baked, else the material's
+    std::vector<std::string> warnings;
+    auto textured = glossyVertexLobes(gm, sp, spec, roughness, dielectric, layout.lmax, path, where, warnings, cache);
     std::vector<std::vector<double>> lobes;
-    for (const BrdfLobe& lobe : brdfLobes(spec, roughness, dielectric, sp.metallicFactor))
-        lobes.push_back(brdfMatrix(lobe, layout.lmax));
-    return makeGlossyPrimitive(layout.lmax, sp.positions, sp.normals, M, lobes,
-                               brdfLobeWeights(spec, {sp.baseColorFactor[0], sp.baseColorFactor[1], sp.baseColorFactor[2]},
-                                               sp.metallicFactor, dielectric),
-                               brdfName(spec));
+    if (!textured)
+        for (const BrdfLobe& lobe : brdfLobes(spec, roughness, dielectric, sp.metallicFactor))
+            lobes.push_back(cache ? cache->matrix(lobe, layout.lmax) : brdfMatrix(lobe, layout.lmax));
+    auto out = makeGlossyPrimitive(layout.lmax, sp.positions, sp.normals, M, lobes,
+                                   textured ? std::vector<RGB>{}
+                                            : brdfLobeWeights(spec, {sp.baseColorFactor[0], sp.baseColorFactor[1], sp.baseColorFactor[2]},
+                                                              sp.metallicFactor, dielectric),
+                                   brdfName(spec));
+    out->warnings = textured ? textured->warnings : warnings;
+    out->vertexLobes = std::move(textured);
+    return out;
 }
 
-std::shared_ptr<const GlossyPrimitive> makeGlossyPrimitive(int lmax, const std::vector<Float3>& positions,
+std::shared_ptr<GlossyPrimitive> makeGlossyPrimitive(int lmax, const std::vector<Float3>& positions,
                                                            const std::vector<Float3>& normals, const std::vector<float>& M,
                                                            const std::vector<std::vector<double>>& lobes,
                                                            const std::vector<RGB>& weights, const std::string& brdf) {
@@ -176,6 +185,12 @@ void blockLobe(const GlossyPrimitive& g, std::size_t block, const std::array<dou
     std::array<float, shCount(kMaxGlossyLmax) * kGlossyBlock> y{};
     for (std::size_t q = 0; q < count; ++q)
         for (int j = 0; j < n; ++j) y[std::size_t(j) * K + q] = float(yv[q * n + j]);
+    if (g.vertexLobes) {  // a textured material: per-vertex lobes (render_material.h)
+        std::array<float, 3 * shCount(kMaxGlossyLmax) * kGlossyBlock> ub{};
+        glossyVertexLobeIntegrals(*g.vertexLobes, block, n, y.data(), ub.data());
+        for (std::size_t e = 0; e < 3 * std::size_t(n); ++e) load8(u[e], &ub[e * K]);
+        return;
+    }
     for (const GlossyLobeEntry& e : g.lobe) {
         F8 yj;
         load8(yj, &y[std::size_t(e.j) * K]);

@@ -44,6 +44,8 @@
 namespace shbake {
 
 struct GltfModel;
+struct GlossyVertexLobes;  // render_material.h
+class BrdfMatrixCache;     // shbake/transfer/brdf_table.h
 
 constexpr std::size_t kGlossyBlock = 8;
 
@@ -64,6 +66,9 @@ struct GlossyPrimitive {
     std::vector<std::array<Float3, 3>> frames;  // (t, b, n) per vertex
     std::vector<GlossyLobeEntry> lobe;          // S_c's nonzero entries, row-major order
     std::string brdf;                           // brdfName()
+    // A textured material (render_material.h): per-vertex lobes in place of S_c; null otherwise.
+    std::shared_ptr<const GlossyVertexLobes> vertexLobes;
+    std::vector<std::string> warnings;          // textures not applied, one line each
     // glossyVertexRadiance's caches (the mutex lets renderers share the
     // primitive): z_c of eye viewEye at view[(b 3 n + c n + j) kGlossyBlock + q],
     // t_c of lighting litL (L_c as used, 3 n floats) at lit[(b 3 n + c n + i)
@@ -78,16 +83,17 @@ struct GlossyPrimitive {
 // baked matrices M_p (vertex-major, row-major n × n, one or three a vertex
 // (glossy_transfer.h); empty for M_p = I), and
 // the BRDF's lobe matrices B_k (brdfMatrix()) with their weights w_k.
-std::shared_ptr<const GlossyPrimitive> makeGlossyPrimitive(int lmax, const std::vector<Float3>& positions,
+std::shared_ptr<GlossyPrimitive> makeGlossyPrimitive(int lmax, const std::vector<Float3>& positions,
                                                            const std::vector<Float3>& normals, const std::vector<float>& M,
                                                            const std::vector<std::vector<double>>& lobes,
                                                            const std::vector<RGB>& weights, const std::string& brdf);
 
 // The glossy transfer of scene primitive `sp` from its conventions (encoding
-// glossy-matrices). Throws Error(path, …) naming `where` on a malformed one.
+// glossy-matrices), its material's textures applied (render_material.h);
+// the lobe matrices through `cache` when given. Throws Error(path, …) naming `where` on a malformed one.
 std::shared_ptr<const GlossyPrimitive> gltfGlossyTransfer(const GltfModel& gm, const nlohmann::json& conventions,
                                                           const ScenePrimitive& sp, const std::string& path,
-                                                          const std::string& where);
+                                                          const std::string& where, BrdfMatrixCache* cache = nullptr);
 
 // The camera's eye in the world (perspective), or for an orthographic one
 // the unit direction toward it (w = 0).

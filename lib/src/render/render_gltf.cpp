@@ -3,6 +3,7 @@
 #include <cstring>
 
 #include "render/render_glossy.h"
+#include "shbake/transfer/brdf_table.h"
 #include "shbake/core/error.h"
 #include "shbake/render/render.h"
 #include "shbake/core/sh.h"
@@ -70,6 +71,7 @@ std::vector<PrimitiveTransfer> gltfTransfer(const GltfDocument& doc, const Scene
     const std::string& path = doc.path();
     const json* assetConventions = findTransferConventions(at(at(gm.doc, "asset"), "extras"));
     std::vector<PrimitiveTransfer> out(scene.primitives.size());
+    BrdfMatrixCache lobeMatrices;  // glossy primitives that share lobes compute them once
     for (std::size_t k = 0; k < scene.primitives.size(); ++k) {
         const ScenePrimitive& sp = scene.primitives[k];
         if (sp.mesh < 0 || sp.mesh >= int(model.meshes.size()) || sp.primitive < 0 ||
@@ -88,6 +90,7 @@ std::vector<PrimitiveTransfer> gltfTransfer(const GltfDocument& doc, const Scene
         if (conventions && isTexelGlossy(*conventions)) {  // render_texel_glossy.h
             PrimitiveTransfer t;
             t.texels = gltfTexelGlossyTransfer(gm, *conventions, scene, k, path, where);
+            t.warnings = t.texels->glossy->warnings;
             t.lmax = t.texels->layout.lmax, t.channels = 3, t.visibilityOnly = true;
             t.mode = at(*conventions, "mode").is_string() ? "per-texel glossy " + at(*conventions, "mode").get<std::string>() : "per-texel glossy";
             out[k] = std::move(t);
@@ -95,7 +98,8 @@ std::vector<PrimitiveTransfer> gltfTransfer(const GltfDocument& doc, const Scene
         }
         if (conventions && transferEncoding(*conventions) == kGlossyMatrixEncoding) {  // render_glossy.h
             PrimitiveTransfer t;
-            t.glossy = gltfGlossyTransfer(gm, *conventions, sp, path, where);
+            t.glossy = gltfGlossyTransfer(gm, *conventions, sp, path, where, &lobeMatrices);
+            t.warnings = t.glossy->warnings;
             t.lmax = t.glossy->lmax, t.channels = 3;
             t.mode = at(*conventions, "mode").is_string() ? "glossy " + at(*conventions, "mode").get<std::string>() : "glossy";
             out[k] = std::move(t);

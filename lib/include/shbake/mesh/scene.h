@@ -111,6 +111,13 @@ std::array<float, 3> albedoAt(const Scene& scene, const ScenePrimitive& prim, st
 // applied; white for an empty or non-finite lookup.
 std::array<double, 3> sampleTexture(const SceneTexture& tex, double u, double v);
 
+// glTF texture `texture` of `gm` decoded as the scene's textures are (its
+// image, its sampler's wrap modes): `srgb` undoes the sRGB transfer
+// function, else the codes' linear values; `alpha`: the image's alpha
+// channel (1 where it has none) in all three of rgb. False, with the cause
+// in `why`, for an index out of range or an image that cannot be decoded.
+bool decodeSceneTexture(const GltfModel& gm, int texture, bool srgb, bool alpha, SceneTexture& out, std::string& why);
+
 // An upper bound of every channel albedoAt() can return on `prim`
 // (its factors times its texture's largest texel value).
 float maxAlbedo(const Scene& scene, const ScenePrimitive& prim);

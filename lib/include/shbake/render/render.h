@@ -71,6 +71,7 @@ struct PrimitiveTransfer {
     std::shared_ptr<const GlossyPrimitive> glossy;  // set for glossy transfer (coeffs then empty)
     std::shared_ptr<const TexelPrimitive> texels;   // set for per-texel transfer (coeffs then empty)
     bool visibilityOnly = false;  // renders in the CPU visibility pipeline only (glossy per-texel transfer)
+    std::vector<std::string> warnings;  // what of the material it does not apply (glossy textures), one line each
     bool present() const { return lmax >= 0; }
 };
 
