@@ -678,6 +678,7 @@ TEST(PrtCli, GlossyMatricesInABufferValidateAndRoundTrip) {
     EXPECT_EQ(c["includesFresnel"], false);
     EXPECT_EQ(c["brdf"]["model"], "material");
     EXPECT_EQ(c["brdf"]["lobes"].size(), 3u);
+    EXPECT_EQ(c["brdf"]["textures"]["roughnessTable"]["nodes"], 17);  // brdf_table.h: applied by evaluate
     EXPECT_NE(c["exitRadiance"].get<std::string>().find("R_p M_p L"), std::string::npos);
     const int ga = c["matrices"]["accessor"], ha = h.doc["meshes"][0]["primitives"][0]["extras"]["shbake"]["matrices"]["accessor"];
     EXPECT_EQ(g.doc["accessors"][ga]["componentType"], 5126);

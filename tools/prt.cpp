@@ -23,6 +23,7 @@
 #include "shbake/transfer/transfer.h"
 #include "shbake/mesh/transfer_format.h"
 #include "shbake/transfer/brdf.h"
+#include "shbake/transfer/brdf_table.h"
 #include "shbake/transfer/glossy_transfer.h"
 #include "shbake/quality/glossy_quality.h"
 #include "shbake/transfer/texel.h"
@@ -241,6 +242,7 @@ int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& d
             lobes.push_back(lobe.describe());
         brdf["lobes"] = lobes;
         brdf["viewFit"] = "least squares over the hemisphere of views, band-limited to lmax";
+        if (const nlohmann::json t = brdfTextureMetadata(s.brdf); !t.is_null()) brdf["textures"] = t;
         nlohmann::json c = conventions;
         c["brdf"] = brdf;
         InstanceAttributes a;

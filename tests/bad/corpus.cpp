@@ -783,6 +783,37 @@ const std::vector<Entry>& entries() {
         mesh({"gltf-glossy-lmax-huge.gltf", Kind::Gltf, E::Error, {"glossy transfer of lmax 40", "4 vertices need 11303044"},
               "glossy matrices claiming lmax 40 (1681 x 1681 per vertex)", glossyReaders},
              [glossy](Gltf& t) { glossy(t, 40, 64, false); });
+        // Textured glossy materials (render_material.h): unshadowed glossy
+        // transfer (M_p = I) with --brdf material whose metallicRoughnessTexture
+        // names a texture the file does not have, or an image cut at half its
+        // size. Only evaluate reads the textures for glossy transfer.
+        const auto glossyTextured = [](Gltf& t, int texture) {
+            t.doc["meshes"][0]["primitives"][0]["extras"] = {
+                {"shbake",
+                 {{"schema", "shbake-prt/1"}, {"encoding", "glossy-matrices"}, {"lmax", 1}, {"mode", "unshadowed"},
+                  {"matrices", "identity"}, {"brdf", {{"model", "material"}}}}}};
+            const std::size_t at = t.bin.size();
+            const float uv[4][2] = {{0, 0}, {1, 0}, {0, 1}, {1, 1}};
+            append(t.bin, uv, sizeof uv);
+            t.doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", at}, {"byteLength", sizeof uv}});
+            t.doc["accessors"].push_back(
+                {{"bufferView", t.doc["bufferViews"].size() - 1}, {"componentType", 5126}, {"count", 4}, {"type", "VEC2"}});
+            t.doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = t.doc["accessors"].size() - 1;
+            t.doc["materials"] = {{{"pbrMetallicRoughness", {{"metallicRoughnessTexture", {{"index", texture}}}}}}};
+            t.doc["meshes"][0]["primitives"][0]["material"] = 0;
+        };
+        mesh({"gltf-glossy-texture-index.gltf", Kind::Gltf, E::Error, {"names texture 3, outside the file's 0 textures"},
+              "glossy material transfer whose metallicRoughnessTexture index is 3 (no textures)", glossyReaders},
+             [glossyTextured](Gltf& t) { glossyTextured(t, 3); });
+        add({"gltf-glossy-texture-cut.gltf", Kind::Gltf, E::Error, {"metallicRoughnessTexture: textures[0]"},
+             "glossy material transfer whose metallicRoughnessTexture is a data-URI PNG cut at half its size", glossyReaders},
+            [glossyTextured](const Gen& g, const std::string& path) {
+                Gltf t = tetrahedron();
+                glossyTextured(t, 0);
+                t.doc["images"] = {{{"uri", "data:image/png;base64," + fixtures::base64(g.png.substr(0, g.png.size() / 2))}}};
+                t.doc["textures"] = {{{"source", 0}}};
+                save(path, embedded(t));
+            });
         // prt has nothing to bake; evaluate renders an empty frame and says why.
         mesh({"gltf-no-triangles.gltf", Kind::Gltf, E::Error, {"no triangle", "points"}, "only a points primitive",
               {{"info", E::Reads}, {"evaluate", E::Warning}}},

@@ -6,7 +6,7 @@
 //   render_radiance.cpp   the per-vertex PRT sum t_v = Σ_i L_i T_vi (CPU)
 //   render_resolve.cpp    the visibility buffer read back and resolved on the
 //                         CPU, beside its GLSL twin (kResolveShader)
-//   render_background.cpp, render_camera.cpp, render_glossy.cpp, render_gl.cpp
+//   render_background.cpp, render_camera.cpp, render_glossy.cpp, render_material.cpp, render_gl.cpp
 #pragma once
 
 #include <array>

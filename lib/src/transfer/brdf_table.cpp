@@ -98,6 +98,29 @@ std::vector<double> BrdfRoughnessTable::interpolate(std::size_t k, const Roughne
     return B;
 }
 
+nlohmann::json brdfTextureMetadata(const BrdfSpec& spec) {
+    using json = nlohmann::json;
+    if (spec.model == BrdfModel::Measured) return nullptr;
+    json j;
+    j["applied"] = "by the renderer, per vertex (the bake's matrices do not depend on the BRDF): each texture sampled "
+                   "bilinearly at the vertex's TEXCOORD_n with its sampler's wrap modes, times its factor; a texture "
+                   "with KHR_texture_transform or without that TEXCOORD_n is not applied (a warning names the material)";
+    j["baseColorTexture"] = "rgb, sRGB decoded, times baseColorFactor";
+    if (spec.model != BrdfModel::Material) return j;
+    j["metallicRoughnessTexture"] = "b: metallic, times metallicFactor; g: roughness, times roughnessFactor";
+    j["KHR_materials_specular"] = "specularTexture.a times specularFactor; specularColorTexture.rgb, sRGB decoded, "
+                                  "times specularColorFactor";
+    j["KHR_materials_ior"] = "ior only (the extension has no texture)";
+    j["roughnessTable"] = {
+        {"nodes", kRoughnessNodes},
+        {"spacing", "uniform in roughness: r_i = i/" + std::to_string(kRoughnessNodes - 1)},
+        {"interpolation", "Catmull-Rom through B_k(r_i) (uniform knots; at the ends the missing neighbour linearly "
+                          "extrapolated), for the GGX lobes; the other lobes do not depend on roughness"},
+        {"lobes", "the material's four (f_3 = s/pi always, w_3 = 0 where F90 = 1), weights per vertex from its "
+                  "textured base colour, metallic, specular and specular colour"}};
+    return j;
+}
+
 double lobeMatrixError(const std::vector<double>& A, const std::vector<double>& B, int lmax) {
     const int n = shCount(lmax), nphi = 2 * lmax + 2;
     // ‖M y(v)‖² is a polynomial of degree 2 lmax in (x, y, z): lmax + 1

@@ -27,6 +27,8 @@
 #include <tuple>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "shbake/transfer/brdf.h"
 
 namespace shbake {
@@ -90,6 +92,12 @@ private:
     std::vector<BrdfLobe> lobes_;
     std::vector<std::vector<std::vector<double>>> matrices_;  // [k][node]
 };
+
+// The glossy "brdf" metadata member "textures": which of the material's
+// textures the renderer applies and how (per vertex, render_material.h;
+// the roughness table's nodes and interpolation); null for a measured BRDF
+// (the table is the whole BRDF).
+nlohmann::json brdfTextureMetadata(const BrdfSpec& spec);
 
 // The relative error of lobe matrix A against B over the hemisphere of views
 // brdfMatrix fits (what the renderer evaluates):
