@@ -25,9 +25,10 @@
 // (a vertex per vector lane; vectorised without reassociating anything):
 // each vertex's sums have a fixed order whatever the threads.
 // The lobe weights w_k come from the material's factors (base colour,
-// metallic): the base colour texture is not applied to glossy primitives,
-// whose per-vertex radiance is the whole exit radiance (the shader's albedo
-// is set to 1 for them).
+// metallic); a textured material's come per vertex, with its lobes
+// (render_material.h: u_c per vertex in place of S_c y). The per-vertex
+// radiance is the whole exit radiance (the shader's albedo is set to 1 for
+// glossy primitives).
 #pragma once
 #include <memory>
 #include <mutex>

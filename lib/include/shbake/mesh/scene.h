@@ -33,10 +33,10 @@ struct ScenePrimitive {
     // non-metallic, single-sided diffuse surface.
     int material = -1;
     std::array<float, 4> baseColorFactor{1, 1, 1, 1};  // linear
-    float metallicFactor = 0;                  // metallicRoughnessTexture is not read (a warning says so)
+    float metallicFactor = 0;                  // metallicRoughnessTexture: read by glossy evaluate only (render_material.h)
     float roughnessFactor = 1;                 // glTF's default; the glossy BRDF (brdf.h) reads it
     // KHR_materials_ior and KHR_materials_specular (their defaults when
-    // absent; their textures are not read): the glossy BRDF's Fresnel (brdf.h).
+    // absent; their textures are read by glossy evaluate only): the glossy BRDF's Fresnel (brdf.h).
     float ior = 1.5f;                          // 0 or >= 1
     float specularFactor = 1;                  // 0..1
     std::array<float, 3> specularColorFactor{1, 1, 1};  // >= 0, linear
