@@ -26,9 +26,10 @@
 // (a vertex per vector lane; vectorised without reassociating anything):
 // each vertex's sums have a fixed order whatever the threads.
 // The lobe weights w_k come from the material's factors (base colour,
-// metallic): the base colour texture is not applied to glossy primitives,
-// whose per-vertex radiance is the whole exit radiance (the shader's albedo
-// is set to 1 for them).
+// metallic); a textured material's come per vertex, with its lobes
+// (render_material.h: u_c per vertex in place of S_c y). The per-vertex
+// radiance is the whole exit radiance (the shader's albedo is set to 1 for
+// glossy primitives).
 #pragma once
 #include <memory>
 #include <mutex>
@@ -45,6 +46,8 @@
 namespace shbake {
 
 struct GltfModel;
+struct GlossyVertexLobes;  // render_material.h
+class BrdfMatrixCache;     // shbake/transfer/brdf_table.h
 
 constexpr std::size_t kGlossyBlock = 8;
 
@@ -65,6 +68,9 @@ struct GlossyPrimitive {
     std::vector<std::array<Float3, 3>> frames;  // (t, b, n) per vertex
     std::vector<GlossyLobeEntry> lobe;          // S_c's nonzero entries, row-major order
     std::string brdf;                           // brdfName()
+    // A textured material (render_material.h): per-vertex lobes in place of S_c; null otherwise.
+    std::shared_ptr<const GlossyVertexLobes> vertexLobes;
+    std::vector<std::string> warnings;          // textures not applied, one line each
     // glossyVertexRadiance's caches (the mutex lets renderers share the
     // primitive): z_c of eye viewEye at view[(b 3 n + c n + j) kGlossyBlock + q],
     // t_c of lighting litL (L_c as used, 3 n floats) at lit[(b 3 n + c n + i)
@@ -83,17 +89,18 @@ struct GlossyPrimitive {
 // isotropic lobe's matrix makes immaterial; anisotropic lobes (brdf.h) need
 // their frame (t', n × t', n): `directions` gives t' per vertex (unit, ⊥ n;
 // anisotropyDirections()).
-std::shared_ptr<const GlossyPrimitive> makeGlossyPrimitive(int lmax, const std::vector<Float3>& positions,
+std::shared_ptr<GlossyPrimitive> makeGlossyPrimitive(int lmax, const std::vector<Float3>& positions,
                                                            const std::vector<Float3>& normals, const std::vector<float>& M,
                                                            const std::vector<std::vector<double>>& lobes,
                                                            const std::vector<RGB>& weights, const std::string& brdf,
                                                            const std::vector<Vec3>* directions = nullptr);
 
 // The glossy transfer of scene primitive `sp` from its conventions (encoding
-// glossy-matrices). Throws Error(path, …) naming `where` on a malformed one.
+// glossy-matrices), its material's textures applied (render_material.h);
+// the lobe matrices through `cache` when given. Throws Error(path, …) naming `where` on a malformed one.
 std::shared_ptr<const GlossyPrimitive> gltfGlossyTransfer(const GltfModel& gm, const nlohmann::json& conventions,
                                                           const ScenePrimitive& sp, const std::string& path,
-                                                          const std::string& where);
+                                                          const std::string& where, BrdfMatrixCache* cache = nullptr);
 
 // The camera's eye in the world (perspective), or for an orthographic one
 // the unit direction toward it (w = 0).

@@ -33,10 +33,10 @@ struct ScenePrimitive {
     // non-metallic, single-sided diffuse surface.
     int material = -1;
     std::array<float, 4> baseColorFactor{1, 1, 1, 1};  // linear
-    float metallicFactor = 0;                  // metallicRoughnessTexture is not read (a warning says so)
+    float metallicFactor = 0;                  // metallicRoughnessTexture: read by glossy evaluate only (render_material.h)
     float roughnessFactor = 1;                 // glTF's default; the glossy BRDF (brdf.h) reads it
     // KHR_materials_ior and KHR_materials_specular (their defaults when
-    // absent; their textures are not read): the glossy BRDF's Fresnel (brdf.h).
+    // absent; their textures are read by glossy evaluate only): the glossy BRDF's Fresnel (brdf.h).
     float ior = 1.5f;                          // 0 or >= 1
     float specularFactor = 1;                  // 0..1
     std::array<float, 3> specularColorFactor{1, 1, 1};  // >= 0, linear
@@ -114,6 +114,13 @@ std::array<float, 3> albedoAt(const Scene& scene, const ScenePrimitive& prim, st
 // image's top left corner; texel centres at half-integers), its wrap modes
 // applied; white for an empty or non-finite lookup.
 std::array<double, 3> sampleTexture(const SceneTexture& tex, double u, double v);
+
+// glTF texture `texture` of `gm` decoded as the scene's textures are (its
+// image, its sampler's wrap modes): `srgb` undoes the sRGB transfer
+// function, else the codes' linear values; `alpha`: the image's alpha
+// channel (1 where it has none) in all three of rgb. False, with the cause
+// in `why`, for an index out of range or an image that cannot be decoded.
+bool decodeSceneTexture(const GltfModel& gm, int texture, bool srgb, bool alpha, SceneTexture& out, std::string& why);
 
 // An upper bound of every channel albedoAt() can return on `prim`
 // (its factors times its texture's largest texel value).
