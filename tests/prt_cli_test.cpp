@@ -784,3 +784,71 @@ TEST(PrtCli, ManPageListsEveryOption) {
     }
     EXPECT_GE(options, 10) << help.out;
 }
+
+// Baking a baked file replaces the earlier bake instead of keeping it beside
+// the new one: the _PRT_ accessors, glossy matrices and per-texel images of
+// the first bake leave with their bufferViews and bytes, so a bake of a bake
+// is the size of a bake of the original (diffuse, glossy, per texel, and
+// from one to another), and baking again changes nothing more. What the
+// file still uses stays: the boxes' transfer when only the ground is baked
+// again (box.a's and box.b's meshes still read it), the animation's
+// accessors, the albedo texture. Every output validates.
+TEST(PrtCli, RebakingDropsTheEarlierBake) {
+    const std::string dir = test::tempDir("prt-rebake");
+    const std::string box = writeBoxScene(dir);
+    const std::vector<std::string> diffuse{"--lmax", "2", "--rays", "16"}, glossy{"--brdf", "phong=32", "--lmax", "2", "--rays", "16"},
+        texels{"--per-texel", "--texture-size", "16", "--lmax", "1", "--rays", "16"};
+    std::vector<std::string> outputs;
+    auto bake = [&](const std::string& in, const std::string& out, const std::vector<std::string>& options) {
+        std::vector<std::string> args{"-q", "prt", in.find('/') == std::string::npos ? dir + "/" + in : in, "-o", dir + "/" + out};
+        args.insert(args.end(), options.begin(), options.end());
+        const Result r = cli(args);
+        EXPECT_EQ(r.status, 0) << r;
+        outputs.push_back(dir + "/" + out);
+        return readGlb(dir + "/" + out);
+    };
+    auto count = [](const Glb& g, const char* list) { return g.doc.contains(list) ? g.doc[list].size() : 0; };
+    // The same objects and binary bytes; the JSON within the metadata's file
+    // names and the renumbered indices' digits.
+    auto expectSameSize = [&](const Glb& once, const Glb& again, const std::string& what) {
+        EXPECT_EQ(again.bin.size(), once.bin.size()) << what;
+        for (const char* list : {"accessors", "bufferViews", "images", "textures", "samplers", "meshes", "buffers"})
+            EXPECT_EQ(count(again, list), count(once, list)) << what << ": " << list;
+        EXPECT_NEAR(double(again.doc.dump().size()), double(once.doc.dump().size()), 64) << what;
+    };
+    for (const auto& [name, options] : std::vector<std::pair<std::string, std::vector<std::string>>>{
+             {"d", diffuse}, {"g", glossy}, {"t", texels}}) {
+        const Glb once = bake(box, name + "1.glb", options), twice = bake(name + "1.glb", name + "2.glb", options),
+                  thrice = bake(name + "2.glb", name + "3.glb", options);
+        expectSameSize(once, twice, name + ": baked twice");
+        // A bake of a bake of a bake: the same bytes (the bake is deterministic).
+        EXPECT_TRUE(thrice.bin == twice.bin) << name;
+        EXPECT_EQ(readFile(dir + "/" + name + "3.glb").size(), readFile(dir + "/" + name + "2.glb").size()) << name;
+    }
+    const Glb d1 = readGlb(dir + "/d1.glb"), g1 = readGlb(dir + "/g1.glb"), t1 = readGlb(dir + "/t1.glb");
+    ASSERT_GT(g1.bin.size(), d1.bin.size() + 17 * 81 * 4) << "the glossy bake holds its matrices";
+    EXPECT_EQ(count(t1, "images"), 4u) << "albedo and one lmax 1 texel image per baked primitive";
+    expectSameSize(d1, bake("g1.glb", "gd.glb", diffuse), "glossy, then diffuse");
+    expectSameSize(g1, bake("d1.glb", "dg.glb", glossy), "diffuse, then glossy");
+    expectSameSize(d1, bake("t1.glb", "td.glb", diffuse), "per texel, then per vertex");
+    expectSameSize(t1, bake("d1.glb", "dt.glb", texels), "per vertex, then per texel");
+    EXPECT_EQ(count(readGlb(dir + "/td.glb"), "samplers"), 0u) << "the texel images' sampler left with them";
+
+    // Only the ground baked again: the boxes' meshes keep the first bake's
+    // transfer, byte for byte.
+    const Glb ground = bake("d1.glb", "ground.glb", {"--receivers", "ground", "--lmax", "2", "--rays", "16"});
+    expectSameSize(d1, ground, "the ground baked again");
+    for (int mesh = 1; mesh < 3; ++mesh)
+        for (int k = 0; k < 3; ++k) {
+            const std::string attribute = "_PRT_" + std::to_string(k);
+            const json& was = d1.doc["meshes"][mesh]["primitives"][0]["attributes"];
+            const json& is = ground.doc["meshes"][mesh]["primitives"][0]["attributes"];
+            ASSERT_TRUE(is.contains(attribute)) << mesh;
+            EXPECT_EQ(accessorBytes(ground, is[attribute].get<int>(), 16), accessorBytes(d1, was[attribute].get<int>(), 16))
+                << "meshes[" << mesh << "]." << attribute;
+        }
+    EXPECT_EQ(ground.doc["animations"][0]["samplers"][0], d1.doc["animations"][0]["samplers"][0]);
+    EXPECT_EQ(accessorBytes(ground, ground.doc["animations"][0]["samplers"][0]["output"].get<int>(), 12),
+              accessorBytes(d1, d1.doc["animations"][0]["samplers"][0]["output"].get<int>(), 12));
+    expectValid(outputs);
+}

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <set>
 
@@ -90,9 +91,34 @@ void mergeObject(json& target, const json& add) {
     for (const auto& [k, v] : add.items()) target[k] = v;
 }
 
+// Calls f(value) for every integer member named `key` inside `j` (any depth).
+template <class F>
+void forEachMember(json& j, const std::string& key, F&& f) {
+    if (j.is_object()) {
+        for (auto& [k, v] : j.items()) {
+            if (k == key && v.is_number_integer()) f(v);
+            else forEachMember(v, key, f);
+        }
+    } else if (j.is_array()) {
+        for (json& v : j) forEachMember(v, key, f);
+    }
+}
+
+// The extensions whose members' accessor, texture and image indices the
+// writer knows (and renumbers when it drops an earlier bake's objects), or
+// that hold none: KHR_materials_* reach textures only through texture info
+// objects (members named "...Texture").
+bool knownReferences(const std::string& extension) {
+    static const std::set<std::string> known = {
+        "KHR_texture_transform", "KHR_texture_basisu", "EXT_texture_webp", "EXT_texture_avif", "MSFT_texture_dds",
+        "KHR_mesh_quantization", "KHR_lights_punctual", "EXT_lights_image_based", "EXT_mesh_gpu_instancing",
+        "KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_xmp_json_ld", "KHR_node_visibility"};
+    return extension.starts_with("KHR_materials_") || known.count(extension) > 0;
+}
+
 class Writer {
 public:
-    Writer(const GltfModel& gm, const std::string& path) : gm_(gm), path_(path), out_(gm.doc) {}
+    Writer(const GltfModel& gm, const std::string& path) : gm_(gm), path_(path), out_(gm.doc) { noteEarlierBake(); }
 
     [[noreturn]] void fail(const std::string& cause) const { throw Error(path_, cause); }
 
@@ -283,6 +309,177 @@ public:
             const int texture = int(out_["textures"].size());
             out_["textures"].push_back({{"sampler", imageSampler_}, {"source", index}});
             jp["extras"][kTransferExtrasKey][image.member][image.array][image.element]["texture"] = texture;
+        }
+    }
+
+    // What an earlier bake in the input owns: the accessors of its _PRT_
+    // attributes and of its extras.shbake members' "accessor" (glossy
+    // matrices), the textures of their "texture" (per-texel images).
+    void noteEarlierBake() {
+        const int accessors = int(out_.value("accessors", json::array()).size());
+        const int textures = int(out_.value("textures", json::array()).size());
+        auto note = [](std::set<int>& set, int size) {
+            return [&set, size](json& k) {
+                if (k.get<std::int64_t>() >= 0 && k.get<std::int64_t>() < size) set.insert(k.get<int>());
+            };
+        };
+        if (!out_.contains("meshes")) return;
+        for (json& mesh : out_["meshes"]) {
+            if (!mesh.contains("primitives")) continue;
+            for (json& prim : mesh["primitives"]) {
+                if (prim.contains("attributes") && prim["attributes"].is_object())
+                    for (const auto& [name, k] : prim["attributes"].items())
+                            if (transferAttributeIndex(name) && k.is_number_integer() && k.get<std::int64_t>() >= 0 &&
+                            k.get<std::int64_t>() < accessors)
+                            earlierAccessors_.insert(k.get<int>());
+                if (!prim.contains("extras") || !prim["extras"].is_object() || !prim["extras"].contains(kTransferExtrasKey)) continue;
+                json& own = prim["extras"][kTransferExtrasKey];
+                forEachMember(own, "accessor", note(earlierAccessors_, accessors));
+                forEachMember(own, "texture", note(earlierTextures_, textures));
+            }
+        }
+    }
+
+    // Drops what the earlier bake owned (noteEarlierBake) and nothing in the
+    // output reaches any more (re-baking replaced it): its accessors, its
+    // textures, their images and samplers, and their bufferViews' bytes. Not
+    // when the file uses an extension whose indices the writer does not know
+    // (knownReferences): dropping renumbers the lists.
+    void dropEarlierBake() {
+        for (const json& e : out_.value("extensionsUsed", json::array()))
+            if (!e.is_string() || !knownReferences(e.get<std::string>())) return;
+        std::set<int> views;  // bufferViews of what is dropped
+        auto viewOf = [&](const json& o) {
+            if (o.is_object() && o.contains("bufferView") && o["bufferView"].is_number_integer()) views.insert(o["bufferView"].get<int>());
+        };
+        for (const json& a : drop("accessors", earlierAccessors_)) {
+            viewOf(a);
+            if (a.contains("sparse")) viewOf(a["sparse"].value("indices", json())), viewOf(a["sparse"].value("values", json()));
+        }
+        std::set<int> images, samplers;
+        for (const json& t : drop("textures", earlierTextures_)) {
+            if (t.contains("source") && t["source"].is_number_integer()) images.insert(t["source"].get<int>());
+            if (t.contains("sampler") && t["sampler"].is_number_integer()) samplers.insert(t["sampler"].get<int>());
+        }
+        for (const json& image : drop("images", images)) viewOf(image);
+        drop("samplers", samplers);
+        if (!views.empty()) dropUnusedViews(&views);
+    }
+
+    // Removes the entries of out_[list] among `candidates` that nothing
+    // refers to (forEachReference), renumbering the references; returns the
+    // removed entries.
+    std::vector<json> drop(const std::string& list, const std::set<int>& candidates) {
+        std::vector<json> removed;
+        if (candidates.empty() || !out_.contains(list)) return removed;
+        json& entries = out_[list];
+        std::vector<bool> used(entries.size(), false);
+        forEachReference(list, [&](json& k) {
+            const std::int64_t i = k.get<std::int64_t>();
+            if (i >= 0 && i < std::int64_t(used.size())) used[std::size_t(i)] = true;
+        });
+        std::vector<int> remap(entries.size());
+        json kept = json::array();
+        for (std::size_t i = 0; i < entries.size(); ++i) {
+            if (candidates.count(int(i)) && !used[i]) {
+                remap[i] = -1;
+                removed.push_back(std::move(entries[i]));
+            } else {
+                remap[i] = int(kept.size());
+                kept.push_back(std::move(entries[i]));
+            }
+        }
+        if (removed.empty()) {
+            entries = std::move(kept);
+            return removed;
+        }
+        forEachReference(list, [&](json& k) {
+            const std::int64_t i = k.get<std::int64_t>();
+            if (i >= 0 && i < std::int64_t(remap.size())) k = remap[std::size_t(i)];
+        });
+        if (kept.empty()) out_.erase(list);
+        else entries = std::move(kept);
+        return removed;
+    }
+
+    // Visits every index into out_[list] that the output holds ("accessors",
+    // "textures", "images" or "samplers"): core glTF's, shbake's extras',
+    // and those of the extensions knownReferences() lists.
+    template <class F>
+    void forEachReference(const std::string& list, F&& f) {
+        auto shbakeExtras = [&](json& o, const char* key) {
+            if (o.is_object() && o.contains("extras") && o["extras"].is_object() && o["extras"].contains(kTransferExtrasKey))
+                forEachMember(o["extras"][kTransferExtrasKey], key, f);
+        };
+        auto integer = [&](json& o, const char* key) {
+            if (o.is_object() && o.contains(key) && o[key].is_number_integer()) f(o[key]);
+        };
+        auto values = [&](json& o) {
+            if (o.is_object())
+                for (auto& [name, k] : o.items())
+                    if (k.is_number_integer()) f(k);
+        };
+        auto each = [&](const char* array, auto&& g) {
+            if (out_.contains(array) && out_[array].is_array())
+                for (json& o : out_[array]) g(o);
+        };
+        if (list == "accessors") {
+            each("meshes", [&](json& mesh) {
+                if (!mesh.contains("primitives")) return;
+                for (json& prim : mesh["primitives"]) {
+                    if (prim.contains("attributes")) values(prim["attributes"]);
+                    integer(prim, "indices");
+                    if (prim.contains("targets"))
+                        for (json& target : prim["targets"]) values(target);
+                    shbakeExtras(prim, "accessor");
+                }
+            });
+            each("skins", [&](json& skin) { integer(skin, "inverseBindMatrices"); });
+            each("animations", [&](json& animation) {
+                if (animation.contains("samplers"))
+                    for (json& sampler : animation["samplers"]) integer(sampler, "input"), integer(sampler, "output");
+            });
+            each("nodes", [&](json& node) {
+                if (node.contains("extensions") && node["extensions"].contains("EXT_mesh_gpu_instancing") &&
+                    node["extensions"]["EXT_mesh_gpu_instancing"].contains("attributes"))
+                    values(node["extensions"]["EXT_mesh_gpu_instancing"]["attributes"]);
+            });
+            if (out_.contains("asset")) shbakeExtras(out_["asset"], "accessor");
+        } else if (list == "textures") {
+            // Texture info objects: members named "...Texture" holding an "index".
+            std::function<void(json&)> infos = [&](json& j) {
+                if (j.is_object()) {
+                    for (auto& [k, v] : j.items()) {
+                        if (k.ends_with("Texture") && v.is_object()) integer(v, "index");
+                        infos(v);
+                    }
+                } else if (j.is_array()) {
+                    for (json& v : j) infos(v);
+                }
+            };
+            each("materials", infos);
+            each("meshes", [&](json& mesh) {
+                if (mesh.contains("primitives"))
+                    for (json& prim : mesh["primitives"]) shbakeExtras(prim, "texture");
+            });
+            if (out_.contains("asset")) shbakeExtras(out_["asset"], "texture");
+        } else if (list == "images") {
+            each("textures", [&](json& texture) {
+                integer(texture, "source");
+                if (texture.contains("extensions") && texture["extensions"].is_object())
+                    for (auto& [name, e] : texture["extensions"].items()) integer(e, "source");
+            });
+            if (out_.contains("extensions") && out_["extensions"].contains("EXT_lights_image_based")) {
+                json& ibl = out_["extensions"]["EXT_lights_image_based"];
+                if (ibl.contains("lights"))
+                    for (json& light : ibl["lights"])
+                        if (light.contains("specularImages"))
+                            for (json& mip : light["specularImages"])
+                                for (json& k : mip)
+                                    if (k.is_number_integer()) f(k);
+            }
+        } else if (list == "samplers") {
+            each("textures", [&](json& texture) { integer(texture, "sampler"); });
         }
     }
 
@@ -647,22 +844,28 @@ public:
     }
 
     // Drops the bufferViews nothing refers to (after Draco took their
-    // accessors), renumbering the references and repacking the bytes.
-    void dropUnusedViews() {
+    // accessors; or, of those in `only`, after dropEarlierBake dropped what
+    // read them), renumbering the references and repacking the bytes.
+    void dropUnusedViews(const std::set<int>* only = nullptr) {
         std::vector<json*> refs;  // every member holding a bufferView index
         auto collect = [&](json& o) {
             if (o.is_object() && o.contains("bufferView")) refs.push_back(&o["bufferView"]);
         };
-        for (json& a : out_["accessors"]) {
-            collect(a);
-            if (a.contains("sparse")) collect(a["sparse"]["indices"]), collect(a["sparse"]["values"]);
-        }
+        if (out_.contains("accessors"))
+            for (json& a : out_["accessors"]) {
+                collect(a);
+                if (a.contains("sparse")) collect(a["sparse"]["indices"]), collect(a["sparse"]["values"]);
+            }
         if (out_.contains("images")) for (json& image : out_["images"]) collect(image);
-        for (json& mesh : out_["meshes"])
-            for (json& prim : mesh["primitives"])
-                if (prim.contains("extensions") && prim["extensions"].contains(kDraco)) collect(prim["extensions"][kDraco]);
+        if (out_.contains("meshes"))
+            for (json& mesh : out_["meshes"])
+                for (json& prim : mesh["primitives"])
+                    if (prim.contains("extensions") && prim["extensions"].contains(kDraco)) collect(prim["extensions"][kDraco]);
         std::vector<int> remap(views_.size(), -1);
         for (json* r : refs) remap[r->get<std::size_t>()] = 0;
+        if (only)
+            for (std::size_t i = 0; i < views_.size(); ++i)
+                if (!only->count(int(i))) remap[i] = 0;
         json kept = json::array();
         Bytes bin;
         for (std::size_t i = 0; i < views_.size(); ++i) {
@@ -722,6 +925,7 @@ private:
     std::map<int, int> meshOf_;  // node → the mesh its attributes go into
     std::size_t fallbackLength_ = 0;  // buffers[1]'s, when compressMeshopt compressed a bufferView
     int imageSampler_ = -1;      // the sampler of added images, once there is one
+    std::set<int> earlierAccessors_, earlierTextures_;  // an earlier bake's in the input (noteEarlierBake)
 };
 
 }  // namespace
@@ -740,6 +944,7 @@ void writeGltfWithAttributes(const GltfDocument& doc, const std::vector<Instance
         w.instances(added);
         w.embedImages(glb);
         w.addRoot(root);
+        w.dropEarlierBake();
         if (compression == GltfCompression::Meshopt) w.compressMeshopt();
         if (compression == GltfCompression::Draco) w.compressDraco();
         bytes = w.finish(glb, assetExtras);
