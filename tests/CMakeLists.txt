@@ -292,3 +292,27 @@ if(SHBAKE_SANITIZE)
 endif()
 add_dependencies(volume_vdb_test shbake-vdb)
 add_test(NAME volume_vdb COMMAND volume_vdb_test)
+
+# Every test program reuses one precompiled header of the third-party and
+# standard headers the tests include (GoogleTest, nlohmann-json,
+# OpenImageIO): ~6 s of parsing in each test's compile -> ~1.7 s to load it
+# (measured on a test file including them). Applied here, after every
+# add_executable above, to each program of this folder that links GoogleTest,
+# so a new test needs no line of its own. Not to programs compiled with
+# other sanitizer flags (volume_vdb_test's -fno-sanitize=undefined): clang
+# refuses a precompiled header made with other ones.
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/test_pch_host.cpp "int main() { return 0; }\n")
+add_executable(shbake_test_pch ${CMAKE_CURRENT_BINARY_DIR}/test_pch_host.cpp)
+target_link_libraries(shbake_test_pch PRIVATE shbake_test_util)
+target_precompile_headers(shbake_test_pch PRIVATE <gtest/gtest.h> <nlohmann/json.hpp> <OpenImageIO/imageio.h>
+  <algorithm> <cmath> <cstring> <filesystem> <fstream> <numbers> <string> <vector>)
+get_property(shbake_test_targets DIRECTORY PROPERTY BUILDSYSTEM_TARGETS)
+foreach(target ${shbake_test_targets})
+  get_target_property(type ${target} TYPE)
+  get_target_property(libraries ${target} LINK_LIBRARIES)
+  get_target_property(options ${target} COMPILE_OPTIONS)
+  if(type STREQUAL "EXECUTABLE" AND NOT target STREQUAL "shbake_test_pch" AND "${libraries}" MATCHES "GTest::"
+     AND NOT "${options}" MATCHES "-fno-sanitize=")
+    target_precompile_headers(${target} REUSE_FROM shbake_test_pch)
+  endif()
+endforeach()
