@@ -243,7 +243,7 @@ PlainRays glossyPlainRays(const SampleSet& samples, const TransferSettings& s, d
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, r.S, 64), [&](const tbb::blocked_range<std::size_t>& range) {
         std::vector<double> x(r.N), y(r.N), z(r.N);
         for (std::size_t i = range.begin(); i < range.end(); ++i) {
-            glossyRayDirections(s, samples.normals[i], i, x.data(), y.data(), z.data());
+            glossyRayDirections(s, r.S, i, samples.normals[i], x.data(), y.data(), z.data());
             for (std::size_t j = 0; j < r.N; ++j) r.dirs[i * r.N + j] = {float(x[j]), float(y[j]), float(z[j])};
         }
     });

@@ -11,6 +11,7 @@
 #include <numbers>
 #include <optional>
 #include <random>
+#include <tuple>
 
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
@@ -386,22 +387,32 @@ TEST(GlossyInterreflection, WhiteFurnaceKeepsAConstantEnvironment) {
     EXPECT_GT(r.matrices[middle * 3 * n * n], 1 - 2e-6);
 }
 
-// The bake's sums (the blocked rays' basis values at once, evalSHUnit, and
-// the tiled outer-product kernel, glossy_transfer.h) against the definition
-// summed the plain way: per sample, glossyRayDirections' rays traced here,
-// then for each blocked ray in the order j evalSH and a rank-1 update
-// (the upper triangle; for interreflection the walk's β_c Y(d) of each escape,
-// BounceWalker in the same order). The same bits are expected, both
-// triangles. lmax 3 (n = 16, no padding of the kernel's tiles), 4 and 6, 61
-// rays (no multiple of anything), shadowed and interreflected (lmax 3).
-// Negative control: the sums without each sample's last blocked ray differ
-// from the bake in some entries. (The same updates summed in reverse order
-// round to the same floats here: the float matrices cannot tell summation
-// orders of doubles apart, and equal floats are what is claimed.)
-TEST(GlossyTransfer, SumsAreTheRankOneUpdatesBitForBit) {
-    const Scene scene = openBox({0.5, 0.6, 0.7}, {0.8, 0.5, 0.3}, 3);
-    const auto b = boxSetup(scene);
-    for (const auto& [lmax, bounces] : {std::pair{3, false}, {4, false}, {6, false}, {3, true}}) {
+// The bake's sums (local-frame sums over tabulated basis values, the
+// tiled kernel, the complement for mostly blocked samples, the rotation
+// D A Dᵀ; glossy_transfer.h) against the definition summed the plain way:
+// per sample, glossyRayDirections' world rays traced here, then for each
+// blocked ray in the order j evalSH in the world frame and a rank-1 update
+// in double (for interreflection the walk's β_c Y(d) of each escape,
+// BounceWalker in the same order). lmax 3 (n = 16, no padding of the
+// kernel's tiles), 4 and 6, 61 rays (no multiple of anything), shadowed
+// and interreflected (lmax 3), on two scenes: samples with at most and with
+// more than half of their rays blocked (both paths of the sums). Tolerance 1.2e-7 × max(1, |M|):
+// the float32 rounding of the stored entry (half an ulp, ≤ 6e-8 below 1)
+// plus the double round-off of the rotation and the complement (~1e-14).
+// Negative controls: the sums without each sample's last blocked ray miss
+// by more than the tolerance; so does the bake with the rotation's
+// transpose in place of D (checked by hand: 0.47 off).
+TEST(GlossyTransfer, SumsAreThePerRayWorldSums) {
+    // The box's floor (most rays blocked) and a sphere resting on a plane
+    // (the sphere's samples: from none to all).
+    const Scene box = openBox({0.5, 0.6, 0.7}, {0.8, 0.5, 0.3}, 3);
+    Scene ball;
+    ball.primitives.push_back(sphere(0, 1, 0, 1, 6, 12));
+    ball.primitives.push_back(plane(3, 4));
+    const auto boxBake = boxSetup(box), ballBake = boxSetup(ball);
+    std::size_t fewBlocked = 0, mostBlocked = 0;
+    for (const auto& [lmax, bounces, b] : {std::tuple{3, false, boxBake.get()}, {4, false, boxBake.get()}, {6, false, boxBake.get()},
+                                           {3, true, boxBake.get()}, {4, false, ballBake.get()}, {3, true, ballBake.get()}}) {
         TransferSettings s = shadowed(61, lmax);
         if (bounces) s.mode = TransferMode::Interreflected;
         const GlossyTransferResult r = computeGlossyTransfer(*b->tracer, b->samples, s, b->shading.get());
@@ -410,11 +421,12 @@ TEST(GlossyTransfer, SumsAreTheRankOneUpdatesBitForBit) {
         std::optional<BounceWalker> walker;
         if (bounces) walker.emplace(*b->tracer, *b->shading, s, r.bounceLimit);
         std::size_t droppedDiffers = 0;
+        double worst = 0;
         std::vector<double> x(N), y(N), z(N), bounced(3 * std::size_t(n));
         std::vector<std::array<float, 3>> dirs(N);
         std::vector<RayHit> hits(N);
         for (std::size_t v = 0; v < b->samples.size(); ++v) {
-            glossyRayDirections(s, b->samples.normals[v], v, x.data(), y.data(), z.data());
+            glossyRayDirections(s, b->samples.size(), v, b->samples.normals[v], x.data(), y.data(), z.data());
             for (int j = 0; j < N; ++j) dirs[j] = {float(x[j]), float(y[j]), float(z[j])};
             std::unique_ptr<bool[]> blocked(new bool[N]);  // traced as the bake does: occlusion, or closest hits
             if (bounces) {
@@ -430,7 +442,7 @@ TEST(GlossyTransfer, SumsAreTheRankOneUpdatesBitForBit) {
                 ys.push_back(evalSH(lmax, x[j], y[j], z[j]));
                 const std::vector<double>& yj = ys.back();
                 for (int i = 0; i < n; ++i)
-                    for (int k = i; k < n; ++k) acc[i * n + k] += yj[i] * yj[k];
+                    for (int k = 0; k < n; ++k) acc[i * n + k] += yj[i] * yj[k];
                 if (!bounces) continue;
                 walker->walk(hits[j], dirs[j].data(), std::uint32_t(j), hashSeed(s.seed, v), bounced);
                 for (int c = 0; c < 3; ++c)
@@ -438,25 +450,64 @@ TEST(GlossyTransfer, SumsAreTheRankOneUpdatesBitForBit) {
                         for (int i = 0; i < n; ++i)
                             for (int k = 0; k < n; ++k) accB[(c * n + i) * n + k] += yj[i] * bounced[std::size_t(c) * n + k];
             }
+            (2 * ys.size() > std::size_t(N) ? mostBlocked : fewBlocked) += !ys.empty();
             for (std::size_t q = 0; q + 1 < ys.size(); ++q)
                 for (int i = 0; i < n; ++i)
-                    for (int k = i; k < n; ++k) dropped[i * n + k] += ys[q][i] * ys[q][k];
+                    for (int k = 0; k < n; ++k) dropped[i * n + k] += ys[q][i] * ys[q][k];
             for (int c = 0; c < C; ++c) {
                 const float* m = &r.matrices[(v * C + c) * n * n];
                 for (int i = 0; i < n; ++i)
                     for (int k = 0; k < n; ++k) {
-                        const int lo = std::min(i, k), hi = std::max(i, k);
-                        const double d = (i == k ? 1.0 : 0.0) - w * acc[lo * n + hi];
-                        const float expected = float(d + (bounces ? w * accB[(c * n + i) * n + k] : 0.0));
-                        ASSERT_EQ(m[i * n + k], expected) << "lmax " << lmax << " sample " << v << " channel " << c << " entry " << i << "," << k;
-                        if (!bounces) droppedDiffers += m[i * n + k] != float((i == k ? 1.0 : 0.0) - w * dropped[lo * n + hi]);
+                        const double expected = (i == k ? 1.0 : 0.0) - w * acc[i * n + k] + (bounces ? w * accB[(c * n + i) * n + k] : 0.0);
+                        const double tolerance = 1.2e-7 * std::max(1.0, std::abs(expected));
+                        ASSERT_NEAR(m[i * n + k], expected, tolerance)
+                            << "lmax " << lmax << " sample " << v << " channel " << c << " entry " << i << "," << k;
+                        worst = std::max(worst, std::abs(m[i * n + k] - expected));
+                        if (!bounces)
+                            droppedDiffers += std::abs(m[i * n + k] - ((i == k ? 1.0 : 0.0) - w * dropped[i * n + k])) > tolerance;
                     }
             }
         }
+        std::printf("%s, lmax %d%s: worst |M - per-ray world sums| %.2e\n", b == boxBake.get() ? "box" : "ball", lmax,
+                    bounces ? " interreflected" : "", worst);
         if (!bounces) {
             EXPECT_GT(droppedDiffers, 0u) << "lmax " << lmax;
         }
         EXPECT_GT(r.hits, 0u);
+    }
+    std::printf("samples with at most half of their rays blocked %zu, with more than half %zu\n", fewBlocked, mostBlocked);
+    EXPECT_GT(fewBlocked, 0u);
+    EXPECT_GT(mostBlocked, 0u);
+}
+
+// SHEulerRotation::matrix (the glossy bake's D) is apply's linear map: its
+// column k is apply of the k-th basis vector, band by band. 1e-13: both are
+// products of the same orthogonal factors in different orders (round-off
+// ~1e-15 an entry at lmax 8).
+TEST(GlossyTransfer, EulerRotationMatrixIsApply) {
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> angle(-kPi, kPi);
+    const int lmax = kMaxGlossyLmax, n = shCount(lmax);
+    const SHEulerRotation rotation(lmax);
+    std::vector<double> D(rotation.blockCount()), e(n), col(n);
+    for (int trial = 0; trial < 4; ++trial) {
+        const double a = angle(rng), bb = angle(rng) / 2 + kPi / 2, g = angle(rng);
+        const EulerZYZ r{std::cos(a), std::sin(a), std::cos(bb), std::sin(bb), std::cos(g), std::sin(g)};
+        rotation.matrix(r, D.data());
+        std::size_t at = 0;
+        for (int l = 0; l <= lmax; ++l) {
+            const int w = 2 * l + 1;
+            for (int k = 0; k < w; ++k) {
+                std::fill(e.begin(), e.end(), 0.0);
+                e[l * l + k] = 1;
+                rotation.apply(r, e.data(), col.data());
+                for (int i = 0; i < n; ++i) {
+                    const bool inBand = i >= l * l && i < l * l + w;
+                    EXPECT_NEAR(inBand ? D[at + (i - l * l) * w + k] : 0.0, col[i], 1e-13) << "l " << l << " k " << k << " i " << i;
+                }
+            }
+            at += std::size_t(w) * w;
+        }
     }
 }
 

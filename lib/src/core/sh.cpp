@@ -221,24 +221,32 @@ SHEulerRotation::SHEulerRotation(int lmax) : lmax_(lmax) {
     for (int l = 0; l <= lmax; ++l) j_.insert(j_.end(), quarter.band(l).begin(), quarter.band(l).end());
 }
 
+namespace {
+
+// cos mθ and sin mθ, m = 0 .. lmax, by complex multiplication.
+void anglePowers(int lmax, double c, double s, double* cm, double* sm) {
+    cm[0] = 1, sm[0] = 0;
+    for (int m = 1; m <= lmax; ++m) cm[m] = cm[m - 1] * c - sm[m - 1] * s, sm[m] = sm[m - 1] * c + cm[m - 1] * s;
+}
+
+// Z(θ) on band l, in place, on the values v[k * stride] (a vector, or a
+// column of a row-major block): (Y_lm, Y_l−m) at positions l + m and l − m.
+void turn(int l, const double* cm, const double* sm, double* v, int stride = 1) {
+    for (int m = 1; m <= l; ++m) {
+        double &p = v[(l + m) * stride], &q = v[(l - m) * stride];
+        const double a = p, b = q;
+        p = cm[m] * a - sm[m] * b;
+        q = sm[m] * a + cm[m] * b;
+    }
+}
+
+}  // namespace
+
 void SHEulerRotation::apply(const EulerZYZ& r, const double* in, double* out) const {
-    // cos mθ and sin mθ of the three angles by complex multiplication.
     double ca[kMaxLmax + 1], sa[kMaxLmax + 1], cb[kMaxLmax + 1], sb[kMaxLmax + 1], cg[kMaxLmax + 1], sg[kMaxLmax + 1];
-    auto powers = [this](double c, double s, double* cm, double* sm) {
-        cm[0] = 1, sm[0] = 0;
-        for (int m = 1; m <= lmax_; ++m) cm[m] = cm[m - 1] * c - sm[m - 1] * s, sm[m] = sm[m - 1] * c + cm[m - 1] * s;
-    };
-    powers(r.cosAlpha, r.sinAlpha, ca, sa);
-    powers(r.cosBeta, r.sinBeta, cb, sb);
-    powers(r.cosGamma, r.sinGamma, cg, sg);
-    // Z(θ) on band l, in place: (Y_lm, Y_l−m) at positions l + m and l − m.
-    auto turn = [](int l, const double* cm, const double* sm, double* v) {
-        for (int m = 1; m <= l; ++m) {
-            const double a = v[l + m], b = v[l - m];
-            v[l + m] = cm[m] * a - sm[m] * b;
-            v[l - m] = sm[m] * a + cm[m] * b;
-        }
-    };
+    anglePowers(lmax_, r.cosAlpha, r.sinAlpha, ca, sa);
+    anglePowers(lmax_, r.cosBeta, r.sinBeta, cb, sb);
+    anglePowers(lmax_, r.cosGamma, r.sinGamma, cg, sg);
     const double* J = j_.data();
     for (int l = 0; l <= lmax_; ++l) {
         const int n = 2 * l + 1;
@@ -258,6 +266,38 @@ void SHEulerRotation::apply(const EulerZYZ& r, const double* in, double* out) co
         turn(l, ca, sa, a);
         for (int k = 0; k < n; ++k) out[l * l + k] = a[k];
         J += n * n;
+    }
+}
+
+void SHEulerRotation::matrix(const EulerZYZ& r, double* blocks) const {
+    double ca[kMaxLmax + 1], sa[kMaxLmax + 1], cb[kMaxLmax + 1], sb[kMaxLmax + 1], cg[kMaxLmax + 1], sg[kMaxLmax + 1];
+    anglePowers(lmax_, r.cosAlpha, r.sinAlpha, ca, sa);
+    anglePowers(lmax_, r.cosBeta, r.sinBeta, cb, sb);
+    anglePowers(lmax_, r.cosGamma, r.sinGamma, cg, sg);
+    // X = Z(β) J Z(γ) in D's block (Z(γ)ᵀ = Z(−γ) on J's rows, Z(β) on the
+    // columns), then column by column Jᵀ X, then Z(α) on the columns:
+    // D_l = Z(α) Jᵀ Z(β) J Z(γ).
+    double sgNeg[kMaxLmax + 1];
+    for (int m = 0; m <= lmax_; ++m) sgNeg[m] = -sg[m];
+    const double* J = j_.data();
+    double* D = blocks;
+    for (int l = 0; l <= lmax_; ++l) {
+        const int n = 2 * l + 1;
+        std::copy(J, J + n * n, D);
+        for (int row = 0; row < n; ++row) turn(l, cg, sgNeg, &D[row * n]);
+        for (int k = 0; k < n; ++k) turn(l, cb, sb, &D[k], n);
+        for (int k = 0; k < n; ++k) {
+            double column[2 * kMaxLmax + 1];
+            for (int i = 0; i < n; ++i) {
+                double sum = 0;
+                for (int row = 0; row < n; ++row) sum += J[row * n + i] * D[row * n + k];
+                column[i] = sum;
+            }
+            for (int i = 0; i < n; ++i) D[i * n + k] = column[i];
+        }
+        for (int k = 0; k < n; ++k) turn(l, ca, sa, &D[k], n);
+        J += n * n;
+        D += n * n;
     }
 }
 

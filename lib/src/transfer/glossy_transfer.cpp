@@ -11,6 +11,7 @@
 #include <optional>
 
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
 #include "shbake/core/error.h"
@@ -137,19 +138,135 @@ void checkGlossyMemory(const std::string& path, std::uint64_t samples, int lmax,
                               " bytes of memory; lower --lmax");
 }
 
-void glossyRayDirections(const TransferSettings& settings, const Float3& normal, std::size_t s, double* x, double* y,
-                         double* z) {
+namespace {
+
+// The glossy bake's direction tables (glossy_transfer.h, Shadowed): P sets
+// of N directions in the local frame (+z the normal), uniform over the
+// hemisphere, with their basis values and, per set, Σ_j Y(l_j) Y(l_j)ᵀ over
+// all N (the open sample's sums: a sample with most rays blocked sums its
+// open rays and subtracts them from it).
+constexpr std::size_t kTableBytes = std::size_t(64) << 20;
+
+std::size_t setCount(std::size_t samples, const TransferSettings& settings) {
+    const std::size_t perSet = std::size_t(settings.rays) * std::size_t(shCount(settings.lmax)) * sizeof(double);
+    return std::max<std::size_t>(1, std::min(directionSetCount(samples), kTableBytes / std::max<std::size_t>(perSet, 1)));
+}
+
+// Set p's local directions (x, y, z: settings.rays values).
+void localDirections(const TransferSettings& settings, std::size_t p, double* x, double* y, double* z) {
     const std::uint32_t N = std::uint32_t(settings.rays);
-    const std::array<double, 3> nrm{normal[0], normal[1], normal[2]};
-    std::array<double, 3> t, b;
-    orthonormalBasis(nrm, t, b);
-    samplePoints2D(settings.sequence, hashSeed(settings.seed, s), 0, N, x, y);
+    samplePoints2D(settings.sequence, directionSetSeed(settings.seed, p), 0, N, x, y);
     for (std::uint32_t j = 0; j < N; ++j) {
         const auto l = squareToUniformHemisphere(x[j], y[j]);
-        double d[3], len2 = 0;
-        for (int c = 0; c < 3; ++c) d[c] = t[c] * l[0] + b[c] * l[1] + nrm[c] * l[2], len2 += d[c] * d[c];
-        const double inv = 1 / std::sqrt(len2);
-        x[j] = d[0] * inv, y[j] = d[1] * inv, z[j] = d[2] * inv;
+        x[j] = l[0], y[j] = l[1], z[j] = l[2];
+    }
+}
+
+struct DirectionTables {
+    std::size_t P = 0;
+    int N = 0, n = 0, np = 0;
+    std::vector<double> lx, ly, lz;  // P N directions
+    std::vector<double> Y;           // their basis values, n a direction (and np of padding: the kernel's reads)
+    std::vector<double> full;        // per set: Σ_j Y Yᵀ (upper tiles of np × np)
+
+    DirectionTables(const TransferSettings& settings, std::size_t sets, int np, OuterSums sums)
+        : P(sets), N(settings.rays), n(shCount(settings.lmax)), np(np), lx(P * N), ly(P * N), lz(P * N),
+          Y(P * N * std::size_t(n) + np, 0.0), full(P * std::size_t(np) * np, 0.0) {
+        tbb::parallel_for(std::size_t(0), P, [&](std::size_t p) {
+            const std::size_t at = p * N;
+            localDirections(settings, p, &lx[at], &ly[at], &lz[at]);
+            // Normalised as evalSH normalises (by the largest component,
+            // then the length), so evalSHUnit gives evalSH's values.
+            std::vector<double> ux(N), uy(N), uz(N);
+            for (int j = 0; j < N; ++j) {
+                double x = lx[at + j], y = ly[at + j], z = lz[at + j];
+                const double big = std::max({std::abs(x), std::abs(y), std::abs(z)});
+                x /= big, y /= big, z /= big;
+                const double len = std::sqrt(x * x + y * y + z * z);
+                ux[j] = x / len, uy[j] = y / len, uz[j] = z / len;
+            }
+            evalSHUnit(settings.lmax, std::size_t(N), ux.data(), uy.data(), uz.data(), &Y[at * n]);
+            std::vector<const double*> rows(N);
+            for (int j = 0; j < N; ++j) rows[j] = row(p, j);
+            sums(rows.data(), rows.data(), N, np, true, &full[p * std::size_t(np) * np]);
+        });
+    }
+    const double* row(std::size_t p, int j) const { return &Y[(p * N + std::size_t(j)) * n]; }
+};
+
+// A sample's scratch, reused by each thread.
+struct Scratch {
+    std::vector<std::array<float, 3>> dirs;
+    std::unique_ptr<bool[]> blocked;
+    std::vector<RayHit> rayHits;
+    std::vector<const double*> rows, bRows, yRows;
+    std::vector<double> acc, accB, bounced, D, A, T;
+    std::unique_ptr<BounceWalker> walker;
+};
+
+// W = D A Dᵀ (upper triangle, then mirrored: W symmetric to the bit), A
+// symmetric n × n, D block diagonal by band (SHEulerRotation::matrix's
+// blocks); T is n × n scratch. Σ_l (2l+1)² n multiply-adds for A Dᵀ, about
+// half as many for the upper triangle of D (A Dᵀ).
+void rotateSymmetric(int lmax, const double* D, const double* A, double* T, double* W) {
+    const int n = shCount(lmax);
+    // T = A Dᵀ: T[i][k] = Σ_c A[i][c] D_l[k − l²][c − l²], k and c in band l.
+    const double* Dl = D;
+    for (int l = 0; l <= lmax; ++l) {
+        const int w = 2 * l + 1, base = l * l;
+        for (int i = 0; i < n; ++i)
+            for (int k = 0; k < w; ++k) {
+                double sum = 0;
+                for (int c = 0; c < w; ++c) sum += A[i * n + base + c] * Dl[k * w + c];
+                T[i * n + base + k] = sum;
+            }
+        Dl += w * w;
+    }
+    // W = D T, k ≥ i.
+    Dl = D;
+    for (int l = 0; l <= lmax; ++l) {
+        const int w = 2 * l + 1, base = l * l;
+        for (int a = 0; a < w; ++a) {
+            const int i = base + a;
+            for (int k = i; k < n; ++k) {
+                double sum = 0;
+                for (int r = 0; r < w; ++r) sum += Dl[a * w + r] * T[(base + r) * n + k];
+                W[i * n + k] = W[k * n + i] = sum;
+            }
+        }
+        Dl += w * w;
+    }
+}
+
+// W = D B, B n × n (rows in the local frame).
+void rotateRows(int lmax, const double* D, const double* B, int ldb, double* W) {
+    const int n = shCount(lmax);
+    const double* Dl = D;
+    for (int l = 0; l <= lmax; ++l) {
+        const int w = 2 * l + 1, base = l * l;
+        for (int a = 0; a < w; ++a)
+            for (int k = 0; k < n; ++k) {
+                double sum = 0;
+                for (int r = 0; r < w; ++r) sum += Dl[a * w + r] * B[(base + r) * ldb + k];
+                W[(base + a) * n + k] = sum;
+            }
+        Dl += w * w;
+    }
+}
+
+}  // namespace
+
+void glossyRayDirections(const TransferSettings& settings, std::size_t sampleCount, std::size_t s, const Float3& normal,
+                         double* x, double* y, double* z) {
+    const std::size_t P = setCount(sampleCount, settings);
+    const RayFrame rf = rayFrame(settings.seed, P, s, normal);
+    const Mat3 R = rf.frame.matrix();
+    localDirections(settings, rf.set, x, y, z);
+    for (int j = 0; j < settings.rays; ++j) {
+        const double l[3] = {x[j], y[j], z[j]};
+        x[j] = R[0][0] * l[0] + R[0][1] * l[1] + R[0][2] * l[2];
+        y[j] = R[1][0] * l[0] + R[1][1] * l[1] + R[1][2] * l[2];
+        z[j] = R[2][0] * l[0] + R[2][1] * l[1] + R[2][2] * l[2];
     }
 }
 
@@ -182,77 +299,104 @@ GlossyTransferResult computeGlossyTransfer(const RayTracer& tracer, const Sample
     std::vector<std::uint64_t> bounceRays(S, 0);
     const OuterSums sums = outerSumsKernel();
     const auto start = std::chrono::steady_clock::now();
+    const std::size_t P = setCount(S, settings);
+    const DirectionTables tables(settings, P, np, sums);
+    const SHEulerRotation rotation(lmax);
+    const double w = 2 * std::numbers::pi / N;
+    tbb::enumerable_thread_specific<Scratch> scratch([&] {
+        Scratch t;
+        t.dirs.resize(N);
+        t.blocked.reset(new bool[N]);
+        t.rows.resize(N);
+        t.acc.resize(npp);
+        t.D.resize(rotation.blockCount());
+        t.A.resize(nn), t.T.resize(nn);
+        if (bounces) {
+            t.rayHits.resize(N);
+            t.bRows.resize(3 * std::size_t(N)), t.yRows.resize(3 * std::size_t(N));
+            // the escapes' β_c Y(d), a row of n a blocked ray and channel (read up to np: the padding)
+            t.bounced.resize(3 * std::size_t(N) * n + np);
+            t.accB.resize(3 * npp);
+            t.walker = std::make_unique<BounceWalker>(tracer, *shading, settings, r.bounceLimit);
+        }
+        return t;
+    });
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, S, 4), [&](const tbb::blocked_range<std::size_t>& range) {
-        std::vector<std::array<float, 3>> dirs(N);
-        // Y: the blocked rays' basis values, a row of n a ray (read up to np:
-        // the padding), bounced: their escapes' β_c Y(d) (interreflected).
-        std::vector<double> dx(N), dy(N), dz(N), Y(std::size_t(N) * n + np), acc(npp),
-            bounced(bounces ? 3 * std::size_t(N) * n + np : 0), accB(bounces ? 3 * npp : 0);
-        std::vector<const double*> rows(N), bRows(bounces ? 3 * std::size_t(N) : 0), yRows(bounces ? 3 * std::size_t(N) : 0);
-        std::unique_ptr<bool[]> blocked(new bool[N]);
-        std::vector<RayHit> rayHits(bounces ? N : 0);
-        std::optional<BounceWalker> walker;
-        if (bounces) walker.emplace(tracer, *shading, settings, r.bounceLimit);
+        Scratch& t = scratch.local();
         for (std::size_t s = range.begin(); s < range.end(); ++s) {
-            const std::uint64_t seed = hashSeed(settings.seed, s);
-            glossyRayDirections(settings, samples.normals[s], s, dx.data(), dy.data(), dz.data());
-            for (int j = 0; j < N; ++j) dirs[j] = {float(dx[j]), float(dy[j]), float(dz[j])};
-            const float origin[3] = {samples.origins[s][0], samples.origins[s][1], samples.origins[s][2]};
-            if (bounces) {
-                tracer.intersect(origin, dirs, samples.excludedOf(s), rayHits.data());
-                for (int j = 0; j < N; ++j) blocked[j] = rayHits[j].hit;
-            } else {
-                tracer.occluded(origin, dirs, samples.excludedOf(s), blocked.get());
+            const RayFrame rf = rayFrame(settings.seed, P, s, samples.normals[s]);
+            const Mat3 R = rf.frame.matrix();
+            const std::size_t at = rf.set * N;
+            for (int j = 0; j < N; ++j) {
+                const double l[3] = {tables.lx[at + j], tables.ly[at + j], tables.lz[at + j]};
+                for (int c = 0; c < 3; ++c) t.dirs[j][c] = float(R[c][0] * l[0] + R[c][1] * l[1] + R[c][2] * l[2]);
             }
-            // The blocked rays' directions, normalised as evalSH normalises
-            // (by the largest component, then the length), so evalSHUnit
-            // gives evalSH's values bit for bit.
+            const float* origin = samples.origins[s].data();
+            bool* blocked = t.blocked.get();
+            if (bounces) {
+                tracer.intersect(origin, t.dirs, samples.excludedOf(s), t.rayHits.data());
+                for (int j = 0; j < N; ++j) blocked[j] = t.rayHits[j].hit;
+            } else {
+                tracer.occluded(origin, t.dirs, samples.excludedOf(s), blocked);
+            }
             int m = 0;
+            for (int j = 0; j < N; ++j) m += blocked[j];
+            hits[s] = std::uint32_t(m);
+            float* mat = &r.matrices[s * C * nn];
+            if (m == 0) {  // nothing blocked: M = I exactly
+                for (int c = 0; c < C; ++c)
+                    for (int i = 0; i < n; ++i) mat[c * nn + i * n + i] = 1.0f;
+                continue;
+            }
+            // A = Σ_blocked Y(l_j) Y(l_j)ᵀ in the local frame, over the
+            // blocked rows, or over the open ones subtracted from the set's
+            // full sum when fewer rays are open than blocked.
+            const bool complement = 2 * m > N;
+            int q = 0;
+            for (int j = 0; j < N; ++j)
+                if (blocked[j] != complement) t.rows[q++] = tables.row(rf.set, j);
+            std::fill(t.acc.begin(), t.acc.end(), 0.0);
+            sums(t.rows.data(), t.rows.data(), q, np, true, t.acc.data());
+            const double* full = &tables.full[rf.set * npp];
+            for (int i = 0; i < n; ++i)
+                for (int k = i; k < n; ++k) {
+                    const double a = complement ? full[i * np + k] - t.acc[i * np + k] : t.acc[i * np + k];
+                    t.A[i * n + k] = t.A[k * n + i] = a;
+                }
+            // To the world frame: Y(R l) = D(R) Y(l), so Σ Y(ω) Y(ω)ᵀ = D A Dᵀ.
+            rotation.matrix(rf.frame, t.D.data());
+            double* W = t.acc.data();  // D A Dᵀ, n × n (acc is free again)
+            rotateSymmetric(lmax, t.D.data(), t.A.data(), t.T.data(), W);
+            if (!bounces) {
+                for (int i = 0; i < n; ++i)
+                    for (int k = 0; k < n; ++k) mat[i * n + k] = float((i == k ? 1.0 : 0.0) - w * W[i * n + k]);
+                continue;
+            }
+            // Each blocked ray's walk, in the order j; an escape's β_c Y(d)
+            // (world) joins channel c's rows, paired with the ray's own Y(l_j)
+            // (local), and D takes the sums' rows to the world frame.
+            std::fill(t.accB.begin(), t.accB.end(), 0.0);
+            const std::uint64_t seed = hashSeed(settings.seed, s), walked = t.walker->bounceRays();
+            int count[3] = {0, 0, 0};
+            q = 0;
             for (int j = 0; j < N; ++j) {
                 if (!blocked[j]) continue;
-                double x = dx[j], y = dy[j], z = dz[j];
-                const double big = std::max({std::abs(x), std::abs(y), std::abs(z)});
-                x /= big, y /= big, z /= big;
-                const double len = std::sqrt(x * x + y * y + z * z);
-                dx[m] = x / len, dy[m] = y / len, dz[m] = z / len;
-                ++m;
-            }
-            hits[s] = std::uint32_t(m);
-            evalSHUnit(lmax, std::size_t(m), dx.data(), dy.data(), dz.data(), Y.data());
-            for (int q = 0; q < m; ++q) rows[q] = &Y[std::size_t(q) * n];
-            std::fill(acc.begin(), acc.end(), 0.0);
-            sums(rows.data(), rows.data(), m, np, true, acc.data());
-            if (bounces) {
-                // Each blocked ray's walk, in the order j; an escape's β_c Y(d)
-                // joins channel c's rows, paired with the ray's own Y.
-                std::fill(accB.begin(), accB.end(), 0.0);
-                const std::uint64_t walked = walker->bounceRays();
-                int count[3] = {0, 0, 0}, q = 0;
-                for (int j = 0; j < N; ++j) {
-                    if (!blocked[j]) continue;
-                    double* out = &bounced[std::size_t(q) * 3 * n];
-                    walker->walk(rayHits[j], dirs[j].data(), std::uint32_t(j), seed, std::span(out, 3 * std::size_t(n)));
-                    for (int c = 0; c < 3; ++c) {
-                        if (out[std::size_t(c) * n] == 0) continue;  // the path did not escape (an escape's Y_00 is never 0)
-                        yRows[std::size_t(c) * N + count[c]] = rows[q];
-                        bRows[std::size_t(c) * N + count[c]++] = out + std::size_t(c) * n;
-                    }
-                    ++q;
+                double* out = &t.bounced[std::size_t(q++) * 3 * n];
+                t.walker->walk(t.rayHits[j], t.dirs[j].data(), std::uint32_t(j), seed, std::span(out, 3 * std::size_t(n)));
+                for (int c = 0; c < 3; ++c) {
+                    if (out[std::size_t(c) * n] == 0) continue;  // the path did not escape (an escape's Y_00 is never 0)
+                    t.yRows[std::size_t(c) * N + count[c]] = tables.row(rf.set, j);
+                    t.bRows[std::size_t(c) * N + count[c]++] = out + std::size_t(c) * n;
                 }
-                for (int c = 0; c < 3; ++c)
-                    sums(&yRows[std::size_t(c) * N], &bRows[std::size_t(c) * N], count[c], np, false, &accB[c * npp]);
-                bounceRays[s] = walker->bounceRays() - walked;
             }
-            const double w = 2 * std::numbers::pi / N;
-            for (int c = 0; c < C; ++c) {
-                float* mat = &r.matrices[(s * C + c) * nn];
-                const double* b = bounces ? &accB[c * npp] : nullptr;
+            for (int c = 0; c < 3; ++c)
+                sums(&t.yRows[std::size_t(c) * N], &t.bRows[std::size_t(c) * N], count[c], np, false, &t.accB[c * npp]);
+            bounceRays[s] = t.walker->bounceRays() - walked;
+            for (int c = 0; c < 3; ++c) {
+                rotateRows(lmax, t.D.data(), &t.accB[c * npp], np, t.T.data());
                 for (int i = 0; i < n; ++i)
-                    for (int k = i; k < n; ++k) {
-                        const double v = (i == k ? 1.0 : 0.0) - w * acc[i * np + k];
-                        mat[i * n + k] = float(v + (b ? w * b[i * np + k] : 0.0));
-                        mat[k * n + i] = float(v + (b ? w * b[k * np + i] : 0.0));
-                    }
+                    for (int k = 0; k < n; ++k)
+                        mat[c * nn + i * n + k] = float((i == k ? 1.0 : 0.0) - w * W[i * n + k] + w * t.T[i * n + k]);
             }
         }
     });

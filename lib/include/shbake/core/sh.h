@@ -71,6 +71,13 @@ public:
     int lmax() const { return lmax_; }
     // in and out hold shCount(lmax) values; they must not overlap.
     void apply(const EulerZYZ& r, const double* in, double* out) const;
+    // D(R) itself: its band blocks D_l, row-major, band l at offset
+    // Σ_{k<l} (2k+1)² (blockCount() values), by the same factors as apply's
+    // (Σ_l (2l+1)³ + 6 (2l+1)² multiply-adds: 2,215 for lmax 4), so that
+    // D_l's column k is apply's output for the basis vector of that index to
+    // round-off (sh_test's tolerance; glossy_transfer_test).
+    void matrix(const EulerZYZ& r, double* blocks) const;
+    std::size_t blockCount() const { return j_.size(); }
 
 private:
     int lmax_;

@@ -18,18 +18,26 @@
 // (shadowed = unshadowed) and ringing from the horizon's step is avoided.
 //  - Unshadowed: M_p = I for every sample (no rays, nothing stored).
 //  - Shadowed: M_p = I − (2π/N) Σ_{j blocked} Y(ω_j) Y(ω_j)ᵀ, ω_j the N
-//    ray directions, uniform over the hemisphere about n (pdf 1/(2π): the
-//    concentric map lifted to the hemisphere), the rays the diffuse bake's:
-//    same origins and excluded triangles (SampleSet), same sequence of points
-//    (point j of the 2-D sequence seeded by hashSeed(seed, s)). M_p is
-//    symmetric: only its upper triangle is summed. Each sample's blocked
-//    rays' basis values are evaluated at once (evalSHUnit, bit for bit
-//    evalSH's) into the rows of Y_b, and Y_bᵀ Y_b is summed by a tiled
-//    kernel (4 × 8 entries held in AVX registers over all rows, SSE2 where
-//    the processor lacks AVX; no FMA): every entry is the sequential sum, in
-//    the order j, of the same double products as a rank-1 update per ray
-//    would form, so the matrices are the same bits on either path and
-//    results do not depend on the thread count.
+//    ray directions, uniform over the hemisphere about n (pdf 1/(2π)), from
+//    the diffuse bake's origins and excluded triangles (SampleSet). Ray j of
+//    sample s leaves along ω_j = R_s l_j (traced rounded to float): l_j is
+//    point j of direction set p_s, the concentric map lifted to the +z
+//    hemisphere (area-preserving) of the 2-D sequence seeded by
+//    directionSetSeed(seed, p_s); R_s and p_s are rayFrame(seed, P, s, n_s)'s
+//    (transfer.h: normalFrame(n_s) turned about n_s by an angle hashed from
+//    (seed, s), the set hashed likewise), so neighbouring samples' errors
+//    decorrelate. P = min(64, samples, 64 MiB / (8 N n)) sets are shared by
+//    all samples. Since Y(R l) = D(R) Y(l) (SHEulerRotation, D block
+//    diagonal by band), M_p = I − (2π/N) D A_s Dᵀ with
+//    A_s = Σ_{j blocked} Y(l_j) Y(l_j)ᵀ in the local frame, over basis values
+//    tabulated once per set (evalSH's values); when more than half of the
+//    rays are blocked, A_s is the set's sum over all N minus the open rays'.
+//    A_s is summed by a tiled kernel (4 × 8 entries held in AVX registers
+//    over all rows, SSE2 where the processor lacks AVX; no FMA), each entry
+//    the sequential sum in the order j of the same double products on either
+//    path; D A Dᵀ's upper triangle is computed and mirrored, so M_p is
+//    symmetric to the bit; a sample with no ray blocked has M_p = I exactly.
+//    Results do not depend on the thread count.
 //  - Interreflected (RGB, one matrix per channel c): a blocked ray ω_j
 //    brings back the light of the diffuse interreflection's random walk
 //    from its hit (transfer.h, BounceWalker: the hit's diffuse albedo,
@@ -41,7 +49,9 @@
 //    where V_p(ω) = 1). The surfaces the paths hit reflect diffusely with
 //    their albedo (base colour × (1 − metallic), albedoAt()): a glossy
 //    receiver's specular lobe does not reflect light onto other receivers.
-//    Not symmetric.
+//    Not symmetric. The same rays as shadowed: the Y(ω_j) Y(ω_j)ᵀ sums as
+//    there, and Σ Y(ω_j) β_j,c Y(d_j)ᵀ = D Σ Y(l_j) β_j,c Y(d_j)ᵀ (the
+//    escapes' Y(d_j) in the world frame) by the same kernel.
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -87,12 +97,12 @@ std::uint64_t physicalMemoryBytes();
 GlossyTransferResult computeGlossyTransfer(const RayTracer& tracer, const SampleSet& samples,
                                            const TransferSettings& settings, const HitShading* shading = nullptr);
 
-// The world directions of sample s's settings.rays rays, unit length, in
-// double (computeGlossyTransfer traces them rounded to float): point j of
-// the 2-D sequence seeded by hashSeed(settings.seed, s) on the uniform
-// hemisphere about `normal` (orthonormalBasis). x, y, z hold settings.rays.
-void glossyRayDirections(const TransferSettings& settings, const Float3& normal, std::size_t s, double* x, double* y,
-                         double* z);
+// The world directions of sample s's settings.rays rays (of a bake of
+// sampleCount samples), in double (computeGlossyTransfer traces them rounded
+// to float): R_s l_j, l_j point j of the sample's direction set (header
+// comment, Shadowed) and R_s its frame. x, y, z hold settings.rays.
+void glossyRayDirections(const TransferSettings& settings, std::size_t sampleCount, std::size_t s, const Float3& normal,
+                         double* x, double* y, double* z);
 
 // The world → local SH rotation R_p of a sample with unit normal n: the
 // local frame is (t, b, n) of orthonormalBasis(n) (sampling.h), and the
