@@ -401,7 +401,8 @@ TEST(GlossyInterreflection, WhiteFurnaceKeepsAConstantEnvironment) {
 // plus the double round-off of the rotation and the complement (~1e-14).
 // Negative controls: the sums without each sample's last blocked ray miss
 // by more than the tolerance; so does the bake with the rotation's
-// transpose in place of D (checked by hand: 0.47 off).
+// transpose in place of D (checked by hand: this test fails, and the cap
+// test's worst error is 0.22 against 2.3e-3).
 TEST(GlossyTransfer, SumsAreThePerRayWorldSums) {
     // The box's floor (most rays blocked) and a sphere resting on a plane
     // (the sphere's samples: from none to all).

@@ -1,5 +1,6 @@
 #include "shbake/transfer/glossy_transfer.h"
 
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -109,11 +110,19 @@ __attribute__((target("avx"))) void outerSumsAvx(const double* const* a, const d
 }
 #endif
 using OuterSums = void (*)(const double* const*, const double* const*, int, int, bool, double*);
-OuterSums outerSumsKernel() {
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-    if (__builtin_cpu_supports("avx")) return outerSumsAvx;
+
+// Asks for transparent huge pages (where the system gives them on
+// request) over a large block about to be written: ~55 page faults instead
+// of ~27,500 for a 45K-vertex lmax-4 bake's 113 MB, which the kernel
+// otherwise fills 4 KiB at a time.
+void adviseHugePages(void* data, std::size_t bytes) {
+#ifdef MADV_HUGEPAGE
+    const std::uintptr_t page = std::uintptr_t(sysconf(_SC_PAGE_SIZE)), at = std::uintptr_t(data);
+    const std::uintptr_t from = (at + page - 1) / page * page, to = (at + bytes) / page * page;
+    if (to > from) madvise(reinterpret_cast<void*>(from), to - from, MADV_HUGEPAGE);  // advice only: failure is harmless
+#else
+    (void)data, (void)bytes;
 #endif
-    return outerSumsSse2;
 }
 
 }  // namespace
@@ -200,58 +209,70 @@ struct Scratch {
     std::unique_ptr<bool[]> blocked;
     std::vector<RayHit> rayHits;
     std::vector<const double*> rows, bRows, yRows;
-    std::vector<double> acc, accB, bounced, D, A, T;
+    std::vector<double> acc, accB, bounced, D, A, U, V, T;
     std::unique_ptr<BounceWalker> walker;
 };
 
-// W = D A Dᵀ (upper triangle, then mirrored: W symmetric to the bit), A
-// symmetric n × n, D block diagonal by band (SHEulerRotation::matrix's
-// blocks); T is n × n scratch. Σ_l (2l+1)² n multiply-adds for A Dᵀ, about
-// half as many for the upper triangle of D (A Dᵀ).
-void rotateSymmetric(int lmax, const double* D, const double* A, double* T, double* W) {
-    const int n = shCount(lmax);
-    // T = A Dᵀ: T[i][k] = Σ_c A[i][c] D_l[k − l²][c − l²], k and c in band l.
+// The rotations to the world frame, D block diagonal by band
+// (SHEulerRotation::matrix's blocks), matrices n × np row-major (np = n
+// rounded up to kTile, the padding columns zero or ignored), as sums of
+// rows scaled by D's entries (Σ_l (2l+1)² row updates of np values each):
+//  - rotateSymmetric: W = D A Dᵀ, A symmetric, as U = D A, V = Uᵀ,
+//    W = D V; the upper triangle mirrored (W symmetric to the bit);
+//    U and V are scratch (V's padding columns must be zero);
+//  - rotateRows: W = D B.
+__attribute__((always_inline)) inline void rowSums(int lmax, int np, const double* D, const double* B, double* W) {
     const double* Dl = D;
     for (int l = 0; l <= lmax; ++l) {
         const int w = 2 * l + 1, base = l * l;
-        for (int i = 0; i < n; ++i)
-            for (int k = 0; k < w; ++k) {
-                double sum = 0;
-                for (int c = 0; c < w; ++c) sum += A[i * n + base + c] * Dl[k * w + c];
-                T[i * n + base + k] = sum;
-            }
-        Dl += w * w;
-    }
-    // W = D T, k ≥ i.
-    Dl = D;
-    for (int l = 0; l <= lmax; ++l) {
-        const int w = 2 * l + 1, base = l * l;
         for (int a = 0; a < w; ++a) {
-            const int i = base + a;
-            for (int k = i; k < n; ++k) {
-                double sum = 0;
-                for (int r = 0; r < w; ++r) sum += Dl[a * w + r] * T[(base + r) * n + k];
-                W[i * n + k] = W[k * n + i] = sum;
+            double* out = &W[std::size_t(base + a) * np];
+            for (int k = 0; k < np; ++k) out[k] = 0;
+            for (int r = 0; r < w; ++r) {
+                const double d = Dl[a * w + r];
+                const double* in = &B[std::size_t(base + r) * np];
+                for (int k = 0; k < np; ++k) out[k] += d * in[k];
             }
         }
         Dl += w * w;
     }
 }
-
-// W = D B, B n × n (rows in the local frame).
-void rotateRows(int lmax, const double* D, const double* B, int ldb, double* W) {
+__attribute__((always_inline)) inline void rotateSymmetricImpl(int lmax, int np, const double* D, const double* A, double* U,
+                                                               double* V, double* W) {
     const int n = shCount(lmax);
-    const double* Dl = D;
-    for (int l = 0; l <= lmax; ++l) {
-        const int w = 2 * l + 1, base = l * l;
-        for (int a = 0; a < w; ++a)
-            for (int k = 0; k < n; ++k) {
-                double sum = 0;
-                for (int r = 0; r < w; ++r) sum += Dl[a * w + r] * B[(base + r) * ldb + k];
-                W[(base + a) * n + k] = sum;
-            }
-        Dl += w * w;
-    }
+    rowSums(lmax, np, D, A, U);
+    for (int i = 0; i < n; ++i)
+        for (int k = 0; k < n; ++k) V[std::size_t(k) * np + i] = U[std::size_t(i) * np + k];
+    rowSums(lmax, np, D, V, W);
+    for (int i = 0; i < n; ++i)
+        for (int k = i + 1; k < n; ++k) W[std::size_t(k) * np + i] = W[std::size_t(i) * np + k];
+}
+void rotateSymmetricSse2(int lmax, int np, const double* D, const double* A, double* U, double* V, double* W) {
+    rotateSymmetricImpl(lmax, np, D, A, U, V, W);
+}
+void rotateRowsSse2(int lmax, int np, const double* D, const double* B, double* W) { rowSums(lmax, np, D, B, W); }
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+__attribute__((target("avx"))) void rotateSymmetricAvx(int lmax, int np, const double* D, const double* A, double* U, double* V,
+                                                        double* W) {
+    rotateSymmetricImpl(lmax, np, D, A, U, V, W);
+}
+__attribute__((target("avx"))) void rotateRowsAvx(int lmax, int np, const double* D, const double* B, double* W) {
+    rowSums(lmax, np, D, B, W);
+}
+#endif
+
+// The bake's kernels for this processor (the same arithmetic on each path).
+struct Kernels {
+    OuterSums sums = outerSumsSse2;
+    void (*rotateSymmetric)(int, int, const double*, const double*, double*, double*, double*) = rotateSymmetricSse2;
+    void (*rotateRows)(int, int, const double*, const double*, double*) = rotateRowsSse2;
+};
+Kernels kernels() {
+    Kernels k;
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+    if (__builtin_cpu_supports("avx")) k.sums = outerSumsAvx, k.rotateSymmetric = rotateSymmetricAvx, k.rotateRows = rotateRowsAvx;
+#endif
+    return k;
 }
 
 }  // namespace
@@ -294,10 +315,13 @@ GlossyTransferResult computeGlossyTransfer(const RayTracer& tracer, const Sample
     r.channels = C;
     r.maxAlbedo = bounces ? shading->maxAlbedo() : 0.0;
     r.bounceLimit = bounces ? interreflectionBounceLimit(settings, r.maxAlbedo) : 0;
-    r.matrices.assign(S * C * nn, 0.0f);
+    r.matrices.reserve(S * C * nn);
+    adviseHugePages(r.matrices.data(), S * C * nn * sizeof(float));
+    r.matrices.resize(S * C * nn, 0.0f);
     std::vector<std::uint32_t> hits(S, 0);
     std::vector<std::uint64_t> bounceRays(S, 0);
-    const OuterSums sums = outerSumsKernel();
+    const Kernels kernel = kernels();
+    const OuterSums sums = kernel.sums;
     const auto start = std::chrono::steady_clock::now();
     const std::size_t P = setCount(S, settings);
     const DirectionTables tables(settings, P, np, sums);
@@ -310,7 +334,8 @@ GlossyTransferResult computeGlossyTransfer(const RayTracer& tracer, const Sample
         t.rows.resize(N);
         t.acc.resize(npp);
         t.D.resize(rotation.blockCount());
-        t.A.resize(nn), t.T.resize(nn);
+        // n × np, the padding columns zero
+        t.A.assign(std::size_t(n) * np, 0.0), t.U.assign(t.A.size(), 0.0), t.V.assign(t.A.size(), 0.0), t.T.assign(t.A.size(), 0.0);
         if (bounces) {
             t.rayHits.resize(N);
             t.bRows.resize(3 * std::size_t(N)), t.yRows.resize(3 * std::size_t(N));
@@ -361,15 +386,15 @@ GlossyTransferResult computeGlossyTransfer(const RayTracer& tracer, const Sample
             for (int i = 0; i < n; ++i)
                 for (int k = i; k < n; ++k) {
                     const double a = complement ? full[i * np + k] - t.acc[i * np + k] : t.acc[i * np + k];
-                    t.A[i * n + k] = t.A[k * n + i] = a;
+                    t.A[i * np + k] = t.A[k * np + i] = a;
                 }
             // To the world frame: Y(R l) = D(R) Y(l), so Σ Y(ω) Y(ω)ᵀ = D A Dᵀ.
             rotation.matrix(rf.frame, t.D.data());
-            double* W = t.acc.data();  // D A Dᵀ, n × n (acc is free again)
-            rotateSymmetric(lmax, t.D.data(), t.A.data(), t.T.data(), W);
+            double* W = t.acc.data();  // D A Dᵀ, n × np (acc is free again)
+            kernel.rotateSymmetric(lmax, np, t.D.data(), t.A.data(), t.U.data(), t.V.data(), W);
             if (!bounces) {
                 for (int i = 0; i < n; ++i)
-                    for (int k = 0; k < n; ++k) mat[i * n + k] = float((i == k ? 1.0 : 0.0) - w * W[i * n + k]);
+                    for (int k = 0; k < n; ++k) mat[i * n + k] = float((i == k ? 1.0 : 0.0) - w * W[i * np + k]);
                 continue;
             }
             // Each blocked ray's walk, in the order j; an escape's β_c Y(d)
@@ -393,10 +418,10 @@ GlossyTransferResult computeGlossyTransfer(const RayTracer& tracer, const Sample
                 sums(&t.yRows[std::size_t(c) * N], &t.bRows[std::size_t(c) * N], count[c], np, false, &t.accB[c * npp]);
             bounceRays[s] = t.walker->bounceRays() - walked;
             for (int c = 0; c < 3; ++c) {
-                rotateRows(lmax, t.D.data(), &t.accB[c * npp], np, t.T.data());
+                kernel.rotateRows(lmax, np, t.D.data(), &t.accB[c * npp], t.T.data());
                 for (int i = 0; i < n; ++i)
                     for (int k = 0; k < n; ++k)
-                        mat[c * nn + i * n + k] = float((i == k ? 1.0 : 0.0) - w * W[i * n + k] + w * t.T[i * n + k]);
+                        mat[c * nn + i * n + k] = float((i == k ? 1.0 : 0.0) - w * W[i * np + k] + w * t.T[i * np + k]);
             }
         }
     });
