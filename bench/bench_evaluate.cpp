@@ -22,11 +22,8 @@
 #include <string>
 #include <vector>
 
-#include <sys/resource.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <nlohmann/json.hpp>
+#include "bench_common.h"
 #include "fixtures.h"
 
 namespace {
@@ -86,22 +83,6 @@ void writeMesh(const std::string& path, int n, const json& material = nullptr) {
 int sh(const std::string& cmd) {
     std::fflush(stdout);
     return std::system(cmd.c_str());
-}
-
-// sh() with the command's peak resident memory (ru_maxrss of the child and
-// what it waited for, i.e. shbake's) into *peakMB.
-int shPeak(const std::string& cmd, double* peakMB) {
-    std::fflush(stdout);
-    const pid_t pid = fork();
-    if (pid == 0) {
-        execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
-        _exit(127);
-    }
-    int status = 0;
-    rusage u{};
-    if (pid < 0 || wait4(pid, &status, 0, &u) != pid) return -1;
-    *peakMB = double(u.ru_maxrss) / 1024;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 }  // namespace
@@ -164,8 +145,9 @@ int main(int argc, char** argv) {
         cmd << bin << " -q --threads " << threads << " evaluate " << (glossy ? glossyBaked : baked) << " --light " << samples << "/sky.exr --size 512x512"
             << " --shading " << (glossy ? "prt" : r.shading) << " --turn " << r.turn << " --pipeline " << r.pipeline << " --samples " << r.samples
             << " --background " << r.background << " --frames " << frames << " --stats " << stats;
-        double peakMB = 0;
-        if (shPeak(cmd.str(), &peakMB) != 0 || !fs::exists(stats)) {
+        const bench::ChildRun run = bench::runChild(cmd.str());
+        const double peakMB = run.peakMB;
+        if (run.status != 0 || !fs::exists(stats)) {
             std::printf("%s: failed\n", cmd.str().c_str());
             continue;
         }

@@ -48,7 +48,6 @@
 #include <string>
 
 #include <sys/resource.h>
-#include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -62,6 +61,7 @@
 #include "shbake/transfer/transfer.h"
 #include "shbake/transfer/glossy_transfer.h"
 #include "shbake/transfer/texel.h"
+#include "bench_common.h"
 
 using namespace shbake;
 
@@ -70,7 +70,7 @@ namespace {
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 // CPU seconds of this process (all threads): the rates below are rays per
 // CPU second, steady on a shared machine where wall time is not (the shbake
-// runs': runChild()).
+// runs': bench::runChild()).
 double cpuNow() {
     timespec t;
     clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
@@ -367,29 +367,6 @@ double benchPlain(std::span<const TriangleMeshView> views, const RayTracer& trac
     return one;
 }
 
-// A shell command run to completion: wall and CPU seconds (user + system)
-// and peak resident memory (ru_maxrss of the child and what it waited for).
-struct ChildRun {
-    double wall = 0, cpu = 0, peakMB = 0;
-};
-ChildRun runChild(const std::string& cmd) {
-    std::fflush(stdout);
-    const double t0 = now();
-    const pid_t pid = fork();
-    if (pid == 0) {
-        execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
-        _exit(127);
-    }
-    int status = 0;
-    rusage u{};
-    if (pid < 0 || wait4(pid, &status, 0, &u) != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-        std::fprintf(stderr, "bench_prt: %s failed\n", cmd.c_str());
-        std::exit(1);
-    }
-    auto seconds = [](const timeval& t) { return double(t.tv_sec) + 1e-6 * double(t.tv_usec); };
-    return {now() - t0, seconds(u.ru_utime) + seconds(u.ru_stime), double(u.ru_maxrss) / 1024};
-}
-
 // Section 3: `shbake prt ARGS --lmax 4 --rays 256`, medians of 3
 // (alternating binaries); returns shbake's rays per CPU second.
 double benchWholeProcess(const Scene& scene, std::size_t vertices, double plainOne, const char* baseline, const std::string& args,
@@ -403,8 +380,13 @@ double benchWholeProcess(const Scene& scene, std::size_t vertices, double plainO
     std::vector<std::vector<double>> times(bins.size()), cpu(bins.size()), peak(bins.size());
     for (int rep = 0; rep < 3; ++rep)
         for (std::size_t b = 0; b < bins.size(); ++b) {
-            const ChildRun run = runChild("'" + bins[b].second + "' prt " + args + " --lmax 4 --rays 256 -o '" + out + "' '" + in +
+            const bench::ChildRun run = bench::runChild("'" + bins[b].second + "' prt " + args + " --lmax 4 --rays 256 -o '" + out + "' '" + in +
                                           "' > /dev/null 2> '" + (dir / "stderr").string() + "'");
+            if (run.status != 0) {
+                std::fprintf(stderr, "bench_prt: %s prt %s failed (see %s)\n", bins[b].second.c_str(), args.c_str(),
+                             (dir / "stderr").string().c_str());
+                std::exit(1);
+            }
             times[b].push_back(run.wall);
             cpu[b].push_back(run.cpu);
             peak[b].push_back(run.peakMB);
