@@ -266,6 +266,7 @@ int runGlossyPrt(const PrtSettings& s, const Context& ctx, const GltfDocument& d
         if (!texels) vertices += prim.positions.size();
         added.push_back(std::move(a));
     }
+    std::vector<float>().swap(bake.result.matrices);  // encoded: not held while the writer copies them (peak memory)
     writeBake(s, doc, scene, added, conventions);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::string summary = s.mesh + " -> " + s.output + ": " + (texels ? "per-texel " : "") + "glossy " +
