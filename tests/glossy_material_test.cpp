@@ -103,16 +103,6 @@ json glossyConventions() {
             {"matrices", "identity"}, {"brdf", {{"model", "material"}}}};
 }
 
-// Lighting with every coefficient non-zero, DC dominant.
-SHCoefficients lighting() {
-    SHCoefficients sh;
-    sh.lmax = kLmax;
-    sh.rgb.resize(shCount(kLmax));
-    for (int i = 0; i < shCount(kLmax); ++i)
-        for (int c = 0; c < 3; ++c) sh.rgb[i][c] = i == 0 ? 1.5 + 0.3 * c : 0.35 * std::sin(1.7 * i + 2.1 * c + 0.4) / (1 + 0.3 * i);
-    return sh;
-}
-
 struct Loaded {
     std::shared_ptr<const GlossyPrimitive> glossy;
     std::vector<float> radiance;  // 4 per vertex, toward kEye
@@ -125,7 +115,7 @@ Loaded load(const std::string& path, BrdfMatrixCache& cache) {
     Loaded l;
     l.glossy = gltfGlossyTransfer(doc.model(), glossyConventions(), scene.primitives.at(0), path, kWhere, &cache);
     l.radiance.assign(4 * l.glossy->vertices, 0.0f);
-    glossyVertexRadiance(*l.glossy, lighting(), kEye, l.radiance.data());
+    glossyVertexRadiance(*l.glossy, test::testLighting(kLmax), kEye, l.radiance.data());
     return l;
 }
 

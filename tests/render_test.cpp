@@ -43,23 +43,12 @@ V3 cross(const V3& a, const V3& b) { return {a[1] * b[2] - a[2] * b[1], a[2] * b
 double dot(const V3& a, const V3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 V3 toV3(const Float3& f) { return {f[0], f[1], f[2]}; }
 
-// A UV sphere of radius `r` about `c`, normals radial (exact on the sphere).
+// A UV sphere of radius `r` about `c`, normals radial (exact on the sphere),
+// without texture coordinates.
 ScenePrimitive sphere(int rings, int segments, double r = 1, V3 c = {0, 0, 0}) {
-    ScenePrimitive p;
+    ScenePrimitive p = test::seamSphere(rings, segments, r, c);
+    p.uv0.clear();
     p.node = 0, p.mesh = 0, p.primitive = 0;
-    for (int i = 0; i <= rings; ++i)
-        for (int j = 0; j <= segments; ++j) {
-            const double theta = kPi * i / rings, phi = 2 * kPi * j / segments;
-            const V3 n{std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi)};
-            p.positions.push_back({float(c[0] + r * n[0]), float(c[1] + r * n[1]), float(c[2] + r * n[2])});
-            p.normals.push_back({float(n[0]), float(n[1]), float(n[2])});
-        }
-    auto at = [&](int i, int j) { return std::uint32_t(i * (segments + 1) + j); };
-    for (int i = 0; i < rings; ++i)
-        for (int j = 0; j < segments; ++j) {
-            if (i > 0) p.triangles.insert(p.triangles.end(), {at(i, j), at(i, j + 1), at(i + 1, j)});
-            if (i < rings - 1) p.triangles.insert(p.triangles.end(), {at(i, j + 1), at(i + 1, j + 1), at(i + 1, j)});
-        }
     return p;
 }
 
@@ -78,15 +67,7 @@ Scene sceneOf(std::vector<ScenePrimitive> prims) {
     return s;
 }
 
-// Lighting with every coefficient non-zero, DC dominant so E > 0.
-SHCoefficients testLighting(int lmax) {
-    SHCoefficients sh;
-    sh.lmax = lmax;
-    sh.rgb.resize(shCount(lmax));
-    for (int i = 0; i < shCount(lmax); ++i)
-        for (int c = 0; c < 3; ++c) sh.rgb[i][c] = i == 0 ? 1.5 + 0.3 * c : 0.35 * std::sin(1.7 * i + 2.1 * c + 0.4) / (1 + 0.3 * i);
-    return sh;
-}
+using test::testLighting;
 
 // Unshadowed transfer (1/π) Â_l Y_i(n) of every vertex (SPEC §1).
 PrimitiveTransfer unshadowed(const ScenePrimitive& p, int lmax) {

@@ -299,7 +299,7 @@ TEST(Scene, DiffuseAlbedoIsBaseColourTimesOneMinusMetallic) {
     int defaults = 0, textures = 0;
     for (const std::string& w : s.warnings) {
         defaults += w.find("1 primitive instance(s) have no material: glTF's default material is metallic") != std::string::npos;
-        textures += w.find("1 primitive instance(s) have a metallicRoughnessTexture, which is not read") != std::string::npos;
+        textures += w.find("1 primitive instance(s) have a metallicRoughnessTexture, which is not read for the diffuse albedo") != std::string::npos;
     }
     EXPECT_EQ(defaults, 1);
     EXPECT_EQ(textures, 1);

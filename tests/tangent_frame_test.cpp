@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "shbake/core/error.h"
+#include "test_util.h"
 
 using namespace shbake;
 
@@ -17,25 +18,12 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-// A UV sphere (poles on ±y) with TEXCOORD_0 = (φ/2π, θ/π): ∂p/∂u is
-// 2π sinθ (−sin φ, 0, cos φ), ∂p/∂v = π ∂p/∂θ points toward −y.
+// A unit UV sphere (test::seamSphere, poles on ±y) with TEXCOORD_0 =
+// (φ/2π, θ/π): ∂p/∂u is 2π sinθ (−sin φ, 0, cos φ), ∂p/∂v = π ∂p/∂θ
+// points toward −y.
 ScenePrimitive uvSphere(int rings, int segments) {
-    ScenePrimitive p;
+    ScenePrimitive p = test::seamSphere(rings, segments);
     p.mesh = 3, p.primitive = 1;
-    for (int i = 0; i <= rings; ++i)
-        for (int j = 0; j <= segments; ++j) {
-            const double theta = kPi * i / rings, phi = 2 * kPi * j / segments;
-            const Vec3 n{std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi)};
-            p.positions.push_back(toFloat3(n));
-            p.normals.push_back(toFloat3(n));
-            p.uv0.push_back({float(double(j) / segments), float(double(i) / rings)});
-        }
-    auto at = [&](int i, int j) { return std::uint32_t(i * (segments + 1) + j); };
-    for (int i = 0; i < rings; ++i)
-        for (int j = 0; j < segments; ++j) {
-            if (i > 0) p.triangles.insert(p.triangles.end(), {at(i, j), at(i, j + 1), at(i + 1, j)});
-            if (i < rings - 1) p.triangles.insert(p.triangles.end(), {at(i, j + 1), at(i + 1, j + 1), at(i + 1, j)});
-        }
     return p;
 }
 

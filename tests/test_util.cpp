@@ -1,11 +1,14 @@
 #include "test_util.h"
 
+#include <cmath>
 #include <filesystem>
+#include <numbers>
 #include <stdexcept>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "shbake/core/sh.h"
 #include "shbake/probe/probe.h"
 #include "fixtures.h"
 
@@ -51,6 +54,35 @@ ScenePrimitive sphere(double cx, double cy, double cz, double r, int stacks, int
     p.normals = std::move(m.normals);
     p.triangles = std::move(m.triangles);
     return p;
+}
+
+ScenePrimitive seamSphere(int rings, int segments, double r, const Vec3& c) {
+    constexpr double kPi = std::numbers::pi;
+    ScenePrimitive p;
+    for (int i = 0; i <= rings; ++i)
+        for (int j = 0; j <= segments; ++j) {
+            const double theta = kPi * i / rings, phi = 2 * kPi * j / segments;
+            const double n[3] = {std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi)};
+            p.positions.push_back({float(c[0] + r * n[0]), float(c[1] + r * n[1]), float(c[2] + r * n[2])});
+            p.normals.push_back({float(n[0]), float(n[1]), float(n[2])});
+            p.uv0.push_back({float(double(j) / segments), float(double(i) / rings)});
+        }
+    auto at = [&](int i, int j) { return std::uint32_t(i * (segments + 1) + j); };
+    for (int i = 0; i < rings; ++i)
+        for (int j = 0; j < segments; ++j) {
+            if (i > 0) p.triangles.insert(p.triangles.end(), {at(i, j), at(i, j + 1), at(i + 1, j)});
+            if (i < rings - 1) p.triangles.insert(p.triangles.end(), {at(i, j + 1), at(i + 1, j + 1), at(i + 1, j)});
+        }
+    return p;
+}
+
+SHCoefficients testLighting(int lmax) {
+    SHCoefficients sh;
+    sh.lmax = lmax;
+    sh.rgb.resize(shCount(lmax));
+    for (int i = 0; i < shCount(lmax); ++i)
+        for (int c = 0; c < 3; ++c) sh.rgb[i][c] = i == 0 ? 1.5 + 0.3 * c : 0.35 * std::sin(1.7 * i + 2.1 * c + 0.4) / (1 + 0.3 * i);
+    return sh;
 }
 
 ScenePrimitive plane(double h, int n) {

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "shbake/lighting/coefficients.h"
 #include "shbake/mesh/scene.h"
 
 namespace shbake::test {
@@ -45,5 +46,16 @@ constexpr bool underAddressSanitizer() {
 // counter-clockwise seen from +y.
 ScenePrimitive sphere(double cx, double cy, double cz, double r, int stacks, int slices);
 ScenePrimitive plane(double h, int n);
+// A UV sphere of radius r about c with its seam and poles duplicated:
+// (rings + 1) × (segments + 1) vertices at θ = π i / rings from +y,
+// φ = 2π j / segments, normals radial (exact on the sphere), TEXCOORD_0 =
+// (j / segments, i / rings) (so ∂p/∂u ∝ (−sin φ, 0, cos φ) and ∂p/∂v points
+// toward −y); counter-clockwise seen from outside, no degenerate triangles
+// at the poles.
+ScenePrimitive seamSphere(int rings, int segments, double r = 1, const Vec3& c = {0, 0, 0});
+
+// Lighting of band lmax with every coefficient non-zero and the DC term
+// dominant (so irradiance stays positive).
+SHCoefficients testLighting(int lmax);
 
 }  // namespace shbake::test

@@ -241,6 +241,17 @@ Gltf tetrahedron() {
     return g;
 }
 
+// TEXCOORD_0 on the tetrahedron's primitive: the corners of the unit square.
+void addTexcoord0(Gltf& t) {
+    const std::size_t at = t.bin.size();
+    const float uv[4][2] = {{0, 0}, {1, 0}, {0, 1}, {1, 1}};
+    append(t.bin, uv, sizeof uv);
+    t.doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", at}, {"byteLength", sizeof uv}});
+    t.doc["accessors"].push_back(
+        {{"bufferView", t.doc["bufferViews"].size() - 1}, {"componentType", 5126}, {"count", 4}, {"type", "VEC2"}});
+    t.doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = t.doc["accessors"].size() - 1;
+}
+
 // The buffer inside the .gltf as a base64 data URI.
 Bytes embedded(Gltf g) {
     g.doc["buffers"][0]["byteLength"] = g.bin.size();
@@ -815,13 +826,7 @@ const std::vector<Entry>& entries() {
                 {"shbake",
                  {{"schema", "shbake-prt/1"}, {"encoding", "glossy-matrices"}, {"lmax", 1}, {"mode", "unshadowed"},
                   {"matrices", "identity"}, {"brdf", {{"model", "material"}}}}}};
-            const std::size_t at = t.bin.size();
-            const float uv[4][2] = {{0, 0}, {1, 0}, {0, 1}, {1, 1}};
-            append(t.bin, uv, sizeof uv);
-            t.doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", at}, {"byteLength", sizeof uv}});
-            t.doc["accessors"].push_back(
-                {{"bufferView", t.doc["bufferViews"].size() - 1}, {"componentType", 5126}, {"count", 4}, {"type", "VEC2"}});
-            t.doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = t.doc["accessors"].size() - 1;
+            addTexcoord0(t);
             t.doc["materials"] = {{{"pbrMetallicRoughness", {{"metallicRoughnessTexture", {{"index", texture}}}}}}};
             t.doc["meshes"][0]["primitives"][0]["material"] = 0;
         };
@@ -936,13 +941,7 @@ const std::vector<Entry>& entries() {
              {{"info", E::Reads}, {"prt", E::Reads}}},
             [](const Gen& g, const std::string& path) {
                 Gltf t = tetrahedron();
-                const std::size_t at = t.bin.size();
-                const float uv[4][2] = {{0, 0}, {1, 0}, {0, 1}, {1, 1}};
-                append(t.bin, uv, sizeof uv);
-                t.doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", at}, {"byteLength", sizeof uv}});
-                t.doc["accessors"].push_back(
-                    {{"bufferView", t.doc["bufferViews"].size() - 1}, {"componentType", 5126}, {"count", 4}, {"type", "VEC2"}});
-                t.doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = t.doc["accessors"].size() - 1;
+                addTexcoord0(t);
                 t.doc["images"] = {{{"uri", "data:image/png;base64," + fixtures::base64(g.png.substr(0, g.png.size() / 2))}}};
                 t.doc["textures"] = {{{"source", 0}}};
                 t.doc["materials"] = {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}};

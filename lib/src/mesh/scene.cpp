@@ -519,8 +519,8 @@ Scene loadScene(const GltfDocument& doc, const SceneOptions& options) {
                                            "so their diffuse albedo is 0 (they reflect no light in a bake and render black)");
             if (b.metallicTextures > 0)
                 b.scene.warnings.push_back(gm.path + ": " + str(b.metallicTextures) +
-                                           " primitive instance(s) have a metallicRoughnessTexture, which is not read: "
-                                           "the diffuse albedo uses metallicFactor alone");
+                                           " primitive instance(s) have a metallicRoughnessTexture, which is not read for the diffuse albedo "
+                                           "(metallicFactor alone; evaluate applies it to glossy transfer)");
         }
     } catch (const Error&) {
         throw;
